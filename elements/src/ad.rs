@@ -1,0 +1,118 @@
+//! Automatic differentiation — the only module that names num-dual.
+//!
+//! Two ways to differentiate are offered, both allocation-free:
+//!
+//! * [`full_hessian`]: forward AD of a whole local energy with one hyper-dual
+//!   evaluation per DOF pair (`n(n+1)/2` of them). Works for any element, any
+//!   size up to [`MAX_DOFS`]; the cost grows like `n²` evaluations, so it is
+//!   the reference, not the fast path.
+//! * [`scalar_derivatives`] + [`compose`]: the chain rule through a scalar
+//!   piece. Most energies are `W = ψ(s(u))` with `s` a geometric measure (a
+//!   length, an area) whose derivatives are exact and cheap, and `ψ` the
+//!   constitutive part (a bar law, a penalty). Differentiating only `ψ` — one
+//!   variable, a second-order dual number — costs a few nanoseconds, and
+//!   `g = ψ' ∇s`, `H = ψ'' ∇s ∇sᵀ + ψ' ∇²s` gives the rest.
+
+use crate::element::MAX_DOFS;
+use num_dual::{Dual2_64, DualNum, HyperDual64};
+
+/// A scalar an energy can be evaluated with: `f64` or any num-dual number
+/// over `f64`. Write energies as `fn energy<D: Scalar>(&self, u: &[D]) -> D`.
+pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync {}
+impl<T: DualNum<Primitive = f64> + Copy + Send + Sync> Scalar for T {}
+
+/// Energy, gradient and Hessian of `f` at `u` by hyper-dual numbers, one
+/// evaluation per pair `(i, j ≥ i)`. Writes `g` (length `n`) and `h`
+/// (row-major `n × n`, both triangles). Panics only if `u.len() > MAX_DOFS`,
+/// a programming error of the element.
+pub fn full_hessian<F>(f: F, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64
+where
+    F: Fn(&[HyperDual64]) -> HyperDual64,
+{
+    let n = u.len();
+    assert!(n <= MAX_DOFS, "element has {n} local DOFs, more than MAX_DOFS");
+    let mut x = [HyperDual64::from_re(0.0); MAX_DOFS];
+    for (xi, &ui) in x.iter_mut().zip(u) {
+        *xi = HyperDual64::from_re(ui);
+    }
+    let mut w = 0.0;
+    for i in 0..n {
+        x[i].eps1 = 1.0;
+        for j in i..n {
+            x[j].eps2 = 1.0;
+            let r = f(&x[..n]);
+            x[j].eps2 = 0.0;
+            if i == j {
+                g[i] = r.eps1;
+                w = r.re;
+            }
+            h[i * n + j] = r.eps1eps2;
+            h[j * n + i] = r.eps1eps2;
+        }
+        x[i].eps1 = 0.0;
+    }
+    if n == 0 {
+        let r = f(&x[..0]);
+        w = r.re;
+    }
+    w
+}
+
+/// Value, first and second derivative of a scalar function of one variable
+/// by a second-order dual number.
+#[inline]
+pub fn scalar_derivatives<F>(f: F, s: f64) -> (f64, f64, f64)
+where
+    F: Fn(Dual2_64) -> Dual2_64,
+{
+    let r = f(Dual2_64::from_re(s).derivative());
+    (r.re, r.v1, r.v2)
+}
+
+/// The chain rule for `W = ψ(s(u))`: given `ψ'`, `ψ''`, the piece's gradient
+/// `ds` (length `n`) and Hessian `d2s` (row-major `n × n`), writes
+/// `g = ψ' ds` and `h = ψ'' ds dsᵀ + ψ' d2s`.
+#[inline]
+pub fn compose(dpsi: f64, d2psi: f64, ds: &[f64], d2s: &[f64], g: &mut [f64], h: &mut [f64]) {
+    let n = ds.len();
+    for i in 0..n {
+        g[i] = dpsi * ds[i];
+        let a = d2psi * ds[i];
+        let row = &mut h[i * n..(i + 1) * n];
+        let srow = &d2s[i * n..(i + 1) * n];
+        for j in 0..n {
+            row[j] = a * ds[j] + dpsi * srow[j];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn full_hessian_of_a_known_function() {
+        // f = x0² x1 + sin(x2) x0
+        let f = |x: &[HyperDual64]| x[0] * x[0] * x[1] + x[2].sin() * x[0];
+        let u = [1.5, -0.5, 0.3];
+        let mut g = [0.0; 3];
+        let mut h = [0.0; 9];
+        let w = full_hessian(f, &u, &mut g, &mut h);
+        let (s, c) = (0.3f64.sin(), 0.3f64.cos());
+        assert!((w - (1.5 * 1.5 * -0.5 + s * 1.5)).abs() < 1e-15);
+        let ge = [2.0 * 1.5 * -0.5 + s, 1.5 * 1.5, c * 1.5];
+        let he = [-1.0, 3.0, c, 3.0, 0.0, 0.0, c, 0.0, -s * 1.5];
+        for k in 0..3 {
+            assert!((g[k] - ge[k]).abs() < 1e-14);
+        }
+        for k in 0..9 {
+            assert!((h[k] - he[k]).abs() < 1e-14, "h[{k}]");
+        }
+    }
+
+    #[test]
+    fn scalar_derivatives_of_a_cubic() {
+        let (f, d1, d2) = scalar_derivatives(|x| x * x * x, 2.0);
+        assert_eq!((f, d1, d2), (8.0, 12.0, 12.0));
+    }
+}

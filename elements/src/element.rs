@@ -1,0 +1,73 @@
+//! The element trait: one energy, its residual and its tangent.
+
+use crate::ad::{self, Scalar};
+
+/// The largest number of local DOFs an element may have (a cell area over a
+/// ring of 12 neighbours with every ring vertex relaxed has 2·13 + 2·12 = 50).
+/// Local evaluations use stack buffers of this size: no heap allocation.
+pub const MAX_DOFS: usize = 64;
+
+/// Which derivation an evaluation uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum EvalPath {
+    /// The element's hand-derived residual and tangent where it has them,
+    /// its AD path otherwise (the default for solving).
+    Fast,
+    /// The element's AD path ([`Element::evaluate_ad`]).
+    Ad,
+    /// Plain forward AD of [`Element::energy`] over every local DOF pair — the
+    /// reference every other path is checked against; slow.
+    FullAd,
+}
+
+/// An energy-based element.
+///
+/// An element reads `ndofs()` local DOFs `u` (the global layer decides what
+/// they are: node coordinates, parametric vertex coordinates ξ, …) and
+/// supplies its energy `W(u)`. Residual `∂W/∂u` and tangent `∂²W/∂u²` come
+/// from automatic differentiation of that one energy; an element may add a
+/// hand-derived version ([`Element::evaluate_hand`]), which the tangent
+/// checker ([`crate::check`]) verifies against AD and finite differences.
+///
+/// The trait is not object-safe (its energy is generic over the AD scalar);
+/// the global layer erases types per homogeneous group of elements.
+pub trait Element: Send + Sync {
+    /// A short, stable name used in reports (`"nodal_bar"`, …).
+    fn name(&self) -> &'static str;
+
+    /// Number of local DOFs, at most [`MAX_DOFS`].
+    fn ndofs(&self) -> usize;
+
+    /// The energy, written once for any scalar: `f64` or a num-dual number.
+    fn energy<D: Scalar>(&self, u: &[D]) -> D;
+
+    /// Energy, residual (into `g`, length `n`) and tangent (into `h`,
+    /// row-major `n × n`) by automatic differentiation. The default
+    /// differentiates [`Element::energy`] with hyper-dual numbers per DOF
+    /// pair; an element whose energy is a scalar function of a geometric
+    /// piece (a length, an area) overrides it to differentiate only that
+    /// scalar function and compose with the piece's exact derivatives.
+    fn evaluate_ad(&self, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64 {
+        ad::full_hessian(|v| self.energy(v), u, g, h)
+    }
+
+    /// Hand-derived energy, residual and tangent, if the element has them.
+    /// Returns `None` (the default) when it does not.
+    fn evaluate_hand(&self, _u: &[f64], _g: &mut [f64], _h: &mut [f64]) -> Option<f64> {
+        None
+    }
+
+    /// Energy, residual and tangent along the chosen path. `g` and `h` are
+    /// overwritten (not accumulated).
+    #[inline]
+    fn evaluate(&self, path: EvalPath, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64 {
+        match path {
+            EvalPath::Fast => match self.evaluate_hand(u, g, h) {
+                Some(w) => w,
+                None => self.evaluate_ad(u, g, h),
+            },
+            EvalPath::Ad => self.evaluate_ad(u, g, h),
+            EvalPath::FullAd => ad::full_hessian(|v| self.energy(v), u, g, h),
+        }
+    }
+}

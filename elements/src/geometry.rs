@@ -1,0 +1,224 @@
+//! Geometric pieces with exact derivatives: interpolated vertices, the
+//! length of a segment between two vertices, the signed area of a ring.
+//!
+//! A vertex of the hybrid model lies at a parametric point of its triangle,
+//! `y = ξ1 x_a + ξ2 x_b + (1 − ξ1 − ξ2) x_c`. With ξ fixed, `y` is linear in
+//! the nodal DOFs and its Jacobian is a constant interpolation matrix; with ξ
+//! relaxed, ξ is two more local DOFs and `y` is bilinear. The functions here
+//! map vertex-space derivatives (`∂s/∂y`, `∂²s/∂y∂y`) of a piece `s` to
+//! local-DOF derivatives, including the second-order ξ–x terms.
+//!
+//! Local DOF layout: node slot `a` owns DOFs `2a, 2a+1`; a relaxed vertex
+//! names the DOF of its `ξ1` (its `ξ2` follows).
+
+use crate::ad::Scalar;
+
+/// The parametric coordinates of a vertex: fixed values, or local DOFs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Xi {
+    /// `ξ` is a parameter (default: the barycentre `(1/3, 1/3)`).
+    Fixed([f64; 2]),
+    /// `ξ` is relaxed: `ξ1` is local DOF `d`, `ξ2` is DOF `d + 1`.
+    Dof(u8),
+}
+
+impl Xi {
+    /// The barycentre, `ξ = (1/3, 1/3)`.
+    pub const BARYCENTRE: Xi = Xi::Fixed([1.0 / 3.0, 1.0 / 3.0]);
+}
+
+/// A vertex: a point of the triangle of local node slots `nodes = [a, b, c]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Vertex {
+    /// Local node slots `a, b, c` of the vertex's triangle.
+    pub nodes: [u8; 3],
+    /// Its parametric coordinates.
+    pub xi: Xi,
+}
+
+impl Vertex {
+    /// The highest local DOF index this vertex reads, plus one.
+    pub fn dof_extent(&self) -> usize {
+        let n = self.nodes.iter().map(|&a| 2 * a as usize + 2).max().unwrap_or(0);
+        match self.xi {
+            Xi::Fixed(_) => n,
+            Xi::Dof(d) => n.max(d as usize + 2),
+        }
+    }
+
+    /// The vertex position for any scalar.
+    #[inline]
+    pub fn position<D: Scalar>(&self, u: &[D]) -> [D; 2] {
+        let [a, b, c] = self.nodes.map(|s| 2 * s as usize);
+        let (x1, x2) = match self.xi {
+            Xi::Fixed([p, q]) => (D::from(p), D::from(q)),
+            Xi::Dof(d) => (u[d as usize], u[d as usize + 1]),
+        };
+        let x3 = -x1 - x2 + 1.0;
+        [
+            x1 * u[a] + x2 * u[b] + x3 * u[c],
+            x1 * u[a + 1] + x2 * u[b + 1] + x3 * u[c + 1],
+        ]
+    }
+
+    /// The vertex's Jacobian `∂y/∂u` at `u` as a short list of columns.
+    #[inline]
+    pub fn jacobian(&self, u: &[f64]) -> Jacobian {
+        let [a, b, c] = self.nodes.map(|s| 2 * s as usize);
+        let mut j = Jacobian { idx: [0; 8], col: [[0.0; 2]; 8], len: 6 };
+        let [w1, w2] = match self.xi {
+            Xi::Fixed(p) => p,
+            Xi::Dof(d) => [u[d as usize], u[d as usize + 1]],
+        };
+        let w = [w1, w2, 1.0 - w1 - w2];
+        for (k, (&dof, &wk)) in [a, b, c].iter().zip(&w).enumerate() {
+            j.idx[2 * k] = dof;
+            j.col[2 * k] = [wk, 0.0];
+            j.idx[2 * k + 1] = dof + 1;
+            j.col[2 * k + 1] = [0.0, wk];
+        }
+        if let Xi::Dof(d) = self.xi {
+            let d = d as usize;
+            j.idx[6] = d;
+            j.col[6] = [u[a] - u[c], u[a + 1] - u[c + 1]];
+            j.idx[7] = d + 1;
+            j.col[7] = [u[b] - u[c], u[b + 1] - u[c + 1]];
+            j.len = 8;
+        }
+        j
+    }
+
+    /// Adds `Σ_c gy_c ∂²y_c/∂u∂u` to `h` (`n × n`): the ξ–x cross terms of a
+    /// relaxed vertex (none when ξ is fixed: `y` is then linear in `u`).
+    #[inline]
+    pub fn add_second_order(&self, gy: [f64; 2], h: &mut [f64], n: usize) {
+        if let Xi::Dof(d) = self.xi {
+            let d = d as usize;
+            let [a, b, c] = self.nodes.map(|s| 2 * s as usize);
+            for comp in 0..2 {
+                for (xi_dof, node, sign) in
+                    [(d, a, 1.0), (d, c, -1.0), (d + 1, b, 1.0), (d + 1, c, -1.0)]
+                {
+                    let v = sign * gy[comp];
+                    h[xi_dof * n + node + comp] += v;
+                    h[(node + comp) * n + xi_dof] += v;
+                }
+            }
+        }
+    }
+}
+
+/// The Jacobian `∂y/∂u` of one vertex: column `col[k]` is `∂y/∂u[idx[k]]`.
+#[derive(Clone, Copy, Debug)]
+pub struct Jacobian {
+    idx: [usize; 8],
+    col: [[f64; 2]; 8],
+    len: usize,
+}
+
+impl Jacobian {
+    /// `out += Jᵀ v`.
+    #[inline]
+    pub fn add_transpose_times(&self, v: [f64; 2], out: &mut [f64]) {
+        for k in 0..self.len {
+            let c = self.col[k];
+            out[self.idx[k]] += c[0] * v[0] + c[1] * v[1];
+        }
+    }
+
+    /// `h += selfᵀ B other` for a 2×2 block `B` (row-major), `h` is `n × n`.
+    #[inline]
+    pub fn add_block(&self, b: [[f64; 2]; 2], other: &Jacobian, h: &mut [f64], n: usize) {
+        for k in 0..self.len {
+            let c = self.col[k];
+            // r = cᵀ B
+            let r = [c[0] * b[0][0] + c[1] * b[1][0], c[0] * b[0][1] + c[1] * b[1][1]];
+            if r == [0.0, 0.0] {
+                continue;
+            }
+            let row = &mut h[self.idx[k] * n..self.idx[k] * n + n];
+            for l in 0..other.len {
+                let d = other.col[l];
+                row[other.idx[l]] += r[0] * d[0] + r[1] * d[1];
+            }
+        }
+    }
+}
+
+/// Length of the segment between two vertices, with its exact gradient and
+/// Hessian in local DOFs (`ds`: `n`, `d2s`: `n × n`, both overwritten).
+/// Returns `(l, e)` with `e` the unit vector from `vj` to `vi`.
+pub fn segment_length(
+    vi: &Vertex,
+    vj: &Vertex,
+    u: &[f64],
+    ds: &mut [f64],
+    d2s: &mut [f64],
+) -> f64 {
+    let n = ds.len();
+    ds.fill(0.0);
+    d2s.fill(0.0);
+    let [yi, yj] = [vi.position(u), vj.position(u)];
+    let d = [yi[0] - yj[0], yi[1] - yj[1]];
+    let l = d[0].hypot(d[1]);
+    let e = [d[0] / l, d[1] / l];
+    let (ji, jj) = (vi.jacobian(u), vj.jacobian(u));
+    ji.add_transpose_times(e, ds);
+    jj.add_transpose_times([-e[0], -e[1]], ds);
+    // ∂²l/∂d∂d = (I − e eᵀ)/l
+    let p = [
+        [(1.0 - e[0] * e[0]) / l, -e[0] * e[1] / l],
+        [-e[0] * e[1] / l, (1.0 - e[1] * e[1]) / l],
+    ];
+    let m = [[-p[0][0], -p[0][1]], [-p[1][0], -p[1][1]]];
+    ji.add_block(p, &ji, d2s, n);
+    ji.add_block(m, &jj, d2s, n);
+    jj.add_block(m, &ji, d2s, n);
+    jj.add_block(p, &jj, d2s, n);
+    vi.add_second_order(e, d2s, n);
+    vj.add_second_order([-e[0], -e[1]], d2s, n);
+    l
+}
+
+/// Signed area of a closed ring of vertices (counter-clockwise positive) by
+/// the shoelace formula, for any scalar.
+pub fn ring_area<D: Scalar>(ring: &[Vertex], u: &[D]) -> D {
+    let m = ring.len();
+    let mut twice = D::from(0.0);
+    let mut prev = ring[m - 1].position(u);
+    for v in ring {
+        let y = v.position(u);
+        twice += prev[0] * y[1] - prev[1] * y[0];
+        prev = y;
+    }
+    twice * 0.5
+}
+
+/// Signed area of a ring with its exact gradient and Hessian in local DOFs
+/// (`ds`: `n`, `d2s`: `n × n`, both overwritten).
+pub fn ring_area_derivatives(ring: &[Vertex], u: &[f64], ds: &mut [f64], d2s: &mut [f64]) -> f64 {
+    let n = ds.len();
+    ds.fill(0.0);
+    d2s.fill(0.0);
+    let m = ring.len();
+    let mut y = [[0.0; 2]; crate::MAX_DOFS / 2];
+    let mut jac = [Jacobian { idx: [0; 8], col: [[0.0; 2]; 8], len: 0 }; crate::MAX_DOFS / 2];
+    for k in 0..m {
+        y[k] = ring[k].position(u);
+        jac[k] = ring[k].jacobian(u);
+    }
+    let mut twice = 0.0;
+    // ∂²A/∂y_k∂y_(k+1) = ½ [[0, 1], [−1, 0]]
+    let b = [[0.0, 0.5], [-0.5, 0.0]];
+    let bt = [[0.0, -0.5], [0.5, 0.0]];
+    for k in 0..m {
+        let (prev, next) = ((k + m - 1) % m, (k + 1) % m);
+        twice += y[k][0] * y[next][1] - y[k][1] * y[next][0];
+        let gy = [0.5 * (y[next][1] - y[prev][1]), 0.5 * (y[prev][0] - y[next][0])];
+        jac[k].add_transpose_times(gy, ds);
+        jac[k].add_block(b, &jac[next], d2s, n);
+        jac[next].add_block(bt, &jac[k], d2s, n);
+        ring[k].add_second_order(gy, d2s, n);
+    }
+    0.5 * twice
+}

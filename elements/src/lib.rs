@@ -1,0 +1,39 @@
+//! # monolayer-elements — the local layer
+//!
+//! Everything here is a pure function of an element's *local* degrees of
+//! freedom and its parameters: no global numbering, no mesh, no solver.
+//! The global layer (the `monolayer` crate) gathers local DOFs, calls
+//! [`Element::evaluate`] and scatters the results.
+//!
+//! * [`Element`] — the one trait: an energy written once, generic over the
+//!   automatic-differentiation scalar; residual and tangent by AD by default,
+//!   optionally by hand.
+//! * The element library: [`NodalBar`], [`VertexBar`], [`CellArea`],
+//!   [`XiPenalty`], [`NodalLoad`], with bar constitutive laws in [`law`].
+//! * [`check`] — the tangent checker (hand vs AD vs finite differences).
+//!
+//! ## Sign convention
+//! `W(u)` is the element's (incremental) energy, the residual is
+//! `g = ∂W/∂u` (internal minus external force) and the tangent is
+//! `H = ∂²W/∂u²`, stored row-major `n × n`. Equilibrium is `Σ g = 0`.
+#![warn(missing_docs)]
+
+pub mod ad;
+mod bar;
+mod cell_area;
+pub mod check;
+mod element;
+pub mod geometry;
+pub mod law;
+mod load;
+mod vertex_bar;
+mod xi_penalty;
+
+pub use ad::Scalar;
+pub use bar::NodalBar;
+pub use cell_area::CellArea;
+pub use element::{Element, EvalPath, MAX_DOFS};
+pub use geometry::{Vertex, Xi};
+pub use load::NodalLoad;
+pub use vertex_bar::VertexBar;
+pub use xi_penalty::XiPenalty;
