@@ -1,0 +1,234 @@
+//! Full Newton–Raphson with a backtracking line search on the energy.
+
+use super::linear::SparseCholesky;
+use super::problem::Problem;
+
+/// Tolerances and limits of [`newton`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct NewtonOptions {
+    /// Converged when `‖g‖₂ ≤ residual_tol · force_scale` …
+    pub residual_tol: f64,
+    /// … and the last step `‖δ‖₂ ≤ step_tol · length_scale`.
+    pub step_tol: f64,
+    /// The force a residual is measured against (default 1: unit stiffness
+    /// and unit cell spacing, so the defaults are the source's absolute
+    /// 1e-10).
+    pub force_scale: f64,
+    /// The length a step is measured against (default 1: the cell spacing).
+    pub length_scale: f64,
+    /// At most this many Newton iterations.
+    pub max_iterations: usize,
+    /// Backtrack on the energy (Armijo) when a full step does not decrease it.
+    pub line_search: bool,
+    /// Armijo's sufficient-decrease constant.
+    pub armijo: f64,
+    /// Smallest step fraction the line search tries.
+    pub min_step: f64,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        Self {
+            residual_tol: 1e-10,
+            step_tol: 1e-10,
+            force_scale: 1.0,
+            length_scale: 1.0,
+            max_iterations: 50,
+            line_search: true,
+            armijo: 1e-4,
+            min_step: 1e-10,
+        }
+    }
+}
+
+/// One Newton iteration as seen by an [`Observer`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Iteration {
+    /// 0 for the initial state, then 1, 2, …
+    pub iteration: usize,
+    /// Energy at the iterate.
+    pub energy: f64,
+    /// `‖g‖₂` at the iterate.
+    pub residual_norm: f64,
+    /// `‖δ‖₂` of the Newton direction taken from here (0 once converged).
+    pub step_norm: f64,
+    /// The line search's step fraction `α` (1 for a full Newton step).
+    pub step_length: f64,
+    /// The diagonal shift the factorisation needed (0 if positive definite).
+    pub shift: f64,
+}
+
+/// Receives every Newton iteration.
+pub trait Observer {
+    /// Called once per iterate, after its step was chosen.
+    fn iteration(&mut self, it: &Iteration);
+}
+
+impl Observer for () {
+    fn iteration(&mut self, _: &Iteration) {}
+}
+
+impl Observer for Vec<Iteration> {
+    fn iteration(&mut self, it: &Iteration) {
+        self.push(*it);
+    }
+}
+
+impl<F: FnMut(&Iteration)> Observer for F {
+    fn iteration(&mut self, it: &Iteration) {
+        self(it)
+    }
+}
+
+/// How a converged solve went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonReport {
+    /// Newton iterations taken (0 if the start was already converged).
+    pub iterations: usize,
+    /// Final energy.
+    pub energy: f64,
+    /// Final `‖g‖₂` (meets the tolerance).
+    pub residual_norm: f64,
+    /// Iterations whose tangent needed a diagonal shift.
+    pub shifted_iterations: usize,
+    /// Iterations whose line search cut the step.
+    pub cut_iterations: usize,
+}
+
+/// Why a solve failed. The state is left at the last accepted iterate.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// The iteration limit was reached.
+    #[error("Newton did not converge in {iterations} iterations: ‖g‖ = {residual:.3e} (tolerance {tolerance:.1e})")]
+    NotConverged {
+        /// Iterations taken.
+        iterations: usize,
+        /// Last residual norm.
+        residual: f64,
+        /// The residual tolerance.
+        tolerance: f64,
+    },
+    /// The energy, residual, tangent or step held NaN or infinity.
+    #[error("non-finite {what} at Newton iteration {iteration} (a zero-length bar, a degenerate cell, or a bad parameter)")]
+    NonFinite {
+        /// Which quantity.
+        what: &'static str,
+        /// At which iteration.
+        iteration: usize,
+    },
+    /// The tangent could not be factorised even with a diagonal shift.
+    #[error("singular tangent at Newton iteration {iteration}: no diagonal shift made it positive definite")]
+    SingularTangent {
+        /// At which iteration.
+        iteration: usize,
+    },
+    /// No step fraction decreased the energy.
+    #[error("line search failed at Newton iteration {iteration}: no step down to α = {min_step:.0e} decreases the energy (‖g‖ = {residual:.3e})")]
+    LineSearchFailed {
+        /// At which iteration.
+        iteration: usize,
+        /// The residual norm there.
+        residual: f64,
+        /// The smallest fraction tried.
+        min_step: f64,
+    },
+    /// The linear solver was analysed for another pattern.
+    #[error("the linear solver was analysed for another sparsity pattern")]
+    PatternMismatch,
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Minimises `problem`'s energy from `x` by full Newton–Raphson.
+///
+/// Each iteration assembles `g` and `K`, factorises `K` with `linear` (whose
+/// symbolic analysis is reused; a not positive-definite `K` is shifted, see
+/// [`SparseCholesky::factor`]), solves `K δ = −g` and backtracks
+/// `x + α δ` with Armijo's condition on the energy, allowing round-off
+/// (`10 ε |W|`). Converged when `‖g‖₂ ≤ residual_tol · force_scale` and the
+/// last step `‖α δ‖₂ ≤ step_tol · length_scale` (a start that already meets
+/// the residual tolerance is converged with no step).
+pub fn newton<P: Problem, O: Observer + ?Sized>(
+    problem: &mut P,
+    x: &mut [f64],
+    linear: &mut SparseCholesky,
+    options: &NewtonOptions,
+    observer: &mut O,
+) -> Result<NewtonReport, SolveError> {
+    if !linear.fits(problem.pattern()) {
+        return Err(SolveError::PatternMismatch);
+    }
+    let n = problem.dim();
+    let nnz = problem.pattern().row_idx().len();
+    let (mut g, mut values, mut delta, mut trial) = (vec![0.0; n], vec![0.0; nnz], vec![0.0; n], vec![0.0; n]);
+    let g_tol = options.residual_tol * options.force_scale;
+    let x_tol = options.step_tol * options.length_scale;
+    let mut last_step = 0.0;
+    let (mut shifted_iterations, mut cut_iterations) = (0, 0);
+    for iteration in 0.. {
+        let energy = problem.residual_tangent(x, &mut g, &mut values);
+        let residual_norm = norm(&g);
+        if !energy.is_finite() || !residual_norm.is_finite() {
+            return Err(SolveError::NonFinite { what: "energy or residual", iteration });
+        }
+        let mut it = Iteration { iteration, energy, residual_norm, step_norm: 0.0, step_length: 0.0, shift: 0.0 };
+        if residual_norm <= g_tol && last_step <= x_tol {
+            observer.iteration(&it);
+            return Ok(NewtonReport { iterations: iteration, energy, residual_norm, shifted_iterations, cut_iterations });
+        }
+        if iteration >= options.max_iterations {
+            observer.iteration(&it);
+            return Err(SolveError::NotConverged { iterations: iteration, residual: residual_norm, tolerance: g_tol });
+        }
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(SolveError::NonFinite { what: "tangent", iteration });
+        }
+        // A factorisation that succeeds but yields a non-finite step (a
+        // numerically singular K) is retried with a shift.
+        let mut step_norm = f64::NAN;
+        for force_shift in [false, true] {
+            let factor = linear
+                .factor(&values, problem.diagonal(), force_shift)
+                .ok_or(SolveError::SingularTangent { iteration })?;
+            it.shift = factor.shift;
+            delta.iter_mut().zip(&g).for_each(|(d, gi)| *d = -gi);
+            factor.solve_in_place(&mut delta);
+            step_norm = norm(&delta);
+            if step_norm.is_finite() || factor.shift > 0.0 {
+                break;
+            }
+        }
+        if !step_norm.is_finite() {
+            return Err(SolveError::NonFinite { what: "Newton step", iteration });
+        }
+        shifted_iterations += usize::from(it.shift > 0.0);
+        it.step_norm = step_norm;
+        // Backtracking line search on the energy.
+        let slope: f64 = g.iter().zip(&delta).map(|(a, b)| a * b).sum();
+        let slack = 10.0 * f64::EPSILON * energy.abs();
+        let mut alpha = 1.0;
+        loop {
+            trial.iter_mut().zip(x.iter().zip(&delta)).for_each(|(t, (xi, di))| *t = xi + alpha * di);
+            if !options.line_search {
+                break;
+            }
+            let e = problem.energy(&trial);
+            if e.is_finite() && e <= energy + options.armijo * alpha * slope.min(0.0) + slack {
+                break;
+            }
+            alpha *= 0.5;
+            if alpha < options.min_step {
+                observer.iteration(&it);
+                return Err(SolveError::LineSearchFailed { iteration, residual: residual_norm, min_step: options.min_step });
+            }
+        }
+        cut_iterations += usize::from(alpha < 1.0);
+        it.step_length = alpha;
+        observer.iteration(&it);
+        x.copy_from_slice(&trial);
+        last_step = alpha * step_norm;
+    }
+    unreachable!("the iteration loop only ends by returning")
+}

@@ -1,0 +1,27 @@
+//! What Newton needs of a problem, and nothing more.
+
+use faer::sparse::SymbolicSparseColMatRef;
+
+/// A smooth energy minimisation problem over `dim()` unknowns.
+///
+/// Requirements: `residual_tangent` returns the energy, writes its gradient
+/// into `g` and the lower triangle of its Hessian, in the order of
+/// `pattern()`, into `values`. The pattern does not change over the
+/// problem's life (it may be shared across steps); every column holds its
+/// diagonal entry.
+pub trait Problem {
+    /// Number of unknowns.
+    fn dim(&self) -> usize;
+
+    /// The tangent's lower-triangle pattern, CSC.
+    fn pattern(&self) -> SymbolicSparseColMatRef<'_, usize>;
+
+    /// Positions of the diagonal entries in the value array.
+    fn diagonal(&self) -> &[usize];
+
+    /// The energy at `x` (for the line search).
+    fn energy(&mut self, x: &[f64]) -> f64;
+
+    /// Energy; gradient into `g`; tangent values into `values`.
+    fn residual_tangent(&mut self, x: &[f64], g: &mut [f64], values: &mut [f64]) -> f64;
+}

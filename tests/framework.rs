@@ -1,0 +1,166 @@
+//! The element framework's claims: closed-form bar, quadratic Newton,
+//! indefinite tangents handled, divergence reported as typed errors.
+
+use monolayer::network::{Bar, BarNetwork};
+use monolayer::prelude::*;
+
+/// One bar along x, node 0 pinned, node 1 on a roller (y held), end force F.
+fn single_bar(k: f64, rest: f64, force: f64) -> BarNetwork {
+    let mut net = BarNetwork::default();
+    net.node(0.0, 0.0);
+    net.node(rest, 0.0);
+    net.bars.push(Bar { i: 0, j: 1, k, rest: Some(rest) });
+    net.supports.extend([(0, 0), (0, 1), (1, 1)]);
+    net.loads.push((1, [force, 0.0]));
+    net
+}
+
+#[test]
+fn single_bar_reaches_the_closed_form_length() {
+    for (k, rest, force) in [(1.0, 1.0, 0.3), (10.0, 2.5, -1.7), (0.05, 0.7, 0.01), (3.0, 1.0, 2.0)] {
+        let net = single_bar(k, rest, force);
+        let mut sys = net.system().unwrap();
+        let mut u = net.state();
+        let options = NewtonOptions { force_scale: k, length_scale: rest, ..Default::default() };
+        let report = sys.solve(&mut u, &options, &mut ()).unwrap();
+        let l = u[2] - u[0];
+        let exact = rest + force * rest * rest / k;
+        assert!(((l - exact) / exact).abs() < 1e-10, "k={k} L={rest} F={force}: l={l} exact={exact}");
+        assert!(report.iterations <= 8, "{report:?}");
+        // the reaction at the pin balances the load
+        let r = sys.residual(&u);
+        assert!((r[0] + force).abs() < 1e-10 * force.abs().max(1.0), "reaction {}", r[0]);
+    }
+}
+
+#[test]
+fn newton_converges_quadratically_on_a_truss() {
+    let mut truss = BarNetwork::pratt_truss(6, 1.0, 100.0);
+    // a heavy load at mid-span: finite rotations, a genuinely nonlinear solve
+    truss.loads.push((3 + 7, [0.0, -2.0]));
+    let mut sys = truss.system().unwrap();
+    let mut u = truss.state();
+    let mut log: Vec<Iteration> = Vec::new();
+    let report = sys.solve(&mut u, &NewtonOptions::default(), &mut log).unwrap();
+    assert!(report.residual_norm <= 1e-10);
+    assert!(report.iterations >= 3, "too easy to show a rate: {log:?}");
+    // asymptotic regime: residual below 1 (load 25) and above round-off
+    let r: Vec<f64> = log.iter().map(|it| it.residual_norm).collect();
+    let mut checked = 0;
+    for w in r.windows(2) {
+        if w[0] < 1.0 && w[1] > 1e-12 {
+            let c = w[1] / (w[0] * w[0]);
+            assert!(c < 10.0, "not quadratic: ‖g‖ {} → {} (C = {c}); log {r:?}", w[0], w[1]);
+            checked += 1;
+        }
+    }
+    assert!(checked >= 1, "no pair in the asymptotic regime: {r:?}");
+    // every step was a full Newton step on a positive-definite tangent
+    assert!(log.iter().all(|it| it.shift == 0.0));
+}
+
+/// Von Mises truss: two bars from (±1, 0) to an apex at (0, h); a downward
+/// load beyond the snap-through limit passes through an indefinite tangent.
+#[test]
+fn indefinite_tangent_snap_through_is_handled_by_the_shift() {
+    let (h, k, p) = (0.5, 1.0, 0.5);
+    let mut net = BarNetwork::default();
+    net.node(-1.0, 0.0);
+    net.node(1.0, 0.0);
+    let apex = net.node(0.0, h);
+    let rest = (1.0f64 + h * h).sqrt();
+    net.bars.push(Bar { i: 0, j: apex, k, rest: Some(rest) });
+    net.bars.push(Bar { i: 1, j: apex, k, rest: Some(rest) });
+    net.supports.extend([(0, 0), (0, 1), (1, 0), (1, 1), (apex, 0)]);
+    net.loads.push((apex, [0.0, -p]));
+    let mut sys = net.system().unwrap();
+    // start flat: both bars compressed, the apex's vertical stiffness
+    // 2 t/l < 0 — the tangent is negative definite there
+    let mut u = net.state();
+    u[5] = 0.0;
+    let mut log: Vec<Iteration> = Vec::new();
+    let report = sys.solve(&mut u, &NewtonOptions::default(), &mut log).unwrap();
+    assert!(report.shifted_iterations >= 1, "expected the fallback: {log:?}");
+    // the equilibrium reached: 2 k (l/L − 1)/L · (y/l) = −p with l = √(1+y²)
+    let y = u[5];
+    let l = (1.0 + y * y).sqrt();
+    let f = 2.0 * k * (l / rest - 1.0) / rest * (y / l) + p;
+    assert!(f.abs() < 1e-10, "not in equilibrium: {f}");
+    assert!(y < -h, "expected the inverted (snapped) state, y = {y}");
+    // and it is a stable one: the final tangent is positive definite
+    assert_eq!(log.last().unwrap().shift, 0.0);
+}
+
+#[test]
+fn an_unbounded_energy_is_a_typed_error_not_a_panic() {
+    // a free node pulled by a load with nothing to hold it
+    let mut net = BarNetwork::default();
+    net.node(0.0, 0.0);
+    net.supports.push((0, 1));
+    net.loads.push((0, [1.0, 0.0]));
+    let mut sys = net.system().unwrap();
+    let mut u = net.state();
+    let options = NewtonOptions { max_iterations: 20, ..Default::default() };
+    match sys.solve(&mut u, &options, &mut ()) {
+        Err(SolveError::NotConverged { .. }) | Err(SolveError::SingularTangent { .. }) => {}
+        other => panic!("expected a typed failure, got {other:?}"),
+    }
+    assert!(u.iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn a_zero_length_bar_is_a_typed_error() {
+    let mut net = BarNetwork::default();
+    net.node(0.0, 0.0);
+    net.node(0.0, 0.0);
+    net.bars.push(Bar { i: 0, j: 1, k: 1.0, rest: Some(1.0) });
+    net.supports.extend([(0, 0), (0, 1)]);
+    let mut sys = net.system().unwrap();
+    let mut u = net.state();
+    let err = sys.solve(&mut u, &NewtonOptions::default(), &mut ()).unwrap_err();
+    assert!(matches!(err, SolveError::NonFinite { .. }), "{err}");
+    assert!(err.to_string().contains("non-finite"));
+}
+
+#[test]
+fn a_nan_parameter_is_a_typed_error() {
+    let mut net = single_bar(f64::NAN, 1.0, 0.1);
+    net.loads.clear();
+    let mut sys = net.system().unwrap();
+    let mut u = net.state();
+    u[2] = 1.1;
+    let err = sys.solve(&mut u, &NewtonOptions::default(), &mut ()).unwrap_err();
+    assert!(matches!(err, SolveError::NonFinite { .. }), "{err}");
+}
+
+#[test]
+fn bad_connectivity_is_an_error() {
+    let mut set = ElementSet::new("bars");
+    let bar = NodalBar::new(Elastic::new(1.0, 1.0));
+    assert!(set.push(bar.clone(), &[0, 1, 2]).is_err());
+    assert!(set.push(bar.clone(), &[0, 1, 0, 3]).is_err());
+    set.push(bar, &[0, 1, 2, 9]).unwrap();
+    let mut model = Model::new(4);
+    assert!(model.add(set).is_err());
+    assert!(System::new(Model::new(4), Constraints::none(6)).is_err());
+}
+
+#[test]
+fn all_evaluation_paths_give_the_same_solution() {
+    let mut truss = BarNetwork::pratt_truss(4, 1.0, 10.0);
+    truss.loads.push((2 + 5, [1.0, -3.0]));
+    let mut reference = None;
+    for path in [EvalPath::Fast, EvalPath::Ad, EvalPath::FullAd] {
+        let mut sys = truss.system().unwrap();
+        sys.assembler_mut().path = path;
+        let mut u = truss.state();
+        sys.solve(&mut u, &NewtonOptions::default(), &mut ()).unwrap();
+        match &reference {
+            None => reference = Some(u),
+            Some(r) => {
+                let d = r.iter().zip(&u).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                assert!(d < 1e-12, "{path:?} differs by {d}");
+            }
+        }
+    }
+}
