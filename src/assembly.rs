@@ -10,7 +10,6 @@ use crate::dofs::{Constraints, FreeDofs};
 use crate::model::{ConnectivityError, Model};
 use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
 use monolayer_elements::EvalPath;
-use rayon::prelude::*;
 
 /// Below this many elements assembly runs on one thread: splitting costs
 /// more than it saves (see `monolayer bench`).
@@ -33,7 +32,10 @@ impl Assembler {
     /// Every free DOF gets a diagonal entry, touched by an element or not.
     pub fn new(model: &Model, constraints: &Constraints) -> Result<Self, ConnectivityError> {
         if model.ndofs() != constraints.len() {
-            return Err(ConnectivityError::SizeMismatch { model: model.ndofs(), constraints: constraints.len() });
+            return Err(ConnectivityError::SizeMismatch {
+                model: model.ndofs(),
+                constraints: constraints.len(),
+            });
         }
         let free = FreeDofs::new(constraints);
         let nf = free.len();
@@ -68,7 +70,10 @@ impl Assembler {
         let find = |r: usize, c: usize| -> u32 {
             let (lo, hi) = (col_ptr[c], col_ptr[c + 1]);
             // The pattern holds every pair by construction.
-            lo as u32 + row_idx[lo..hi].binary_search(&r).map_or(u32::MAX - lo as u32, |p| p as u32)
+            lo as u32
+                + row_idx[lo..hi]
+                    .binary_search(&r)
+                    .map_or(u32::MAX - lo as u32, |p| p as u32)
         };
         let scatter = model
             .groups()
@@ -90,7 +95,14 @@ impl Assembler {
             })
             .collect();
         let pattern = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
-        Ok(Self { free, pattern, scatter, diagonal, path: EvalPath::Fast, parallel: true })
+        Ok(Self {
+            free,
+            pattern,
+            scatter,
+            diagonal,
+            path: EvalPath::Fast,
+            parallel: true,
+        })
     }
 
     /// The free DOFs (the unknowns, in the pattern's order).
@@ -121,7 +133,13 @@ impl Assembler {
     /// Energy; the global residual into `g` (length `ndofs`, overwritten:
     /// at prescribed DOFs it is the reaction); the tangent's values into
     /// `values` (length `nnz`, overwritten) if given.
-    pub fn assemble(&self, model: &Model, u: &[f64], g: &mut [f64], values: Option<&mut [f64]>) -> f64 {
+    pub fn assemble(
+        &self,
+        model: &Model,
+        u: &[f64],
+        g: &mut [f64],
+        values: Option<&mut [f64]>,
+    ) -> f64 {
         g.fill(0.0);
         let threads = rayon::current_num_threads();
         if !self.parallel || threads < 2 || model.n_elements() < PARALLEL_MIN_ELEMENTS {
@@ -136,50 +154,38 @@ impl Assembler {
             }
             return w;
         }
-        // Parallel: each task accumulates into its own buffers, then sum.
-        let with_tangent = values.is_some();
-        let tasks: Vec<(usize, usize, usize)> = model
-            .groups()
-            .iter()
-            .enumerate()
-            .flat_map(|(gi, group)| {
-                let n = group.len();
-                (0..threads).map(move |t| (gi, n * t / threads, n * (t + 1) / threads))
-            })
+        // Parallel: thread t assembles the t-th slice of every group; thread 0
+        // into the output, the others into private buffers added at the end.
+        let slice = |n: usize, t: usize| n * t / threads..n * (t + 1) / threads;
+        let run = |t: usize, g: &mut [f64], mut values: Option<&mut [f64]>| -> f64 {
+            let mut w = 0.0;
+            for (group, scatter) in model.groups().iter().zip(&self.scatter) {
+                let tangent = values.as_deref_mut().map(|v| (v, scatter.as_slice()));
+                w += group.assemble(u, self.path, slice(group.len(), t), g, tangent);
+            }
+            w
+        };
+        let nv = values.as_ref().map_or(0, |v| v.len());
+        let mut private: Vec<(f64, Vec<f64>, Vec<f64>)> = (1..threads)
+            .map(|_| (0.0, vec![0.0; g.len()], vec![0.0; nv]))
             .collect();
-        let (nd, nv) = (g.len(), if with_tangent { self.nnz() } else { 0 });
-        let (w, gs, vs) = tasks
-            .par_iter()
-            .fold(
-                || (0.0, vec![0.0; nd], vec![0.0; nv]),
-                |(mut w, mut ga, mut va), &(gi, lo, hi)| {
-                    let group = &model.groups()[gi];
-                    let t = with_tangent.then(|| (va.as_mut_slice(), self.scatter[gi].as_slice()));
-                    w += group.assemble(u, self.path, lo..hi, &mut ga, t);
-                    (w, ga, va)
-                },
-            )
-            .reduce(
-                || (0.0, Vec::new(), Vec::new()),
-                |(w1, g1, v1), (w2, g2, v2)| {
-                    let add = |mut a: Vec<f64>, b: Vec<f64>| {
-                        if a.is_empty() {
-                            return b;
-                        }
-                        a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
-                        a
-                    };
-                    (w1 + w2, add(g1, g2), add(v1, v2))
-                },
-            );
-        if !gs.is_empty() {
-            g.copy_from_slice(&gs);
+        let mut values = values;
+        if let Some(v) = values.as_deref_mut() {
+            v.fill(0.0);
         }
-        if let Some(v) = values {
-            if vs.is_empty() {
-                v.fill(0.0);
-            } else {
-                v.copy_from_slice(&vs);
+        let mut w = 0.0;
+        rayon::scope(|s| {
+            for (t, (wt, gt, vt)) in private.iter_mut().enumerate() {
+                let run = &run;
+                s.spawn(move |_| *wt = run(t + 1, gt, (nv > 0).then_some(vt.as_mut_slice())));
+            }
+            w = run(0, g, values.as_deref_mut());
+        });
+        for (wt, gt, vt) in &private {
+            w += wt;
+            g.iter_mut().zip(gt).for_each(|(a, b)| *a += b);
+            if let Some(v) = values.as_deref_mut() {
+                v.iter_mut().zip(vt).for_each(|(a, b)| *a += b);
             }
         }
         w

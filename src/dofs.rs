@@ -15,7 +15,10 @@ pub struct DofMap {
 impl DofMap {
     /// A layout with `n_nodes` nodes and no extra DOFs.
     pub fn new(n_nodes: usize) -> Self {
-        Self { n_nodes, n_extra: 0 }
+        Self {
+            n_nodes,
+            n_extra: 0,
+        }
     }
 
     /// The global DOF of node `i`, component `c` (0 = x, 1 = y).
@@ -58,7 +61,9 @@ pub struct Constraints {
 impl Constraints {
     /// No DOF of `n` is constrained.
     pub fn none(n: usize) -> Self {
-        Self { fixed: vec![false; n] }
+        Self {
+            fixed: vec![false; n],
+        }
     }
 
     /// Prescribes DOF `d`.
@@ -89,7 +94,10 @@ impl Constraints {
 
     /// The prescribed DOFs.
     pub fn fixed_dofs(&self) -> impl Iterator<Item = usize> + '_ {
-        self.fixed.iter().enumerate().filter_map(|(d, &f)| f.then_some(d))
+        self.fixed
+            .iter()
+            .enumerate()
+            .filter_map(|(d, &f)| f.then_some(d))
     }
 }
 
@@ -109,9 +117,9 @@ impl FreeDofs {
     pub fn new(c: &Constraints) -> Self {
         let mut free = Vec::with_capacity(c.len());
         let mut index = vec![Self::FIXED; c.len()];
-        for d in 0..c.len() {
+        for (d, slot) in index.iter_mut().enumerate() {
             if !c.is_fixed(d) {
-                index[d] = free.len() as u32;
+                *slot = free.len() as u32;
                 free.push(d as u32);
             }
         }

@@ -19,6 +19,7 @@ pub mod dofs;
 pub mod model;
 pub mod network;
 pub mod solver;
+pub mod synthetic;
 pub mod system;
 
 pub use monolayer_elements as elements;
@@ -33,6 +34,7 @@ pub mod prelude {
     pub use crate::system::System;
     pub use monolayer_elements::law::{BarLaw, Elastic};
     pub use monolayer_elements::{
-        CellArea, Element, EvalPath, NodalBar, NodalLoad, Scalar, Vertex, VertexBar, Xi, XiPenalty, check,
+        CellArea, Element, EvalPath, NodalBar, NodalLoad, Scalar, Vertex, VertexBar, Xi, XiPenalty,
+        check,
     };
 }

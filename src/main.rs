@@ -1,1 +1,203 @@
-fn main(){}
+//! The `monolayer` command line.
+
+use clap::{Parser, Subcommand};
+use monolayer::elements::check::{self, Bounds};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "monolayer",
+    version,
+    about = "Hybrid cell-centred/vertex model of planar cell monolayers"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene (the built-in default when none is named).
+    Run {
+        /// Scene name (`monolayer scenes` lists them).
+        scene: Option<String>,
+    },
+    /// List the built-in scenes.
+    Scenes,
+    /// Verify every built-in element's residual and tangent: hand vs AD,
+    /// AD vs full AD, AD vs finite differences, over random states.
+    CheckTangents {
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Random states per element kind.
+        #[arg(long, default_value_t = 200)]
+        samples: usize,
+        /// Random seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Bound on hand vs AD and AD vs full AD (relative).
+        #[arg(long, default_value_t = Bounds::default().exact)]
+        exact_bound: f64,
+        /// Bound on AD vs finite differences (relative).
+        #[arg(long, default_value_t = Bounds::default().finite_difference)]
+        fd_bound: f64,
+    },
+    /// Time elements (hand vs AD) and assembly; print Markdown tables.
+    Bench {
+        /// Smaller sizes, fewer repeats.
+        #[arg(long)]
+        quick: bool,
+        /// Also write the report to this file.
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+    },
+}
+
+const SCENES: &[(&str, &str)] = &[(
+    "truss",
+    "a loaded Pratt truss (plain bar network), solved by Newton",
+)];
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command.unwrap_or(Command::Run { scene: None }) {
+        Command::Run { scene } => run(scene.as_deref().unwrap_or("truss")),
+        Command::Scenes => {
+            for (name, what) in SCENES {
+                println!("{name:12} {what}");
+            }
+            Ok(())
+        }
+        Command::CheckTangents {
+            json,
+            samples,
+            seed,
+            exact_bound,
+            fd_bound,
+        } => {
+            return check_tangents(
+                json,
+                samples,
+                seed,
+                Bounds {
+                    exact: exact_bound,
+                    finite_difference: fd_bound,
+                },
+            );
+        }
+        Command::Bench { quick, out } => bench(quick, out),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
+    use monolayer::prelude::*;
+    match scene {
+        "truss" => {
+            let panels = 6;
+            let mut truss = BarNetwork::pratt_truss(panels, 1.0, 100.0);
+            let node = panels + 1 + panels / 2;
+            truss.loads.push((node, [0.0, -2.0]));
+            let mut system = truss.system()?;
+            let mut u = truss.state();
+            let mut log = |it: &Iteration| {
+                println!(
+                    "  iteration {:2}: ‖g‖ = {:9.3e}",
+                    it.iteration, it.residual_norm
+                )
+            };
+            println!(
+                "scene 'truss': {} nodes, {} bars",
+                truss.nodes.len(),
+                truss.bars.len()
+            );
+            let report = system.solve(&mut u, &NewtonOptions::default(), &mut log)?;
+            let r = system.residual(&u);
+            println!(
+                "converged in {} iterations; mid-span deflection {:.6}; support reactions {:.6}, {:.6}",
+                report.iterations,
+                u[2 * node + 1] - truss.nodes[node][1],
+                r[1],
+                r[2 * panels + 1]
+            );
+            Ok(())
+        }
+        other => Err(format!(
+            "unknown scene '{other}' (known: {})",
+            SCENES.iter().map(|s| s.0).collect::<Vec<_>>().join(", ")
+        )
+        .into()),
+    }
+}
+
+fn check_tangents(json: bool, samples: usize, seed: u64, bounds: Bounds) -> ExitCode {
+    let reports = check::check_builtin(samples.max(1), seed);
+    let ok = reports.iter().all(|r| r.passes(&bounds));
+    if json {
+        let elements: Vec<_> = reports
+            .iter()
+            .map(|r| {
+                let w = &r.worst;
+                serde_json::json!({
+                    "element": r.label,
+                    "samples": r.samples,
+                    "has_hand": r.has_hand,
+                    "passed": r.passes(&bounds),
+                    "worst_sample": r.worst_sample,
+                    "residual_hand_vs_ad": w.residual_hand_ad,
+                    "tangent_hand_vs_ad": w.tangent_hand_ad,
+                    "energy_hand_vs_ad": w.energy_hand_ad,
+                    "residual_ad_vs_full_ad": w.residual_ad_full,
+                    "tangent_ad_vs_full_ad": w.tangent_ad_full,
+                    "residual_ad_vs_fd": w.residual_ad_fd,
+                    "tangent_ad_vs_fd": w.tangent_ad_fd,
+                })
+            })
+            .collect();
+        let doc = serde_json::json!({
+            "seed": seed,
+            "bounds": { "exact": bounds.exact, "finite_difference": bounds.finite_difference },
+            "passed": ok,
+            "elements": elements,
+        });
+        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+    } else {
+        println!(
+            "bounds: hand/AD and AD/full AD ≤ {:.0e}, AD/FD ≤ {:.0e} (relative, ∞-norm)",
+            bounds.exact, bounds.finite_difference
+        );
+        for r in &reports {
+            println!("{} {r}", if r.passes(&bounds) { "ok  " } else { "FAIL" });
+        }
+    }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}
+
+fn bench(quick: bool, out: Option<std::path::PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
+    let report = monolayer::bench::report(quick);
+    print!("{report}");
+    if let Some(path) = out {
+        let cmd = if quick {
+            "cargo run --release -- bench --quick"
+        } else {
+            "cargo run --release -- bench --out docs/BENCHMARKS.md"
+        };
+        std::fs::write(
+            &path,
+            format!("# Benchmarks\n\nRegenerate with `{cmd}`.\n\n{report}"),
+        )?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}

@@ -23,7 +23,9 @@ pub struct ElementSet<E> {
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ConnectivityError {
     /// The number of global DOFs given differs from the element's `ndofs()`.
-    #[error("element {index} of set '{set}' reads {expected} local DOFs but {given} global DOFs were given")]
+    #[error(
+        "element {index} of set '{set}' reads {expected} local DOFs but {given} global DOFs were given"
+    )]
     WrongLength {
         /// The set.
         set: String,
@@ -67,7 +69,13 @@ pub enum ConnectivityError {
 impl<E: Element> ElementSet<E> {
     /// An empty set named `name` (used in reports: "nodal bars", …).
     pub fn new(name: impl Into<String>) -> Self {
-        Self { name: name.into(), elements: Vec::new(), dofs: Vec::new(), dof_offsets: vec![0], pair_offsets: vec![0] }
+        Self {
+            name: name.into(),
+            elements: Vec::new(),
+            dofs: Vec::new(),
+            dof_offsets: vec![0],
+            pair_offsets: vec![0],
+        }
     }
 
     /// Adds an element reading the global DOFs `dofs` (local order).
@@ -75,11 +83,20 @@ impl<E: Element> ElementSet<E> {
         let n = element.ndofs();
         let index = self.elements.len();
         if n != dofs.len() || n > MAX_DOFS {
-            return Err(ConnectivityError::WrongLength { set: self.name.clone(), index, expected: n, given: dofs.len() });
+            return Err(ConnectivityError::WrongLength {
+                set: self.name.clone(),
+                index,
+                expected: n,
+                given: dofs.len(),
+            });
         }
         for (a, &d) in dofs.iter().enumerate() {
             if dofs[..a].contains(&d) {
-                return Err(ConnectivityError::Repeated { set: self.name.clone(), index, dof: d });
+                return Err(ConnectivityError::Repeated {
+                    set: self.name.clone(),
+                    index,
+                    dof: d,
+                });
             }
         }
         self.dofs.extend(dofs.iter().map(|&d| d as u32));
@@ -220,16 +237,26 @@ pub struct Model {
 impl Model {
     /// An empty model over `ndofs` global DOFs.
     pub fn new(ndofs: usize) -> Self {
-        Self { ndofs, groups: Vec::new() }
+        Self {
+            ndofs,
+            groups: Vec::new(),
+        }
     }
 
     /// Adds a group (an empty set is skipped: it would cost a loop for
     /// nothing). Fails if an element reads a DOF beyond `ndofs`.
-    pub fn add<E: Element + 'static>(&mut self, set: ElementSet<E>) -> Result<&mut Self, ConnectivityError> {
+    pub fn add<E: Element + 'static>(
+        &mut self,
+        set: ElementSet<E>,
+    ) -> Result<&mut Self, ConnectivityError> {
         if let Some(&max) = set.dofs.iter().max()
             && max as usize >= self.ndofs
         {
-            return Err(ConnectivityError::OutOfRange { set: set.name, dof: max as usize, ndofs: self.ndofs });
+            return Err(ConnectivityError::OutOfRange {
+                set: set.name,
+                dof: max as usize,
+                ndofs: self.ndofs,
+            });
         }
         if !set.elements.is_empty() {
             self.groups.push(Box::new(set));
@@ -254,6 +281,9 @@ impl Model {
 
     /// Energy of every group, by name.
     pub fn energies(&self, u: &[f64]) -> Vec<(String, f64)> {
-        self.groups.iter().map(|g| (g.name().to_string(), g.energy(u, 0..g.len()))).collect()
+        self.groups
+            .iter()
+            .map(|g| (g.name().to_string(), g.energy(u, 0..g.len())))
+            .collect()
     }
 }

@@ -42,7 +42,12 @@ impl BarNetwork {
 
     /// Adds a stress-free bar of stiffness `k` between `i` and `j`.
     pub fn bar(&mut self, i: usize, j: usize, k: f64) -> &mut Self {
-        self.bars.push(Bar { i, j, k, rest: None });
+        self.bars.push(Bar {
+            i,
+            j,
+            k,
+            rest: None,
+        });
         self
     }
 
@@ -58,7 +63,12 @@ impl BarNetwork {
         for b in &self.bars {
             let (p, q) = (self.nodes[b.i], self.nodes[b.j]);
             let rest = b.rest.unwrap_or_else(|| (p[0] - q[0]).hypot(p[1] - q[1]));
-            let d = [dofs.node(b.i, 0), dofs.node(b.i, 1), dofs.node(b.j, 0), dofs.node(b.j, 1)];
+            let d = [
+                dofs.node(b.i, 0),
+                dofs.node(b.i, 1),
+                dofs.node(b.j, 0),
+                dofs.node(b.j, 1),
+            ];
             bars.push(NodalBar::new(Elastic::new(b.k, rest)), &d)?;
         }
         let mut loads = ElementSet::new("loads");
@@ -89,7 +99,11 @@ impl BarNetwork {
         for i in 0..panels {
             t.bar(i, i + 1, k).bar(top(i), top(i + 1), k);
             // diagonals slope towards the centre
-            if 2 * i < panels { t.bar(i + 1, top(i), k) } else { t.bar(i, top(i + 1), k) };
+            if 2 * i < panels {
+                t.bar(i + 1, top(i), k)
+            } else {
+                t.bar(i, top(i + 1), k)
+            };
         }
         for i in 0..=panels {
             t.bar(i, top(i), k);

@@ -4,7 +4,9 @@
 use crate::assembly::Assembler;
 use crate::dofs::Constraints;
 use crate::model::{ConnectivityError, Model};
-use crate::solver::{NewtonOptions, NewtonReport, Observer, Problem, SolveError, SparseCholesky, newton};
+use crate::solver::{
+    NewtonOptions, NewtonReport, Observer, Problem, SolveError, SparseCholesky, newton,
+};
 use faer::sparse::SymbolicSparseColMatRef;
 
 /// Why a system could not be set up.
@@ -35,7 +37,12 @@ impl System {
     pub fn new(model: Model, constraints: Constraints) -> Result<Self, SetupError> {
         let assembler = Assembler::new(&model, &constraints)?;
         let linear = SparseCholesky::new(assembler.pattern()).map_err(SetupError::Symbolic)?;
-        Ok(Self { model, constraints, assembler, linear })
+        Ok(Self {
+            model,
+            constraints,
+            assembler,
+            linear,
+        })
     }
 
     /// The assembler (pattern, free DOFs, evaluation path).
@@ -60,7 +67,12 @@ impl System {
         let free = self.assembler.free();
         let mut x = vec![0.0; free.len()];
         free.gather(u, &mut x);
-        let mut problem = ModelProblem { model: &self.model, assembler: &self.assembler, u: u.to_vec(), g: vec![0.0; u.len()] };
+        let mut problem = ModelProblem {
+            model: &self.model,
+            assembler: &self.assembler,
+            u: u.to_vec(),
+            g: vec![0.0; u.len()],
+        };
         let result = newton(&mut problem, &mut x, &mut self.linear, options, observer);
         self.assembler.free().scatter(&x, u);
         result
@@ -109,7 +121,9 @@ impl Problem for ModelProblem<'_> {
     fn residual_tangent(&mut self, x: &[f64], g: &mut [f64], values: &mut [f64]) -> f64 {
         let free = self.assembler.free();
         free.scatter(x, &mut self.u);
-        let w = self.assembler.assemble(self.model, &self.u, &mut self.g, Some(values));
+        let w = self
+            .assembler
+            .assemble(self.model, &self.u, &mut self.g, Some(values));
         for (gk, &d) in g.iter_mut().zip(free.global()) {
             *gk = self.g[d as usize];
         }

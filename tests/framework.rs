@@ -9,7 +9,12 @@ fn single_bar(k: f64, rest: f64, force: f64) -> BarNetwork {
     let mut net = BarNetwork::default();
     net.node(0.0, 0.0);
     net.node(rest, 0.0);
-    net.bars.push(Bar { i: 0, j: 1, k, rest: Some(rest) });
+    net.bars.push(Bar {
+        i: 0,
+        j: 1,
+        k,
+        rest: Some(rest),
+    });
     net.supports.extend([(0, 0), (0, 1), (1, 1)]);
     net.loads.push((1, [force, 0.0]));
     net
@@ -17,19 +22,35 @@ fn single_bar(k: f64, rest: f64, force: f64) -> BarNetwork {
 
 #[test]
 fn single_bar_reaches_the_closed_form_length() {
-    for (k, rest, force) in [(1.0, 1.0, 0.3), (10.0, 2.5, -1.7), (0.05, 0.7, 0.01), (3.0, 1.0, 2.0)] {
+    for (k, rest, force) in [
+        (1.0, 1.0, 0.3),
+        (10.0, 2.5, -1.7),
+        (0.05, 0.7, 0.01),
+        (3.0, 1.0, 2.0),
+    ] {
         let net = single_bar(k, rest, force);
         let mut sys = net.system().unwrap();
         let mut u = net.state();
-        let options = NewtonOptions { force_scale: k, length_scale: rest, ..Default::default() };
+        let options = NewtonOptions {
+            force_scale: k,
+            length_scale: rest,
+            ..Default::default()
+        };
         let report = sys.solve(&mut u, &options, &mut ()).unwrap();
         let l = u[2] - u[0];
         let exact = rest + force * rest * rest / k;
-        assert!(((l - exact) / exact).abs() < 1e-10, "k={k} L={rest} F={force}: l={l} exact={exact}");
+        assert!(
+            ((l - exact) / exact).abs() < 1e-10,
+            "k={k} L={rest} F={force}: l={l} exact={exact}"
+        );
         assert!(report.iterations <= 8, "{report:?}");
         // the reaction at the pin balances the load
         let r = sys.residual(&u);
-        assert!((r[0] + force).abs() < 1e-10 * force.abs().max(1.0), "reaction {}", r[0]);
+        assert!(
+            (r[0] + force).abs() < 1e-10 * force.abs().max(1.0),
+            "reaction {}",
+            r[0]
+        );
     }
 }
 
@@ -41,7 +62,9 @@ fn newton_converges_quadratically_on_a_truss() {
     let mut sys = truss.system().unwrap();
     let mut u = truss.state();
     let mut log: Vec<Iteration> = Vec::new();
-    let report = sys.solve(&mut u, &NewtonOptions::default(), &mut log).unwrap();
+    let report = sys
+        .solve(&mut u, &NewtonOptions::default(), &mut log)
+        .unwrap();
     assert!(report.residual_norm <= 1e-10);
     assert!(report.iterations >= 3, "too easy to show a rate: {log:?}");
     // asymptotic regime: residual below 1 (load 25) and above round-off
@@ -50,7 +73,12 @@ fn newton_converges_quadratically_on_a_truss() {
     for w in r.windows(2) {
         if w[0] < 1.0 && w[1] > 1e-12 {
             let c = w[1] / (w[0] * w[0]);
-            assert!(c < 10.0, "not quadratic: ‖g‖ {} → {} (C = {c}); log {r:?}", w[0], w[1]);
+            assert!(
+                c < 10.0,
+                "not quadratic: ‖g‖ {} → {} (C = {c}); log {r:?}",
+                w[0],
+                w[1]
+            );
             checked += 1;
         }
     }
@@ -69,9 +97,20 @@ fn indefinite_tangent_snap_through_is_handled_by_the_shift() {
     net.node(1.0, 0.0);
     let apex = net.node(0.0, h);
     let rest = (1.0f64 + h * h).sqrt();
-    net.bars.push(Bar { i: 0, j: apex, k, rest: Some(rest) });
-    net.bars.push(Bar { i: 1, j: apex, k, rest: Some(rest) });
-    net.supports.extend([(0, 0), (0, 1), (1, 0), (1, 1), (apex, 0)]);
+    net.bars.push(Bar {
+        i: 0,
+        j: apex,
+        k,
+        rest: Some(rest),
+    });
+    net.bars.push(Bar {
+        i: 1,
+        j: apex,
+        k,
+        rest: Some(rest),
+    });
+    net.supports
+        .extend([(0, 0), (0, 1), (1, 0), (1, 1), (apex, 0)]);
     net.loads.push((apex, [0.0, -p]));
     let mut sys = net.system().unwrap();
     // start flat: both bars compressed, the apex's vertical stiffness
@@ -79,8 +118,13 @@ fn indefinite_tangent_snap_through_is_handled_by_the_shift() {
     let mut u = net.state();
     u[5] = 0.0;
     let mut log: Vec<Iteration> = Vec::new();
-    let report = sys.solve(&mut u, &NewtonOptions::default(), &mut log).unwrap();
-    assert!(report.shifted_iterations >= 1, "expected the fallback: {log:?}");
+    let report = sys
+        .solve(&mut u, &NewtonOptions::default(), &mut log)
+        .unwrap();
+    assert!(
+        report.shifted_iterations >= 1,
+        "expected the fallback: {log:?}"
+    );
     // the equilibrium reached: 2 k (l/L − 1)/L · (y/l) = −p with l = √(1+y²)
     let y = u[5];
     let l = (1.0 + y * y).sqrt();
@@ -100,7 +144,10 @@ fn an_unbounded_energy_is_a_typed_error_not_a_panic() {
     net.loads.push((0, [1.0, 0.0]));
     let mut sys = net.system().unwrap();
     let mut u = net.state();
-    let options = NewtonOptions { max_iterations: 20, ..Default::default() };
+    let options = NewtonOptions {
+        max_iterations: 20,
+        ..Default::default()
+    };
     match sys.solve(&mut u, &options, &mut ()) {
         Err(SolveError::NotConverged { .. }) | Err(SolveError::SingularTangent { .. }) => {}
         other => panic!("expected a typed failure, got {other:?}"),
@@ -113,11 +160,18 @@ fn a_zero_length_bar_is_a_typed_error() {
     let mut net = BarNetwork::default();
     net.node(0.0, 0.0);
     net.node(0.0, 0.0);
-    net.bars.push(Bar { i: 0, j: 1, k: 1.0, rest: Some(1.0) });
+    net.bars.push(Bar {
+        i: 0,
+        j: 1,
+        k: 1.0,
+        rest: Some(1.0),
+    });
     net.supports.extend([(0, 0), (0, 1)]);
     let mut sys = net.system().unwrap();
     let mut u = net.state();
-    let err = sys.solve(&mut u, &NewtonOptions::default(), &mut ()).unwrap_err();
+    let err = sys
+        .solve(&mut u, &NewtonOptions::default(), &mut ())
+        .unwrap_err();
     assert!(matches!(err, SolveError::NonFinite { .. }), "{err}");
     assert!(err.to_string().contains("non-finite"));
 }
@@ -129,7 +183,9 @@ fn a_nan_parameter_is_a_typed_error() {
     let mut sys = net.system().unwrap();
     let mut u = net.state();
     u[2] = 1.1;
-    let err = sys.solve(&mut u, &NewtonOptions::default(), &mut ()).unwrap_err();
+    let err = sys
+        .solve(&mut u, &NewtonOptions::default(), &mut ())
+        .unwrap_err();
     assert!(matches!(err, SolveError::NonFinite { .. }), "{err}");
 }
 
@@ -154,11 +210,16 @@ fn all_evaluation_paths_give_the_same_solution() {
         let mut sys = truss.system().unwrap();
         sys.assembler_mut().path = path;
         let mut u = truss.state();
-        sys.solve(&mut u, &NewtonOptions::default(), &mut ()).unwrap();
+        sys.solve(&mut u, &NewtonOptions::default(), &mut ())
+            .unwrap();
         match &reference {
             None => reference = Some(u),
             Some(r) => {
-                let d = r.iter().zip(&u).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                let d = r
+                    .iter()
+                    .zip(&u)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
                 assert!(d < 1e-12, "{path:?} differs by {d}");
             }
         }

@@ -6,14 +6,14 @@
 //!   evaluation per DOF pair (`n(n+1)/2` of them). Works for any element, any
 //!   size up to [`MAX_DOFS`]; the cost grows like `n²` evaluations, so it is
 //!   the reference, not the fast path.
-//! * [`scalar_derivatives`] + [`compose`]: the chain rule through a scalar
+//! * [`scalar_derivatives`] + [`compose_in_place`]: the chain rule through a scalar
 //!   piece. Most energies are `W = ψ(s(u))` with `s` a geometric measure (a
 //!   length, an area) whose derivatives are exact and cheap, and `ψ` the
 //!   constitutive part (a bar law, a penalty). Differentiating only `ψ` — one
 //!   variable, a second-order dual number — costs a few nanoseconds, and
 //!   `g = ψ' ∇s`, `H = ψ'' ∇s ∇sᵀ + ψ' ∇²s` gives the rest.
 
-use crate::element::MAX_DOFS;
+use crate::element::{Element, MAX_DOFS};
 use num_dual::{Dual2_64, DualNum, HyperDual64};
 
 /// A scalar an energy can be evaluated with: `f64` or any num-dual number
@@ -21,19 +21,45 @@ use num_dual::{Dual2_64, DualNum, HyperDual64};
 pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync {}
 impl<T: DualNum<Primitive = f64> + Copy + Send + Sync> Scalar for T {}
 
-/// Energy, gradient and Hessian of `f` at `u` by hyper-dual numbers, one
-/// evaluation per pair `(i, j ≥ i)`. Writes `g` (length `n`) and `h`
-/// (row-major `n × n`, both triangles). Panics only if `u.len() > MAX_DOFS`,
-/// a programming error of the element.
-pub fn full_hessian<F>(f: F, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64
+/// Energy, gradient and Hessian of `element` at `u` by forward AD of its
+/// energy: one hyper-dual evaluation per pair `(i, j ≥ i)`. (A second-order
+/// dual vector, num-dual's `hessian`, carries the whole `n × n` Hessian
+/// through every operation and measured slower here even for `n = 2`.)
+/// Writes `g`
+/// (length `n`) and `h` (row-major `n × n`, both triangles). Panics only if
+/// `u.len() > MAX_DOFS`, a programming error of the element.
+pub fn full_hessian<E: Element + ?Sized>(
+    element: &E,
+    u: &[f64],
+    g: &mut [f64],
+    h: &mut [f64],
+) -> f64 {
+    // Size the stack buffer to the element: initialising MAX_DOFS hyper-duals
+    // (2 KiB) would cost more than a small element's whole evaluation.
+    match u.len() {
+        0..=4 => full_hessian_sized::<4, _>(|x| element.energy(x), u, g, h),
+        5..=8 => full_hessian_sized::<8, _>(|x| element.energy(x), u, g, h),
+        9..=16 => full_hessian_sized::<16, _>(|x| element.energy(x), u, g, h),
+        17..=32 => full_hessian_sized::<32, _>(|x| element.energy(x), u, g, h),
+        _ => full_hessian_sized::<MAX_DOFS, _>(|x| element.energy(x), u, g, h),
+    }
+}
+
+fn full_hessian_sized<const N: usize, F>(f: F, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64
 where
     F: Fn(&[HyperDual64]) -> HyperDual64,
 {
     let n = u.len();
-    assert!(n <= MAX_DOFS, "element has {n} local DOFs, more than MAX_DOFS");
-    let mut x = [HyperDual64::from_re(0.0); MAX_DOFS];
+    assert!(
+        n <= N,
+        "element has {n} local DOFs, more than MAX_DOFS = {MAX_DOFS}"
+    );
+    let mut x = [HyperDual64::from_re(0.0); N];
     for (xi, &ui) in x.iter_mut().zip(u) {
         *xi = HyperDual64::from_re(ui);
+    }
+    if n == 0 {
+        return f(&x[..0]).re;
     }
     let mut w = 0.0;
     for i in 0..n {
@@ -51,10 +77,6 @@ where
         }
         x[i].eps1 = 0.0;
     }
-    if n == 0 {
-        let r = f(&x[..0]);
-        w = r.re;
-    }
     w
 }
 
@@ -69,35 +91,47 @@ where
     (r.re, r.v1, r.v2)
 }
 
-/// The chain rule for `W = ψ(s(u))`: given `ψ'`, `ψ''`, the piece's gradient
-/// `ds` (length `n`) and Hessian `d2s` (row-major `n × n`), writes
-/// `g = ψ' ds` and `h = ψ'' ds dsᵀ + ψ' d2s`.
+/// The chain rule for `W = ψ(s(u))`, in place: on entry `g` holds the
+/// piece's gradient `∇s` (length `n`) and `h` its Hessian `∇²s` (row-major
+/// `n × n`); on exit `g = ψ' ∇s` and `h = ψ'' ∇s ∇sᵀ + ψ' ∇²s`. Working in
+/// the caller's buffers keeps the evaluation free of any scratch memory.
 #[inline]
-pub fn compose(dpsi: f64, d2psi: f64, ds: &[f64], d2s: &[f64], g: &mut [f64], h: &mut [f64]) {
-    let n = ds.len();
+pub fn compose_in_place(dpsi: f64, d2psi: f64, g: &mut [f64], h: &mut [f64]) {
+    let n = g.len();
     for i in 0..n {
-        g[i] = dpsi * ds[i];
-        let a = d2psi * ds[i];
+        let a = d2psi * g[i];
         let row = &mut h[i * n..(i + 1) * n];
-        let srow = &d2s[i * n..(i + 1) * n];
-        for j in 0..n {
-            row[j] = a * ds[j] + dpsi * srow[j];
+        for (hij, &gj) in row.iter_mut().zip(g.iter()) {
+            *hij = a * gj + dpsi * *hij;
         }
     }
+    g.iter_mut().for_each(|gi| *gi *= dpsi);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// f = x0² x1 + sin(x2) x0, as an element.
+    struct Known;
+    impl Element for Known {
+        fn name(&self) -> &'static str {
+            "known"
+        }
+        fn ndofs(&self) -> usize {
+            3
+        }
+        fn energy<D: Scalar>(&self, x: &[D]) -> D {
+            x[0] * x[0] * x[1] + x[2].sin() * x[0]
+        }
+    }
+
     #[test]
     fn full_hessian_of_a_known_function() {
-        // f = x0² x1 + sin(x2) x0
-        let f = |x: &[HyperDual64]| x[0] * x[0] * x[1] + x[2].sin() * x[0];
         let u = [1.5, -0.5, 0.3];
         let mut g = [0.0; 3];
         let mut h = [0.0; 9];
-        let w = full_hessian(f, &u, &mut g, &mut h);
+        let w = full_hessian(&Known, &u, &mut g, &mut h);
         let (s, c) = (0.3f64.sin(), 0.3f64.cos());
         assert!((w - (1.5 * 1.5 * -0.5 + s * 1.5)).abs() < 1e-15);
         let ge = [2.0 * 1.5 * -0.5 + s, 1.5 * 1.5, c * 1.5];

@@ -25,7 +25,10 @@ impl<L: BarLaw> NodalBar<L> {
         let s = [e[0], e[1], -e[0], -e[1]];
         let t = dw / l;
         // (I − eeᵀ) t on the blocks [P, −P; −P, P]
-        let p = [[t * (1.0 - e[0] * e[0]), -t * e[0] * e[1]], [-t * e[0] * e[1], t * (1.0 - e[1] * e[1])]];
+        let p = [
+            [t * (1.0 - e[0] * e[0]), -t * e[0] * e[1]],
+            [-t * e[0] * e[1], t * (1.0 - e[1] * e[1])],
+        ];
         for i in 0..4 {
             g[i] = dw * s[i];
             for j in 0..4 {
@@ -38,7 +41,7 @@ impl<L: BarLaw> NodalBar<L> {
     #[inline]
     fn length(u: &[f64]) -> (f64, [f64; 2]) {
         let d = [u[0] - u[2], u[1] - u[3]];
-        let l = d[0].hypot(d[1]);
+        let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
         (l, [d[0] / l, d[1] / l])
     }
 }

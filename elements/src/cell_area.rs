@@ -1,6 +1,6 @@
 //! The cell-area penalty: keeps a cell's area near its reference area.
 
-use crate::ad::{Scalar, compose, scalar_derivatives};
+use crate::ad::{Scalar, compose_in_place, scalar_derivatives};
 use crate::element::{Element, MAX_DOFS};
 use crate::geometry::{Vertex, ring_area, ring_area_derivatives};
 
@@ -26,7 +26,12 @@ impl CellArea {
         assert!(ring.len() >= 3, "a cell ring needs at least 3 vertices");
         let ndofs = ring.iter().map(Vertex::dof_extent).max().unwrap_or(0);
         assert!(ndofs <= MAX_DOFS && ring.len() <= MAX_DOFS / 2);
-        Self { ring, lambda, area0, ndofs }
+        Self {
+            ring,
+            lambda,
+            area0,
+            ndofs,
+        }
     }
 
     /// The current area of the ring.
@@ -41,14 +46,18 @@ impl CellArea {
     }
 
     #[inline]
-    fn eval_with(&self, u: &[f64], g: &mut [f64], h: &mut [f64], psi: impl Fn(f64) -> (f64, f64, f64)) -> f64 {
+    fn eval_with(
+        &self,
+        u: &[f64],
+        g: &mut [f64],
+        h: &mut [f64],
+        psi: impl Fn(f64) -> (f64, f64, f64),
+    ) -> f64 {
         let n = self.ndofs;
-        let mut ds = [0.0; MAX_DOFS];
-        let mut d2s = [0.0; MAX_DOFS * MAX_DOFS];
-        let (ds, d2s) = (&mut ds[..n], &mut d2s[..n * n]);
-        let a = ring_area_derivatives(&self.ring, u, ds, d2s);
+        let (g, h) = (&mut g[..n], &mut h[..n * n]);
+        let a = ring_area_derivatives(&self.ring, u, g, h);
         let (w, dw, d2w) = psi(a);
-        compose(dw, d2w, ds, d2s, g, h);
+        compose_in_place(dw, d2w, g, h);
         w
     }
 }

@@ -36,7 +36,10 @@ pub struct Bounds {
 
 impl Default for Bounds {
     fn default() -> Self {
-        Self { exact: 1e-10, finite_difference: 1e-6 }
+        Self {
+            exact: 1e-10,
+            finite_difference: 1e-6,
+        }
     }
 }
 
@@ -75,7 +78,13 @@ impl Errors {
 
     /// The element-wise maximum of two error sets (NaN wins).
     fn worst(self, o: Errors) -> Errors {
-        let m = |a: f64, b: f64| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) };
+        let m = |a: f64, b: f64| {
+            if a.is_nan() || b.is_nan() {
+                f64::NAN
+            } else {
+                a.max(b)
+            }
+        };
         let mo = |a: Option<f64>, b: Option<f64>| match (a, b) {
             (Some(a), Some(b)) => Some(m(a, b)),
             (a, b) => a.or(b),
@@ -112,7 +121,7 @@ pub fn check_at<E: Element>(e: &E, u: &[f64]) -> Errors {
     assert_eq!(u.len(), n, "state length does not match the element's DOFs");
     let mut buf = Buffers::new(n);
     let w_ad = e.evaluate_ad(u, &mut buf.g_ad, &mut buf.h_ad);
-    full_hessian(|v| e.energy(v), u, &mut buf.g_full, &mut buf.h_full);
+    full_hessian(e, u, &mut buf.g_full, &mut buf.h_full);
     let hand = e.evaluate_hand(u, &mut buf.g_hand, &mut buf.h_hand);
     let (residual_hand_ad, tangent_hand_ad, energy_hand_ad) = match hand {
         Some(w) => (
@@ -211,7 +220,7 @@ impl fmt::Display for Report {
         let w = &self.worst;
         write!(
             f,
-            "{:<28} {:>5}  hand/AD g {} H {}  AD/full g {:8.1e} H {:8.1e}  AD/FD g {:8.1e} H {:8.1e}  (worst #{})",
+            "{:<34} {:>5}  hand/AD g {} H {}  AD/full g {:8.1e} H {:8.1e}  AD/FD g {:8.1e} H {:8.1e}  (worst #{})",
             self.label,
             self.samples,
             o(w.residual_hand_ad),
@@ -245,14 +254,23 @@ pub fn check_states<'a, E: Element + 'a>(
             errs.tangent_ad_fd / bounds.finite_difference,
         ]
         .into_iter()
-        .fold(0.0f64, |a, b| if b.is_nan() { f64::INFINITY } else { a.max(b) });
+        .fold(
+            0.0f64,
+            |a, b| if b.is_nan() { f64::INFINITY } else { a.max(b) },
+        );
         if score > worst_score {
             (worst_score, worst_sample) = (score, k);
         }
         worst = worst.worst(errs);
         samples += 1;
     }
-    Report { label: label.to_string(), samples, worst, worst_sample, has_hand }
+    Report {
+        label: label.to_string(),
+        samples,
+        worst,
+        worst_sample,
+        has_hand,
+    }
 }
 
 /// Random local configurations of every built-in element, for the checker
@@ -267,15 +285,26 @@ pub fn check_builtin(n: usize, seed: u64) -> Vec<Report> {
     macro_rules! run {
         ($label:expr, $gen:expr) => {{
             let cases: Vec<_> = (0..n).map(|_| $gen(&mut rng)).collect();
-            reports.push(check_states($label, cases.iter().map(|(e, u)| (e, u.as_slice()))));
+            reports.push(check_states(
+                $label,
+                cases.iter().map(|(e, u)| (e, u.as_slice())),
+            ));
         }};
     }
     run!("nodal_bar (elastic)", nodal_bar);
     run!("vertex_bar (fixed ξ)", |r: &mut Rng| vertex_bar(r, 0));
-    run!("vertex_bar (one ξ relaxed)", |r: &mut Rng| vertex_bar(r, 1));
-    run!("vertex_bar (both ξ relaxed)", |r: &mut Rng| vertex_bar(r, 2));
-    run!("cell_area (fixed ξ, ring 4–12)", |r: &mut Rng| cell_area(r, 0.0));
-    run!("cell_area (relaxed ξ, ring 4–12)", |r: &mut Rng| cell_area(r, 0.5));
+    run!("vertex_bar (one ξ relaxed)", |r: &mut Rng| vertex_bar(
+        r, 1
+    ));
+    run!("vertex_bar (both ξ relaxed)", |r: &mut Rng| vertex_bar(
+        r, 2
+    ));
+    run!("cell_area (fixed ξ, ring 4–12)", |r: &mut Rng| cell_area(
+        r, 0.0
+    ));
+    run!("cell_area (relaxed ξ, ring 4–12)", |r: &mut Rng| {
+        cell_area(r, 0.5)
+    });
     run!("xi_penalty", xi_penalty);
     run!("nodal_load", nodal_load);
     reports

@@ -48,7 +48,7 @@ pub trait Element: Send + Sync {
     /// piece (a length, an area) overrides it to differentiate only that
     /// scalar function and compose with the piece's exact derivatives.
     fn evaluate_ad(&self, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64 {
-        ad::full_hessian(|v| self.energy(v), u, g, h)
+        ad::full_hessian(self, u, g, h)
     }
 
     /// Hand-derived energy, residual and tangent, if the element has them.
@@ -67,7 +67,7 @@ pub trait Element: Send + Sync {
                 None => self.evaluate_ad(u, g, h),
             },
             EvalPath::Ad => self.evaluate_ad(u, g, h),
-            EvalPath::FullAd => ad::full_hessian(|v| self.energy(v), u, g, h),
+            EvalPath::FullAd => ad::full_hessian(self, u, g, h),
         }
     }
 }

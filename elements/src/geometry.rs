@@ -39,7 +39,12 @@ pub struct Vertex {
 impl Vertex {
     /// The highest local DOF index this vertex reads, plus one.
     pub fn dof_extent(&self) -> usize {
-        let n = self.nodes.iter().map(|&a| 2 * a as usize + 2).max().unwrap_or(0);
+        let n = self
+            .nodes
+            .iter()
+            .map(|&a| 2 * a as usize + 2)
+            .max()
+            .unwrap_or(0);
         match self.xi {
             Xi::Fixed(_) => n,
             Xi::Dof(d) => n.max(d as usize + 2),
@@ -65,7 +70,11 @@ impl Vertex {
     #[inline]
     pub fn jacobian(&self, u: &[f64]) -> Jacobian {
         let [a, b, c] = self.nodes.map(|s| 2 * s as usize);
-        let mut j = Jacobian { idx: [0; 8], col: [[0.0; 2]; 8], len: 6 };
+        let mut j = Jacobian {
+            idx: [0; 8],
+            col: [[0.0; 2]; 8],
+            len: 6,
+        };
         let [w1, w2] = match self.xi {
             Xi::Fixed(p) => p,
             Xi::Dof(d) => [u[d as usize], u[d as usize + 1]],
@@ -132,7 +141,10 @@ impl Jacobian {
         for k in 0..self.len {
             let c = self.col[k];
             // r = cᵀ B
-            let r = [c[0] * b[0][0] + c[1] * b[1][0], c[0] * b[0][1] + c[1] * b[1][1]];
+            let r = [
+                c[0] * b[0][0] + c[1] * b[1][0],
+                c[0] * b[0][1] + c[1] * b[1][1],
+            ];
             if r == [0.0, 0.0] {
                 continue;
             }
@@ -148,19 +160,13 @@ impl Jacobian {
 /// Length of the segment between two vertices, with its exact gradient and
 /// Hessian in local DOFs (`ds`: `n`, `d2s`: `n × n`, both overwritten).
 /// Returns `(l, e)` with `e` the unit vector from `vj` to `vi`.
-pub fn segment_length(
-    vi: &Vertex,
-    vj: &Vertex,
-    u: &[f64],
-    ds: &mut [f64],
-    d2s: &mut [f64],
-) -> f64 {
+pub fn segment_length(vi: &Vertex, vj: &Vertex, u: &[f64], ds: &mut [f64], d2s: &mut [f64]) -> f64 {
     let n = ds.len();
     ds.fill(0.0);
     d2s.fill(0.0);
     let [yi, yj] = [vi.position(u), vj.position(u)];
     let d = [yi[0] - yj[0], yi[1] - yj[1]];
-    let l = d[0].hypot(d[1]);
+    let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
     let e = [d[0] / l, d[1] / l];
     let (ji, jj) = (vi.jacobian(u), vj.jacobian(u));
     ji.add_transpose_times(e, ds);
@@ -202,23 +208,33 @@ pub fn ring_area_derivatives(ring: &[Vertex], u: &[f64], ds: &mut [f64], d2s: &m
     d2s.fill(0.0);
     let m = ring.len();
     let mut y = [[0.0; 2]; crate::MAX_DOFS / 2];
-    let mut jac = [Jacobian { idx: [0; 8], col: [[0.0; 2]; 8], len: 0 }; crate::MAX_DOFS / 2];
-    for k in 0..m {
-        y[k] = ring[k].position(u);
-        jac[k] = ring[k].jacobian(u);
+    for (yk, v) in y.iter_mut().zip(ring) {
+        *yk = v.position(u);
     }
     let mut twice = 0.0;
     // ∂²A/∂y_k∂y_(k+1) = ½ [[0, 1], [−1, 0]]
     let b = [[0.0, 0.5], [-0.5, 0.0]];
     let bt = [[0.0, -0.5], [0.5, 0.0]];
+    // Jacobians are computed as the loop reaches them (two alive at a time).
+    let first = ring[0].jacobian(u);
+    let mut jac_k = first;
     for k in 0..m {
         let (prev, next) = ((k + m - 1) % m, (k + 1) % m);
+        let jac_next = if next == 0 {
+            first
+        } else {
+            ring[next].jacobian(u)
+        };
         twice += y[k][0] * y[next][1] - y[k][1] * y[next][0];
-        let gy = [0.5 * (y[next][1] - y[prev][1]), 0.5 * (y[prev][0] - y[next][0])];
-        jac[k].add_transpose_times(gy, ds);
-        jac[k].add_block(b, &jac[next], d2s, n);
-        jac[next].add_block(bt, &jac[k], d2s, n);
+        let gy = [
+            0.5 * (y[next][1] - y[prev][1]),
+            0.5 * (y[prev][0] - y[next][0]),
+        ];
+        jac_k.add_transpose_times(gy, ds);
+        jac_k.add_block(b, &jac_next, d2s, n);
+        jac_next.add_block(bt, &jac_k, d2s, n);
         ring[k].add_second_order(gy, d2s, n);
+        jac_k = jac_next;
     }
     0.5 * twice
 }

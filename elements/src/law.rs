@@ -53,6 +53,10 @@ impl BarLaw for Elastic {
     fn derivatives_hand(&self, l: f64) -> Option<(f64, f64, f64)> {
         let inv = self.rest.recip();
         let eps = l * inv - 1.0;
-        Some((0.5 * self.k * eps * eps, self.k * eps * inv, self.k * inv * inv))
+        Some((
+            0.5 * self.k * eps * eps,
+            self.k * eps * inv,
+            self.k * inv * inv,
+        ))
     }
 }

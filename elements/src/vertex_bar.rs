@@ -1,6 +1,6 @@
 //! The vertex bar: a piece of cell boundary between two vertices.
 
-use crate::ad::{Scalar, compose, scalar_derivatives};
+use crate::ad::{Scalar, compose_in_place, scalar_derivatives};
 use crate::element::{Element, MAX_DOFS};
 use crate::geometry::{Vertex, segment_length};
 use crate::law::{BarLaw, Elastic};
@@ -24,7 +24,11 @@ impl<L: BarLaw> VertexBar<L> {
     pub fn new(vi: Vertex, vj: Vertex, law: L) -> Self {
         let ndofs = vi.dof_extent().max(vj.dof_extent());
         assert!(ndofs <= MAX_DOFS);
-        Self { ends: [vi, vj], law, ndofs }
+        Self {
+            ends: [vi, vj],
+            law,
+            ndofs,
+        }
     }
 
     #[inline]
@@ -36,12 +40,10 @@ impl<L: BarLaw> VertexBar<L> {
         psi: impl Fn(f64) -> Option<(f64, f64, f64)>,
     ) -> Option<f64> {
         let n = self.ndofs;
-        let mut ds = [0.0; MAX_DOFS];
-        let mut d2s = [0.0; MAX_DOFS * MAX_DOFS];
-        let (ds, d2s) = (&mut ds[..n], &mut d2s[..n * n]);
-        let l = segment_length(&self.ends[0], &self.ends[1], u, ds, d2s);
+        let (g, h) = (&mut g[..n], &mut h[..n * n]);
+        let l = segment_length(&self.ends[0], &self.ends[1], u, g, h);
         let (w, dw, d2w) = psi(l)?;
-        compose(dw, d2w, ds, d2s, g, h);
+        compose_in_place(dw, d2w, g, h);
         Some(w)
     }
 }

@@ -28,16 +28,23 @@ impl Factorization {
     /// Solves `(K + μ I) x = b` in place.
     pub fn solve_in_place(&self, b: &mut [f64]) {
         let n = b.len();
-        self.llt.solve_in_place(faer::MatMut::from_column_major_slice_mut(b, n, 1));
+        self.llt
+            .solve_in_place(faer::MatMut::from_column_major_slice_mut(b, n, 1));
     }
 }
 
 impl SparseCholesky {
     /// Analyses `pattern` (lower triangle). Fails only if faer cannot
     /// allocate its symbolic structure.
-    pub fn new(pattern: SymbolicSparseColMatRef<'_, usize>) -> Result<Self, faer::sparse::FaerError> {
+    pub fn new(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+    ) -> Result<Self, faer::sparse::FaerError> {
         let symbolic = SymbolicLlt::try_new(pattern, Side::Lower)?;
-        Ok(Self { pattern: pattern.to_owned()?, symbolic, shifted: Vec::new() })
+        Ok(Self {
+            pattern: pattern.to_owned()?,
+            symbolic,
+            shifted: Vec::new(),
+        })
     }
 
     /// Whether this solver was analysed for `pattern`.
@@ -52,11 +59,19 @@ impl SparseCholesky {
     /// search, Newton's direction as `μ → 0`). Returns `None` — a singular
     /// tangent — if the diagonal is zero or not finite, or no shift up to
     /// `10⁴ max|K_ii|` works.
-    pub fn factor(&mut self, values: &[f64], diagonal: &[usize], force_shift: bool) -> Option<Factorization> {
+    pub fn factor(
+        &mut self,
+        values: &[f64],
+        diagonal: &[usize],
+        force_shift: bool,
+    ) -> Option<Factorization> {
         if !force_shift && let Ok(llt) = self.try_factor(values) {
             return Some(Factorization { llt, shift: 0.0 });
         }
-        let scale = diagonal.iter().map(|&p| values[p].abs()).fold(0.0f64, f64::max);
+        let scale = diagonal
+            .iter()
+            .map(|&p| values[p].abs())
+            .fold(0.0f64, f64::max);
         if !(scale.is_finite() && scale > 0.0) {
             return None;
         }

@@ -99,7 +99,9 @@ pub struct NewtonReport {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SolveError {
     /// The iteration limit was reached.
-    #[error("Newton did not converge in {iterations} iterations: ‖g‖ = {residual:.3e} (tolerance {tolerance:.1e})")]
+    #[error(
+        "Newton did not converge in {iterations} iterations: ‖g‖ = {residual:.3e} (tolerance {tolerance:.1e})"
+    )]
     NotConverged {
         /// Iterations taken.
         iterations: usize,
@@ -109,7 +111,9 @@ pub enum SolveError {
         tolerance: f64,
     },
     /// The energy, residual, tangent or step held NaN or infinity.
-    #[error("non-finite {what} at Newton iteration {iteration} (a zero-length bar, a degenerate cell, or a bad parameter)")]
+    #[error(
+        "non-finite {what} at Newton iteration {iteration} (a zero-length bar, a degenerate cell, or a bad parameter)"
+    )]
     NonFinite {
         /// Which quantity.
         what: &'static str,
@@ -117,13 +121,17 @@ pub enum SolveError {
         iteration: usize,
     },
     /// The tangent could not be factorised even with a diagonal shift.
-    #[error("singular tangent at Newton iteration {iteration}: no diagonal shift made it positive definite")]
+    #[error(
+        "singular tangent at Newton iteration {iteration}: no diagonal shift made it positive definite"
+    )]
     SingularTangent {
         /// At which iteration.
         iteration: usize,
     },
     /// No step fraction decreased the energy.
-    #[error("line search failed at Newton iteration {iteration}: no step down to α = {min_step:.0e} decreases the energy (‖g‖ = {residual:.3e})")]
+    #[error(
+        "line search failed at Newton iteration {iteration}: no step down to α = {min_step:.0e} decreases the energy (‖g‖ = {residual:.3e})"
+    )]
     LineSearchFailed {
         /// At which iteration.
         iteration: usize,
@@ -162,7 +170,8 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
     }
     let n = problem.dim();
     let nnz = problem.pattern().row_idx().len();
-    let (mut g, mut values, mut delta, mut trial) = (vec![0.0; n], vec![0.0; nnz], vec![0.0; n], vec![0.0; n]);
+    let (mut g, mut values, mut delta, mut trial) =
+        (vec![0.0; n], vec![0.0; nnz], vec![0.0; n], vec![0.0; n]);
     let g_tol = options.residual_tol * options.force_scale;
     let x_tol = options.step_tol * options.length_scale;
     let mut last_step = 0.0;
@@ -171,19 +180,42 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         let energy = problem.residual_tangent(x, &mut g, &mut values);
         let residual_norm = norm(&g);
         if !energy.is_finite() || !residual_norm.is_finite() {
-            return Err(SolveError::NonFinite { what: "energy or residual", iteration });
+            return Err(SolveError::NonFinite {
+                what: "energy or residual",
+                iteration,
+            });
         }
-        let mut it = Iteration { iteration, energy, residual_norm, step_norm: 0.0, step_length: 0.0, shift: 0.0 };
+        let mut it = Iteration {
+            iteration,
+            energy,
+            residual_norm,
+            step_norm: 0.0,
+            step_length: 0.0,
+            shift: 0.0,
+        };
         if residual_norm <= g_tol && last_step <= x_tol {
             observer.iteration(&it);
-            return Ok(NewtonReport { iterations: iteration, energy, residual_norm, shifted_iterations, cut_iterations });
+            return Ok(NewtonReport {
+                iterations: iteration,
+                energy,
+                residual_norm,
+                shifted_iterations,
+                cut_iterations,
+            });
         }
         if iteration >= options.max_iterations {
             observer.iteration(&it);
-            return Err(SolveError::NotConverged { iterations: iteration, residual: residual_norm, tolerance: g_tol });
+            return Err(SolveError::NotConverged {
+                iterations: iteration,
+                residual: residual_norm,
+                tolerance: g_tol,
+            });
         }
         if values.iter().any(|v| !v.is_finite()) {
-            return Err(SolveError::NonFinite { what: "tangent", iteration });
+            return Err(SolveError::NonFinite {
+                what: "tangent",
+                iteration,
+            });
         }
         // A factorisation that succeeds but yields a non-finite step (a
         // numerically singular K) is retried with a shift.
@@ -201,7 +233,10 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
             }
         }
         if !step_norm.is_finite() {
-            return Err(SolveError::NonFinite { what: "Newton step", iteration });
+            return Err(SolveError::NonFinite {
+                what: "Newton step",
+                iteration,
+            });
         }
         shifted_iterations += usize::from(it.shift > 0.0);
         it.step_norm = step_norm;
@@ -210,7 +245,10 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         let slack = 10.0 * f64::EPSILON * energy.abs();
         let mut alpha = 1.0;
         loop {
-            trial.iter_mut().zip(x.iter().zip(&delta)).for_each(|(t, (xi, di))| *t = xi + alpha * di);
+            trial
+                .iter_mut()
+                .zip(x.iter().zip(&delta))
+                .for_each(|(t, (xi, di))| *t = xi + alpha * di);
             if !options.line_search {
                 break;
             }
@@ -221,7 +259,11 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
             alpha *= 0.5;
             if alpha < options.min_step {
                 observer.iteration(&it);
-                return Err(SolveError::LineSearchFailed { iteration, residual: residual_norm, min_step: options.min_step });
+                return Err(SolveError::LineSearchFailed {
+                    iteration,
+                    residual: residual_norm,
+                    min_step: options.min_step,
+                });
             }
         }
         cut_iterations += usize::from(alpha < 1.0);

@@ -31,10 +31,19 @@ fn inner_xi(r: &mut Rng) -> [f64; 2] {
 
 /// A nodal bar of length 0.3–2 with an elastic law.
 pub fn nodal_bar(r: &mut Rng) -> (NodalBar, Vec<f64>) {
-    let (l, t) = (r.random_range(0.3..2.0), r.random_range(0.0..std::f64::consts::TAU));
+    let (l, t) = (
+        r.random_range(0.3..2.0),
+        r.random_range(0.0..std::f64::consts::TAU),
+    );
     let x0 = [r.random_range(-1.0..1.0), r.random_range(-1.0..1.0)];
     let u = vec![x0[0] + l * t.cos(), x0[1] + l * t.sin(), x0[0], x0[1]];
-    (NodalBar::new(Elastic::new(log_uniform(r, 0.01, 100.0), r.random_range(0.5..1.5))), u)
+    (
+        NodalBar::new(Elastic::new(
+            log_uniform(r, 0.01, 100.0),
+            r.random_range(0.5..1.5),
+        )),
+        u,
+    )
 }
 
 /// A vertex bar across the shared edge (nodes 0, 1) of two perturbed
@@ -56,8 +65,14 @@ pub fn vertex_bar(r: &mut Rng, relaxed: usize) -> (VertexBar, Vec<f64>) {
     };
     let xi_i = xi(r, 0, &mut u);
     let xi_j = xi(r, 1, &mut u);
-    let vi = Vertex { nodes: [0, 1, 2], xi: xi_i };
-    let vj = Vertex { nodes: [1, 0, 3], xi: xi_j };
+    let vi = Vertex {
+        nodes: [0, 1, 2],
+        xi: xi_i,
+    };
+    let vj = Vertex {
+        nodes: [1, 0, 3],
+        xi: xi_j,
+    };
     let law = Elastic::new(log_uniform(r, 0.01, 100.0), r.random_range(0.2..1.0));
     (VertexBar::new(vi, vj, law), u)
 }
@@ -82,22 +97,35 @@ pub fn cell_area(r: &mut Rng, p: f64) -> (CellArea, Vec<f64>) {
         } else {
             Xi::Fixed(inner_xi(r))
         };
-        ring.push(Vertex { nodes: [0, a, b], xi });
+        ring.push(Vertex {
+            nodes: [0, a, b],
+            xi,
+        });
     }
     let probe = CellArea::new(ring.clone(), 1.0, 0.0);
     let a = probe.area(&u);
-    let cell = CellArea::new(ring, log_uniform(r, 0.01, 100.0), a * r.random_range(0.7..1.3));
+    let cell = CellArea::new(
+        ring,
+        log_uniform(r, 0.01, 100.0),
+        a * r.random_range(0.7..1.3),
+    );
     (cell, u)
 }
 
 /// A ξ-penalty with `λ_ξ` over 1e-4–1e2.
 pub fn xi_penalty(r: &mut Rng) -> (XiPenalty, Vec<f64>) {
     let prev = inner_xi(r);
-    (XiPenalty::new(log_uniform(r, 1e-4, 1e2), prev), inner_xi(r).to_vec())
+    (
+        XiPenalty::new(log_uniform(r, 1e-4, 1e2), prev),
+        inner_xi(r).to_vec(),
+    )
 }
 
 /// A nodal load.
 pub fn nodal_load(r: &mut Rng) -> (NodalLoad, Vec<f64>) {
     let f = [r.random_range(-2.0..2.0), r.random_range(-2.0..2.0)];
-    (NodalLoad::new(f), vec![r.random_range(-5.0..5.0), r.random_range(-5.0..5.0)])
+    (
+        NodalLoad::new(f),
+        vec![r.random_range(-5.0..5.0), r.random_range(-5.0..5.0)],
+    )
 }
