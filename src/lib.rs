@@ -21,6 +21,7 @@ pub mod network;
 pub mod solver;
 pub mod synthetic;
 pub mod system;
+pub mod topology;
 
 pub use monolayer_elements as elements;
 

@@ -1,0 +1,2 @@
+//! Topology of the tissue from node positions: Delaunay triangulation,
+//! boundary filtering, cells and vertex rings, diffs between topologies.
