@@ -7,6 +7,7 @@
 //! groups present, so an effect a scene does not name costs nothing.
 
 use monolayer_elements::{Element, EvalPath, MAX_DOFS};
+use std::any::Any;
 use std::ops::Range;
 
 /// A homogeneous set of elements with their global DOFs.
@@ -142,6 +143,19 @@ pub trait ElementGroup: Send + Sync {
     /// Total energy of the elements in `range`.
     fn energy(&self, u: &[f64], range: Range<usize>) -> f64;
 
+    /// The set as `Any`, to recover its element type ([`Model::set`]).
+    fn as_any(&self) -> &dyn Any;
+
+    /// The set as mutable `Any` ([`Model::set_mut`]).
+    fn as_any_mut(&mut self) -> &mut dyn Any;
+
+    /// Commits the converged global state `u` to every element (history
+    /// moves forward; see [`Element::commit`]).
+    fn commit(&mut self, u: &[f64]);
+
+    /// Sets the time step of every element.
+    fn set_time_step(&mut self, dt: f64);
+
     /// Assembles the elements in `range`: returns their energy, adds their
     /// residuals into the global `g`, and — if `tangent` is given as
     /// `(values, scatter)` — adds each local pair `(a ≤ b)` of their
@@ -156,7 +170,7 @@ pub trait ElementGroup: Send + Sync {
     ) -> f64;
 }
 
-impl<E: Element> ElementGroup for ElementSet<E> {
+impl<E: Element + 'static> ElementGroup for ElementSet<E> {
     fn name(&self) -> &str {
         &self.name
     }
@@ -172,6 +186,29 @@ impl<E: Element> ElementGroup for ElementSet<E> {
 
     fn pair_offset(&self, k: usize) -> usize {
         self.pair_offsets[k] as usize
+    }
+
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+
+    fn as_any_mut(&mut self) -> &mut dyn Any {
+        self
+    }
+
+    fn commit(&mut self, u: &[f64]) {
+        let mut local = [0.0; MAX_DOFS];
+        for k in 0..self.elements.len() {
+            let (lo, hi) = (self.dof_offsets[k] as usize, self.dof_offsets[k + 1] as usize);
+            for (l, &d) in local.iter_mut().zip(&self.dofs[lo..hi]) {
+                *l = u[d as usize];
+            }
+            self.elements[k].commit(&local[..hi - lo]);
+        }
+    }
+
+    fn set_time_step(&mut self, dt: f64) {
+        self.elements.iter_mut().for_each(|e| e.set_time_step(dt));
     }
 
     fn energy(&self, u: &[f64], range: Range<usize>) -> f64 {
@@ -277,6 +314,26 @@ impl Model {
     /// Total number of elements.
     pub fn n_elements(&self) -> usize {
         self.groups.iter().map(|g| g.len()).sum()
+    }
+
+    /// The set named `name` with element type `E`, if present.
+    pub fn set<E: Element + 'static>(&self, name: &str) -> Option<&ElementSet<E>> {
+        self.groups.iter().find(|g| g.name() == name)?.as_any().downcast_ref()
+    }
+
+    /// Mutable access to the set named `name` with element type `E`.
+    pub fn set_mut<E: Element + 'static>(&mut self, name: &str) -> Option<&mut ElementSet<E>> {
+        self.groups.iter_mut().find(|g| g.name() == name)?.as_any_mut().downcast_mut()
+    }
+
+    /// Commits the converged state `u` to every element.
+    pub fn commit(&mut self, u: &[f64]) {
+        self.groups.iter_mut().for_each(|g| g.commit(u));
+    }
+
+    /// Sets the time step of every element.
+    pub fn set_time_step(&mut self, dt: f64) {
+        self.groups.iter_mut().for_each(|g| g.set_time_step(dt));
     }
 
     /// Energy of every group, by name.

@@ -38,8 +38,9 @@ impl<L: BarLaw> NodalBar<L> {
         }
     }
 
+    /// The bar's current length.
     #[inline]
-    fn length(u: &[f64]) -> (f64, [f64; 2]) {
+    pub fn length(u: &[f64]) -> (f64, [f64; 2]) {
         let d = [u[0] - u[2], u[1] - u[3]];
         let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
         (l, [d[0] / l, d[1] / l])
@@ -67,6 +68,14 @@ impl<L: BarLaw> Element for NodalBar<L> {
         let (w, dw, d2w) = scalar_derivatives(|x| self.law.energy(x), l);
         Self::fill(l, e, dw, d2w, g, h);
         w
+    }
+
+    fn commit(&mut self, u: &[f64]) {
+        self.law.commit(Self::length(u).0);
+    }
+
+    fn set_time_step(&mut self, dt: f64) {
+        self.law.set_time_step(dt);
     }
 
     #[inline]

@@ -57,6 +57,17 @@ pub trait Element: Send + Sync {
         None
     }
 
+    /// Accepts the converged state `u` of a step: an element with history
+    /// (a rest length evolving by a rheological law, the previous ξ of a
+    /// ξ-penalty) moves it forward here. Called only after a step
+    /// converged, so a failed step leaves the history untouched and can be
+    /// retried. Default: no history.
+    fn commit(&mut self, _u: &[f64]) {}
+
+    /// Sets the time step `Δt` of the next step (laws discretised in time
+    /// read it). Default: time-independent.
+    fn set_time_step(&mut self, _dt: f64) {}
+
     /// Energy, residual and tangent along the chosen path. `g` and `h` are
     /// overwritten (not accumulated).
     #[inline]

@@ -20,6 +20,16 @@ pub trait BarLaw: Send + Sync {
     fn derivatives_hand(&self, _l: f64) -> Option<(f64, f64, f64)> {
         None
     }
+
+    /// The rest length the law gives at current length `l` for the step
+    /// under way (`L_(n+1)(l)`; constant for an elastic bar).
+    fn rest_length(&self, l: f64) -> f64;
+
+    /// Accepts the converged length `l` of the step: history moves forward.
+    fn commit(&mut self, _l: f64) {}
+
+    /// Sets the time step of the next step.
+    fn set_time_step(&mut self, _dt: f64) {}
 }
 
 /// Linear elastic bar in engineering strain: `W = ½ k ε²`, `ε = l/L − 1`.
@@ -47,6 +57,10 @@ impl BarLaw for Elastic {
     fn energy<D: Scalar>(&self, l: D) -> D {
         let eps = l * self.rest.recip() - 1.0;
         eps * eps * (0.5 * self.k)
+    }
+
+    fn rest_length(&self, _l: f64) -> f64 {
+        self.rest
     }
 
     #[inline]

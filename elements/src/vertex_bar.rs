@@ -31,6 +31,13 @@ impl<L: BarLaw> VertexBar<L> {
         }
     }
 
+    /// The bar's current length.
+    pub fn length(&self, u: &[f64]) -> f64 {
+        let [yi, yj] = [self.ends[0].position(u), self.ends[1].position(u)];
+        let (dx, dy) = (yi[0] - yj[0], yi[1] - yj[1]);
+        (dx * dx + dy * dy).sqrt()
+    }
+
     #[inline]
     fn eval_with(
         &self,
@@ -61,6 +68,14 @@ impl<L: BarLaw> Element for VertexBar<L> {
         let [yi, yj] = [self.ends[0].position(u), self.ends[1].position(u)];
         let (dx, dy) = (yi[0] - yj[0], yi[1] - yj[1]);
         self.law.energy((dx * dx + dy * dy).sqrt())
+    }
+
+    fn commit(&mut self, u: &[f64]) {
+        self.law.commit(self.length(u));
+    }
+
+    fn set_time_step(&mut self, dt: f64) {
+        self.law.set_time_step(dt);
     }
 
     fn evaluate_ad(&self, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64 {

@@ -39,6 +39,11 @@ impl Element for XiPenalty {
         self.psi(u[0] - self.prev[0]) + self.psi(u[1] - self.prev[1])
     }
 
+    /// The converged ξ becomes the reference of the next step.
+    fn commit(&mut self, u: &[f64]) {
+        self.prev = [u[0], u[1]];
+    }
+
     /// Two scalar pieces `s_c = ξ_c − ξ_prev,c`, each with `∂s/∂ξ = 1`.
     fn evaluate_ad(&self, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64 {
         let (w0, d0, dd0) = scalar_derivatives(|x| self.psi(x), u[0] - self.prev[0]);
