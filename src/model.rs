@@ -199,7 +199,10 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
     fn commit(&mut self, u: &[f64]) {
         let mut local = [0.0; MAX_DOFS];
         for k in 0..self.elements.len() {
-            let (lo, hi) = (self.dof_offsets[k] as usize, self.dof_offsets[k + 1] as usize);
+            let (lo, hi) = (
+                self.dof_offsets[k] as usize,
+                self.dof_offsets[k + 1] as usize,
+            );
             for (l, &d) in local.iter_mut().zip(&self.dofs[lo..hi]) {
                 *l = u[d as usize];
             }
@@ -318,12 +321,20 @@ impl Model {
 
     /// The set named `name` with element type `E`, if present.
     pub fn set<E: Element + 'static>(&self, name: &str) -> Option<&ElementSet<E>> {
-        self.groups.iter().find(|g| g.name() == name)?.as_any().downcast_ref()
+        self.groups
+            .iter()
+            .find(|g| g.name() == name)?
+            .as_any()
+            .downcast_ref()
     }
 
     /// Mutable access to the set named `name` with element type `E`.
     pub fn set_mut<E: Element + 'static>(&mut self, name: &str) -> Option<&mut ElementSet<E>> {
-        self.groups.iter_mut().find(|g| g.name() == name)?.as_any_mut().downcast_mut()
+        self.groups
+            .iter_mut()
+            .find(|g| g.name() == name)?
+            .as_any_mut()
+            .downcast_mut()
     }
 
     /// Commits the converged state `u` to every element.
