@@ -18,9 +18,11 @@ pub mod bench;
 pub mod dofs;
 pub mod model;
 pub mod network;
+pub mod scenes;
 pub mod solver;
 pub mod synthetic;
 pub mod system;
+pub mod tissue;
 pub mod topology;
 
 pub use monolayer_elements as elements;

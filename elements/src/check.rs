@@ -307,6 +307,7 @@ pub fn check_builtin(n: usize, seed: u64) -> Vec<Report> {
     });
     run!("xi_penalty", xi_penalty);
     run!("nodal_load", nodal_load);
+    reports.extend(law_samples::check_laws(n, seed));
     reports
 }
 
@@ -365,3 +366,4 @@ mod tests {
         assert!(!report.passes(&Bounds::default()));
     }
 }
+pub mod law_samples;

@@ -156,8 +156,9 @@ fn norm(v: &[f64]) -> f64 {
 /// [`SparseCholesky::factor`]), solves `K δ = −g` and backtracks
 /// `x + α δ` with Armijo's condition on the energy, allowing round-off
 /// (`10 ε |W|`). Converged when `‖g‖₂ ≤ residual_tol · force_scale` and the
-/// last step `‖α δ‖₂ ≤ step_tol · length_scale` (a start that already meets
-/// the residual tolerance is converged with no step).
+/// last step `‖α δ‖₂ ≤ step_tol · length_scale`, or when `‖g‖₂` is a
+/// thousand times below its tolerance (a start that already meets the
+/// residual tolerance is converged with no step).
 pub fn newton<P: Problem, O: Observer + ?Sized>(
     problem: &mut P,
     x: &mut [f64],
@@ -193,7 +194,10 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
             step_length: 0.0,
             shift: 0.0,
         };
-        if residual_norm <= g_tol && last_step <= x_tol {
+        // A residual far below its tolerance is converged whatever the step:
+        // on a nearly singular tangent the last step can wander in a soft
+        // direction at round-off level without moving the residual.
+        if residual_norm <= g_tol && (last_step <= x_tol || residual_norm <= 1e-3 * g_tol) {
             observer.iteration(&it);
             return Ok(NewtonReport {
                 iterations: iteration,
@@ -243,13 +247,16 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         // Backtracking line search on the energy.
         let slope: f64 = g.iter().zip(&delta).map(|(a, b)| a * b).sum();
         let slack = 10.0 * f64::EPSILON * energy.abs();
+        // A decrease the energy cannot resolve (below its round-off) is not
+        // searched for: the step is then tiny and taken whole.
+        let resolvable = -slope > 1e3 * f64::EPSILON * energy.abs();
         let mut alpha = 1.0;
         loop {
             trial
                 .iter_mut()
                 .zip(x.iter().zip(&delta))
                 .for_each(|(t, (xi, di))| *t = xi + alpha * di);
-            if !options.line_search {
+            if !options.line_search || !resolvable {
                 break;
             }
             let e = problem.energy(&trial);

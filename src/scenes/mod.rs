@@ -1,0 +1,3 @@
+//! The scenes of the source study as library builders (spec §10).
+
+pub mod stretch;

@@ -1,0 +1,201 @@
+//! The stretch scenes of the source study on a fixed topology: S5 (hybrid
+//! stretch, 30 % in 60 steps) and S6 (the ξ-relaxation sweep).
+
+use crate::dofs::Constraints;
+use crate::solver::{NewtonOptions, SolveError};
+use crate::system::{SetupError, System};
+use crate::tissue::points::perturbed_grid;
+use crate::tissue::{Energies, Relaxed, Tissue, TissueError, TissueSpec};
+
+/// Why a scene could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The tissue could not be built.
+    #[error(transparent)]
+    Tissue(#[from] TissueError),
+    /// The system could not be set up.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// A step did not converge.
+    #[error("step {step}: {source}")]
+    Solve {
+        /// The step.
+        step: usize,
+        /// The solver's error.
+        source: SolveError,
+    },
+}
+
+/// A stretch test on a perturbed grid: the left side held and the right side
+/// pulled in `x`, both free to slide in `y` (one node pinned in `y`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stretch {
+    /// Grid of `grid × grid` unit squares.
+    pub grid: usize,
+    /// Perturbation amplitude of the nodes (fraction of the spacing).
+    pub amplitude: f64,
+    /// Seed of the perturbation.
+    pub seed: u64,
+    /// What the tissue simulates.
+    pub spec: TissueSpec,
+    /// Final extension as a fraction of the initial width.
+    pub stretch: f64,
+    /// Number of load steps.
+    pub steps: usize,
+    /// Newton's options.
+    pub newton: NewtonOptions,
+}
+
+impl Stretch {
+    /// S5 of the source: 10×10 grid (81 cells), 30 % extension in 60 steps.
+    pub fn s5(k_nodal: f64, k_vertex: f64, area_penalty: f64) -> Self {
+        Stretch {
+            grid: 10,
+            amplitude: 0.1,
+            seed: 1,
+            spec: TissueSpec {
+                k_nodal,
+                k_vertex,
+                area_penalty,
+                ..TissueSpec::default()
+            },
+            stretch: 0.3,
+            steps: 60,
+            newton: NewtonOptions::default(),
+        }
+    }
+
+    /// S6 of the source: S5's geometry, 30 % in one step, `k_D = 1 − k_V`,
+    /// tissue-boundary vertices relaxed with penalty `lambda_xi` (`None`:
+    /// every vertex fixed at its barycentre).
+    /// The whole stretch in one step makes relaxed vertices slide far: Newton
+    /// is given up to 200 iterations.
+    pub fn s6(k_vertex: f64, lambda_xi: Option<f64>) -> Self {
+        let relaxed = if lambda_xi.is_some() {
+            Relaxed::TissueBoundary
+        } else {
+            Relaxed::None
+        };
+        Stretch {
+            steps: 1,
+            newton: NewtonOptions {
+                max_iterations: 200,
+                ..NewtonOptions::default()
+            },
+            spec: TissueSpec {
+                k_nodal: 1.0 - k_vertex,
+                k_vertex,
+                area_penalty: 0.0,
+                relaxed,
+                xi_penalty: lambda_xi.unwrap_or(0.0),
+                ..TissueSpec::default()
+            },
+            ..Self::s5(1.0, 1.0, 0.0)
+        }
+    }
+}
+
+/// One converged load step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StretchStep {
+    /// Step number, 1-based.
+    pub step: usize,
+    /// Prescribed extension of the right side.
+    pub u_x: f64,
+    /// Total reaction `R_x` on the right side.
+    pub reaction: f64,
+    /// Energy per network.
+    pub energies: Energies,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// Equilibrium measure of the nodal network.
+    pub e_nodal: f64,
+    /// Equilibrium measure of the vertex network.
+    pub e_vertex: f64,
+    /// `E_V` over the tissue-boundary vertices only (where S6 relaxes).
+    pub e_vertex_boundary: f64,
+    /// Largest relative cell-area change `|A/A0 − 1|`.
+    pub max_area_change: f64,
+    /// Mean relative cell-area change `|A/A0 − 1|`.
+    pub mean_area_change: f64,
+}
+
+/// A finished stretch run.
+pub struct StretchRun {
+    /// The tissue (topology, DOF layout).
+    pub tissue: Tissue,
+    /// Its model and constraints, as solved.
+    pub system: System,
+    /// The final state.
+    pub state: Vec<f64>,
+    /// One entry per step.
+    pub steps: Vec<StretchStep>,
+}
+
+/// Runs a stretch scene.
+pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
+    let tissue = Tissue::new(
+        perturbed_grid(scene.grid, scene.amplitude, scene.seed),
+        scene.spec.clone(),
+    )?;
+    let (left, right) = (tissue.left_side(0.5), tissue.right_side(0.5));
+    let mut constraints: Constraints = tissue.no_constraints();
+    // grips on rollers: both sides held in x only, free to contract
+    // laterally; one node pinned in y removes the rigid translation.
+    left.iter()
+        .chain(&right)
+        .for_each(|&i| constraints.fix(2 * i));
+    if let Some(&pin) = left
+        .iter()
+        .min_by(|&&a, &&b| tissue.nodes[a][1].total_cmp(&tissue.nodes[b][1]))
+    {
+        constraints.fix(2 * pin + 1);
+    }
+    let mut u = tissue.initial_state();
+    let x0: Vec<f64> = right.iter().map(|&i| u[2 * i]).collect();
+    let area0 = tissue.cell_areas(&u);
+    let width = scene.grid as f64;
+    let mut boundary = vec![false; tissue.topology.triangles().len()];
+    tissue
+        .topology
+        .boundary_triangles()
+        .iter()
+        .for_each(|&t| boundary[t as usize] = true);
+    let mut system = System::new(tissue.build_model()?, constraints)?;
+    let mut steps = Vec::with_capacity(scene.steps);
+    for step in 1..=scene.steps {
+        let u_x = scene.stretch * width * step as f64 / scene.steps as f64;
+        for (&i, &x) in right.iter().zip(&x0) {
+            u[2 * i] = x + u_x;
+        }
+        let report = system
+            .solve(&mut u, &scene.newton, &mut ())
+            .map_err(|source| SceneError::Solve { step, source })?;
+        let residual = system.residual(&u);
+        let areas = tissue.cell_areas(&u);
+        let changes: Vec<f64> = areas
+            .iter()
+            .zip(&area0)
+            .map(|(a, a0)| (a / a0 - 1.0).abs())
+            .collect();
+        steps.push(StretchStep {
+            step,
+            u_x,
+            reaction: tissue.reaction_x(&residual, &right),
+            energies: tissue.energies(&system.model, &u),
+            iterations: report.iterations,
+            e_nodal: tissue.e_nodal(&system.model, &u, &system.constraints),
+            e_vertex: tissue.e_vertex(&system.model, &u),
+            e_vertex_boundary: tissue.e_vertex_over(&system.model, &u, |t| boundary[t]),
+            max_area_change: changes.iter().copied().fold(0.0, f64::max),
+            mean_area_change: changes.iter().sum::<f64>() / changes.len().max(1) as f64,
+        });
+        system.model.commit(&u);
+    }
+    Ok(StretchRun {
+        tissue,
+        system,
+        state: u,
+        steps,
+    })
+}

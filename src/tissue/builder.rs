@@ -1,0 +1,396 @@
+//! The element set of a tissue: exactly the effects asked for.
+
+use crate::dofs::{Constraints, DofMap};
+use crate::model::{ConnectivityError, ElementSet, Model};
+use crate::topology::{Topology, TopologyError};
+use monolayer_elements::law::Elastic;
+use monolayer_elements::{CellArea, NodalBar, Vertex, VertexBar, Xi, XiPenalty};
+
+/// The law of the tissue's bars (one type for every network, so that a
+/// network is one element set).
+pub type TissueLaw = Elastic;
+
+/// Names of the element sets a tissue may hold.
+pub mod sets {
+    /// Nodal bars (cell centre to cell centre).
+    pub const NODAL: &str = "nodal bars";
+    /// Vertex bars (cell boundaries).
+    pub const VERTEX: &str = "vertex bars";
+    /// Cell-area penalties.
+    pub const AREA: &str = "cell areas";
+    /// ξ-penalties of relaxed vertices.
+    pub const XI: &str = "xi penalties";
+}
+
+/// Which vertices carry ξ as unknowns.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Relaxed {
+    /// None: every vertex at the barycentre of its triangle.
+    #[default]
+    None,
+    /// Vertices of triangles with an edge on the tissue boundary.
+    TissueBoundary,
+    /// The vertices of these triangles.
+    Triangles(Vec<u32>),
+    /// Every vertex (with `k_D = 0`: a vertex model).
+    All,
+}
+
+/// What a tissue simulates. A zero stiffness or penalty builds no element.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TissueSpec {
+    /// Nodal-bar stiffness `k_D` (0: no nodal bars).
+    pub k_nodal: f64,
+    /// Vertex-bar stiffness `k_V` (0: no vertex bars).
+    pub k_vertex: f64,
+    /// Area penalty `λ_A` (0: no area elements).
+    pub area_penalty: f64,
+    /// The ξ-relaxed vertices.
+    pub relaxed: Relaxed,
+    /// ξ-penalty `λ_ξ` of relaxed vertices.
+    pub xi_penalty: f64,
+    /// Boundary-filter tolerance on `q = 2r/R`.
+    pub tol_r: f64,
+    /// Initial strain of the vertex bars: rest lengths `l0/(1 + ε0)`
+    /// (positive: a line tension, as in vertex models).
+    pub vertex_prestrain: f64,
+}
+
+impl Default for TissueSpec {
+    fn default() -> Self {
+        Self {
+            k_nodal: 1.0,
+            k_vertex: 1.0,
+            area_penalty: 0.0,
+            relaxed: Relaxed::None,
+            xi_penalty: 1.0,
+            tol_r: 0.54,
+            vertex_prestrain: 0.0,
+        }
+    }
+}
+
+/// Why a tissue could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum TissueError {
+    /// The triangulation failed (coincident nodes, …).
+    #[error(transparent)]
+    Topology(#[from] TopologyError),
+    /// A parameter is out of range.
+    #[error("tissue parameter {name} = {value} is invalid: {why}")]
+    Parameter {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        why: &'static str,
+    },
+    /// A triangle named in the relaxed set does not exist.
+    #[error("relaxed triangle {0} does not exist")]
+    NoSuchTriangle(u32),
+    /// Internal connectivity error (a bug).
+    #[error(transparent)]
+    Connectivity(#[from] ConnectivityError),
+    /// A cell or bar is degenerate in the initial configuration.
+    #[error("degenerate initial geometry: {0}")]
+    Degenerate(String),
+}
+
+/// A tissue: nodes, their topology and the DOF layout. Its element model
+/// ([`Tissue::build_model`]) is owned by whoever solves it.
+pub struct Tissue {
+    /// Initial node positions (node index = cell id).
+    pub nodes: Vec<[f64; 2]>,
+    /// The filtered Delaunay topology.
+    pub topology: Topology,
+    /// DOF layout: node coordinates, then ξ of relaxed vertices.
+    pub dofs: DofMap,
+    /// Global DOF of `ξ1` of each triangle's vertex, if relaxed.
+    pub xi_dof: Vec<Option<usize>>,
+    /// What was asked for.
+    pub spec: TissueSpec,
+}
+
+fn check(name: &'static str, value: f64, ok: bool, why: &'static str) -> Result<(), TissueError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(TissueError::Parameter { name, value, why })
+    }
+}
+
+impl Tissue {
+    /// Triangulates `nodes`, filters the boundary and lays out the DOFs of
+    /// `spec` (nodes, then ξ of relaxed vertices).
+    pub fn new(nodes: Vec<[f64; 2]>, spec: TissueSpec) -> Result<Self, TissueError> {
+        check(
+            "k_nodal",
+            spec.k_nodal,
+            spec.k_nodal >= 0.0,
+            "a stiffness ≥ 0",
+        )?;
+        check(
+            "k_vertex",
+            spec.k_vertex,
+            spec.k_vertex >= 0.0,
+            "a stiffness ≥ 0",
+        )?;
+        check(
+            "area_penalty",
+            spec.area_penalty,
+            spec.area_penalty >= 0.0,
+            "a penalty ≥ 0",
+        )?;
+        check(
+            "xi_penalty",
+            spec.xi_penalty,
+            spec.xi_penalty >= 0.0,
+            "a penalty ≥ 0",
+        )?;
+        let topology = Topology::build(&nodes, spec.tol_r)?;
+        let n_tri = topology.triangles().len();
+        let relaxed: Vec<bool> = match &spec.relaxed {
+            Relaxed::None => vec![false; n_tri],
+            Relaxed::All => vec![true; n_tri],
+            Relaxed::TissueBoundary => {
+                let mut r = vec![false; n_tri];
+                topology
+                    .boundary_triangles()
+                    .iter()
+                    .for_each(|&t| r[t as usize] = true);
+                r
+            }
+            Relaxed::Triangles(list) => {
+                let mut r = vec![false; n_tri];
+                for &t in list {
+                    *r.get_mut(t as usize)
+                        .ok_or(TissueError::NoSuchTriangle(t))? = true;
+                }
+                r
+            }
+        };
+        let mut dofs = DofMap::new(nodes.len());
+        let xi_dof: Vec<Option<usize>> = relaxed
+            .iter()
+            .map(|&r| r.then(|| dofs.add_extra(2)))
+            .collect();
+        Ok(Tissue {
+            nodes,
+            topology,
+            dofs,
+            xi_dof,
+            spec,
+        })
+    }
+
+    /// The initial state: node positions, then ξ at the barycentre.
+    pub fn initial_state(&self) -> Vec<f64> {
+        let mut u: Vec<f64> = self.nodes.iter().flatten().copied().collect();
+        u.resize(self.dofs.len(), 1.0 / 3.0);
+        u
+    }
+
+    /// ξ of triangle `t`'s vertex in state `u`.
+    pub fn xi(&self, u: &[f64], t: usize) -> [f64; 2] {
+        match self.xi_dof[t] {
+            Some(d) => [u[d], u[d + 1]],
+            None => [1.0 / 3.0, 1.0 / 3.0],
+        }
+    }
+
+    /// Position of triangle `t`'s vertex in state `u`.
+    pub fn vertex_position(&self, u: &[f64], t: usize) -> [f64; 2] {
+        let [a, b, c] = self.topology.triangles()[t].map(|n| 2 * n as usize);
+        let [x1, x2] = self.xi(u, t);
+        let x3 = 1.0 - x1 - x2;
+        [
+            x1 * u[a] + x2 * u[b] + x3 * u[c],
+            x1 * u[a + 1] + x2 * u[b + 1] + x3 * u[c + 1],
+        ]
+    }
+
+    /// No DOF prescribed (start a constraint set from here).
+    pub fn no_constraints(&self) -> Constraints {
+        Constraints::none(self.dofs.len())
+    }
+
+    /// Nodes whose initial `x` is within `tol` of the smallest `x`.
+    pub fn left_side(&self, tol: f64) -> Vec<usize> {
+        let min = self
+            .nodes
+            .iter()
+            .map(|p| p[0])
+            .fold(f64::INFINITY, f64::min);
+        self.nodes_where(|p| p[0] <= min + tol)
+    }
+
+    /// Nodes whose initial `x` is within `tol` of the largest `x`.
+    pub fn right_side(&self, tol: f64) -> Vec<usize> {
+        let max = self
+            .nodes
+            .iter()
+            .map(|p| p[0])
+            .fold(f64::NEG_INFINITY, f64::max);
+        self.nodes_where(|p| p[0] >= max - tol)
+    }
+
+    /// Nodes on the boundary of the filtered triangulation.
+    pub fn boundary_nodes(&self) -> Vec<usize> {
+        (0..self.nodes.len())
+            .filter(|&i| self.topology.is_boundary_node(i))
+            .collect()
+    }
+
+    /// Nodes that carry no stiffness of their own: without nodal bars, a
+    /// node all of whose triangles have relaxed vertices only frames them —
+    /// moving it can be undone by their ξ, held by nothing but the
+    /// ξ-penalty. Such a node is a gauge of the parametrisation (its
+    /// tangent is indefinite to first order in the vertex forces) and
+    /// should be held; isolated nodes (no triangle) are listed too.
+    pub fn gauge_nodes(&self) -> Vec<usize> {
+        if self.spec.k_nodal > 0.0 {
+            return self
+                .topology
+                .isolated_nodes()
+                .iter()
+                .map(|&n| n as usize)
+                .collect();
+        }
+        let mut framed = vec![true; self.nodes.len()];
+        for (t, tri) in self.topology.triangles().iter().enumerate() {
+            if self.xi_dof[t].is_none() {
+                tri.iter().for_each(|&n| framed[n as usize] = false);
+            }
+        }
+        (0..self.nodes.len()).filter(|&i| framed[i]).collect()
+    }
+
+    /// Nodes whose initial position satisfies `pred`.
+    pub fn nodes_where(&self, pred: impl Fn([f64; 2]) -> bool) -> Vec<usize> {
+        (0..self.nodes.len())
+            .filter(|&i| pred(self.nodes[i]))
+            .collect()
+    }
+
+    fn node_dofs(nodes: &[usize]) -> Vec<usize> {
+        nodes.iter().flat_map(|&k| [2 * k, 2 * k + 1]).collect()
+    }
+
+    /// The elements of the spec in the initial, stress-free configuration:
+    /// one nodal bar per edge, one vertex bar per interior edge (in the
+    /// topology's edge order), one area penalty per cell, one ξ-penalty per
+    /// relaxed vertex — each only if its stiffness or penalty is positive.
+    pub fn build_model(&self) -> Result<Model, TissueError> {
+        let spec = &self.spec;
+        let u = self.initial_state();
+        let tris = self.topology.triangles();
+        let mut model = Model::new(self.dofs.len());
+        if spec.k_nodal > 0.0 {
+            let mut set = ElementSet::new(sets::NODAL);
+            for e in self.topology.edges() {
+                let [a, b] = e.nodes.map(|n| n as usize);
+                let l = (u[2 * a] - u[2 * b]).hypot(u[2 * a + 1] - u[2 * b + 1]);
+                if l <= 0.0 {
+                    return Err(TissueError::Degenerate(format!(
+                        "nodes {a} and {b} coincide"
+                    )));
+                }
+                set.push(
+                    NodalBar::new(TissueLaw::new(spec.k_nodal, l)),
+                    &Self::node_dofs(&[a, b]),
+                )?;
+            }
+            model.add(set)?;
+        }
+        if spec.k_vertex > 0.0 {
+            let mut set = ElementSet::new(sets::VERTEX);
+            for e in self.topology.interior_edges() {
+                let [ti, tj] = e.triangles.map(|t| t as usize);
+                let mut nodes: Vec<usize> = tris[ti].iter().map(|&n| n as usize).collect();
+                let extra = tris[tj]
+                    .iter()
+                    .map(|&n| n as usize)
+                    .find(|n| !nodes.contains(n));
+                nodes.extend(extra);
+                let mut dofs = Self::node_dofs(&nodes);
+                let vi = self.local_vertex(ti, &nodes, &mut dofs);
+                let vj = self.local_vertex(tj, &nodes, &mut dofs);
+                let (yi, yj) = (self.vertex_position(&u, ti), self.vertex_position(&u, tj));
+                let l = (yi[0] - yj[0]).hypot(yi[1] - yj[1]);
+                if l <= 0.0 {
+                    return Err(TissueError::Degenerate(format!(
+                        "vertices of triangles {ti} and {tj} coincide"
+                    )));
+                }
+                let rest = l / (1.0 + spec.vertex_prestrain);
+                set.push(
+                    VertexBar::new(vi, vj, TissueLaw::new(spec.k_vertex, rest)),
+                    &dofs,
+                )?;
+            }
+            model.add(set)?;
+        }
+        if spec.area_penalty > 0.0 {
+            let mut set = ElementSet::new(sets::AREA);
+            for cell in self.topology.cells() {
+                let mut nodes = vec![cell.node as usize];
+                for &t in &cell.ring {
+                    for &n in &tris[t as usize] {
+                        if !nodes.contains(&(n as usize)) {
+                            nodes.push(n as usize);
+                        }
+                    }
+                }
+                let mut dofs = Self::node_dofs(&nodes);
+                let ring: Vec<Vertex> = cell
+                    .ring
+                    .iter()
+                    .map(|&t| self.local_vertex(t as usize, &nodes, &mut dofs))
+                    .collect();
+                let mut area = CellArea::new(ring, spec.area_penalty, 0.0);
+                let local: Vec<f64> = dofs.iter().map(|&d| u[d]).collect();
+                area.area0 = area.area(&local);
+                if area.area0 <= 0.0 {
+                    return Err(TissueError::Degenerate(format!(
+                        "cell {} has area {}",
+                        cell.node, area.area0
+                    )));
+                }
+                set.push(area, &dofs)?;
+            }
+            model.add(set)?;
+        }
+        let mut xi = ElementSet::new(sets::XI);
+        if spec.xi_penalty > 0.0 {
+            for &d in self.xi_dof.iter().flatten() {
+                xi.push(
+                    XiPenalty::new(spec.xi_penalty, [1.0 / 3.0, 1.0 / 3.0]),
+                    &[d, d + 1],
+                )?;
+            }
+        }
+        model.add(xi)?;
+        Ok(model)
+    }
+
+    /// The vertex of triangle `t` in an element whose local nodes are
+    /// `nodes`; a relaxed vertex appends its ξ DOFs to `dofs` (once).
+    fn local_vertex(&self, t: usize, nodes: &[usize], dofs: &mut Vec<usize>) -> Vertex {
+        let slot = |n: u32| nodes.iter().position(|&k| k == n as usize).unwrap_or(0) as u8;
+        let xi = match self.xi_dof[t] {
+            None => Xi::BARYCENTRE,
+            Some(d) => {
+                let local = dofs.iter().position(|&k| k == d).unwrap_or_else(|| {
+                    dofs.extend([d, d + 1]);
+                    dofs.len() - 2
+                });
+                Xi::Dof(local as u8)
+            }
+        };
+        Vertex {
+            nodes: self.topology.triangles()[t].map(slot),
+            xi,
+        }
+    }
+}

@@ -1,0 +1,204 @@
+//! What a tissue state measures: reactions, energies per network, cell
+//! areas, and the equilibrium measures `E_D`, `E_V` (spec §9).
+
+use super::builder::{Tissue, TissueLaw, sets};
+use crate::dofs::Constraints;
+use crate::model::Model;
+use monolayer_elements::ad::scalar_derivatives;
+use monolayer_elements::law::BarLaw;
+use monolayer_elements::{CellArea, NodalBar, VertexBar};
+
+/// Energy of each network at a state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Energies {
+    /// Nodal bars.
+    pub nodal: f64,
+    /// Vertex bars.
+    pub vertex: f64,
+    /// Cell areas.
+    pub area: f64,
+    /// ξ-penalties.
+    pub xi: f64,
+}
+
+impl Energies {
+    /// The sum.
+    pub fn total(&self) -> f64 {
+        self.nodal + self.vertex + self.area + self.xi
+    }
+}
+
+/// Points whose bars carry less than this fraction of the mean total
+/// traction are slack: their ratio `‖Σ t‖ / Σ ‖t‖` is 0/0 in the limit and
+/// measures round-off, not equilibrium, so the mean skips them.
+pub const SLACK_FRACTION: f64 = 1e-2;
+
+/// `‖Σ t‖ / Σ ‖t‖` per point, averaged over the points that `include`
+/// accepts and whose bars are not slack.
+fn mean_imbalance(sum: &[[f64; 2]], mag: &[f64], include: impl Fn(usize) -> bool) -> f64 {
+    let loaded: Vec<usize> = (0..mag.len())
+        .filter(|&k| mag[k] > 0.0 && include(k))
+        .collect();
+    if loaded.is_empty() {
+        return 0.0;
+    }
+    let mean = loaded.iter().map(|&k| mag[k]).sum::<f64>() / loaded.len() as f64;
+    let (mut total, mut count) = (0.0, 0usize);
+    for &k in &loaded {
+        if mag[k] >= SLACK_FRACTION * mean {
+            total += sum[k][0].hypot(sum[k][1]) / mag[k];
+            count += 1;
+        }
+    }
+    if count == 0 {
+        0.0
+    } else {
+        total / count as f64
+    }
+}
+
+fn tension<L: BarLaw>(law: &L, l: f64) -> f64 {
+    scalar_derivatives(|x| law.energy(x), l).1
+}
+
+impl Tissue {
+    /// Σ of the `x` components of the global residual over `nodes`: the
+    /// total reaction on a pulled side (spec §5).
+    pub fn reaction_x(&self, residual: &[f64], nodes: &[usize]) -> f64 {
+        nodes.iter().map(|&i| residual[2 * i]).sum()
+    }
+
+    /// Energy of each network of `model` at `u`.
+    pub fn energies(&self, model: &Model, u: &[f64]) -> Energies {
+        let mut e = Energies::default();
+        for (name, w) in model.energies(u) {
+            match name.as_str() {
+                sets::NODAL => e.nodal = w,
+                sets::VERTEX => e.vertex = w,
+                sets::AREA => e.area = w,
+                sets::XI => e.xi = w,
+                _ => {}
+            }
+        }
+        e
+    }
+
+    /// Current area of every cell (in the order of `topology.cells()`).
+    pub fn cell_areas(&self, u: &[f64]) -> Vec<f64> {
+        self.topology
+            .cells()
+            .iter()
+            .map(|c| {
+                let ring: Vec<[f64; 2]> = c
+                    .ring
+                    .iter()
+                    .map(|&t| self.vertex_position(u, t as usize))
+                    .collect();
+                let m = ring.len();
+                0.5 * (0..m)
+                    .map(|k| ring[k][0] * ring[(k + 1) % m][1] - ring[k][1] * ring[(k + 1) % m][0])
+                    .sum::<f64>()
+            })
+            .collect()
+    }
+
+    /// `E_D`: mean over nodes without prescribed DOFs of
+    /// `‖Σ_j t_ij‖ / Σ_j ‖t_ij‖` over their nodal-bar tractions (0 without
+    /// nodal bars; slack nodes skipped, see [`SLACK_FRACTION`]).
+    pub fn e_nodal(&self, model: &Model, u: &[f64], constraints: &Constraints) -> f64 {
+        let Some(set) = model.set::<NodalBar<TissueLaw>>(sets::NODAL) else {
+            return 0.0;
+        };
+        let n = self.nodes.len();
+        let (mut sum, mut mag) = (vec![[0.0; 2]; n], vec![0.0; n]);
+        for (bar, e) in set.elements().iter().zip(self.topology.edges()) {
+            let [a, b] = e.nodes.map(|k| k as usize);
+            let d = [u[2 * a] - u[2 * b], u[2 * a + 1] - u[2 * b + 1]];
+            let l = d[0].hypot(d[1]);
+            let t = tension(&bar.law, l);
+            let f = [t * d[0] / l, t * d[1] / l];
+            sum[a] = [sum[a][0] + f[0], sum[a][1] + f[1]];
+            sum[b] = [sum[b][0] - f[0], sum[b][1] - f[1]];
+            mag[a] += t.abs();
+            mag[b] += t.abs();
+        }
+        mean_imbalance(&sum, &mag, |i| {
+            !(constraints.is_fixed(2 * i) || constraints.is_fixed(2 * i + 1))
+        })
+    }
+
+    /// `E_V`: mean over vertices of `‖Σ_J t_IJ‖ / Σ_J ‖t_IJ‖` over their
+    /// vertex-bar tractions (0 without vertex bars; slack vertices skipped,
+    /// see [`SLACK_FRACTION`]).
+    pub fn e_vertex(&self, model: &Model, u: &[f64]) -> f64 {
+        self.e_vertex_over(model, u, |_| true)
+    }
+
+    /// `E_V` averaged over the vertices of the triangles `include` accepts
+    /// (e.g. the relaxed ones, or the tissue boundary's).
+    pub fn e_vertex_over(&self, model: &Model, u: &[f64], include: impl Fn(usize) -> bool) -> f64 {
+        let (sum, mag) = self.vertex_forces(model, u, false);
+        mean_imbalance(&sum, &mag, include)
+    }
+
+    /// `E_V` with the cell-area forces on each vertex counted among its
+    /// contributions: the balance of *every* force on a vertex, which is
+    /// what vanishes at a vertex-model equilibrium with area elasticity.
+    /// Averaged over the vertices of the triangles `include` accepts.
+    pub fn e_vertex_with_areas(
+        &self,
+        model: &Model,
+        u: &[f64],
+        include: impl Fn(usize) -> bool,
+    ) -> f64 {
+        let (sum, mag) = self.vertex_forces(model, u, true);
+        mean_imbalance(&sum, &mag, include)
+    }
+
+    /// Per vertex: the sum of the forces on it and the sum of their
+    /// magnitudes — vertex-bar tractions, and area forces if asked.
+    fn vertex_forces(&self, model: &Model, u: &[f64], areas: bool) -> (Vec<[f64; 2]>, Vec<f64>) {
+        let nt = self.topology.triangles().len();
+        let (mut sum, mut mag) = (vec![[0.0; 2]; nt], vec![0.0; nt]);
+        let mut add = |k: usize, f: [f64; 2]| {
+            sum[k] = [sum[k][0] + f[0], sum[k][1] + f[1]];
+            mag[k] += f[0].hypot(f[1]);
+        };
+        if let Some(set) = model.set::<VertexBar<TissueLaw>>(sets::VERTEX) {
+            for (bar, e) in set.elements().iter().zip(self.topology.interior_edges()) {
+                let [i, j] = e.triangles.map(|t| t as usize);
+                let (yi, yj) = (self.vertex_position(u, i), self.vertex_position(u, j));
+                let d = [yi[0] - yj[0], yi[1] - yj[1]];
+                let l = d[0].hypot(d[1]);
+                let t = tension(&bar.law, l);
+                // the force the bar exerts on each end (minus ∂W/∂y)
+                add(i, [-t * d[0] / l, -t * d[1] / l]);
+                add(j, [t * d[0] / l, t * d[1] / l]);
+            }
+        }
+        if areas && let Some(set) = model.set::<CellArea>(sets::AREA) {
+            for (cell, c) in set.elements().iter().zip(self.topology.cells()) {
+                let ring: Vec<usize> = c.ring.iter().map(|&t| t as usize).collect();
+                let y: Vec<[f64; 2]> = ring.iter().map(|&t| self.vertex_position(u, t)).collect();
+                let m = y.len();
+                let area = 0.5
+                    * (0..m)
+                        .map(|k| y[k][0] * y[(k + 1) % m][1] - y[k][1] * y[(k + 1) % m][0])
+                        .sum::<f64>();
+                let p = cell.lambda * (area - cell.area0);
+                for k in 0..m {
+                    let (prev, next) = (y[(k + m - 1) % m], y[(k + 1) % m]);
+                    // −∂W/∂y_k = −p · ½ perp(y_(k+1) − y_(k−1))
+                    add(
+                        ring[k],
+                        [
+                            -p * 0.5 * (next[1] - prev[1]),
+                            -p * 0.5 * (prev[0] - next[0]),
+                        ],
+                    );
+                }
+            }
+        }
+        (sum, mag)
+    }
+}

@@ -1,0 +1,10 @@
+//! Tissues: node sets, their topology, and the element model of exactly
+//! the effects a scene asks for — nodal bars, vertex bars, cell areas,
+//! ξ-relaxed vertices with their penalties — plus what a state measures.
+
+mod builder;
+pub mod measures;
+pub mod points;
+
+pub use builder::{Relaxed, Tissue, TissueError, TissueLaw, TissueSpec, sets};
+pub use measures::Energies;
