@@ -100,6 +100,21 @@ struct ModelProblem<'a> {
     g: Vec<f64>,
 }
 
+impl ModelProblem<'_> {
+    /// Energy; the free part of the residual into `g`; the tangent if asked.
+    fn evaluate(&mut self, x: &[f64], g: &mut [f64], values: Option<&mut [f64]>) -> f64 {
+        let free = self.assembler.free();
+        free.scatter(x, &mut self.u);
+        let w = self
+            .assembler
+            .assemble(self.model, &self.u, &mut self.g, values);
+        for (gk, &d) in g.iter_mut().zip(free.global()) {
+            *gk = self.g[d as usize];
+        }
+        w
+    }
+}
+
 impl Problem for ModelProblem<'_> {
     fn dim(&self) -> usize {
         self.assembler.free().len()
@@ -118,15 +133,11 @@ impl Problem for ModelProblem<'_> {
         self.assembler.energy(self.model, &self.u)
     }
 
+    fn residual(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        self.evaluate(x, g, None)
+    }
+
     fn residual_tangent(&mut self, x: &[f64], g: &mut [f64], values: &mut [f64]) -> f64 {
-        let free = self.assembler.free();
-        free.scatter(x, &mut self.u);
-        let w = self
-            .assembler
-            .assemble(self.model, &self.u, &mut self.g, Some(values));
-        for (gk, &d) in g.iter_mut().zip(free.global()) {
-            *gk = self.g[d as usize];
-        }
-        w
+        self.evaluate(x, g, Some(values))
     }
 }

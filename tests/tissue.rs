@@ -6,7 +6,7 @@ use monolayer::scenes::stretch::{Stretch, run_stretch};
 use monolayer::solver::NewtonOptions;
 use monolayer::system::System;
 use monolayer::tissue::points::perturbed_grid;
-use monolayer::tissue::{Relaxed, Tissue, TissueSpec, sets};
+use monolayer::tissue::{Network, Relaxed, Tissue, TissueSpec, sets};
 
 fn counts(spec: TissueSpec) -> (Vec<(String, usize)>, usize) {
     let tissue = Tissue::new(perturbed_grid(10, 0.1, 1), spec).unwrap();
@@ -23,8 +23,8 @@ fn counts(spec: TissueSpec) -> (Vec<(String, usize)>, usize) {
 fn only_the_effects_asked_for_are_built() {
     // 10×10 grid: 320 edges, 280 interior edges, 81 cells, 121 nodes
     let full = TissueSpec {
-        k_nodal: 1.0,
-        k_vertex: 0.5,
+        nodal: Network::elastic(1.0),
+        vertex: Network::elastic(0.5),
         area_penalty: 2.0,
         ..Default::default()
     };
@@ -40,13 +40,13 @@ fn only_the_effects_asked_for_are_built() {
     );
     assert_eq!(ndofs, 242);
     let (c, _) = counts(TissueSpec {
-        k_vertex: 0.0,
+        vertex: Network::elastic(0.0),
         area_penalty: 0.0,
         ..full.clone()
     });
     assert_eq!(c, expect(&[(sets::NODAL, 320)]));
     let (c, _) = counts(TissueSpec {
-        k_nodal: 0.0,
+        nodal: Network::elastic(0.0),
         ..full.clone()
     });
     assert_eq!(c, expect(&[(sets::VERTEX, 280), (sets::AREA, 81)]));
@@ -82,17 +82,17 @@ fn bad_tissue_parameters_are_errors_naming_the_parameter() {
     for (spec, name) in [
         (
             TissueSpec {
-                k_nodal: -1.0,
+                nodal: Network::elastic(-1.0),
                 ..Default::default()
             },
-            "k_nodal",
+            "nodal network, branch 1",
         ),
         (
             TissueSpec {
-                k_vertex: f64::NAN,
+                vertex: Network::elastic(f64::NAN),
                 ..Default::default()
             },
-            "k_vertex",
+            "vertex network, branch 1",
         ),
         (
             TissueSpec {
@@ -179,8 +179,8 @@ fn pure_vertex_limit_emerges_with_every_vertex_relaxed() {
     let mut previous = f64::INFINITY;
     for lambda_xi in [1e-3, 1e-5, 1e-7] {
         let spec = TissueSpec {
-            k_nodal: 0.0,
-            k_vertex: 1.0,
+            nodal: Network::elastic(0.0),
+            vertex: Network::elastic(1.0),
             area_penalty: 1.0,
             relaxed: Relaxed::All,
             xi_penalty: lambda_xi,

@@ -1,11 +1,13 @@
 //! The stretch scenes of the source study on a fixed topology: S5 (hybrid
-//! stretch, 30 % in 60 steps) and S6 (the ξ-relaxation sweep).
+//! stretch, 30 % in 60 steps), S6 (the ξ-relaxation sweep), and held
+//! stretches of rheological tissues (stress relaxation; S8).
 
 use crate::dofs::Constraints;
 use crate::solver::{NewtonOptions, SolveError};
 use crate::system::{SetupError, System};
 use crate::tissue::points::perturbed_grid;
-use crate::tissue::{Energies, Relaxed, Tissue, TissueError, TissueSpec};
+use crate::tissue::{Energies, Network, Relaxed, Tissue, TissueError, TissueSpec};
+use monolayer_elements::law::Material;
 
 /// Why a scene could not run.
 #[derive(Debug, thiserror::Error)]
@@ -42,6 +44,12 @@ pub struct Stretch {
     pub stretch: f64,
     /// Number of load steps.
     pub steps: usize,
+    /// Steps at the final extension after loading (stress relaxation).
+    pub hold_steps: usize,
+    /// `false`: grips on rollers (left side held in `x`, right side pulled
+    /// in `x`, both free in `y`). `true`: every boundary node clamped and
+    /// moved with the affine stretch `u_x = stretch · (x − x_min)`.
+    pub clamped: bool,
     /// Newton's options.
     pub newton: NewtonOptions,
 }
@@ -54,13 +62,15 @@ impl Stretch {
             amplitude: 0.1,
             seed: 1,
             spec: TissueSpec {
-                k_nodal,
-                k_vertex,
+                nodal: Network::elastic(k_nodal),
+                vertex: Network::elastic(k_vertex),
                 area_penalty,
                 ..TissueSpec::default()
             },
             stretch: 0.3,
             steps: 60,
+            hold_steps: 0,
+            clamped: false,
             newton: NewtonOptions::default(),
         }
     }
@@ -83,11 +93,61 @@ impl Stretch {
                 ..NewtonOptions::default()
             },
             spec: TissueSpec {
-                k_nodal: 1.0 - k_vertex,
-                k_vertex,
+                nodal: Network::elastic(1.0 - k_vertex),
+                vertex: Network::elastic(k_vertex),
                 area_penalty: 0.0,
                 relaxed,
                 xi_penalty: lambda_xi.unwrap_or(0.0),
+                ..TissueSpec::default()
+            },
+            ..Self::s5(1.0, 1.0, 0.0)
+        }
+    }
+}
+
+impl Stretch {
+    /// A hybrid patch of S5's geometry with active bars in both networks
+    /// (`k_D = 1`, `k_V = 0.5`, rate `gamma`, homeostatic strain `eps_c`),
+    /// stretched by 10 % in one step of `Δt = 1` and held for `hold` steps,
+    /// its whole boundary clamped (a contractile tissue with free edges
+    /// would keep contracting: it is a fluid).
+    pub fn held_active(gamma: f64, eps_c: f64, hold: usize) -> Self {
+        let active = Material::Active { gamma, eps_c };
+        Stretch {
+            clamped: true,
+            stretch: 0.1,
+            steps: 1,
+            hold_steps: hold,
+            spec: TissueSpec {
+                nodal: Network::of(1.0, active),
+                vertex: Network::of(0.5, active),
+                dt: 1.0,
+                ..TissueSpec::default()
+            },
+            ..Self::s5(1.0, 1.0, 0.0)
+        }
+    }
+
+    /// S8 of the source, hybrid network: power-law nodal bars
+    /// (`k_D = 0.0049`, `γ_D = 450`, `ε_cD = 0.004`) and double-branched
+    /// vertex bars — a power law (`k_V1 = 0.0008`, `γ_V1 = 0.15`,
+    /// `ε_cV1 = 0.03`) in parallel with an elastic spring (`k_V2 = 0.004`),
+    /// `n = 4` — stretched by 10 % in one step and held, `Δt = 0.25 s`, for
+    /// `hold` steps. (The source gives no stretch or time step.)
+    pub fn s8_hybrid(hold: usize) -> Self {
+        let power = |gamma, eps_c| Material::PowerLaw {
+            gamma,
+            eps_c,
+            n: 4.0,
+        };
+        Stretch {
+            stretch: 0.1,
+            steps: 1,
+            hold_steps: hold,
+            spec: TissueSpec {
+                nodal: Network::of(0.0049, power(450.0, 0.004)),
+                vertex: Network::of(0.0008, power(0.15, 0.03)).and(0.004, Material::Elastic),
+                dt: 0.25,
                 ..TissueSpec::default()
             },
             ..Self::s5(1.0, 1.0, 0.0)
@@ -100,6 +160,8 @@ impl Stretch {
 pub struct StretchStep {
     /// Step number, 1-based.
     pub step: usize,
+    /// Time at the end of the step (`step · Δt`).
+    pub time: f64,
     /// Prescribed extension of the right side.
     pub u_x: f64,
     /// Total reaction `R_x` on the right side.
@@ -140,21 +202,48 @@ pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
     )?;
     let (left, right) = (tissue.left_side(0.5), tissue.right_side(0.5));
     let mut constraints: Constraints = tissue.no_constraints();
-    // grips on rollers: both sides held in x only, free to contract
-    // laterally; one node pinned in y removes the rigid translation.
-    left.iter()
-        .chain(&right)
-        .for_each(|&i| constraints.fix(2 * i));
-    if let Some(&pin) = left
-        .iter()
-        .min_by(|&&a, &&b| tissue.nodes[a][1].total_cmp(&tissue.nodes[b][1]))
-    {
-        constraints.fix(2 * pin + 1);
+    // Moved nodes: the right grip (rollers), or the whole boundary (clamped,
+    // each node displaced with the affine stretch).
+    let moved: Vec<usize> = if scene.clamped {
+        tissue.boundary_nodes()
+    } else {
+        right.clone()
+    };
+    if scene.clamped {
+        moved.iter().for_each(|&i| constraints.fix_node(i));
+    } else {
+        // grips on rollers: both sides held in x only, free to contract
+        // laterally; one node pinned in y removes the rigid translation.
+        left.iter()
+            .chain(&right)
+            .for_each(|&i| constraints.fix(2 * i));
+        if let Some(&pin) = left
+            .iter()
+            .min_by(|&&a, &&b| tissue.nodes[a][1].total_cmp(&tissue.nodes[b][1]))
+        {
+            constraints.fix(2 * pin + 1);
+        }
     }
     let mut u = tissue.initial_state();
-    let x0: Vec<f64> = right.iter().map(|&i| u[2 * i]).collect();
-    let area0 = tissue.cell_areas(&u);
+    let x_min = tissue
+        .nodes
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::INFINITY, f64::min);
+    let x0: Vec<f64> = moved.iter().map(|&i| u[2 * i]).collect();
     let width = scene.grid as f64;
+    // displacement of a moved node at full stretch
+    let full: Vec<f64> = x0
+        .iter()
+        .map(|&x| {
+            if scene.clamped {
+                scene.stretch * (x - x_min)
+            } else {
+                scene.stretch * width
+            }
+        })
+        .collect();
+    let area0 = tissue.cell_areas(&u);
     let mut boundary = vec![false; tissue.topology.triangles().len()];
     tissue
         .topology
@@ -163,10 +252,11 @@ pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
         .for_each(|&t| boundary[t as usize] = true);
     let mut system = System::new(tissue.build_model()?, constraints)?;
     let mut steps = Vec::with_capacity(scene.steps);
-    for step in 1..=scene.steps {
-        let u_x = scene.stretch * width * step as f64 / scene.steps as f64;
-        for (&i, &x) in right.iter().zip(&x0) {
-            u[2 * i] = x + u_x;
+    for step in 1..=scene.steps + scene.hold_steps {
+        let fraction = step.min(scene.steps) as f64 / scene.steps.max(1) as f64;
+        let u_x = scene.stretch * width * fraction;
+        for ((&i, &x), &d) in moved.iter().zip(&x0).zip(&full) {
+            u[2 * i] = x + d * fraction;
         }
         let report = system
             .solve(&mut u, &scene.newton, &mut ())
@@ -180,6 +270,7 @@ pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
             .collect();
         steps.push(StretchStep {
             step,
+            time: step as f64 * scene.spec.dt,
             u_x,
             reaction: tissue.reaction_x(&residual, &right),
             energies: tissue.energies(&system.model, &u),

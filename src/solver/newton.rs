@@ -173,6 +173,7 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
     let nnz = problem.pattern().row_idx().len();
     let (mut g, mut values, mut delta, mut trial) =
         (vec![0.0; n], vec![0.0; nnz], vec![0.0; n], vec![0.0; n]);
+    let mut g_trial = vec![0.0; n];
     let g_tol = options.residual_tol * options.force_scale;
     let x_tol = options.step_tol * options.length_scale;
     let mut last_step = 0.0;
@@ -244,24 +245,33 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         }
         shifted_iterations += usize::from(it.shift > 0.0);
         it.step_norm = step_norm;
-        // Backtracking line search on the energy.
+        // Backtracking line search on the energy (Armijo).
         let slope: f64 = g.iter().zip(&delta).map(|(a, b)| a * b).sum();
         let slack = 10.0 * f64::EPSILON * energy.abs();
-        // A decrease the energy cannot resolve (below its round-off) is not
-        // searched for: the step is then tiny and taken whole.
-        let resolvable = -slope > 1e3 * f64::EPSILON * energy.abs();
         let mut alpha = 1.0;
         loop {
             trial
                 .iter_mut()
                 .zip(x.iter().zip(&delta))
                 .for_each(|(t, (xi, di))| *t = xi + alpha * di);
-            if !options.line_search || !resolvable {
+            if !options.line_search {
                 break;
             }
             let e = problem.energy(&trial);
             if e.is_finite() && e <= energy + options.armijo * alpha * slope.min(0.0) + slack {
                 break;
+            }
+            // Near convergence the energy's round-off (which grows like √W
+            // per element, not like |W|) can hide the decrease of a good
+            // Newton step: accept the full step if it halves the residual
+            // and raises the energy by no more than round-off or the
+            // predicted decrease.
+            if alpha == 1.0 && e.is_finite() {
+                let noise = 1e3 * f64::EPSILON * energy.abs().max(e.abs()) + slope.abs();
+                let r = problem.residual(&trial, &mut g_trial);
+                if r.is_finite() && e - energy <= noise && norm(&g_trial) <= 0.5 * residual_norm {
+                    break;
+                }
             }
             alpha *= 0.5;
             if alpha < options.min_step {

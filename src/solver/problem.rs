@@ -22,6 +22,9 @@ pub trait Problem {
     /// The energy at `x` (for the line search).
     fn energy(&mut self, x: &[f64]) -> f64;
 
+    /// Energy; gradient into `g` (no tangent).
+    fn residual(&mut self, x: &[f64], g: &mut [f64]) -> f64;
+
     /// Energy; gradient into `g`; tangent values into `values`.
     fn residual_tangent(&mut self, x: &[f64], g: &mut [f64], values: &mut [f64]) -> f64;
 }

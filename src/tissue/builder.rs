@@ -3,23 +3,87 @@
 use crate::dofs::{Constraints, DofMap};
 use crate::model::{ConnectivityError, ElementSet, Model};
 use crate::topology::{Topology, TopologyError};
-use monolayer_elements::law::Elastic;
+use monolayer_elements::law::{AnyLaw, LawError, Material};
 use monolayer_elements::{CellArea, NodalBar, Vertex, VertexBar, Xi, XiPenalty};
 
-/// The law of the tissue's bars (one type for every network, so that a
-/// network is one element set).
-pub type TissueLaw = Elastic;
+/// The law of the tissue's bars: one type for every branch of every
+/// network, so that a network's branch is one element set.
+pub type TissueLaw = AnyLaw;
 
 /// Names of the element sets a tissue may hold.
 pub mod sets {
-    /// Nodal bars (cell centre to cell centre).
+    /// Nodal bars (cell centre to cell centre), first branch.
     pub const NODAL: &str = "nodal bars";
-    /// Vertex bars (cell boundaries).
+    /// Vertex bars (cell boundaries), first branch.
     pub const VERTEX: &str = "vertex bars";
     /// Cell-area penalties.
     pub const AREA: &str = "cell areas";
     /// ξ-penalties of relaxed vertices.
     pub const XI: &str = "xi penalties";
+
+    /// The set of branch `b` (0-based) of the network whose first branch is
+    /// named `first`: `"nodal bars"`, `"nodal bars #2"`, …
+    pub fn branch(first: &str, b: usize) -> String {
+        if b == 0 {
+            first.to_string()
+        } else {
+            format!("{first} #{}", b + 1)
+        }
+    }
+}
+
+/// One branch of a bar network: a material with its stiffness on every bar.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Branch {
+    /// Stiffness `k` (a dashpot ignores it).
+    pub k: f64,
+    /// The material law.
+    pub material: Material,
+}
+
+/// A bar network (nodal or vertex): branches in parallel on the same bars —
+/// none (no bars at all), one (a plain network), or more (double-branched
+/// bars such as a power law in parallel with an elastic spring).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Network {
+    /// The branches.
+    pub branches: Vec<Branch>,
+}
+
+impl Network {
+    /// No bars.
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// Elastic bars of stiffness `k`; none if `k == 0`.
+    pub fn elastic(k: f64) -> Self {
+        Self::of(k, Material::Elastic)
+    }
+
+    /// Bars of one material; none if `k == 0` (and the material is not a
+    /// dashpot).
+    pub fn of(k: f64, material: Material) -> Self {
+        let keep = k != 0.0 || matches!(material, Material::Dashpot { .. });
+        Self {
+            branches: if keep {
+                vec![Branch { k, material }]
+            } else {
+                Vec::new()
+            },
+        }
+    }
+
+    /// Adds a branch in parallel.
+    pub fn and(mut self, k: f64, material: Material) -> Self {
+        self.branches.push(Branch { k, material });
+        self
+    }
+
+    /// Whether the network has no bars.
+    pub fn is_empty(&self) -> bool {
+        self.branches.is_empty()
+    }
 }
 
 /// Which vertices carry ξ as unknowns.
@@ -36,13 +100,14 @@ pub enum Relaxed {
     All,
 }
 
-/// What a tissue simulates. A zero stiffness or penalty builds no element.
+/// What a tissue simulates. An empty network or a zero penalty builds no
+/// element.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TissueSpec {
-    /// Nodal-bar stiffness `k_D` (0: no nodal bars).
-    pub k_nodal: f64,
-    /// Vertex-bar stiffness `k_V` (0: no vertex bars).
-    pub k_vertex: f64,
+    /// The nodal-bar network (`k_D`).
+    pub nodal: Network,
+    /// The vertex-bar network (`k_V`).
+    pub vertex: Network,
     /// Area penalty `λ_A` (0: no area elements).
     pub area_penalty: f64,
     /// The ξ-relaxed vertices.
@@ -54,18 +119,24 @@ pub struct TissueSpec {
     /// Initial strain of the vertex bars: rest lengths `l0/(1 + ε0)`
     /// (positive: a line tension, as in vertex models).
     pub vertex_prestrain: f64,
+    /// Time step `Δt` of the laws that evolve in time.
+    pub dt: f64,
+    /// θ of the θ-scheme.
+    pub theta: f64,
 }
 
 impl Default for TissueSpec {
     fn default() -> Self {
         Self {
-            k_nodal: 1.0,
-            k_vertex: 1.0,
+            nodal: Network::elastic(1.0),
+            vertex: Network::elastic(1.0),
             area_penalty: 0.0,
             relaxed: Relaxed::None,
             xi_penalty: 1.0,
             tol_r: 0.54,
             vertex_prestrain: 0.0,
+            dt: 1.0,
+            theta: 0.5,
         }
     }
 }
@@ -89,6 +160,16 @@ pub enum TissueError {
     /// A triangle named in the relaxed set does not exist.
     #[error("relaxed triangle {0} does not exist")]
     NoSuchTriangle(u32),
+    /// A bar law's parameters are invalid.
+    #[error("{network} network, branch {branch}: {source}")]
+    Law {
+        /// "nodal" or "vertex".
+        network: &'static str,
+        /// 1-based branch.
+        branch: usize,
+        /// The law's complaint.
+        source: LawError,
+    },
     /// Internal connectivity error (a bug).
     #[error(transparent)]
     Connectivity(#[from] ConnectivityError),
@@ -124,18 +205,18 @@ impl Tissue {
     /// Triangulates `nodes`, filters the boundary and lays out the DOFs of
     /// `spec` (nodes, then ξ of relaxed vertices).
     pub fn new(nodes: Vec<[f64; 2]>, spec: TissueSpec) -> Result<Self, TissueError> {
-        check(
-            "k_nodal",
-            spec.k_nodal,
-            spec.k_nodal >= 0.0,
-            "a stiffness ≥ 0",
-        )?;
-        check(
-            "k_vertex",
-            spec.k_vertex,
-            spec.k_vertex >= 0.0,
-            "a stiffness ≥ 0",
-        )?;
+        for (name, net) in [("nodal", &spec.nodal), ("vertex", &spec.vertex)] {
+            for (b, br) in net.branches.iter().enumerate() {
+                // validates every parameter of the material (rest 1 is a probe)
+                br.material
+                    .law(br.k, 1.0, spec.theta, spec.dt)
+                    .map_err(|source| TissueError::Law {
+                        network: name,
+                        branch: b + 1,
+                        source,
+                    })?;
+            }
+        }
         check(
             "area_penalty",
             spec.area_penalty,
@@ -249,7 +330,7 @@ impl Tissue {
     /// tangent is indefinite to first order in the vertex forces) and
     /// should be held; isolated nodes (no triangle) are listed too.
     pub fn gauge_nodes(&self) -> Vec<usize> {
-        if self.spec.k_nodal > 0.0 {
+        if !self.spec.nodal.is_empty() {
             return self
                 .topology
                 .isolated_nodes()
@@ -286,8 +367,19 @@ impl Tissue {
         let u = self.initial_state();
         let tris = self.topology.triangles();
         let mut model = Model::new(self.dofs.len());
-        if spec.k_nodal > 0.0 {
-            let mut set = ElementSet::new(sets::NODAL);
+        let law = |network: &'static str, b: usize, br: &Branch, rest: f64| {
+            br.material
+                .law(br.k, rest, spec.theta, spec.dt)
+                .map_err(|source| TissueError::Law {
+                    network,
+                    branch: b + 1,
+                    source,
+                })
+        };
+        if !spec.nodal.is_empty() {
+            let mut sets: Vec<_> = (0..spec.nodal.branches.len())
+                .map(|b| ElementSet::new(sets::branch(sets::NODAL, b)))
+                .collect();
             for e in self.topology.edges() {
                 let [a, b] = e.nodes.map(|n| n as usize);
                 let l = (u[2 * a] - u[2 * b]).hypot(u[2 * a + 1] - u[2 * b + 1]);
@@ -296,15 +388,21 @@ impl Tissue {
                         "nodes {a} and {b} coincide"
                     )));
                 }
-                set.push(
-                    NodalBar::new(TissueLaw::new(spec.k_nodal, l)),
-                    &Self::node_dofs(&[a, b]),
-                )?;
+                for (k, (set, br)) in sets.iter_mut().zip(&spec.nodal.branches).enumerate() {
+                    set.push(
+                        NodalBar::new(law("nodal", k, br, l)?),
+                        &Self::node_dofs(&[a, b]),
+                    )?;
+                }
             }
-            model.add(set)?;
+            for set in sets {
+                model.add(set)?;
+            }
         }
-        if spec.k_vertex > 0.0 {
-            let mut set = ElementSet::new(sets::VERTEX);
+        if !spec.vertex.is_empty() {
+            let mut sets: Vec<_> = (0..spec.vertex.branches.len())
+                .map(|b| ElementSet::new(sets::branch(sets::VERTEX, b)))
+                .collect();
             for e in self.topology.interior_edges() {
                 let [ti, tj] = e.triangles.map(|t| t as usize);
                 let mut nodes: Vec<usize> = tris[ti].iter().map(|&n| n as usize).collect();
@@ -324,12 +422,13 @@ impl Tissue {
                     )));
                 }
                 let rest = l / (1.0 + spec.vertex_prestrain);
-                set.push(
-                    VertexBar::new(vi, vj, TissueLaw::new(spec.k_vertex, rest)),
-                    &dofs,
-                )?;
+                for (k, (set, br)) in sets.iter_mut().zip(&spec.vertex.branches).enumerate() {
+                    set.push(VertexBar::new(vi, vj, law("vertex", k, br, rest)?), &dofs)?;
+                }
             }
-            model.add(set)?;
+            for set in sets {
+                model.add(set)?;
+            }
         }
         if spec.area_penalty > 0.0 {
             let mut set = ElementSet::new(sets::AREA);

@@ -4,7 +4,6 @@
 use super::builder::{Tissue, TissueLaw, sets};
 use crate::dofs::Constraints;
 use crate::model::Model;
-use monolayer_elements::ad::scalar_derivatives;
 use monolayer_elements::law::BarLaw;
 use monolayer_elements::{CellArea, NodalBar, VertexBar};
 
@@ -57,8 +56,21 @@ fn mean_imbalance(sum: &[[f64; 2]], mag: &[f64], include: impl Fn(usize) -> bool
     }
 }
 
-fn tension<L: BarLaw>(law: &L, l: f64) -> f64 {
-    scalar_derivatives(|x| law.energy(x), l).1
+/// A bar element whose law the measures can read.
+trait BarElement: monolayer_elements::Element + 'static {
+    fn law(&self) -> &TissueLaw;
+}
+
+impl BarElement for NodalBar<TissueLaw> {
+    fn law(&self) -> &TissueLaw {
+        &self.law
+    }
+}
+
+impl BarElement for VertexBar<TissueLaw> {
+    fn law(&self) -> &TissueLaw {
+        &self.law
+    }
 }
 
 impl Tissue {
@@ -68,19 +80,42 @@ impl Tissue {
         nodes.iter().map(|&i| residual[2 * i]).sum()
     }
 
-    /// Energy of each network of `model` at `u`.
+    /// Energy of each network of `model` at `u` (all branches of a network
+    /// together).
     pub fn energies(&self, model: &Model, u: &[f64]) -> Energies {
         let mut e = Energies::default();
         for (name, w) in model.energies(u) {
             match name.as_str() {
-                sets::NODAL => e.nodal = w,
-                sets::VERTEX => e.vertex = w,
-                sets::AREA => e.area = w,
-                sets::XI => e.xi = w,
+                n if n.starts_with(sets::NODAL) => e.nodal += w,
+                n if n.starts_with(sets::VERTEX) => e.vertex += w,
+                sets::AREA => e.area += w,
+                sets::XI => e.xi += w,
                 _ => {}
             }
         }
         e
+    }
+
+    /// The tension `dW/dl` of every bar of a network (summed over its
+    /// branches) at the lengths `lengths` (in the network's bar order), or
+    /// `None` without such bars.
+    fn network_tensions<E: BarElement>(
+        &self,
+        model: &Model,
+        first: &str,
+        lengths: &[f64],
+    ) -> Option<Vec<f64>> {
+        let mut t: Option<Vec<f64>> = None;
+        for b in 0.. {
+            let Some(set) = model.set::<E>(&sets::branch(first, b)) else {
+                break;
+            };
+            let acc = t.get_or_insert_with(|| vec![0.0; lengths.len()]);
+            for ((ti, e), &l) in acc.iter_mut().zip(set.elements()).zip(lengths) {
+                *ti += e.law().tension(l);
+            }
+        }
+        t
     }
 
     /// Current area of every cell (in the order of `topology.cells()`).
@@ -106,16 +141,24 @@ impl Tissue {
     /// `‖Σ_j t_ij‖ / Σ_j ‖t_ij‖` over their nodal-bar tractions (0 without
     /// nodal bars; slack nodes skipped, see [`SLACK_FRACTION`]).
     pub fn e_nodal(&self, model: &Model, u: &[f64], constraints: &Constraints) -> f64 {
-        let Some(set) = model.set::<NodalBar<TissueLaw>>(sets::NODAL) else {
+        let edges = self.topology.edges();
+        let geometry: Vec<([usize; 2], [f64; 2], f64)> = edges
+            .iter()
+            .map(|e| {
+                let [a, b] = e.nodes.map(|k| k as usize);
+                let d = [u[2 * a] - u[2 * b], u[2 * a + 1] - u[2 * b + 1]];
+                ([a, b], d, d[0].hypot(d[1]))
+            })
+            .collect();
+        let lengths: Vec<f64> = geometry.iter().map(|g| g.2).collect();
+        let Some(tensions) =
+            self.network_tensions::<NodalBar<TissueLaw>>(model, sets::NODAL, &lengths)
+        else {
             return 0.0;
         };
         let n = self.nodes.len();
         let (mut sum, mut mag) = (vec![[0.0; 2]; n], vec![0.0; n]);
-        for (bar, e) in set.elements().iter().zip(self.topology.edges()) {
-            let [a, b] = e.nodes.map(|k| k as usize);
-            let d = [u[2 * a] - u[2 * b], u[2 * a + 1] - u[2 * b + 1]];
-            let l = d[0].hypot(d[1]);
-            let t = tension(&bar.law, l);
+        for (([a, b], d, l), t) in geometry.into_iter().zip(tensions) {
             let f = [t * d[0] / l, t * d[1] / l];
             sum[a] = [sum[a][0] + f[0], sum[a][1] + f[1]];
             sum[b] = [sum[b][0] - f[0], sum[b][1] - f[1]];
@@ -164,13 +207,21 @@ impl Tissue {
             sum[k] = [sum[k][0] + f[0], sum[k][1] + f[1]];
             mag[k] += f[0].hypot(f[1]);
         };
-        if let Some(set) = model.set::<VertexBar<TissueLaw>>(sets::VERTEX) {
-            for (bar, e) in set.elements().iter().zip(self.topology.interior_edges()) {
+        let geometry: Vec<([usize; 2], [f64; 2], f64)> = self
+            .topology
+            .interior_edges()
+            .map(|e| {
                 let [i, j] = e.triangles.map(|t| t as usize);
                 let (yi, yj) = (self.vertex_position(u, i), self.vertex_position(u, j));
                 let d = [yi[0] - yj[0], yi[1] - yj[1]];
-                let l = d[0].hypot(d[1]);
-                let t = tension(&bar.law, l);
+                ([i, j], d, d[0].hypot(d[1]))
+            })
+            .collect();
+        let lengths: Vec<f64> = geometry.iter().map(|g| g.2).collect();
+        if let Some(tensions) =
+            self.network_tensions::<VertexBar<TissueLaw>>(model, sets::VERTEX, &lengths)
+        {
+            for (([i, j], d, l), t) in geometry.into_iter().zip(tensions) {
                 // the force the bar exerts on each end (minus ∂W/∂y)
                 add(i, [-t * d[0] / l, -t * d[1] / l]);
                 add(j, [t * d[0] / l, t * d[1] / l]);

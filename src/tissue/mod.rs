@@ -6,5 +6,5 @@ mod builder;
 pub mod measures;
 pub mod points;
 
-pub use builder::{Relaxed, Tissue, TissueError, TissueLaw, TissueSpec, sets};
+pub use builder::{Branch, Network, Relaxed, Tissue, TissueError, TissueLaw, TissueSpec, sets};
 pub use measures::Energies;

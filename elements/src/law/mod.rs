@@ -52,11 +52,13 @@ use crate::ad::{Scalar, scalar_derivatives};
 use std::fmt;
 
 mod active;
+mod any;
 mod dashpot;
 mod maxwell;
 mod power;
 
 pub use active::Active;
+pub use any::{AnyLaw, Material};
 pub use dashpot::Dashpot;
 pub use maxwell::Maxwell;
 pub use power::{PowerLaw, Relaxation};

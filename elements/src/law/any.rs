@@ -1,0 +1,163 @@
+//! One type for every law of the library, so that one element set holds
+//! bars of different laws and a network changes law without changing type.
+
+use super::{Active, BarLaw, Dashpot, Elastic, LawError, Maxwell, PowerLaw};
+use crate::ad::Scalar;
+
+/// Any built-in bar law (dispatch by `match`: one predictable branch per
+/// evaluation).
+#[derive(Clone, Debug, PartialEq)]
+pub enum AnyLaw {
+    /// Linear elastic.
+    Elastic(Elastic),
+    /// Active / contractile.
+    Active(Active),
+    /// Power-law rest-length evolution.
+    PowerLaw(PowerLaw),
+    /// Maxwell viscoelastic.
+    Maxwell(Maxwell),
+    /// Viscous dashpot (the branch of a Kelvin–Voigt bar).
+    Dashpot(Dashpot),
+}
+
+/// A law without its rest length and time step: what a network is made of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Material {
+    /// `½ k ε²`.
+    Elastic,
+    /// `L̇ = γ (l − (1+ε_c) L)`.
+    Active {
+        /// Rate γ (1/time).
+        gamma: f64,
+        /// Homeostatic strain ε_c.
+        eps_c: f64,
+    },
+    /// `L̇/L = γ/(ε+1) · s(ε − ε_c)`, `s(z) = sign(z)|z|^n`.
+    PowerLaw {
+        /// Rate γ.
+        gamma: f64,
+        /// Homeostatic strain ε_c.
+        eps_c: f64,
+        /// Exponent n.
+        n: f64,
+    },
+    /// `σ̇ = k (ε̇ − σ/η)`.
+    Maxwell {
+        /// Viscosity η.
+        eta: f64,
+    },
+    /// `W = (η/2Δt)((l − l_n)/L0)²` (the stiffness is not used).
+    Dashpot {
+        /// Viscosity η.
+        eta: f64,
+    },
+}
+
+impl Material {
+    /// The law of this material with stiffness `k`, rest length `rest`,
+    /// scheme `theta` and time step `dt`.
+    pub fn law(&self, k: f64, rest: f64, theta: f64, dt: f64) -> Result<AnyLaw, LawError> {
+        Ok(match *self {
+            Material::Elastic => AnyLaw::Elastic(Elastic::checked(k, rest)?),
+            Material::Active { gamma, eps_c } => {
+                AnyLaw::Active(Active::new(k, gamma, eps_c, theta, dt, rest)?)
+            }
+            Material::PowerLaw { gamma, eps_c, n } => {
+                AnyLaw::PowerLaw(PowerLaw::new(k, gamma, eps_c, n, theta, dt, rest)?)
+            }
+            Material::Maxwell { eta } => AnyLaw::Maxwell(Maxwell::new(k, eta, theta, dt, rest)?),
+            Material::Dashpot { eta } => AnyLaw::Dashpot(Dashpot::new(eta, dt, rest)?),
+        })
+    }
+}
+
+macro_rules! dispatch {
+    ($self:expr, $law:ident => $e:expr) => {
+        match $self {
+            AnyLaw::Elastic($law) => $e,
+            AnyLaw::Active($law) => $e,
+            AnyLaw::PowerLaw($law) => $e,
+            AnyLaw::Maxwell($law) => $e,
+            AnyLaw::Dashpot($law) => $e,
+        }
+    };
+}
+
+impl AnyLaw {
+    /// The stiffness-like parameter that scales the law's tension (for the
+    /// elastic, active, power and Maxwell laws `k`; for a dashpot `η`).
+    pub fn stiffness(&self) -> f64 {
+        match self {
+            AnyLaw::Elastic(l) => l.k,
+            AnyLaw::Active(l) => l.k,
+            AnyLaw::PowerLaw(l) => l.k,
+            AnyLaw::Maxwell(l) => l.k,
+            AnyLaw::Dashpot(l) => l.eta,
+        }
+    }
+
+    /// Multiplies the stiffness-like parameter by `factor` (ablation).
+    pub fn scale_stiffness(&mut self, factor: f64) {
+        match self {
+            AnyLaw::Elastic(l) => l.k *= factor,
+            AnyLaw::Active(l) => l.k *= factor,
+            AnyLaw::PowerLaw(l) => l.k *= factor,
+            AnyLaw::Maxwell(l) => l.k *= factor,
+            AnyLaw::Dashpot(l) => l.eta *= factor,
+        }
+    }
+}
+
+impl BarLaw for AnyLaw {
+    fn name(&self) -> &'static str {
+        dispatch!(self, l => l.name())
+    }
+
+    #[inline]
+    fn energy<D: Scalar>(&self, l: D) -> D {
+        dispatch!(self, law => law.energy(l))
+    }
+
+    #[inline]
+    fn derivatives_hand(&self, l: f64) -> Option<(f64, f64, f64)> {
+        dispatch!(self, law => law.derivatives_hand(l))
+    }
+
+    fn rest_length(&self, l: f64) -> f64 {
+        dispatch!(self, law => law.rest_length(l))
+    }
+
+    fn commit(&mut self, l: f64) {
+        dispatch!(self, law => law.commit(l))
+    }
+
+    fn set_time_step(&mut self, dt: f64) {
+        dispatch!(self, law => law.set_time_step(dt))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dispatch_matches_the_inner_law() {
+        let inner = Active::new(2.0, 0.3, 0.1, 0.5, 0.2, 1.0).unwrap();
+        let any = AnyLaw::Active(inner);
+        for l in [0.8, 1.0, 1.3] {
+            assert_eq!(any.energy(l), inner.energy(l));
+            assert_eq!(any.derivatives_hand(l), inner.derivatives_hand(l));
+            assert_eq!(any.rest_length(l), inner.rest_length(l));
+        }
+        let e = Material::Maxwell { eta: -1.0 }
+            .law(1.0, 1.0, 0.5, 0.1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("eta"), "{e}");
+        let e = Material::Elastic
+            .law(f64::NAN, 1.0, 0.5, 0.1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains('k'), "{e}");
+    }
+}
