@@ -189,6 +189,70 @@ pub fn assembly_timing(m: usize, repeats: usize) -> AssemblyTiming {
     }
 }
 
+/// One row of the price-of-each-effect table.
+#[derive(Clone, Debug)]
+pub struct EffectTiming {
+    /// What the scene simulates.
+    pub label: &'static str,
+    /// Unknowns (global DOFs).
+    pub dofs: usize,
+    /// Elements.
+    pub elements: usize,
+    /// Wall time of the run (s), best of the repeats.
+    pub seconds: f64,
+    /// Newton iterations over the run.
+    pub iterations: usize,
+    /// Final reaction.
+    pub reaction: f64,
+}
+
+/// S5's geometry (81 cells, 30 % in `steps` steps) with effects switched on
+/// one after another: what simulating only what a scene needs saves.
+pub fn effect_timings(steps: usize, repeats: usize) -> Vec<Result<EffectTiming, String>> {
+    use crate::scenes::stretch::{Stretch, run_stretch};
+    use crate::tissue::Relaxed;
+    let base = |kd: f64, kv: f64, area: f64, relaxed: Relaxed| {
+        let mut s = Stretch::s5(kd, kv, area);
+        s.steps = steps;
+        s.spec.relaxed = relaxed;
+        s.spec.xi_penalty = 1.0;
+        s
+    };
+    let scenes: Vec<(&'static str, Stretch)> = vec![
+        ("nodal bars only", base(1.0, 0.0, 0.0, Relaxed::None)),
+        ("vertex bars only", base(0.0, 1.0, 0.0, Relaxed::None)),
+        ("nodal + vertex bars", base(1.0, 0.1, 0.0, Relaxed::None)),
+        ("nodal + vertex + areas", base(1.0, 0.1, 5.0, Relaxed::None)),
+        (
+            "… + boundary ξ relaxed",
+            base(1.0, 0.1, 5.0, Relaxed::TissueBoundary),
+        ),
+        ("… + every ξ relaxed", base(1.0, 0.1, 5.0, Relaxed::All)),
+    ];
+    scenes
+        .into_iter()
+        .map(|(label, scene)| {
+            let mut best = f64::INFINITY;
+            let mut last = None;
+            for _ in 0..repeats.max(1) {
+                let t = Instant::now();
+                let run = run_stretch(&scene).map_err(|e| format!("{label}: {e}"))?;
+                best = best.min(t.elapsed().as_secs_f64());
+                last = Some(run);
+            }
+            let run = last.ok_or_else(|| format!("{label}: no run"))?;
+            Ok(EffectTiming {
+                label,
+                dofs: run.tissue.dofs.len(),
+                elements: run.system.model.n_elements(),
+                seconds: best,
+                iterations: run.steps.iter().map(|s| s.iterations).sum(),
+                reaction: run.steps.last().map_or(f64::NAN, |s| s.reaction),
+            })
+        })
+        .collect()
+}
+
 /// Runs every benchmark and renders a Markdown report.
 pub fn report(quick: bool) -> String {
     let (n, repeats) = if quick { (2_000, 9) } else { (10_000, 25) };
@@ -236,6 +300,36 @@ pub fn report(quick: bool) -> String {
     let _ = writeln!(s, "|---:|---:|---:|---:|---:|");
     for (m, d, hand, ad) in cell_area_by_ring(n / 4, repeats) {
         let _ = writeln!(s, "| {m} | {d} | {hand:.0} | {ad:.0} | {:.2} |", ad / hand);
+    }
+    let _ = writeln!(
+        s,
+        "\n## The price of each effect (S5 geometry, 81 cells, fixed topology)\n"
+    );
+    let steps = if quick { 10 } else { 60 };
+    let _ = writeln!(
+        s,
+        "30 % stretch in {steps} steps; best of {} runs. Absent effects build no elements and no DOFs.\n",
+        repeats.min(5)
+    );
+    let _ = writeln!(
+        s,
+        "| scene | DOFs | elements | wall time (ms) | Newton iterations | final reaction |"
+    );
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
+    for row in effect_timings(steps, repeats.min(5)) {
+        let _ = match row {
+            Ok(e) => writeln!(
+                s,
+                "| {} | {} | {} | {:.1} | {} | {:.4} |",
+                e.label,
+                e.dofs,
+                e.elements,
+                e.seconds * 1e3,
+                e.iterations,
+                e.reaction
+            ),
+            Err(e) => writeln!(s, "| {e} | | | | | |"),
+        };
     }
     let _ = writeln!(
         s,
