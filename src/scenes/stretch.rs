@@ -3,11 +3,16 @@
 //! stretches of rheological tissues (stress relaxation; S8).
 
 use crate::dofs::Constraints;
+use crate::remodel::epm::MapError;
+use crate::remodel::{
+    MapNetworks, MapReport, MapTargets, MapVariant, RestPolicy, map_rest_lengths, remesh,
+};
 use crate::solver::{NewtonOptions, SolveError};
 use crate::system::{SetupError, System};
 use crate::tissue::points::perturbed_grid;
 use crate::tissue::{Energies, Network, Relaxed, Tissue, TissueError, TissueSpec};
 use monolayer_elements::law::Material;
+use std::time::Instant;
 
 /// Why a scene could not run.
 #[derive(Debug, thiserror::Error)]
@@ -18,6 +23,14 @@ pub enum SceneError {
     /// The system could not be set up.
     #[error(transparent)]
     Setup(#[from] SetupError),
+    /// The Equilibrium-Preserving Map failed.
+    #[error("step {step}: {source}")]
+    Map {
+        /// The step.
+        step: usize,
+        /// The map's error.
+        source: MapError,
+    },
     /// A step did not converge.
     #[error("step {step}: {source}")]
     Solve {
@@ -46,6 +59,8 @@ pub struct Stretch {
     pub steps: usize,
     /// Steps at the final extension after loading (stress relaxation).
     pub hold_steps: usize,
+    /// Re-triangulate after every step (spec §8); `None`: a fixed topology.
+    pub remodel: Option<Remodel>,
     /// `false`: grips on rollers (left side held in `x`, right side pulled
     /// in `x`, both free in `y`). `true`: every boundary node clamped and
     /// moved with the affine stretch `u_x = stretch · (x − x_min)`.
@@ -70,6 +85,7 @@ impl Stretch {
             stretch: 0.3,
             steps: 60,
             hold_steps: 0,
+            remodel: None,
             clamped: false,
             newton: NewtonOptions::default(),
         }
@@ -180,6 +196,12 @@ pub struct StretchStep {
     pub max_area_change: f64,
     /// Mean relative cell-area change `|A/A0 − 1|`.
     pub mean_area_change: f64,
+    /// Nodal bars born + died in the remodelling after this step.
+    pub nodal_events: usize,
+    /// Vertex bars born + died in the remodelling after this step.
+    pub vertex_events: usize,
+    /// The Equilibrium-Preserving Map of that remodelling, if one ran.
+    pub map: Option<MapReport>,
 }
 
 /// A finished stretch run.
@@ -192,19 +214,27 @@ pub struct StretchRun {
     pub state: Vec<f64>,
     /// One entry per step.
     pub steps: Vec<StretchStep>,
+    /// Wall time of the run (s).
+    pub seconds: f64,
+    /// Of which re-triangulation, transfer, mapping and rebuild (s).
+    pub remodel_seconds: f64,
 }
 
-/// Runs a stretch scene.
-pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
-    let tissue = Tissue::new(
-        perturbed_grid(scene.grid, scene.amplitude, scene.seed),
-        scene.spec.clone(),
-    )?;
+/// Remodelling after every converged step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Remodel {
+    /// Rest lengths of new bars before any map.
+    pub policy: RestPolicy,
+    /// The Equilibrium-Preserving Map to run, if any.
+    pub map: Option<(MapNetworks, MapVariant)>,
+}
+
+/// Grip constraints of a stretch on `tissue`'s DOF layout, and the nodes
+/// whose `x` the stretch moves.
+fn grips(scene: &Stretch, tissue: &Tissue) -> (Constraints, Vec<usize>, Vec<usize>) {
     let (left, right) = (tissue.left_side(0.5), tissue.right_side(0.5));
-    let mut constraints: Constraints = tissue.no_constraints();
-    // Moved nodes: the right grip (rollers), or the whole boundary (clamped,
-    // each node displaced with the affine stretch).
-    let moved: Vec<usize> = if scene.clamped {
+    let mut constraints = tissue.no_constraints();
+    let moved = if scene.clamped {
         tissue.boundary_nodes()
     } else {
         right.clone()
@@ -224,6 +254,18 @@ pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
             constraints.fix(2 * pin + 1);
         }
     }
+    (constraints, moved, right)
+}
+
+/// Runs a stretch scene.
+pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
+    let started = Instant::now();
+    let mut remodel_seconds = 0.0;
+    let mut tissue = Tissue::new(
+        perturbed_grid(scene.grid, scene.amplitude, scene.seed),
+        scene.spec.clone(),
+    )?;
+    let (constraints, moved, right) = grips(scene, &tissue);
     let mut u = tissue.initial_state();
     let x_min = tissue
         .nodes
@@ -243,15 +285,8 @@ pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
             }
         })
         .collect();
-    let area0 = tissue.cell_areas(&u);
-    let mut boundary = vec![false; tissue.topology.triangles().len()];
-    tissue
-        .topology
-        .boundary_triangles()
-        .iter()
-        .for_each(|&t| boundary[t as usize] = true);
     let mut system = System::new(tissue.build_model()?, constraints)?;
-    let mut steps = Vec::with_capacity(scene.steps);
+    let mut steps = Vec::with_capacity(scene.steps + scene.hold_steps);
     for step in 1..=scene.steps + scene.hold_steps {
         let fraction = step.min(scene.steps) as f64 / scene.steps.max(1) as f64;
         let u_x = scene.stretch * width * fraction;
@@ -262,13 +297,19 @@ pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
             .solve(&mut u, &scene.newton, &mut ())
             .map_err(|source| SceneError::Solve { step, source })?;
         let residual = system.residual(&u);
-        let areas = tissue.cell_areas(&u);
-        let changes: Vec<f64> = areas
+        let changes: Vec<f64> = tissue
+            .cell_areas(&u)
             .iter()
-            .zip(&area0)
-            .map(|(a, a0)| (a / a0 - 1.0).abs())
+            .zip(tissue.topology.cells())
+            .map(|(a, c)| (a / tissue.area0[c.node as usize] - 1.0).abs())
             .collect();
-        steps.push(StretchStep {
+        let mut boundary = vec![false; tissue.topology.triangles().len()];
+        tissue
+            .topology
+            .boundary_triangles()
+            .iter()
+            .for_each(|&t| boundary[t as usize] = true);
+        let mut record = StretchStep {
             step,
             time: step as f64 * scene.spec.dt,
             u_x,
@@ -280,13 +321,35 @@ pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
             e_vertex_boundary: tissue.e_vertex_over(&system.model, &u, |t| boundary[t]),
             max_area_change: changes.iter().copied().fold(0.0, f64::max),
             mean_area_change: changes.iter().sum::<f64>() / changes.len().max(1) as f64,
-        });
+            nodal_events: 0,
+            vertex_events: 0,
+            map: None,
+        };
         system.model.commit(&u);
+        if let Some(remodel) = &scene.remodel {
+            let t = Instant::now();
+            let targets = MapTargets::record(&tissue, &system.model, &u);
+            if let Some(mut r) = remesh(&tissue, &system.model, &u, remodel.policy)? {
+                if let Some((networks, variant)) = remodel.map {
+                    let m = map_rest_lengths(&mut r.model, &r.state, &targets, networks, variant)
+                        .map_err(|source| SceneError::Map { step, source })?;
+                    record.map = Some(m);
+                }
+                (record.nodal_events, record.vertex_events) = (r.nodal_events, r.vertex_events);
+                let (constraints, _, _) = grips(scene, &r.tissue);
+                system = System::new(r.model, constraints)?;
+                (tissue, u) = (r.tissue, r.state);
+            }
+            remodel_seconds += t.elapsed().as_secs_f64();
+        }
+        steps.push(record);
     }
     Ok(StretchRun {
         tissue,
         system,
         state: u,
         steps,
+        seconds: started.elapsed().as_secs_f64(),
+        remodel_seconds,
     })
 }

@@ -189,6 +189,10 @@ pub struct Tissue {
     pub dofs: DofMap,
     /// Global DOF of `ξ1` of each triangle's vertex, if relaxed.
     pub xi_dof: Vec<Option<usize>>,
+    /// Reference area `A_m0` of each node's cell (cell identity is the
+    /// node: it keeps its reference area when its ring changes); NaN for a
+    /// node that has not been a cell yet.
+    pub area0: Vec<f64>,
     /// What was asked for.
     pub spec: TissueSpec,
 }
@@ -230,6 +234,25 @@ impl Tissue {
             "a penalty ≥ 0",
         )?;
         let topology = Topology::build(&nodes, spec.tol_r)?;
+        let mut tissue = Self::with_topology(nodes, topology, spec, vec![])?;
+        let u = tissue.initial_state();
+        for (c, a) in tissue.topology.cells().iter().zip(tissue.cell_areas(&u)) {
+            tissue.area0[c.node as usize] = a;
+        }
+        Ok(tissue)
+    }
+
+    /// A tissue on a given topology (e.g. a new triangulation of the current
+    /// positions): the relaxed set is re-evaluated on it (triangles named
+    /// in [`Relaxed::Triangles`] are those of the topology given) and the
+    /// DOFs laid out anew; `area0` carries the cells' reference areas.
+    pub fn with_topology(
+        nodes: Vec<[f64; 2]>,
+        topology: Topology,
+        spec: TissueSpec,
+        mut area0: Vec<f64>,
+    ) -> Result<Self, TissueError> {
+        area0.resize(nodes.len(), f64::NAN);
         let n_tri = topology.triangles().len();
         let relaxed: Vec<bool> = match &spec.relaxed {
             Relaxed::None => vec![false; n_tri],
@@ -261,6 +284,7 @@ impl Tissue {
             topology,
             dofs,
             xi_dof,
+            area0,
             spec,
         })
     }
@@ -363,8 +387,14 @@ impl Tissue {
     /// topology's edge order), one area penalty per cell, one ξ-penalty per
     /// relaxed vertex — each only if its stiffness or penalty is positive.
     pub fn build_model(&self) -> Result<Model, TissueError> {
+        self.build_model_at(&self.initial_state())
+    }
+
+    /// The elements of the spec, stress-free in the state `u` (rest lengths
+    /// the current lengths, histories fresh); cells take their reference
+    /// area from [`Tissue::area0`], or their area in `u` if they have none.
+    pub fn build_model_at(&self, u: &[f64]) -> Result<Model, TissueError> {
         let spec = &self.spec;
-        let u = self.initial_state();
         let tris = self.topology.triangles();
         let mut model = Model::new(self.dofs.len());
         let law = |network: &'static str, b: usize, br: &Branch, rest: f64| {
@@ -414,7 +444,7 @@ impl Tissue {
                 let mut dofs = Self::node_dofs(&nodes);
                 let vi = self.local_vertex(ti, &nodes, &mut dofs);
                 let vj = self.local_vertex(tj, &nodes, &mut dofs);
-                let (yi, yj) = (self.vertex_position(&u, ti), self.vertex_position(&u, tj));
+                let (yi, yj) = (self.vertex_position(u, ti), self.vertex_position(u, tj));
                 let l = (yi[0] - yj[0]).hypot(yi[1] - yj[1]);
                 if l <= 0.0 {
                     return Err(TissueError::Degenerate(format!(
@@ -449,7 +479,16 @@ impl Tissue {
                     .collect();
                 let mut area = CellArea::new(ring, spec.area_penalty, 0.0);
                 let local: Vec<f64> = dofs.iter().map(|&d| u[d]).collect();
-                area.area0 = area.area(&local);
+                let reference = self
+                    .area0
+                    .get(cell.node as usize)
+                    .copied()
+                    .unwrap_or(f64::NAN);
+                area.area0 = if reference.is_finite() {
+                    reference
+                } else {
+                    area.area(&local)
+                };
                 if area.area0 <= 0.0 {
                     return Err(TissueError::Degenerate(format!(
                         "cell {} has area {}",

@@ -108,6 +108,58 @@ impl AnyLaw {
     }
 }
 
+impl AnyLaw {
+    /// The committed rest length of a rest-length law (elastic, active,
+    /// power law); `None` for Maxwell and dashpot branches, whose state is
+    /// a stress history, not a rest length.
+    pub fn committed_rest(&self) -> Option<f64> {
+        match self {
+            AnyLaw::Elastic(l) => Some(l.rest),
+            AnyLaw::Active(l) => Some(l.rest),
+            AnyLaw::PowerLaw(l) => Some(l.rest),
+            AnyLaw::Maxwell(_) | AnyLaw::Dashpot(_) => None,
+        }
+    }
+
+    /// Sets the committed state of a bar at current length `l` with rest
+    /// length `rest`: `L_n = rest`, `l_n = l` (a Maxwell branch restarts
+    /// stress-free with natural length `rest`; a dashpot forgets its rate).
+    pub fn reset_rest(&mut self, rest: f64, l: f64) {
+        match self {
+            AnyLaw::Elastic(law) => law.rest = rest,
+            AnyLaw::Active(law) => (law.rest, law.length) = (rest, l),
+            AnyLaw::PowerLaw(law) => (law.rest, law.length) = (rest, l),
+            AnyLaw::Maxwell(law) => {
+                (law.rest, law.strain, law.stress) = (rest, l / rest - 1.0, 0.0)
+            }
+            AnyLaw::Dashpot(law) => law.length = l,
+        }
+    }
+
+    /// The static bar force of a rest-length law in its committed state at
+    /// length `l`: `k (l/L − 1)/L` (`None` for Maxwell and dashpot).
+    pub fn static_tension(&self, l: f64) -> Option<f64> {
+        let rest = self.committed_rest()?;
+        Some(self.stiffness() * (l / rest - 1.0) / rest)
+    }
+
+    /// The rest length that makes the static force `f` at length `l`:
+    /// `1/L = (k + √(k² + 4 k l f)) / (2 k l)`, which exists while
+    /// `f ≥ −k/(4l)` (the largest compression any rest length gives).
+    /// Returns `(L, clamped)`: beyond that bound `f` is clamped to it.
+    pub fn rest_for_tension(&self, f: f64, l: f64) -> Option<(f64, bool)> {
+        self.committed_rest()?;
+        let k = self.stiffness();
+        if k <= 0.0 || l <= 0.0 {
+            return None;
+        }
+        let limit = -k / (4.0 * l);
+        let (f, clamped) = if f < limit { (limit, true) } else { (f, false) };
+        let disc = (k * k + 4.0 * k * l * f).max(0.0);
+        Some((2.0 * k * l / (k + disc.sqrt()), clamped))
+    }
+}
+
 impl BarLaw for AnyLaw {
     fn name(&self) -> &'static str {
         dispatch!(self, l => l.name())

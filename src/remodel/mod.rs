@@ -1,0 +1,11 @@
+//! Remodelling between converged steps (spec §8): re-triangulate, carry the
+//! state over to the new topology, give new bars rest lengths (refresh,
+//! keep, L-tensor) and, for the hybrid model, map them with the
+//! Equilibrium-Preserving Map.
+
+pub mod epm;
+pub mod ltensor;
+mod transfer;
+
+pub use epm::{MapNetworks, MapReport, MapTargets, MapVariant, map_rest_lengths};
+pub use transfer::{Remeshed, RestPolicy, remesh};

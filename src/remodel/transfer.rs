@@ -1,0 +1,307 @@
+//! Re-triangulation between converged steps and the transfer of state to
+//! the new topology: surviving bars keep their law and history, relaxed
+//! vertices their ξ, cells their reference area; new bars get rest lengths
+//! by a policy.
+
+use super::ltensor::LTensors;
+use crate::model::Model;
+use crate::tissue::{Relaxed, Tissue, TissueError, TissueLaw, sets};
+use crate::topology::{Topology, TopologyDiff};
+use monolayer_elements::{NodalBar, VertexBar, XiPenalty};
+use std::collections::HashMap;
+
+/// Rest lengths of bars born in a topology change (spec §8, table 4.1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum RestPolicy {
+    /// `L = l`: a new bar is born stress-free.
+    #[default]
+    Refresh,
+    /// `L = L_0`: the distance of its ends in the reference configuration.
+    Keep,
+    /// Nodal bars from the L-tensors of their end nodes (vertex bars
+    /// refresh).
+    LTensor,
+}
+
+/// The tissue on its new topology, with the state carried over.
+pub struct Remeshed {
+    /// The new tissue.
+    pub tissue: Tissue,
+    /// Its model: surviving bars with their old laws and histories.
+    pub model: Model,
+    /// The state in the new DOF layout.
+    pub state: Vec<f64>,
+    /// What changed.
+    pub diff: TopologyDiff,
+    /// Nodal bars born + died.
+    pub nodal_events: usize,
+    /// Vertex bars born + died.
+    pub vertex_events: usize,
+}
+
+/// A vertex bar's identity: its two triangles (sorted node triples), in order.
+type VertexKey = ([u32; 3], [u32; 3]);
+
+fn sorted(t: [u32; 3]) -> [u32; 3] {
+    let mut t = t;
+    t.sort_unstable();
+    t
+}
+
+fn vertex_keys(topo: &Topology) -> Vec<VertexKey> {
+    let tris = topo.triangles();
+    topo.interior_edges()
+        .map(|e| {
+            let (a, b) = (
+                sorted(tris[e.triangles[0] as usize]),
+                sorted(tris[e.triangles[1] as usize]),
+            );
+            if a <= b { (a, b) } else { (b, a) }
+        })
+        .collect()
+}
+
+fn distance(p: [f64; 2], q: [f64; 2]) -> f64 {
+    (p[0] - q[0]).hypot(p[1] - q[1])
+}
+
+/// Re-triangulates the nodes at their positions in `u` (the converged state
+/// of `old` with its model `old_model`, history committed) and carries the
+/// state over. Returns `None` when the topology did not change.
+pub fn remesh(
+    old: &Tissue,
+    old_model: &Model,
+    u: &[f64],
+    policy: RestPolicy,
+) -> Result<Option<Remeshed>, TissueError> {
+    let n = old.nodes.len();
+    let positions: Vec<[f64; 2]> = (0..n).map(|i| [u[2 * i], u[2 * i + 1]]).collect();
+    let topology = Topology::build(&positions, old.spec.tol_r)?;
+    let diff = old.topology.diff(&topology);
+    if diff.is_empty() {
+        return Ok(None);
+    }
+    // the relaxed set on the new topology
+    let mut spec = old.spec.clone();
+    if let Relaxed::Triangles(list) = &spec.relaxed {
+        let old_tris = old.topology.triangles();
+        let kept = list
+            .iter()
+            .filter_map(|&t| {
+                topology
+                    .find_triangle(old_tris[t as usize])
+                    .map(|k| k as u32)
+            })
+            .collect();
+        spec.relaxed = Relaxed::Triangles(kept);
+    }
+    let tissue = Tissue::with_topology(old.nodes.clone(), topology, spec, old.area0.clone())?;
+    // state: node positions; ξ of surviving relaxed vertices, barycentres otherwise
+    let mut state = u[..2 * n].to_vec();
+    state.resize(tissue.dofs.len(), 1.0 / 3.0);
+    for (t, tri) in tissue.topology.triangles().iter().enumerate() {
+        if let (Some(d), Some(k)) = (tissue.xi_dof[t], old.topology.find_triangle(*tri))
+            && let Some(dk) = old.xi_dof[k]
+        {
+            state[d] = u[dk];
+            state[d + 1] = u[dk + 1];
+        }
+    }
+    // a stress-free model at the current state, then the old laws where bars survive
+    let mut model = tissue.build_model_at(&state)?;
+    let nodal_events = diff.events();
+    transfer_nodal(old, old_model, &tissue, &mut model, &state, policy);
+    let vertex_events = transfer_vertex(old, old_model, &tissue, &mut model, &state, policy);
+    // the ξ-penalties brake from the carried-over ξ
+    if let Some(set) = model.set_mut::<XiPenalty>(sets::XI) {
+        let relaxed = tissue.xi_dof.iter().flatten();
+        for (p, &d) in set.elements_mut().iter_mut().zip(relaxed) {
+            p.prev = [state[d], state[d + 1]];
+        }
+    }
+    Ok(Some(Remeshed {
+        tissue,
+        model,
+        state,
+        diff,
+        nodal_events,
+        vertex_events,
+    }))
+}
+
+fn transfer_nodal(
+    old: &Tissue,
+    old_model: &Model,
+    new: &Tissue,
+    model: &mut Model,
+    u: &[f64],
+    policy: RestPolicy,
+) {
+    let old_index: HashMap<[u32; 2], usize> = old
+        .topology
+        .edges()
+        .iter()
+        .enumerate()
+        .map(|(k, e)| (e.nodes, k))
+        .collect();
+    let tensors = (policy == RestPolicy::LTensor).then(|| LTensors::fit(old, old_model, u));
+    let edges: Vec<[u32; 2]> = new.topology.edges().iter().map(|e| e.nodes).collect();
+    for b in 0..new.spec.nodal.branches.len() {
+        let name = sets::branch(sets::NODAL, b);
+        let Some(old_set) = old_model.set::<NodalBar<TissueLaw>>(&name) else {
+            continue;
+        };
+        let old_laws: Vec<TissueLaw> = old_set.elements().iter().map(|e| e.law.clone()).collect();
+        let Some(set) = model.set_mut::<NodalBar<TissueLaw>>(&name) else {
+            continue;
+        };
+        for (bar, nodes) in set.elements_mut().iter_mut().zip(&edges) {
+            if let Some(&k) = old_index.get(nodes) {
+                bar.law = old_laws[k].clone();
+                continue;
+            }
+            let [a, c] = nodes.map(|i| i as usize);
+            let l = distance([u[2 * a], u[2 * a + 1]], [u[2 * c], u[2 * c + 1]]);
+            let rest = match policy {
+                RestPolicy::Refresh => l,
+                RestPolicy::Keep => distance(old.nodes[a], old.nodes[c]),
+                RestPolicy::LTensor => tensors.as_ref().map_or(l, |t| t.rest_length(a, c, u)),
+            };
+            bar.law.reset_rest(rest, l);
+        }
+    }
+}
+
+fn transfer_vertex(
+    old: &Tissue,
+    old_model: &Model,
+    new: &Tissue,
+    model: &mut Model,
+    u: &[f64],
+    policy: RestPolicy,
+) -> usize {
+    let old_keys = vertex_keys(&old.topology);
+    let new_keys = vertex_keys(&new.topology);
+    let old_index: HashMap<VertexKey, usize> = old_keys
+        .iter()
+        .enumerate()
+        .map(|(k, key)| (*key, k))
+        .collect();
+    let born = new_keys
+        .iter()
+        .filter(|k| !old_index.contains_key(k))
+        .count();
+    let survivors = new_keys.len() - born;
+    let died = old_keys.len() - survivors;
+    let reference = new.initial_state();
+    let ends: Vec<[usize; 2]> = new
+        .topology
+        .interior_edges()
+        .map(|e| e.triangles.map(|t| t as usize))
+        .collect();
+    for b in 0..new.spec.vertex.branches.len() {
+        let name = sets::branch(sets::VERTEX, b);
+        let Some(old_set) = old_model.set::<VertexBar<TissueLaw>>(&name) else {
+            continue;
+        };
+        let old_laws: Vec<TissueLaw> = old_set.elements().iter().map(|e| e.law.clone()).collect();
+        let Some(set) = model.set_mut::<VertexBar<TissueLaw>>(&name) else {
+            continue;
+        };
+        for ((bar, key), &[i, j]) in set.elements_mut().iter_mut().zip(&new_keys).zip(&ends) {
+            if let Some(&k) = old_index.get(key) {
+                bar.law = old_laws[k].clone();
+                continue;
+            }
+            let l = distance(new.vertex_position(u, i), new.vertex_position(u, j));
+            let rest = match policy {
+                RestPolicy::Refresh | RestPolicy::LTensor => l,
+                RestPolicy::Keep => distance(
+                    new.vertex_position(&reference, i),
+                    new.vertex_position(&reference, j),
+                ),
+            };
+            bar.law.reset_rest(rest, l);
+        }
+    }
+    born + died
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tissue::points::perturbed_grid;
+    use crate::tissue::{Network, TissueSpec};
+
+    fn grid_tissue() -> (Tissue, Model, Vec<f64>) {
+        let spec = TissueSpec {
+            area_penalty: 1.0,
+            relaxed: Relaxed::TissueBoundary,
+            ..TissueSpec::default()
+        };
+        let t = Tissue::new(perturbed_grid(6, 0.1, 2), spec).unwrap();
+        let m = t.build_model().unwrap();
+        let u = t.initial_state();
+        (t, m, u)
+    }
+
+    #[test]
+    fn an_unchanged_topology_is_not_remeshed() {
+        let (t, m, u) = grid_tissue();
+        assert!(remesh(&t, &m, &u, RestPolicy::Refresh).unwrap().is_none());
+    }
+
+    #[test]
+    fn surviving_bars_keep_their_law_and_new_ones_follow_the_policy() {
+        let (t, mut m, mut u) = grid_tissue();
+        // pre-stress every nodal bar so that survival is visible
+        let set = m.set_mut::<NodalBar<TissueLaw>>(sets::NODAL).unwrap();
+        for bar in set.elements_mut() {
+            let r = bar.law.committed_rest().unwrap();
+            bar.law.reset_rest(0.9 * r, r);
+        }
+        // move node 15 (an interior node of the 7×7 grid) to flip edges
+        u[2 * 15] += 0.45;
+        u[2 * 15 + 1] += 0.45;
+        let r = remesh(&t, &m, &u, RestPolicy::Refresh)
+            .unwrap()
+            .expect("topology changes");
+        assert!(
+            r.nodal_events >= 2 && r.vertex_events >= 2,
+            "{} {}",
+            r.nodal_events,
+            r.vertex_events
+        );
+        let new = r.model.set::<NodalBar<TissueLaw>>(sets::NODAL).unwrap();
+        let old_edges: Vec<[u32; 2]> = t.topology.edges().iter().map(|e| e.nodes).collect();
+        let (mut survived, mut born) = (0, 0);
+        for (bar, e) in new.elements().iter().zip(r.tissue.topology.edges()) {
+            let [a, b] = e.nodes.map(|n| n as usize);
+            let l = distance([u[2 * a], u[2 * a + 1]], [u[2 * b], u[2 * b + 1]]);
+            let rest = bar.law.committed_rest().unwrap();
+            if let Some(k) = old_edges.iter().position(|&o| o == e.nodes) {
+                let old_rest = m
+                    .set::<NodalBar<TissueLaw>>(sets::NODAL)
+                    .unwrap()
+                    .elements()[k]
+                    .law
+                    .committed_rest()
+                    .unwrap();
+                assert_eq!(rest, old_rest);
+                survived += 1;
+            } else {
+                assert!((rest - l).abs() < 1e-15, "refresh: L = l");
+                born += 1;
+            }
+        }
+        assert!(survived > 0 && born > 0);
+        assert_eq!(r.state.len(), r.tissue.dofs.len());
+        // cells keep their reference area by node
+        for c in r.tissue.topology.cells() {
+            if t.area0[c.node as usize].is_finite() {
+                assert_eq!(r.tissue.area0[c.node as usize], t.area0[c.node as usize]);
+            }
+        }
+        let _ = Network::none();
+    }
+}

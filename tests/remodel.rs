@@ -1,0 +1,170 @@
+//! Remodelling: the Equilibrium-Preserving Map is an exact no-op on an
+//! unchanged topology (the source's variant is not), matches the nodal
+//! forces after real neighbour changes whenever that is feasible, and keeps
+//! the stretch reaction near the fixed-topology curve.
+
+use monolayer::elements::{NodalBar, VertexBar};
+use monolayer::remodel::{MapNetworks, MapTargets, MapVariant, RestPolicy, map_rest_lengths};
+use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
+use monolayer::tissue::{TissueLaw, sets};
+
+fn rests(run_model: &monolayer::model::Model) -> Vec<f64> {
+    let mut r: Vec<f64> = Vec::new();
+    if let Some(s) = run_model.set::<NodalBar<TissueLaw>>(sets::NODAL) {
+        r.extend(s.elements().iter().filter_map(|e| e.law.committed_rest()));
+    }
+    if let Some(s) = run_model.set::<VertexBar<TissueLaw>>(sets::VERTEX) {
+        r.extend(s.elements().iter().filter_map(|e| e.law.committed_rest()));
+    }
+    r
+}
+
+fn stretched(areas: f64) -> StretchRun {
+    let mut s = Stretch::s5(1.0, 0.1, areas);
+    s.steps = 10;
+    s.stretch = 0.05;
+    run_stretch(&s).unwrap()
+}
+
+#[test]
+fn epm_is_an_exact_no_op_on_an_unchanged_topology() {
+    let mut run = stretched(5.0);
+    let u = run.state.clone();
+    let targets = MapTargets::record(&run.tissue, &run.system.model, &u);
+    let before = rests(&run.system.model);
+    let reaction = run.system.residual(&u);
+    for networks in [MapNetworks::Full, MapNetworks::Split] {
+        let mut model = std::mem::take(&mut run.system.model);
+        let report =
+            map_rest_lengths(&mut model, &u, &targets, networks, MapVariant::Consistent).unwrap();
+        let after = rests(&model);
+        let change = before
+            .iter()
+            .zip(&after)
+            .map(|(a, b)| (b / a - 1.0).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            change < 1e-10,
+            "{networks:?}: rest lengths moved by {change}"
+        );
+        assert!(report.feasible && report.error_after < 1e-12, "{report:?}");
+        run.system.model = model;
+        let r = run.system.residual(&u);
+        let d = r
+            .iter()
+            .zip(&reaction)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(d < 1e-12, "{networks:?}: reactions changed by {d}");
+    }
+    // the source's variant is not a no-op (spec §12.2): measure it
+    let mut model = std::mem::take(&mut run.system.model);
+    let report = map_rest_lengths(
+        &mut model,
+        &u,
+        &targets,
+        MapNetworks::Full,
+        MapVariant::Source,
+    )
+    .unwrap();
+    eprintln!(
+        "source EPM on an unchanged topology: rest lengths change by up to {:.2} %, equilibrium error {:.2e}",
+        100.0 * report.max_relative_change,
+        report.error_after
+    );
+    assert!(
+        report.max_relative_change > 1e-3 && report.error_after > 1e-3,
+        "{report:?}"
+    );
+}
+
+/// S5 without areas, `k_D = 10 k_V`, Delaunay-updated after every step.
+#[test]
+fn s5_variable_topology_epm_keeps_equilibrium_and_the_reaction() {
+    let base = Stretch::s5(1.0, 0.1, 0.0);
+    let fixed = run_stretch(&base).unwrap();
+    let mut worst_refresh: f64 = 0.0;
+    for networks in [MapNetworks::Full, MapNetworks::Split] {
+        let mut scene = base.clone();
+        scene.remodel = Some(Remodel {
+            policy: RestPolicy::Refresh,
+            map: Some((networks, MapVariant::Consistent)),
+        });
+        let run = run_stretch(&scene).unwrap();
+        let events: usize = run
+            .steps
+            .iter()
+            .map(|s| s.nodal_events + s.vertex_events)
+            .sum();
+        assert!(events > 0, "the scene must remodel");
+        let maps: Vec<_> = run.steps.iter().filter_map(|s| s.map.as_ref()).collect();
+        assert!(!maps.is_empty());
+        for m in &maps {
+            worst_refresh = worst_refresh.max(m.error_before);
+            if m.feasible {
+                assert!(m.error_after <= 1e-8, "{networks:?}: {m:?}");
+                if networks == MapNetworks::Split {
+                    assert!(
+                        m.nodal_error_after.unwrap() <= 1e-8
+                            && m.vertex_error_after.unwrap() <= 1e-8,
+                        "{m:?}"
+                    );
+                }
+            }
+        }
+        let feasible = maps.iter().filter(|m| m.feasible).count();
+        assert!(
+            feasible * 2 > maps.len(),
+            "{networks:?}: only {feasible} of {} maps feasible",
+            maps.len()
+        );
+        let deviation = run
+            .steps
+            .iter()
+            .zip(&fixed.steps)
+            .map(|(a, b)| (a.reaction / b.reaction - 1.0).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{networks:?} EPM: {events} events, worst reaction deviation {:.2} %",
+            100.0 * deviation
+        );
+        assert!(
+            deviation < 0.05,
+            "{networks:?}: reaction deviates by {deviation}"
+        );
+    }
+    eprintln!("refresh policy's worst equilibrium error after a remodelling: {worst_refresh:.2e}");
+    assert!(
+        worst_refresh > 1e-3,
+        "the refresh policy alone does not preserve equilibrium"
+    );
+}
+
+/// With the vertex network stiffer (`k_D = 0.1 k_V`) the full map keeps the
+/// reaction within 5 % while refreshing alone lets the tissue flow.
+#[test]
+fn s5_stiff_vertex_network_full_epm_vs_refresh() {
+    let base = Stretch::s5(0.1, 1.0, 0.0);
+    let fixed = run_stretch(&base).unwrap();
+    let deviation = |map| {
+        let mut scene = base.clone();
+        scene.remodel = Some(Remodel {
+            policy: RestPolicy::Refresh,
+            map,
+        });
+        let run = run_stretch(&scene).unwrap();
+        run.steps
+            .iter()
+            .zip(&fixed.steps)
+            .map(|(a, b)| (a.reaction / b.reaction - 1.0).abs())
+            .fold(0.0, f64::max)
+    };
+    let full = deviation(Some((MapNetworks::Full, MapVariant::Consistent)));
+    let split = deviation(Some((MapNetworks::Split, MapVariant::Consistent)));
+    let refresh = deviation(None);
+    eprintln!(
+        "k_D = 0.1 k_V: worst deviation full {full:.3}, split {split:.3}, refresh only {refresh:.3}"
+    );
+    assert!(full < 0.05, "full EPM deviates by {full}");
+    assert!(refresh > 3.0 * full, "refresh {refresh} vs full {full}");
+}
