@@ -18,6 +18,7 @@ pub mod bench;
 pub mod dofs;
 pub mod model;
 pub mod network;
+pub mod output;
 pub mod remodel;
 pub mod scenes;
 pub mod solver;

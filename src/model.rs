@@ -245,7 +245,15 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
             for (l, &d) in local.iter_mut().zip(dofs) {
                 *l = u[d as usize];
             }
-            w += self.elements[k].evaluate(path, &local[..n], &mut gl[..n], &mut hl[..n * n]);
+            let e = &self.elements[k];
+            let residual_only = match (&tangent, path) {
+                (None, EvalPath::Fast) => e.evaluate_residual(&local[..n], &mut gl[..n]),
+                _ => None,
+            };
+            w += match residual_only {
+                Some(w) => w,
+                None => e.evaluate(path, &local[..n], &mut gl[..n], &mut hl[..n * n]),
+            };
             for (&d, &ga) in dofs.iter().zip(&gl[..n]) {
                 g[d as usize] += ga;
             }

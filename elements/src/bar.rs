@@ -70,6 +70,20 @@ impl<L: BarLaw> Element for NodalBar<L> {
         w
     }
 
+    #[inline]
+    fn evaluate_residual(&self, u: &[f64], g: &mut [f64]) -> Option<f64> {
+        let (l, e) = Self::length(u);
+        let (w, dw) = match self.law.derivatives_hand(l) {
+            Some((w, dw, _)) => (w, dw),
+            None => {
+                let (w, dw, _) = scalar_derivatives(|x| self.law.energy(x), l);
+                (w, dw)
+            }
+        };
+        g[..4].copy_from_slice(&[dw * e[0], dw * e[1], -dw * e[0], -dw * e[1]]);
+        Some(w)
+    }
+
     fn commit(&mut self, u: &[f64]) {
         self.law.commit(Self::length(u).0);
     }

@@ -2,7 +2,7 @@
 
 use crate::ad::{Scalar, compose_in_place, scalar_derivatives};
 use crate::element::{Element, MAX_DOFS};
-use crate::geometry::{Vertex, ring_area, ring_area_derivatives};
+use crate::geometry::{Vertex, ring_area, ring_area_derivatives, ring_area_gradient};
 
 /// `W = ½ λ_A (A − A0)²` with `A` the shoelace area of the cell's vertex
 /// ring, ordered counter-clockwise. Local DOFs: the nodes the ring's
@@ -77,6 +77,13 @@ impl Element for CellArea {
 
     fn evaluate_ad(&self, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64 {
         self.eval_with(u, g, h, |a| scalar_derivatives(|x| self.psi(x), a))
+    }
+
+    fn evaluate_residual(&self, u: &[f64], g: &mut [f64]) -> Option<f64> {
+        let g = &mut g[..self.ndofs];
+        let d = ring_area_gradient(&self.ring, u, g) - self.area0;
+        g.iter_mut().for_each(|x| *x *= self.lambda * d);
+        Some(0.5 * self.lambda * d * d)
     }
 
     fn evaluate_hand(&self, u: &[f64], g: &mut [f64], h: &mut [f64]) -> Option<f64> {

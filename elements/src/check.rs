@@ -123,6 +123,11 @@ pub fn check_at<E: Element>(e: &E, u: &[f64]) -> Errors {
     let w_ad = e.evaluate_ad(u, &mut buf.g_ad, &mut buf.h_ad);
     full_hessian(e, u, &mut buf.g_full, &mut buf.h_full);
     let hand = e.evaluate_hand(u, &mut buf.g_hand, &mut buf.h_hand);
+    // a residual-only path must agree with the AD residual too
+    let mut g_only = vec![0.0; n];
+    let residual_only = e
+        .evaluate_residual(u, &mut g_only)
+        .map(|w| relative_error(&g_only, &buf.g_ad).max(relative_error(&[w], &[w_ad])));
     let (residual_hand_ad, tangent_hand_ad, energy_hand_ad) = match hand {
         Some(w) => (
             Some(relative_error(&buf.g_hand, &buf.g_ad)),
@@ -152,6 +157,14 @@ pub fn check_at<E: Element>(e: &E, u: &[f64]) -> Errors {
             buf.h_fd[j * n + i] = (gp[j] - gm[j]) / (2.0 * step_g);
         }
     }
+    let residual_hand_ad = match (residual_hand_ad, residual_only) {
+        (Some(a), Some(b)) => Some(if a.is_nan() || b.is_nan() {
+            f64::NAN
+        } else {
+            a.max(b)
+        }),
+        (a, b) => a.or(b),
+    };
     Errors {
         residual_hand_ad,
         tangent_hand_ad,

@@ -51,6 +51,15 @@ pub trait Element: Send + Sync {
         ad::full_hessian(self, u, g, h)
     }
 
+    /// Energy and residual only (no tangent) — what a line search, a
+    /// reaction or a measure needs — if the element has a cheaper way than
+    /// [`Element::evaluate`]. Returns `None` (the default) when it does not;
+    /// the caller then evaluates the tangent too and drops it. The tangent
+    /// checker verifies it against the AD residual.
+    fn evaluate_residual(&self, _u: &[f64], _g: &mut [f64]) -> Option<f64> {
+        None
+    }
+
     /// Hand-derived energy, residual and tangent, if the element has them.
     /// Returns `None` (the default) when it does not.
     fn evaluate_hand(&self, _u: &[f64], _g: &mut [f64], _h: &mut [f64]) -> Option<f64> {

@@ -157,6 +157,41 @@ impl Jacobian {
     }
 }
 
+/// Length of the segment between two vertices and its exact gradient in
+/// local DOFs (`ds`: `n`, overwritten).
+pub fn segment_length_gradient(vi: &Vertex, vj: &Vertex, u: &[f64], ds: &mut [f64]) -> f64 {
+    ds.fill(0.0);
+    let [yi, yj] = [vi.position(u), vj.position(u)];
+    let d = [yi[0] - yj[0], yi[1] - yj[1]];
+    let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    let e = [d[0] / l, d[1] / l];
+    vi.jacobian(u).add_transpose_times(e, ds);
+    vj.jacobian(u).add_transpose_times([-e[0], -e[1]], ds);
+    l
+}
+
+/// Signed area of a ring and its exact gradient in local DOFs (`ds`: `n`,
+/// overwritten).
+pub fn ring_area_gradient(ring: &[Vertex], u: &[f64], ds: &mut [f64]) -> f64 {
+    ds.fill(0.0);
+    let m = ring.len();
+    let mut y = [[0.0; 2]; crate::MAX_DOFS / 2];
+    for (yk, v) in y.iter_mut().zip(ring) {
+        *yk = v.position(u);
+    }
+    let mut twice = 0.0;
+    for k in 0..m {
+        let (prev, next) = ((k + m - 1) % m, (k + 1) % m);
+        twice += y[k][0] * y[next][1] - y[k][1] * y[next][0];
+        let gy = [
+            0.5 * (y[next][1] - y[prev][1]),
+            0.5 * (y[prev][0] - y[next][0]),
+        ];
+        ring[k].jacobian(u).add_transpose_times(gy, ds);
+    }
+    0.5 * twice
+}
+
 /// Length of the segment between two vertices, with its exact gradient and
 /// Hessian in local DOFs (`ds`: `n`, `d2s`: `n × n`, both overwritten).
 /// Returns `(l, e)` with `e` the unit vector from `vj` to `vi`.

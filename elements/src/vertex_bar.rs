@@ -2,7 +2,7 @@
 
 use crate::ad::{Scalar, compose_in_place, scalar_derivatives};
 use crate::element::{Element, MAX_DOFS};
-use crate::geometry::{Vertex, segment_length};
+use crate::geometry::{Vertex, segment_length, segment_length_gradient};
 use crate::law::{BarLaw, Elastic};
 
 /// A bar between two vertices `y_I`, `y_J`, each interpolated in its own
@@ -68,6 +68,20 @@ impl<L: BarLaw> Element for VertexBar<L> {
         let [yi, yj] = [self.ends[0].position(u), self.ends[1].position(u)];
         let (dx, dy) = (yi[0] - yj[0], yi[1] - yj[1]);
         self.law.energy((dx * dx + dy * dy).sqrt())
+    }
+
+    fn evaluate_residual(&self, u: &[f64], g: &mut [f64]) -> Option<f64> {
+        let g = &mut g[..self.ndofs];
+        let l = segment_length_gradient(&self.ends[0], &self.ends[1], u, g);
+        let (w, dw) = match self.law.derivatives_hand(l) {
+            Some((w, dw, _)) => (w, dw),
+            None => {
+                let (w, dw, _) = scalar_derivatives(|x| self.law.energy(x), l);
+                (w, dw)
+            }
+        };
+        g.iter_mut().for_each(|x| *x *= dw);
+        Some(w)
     }
 
     fn commit(&mut self, u: &[f64]) {

@@ -221,32 +221,32 @@ fn law_name(law: &TissueLaw) -> &'static str {
 /// positions.
 fn lower_csc(
     n: usize,
-    mut entries: Vec<(usize, usize, f64)>,
+    entries: Vec<(usize, usize, f64)>,
 ) -> (SymbolicSparseColMat<usize>, Vec<f64>, Vec<usize>) {
-    entries.extend((0..n).map(|k| (k, k, 0.0)));
-    entries.sort_unstable_by_key(|&(r, c, _)| (c, r));
-    let mut col_ptr = vec![0usize];
+    // bucket by column, then sort and merge each (short) column
+    let mut columns: Vec<Vec<(usize, f64)>> = (0..n).map(|k| vec![(k, 0.0)]).collect();
+    for (r, c, v) in entries {
+        columns[c].push((r, v));
+    }
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0usize);
     let (mut rows, mut values): (Vec<usize>, Vec<f64>) = (Vec::new(), Vec::new());
     let mut diag = vec![0usize; n];
-    let mut last = None;
-    for (r, c, v) in entries {
-        if last == Some((r, c)) {
-            if let Some(x) = values.last_mut() {
-                *x += v;
+    for (c, col) in columns.iter_mut().enumerate() {
+        col.sort_unstable_by_key(|e| e.0);
+        for &(r, v) in col.iter() {
+            if rows.len() > col_ptr[c] && rows.last() == Some(&r) {
+                if let Some(x) = values.last_mut() {
+                    *x += v;
+                }
+                continue;
             }
-            continue;
+            if r == c {
+                diag[c] = rows.len();
+            }
+            rows.push(r);
+            values.push(v);
         }
-        while col_ptr.len() <= c {
-            col_ptr.push(rows.len());
-        }
-        if r == c {
-            diag[c] = rows.len();
-        }
-        rows.push(r);
-        values.push(v);
-        last = Some((r, c));
-    }
-    while col_ptr.len() <= n {
         col_ptr.push(rows.len());
     }
     (

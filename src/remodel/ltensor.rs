@@ -80,7 +80,8 @@ fn solve3(a: &[f64; 9], b: &[f64; 3]) -> Option<[f64; 3]> {
     };
     let d = det(a);
     let scale = a.iter().map(|v| v.abs()).fold(0.0, f64::max);
-    if !(d.abs() > 1e-10 * scale * scale * scale) {
+    // (also rejects a NaN determinant)
+    if d.is_nan() || d.abs() <= 1e-10 * scale * scale * scale {
         return None;
     }
     let mut out = [0.0; 3];

@@ -328,9 +328,9 @@ pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
         system.model.commit(&u);
         if let Some(remodel) = &scene.remodel {
             let t = Instant::now();
-            let targets = MapTargets::record(&tissue, &system.model, &u);
             if let Some(mut r) = remesh(&tissue, &system.model, &u, remodel.policy)? {
                 if let Some((networks, variant)) = remodel.map {
+                    let targets = MapTargets::record(&tissue, &system.model, &u);
                     let m = map_rest_lengths(&mut r.model, &r.state, &targets, networks, variant)
                         .map_err(|source| SceneError::Map { step, source })?;
                     record.map = Some(m);
