@@ -20,6 +20,7 @@ pub mod model;
 pub mod network;
 pub mod output;
 pub mod remodel;
+pub mod run;
 pub mod scenes;
 pub mod solver;
 pub mod synthetic;

@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use monolayer::elements::check::{self, Bounds};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -17,10 +18,14 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scene (the built-in default when none is named).
+    /// Run a scene (the built-in default when none is named) and write its
+    /// series, summary, ParaView frames and pictures.
     Run {
         /// Scene name (`monolayer scenes` lists them).
         scene: Option<String>,
+        /// Output folder (default: out/<scene>).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// List the built-in scenes.
     Scenes,
@@ -50,21 +55,28 @@ enum Command {
         quick: bool,
         /// Also write the report to this file.
         #[arg(long)]
-        out: Option<std::path::PathBuf>,
+        out: Option<PathBuf>,
     },
 }
 
-const SCENES: &[(&str, &str)] = &[(
+/// The scene `monolayer` runs when none is named.
+const DEFAULT_SCENE: &str = "s5";
+
+/// Scenes of the command line beyond the tissue scenes.
+const EXTRA_SCENES: &[(&str, &str)] = &[(
     "truss",
     "a loaded Pratt truss (plain bar network), solved by Newton",
 )];
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command.unwrap_or(Command::Run { scene: None }) {
-        Command::Run { scene } => run(scene.as_deref().unwrap_or("truss")),
+    let result = match cli.command.unwrap_or(Command::Run {
+        scene: None,
+        out: None,
+    }) {
+        Command::Run { scene, out } => run(scene.as_deref().unwrap_or(DEFAULT_SCENE), out),
         Command::Scenes => {
-            for (name, what) in SCENES {
+            for (name, what) in monolayer::run::SCENES.iter().chain(EXTRA_SCENES) {
                 println!("{name:12} {what}");
             }
             Ok(())
@@ -97,44 +109,58 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
-    use monolayer::prelude::*;
-    match scene {
-        "truss" => {
-            let panels = 6;
-            let mut truss = BarNetwork::pratt_truss(panels, 1.0, 100.0);
-            let node = panels + 1 + panels / 2;
-            truss.loads.push((node, [0.0, -2.0]));
-            let mut system = truss.system()?;
-            let mut u = truss.state();
-            let mut log = |it: &Iteration| {
-                println!(
-                    "  iteration {:2}: ‖g‖ = {:9.3e}",
-                    it.iteration, it.residual_norm
-                )
-            };
-            println!(
-                "scene 'truss': {} nodes, {} bars",
-                truss.nodes.len(),
-                truss.bars.len()
-            );
-            let report = system.solve(&mut u, &NewtonOptions::default(), &mut log)?;
-            let r = system.residual(&u);
-            println!(
-                "converged in {} iterations; mid-span deflection {:.6}; support reactions {:.6}, {:.6}",
-                report.iterations,
-                u[2 * node + 1] - truss.nodes[node][1],
-                r[1],
-                r[2 * panels + 1]
-            );
-            Ok(())
-        }
-        other => Err(format!(
-            "unknown scene '{other}' (known: {})",
-            SCENES.iter().map(|s| s.0).collect::<Vec<_>>().join(", ")
-        )
-        .into()),
+fn run(scene: &str, out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
+    if scene == "truss" {
+        return truss();
     }
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(scene));
+    let summary = monolayer::run::run_scene(scene, &out, |_, _| {})?;
+    println!(
+        "scene '{scene}': {} steps, {} Newton iterations, {} remodelling events, final reaction {:.6}",
+        summary.steps,
+        summary.newton_iterations,
+        summary.remodelling_events,
+        summary.final_reaction
+    );
+    println!(
+        "wall time {:.3} s (remodelling {:.3} s); wrote {} in {}",
+        summary.seconds,
+        summary.remodel_seconds,
+        summary.files.join(", "),
+        out.display()
+    );
+    Ok(())
+}
+
+fn truss() -> Result<(), Box<dyn std::error::Error>> {
+    use monolayer::prelude::*;
+    let panels = 6;
+    let mut truss = BarNetwork::pratt_truss(panels, 1.0, 100.0);
+    let node = panels + 1 + panels / 2;
+    truss.loads.push((node, [0.0, -2.0]));
+    let mut system = truss.system()?;
+    let mut u = truss.state();
+    let mut log = |it: &Iteration| {
+        println!(
+            "  iteration {:2}: ‖g‖ = {:9.3e}",
+            it.iteration, it.residual_norm
+        )
+    };
+    println!(
+        "scene 'truss': {} nodes, {} bars",
+        truss.nodes.len(),
+        truss.bars.len()
+    );
+    let report = system.solve(&mut u, &NewtonOptions::default(), &mut log)?;
+    let r = system.residual(&u);
+    println!(
+        "converged in {} iterations; mid-span deflection {:.6}; support reactions {:.6}, {:.6}",
+        report.iterations,
+        u[2 * node + 1] - truss.nodes[node][1],
+        r[1],
+        r[2 * panels + 1]
+    );
+    Ok(())
 }
 
 fn check_tangents(json: bool, samples: usize, seed: u64, bounds: Bounds) -> ExitCode {

@@ -72,15 +72,32 @@ fn check_tangents_exits_non_zero_when_a_bound_is_exceeded() {
 }
 
 #[test]
-fn default_run_solves_and_unknown_scene_is_a_clear_error() {
-    let out = monolayer(&[]);
+fn default_run_writes_the_outputs_and_unknown_scene_is_a_clear_error() {
+    let out = std::env::temp_dir().join(format!("monolayer-cli-{}", std::process::id()));
+    let out_s = out.to_string_lossy().to_string();
+    let run = monolayer(&["run", "s5", "--out", &out_s]);
     assert!(
-        out.status.success(),
+        run.status.success(),
         "{}",
-        String::from_utf8_lossy(&out.stderr)
+        String::from_utf8_lossy(&run.stderr)
     );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("converged"));
-    let out = monolayer(&["run", "no-such-scene"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown scene 'no-such-scene'"));
+    assert!(String::from_utf8_lossy(&run.stdout).contains("scene 's5': 60 steps"));
+    for f in [
+        "series.csv",
+        "summary.json",
+        "frames.pvd",
+        "reaction.png",
+        "tissue_final.png",
+        "frame_000060.vtu",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    let truss = monolayer(&["run", "truss"]);
+    assert!(truss.status.success() && String::from_utf8_lossy(&truss.stdout).contains("converged"));
+    let bad = monolayer(&["run", "no-such-scene"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown scene 'no-such-scene'"));
+    let list = monolayer(&["scenes"]);
+    assert!(String::from_utf8_lossy(&list.stdout).contains("s5-remodel"));
 }

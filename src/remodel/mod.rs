@@ -8,4 +8,4 @@ pub mod ltensor;
 mod transfer;
 
 pub use epm::{MapNetworks, MapReport, MapTargets, MapVariant, map_rest_lengths};
-pub use transfer::{Remeshed, RestPolicy, remesh};
+pub use transfer::{Remeshed, RestPolicy, rebuild, remesh};

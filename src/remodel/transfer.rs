@@ -96,6 +96,24 @@ pub fn remesh(
         spec.relaxed = Relaxed::Triangles(kept);
     }
     let tissue = Tissue::with_topology(old.nodes.clone(), topology, spec, old.area0.clone())?;
+    rebuild(old, old_model, u, tissue, policy).map(Some)
+}
+
+/// Carries the state of `old` (model `old_model`, converged state `u`) over
+/// to `tissue` — a new topology, or the same one with another spec (an
+/// ablation relaxing more vertices): node positions, ξ of surviving
+/// relaxed vertices (barycentre for new ones), every surviving bar's law
+/// and history (new bars by `policy`), ξ-penalties braking from the
+/// carried-over ξ, cells' reference areas by node.
+pub fn rebuild(
+    old: &Tissue,
+    old_model: &Model,
+    u: &[f64],
+    tissue: Tissue,
+    policy: RestPolicy,
+) -> Result<Remeshed, TissueError> {
+    let n = old.nodes.len();
+    let diff = old.topology.diff(&tissue.topology);
     // state: node positions; ξ of surviving relaxed vertices, barycentres otherwise
     let mut state = u[..2 * n].to_vec();
     state.resize(tissue.dofs.len(), 1.0 / 3.0);
@@ -119,14 +137,14 @@ pub fn remesh(
             p.prev = [state[d], state[d + 1]];
         }
     }
-    Ok(Some(Remeshed {
+    Ok(Remeshed {
         tissue,
         model,
         state,
         diff,
         nodal_events,
         vertex_events,
-    }))
+    })
 }
 
 fn transfer_nodal(

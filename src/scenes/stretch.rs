@@ -259,6 +259,14 @@ fn grips(scene: &Stretch, tissue: &Tissue) -> (Constraints, Vec<usize>, Vec<usiz
 
 /// Runs a stretch scene.
 pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
+    run_stretch_with(scene, &mut |_, _, _, _| {})
+}
+
+/// Runs a stretch scene; `observe` sees every converged step (for output).
+pub fn run_stretch_with(
+    scene: &Stretch,
+    observe: &mut super::StepObserver<'_, StretchStep>,
+) -> Result<StretchRun, SceneError> {
     let started = Instant::now();
     let mut remodel_seconds = 0.0;
     let mut tissue = Tissue::new(
@@ -325,6 +333,7 @@ pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
             vertex_events: 0,
             map: None,
         };
+        observe(&tissue, &system.model, &u, &record);
         system.model.commit(&u);
         if let Some(remodel) = &scene.remodel {
             let t = Instant::now();

@@ -98,6 +98,67 @@ pub enum Relaxed {
     Triangles(Vec<u32>),
     /// Every vertex (with `k_D = 0`: a vertex model).
     All,
+    /// The wound-edge vertices: those of triangles with both an ablated and
+    /// an intact node (the ends of the wound-ring vertex bars; see
+    /// [`Wound`]).
+    WoundEdge,
+}
+
+/// An ablation (spec §8b): the ablated cells (nodes), what happens to the
+/// wound interior, and the contractility of the wound ring.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Wound {
+    /// The ablated cells.
+    pub ablated: Vec<u32>,
+    /// Stiffness factor of the wound interior: nodal bars with an ablated
+    /// end, vertex bars between two ablated cells (source: 0.1).
+    pub stiffness: f64,
+    /// Factor on the homeostatic strain `ε_c` of the wound-ring vertex bars
+    /// (those between an ablated and an intact cell); 1 leaves them as they
+    /// are.
+    pub ring_contractility: f64,
+}
+
+impl Default for Wound {
+    fn default() -> Self {
+        Self {
+            ablated: Vec::new(),
+            stiffness: 0.1,
+            ring_contractility: 1.0,
+        }
+    }
+}
+
+/// Where a bar sits relative to the wound.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WoundPart {
+    /// Away from the wound.
+    Intact,
+    /// In the wound interior.
+    Interior,
+    /// On the wound ring (vertex bars between an ablated and an intact cell).
+    Ring,
+}
+
+impl Branch {
+    /// The branch with its stiffness scaled by `factor`.
+    pub fn stiffer(mut self, factor: f64) -> Self {
+        self.k *= factor;
+        if let Material::Dashpot { eta } = &mut self.material {
+            *eta *= factor;
+        }
+        self
+    }
+
+    /// The branch with its homeostatic strain scaled by `factor` (active and
+    /// power laws; others unchanged).
+    pub fn more_contractile(mut self, factor: f64) -> Self {
+        match &mut self.material {
+            Material::Active { eps_c, .. } | Material::PowerLaw { eps_c, .. } => *eps_c *= factor,
+            _ => {}
+        }
+        self
+    }
 }
 
 /// What a tissue simulates. An empty network or a zero penalty builds no
@@ -121,6 +182,8 @@ pub struct TissueSpec {
     pub vertex_prestrain: f64,
     /// Time step `Δt` of the laws that evolve in time.
     pub dt: f64,
+    /// The ablation, if any.
+    pub wound: Wound,
     /// θ of the θ-scheme.
     pub theta: f64,
 }
@@ -136,6 +199,7 @@ impl Default for TissueSpec {
             tol_r: 0.54,
             vertex_prestrain: 0.0,
             dt: 1.0,
+            wound: Wound::default(),
             theta: 0.5,
         }
     }
@@ -264,6 +328,17 @@ impl Tissue {
                     .iter()
                     .for_each(|&t| r[t as usize] = true);
                 r
+            }
+            Relaxed::WoundEdge => {
+                let ablated = ablated_flags(nodes.len(), &spec.wound.ablated);
+                topology
+                    .triangles()
+                    .iter()
+                    .map(|t| {
+                        let cut = t.iter().filter(|&&n| ablated[n as usize]).count();
+                        cut > 0 && cut < 3
+                    })
+                    .collect()
             }
             Relaxed::Triangles(list) => {
                 let mut r = vec![false; n_tri];
@@ -418,7 +493,9 @@ impl Tissue {
                         "nodes {a} and {b} coincide"
                     )));
                 }
+                let part = self.nodal_part(e.nodes);
                 for (k, (set, br)) in sets.iter_mut().zip(&spec.nodal.branches).enumerate() {
+                    let br = &self.wounded(*br, part);
                     set.push(
                         NodalBar::new(law("nodal", k, br, l)?),
                         &Self::node_dofs(&[a, b]),
@@ -452,7 +529,9 @@ impl Tissue {
                     )));
                 }
                 let rest = l / (1.0 + spec.vertex_prestrain);
+                let part = self.vertex_part(e.nodes);
                 for (k, (set, br)) in sets.iter_mut().zip(&spec.vertex.branches).enumerate() {
+                    let br = &self.wounded(*br, part);
                     set.push(VertexBar::new(vi, vj, law("vertex", k, br, rest)?), &dofs)?;
                 }
             }
@@ -462,7 +541,12 @@ impl Tissue {
         }
         if spec.area_penalty > 0.0 {
             let mut set = ElementSet::new(sets::AREA);
-            for cell in self.topology.cells() {
+            for cell in self
+                .topology
+                .cells()
+                .iter()
+                .filter(|c| self.has_area_term(c.node))
+            {
                 let mut nodes = vec![cell.node as usize];
                 for &t in &cell.ring {
                     for &n in &tris[t as usize] {
@@ -512,6 +596,45 @@ impl Tissue {
         Ok(model)
     }
 
+    /// Whether node `n` is an ablated cell.
+    pub fn is_ablated(&self, n: u32) -> bool {
+        self.spec.wound.ablated.contains(&n)
+    }
+
+    /// Whether cell `n` carries an area term (ablated cells do not).
+    pub fn has_area_term(&self, n: u32) -> bool {
+        self.spec.area_penalty > 0.0 && !self.is_ablated(n)
+    }
+
+    /// Where the nodal bar on edge `nodes` sits: interior if an end is
+    /// ablated.
+    pub fn nodal_part(&self, nodes: [u32; 2]) -> WoundPart {
+        if nodes.iter().any(|&n| self.is_ablated(n)) {
+            WoundPart::Interior
+        } else {
+            WoundPart::Intact
+        }
+    }
+
+    /// Where the vertex bar across edge `nodes` sits: interior between two
+    /// ablated cells, ring between an ablated and an intact one.
+    pub fn vertex_part(&self, nodes: [u32; 2]) -> WoundPart {
+        match nodes.iter().filter(|&&n| self.is_ablated(n)).count() {
+            0 => WoundPart::Intact,
+            1 => WoundPart::Ring,
+            _ => WoundPart::Interior,
+        }
+    }
+
+    /// A branch as the wound makes it for a bar in `part`.
+    fn wounded(&self, br: Branch, part: WoundPart) -> Branch {
+        match part {
+            WoundPart::Intact => br,
+            WoundPart::Interior => br.stiffer(self.spec.wound.stiffness),
+            WoundPart::Ring => br.more_contractile(self.spec.wound.ring_contractility),
+        }
+    }
+
     /// The vertex of triangle `t` in an element whose local nodes are
     /// `nodes`; a relaxed vertex appends its ξ DOFs to `dofs` (once).
     fn local_vertex(&self, t: usize, nodes: &[usize], dofs: &mut Vec<usize>) -> Vertex {
@@ -531,4 +654,13 @@ impl Tissue {
             xi,
         }
     }
+}
+
+fn ablated_flags(n: usize, ablated: &[u32]) -> Vec<bool> {
+    let mut f = vec![false; n];
+    ablated
+        .iter()
+        .filter(|&&a| (a as usize) < n)
+        .for_each(|&a| f[a as usize] = true);
+    f
 }

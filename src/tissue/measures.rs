@@ -228,7 +228,12 @@ impl Tissue {
             }
         }
         if areas && let Some(set) = model.set::<CellArea>(sets::AREA) {
-            for (cell, c) in set.elements().iter().zip(self.topology.cells()) {
+            for (cell, c) in set.elements().iter().zip(
+                self.topology
+                    .cells()
+                    .iter()
+                    .filter(|c| self.has_area_term(c.node)),
+            ) {
                 let ring: Vec<usize> = c.ring.iter().map(|&t| t as usize).collect();
                 let y: Vec<[f64; 2]> = ring.iter().map(|&t| self.vertex_position(u, t)).collect();
                 let m = y.len();

@@ -5,6 +5,9 @@
 mod builder;
 pub mod measures;
 pub mod points;
+mod snapshot;
 
-pub use builder::{Branch, Network, Relaxed, Tissue, TissueError, TissueLaw, TissueSpec, sets};
+pub use builder::{
+    Branch, Network, Relaxed, Tissue, TissueError, TissueLaw, TissueSpec, Wound, WoundPart, sets,
+};
 pub use measures::Energies;

@@ -96,6 +96,16 @@ impl AnyLaw {
         }
     }
 
+    /// Multiplies the homeostatic strain `ε_c` of an active or power law by
+    /// `factor` (other laws have none).
+    pub fn scale_contractility(&mut self, factor: f64) {
+        match self {
+            AnyLaw::Active(l) => l.eps_c *= factor,
+            AnyLaw::PowerLaw(l) => l.eps_c *= factor,
+            _ => {}
+        }
+    }
+
     /// Multiplies the stiffness-like parameter by `factor` (ablation).
     pub fn scale_stiffness(&mut self, factor: f64) {
         match self {

@@ -1,0 +1,120 @@
+//! A tissue state as an output frame: geometry and per-element fields for
+//! ParaView and pictures.
+
+use super::builder::{Tissue, TissueLaw, sets};
+use crate::model::Model;
+use crate::output::{Field, Frame};
+use monolayer_elements::law::BarLaw;
+use monolayer_elements::{NodalBar, VertexBar};
+
+impl Tissue {
+    /// The frame of state `u` at `time`: nodes, nodal bars, vertices (one per
+    /// triangle), vertex bars, cell polygons; fields `rest_length`,
+    /// `strain` and `tension` per bar (first branch; 0 for a law without a
+    /// rest length), `area_change` (`A/A0 − 1`) and `cell` (node id) per
+    /// cell, `relaxed` (0/1) per vertex.
+    pub fn frame(&self, model: &Model, u: &[f64], time: f64) -> Frame {
+        let n = self.nodes.len();
+        let nodes: Vec<[f64; 2]> = (0..n).map(|i| [u[2 * i], u[2 * i + 1]]).collect();
+        let nodal_bars: Vec<[u32; 2]> = self.topology.edges().iter().map(|e| e.nodes).collect();
+        let vertices: Vec<[f64; 2]> = (0..self.topology.triangles().len())
+            .map(|t| self.vertex_position(u, t))
+            .collect();
+        let vertex_bars: Vec<[u32; 2]> = self
+            .topology
+            .interior_edges()
+            .map(|e| e.triangles)
+            .collect();
+        let cells: Vec<Vec<u32>> = self
+            .topology
+            .cells()
+            .iter()
+            .map(|c| c.ring.clone())
+            .collect();
+        let dist = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+        let bar_fields = |laws: Option<Vec<TissueLaw>>, lengths: Vec<f64>| {
+            let laws = laws.unwrap_or_default();
+            let (mut rest, mut strain, mut tension) = (Vec::new(), Vec::new(), Vec::new());
+            for (k, &l) in lengths.iter().enumerate() {
+                let (r, t) = laws.get(k).map_or((0.0, 0.0), |law| {
+                    (law.committed_rest().unwrap_or(0.0), law.tension(l))
+                });
+                rest.push(r);
+                strain.push(if r > 0.0 { l / r - 1.0 } else { 0.0 });
+                tension.push(if t.is_finite() { t } else { 0.0 });
+            }
+            vec![
+                Field::new("rest_length", rest),
+                Field::new("strain", strain),
+                Field::new("tension", tension),
+            ]
+        };
+        let nodal_lengths = nodal_bars
+            .iter()
+            .map(|b| dist(nodes[b[0] as usize], nodes[b[1] as usize]))
+            .collect();
+        let nodal_laws = model
+            .set::<NodalBar<TissueLaw>>(sets::NODAL)
+            .map(|s| s.elements().iter().map(|e| e.law.clone()).collect());
+        let vertex_lengths = vertex_bars
+            .iter()
+            .map(|b| dist(vertices[b[0] as usize], vertices[b[1] as usize]))
+            .collect();
+        let vertex_laws = model
+            .set::<VertexBar<TissueLaw>>(sets::VERTEX)
+            .map(|s| s.elements().iter().map(|e| e.law.clone()).collect());
+        let areas = self.cell_areas(u);
+        let change = areas
+            .iter()
+            .zip(self.topology.cells())
+            .map(|(a, c)| {
+                let a0 = self.area0[c.node as usize];
+                if a0.is_finite() && a0 > 0.0 {
+                    a / a0 - 1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let ids = self
+            .topology
+            .cells()
+            .iter()
+            .map(|c| c.node as f64)
+            .collect();
+        let relaxed = self
+            .xi_dof
+            .iter()
+            .map(|d| if d.is_some() { 1.0 } else { 0.0 })
+            .collect();
+        Frame {
+            time,
+            nodal_bar_fields: if nodal_laws.is_some() {
+                bar_fields(nodal_laws, nodal_lengths)
+            } else {
+                Vec::new()
+            },
+            vertex_bar_fields: if vertex_laws.is_some() {
+                bar_fields(vertex_laws, vertex_lengths)
+            } else {
+                Vec::new()
+            },
+            cell_fields: vec![Field::new("area_change", change), Field::new("cell", ids)],
+            vertex_fields: vec![Field::new("relaxed", relaxed)],
+            nodes,
+            nodal_bars: if model.set::<NodalBar<TissueLaw>>(sets::NODAL).is_some() {
+                nodal_bars
+            } else {
+                Vec::new()
+            },
+            vertices,
+            vertex_bars: if model.set::<VertexBar<TissueLaw>>(sets::VERTEX).is_some() {
+                vertex_bars
+            } else {
+                Vec::new()
+            },
+            cells,
+            ..Frame::default()
+        }
+    }
+}
