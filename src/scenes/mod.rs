@@ -6,4 +6,5 @@ pub mod wound;
 
 /// What a scene shows an observer after every converged step: the tissue,
 /// its model, the state and the step's record (for output while running).
-pub type StepObserver<'a, S> = dyn FnMut(&crate::tissue::Tissue, &crate::model::Model, &[f64], &S) + 'a;
+pub type StepObserver<'a, S> =
+    dyn FnMut(&crate::tissue::Tissue, &crate::model::Model, &[f64], &S) + 'a;
