@@ -168,3 +168,63 @@ fn s5_stiff_vertex_network_full_epm_vs_refresh() {
     assert!(full < 0.05, "full EPM deviates by {full}");
     assert!(refresh > 3.0 * full, "refresh {refresh} vs full {full}");
 }
+
+fn r_squared(p: &[(f64, f64)]) -> f64 {
+    let n = p.len() as f64;
+    let (mx, my) = (
+        p.iter().map(|q| q.0).sum::<f64>() / n,
+        p.iter().map(|q| q.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
+    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
+    let syy: f64 = p.iter().map(|q| (q.1 - my).powi(2)).sum();
+    sxy * sxy / (sxx * syy)
+}
+
+/// S1: the frozen network responds linearly; re-triangulating makes the
+/// response depart from it, the slope jumping where neighbours change.
+#[test]
+fn s1_frozen_is_linear_and_neighbour_changes_make_the_slope_jump() {
+    use monolayer::scenes::extension::{Extension, run_extension};
+    let frozen = run_extension(&Extension::s1(false)).unwrap();
+    let dynamic = run_extension(&Extension::s1(true)).unwrap();
+    let curve = |s: &[monolayer::scenes::extension::ExtensionStep]| {
+        s.iter()
+            .map(|s| (s.force, s.displacement))
+            .collect::<Vec<_>>()
+    };
+    let r2 = r_squared(&curve(&frozen));
+    assert!(r2 > 0.999, "frozen R² = {r2}");
+    assert!(frozen.iter().all(|s| s.events == 0));
+    let events: Vec<usize> = dynamic
+        .iter()
+        .filter(|s| s.events > 0)
+        .map(|s| s.step)
+        .collect();
+    assert!(!events.is_empty(), "the dynamic topology must change");
+    // the increments of the dynamic curve: where they jump most, neighbours changed
+    let d: Vec<f64> = dynamic
+        .windows(2)
+        .map(|w| w[1].displacement - w[0].displacement)
+        .collect();
+    let (k, _) = d
+        .windows(2)
+        .enumerate()
+        .map(|(k, w)| (k, (w[1] - w[0]).abs()))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    // d[k] is the increment into step k + 2; the topology changed after step k + 1 or k + 2
+    let step = k + 2;
+    assert!(
+        events.iter().any(|&e| e + 1 == step || e == step),
+        "largest slope jump at step {step}, events at {events:?}"
+    );
+    let (f_end, d_end) = (
+        frozen.last().unwrap().displacement,
+        dynamic.last().unwrap().displacement,
+    );
+    eprintln!(
+        "S1: frozen R² {r2:.6}; events at {events:?}; final displacement frozen {f_end:.4}, dynamic {d_end:.4}"
+    );
+    assert!(d_end > f_end, "remodelling must soften the response");
+}

@@ -1,5 +1,6 @@
 //! The scenes of the source study as library builders (spec §10).
 
+pub mod extension;
 pub mod single_bar;
 pub mod stretch;
 pub mod wound;

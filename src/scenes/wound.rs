@@ -2,6 +2,16 @@
 //! reaches its steady state, the central cells are ablated (their bars
 //! weakened, their area terms removed, the wound-edge vertices relaxed),
 //! and later the wound ring's contractility rises, closing the wound.
+//!
+//! **Status:** the protocol runs as specified, but with the source's
+//! parameters the contraction phase does not reach a steady state here:
+//! an active bar at its homeostatic strain pulls with `k ε_c / L`, which
+//! grows as it shortens, so the shortest vertex bars keep shrinking (the
+//! shortest falls from 0.39 to 0.025 in 12 steps) until Newton stalls
+//! around step 15–20, with or without remodelling. Reproducing S7 needs a
+//! resolution of that instability (line-tension-like contractility, T1
+//! transitions of collapsing vertex bars, or the source's missing details)
+//! — open work; no test asserts S7's claims yet.
 
 use super::stretch::{Remodel, SceneError};
 use crate::dofs::Constraints;
