@@ -229,6 +229,57 @@ pub struct Remodel {
     pub map: Option<(MapNetworks, MapVariant)>,
 }
 
+/// A remodelled tissue: what [`Remodel::after_step`] hands back.
+pub struct Remodelled {
+    /// The tissue on its new topology.
+    pub tissue: Tissue,
+    /// Its model, state carried over and mapped.
+    pub model: crate::model::Model,
+    /// The state in the new DOF layout.
+    pub state: Vec<f64>,
+    /// Nodal bars born + died.
+    pub nodal_events: usize,
+    /// Vertex bars born + died.
+    pub vertex_events: usize,
+    /// The map, if one ran.
+    pub map: Option<MapReport>,
+}
+
+impl Remodel {
+    /// The stages after a converged, committed step: re-triangulate the
+    /// current positions, carry the state over, map the rest lengths.
+    /// `None` when the topology did not change.
+    pub fn after_step(
+        &self,
+        tissue: &Tissue,
+        model: &crate::model::Model,
+        u: &[f64],
+        step: usize,
+    ) -> Result<Option<Remodelled>, SceneError> {
+        let Some(mut r) = remesh(tissue, model, u, self.policy)? else {
+            return Ok(None);
+        };
+        let map = match self.map {
+            Some((networks, variant)) => {
+                let targets = MapTargets::record(tissue, model, u);
+                Some(
+                    map_rest_lengths(&mut r.model, &r.state, &targets, networks, variant)
+                        .map_err(|source| SceneError::Map { step, source })?,
+                )
+            }
+            None => None,
+        };
+        Ok(Some(Remodelled {
+            tissue: r.tissue,
+            model: r.model,
+            state: r.state,
+            nodal_events: r.nodal_events,
+            vertex_events: r.vertex_events,
+            map,
+        }))
+    }
+}
+
 /// Grip constraints of a stretch on `tissue`'s DOF layout, and the nodes
 /// whose `x` the stretch moves.
 fn grips(scene: &Stretch, tissue: &Tissue) -> (Constraints, Vec<usize>, Vec<usize>) {
@@ -337,14 +388,9 @@ pub fn run_stretch_with(
         system.model.commit(&u);
         if let Some(remodel) = &scene.remodel {
             let t = Instant::now();
-            if let Some(mut r) = remesh(&tissue, &system.model, &u, remodel.policy)? {
-                if let Some((networks, variant)) = remodel.map {
-                    let targets = MapTargets::record(&tissue, &system.model, &u);
-                    let m = map_rest_lengths(&mut r.model, &r.state, &targets, networks, variant)
-                        .map_err(|source| SceneError::Map { step, source })?;
-                    record.map = Some(m);
-                }
-                (record.nodal_events, record.vertex_events) = (r.nodal_events, r.vertex_events);
+            if let Some(r) = remodel.after_step(&tissue, &system.model, &u, step)? {
+                (record.nodal_events, record.vertex_events, record.map) =
+                    (r.nodal_events, r.vertex_events, r.map);
                 let (constraints, _, _) = grips(scene, &r.tissue);
                 system = System::new(r.model, constraints)?;
                 (tissue, u) = (r.tissue, r.state);

@@ -16,7 +16,7 @@
 use super::stretch::{Remodel, SceneError};
 use crate::dofs::Constraints;
 use crate::model::Model;
-use crate::remodel::{MapReport, MapTargets, RestPolicy, map_rest_lengths, rebuild, remesh};
+use crate::remodel::{MapReport, RestPolicy, rebuild};
 use crate::solver::NewtonOptions;
 use crate::system::System;
 use crate::tissue::points::perturbed_grid;
@@ -326,14 +326,8 @@ pub fn run_wound(
         system.model.commit(&u);
         if let Some(remodel) = &scene.remodel {
             let t = Instant::now();
-            if let Some(mut r) = remesh(&tissue, &system.model, &u, remodel.policy)? {
-                if let Some((networks, variant)) = remodel.map {
-                    let targets = MapTargets::record(&tissue, &system.model, &u);
-                    let m = map_rest_lengths(&mut r.model, &r.state, &targets, networks, variant)
-                        .map_err(|source| SceneError::Map { step, source })?;
-                    record.map = Some(m);
-                }
-                record.events = r.nodal_events + r.vertex_events;
+            if let Some(r) = remodel.after_step(&tissue, &system.model, &u, step)? {
+                (record.events, record.map) = (r.nodal_events + r.vertex_events, r.map);
                 system = System::new(r.model, clamp_boundary(&r.tissue))?;
                 (tissue, u) = (r.tissue, r.state);
             }
