@@ -5,6 +5,7 @@
 
 use crate::assembly::Assembler;
 use crate::synthetic::hybrid_grid;
+use monolayer_elements::check::law_samples;
 use monolayer_elements::check::samples::{self, Rng};
 use monolayer_elements::{Element, EvalPath, MAX_DOFS};
 use std::fmt::Write as _;
@@ -99,6 +100,10 @@ pub fn element_timings(n: usize, repeats: usize) -> Vec<ElementTiming> {
         }),
         kind!("ξ-penalty", samples::xi_penalty),
         kind!("nodal load", samples::nodal_load),
+        kind!("nodal bar, active law", law_samples::active),
+        kind!("nodal bar, power law", law_samples::power_law),
+        kind!("nodal bar, Maxwell", law_samples::maxwell),
+        kind!("nodal bar, dashpot", law_samples::dashpot),
     ]
 }
 
@@ -258,9 +263,22 @@ pub fn report(quick: bool) -> String {
     let (n, repeats) = if quick { (2_000, 9) } else { (10_000, 25) };
     let mut s = String::new();
     let threads = rayon::current_num_threads();
+    let memory = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|m| {
+            m.lines()
+                .next()
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<f64>().ok())
+        })
+        .map_or("unknown memory".to_string(), |kb| {
+            format!("{:.0} GiB of memory", kb / 1048576.0)
+        });
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let _ = writeln!(s, "Machine: {cores} cores, {memory}.");
     let _ = writeln!(
         s,
-        "Machine: {threads} threads available to rayon. Figures are the best of {repeats} sweeps over {n} random local states per element (`ns` per energy + residual + tangent evaluation, written to a local buffer).\n"
+        "{threads} threads available to rayon. Figures are the best of {repeats} sweeps over {n} random local states per element (`ns` per energy + residual + tangent evaluation, written to a local buffer).\n"
     );
     let _ = writeln!(s, "## Element evaluation: hand vs AD\n");
     let _ = writeln!(
