@@ -24,7 +24,7 @@ use crate::model::Model;
 use crate::solver::SparseCholesky;
 use crate::tissue::{Tissue, TissueLaw, sets};
 use faer::sparse::SymbolicSparseColMat;
-use monolayer_elements::geometry::segment_length;
+use monolayer_elements::geometry::segment_length_gradient;
 use monolayer_elements::{EvalPath, MAX_DOFS, NodalBar, VertexBar};
 
 /// Which bars one mapping problem holds.
@@ -160,7 +160,6 @@ fn columns(model: &Model, u: &[f64], nodal: bool, vertex: bool) -> Result<Vec<Co
         }
         let mut local = [0.0; MAX_DOFS];
         let mut ds = [0.0; MAX_DOFS];
-        let mut d2s = vec![0.0; MAX_DOFS * MAX_DOFS];
         for k in 0..group.len() {
             let dofs = group.dofs(k);
             let n = dofs.len();
@@ -179,13 +178,8 @@ fn columns(model: &Model, u: &[f64], nodal: bool, vertex: bool) -> Result<Vec<Co
                     continue;
                 };
                 let bar = &set.elements()[k];
-                let l = segment_length(
-                    &bar.ends[0],
-                    &bar.ends[1],
-                    &local[..n],
-                    &mut ds[..n],
-                    &mut d2s[..n * n],
-                );
+                let l =
+                    segment_length_gradient(&bar.ends[0], &bar.ends[1], &local[..n], &mut ds[..n]);
                 (l, bar.law.clone())
             };
             if law.committed_rest().is_none() {
