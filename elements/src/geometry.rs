@@ -182,7 +182,7 @@ pub fn ring_area_gradient(ring: &[Vertex], u: &[f64], ds: &mut [f64]) -> f64 {
     let mut twice = 0.0;
     for k in 0..m {
         let (prev, next) = ((k + m - 1) % m, (k + 1) % m);
-        twice += y[k][0] * y[next][1] - y[k][1] * y[next][0];
+        twice += cross_from(y[0], y[k], y[next]);
         let gy = [
             0.5 * (y[next][1] - y[prev][1]),
             0.5 * (y[prev][0] - y[next][0]),
@@ -221,15 +221,23 @@ pub fn segment_length(vi: &Vertex, vj: &Vertex, u: &[f64], ds: &mut [f64], d2s: 
     l
 }
 
+/// `(a − o) × (b − o)`: the shoelace term taken relative to a point of the
+/// ring, so that the area of a ring far from the origin loses nothing to
+/// cancellation (translation by 10⁶ would otherwise cost ~10⁻⁴ of it).
+#[inline]
+fn cross_from<D: Scalar>(o: [D; 2], a: [D; 2], b: [D; 2]) -> D {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
 /// Signed area of a closed ring of vertices (counter-clockwise positive) by
-/// the shoelace formula, for any scalar.
+/// the shoelace formula relative to its first vertex, for any scalar.
 pub fn ring_area<D: Scalar>(ring: &[Vertex], u: &[D]) -> D {
-    let m = ring.len();
+    let o = ring[0].position(u);
     let mut twice = D::from(0.0);
-    let mut prev = ring[m - 1].position(u);
-    for v in ring {
+    let mut prev = o;
+    for v in &ring[1..] {
         let y = v.position(u);
-        twice += prev[0] * y[1] - prev[1] * y[0];
+        twice += cross_from(o, prev, y);
         prev = y;
     }
     twice * 0.5
@@ -260,7 +268,7 @@ pub fn ring_area_derivatives(ring: &[Vertex], u: &[f64], ds: &mut [f64], d2s: &m
         } else {
             ring[next].jacobian(u)
         };
-        twice += y[k][0] * y[next][1] - y[k][1] * y[next][0];
+        twice += cross_from(y[0], y[k], y[next]);
         let gy = [
             0.5 * (y[next][1] - y[prev][1]),
             0.5 * (y[prev][0] - y[next][0]),

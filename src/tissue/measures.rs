@@ -56,6 +56,17 @@ fn mean_imbalance(sum: &[[f64; 2]], mag: &[f64], include: impl Fn(usize) -> bool
     }
 }
 
+/// Signed area of a polygon (counter-clockwise positive), by the shoelace
+/// formula relative to its first corner (no cancellation far from the
+/// origin).
+pub fn polygon_area(p: &[[f64; 2]]) -> f64 {
+    let Some(&o) = p.first() else { return 0.0 };
+    0.5 * p
+        .windows(2)
+        .map(|w| (w[0][0] - o[0]) * (w[1][1] - o[1]) - (w[0][1] - o[1]) * (w[1][0] - o[0]))
+        .sum::<f64>()
+}
+
 /// A bar element whose law the measures can read.
 trait BarElement: monolayer_elements::Element + 'static {
     fn law(&self) -> &TissueLaw;
@@ -129,10 +140,7 @@ impl Tissue {
                     .iter()
                     .map(|&t| self.vertex_position(u, t as usize))
                     .collect();
-                let m = ring.len();
-                0.5 * (0..m)
-                    .map(|k| ring[k][0] * ring[(k + 1) % m][1] - ring[k][1] * ring[(k + 1) % m][0])
-                    .sum::<f64>()
+                polygon_area(&ring)
             })
             .collect()
     }
@@ -237,10 +245,7 @@ impl Tissue {
                 let ring: Vec<usize> = c.ring.iter().map(|&t| t as usize).collect();
                 let y: Vec<[f64; 2]> = ring.iter().map(|&t| self.vertex_position(u, t)).collect();
                 let m = y.len();
-                let area = 0.5
-                    * (0..m)
-                        .map(|k| y[k][0] * y[(k + 1) % m][1] - y[k][1] * y[(k + 1) % m][0])
-                        .sum::<f64>();
+                let area = polygon_area(&y);
                 let p = cell.lambda * (area - cell.area0);
                 for k in 0..m {
                     let (prev, next) = (y[(k + m - 1) % m], y[(k + 1) % m]);
