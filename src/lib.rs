@@ -21,6 +21,7 @@ pub mod network;
 pub mod output;
 pub mod remodel;
 pub mod run;
+pub mod scene_file;
 pub mod scenes;
 pub mod solver;
 pub mod synthetic;

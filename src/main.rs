@@ -29,6 +29,11 @@ enum Command {
     },
     /// List the built-in scenes.
     Scenes,
+    /// Check a scene file without running it.
+    Validate {
+        /// The scene file (TOML).
+        file: PathBuf,
+    },
     /// Verify every built-in element's residual and tangent: hand vs AD,
     /// AD vs full AD, AD vs finite differences, over random states.
     CheckTangents {
@@ -99,6 +104,18 @@ fn main() -> ExitCode {
             );
         }
         Command::Bench { quick, out } => bench(quick, out),
+        Command::Validate { file } => monolayer::scene_file::load_scene(&file)
+            .map(|s| {
+                println!(
+                    "{}: ok — {} steps ({} held), stretch {}, remodelling {}",
+                    file.display(),
+                    s.steps,
+                    s.hold_steps,
+                    s.stretch,
+                    if s.remodel.is_some() { "on" } else { "off" }
+                )
+            })
+            .map_err(|e| e.into()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -113,8 +130,26 @@ fn run(scene: &str, out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Erro
     if scene == "truss" {
         return truss();
     }
-    let out = out.unwrap_or_else(|| PathBuf::from("out").join(scene));
-    let summary = monolayer::run::run_scene(scene, &out, |_, _| {})?;
+    let path = std::path::Path::new(scene);
+    let is_file = scene.ends_with(".toml") || path.is_file();
+    let label = if is_file {
+        path.file_stem()
+            .map_or(scene.into(), |s| s.to_string_lossy().into_owned())
+    } else {
+        scene.to_string()
+    };
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(&label));
+    let summary = if is_file {
+        let stretch = monolayer::scene_file::load_scene(path)?;
+        monolayer::run::run_stretch_scene(&label, &stretch, &out, |_, _| {})?
+    } else {
+        monolayer::run::run_scene(scene, &out, |_, _| {})?
+    };
+    report(&label, &summary, &out);
+    Ok(())
+}
+
+fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Path) {
     println!(
         "scene '{scene}': {} steps, {} Newton iterations, {} remodelling events, final reaction {:.6}",
         summary.steps,
@@ -129,7 +164,6 @@ fn run(scene: &str, out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Erro
         summary.files.join(", "),
         out.display()
     );
-    Ok(())
 }
 
 fn truss() -> Result<(), Box<dyn std::error::Error>> {

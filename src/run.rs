@@ -154,9 +154,20 @@ fn row(s: &StretchStep) -> Vec<Option<f64>> {
 pub fn run_scene(
     name: &str,
     out: &Path,
-    mut progress: impl FnMut(usize, usize),
+    progress: impl FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
     let scene = scene(name).ok_or_else(|| RunError::UnknownScene(name.to_string()))?;
+    run_stretch_scene(name, &scene, out, progress)
+}
+
+/// Runs `scene` (a built-in or one read from a file), labelled `name` in
+/// titles and the summary, writing the same outputs as [`run_scene`].
+pub fn run_stretch_scene(
+    name: &str,
+    scene: &Stretch,
+    out: &Path,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<RunSummary, RunError> {
     std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
         path: out.to_path_buf(),
         source,
@@ -170,7 +181,7 @@ pub fn run_scene(
     let mut last_frame = None;
     let mut failure: Option<output::OutputError> = None;
     let total = scene.steps + scene.hold_steps;
-    let run = run_stretch_with(&scene, &mut |tissue, model, u, step| {
+    let run = run_stretch_with(scene, &mut |tissue, model, u, step| {
         if failure.is_some() {
             return;
         }

@@ -101,3 +101,36 @@ fn default_run_writes_the_outputs_and_unknown_scene_is_a_clear_error() {
     let list = monolayer(&["scenes"]);
     assert!(String::from_utf8_lossy(&list.stdout).contains("s5-remodel"));
 }
+
+#[test]
+fn scene_files_validate_and_run_from_the_command_line() {
+    let ok = monolayer(&["validate", "examples/scenes/s5.toml"]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(String::from_utf8_lossy(&ok.stdout).contains("ok — 60 steps"));
+    let bad = monolayer(&["validate", "tests/malformed/negative-k.toml"]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("line 15") && err.contains("tissue.vertex[0].k"),
+        "{err}"
+    );
+    let out = std::env::temp_dir().join(format!("monolayer-cli-file-{}", std::process::id()));
+    let run = monolayer(&[
+        "run",
+        "examples/scenes/relax.toml",
+        "--out",
+        &out.to_string_lossy(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(String::from_utf8_lossy(&run.stdout).contains("scene 'relax': 31 steps"));
+    assert!(out.join("series.csv").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -248,8 +248,8 @@ fn transfer_vertex(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tissue::TissueSpec;
     use crate::tissue::points::perturbed_grid;
-    use crate::tissue::{Network, TissueSpec};
 
     fn grid_tissue() -> (Tissue, Model, Vec<f64>) {
         let spec = TissueSpec {
@@ -320,6 +320,5 @@ mod tests {
                 assert_eq!(r.tissue.area0[c.node as usize], t.area0[c.node as usize]);
             }
         }
-        let _ = Network::none();
     }
 }

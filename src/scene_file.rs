@@ -1,0 +1,895 @@
+//! Stretch scenes read from TOML files.
+//!
+//! [`parse_scene`] and [`load_scene`] turn a TOML description into a
+//! [`Stretch`] — the same scene type as the built-in scenes, so a file adds
+//! no new scene kind, only new parameters. Only what the file names is
+//! simulated: no `[[tissue.vertex]]` table means no vertex bars, an
+//! `area_penalty` of 0 means no area elements.
+//!
+//! Every problem — a TOML syntax error, an unknown key, a value of the wrong
+//! type, a missing key or section, a value out of range (including the `nan`
+//! and `inf` literals TOML accepts) — is a [`SceneFileError`] whose message
+//! names the file, the key (`tissue.nodal[0].k`) and its line. Parsing never
+//! panics.
+//!
+//! # Format
+//!
+//! ```toml
+//! [geometry]            # required: a perturbed grid of grid × grid unit squares
+//! grid = 10             # ≥ 1
+//! amplitude = 0.1       # perturbation, fraction of the spacing, in [0, 0.5)
+//! seed = 1              # ≥ 0
+//!
+//! [tissue]              # required; every key below is optional (defaults shown)
+//! area_penalty = 5.0    # λ_A ≥ 0; 0: no area elements (default 0)
+//! xi_penalty = 1.0      # λ_ξ ≥ 0 (default 1)
+//! relaxed = "none"      # none | boundary | all (default none)
+//! tol_r = 0.54          # boundary filter, in (0, 1) (default 0.54)
+//! dt = 1.0              # Δt > 0 (default 1)
+//! theta = 0.5           # θ in (0, 1] (default 0.5)
+//! vertex_prestrain = 0.0  # > −1 (default 0)
+//!
+//! [[tissue.nodal]]      # zero or more parallel branches; none: no nodal bars
+//! k = 1.0               # stiffness ≥ 0 (required, except for a dashpot, which takes none)
+//! law = "elastic"       # elastic | active | power | maxwell | dashpot
+//! # active: gamma, eps_c; power: gamma, eps_c, n; maxwell, dashpot: eta —
+//! # each required by its law and refused by the others.
+//!
+//! [[tissue.vertex]]     # zero or more parallel branches; none: no vertex bars
+//! k = 0.1
+//! law = "elastic"
+//!
+//! [loading]             # required
+//! stretch = 0.3         # final extension, fraction of the width (> −1)
+//! steps = 60            # load steps ≥ 1
+//! hold_steps = 0        # steps held at the final extension (default 0)
+//! clamped = false       # true: whole boundary clamped (default false: rollers)
+//!
+//! [remodel]             # optional; absent: a fixed topology
+//! policy = "refresh"    # refresh | keep | ltensor
+//! map = "full"          # none | full | split | source-full | source-split
+//!
+//! [newton]              # optional; every key optional, defaults of NewtonOptions::default()
+//! residual_tol = 1e-10  # > 0
+//! step_tol = 1e-10      # > 0
+//! force_scale = 1.0     # > 0
+//! length_scale = 1.0    # > 0
+//! max_iterations = 50   # ≥ 1
+//! line_search = true
+//! armijo = 1e-4         # in (0, 1)
+//! min_step = 1e-10      # in (0, 1]
+//! ```
+//!
+//! The maps `full` and `split` are [`MapVariant::Consistent`],
+//! `source-full` and `source-split` the source's formulation
+//! [`MapVariant::Source`]. A branch is kept as written (a `k = 0` branch
+//! builds bars of zero stiffness). A dashpot branch takes no `k` (its
+//! [`Branch::k`] is 0).
+//!
+//! ```
+//! use monolayer::scene_file::parse_scene;
+//! use monolayer::scenes::stretch::Stretch;
+//!
+//! let text = r#"
+//! [geometry]
+//! grid = 10
+//! amplitude = 0.1
+//! seed = 1
+//! [tissue]
+//! area_penalty = 5.0
+//! [[tissue.nodal]]
+//! k = 1.0
+//! law = "elastic"
+//! [[tissue.vertex]]
+//! k = 0.1
+//! law = "elastic"
+//! [loading]
+//! stretch = 0.3
+//! steps = 60
+//! "#;
+//! assert_eq!(parse_scene(text, "s5.toml").unwrap(), Stretch::s5(1.0, 0.1, 5.0));
+//!
+//! let err = parse_scene(&text.replace("k = 0.1", "k = -0.1"), "s5.toml").unwrap_err();
+//! assert!(err.to_string().contains("tissue.vertex[0].k"), "{err}");
+//! assert!(err.to_string().contains("line 12"), "{err}");
+//! ```
+
+use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
+use crate::scenes::stretch::{Remodel, Stretch};
+use crate::solver::NewtonOptions;
+use crate::tissue::{Branch, Network, Relaxed, TissueSpec};
+use monolayer_elements::law::{LawError, Material};
+use serde::Deserialize;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// Why a scene file could not be read.
+#[derive(Debug)]
+pub enum SceneFileError {
+    /// The file could not be read.
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The file is not a valid scene.
+    Invalid {
+        /// The file (or whatever `origin` was given to [`parse_scene`]).
+        origin: String,
+        /// The key at fault (`tissue.nodal[0].k`); empty for a syntax error
+        /// outside any key.
+        key: String,
+        /// 1-based line of the key (or of the syntax error).
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl SceneFileError {
+    /// The key at fault, if the error is about one.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            SceneFileError::Invalid { key, .. } if !key.is_empty() => Some(key),
+            _ => None,
+        }
+    }
+
+    /// The 1-based line of the error, if it is in the file's text.
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            SceneFileError::Invalid { line, .. } => Some(*line),
+            SceneFileError::Io { .. } => None,
+        }
+    }
+}
+
+impl fmt::Display for SceneFileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SceneFileError::Io { path, source } => {
+                write!(f, "cannot read scene file {}: {source}", path.display())
+            }
+            SceneFileError::Invalid {
+                origin,
+                key,
+                line,
+                message,
+            } => {
+                if key.is_empty() {
+                    write!(f, "{origin}, line {line}: {message}")
+                } else {
+                    write!(f, "{origin}, line {line}: `{key}`: {message}")
+                }
+            }
+        }
+    }
+}
+
+impl std::error::Error for SceneFileError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            SceneFileError::Io { source, .. } => Some(source),
+            SceneFileError::Invalid { .. } => None,
+        }
+    }
+}
+
+/// Reads the scene file at `path` (see the [module docs](self) for the
+/// format); errors name the file by its path.
+pub fn load_scene(path: &Path) -> Result<Stretch, SceneFileError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SceneFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse_scene(&text, &path.display().to_string())
+}
+
+/// Parses the TOML text of a scene (see the [module docs](self) for the
+/// format); `origin` names the text in errors (usually the file's path).
+pub fn parse_scene(text: &str, origin: &str) -> Result<Stretch, SceneFileError> {
+    let cx = Context { text, origin };
+    let file: File = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
+    file.into_scene(&cx)
+}
+
+// ---------------------------------------------------------------------------
+// The file as written.
+
+type F = Spanned<f64>;
+type I = Spanned<i64>;
+type S = Spanned<String>;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    geometry: Geometry,
+    tissue: TissueRaw,
+    loading: Loading,
+    remodel: Option<RemodelRaw>,
+    newton: Option<NewtonRaw>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Geometry {
+    grid: I,
+    amplitude: F,
+    seed: I,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TissueRaw {
+    area_penalty: Option<F>,
+    xi_penalty: Option<F>,
+    relaxed: Option<S>,
+    tol_r: Option<F>,
+    dt: Option<F>,
+    theta: Option<F>,
+    vertex_prestrain: Option<F>,
+    #[serde(default)]
+    nodal: Vec<BranchRaw>,
+    #[serde(default)]
+    vertex: Vec<BranchRaw>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BranchRaw {
+    k: Option<F>,
+    law: S,
+    gamma: Option<F>,
+    eps_c: Option<F>,
+    n: Option<F>,
+    eta: Option<F>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Loading {
+    stretch: F,
+    steps: I,
+    hold_steps: Option<I>,
+    clamped: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RemodelRaw {
+    policy: S,
+    map: S,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NewtonRaw {
+    residual_tol: Option<F>,
+    step_tol: Option<F>,
+    force_scale: Option<F>,
+    length_scale: Option<F>,
+    max_iterations: Option<I>,
+    line_search: Option<bool>,
+    armijo: Option<F>,
+    min_step: Option<F>,
+}
+
+// ---------------------------------------------------------------------------
+// Errors with their key and line.
+
+struct Context<'a> {
+    text: &'a str,
+    origin: &'a str,
+}
+
+impl Context<'_> {
+    /// 1-based line of byte `offset`.
+    fn line_of(&self, offset: usize) -> usize {
+        let end = floor_char_boundary(self.text, offset);
+        1 + self.text[..end].matches('\n').count()
+    }
+
+    fn error(&self, key: &str, line: usize, message: impl Into<String>) -> SceneFileError {
+        SceneFileError::Invalid {
+            origin: self.origin.to_string(),
+            key: key.to_string(),
+            line,
+            message: message.into(),
+        }
+    }
+
+    fn at<T>(&self, key: &str, value: &Spanned<T>, message: impl Into<String>) -> SceneFileError {
+        self.error(key, self.line_of(value.span().start), message)
+    }
+
+    /// A float in range.
+    fn float(
+        &self,
+        key: &str,
+        v: &F,
+        ok: impl Fn(f64) -> bool,
+        expected: &str,
+    ) -> Result<f64, SceneFileError> {
+        let x = *v.get_ref();
+        if x.is_finite() && ok(x) {
+            Ok(x)
+        } else {
+            Err(self.at(key, v, format!("{x} is out of range (expected {expected})")))
+        }
+    }
+
+    /// An optional float in range, `default` when absent.
+    fn float_or(
+        &self,
+        key: &str,
+        v: &Option<F>,
+        default: f64,
+        ok: impl Fn(f64) -> bool,
+        expected: &str,
+    ) -> Result<f64, SceneFileError> {
+        v.as_ref()
+            .map_or(Ok(default), |v| self.float(key, v, ok, expected))
+    }
+
+    /// A count `≥ min`.
+    fn count(&self, key: &str, v: &I, min: i64) -> Result<usize, SceneFileError> {
+        let x = *v.get_ref();
+        if x >= min {
+            usize::try_from(x).map_err(|_| self.at(key, v, format!("{x} is too large")))
+        } else {
+            Err(self.at(
+                key,
+                v,
+                format!("{x} is out of range (expected an integer ≥ {min})"),
+            ))
+        }
+    }
+
+    /// One of `names`.
+    fn choice<T: Copy>(&self, key: &str, v: &S, names: &[(&str, T)]) -> Result<T, SceneFileError> {
+        names
+            .iter()
+            .find(|(name, _)| name == v.get_ref())
+            .map(|&(_, t)| t)
+            .ok_or_else(|| {
+                let known: Vec<String> = names.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+                self.at(
+                    key,
+                    v,
+                    format!(
+                        "unknown value \"{}\" (expected one of {})",
+                        v.get_ref(),
+                        known.join(", ")
+                    ),
+                )
+            })
+    }
+
+    /// A deserialisation or syntax error of the toml crate, with the key
+    /// recovered from its span.
+    fn toml_error(&self, e: &toml::de::Error) -> SceneFileError {
+        let message = e.message().trim().to_string();
+        let Some(span) = e.span() else {
+            return self.error("", 1, message);
+        };
+        let start = floor_char_boundary(self.text, span.start);
+        let mut key = key_at(self.text, start);
+        if let Some(field) = backticked(&message, "missing field `") {
+            // the required sections are the only required keys of that name
+            key = if ["geometry", "tissue", "loading"].contains(&field) {
+                field.to_string()
+            } else {
+                join(&key, field)
+            };
+        } else if let Some(field) = backticked(&message, "unknown field `")
+            && !key.ends_with(field)
+        {
+            key = join(&key, field);
+        }
+        self.error(&key, self.line_of(start), message)
+    }
+}
+
+fn floor_char_boundary(text: &str, offset: usize) -> usize {
+    let mut i = offset.min(text.len());
+    while !text.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+fn join(table: &str, key: &str) -> String {
+    if table.is_empty() {
+        key.to_string()
+    } else {
+        format!("{table}.{key}")
+    }
+}
+
+/// The text between `prefix` and the next backtick of `message`.
+fn backticked<'m>(message: &'m str, prefix: &str) -> Option<&'m str> {
+    let rest = &message[message.find(prefix)? + prefix.len()..];
+    Some(&rest[..rest.find('`')?])
+}
+
+/// The dotted key at byte `offset` of `text`: the table header in force
+/// (array tables indexed, `tissue.nodal[1]`) and the key of the line, if the
+/// offset is on a `key = value` line.
+fn key_at(text: &str, offset: usize) -> String {
+    let mut table = String::new();
+    let mut arrays: Vec<(String, usize)> = Vec::new();
+    let mut line_start = 0;
+    for line in text.split_inclusive('\n') {
+        if line_start > offset {
+            break;
+        }
+        let on_line = offset < line_start + line.len() || line_start + line.len() == text.len();
+        let trimmed = line.trim();
+        if let Some(inner) = trimmed.strip_prefix("[[") {
+            let name = clean(inner.split("]]").next().unwrap_or(""));
+            let index = match arrays.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, count)) => {
+                    *count += 1;
+                    *count - 1
+                }
+                None => {
+                    arrays.push((name.clone(), 1));
+                    0
+                }
+            };
+            table = format!("{name}[{index}]");
+        } else if let Some(inner) = trimmed.strip_prefix('[') {
+            table = clean(inner.split(']').next().unwrap_or(""));
+        } else if on_line
+            && !trimmed.starts_with('#')
+            && let Some(eq) = line.find('=')
+        {
+            return join(&table, &clean(&line[..eq]));
+        }
+        if on_line {
+            break;
+        }
+        line_start += line.len();
+    }
+    table
+}
+
+/// A key as written, without quotes and spaces around dots.
+fn clean(key: &str) -> String {
+    key.split('.')
+        .map(|part| part.trim().trim_matches('"').trim_matches('\''))
+        .collect::<Vec<_>>()
+        .join(".")
+}
+
+// ---------------------------------------------------------------------------
+// The file as a scene.
+
+const LAWS: &[(&str, LawName)] = &[
+    ("elastic", LawName::Elastic),
+    ("active", LawName::Active),
+    ("power", LawName::Power),
+    ("maxwell", LawName::Maxwell),
+    ("dashpot", LawName::Dashpot),
+];
+
+#[derive(Clone, Copy, PartialEq)]
+enum LawName {
+    Elastic,
+    Active,
+    Power,
+    Maxwell,
+    Dashpot,
+}
+
+impl LawName {
+    /// The parameters the law takes besides `k`.
+    fn parameters(self) -> &'static [&'static str] {
+        match self {
+            LawName::Elastic => &[],
+            LawName::Active => &["gamma", "eps_c"],
+            LawName::Power => &["gamma", "eps_c", "n"],
+            LawName::Maxwell | LawName::Dashpot => &["eta"],
+        }
+    }
+}
+
+impl File {
+    fn into_scene(self, cx: &Context<'_>) -> Result<Stretch, SceneFileError> {
+        let g = &self.geometry;
+        let grid = cx.count("geometry.grid", &g.grid, 1)?;
+        let amplitude = cx.float(
+            "geometry.amplitude",
+            &g.amplitude,
+            |x| (0.0..0.5).contains(&x),
+            "in [0, 0.5)",
+        )?;
+        let seed = cx.count("geometry.seed", &g.seed, 0)? as u64;
+
+        let t = &self.tissue;
+        let d = TissueSpec::default();
+        let nonneg = |x: f64| x >= 0.0;
+        let positive = |x: f64| x > 0.0;
+        let area_penalty = cx.float_or(
+            "tissue.area_penalty",
+            &t.area_penalty,
+            d.area_penalty,
+            nonneg,
+            "≥ 0",
+        )?;
+        let xi_penalty = cx.float_or(
+            "tissue.xi_penalty",
+            &t.xi_penalty,
+            d.xi_penalty,
+            nonneg,
+            "≥ 0",
+        )?;
+        let relaxed = match &t.relaxed {
+            Some(v) => cx.choice(
+                "tissue.relaxed",
+                v,
+                &[("none", 0), ("boundary", 1), ("all", 2)],
+            )?,
+            None => 0,
+        };
+        let relaxed = [Relaxed::None, Relaxed::TissueBoundary, Relaxed::All][relaxed].clone();
+        let tol_r = cx.float_or(
+            "tissue.tol_r",
+            &t.tol_r,
+            d.tol_r,
+            |x| x > 0.0 && x < 1.0,
+            "in (0, 1)",
+        )?;
+        let dt = cx.float_or("tissue.dt", &t.dt, d.dt, positive, "> 0")?;
+        let theta = cx.float_or(
+            "tissue.theta",
+            &t.theta,
+            d.theta,
+            |x| x > 0.0 && x <= 1.0,
+            "in (0, 1]",
+        )?;
+        let vertex_prestrain = cx.float_or(
+            "tissue.vertex_prestrain",
+            &t.vertex_prestrain,
+            d.vertex_prestrain,
+            |x| x > -1.0,
+            "> −1",
+        )?;
+        let network = |name: &str, branches: &[BranchRaw]| -> Result<Network, SceneFileError> {
+            let branches = branches
+                .iter()
+                .enumerate()
+                .map(|(i, b)| b.branch(cx, &format!("tissue.{name}[{i}]"), theta, dt))
+                .collect::<Result<_, _>>()?;
+            Ok(Network { branches })
+        };
+        let spec = TissueSpec {
+            nodal: network("nodal", &t.nodal)?,
+            vertex: network("vertex", &t.vertex)?,
+            area_penalty,
+            relaxed,
+            xi_penalty,
+            tol_r,
+            vertex_prestrain,
+            dt,
+            theta,
+            ..TissueSpec::default()
+        };
+
+        let l = &self.loading;
+        let stretch = cx.float("loading.stretch", &l.stretch, |x| x > -1.0, "> −1")?;
+        let steps = cx.count("loading.steps", &l.steps, 1)?;
+        let hold_steps = match &l.hold_steps {
+            Some(v) => cx.count("loading.hold_steps", v, 0)?,
+            None => 0,
+        };
+        let clamped = l.clamped.unwrap_or(false);
+
+        let remodel = match &self.remodel {
+            Some(r) => Some(Remodel {
+                policy: cx.choice(
+                    "remodel.policy",
+                    &r.policy,
+                    &[
+                        ("refresh", RestPolicy::Refresh),
+                        ("keep", RestPolicy::Keep),
+                        ("ltensor", RestPolicy::LTensor),
+                    ],
+                )?,
+                map: cx.choice(
+                    "remodel.map",
+                    &r.map,
+                    &[
+                        ("none", None),
+                        ("full", Some((MapNetworks::Full, MapVariant::Consistent))),
+                        ("split", Some((MapNetworks::Split, MapVariant::Consistent))),
+                        ("source-full", Some((MapNetworks::Full, MapVariant::Source))),
+                        (
+                            "source-split",
+                            Some((MapNetworks::Split, MapVariant::Source)),
+                        ),
+                    ],
+                )?,
+            }),
+            None => None,
+        };
+
+        let newton = match &self.newton {
+            Some(n) => n.options(cx)?,
+            None => NewtonOptions::default(),
+        };
+
+        Ok(Stretch {
+            grid,
+            amplitude,
+            seed,
+            spec,
+            stretch,
+            steps,
+            hold_steps,
+            remodel,
+            clamped,
+            newton,
+        })
+    }
+}
+
+impl BranchRaw {
+    fn branch(
+        &self,
+        cx: &Context<'_>,
+        key: &str,
+        theta: f64,
+        dt: f64,
+    ) -> Result<Branch, SceneFileError> {
+        let law_key = format!("{key}.law");
+        let law = cx.choice(&law_key, &self.law, LAWS)?;
+        let given = [
+            ("gamma", &self.gamma),
+            ("eps_c", &self.eps_c),
+            ("n", &self.n),
+            ("eta", &self.eta),
+        ];
+        let takes = law.parameters();
+        for (name, value) in &given {
+            match (takes.contains(name), value) {
+                (false, Some(v)) => {
+                    return Err(cx.at(
+                        &format!("{key}.{name}"),
+                        v,
+                        format!("the {} law takes no parameter `{name}`", self.law.get_ref()),
+                    ));
+                }
+                (true, None) => {
+                    return Err(cx.at(
+                        &format!("{key}.{name}"),
+                        &self.law,
+                        format!(
+                            "the {} law needs the parameter `{name}` (missing)",
+                            self.law.get_ref()
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+        }
+        let k = match (&self.k, law) {
+            (Some(k), LawName::Dashpot) => {
+                return Err(cx.at(
+                    &format!("{key}.k"),
+                    k,
+                    "the dashpot law takes no stiffness `k` (its viscosity is `eta`)",
+                ));
+            }
+            (None, LawName::Dashpot) => 0.0,
+            (Some(k), _) => cx.float(&format!("{key}.k"), k, |x| x >= 0.0, "≥ 0")?,
+            (None, _) => {
+                return Err(cx.at(
+                    &format!("{key}.k"),
+                    &self.law,
+                    format!(
+                        "the {} law needs the stiffness `k` (missing)",
+                        self.law.get_ref()
+                    ),
+                ));
+            }
+        };
+        let p = |v: &Option<F>| v.as_ref().map_or(f64::NAN, |v| *v.get_ref());
+        let material = match law {
+            LawName::Elastic => Material::Elastic,
+            LawName::Active => Material::Active {
+                gamma: p(&self.gamma),
+                eps_c: p(&self.eps_c),
+            },
+            LawName::Power => Material::PowerLaw {
+                gamma: p(&self.gamma),
+                eps_c: p(&self.eps_c),
+                n: p(&self.n),
+            },
+            LawName::Maxwell => Material::Maxwell { eta: p(&self.eta) },
+            LawName::Dashpot => Material::Dashpot { eta: p(&self.eta) },
+        };
+        // validates every parameter as the tissue builder will (rest 1 is a
+        // probe)
+        if let Err(e) = material.law(k, 1.0, theta, dt) {
+            let parameter = match &e {
+                LawError::Invalid { parameter, .. } => *parameter,
+                LawError::LocalSolve { .. } => "law",
+            };
+            let (name, span) = match parameter {
+                "gamma" => ("gamma", self.gamma.as_ref().map(Spanned::span)),
+                "eps_c" => ("eps_c", self.eps_c.as_ref().map(Spanned::span)),
+                "n" => ("n", self.n.as_ref().map(Spanned::span)),
+                "eta" => ("eta", self.eta.as_ref().map(Spanned::span)),
+                "k" => ("k", self.k.as_ref().map(Spanned::span)),
+                _ => ("law", None),
+            };
+            let span = span.unwrap_or_else(|| self.law.span());
+            return Err(cx.error(
+                &format!("{key}.{name}"),
+                cx.line_of(span.start),
+                e.to_string(),
+            ));
+        }
+        Ok(Branch { k, material })
+    }
+}
+
+impl NewtonRaw {
+    fn options(&self, cx: &Context<'_>) -> Result<NewtonOptions, SceneFileError> {
+        let d = NewtonOptions::default();
+        let positive = |x: f64| x > 0.0;
+        Ok(NewtonOptions {
+            residual_tol: cx.float_or(
+                "newton.residual_tol",
+                &self.residual_tol,
+                d.residual_tol,
+                positive,
+                "> 0",
+            )?,
+            step_tol: cx.float_or(
+                "newton.step_tol",
+                &self.step_tol,
+                d.step_tol,
+                positive,
+                "> 0",
+            )?,
+            force_scale: cx.float_or(
+                "newton.force_scale",
+                &self.force_scale,
+                d.force_scale,
+                positive,
+                "> 0",
+            )?,
+            length_scale: cx.float_or(
+                "newton.length_scale",
+                &self.length_scale,
+                d.length_scale,
+                positive,
+                "> 0",
+            )?,
+            max_iterations: match &self.max_iterations {
+                Some(v) => cx.count("newton.max_iterations", v, 1)?,
+                None => d.max_iterations,
+            },
+            line_search: self.line_search.unwrap_or(d.line_search),
+            armijo: cx.float_or(
+                "newton.armijo",
+                &self.armijo,
+                d.armijo,
+                |x| x > 0.0 && x < 1.0,
+                "in (0, 1)",
+            )?,
+            min_step: cx.float_or(
+                "newton.min_step",
+                &self.min_step,
+                d.min_step,
+                |x| x > 0.0 && x <= 1.0,
+                "in (0, 1]",
+            )?,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const S5: &str = r#"
+[geometry]
+grid = 10
+amplitude = 0.1
+seed = 1
+[tissue]
+area_penalty = 5.0
+[[tissue.nodal]]
+k = 1.0
+law = "elastic"
+[[tissue.vertex]]
+k = 0.1
+law = "elastic"
+[loading]
+stretch = 0.3
+steps = 60
+"#;
+
+    fn err(text: &str) -> SceneFileError {
+        parse_scene(text, "t.toml").unwrap_err()
+    }
+
+    #[test]
+    fn minimal_s5_parses() {
+        assert_eq!(
+            parse_scene(S5, "t.toml").unwrap(),
+            Stretch::s5(1.0, 0.1, 5.0)
+        );
+    }
+
+    #[test]
+    fn key_at_finds_tables_and_array_indices() {
+        let text = "[a]\nx = 1\n[[b.c]]\ny = 2\n[[b.c]]\nz = 3\n";
+        assert_eq!(key_at(text, text.find("x =").unwrap() + 4), "a.x");
+        assert_eq!(key_at(text, text.find("y =").unwrap()), "b.c[0].y");
+        assert_eq!(key_at(text, text.find("z =").unwrap() + 4), "b.c[1].z");
+        assert_eq!(key_at(text, text.find("[[b.c]]\nz").unwrap()), "b.c[1]");
+    }
+
+    #[test]
+    fn errors_name_origin_key_and_line() {
+        let e = err(&S5.replace("k = 0.1", "k = -0.1"));
+        assert_eq!(e.key(), Some("tissue.vertex[0].k"));
+        assert_eq!(e.line(), Some(12));
+        let s = e.to_string();
+        assert!(s.contains("t.toml") && s.contains("line 12"), "{s}");
+
+        let e = err(&S5.replace("seed = 1", "seed = 1\ncolour = 2"));
+        assert_eq!(e.key(), Some("geometry.colour"), "{e}");
+        assert_eq!(e.line(), Some(6), "{e}");
+
+        let e = err(&S5.replace("steps = 60", "steps = \"sixty\""));
+        assert_eq!(e.key(), Some("loading.steps"), "{e}");
+        assert_eq!(e.line(), Some(16), "{e}");
+    }
+
+    #[test]
+    fn a_missing_section_is_not_put_in_the_first_table() {
+        let text = S5.trim_start();
+        let text = &text[..text.find("[loading]").unwrap()];
+        let e = err(text);
+        assert_eq!(e.key(), Some("loading"), "{e}");
+        let e = err("[geometry]\ngrid = 1\namplitude = 0.0\nseed = 1\n");
+        assert_eq!(e.key(), Some("tissue"), "{e}");
+    }
+
+    #[test]
+    fn integers_are_accepted_as_floats() {
+        let text = S5
+            .replace("k = 1.0", "k = 1")
+            .replace("stretch = 0.3", "stretch = 0");
+        let scene = parse_scene(&text, "t.toml").unwrap();
+        assert_eq!(scene.spec.nodal.branches[0].k, 1.0);
+        assert_eq!(scene.stretch, 0.0);
+    }
+
+    #[test]
+    fn law_parameters_are_checked_against_the_law() {
+        let power = S5.replace(
+            "k = 1.0\nlaw = \"elastic\"",
+            "k = 1.0\nlaw = \"power\"\ngamma = 1.0\neps_c = 0.0",
+        );
+        let e = err(&power);
+        assert_eq!(e.key(), Some("tissue.nodal[0].n"), "{e}");
+        assert_eq!(e.line(), Some(10), "{e}");
+        let e = err(&power.replace("eps_c = 0.0", "eps_c = 0.0\nn = -1.0"));
+        assert_eq!(e.key(), Some("tissue.nodal[0].n"), "{e}");
+        assert_eq!(e.line(), Some(13), "{e}");
+        let e = err(&S5.replace(
+            "law = \"elastic\"\n[[tissue.vertex]]",
+            "law = \"elastic\"\neta = 1.0\n[[tissue.vertex]]",
+        ));
+        assert_eq!(e.key(), Some("tissue.nodal[0].eta"), "{e}");
+        assert_eq!(e.line(), Some(11), "{e}");
+    }
+}

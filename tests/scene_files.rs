@@ -1,0 +1,175 @@
+//! Scene files: the examples equal the built-in scenes and run, and every
+//! malformed file fails with its key and line (never a panic).
+
+use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
+use monolayer::scene_file::{SceneFileError, load_scene, parse_scene};
+use monolayer::scenes::stretch::{Remodel, Stretch, run_stretch};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn example(name: &str) -> Stretch {
+    let path = root().join("examples/scenes").join(name);
+    load_scene(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn examples_equal_the_built_in_scenes() {
+    assert_eq!(example("s5.toml"), Stretch::s5(1.0, 0.1, 5.0));
+    assert_eq!(
+        example("s5-remodel.toml"),
+        Stretch {
+            remodel: Some(Remodel {
+                policy: RestPolicy::Refresh,
+                map: Some((MapNetworks::Full, MapVariant::Consistent)),
+            }),
+            ..Stretch::s5(1.0, 0.1, 0.0)
+        }
+    );
+    assert_eq!(example("s6.toml"), Stretch::s6(0.5, Some(1e-4)));
+    assert_eq!(example("s8.toml"), Stretch::s8_hybrid(240));
+    assert_eq!(example("relax.toml"), Stretch::held_active(0.5, 0.0, 30));
+}
+
+fn toml_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn every_example_runs_a_short_version() {
+    let files = toml_files(&root().join("examples/scenes"));
+    assert!(files.len() >= 5, "{files:?}");
+    for path in files {
+        let mut scene = load_scene(&path).unwrap_or_else(|e| panic!("{e}"));
+        scene.steps = scene.steps.min(3);
+        scene.hold_steps = scene.hold_steps.min(3);
+        let run = run_stretch(&scene)
+            .unwrap_or_else(|e| panic!("{}: did not converge: {e}", path.display()));
+        assert_eq!(
+            run.steps.len(),
+            scene.steps + scene.hold_steps,
+            "{}",
+            path.display()
+        );
+        assert!(
+            run.steps.iter().all(|s| s.reaction.is_finite()),
+            "{}",
+            path.display()
+        );
+    }
+}
+
+/// Each malformed file: the key its error must name and the line.
+const MALFORMED: &[(&str, &str, usize)] = &[
+    ("unknown-key", "geometry.colour", 6),
+    ("wrong-type", "geometry.amplitude", 4),
+    ("missing-section", "loading", 1),
+    ("missing-key", "loading.steps", 17),
+    ("negative-k", "tissue.vertex[0].k", 15),
+    ("dt-zero", "tissue.dt", 8),
+    ("theta-large", "tissue.theta", 9),
+    ("tol-r-one", "tissue.tol_r", 10),
+    ("nan-k", "tissue.nodal[0].k", 12),
+    ("inf-stretch", "loading.stretch", 18),
+    ("unknown-law", "tissue.nodal[0].law", 13),
+    ("power-without-n", "tissue.nodal[0].n", 13),
+    ("maxwell-with-gamma", "tissue.nodal[0].gamma", 15),
+    ("unknown-map", "remodel.map", 22),
+    ("unknown-policy", "remodel.policy", 21),
+    ("steps-zero", "loading.steps", 19),
+    ("grid-zero", "geometry.grid", 3),
+    ("syntax-error", "loading", 17),
+    ("negative-eta", "tissue.nodal[0].eta", 14),
+    ("unknown-relaxed", "tissue.relaxed", 11),
+    ("newton-unknown-key", "newton.line_serach", 22),
+    ("second-branch-type", "tissue.vertex[1].k", 21),
+];
+
+#[test]
+fn malformed_files_name_key_and_line() {
+    let dir = root().join("tests/malformed");
+    let files = toml_files(&dir);
+    assert_eq!(
+        files.len(),
+        MALFORMED.len(),
+        "a malformed file without expectation"
+    );
+    for &(name, key, line) in MALFORMED {
+        let path = dir.join(format!("{name}.toml"));
+        let e = load_scene(&path).expect_err(name);
+        let message = e.to_string();
+        eprintln!("{name}: {message}");
+        assert!(matches!(e, SceneFileError::Invalid { .. }), "{message}");
+        assert!(message.contains(&path.display().to_string()), "{message}");
+        assert!(
+            message.contains(&format!("line {line}:")),
+            "{name}: {message}"
+        );
+        assert_eq!(e.line(), Some(line), "{name}: {message}");
+        if key.is_empty() {
+            assert_eq!(e.key(), None, "{name}: {message}");
+        } else {
+            assert!(message.contains(&format!("`{key}`")), "{name}: {message}");
+            assert_eq!(e.key(), Some(key), "{name}: {message}");
+        }
+    }
+}
+
+#[test]
+fn a_missing_file_is_an_io_error() {
+    let e = load_scene(Path::new("no/such/scene.toml")).unwrap_err();
+    assert!(matches!(e, SceneFileError::Io { .. }), "{e}");
+    assert!(e.to_string().contains("no/such/scene.toml"), "{e}");
+}
+
+#[test]
+fn no_input_panics() {
+    // every prefix of every file, and every file with one line removed
+    let mut texts = Vec::new();
+    for dir in ["examples/scenes", "tests/malformed"] {
+        for path in toml_files(&root().join(dir)) {
+            texts.push(std::fs::read_to_string(path).unwrap());
+        }
+    }
+    let base = texts.clone();
+    for text in &base {
+        for (i, _) in text.char_indices() {
+            texts.push(text[..i].to_string());
+        }
+        let lines: Vec<&str> = text.lines().collect();
+        for skip in 0..lines.len() {
+            let mut l = lines.clone();
+            l.remove(skip);
+            texts.push(l.join("\n"));
+        }
+    }
+    for extra in [
+        "",
+        "\u{feff}",
+        "=",
+        "[[",
+        "[geometry]\ngrid = 1e400",
+        "a.b.c = 1",
+    ] {
+        texts.push(extra.to_string());
+    }
+    for text in &texts {
+        let result = std::panic::catch_unwind(|| parse_scene(text, "fuzz.toml"));
+        match result {
+            Ok(Ok(_)) => {}
+            Ok(Err(e)) => {
+                let message = e.to_string();
+                assert!(message.starts_with("fuzz.toml, line "), "{message}");
+            }
+            Err(_) => panic!("parse_scene panicked on:\n{text}"),
+        }
+    }
+}
