@@ -139,12 +139,26 @@ fn run(scene: &str, out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Erro
         scene.to_string()
     };
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&label));
+    // a progress bar on stderr, hidden when stderr is not a terminal
+    let bar = indicatif::ProgressBar::new(0);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] step {pos}/{len} ({elapsed})")
+    {
+        bar.set_style(style);
+    }
+    bar.set_message(label.clone());
+    let progress = |k: usize, n: usize| {
+        bar.set_length(n as u64);
+        bar.set_position(k as u64);
+    };
     let summary = if is_file {
         let stretch = monolayer::scene_file::load_scene(path)?;
-        monolayer::run::run_stretch_scene(&label, &stretch, &out, |_, _| {})?
+        monolayer::run::run_stretch_scene(&label, &stretch, &out, progress)
     } else {
-        monolayer::run::run_scene(scene, &out, |_, _| {})?
+        monolayer::run::run_scene(scene, &out, progress)
     };
+    bar.finish_and_clear();
+    let summary = summary?;
     report(&label, &summary, &out);
     Ok(())
 }
