@@ -519,3 +519,33 @@ fn proptest_random_tissues_and_loads() {
     eprintln!("random: {converged}/30 converged; failures {failed:#?}");
     assert!(converged >= 25, "{failed:#?}");
 }
+
+/// A node with more neighbours than an area element can hold (a fan of 40
+/// points around a centre) is a typed error, not a panic.
+#[test]
+fn a_cell_too_large_for_its_element_is_a_typed_error() {
+    let mut points = vec![[0.0, 0.0]];
+    for k in 0..40 {
+        let t = k as f64 * std::f64::consts::TAU / 40.0;
+        points.push([t.cos(), t.sin()]);
+    }
+    // an outer ring keeps the fan's nodes interior to the filtered mesh
+    for k in 0..40 {
+        let t = (k as f64 + 0.5) * std::f64::consts::TAU / 40.0;
+        points.push([1.3 * t.cos(), 1.3 * t.sin()]);
+    }
+    let spec = TissueSpec {
+        area_penalty: 1.0,
+        relaxed: monolayer::tissue::Relaxed::All,
+        ..Default::default()
+    };
+    let tissue = Tissue::new(points, spec).unwrap();
+    let err = tissue
+        .build_model()
+        .err()
+        .expect("the centre cell has 40 neighbours");
+    assert!(
+        err.to_string().contains("more than an area element holds"),
+        "{err}"
+    );
+}

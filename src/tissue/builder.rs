@@ -4,7 +4,7 @@ use crate::dofs::{Constraints, DofMap};
 use crate::model::{ConnectivityError, ElementSet, Model};
 use crate::topology::{Topology, TopologyError};
 use monolayer_elements::law::{AnyLaw, LawError, Material};
-use monolayer_elements::{CellArea, NodalBar, Vertex, VertexBar, Xi, XiPenalty};
+use monolayer_elements::{CellArea, MAX_DOFS, NodalBar, Vertex, VertexBar, Xi, XiPenalty};
 
 /// The law of the tissue's bars: one type for every branch of every
 /// network, so that a network's branch is one element set.
@@ -561,6 +561,16 @@ impl Tissue {
                     .iter()
                     .map(|&t| self.local_vertex(t as usize, &nodes, &mut dofs))
                     .collect();
+                // a cell element holds at most MAX_DOFS local DOFs (a ring of
+                // 12 neighbours with every vertex relaxed needs 50)
+                if dofs.len() > MAX_DOFS || ring.len() > MAX_DOFS / 2 {
+                    return Err(TissueError::Degenerate(format!(
+                        "cell {} has {} ring vertices and {} local DOFs, more than an area element holds ({MAX_DOFS})",
+                        cell.node,
+                        ring.len(),
+                        dofs.len()
+                    )));
+                }
                 let mut area = CellArea::new(ring, spec.area_penalty, 0.0);
                 let local: Vec<f64> = dofs.iter().map(|&d| u[d]).collect();
                 let reference = self
