@@ -203,10 +203,8 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
                 self.dof_offsets[k] as usize,
                 self.dof_offsets[k + 1] as usize,
             );
-            for (l, &d) in local.iter_mut().zip(&self.dofs[lo..hi]) {
-                *l = u[d as usize];
-            }
-            self.elements[k].commit(&local[..hi - lo]);
+            let local = gather(&self.dofs[lo..hi], u, &mut local);
+            self.elements[k].commit(local);
         }
     }
 
@@ -219,10 +217,7 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
         let mut w = 0.0;
         for k in range {
             let dofs = self.dofs(k);
-            for (l, &d) in local.iter_mut().zip(dofs) {
-                *l = u[d as usize];
-            }
-            w += self.elements[k].energy(&local[..dofs.len()]);
+            w += self.elements[k].energy(gather(dofs, u, &mut local));
         }
         w
     }
@@ -242,9 +237,7 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
         for k in range {
             let dofs = self.dofs(k);
             let n = dofs.len();
-            for (l, &d) in local.iter_mut().zip(dofs) {
-                *l = u[d as usize];
-            }
+            gather(dofs, u, &mut local);
             let e = &self.elements[k];
             let residual_only = match (&tangent, path) {
                 (None, EvalPath::Fast) => e.evaluate_residual(&local[..n], &mut gl[..n]),
@@ -273,6 +266,15 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
         }
         w
     }
+}
+
+/// Copies the global values of `dofs` into `local`; returns them.
+#[inline]
+fn gather<'a>(dofs: &[u32], u: &[f64], local: &'a mut [f64]) -> &'a [f64] {
+    for (l, &d) in local.iter_mut().zip(dofs) {
+        *l = u[d as usize];
+    }
+    &local[..dofs.len()]
 }
 
 /// A model: the element groups over one global DOF space.
