@@ -67,6 +67,11 @@ impl Constraints {
     }
 
     /// Prescribes DOF `d`.
+    ///
+    /// # Panics
+    /// If `d ≥ self.len()`. (A justified exception: DOF numbers come from
+    /// the code that laid the DOFs out — `Tissue`, `DofMap` — never from
+    /// input; a wrong one is a bug to surface, not a condition to report.)
     pub fn fix(&mut self, d: usize) {
         self.fixed[d] = true;
     }
@@ -77,9 +82,9 @@ impl Constraints {
         self.fix(2 * i + 1);
     }
 
-    /// Whether DOF `d` is prescribed.
+    /// Whether DOF `d` is prescribed (`false` beyond the DOFs covered).
     pub fn is_fixed(&self, d: usize) -> bool {
-        self.fixed[d]
+        self.fixed.get(d).copied().unwrap_or(false)
     }
 
     /// Number of DOFs covered.
@@ -137,6 +142,13 @@ impl FreeDofs {
     }
 
     /// The unknown of global DOF `d`, if free.
+    ///
+    /// # Panics
+    /// If `d` is beyond the DOFs numbered: element DOFs are range-checked
+    /// when a set joins a model ([`crate::model::Model::add`]) and the
+    /// assembler checks the constraints cover the model, so on the
+    /// assembly path this cannot happen (kept as indexing: it is the
+    /// innermost loop of the pattern analysis).
     #[inline]
     pub fn index(&self, d: usize) -> Option<usize> {
         let k = self.index[d];

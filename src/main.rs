@@ -58,14 +58,34 @@ enum Command {
         /// Smaller sizes, fewer repeats.
         #[arg(long)]
         quick: bool,
-        /// Also write the report to this file.
+        /// Also write the report to this file (plots go to `bench/` next
+        /// to it).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Internal: solve one size of the scaling table in this process
+        /// and print it as JSON (the report runs each size as a child).
+        #[arg(long, hide = true)]
+        scaling_size: Option<usize>,
+        /// Internal: the ordering of `--scaling-size` (auto, amd, nd).
+        #[arg(long, hide = true, default_value = "auto")]
+        ordering: String,
+        /// Internal: the factor of `--scaling-size` (auto, supernodal,
+        /// simplicial).
+        #[arg(long, hide = true, default_value = "auto")]
+        factor: String,
+        /// Internal: `--scaling-size` by modified Newton (factorisation
+        /// kept while the residual contracts).
+        #[arg(long, hide = true)]
+        reuse_factorization: bool,
+        /// Internal: `--scaling-size` with an `f32` factor and `f64`
+        /// iterative refinement.
+        #[arg(long, hide = true)]
+        mixed_precision: bool,
     },
 }
 
-/// The scene `monolayer` runs when none is named.
-const DEFAULT_SCENE: &str = "s5";
+use monolayer::run::DEFAULT_SCENE;
+use monolayer::scenes::Scene;
 
 /// Scenes of the command line beyond the tissue scenes.
 const EXTRA_SCENES: &[(&str, &str)] = &[(
@@ -103,16 +123,35 @@ fn main() -> ExitCode {
                 },
             );
         }
-        Command::Bench { quick, out } => bench(quick, out),
-        Command::Validate { file } => monolayer::scene_file::load_scene(&file)
-            .map(|s| {
+        Command::Bench {
+            quick,
+            out,
+            scaling_size,
+            ordering,
+            factor,
+            reuse_factorization,
+            mixed_precision,
+        } => match scaling_size {
+            Some(m) => scaling_child(m, &ordering, &factor, reuse_factorization, mixed_precision),
+            None => bench(quick, out),
+        },
+        Command::Validate { file } => monolayer::scene_file::load(&file)
+            .map(|scene| {
+                let (remodel, what) = match &scene {
+                    Scene::Stretch(s) => (
+                        s.remodel.is_some(),
+                        format!("stretch {} ({} held)", s.stretch, s.hold_steps),
+                    ),
+                    Scene::Wound(w) => (
+                        w.remodel.is_some(),
+                        format!("wound healing ({} ablated cells)", w.ablated_cells),
+                    ),
+                };
                 println!(
-                    "{}: ok — {} steps ({} held), stretch {}, remodelling {}",
+                    "{}: ok — {} steps, {what}, remodelling {}",
                     file.display(),
-                    s.steps,
-                    s.hold_steps,
-                    s.stretch,
-                    if s.remodel.is_some() { "on" } else { "off" }
+                    scene.steps(),
+                    if remodel { "on" } else { "off" }
                 )
             })
             .map_err(|e| e.into()),
@@ -152,8 +191,10 @@ fn run(scene: &str, out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Erro
         bar.set_position(k as u64);
     };
     let summary = if is_file {
-        let stretch = monolayer::scene_file::load_scene(path)?;
-        monolayer::run::run_stretch_scene(&label, &stretch, &out, progress)
+        match monolayer::scene_file::load(path)? {
+            Scene::Stretch(s) => monolayer::run::run_stretch_scene(&label, &s, &out, progress),
+            Scene::Wound(w) => monolayer::run::run_wound_scene(&label, &w, &out, progress),
+        }
     } else {
         monolayer::run::run_scene(scene, &out, progress)
     };
@@ -165,11 +206,14 @@ fn run(scene: &str, out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Erro
 
 fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Path) {
     println!(
-        "scene '{scene}': {} steps, {} Newton iterations, {} remodelling events, final reaction {:.6}",
+        "scene '{scene}': {} steps, {} Newton iterations, {} remodelling events, {}",
         summary.steps,
         summary.newton_iterations,
         summary.remodelling_events,
-        summary.final_reaction
+        match summary.final_wound_ratio {
+            Some(r) => format!("final wound-area ratio r_A = {:.2} %", 100.0 * r),
+            None => format!("final reaction {:.6}", summary.final_reaction),
+        }
     );
     println!(
         "wall time {:.3} s (remodelling {:.3} s); wrote {} in {}",
@@ -258,8 +302,35 @@ fn check_tangents(json: bool, samples: usize, seed: u64, bounds: Bounds) -> Exit
     }
 }
 
+fn scaling_child(
+    m: usize,
+    ordering: &str,
+    factor: &str,
+    reuse: bool,
+    mixed: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use monolayer::bench::scaling;
+    let options = monolayer::solver::LinearOptions {
+        ordering: scaling::parse_ordering(ordering).ok_or("unknown ordering")?,
+        factor: scaling::parse_factor(factor).ok_or("unknown factor")?,
+        precision: if mixed {
+            monolayer::solver::Precision::Mixed
+        } else {
+            monolayer::solver::Precision::Double
+        },
+    };
+    let row = scaling::scaling_row_with(m, options, reuse)?;
+    println!("{}", serde_json::to_string(&row)?);
+    Ok(())
+}
+
 fn bench(quick: bool, out: Option<std::path::PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
-    let report = monolayer::bench::report(quick);
+    let plots = out.as_ref().map(|p| {
+        p.parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join("bench")
+    });
+    let report = monolayer::bench::report_with_plots(quick, plots.as_deref());
     print!("{report}");
     if let Some(path) = out {
         let cmd = if quick {

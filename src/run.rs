@@ -3,15 +3,31 @@
 
 use crate::output::{self, Column, PvdWriter, SeriesWriter, write_summary_json};
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
+use crate::scenes::Scene;
+use crate::scenes::pull::S3Material;
 use crate::scenes::stretch::{Remodel, SceneError, Stretch, StretchStep, run_stretch_with};
+use crate::scenes::wound::{WoundHealing, WoundStep, run_wound};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The built-in scenes: name and what it is.
 pub const SCENES: &[(&str, &str)] = &[
     (
+        "s7",
+        "S7 wound healing: 81 cells, contract 50 steps, ablate 5 cells, ring ε_c ×5 12 steps later; remodelled, split EPM (default)",
+    ),
+    (
+        "s7-full",
+        "S7 remodelled with the full Equilibrium-Preserving Map (the ring tension smeared into the nodal network)",
+    ),
+    ("s7-fixed", "S7 on a fixed topology (no remodelling)"),
+    (
+        "s7-large",
+        "S7 on the 20×20 grid (361 cells, 7 ablated), fixed topology",
+    ),
+    (
         "s5",
-        "S5 hybrid stretch: 81 cells, k_D = 10 k_V, λ_A = 5 max(k), 30 % in 60 steps, fixed topology (default)",
+        "S5 hybrid stretch: 81 cells, k_D = 10 k_V, λ_A = 5 max(k), 30 % in 60 steps, fixed topology",
     ),
     (
         "s5-remodel",
@@ -33,9 +49,45 @@ pub const SCENES: &[(&str, &str)] = &[
         "relax",
         "A held hybrid patch with active bars (γ = 0.5, ε_c = 0): the reaction relaxes to zero",
     ),
+    (
+        "s3",
+        "S3 flat cell-centred monolayer (11×10), M1 elastic k = 0.8, pulled to u_x = 20, remodelled with relaxation (refresh)",
+    ),
+    (
+        "s3-keep",
+        "S3 with M1, remodelled without relaxation (new bars keep L = L_0)",
+    ),
+    (
+        "s3-active",
+        "S3 with M2 (active, γ = 0.01), refresh, then held 300 steps: the reaction relaxes towards zero",
+    ),
 ];
 
-/// The scene a name stands for.
+/// The scene `monolayer run` runs when none is named.
+pub const DEFAULT_SCENE: &str = "s7";
+
+/// The built-in scene a name stands for, of either kind.
+pub fn builtin(name: &str) -> Option<Scene> {
+    let remodel = |networks| {
+        Some(Remodel {
+            policy: RestPolicy::Refresh,
+            map: Some((networks, MapVariant::Consistent)),
+        })
+    };
+    let wound = match name {
+        "s7" => Some(WoundHealing::s7(10, 5, remodel(MapNetworks::Split))),
+        "s7-full" => Some(WoundHealing::s7(10, 5, remodel(MapNetworks::Full))),
+        "s7-fixed" => Some(WoundHealing::s7(10, 5, None)),
+        "s7-large" => Some(WoundHealing::s7(20, 7, None)),
+        _ => None,
+    };
+    match wound {
+        Some(w) => Some(Scene::Wound(w)),
+        None => scene(name).map(Scene::Stretch),
+    }
+}
+
+/// The stretch scene a name stands for (`None` for other kinds).
 pub fn scene(name: &str) -> Option<Stretch> {
     let remodel = |networks| {
         Some(Remodel {
@@ -56,6 +108,9 @@ pub fn scene(name: &str) -> Option<Stretch> {
         "s6" => Stretch::s6(0.5, Some(1e-4)),
         "s8" => Stretch::s8_hybrid(240),
         "relax" => Stretch::held_active(0.5, 0.0, 30),
+        "s3" => Stretch::s3(S3Material::Elastic, Some(RestPolicy::Refresh)),
+        "s3-keep" => Stretch::s3(S3Material::Elastic, Some(RestPolicy::Keep)),
+        "s3-active" => Stretch::s3(S3Material::Active, Some(RestPolicy::Refresh)),
         _ => return None,
     })
 }
@@ -95,8 +150,11 @@ pub struct RunSummary {
     pub remodel_seconds: f64,
     /// Newton iterations in all.
     pub newton_iterations: usize,
-    /// The final reaction.
+    /// The final reaction (0 for a clamped wound scene).
     pub final_reaction: f64,
+    /// The final wound-area ratio `r_A` (wound scenes only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_wound_ratio: Option<f64>,
     /// Remodelling events in all.
     pub remodelling_events: usize,
     /// The files written.
@@ -119,6 +177,7 @@ const COLUMNS: &[&str] = &[
     "mean_area_change",
     "nodal_events",
     "vertex_events",
+    "cuts",
 ];
 
 fn row(s: &StretchStep) -> Vec<Option<f64>> {
@@ -139,6 +198,7 @@ fn row(s: &StretchStep) -> Vec<Option<f64>> {
         s.mean_area_change,
         s.nodal_events as f64,
         s.vertex_events as f64,
+        f64::from(s.cuts),
     ]
     .into_iter()
     .map(Some)
@@ -156,8 +216,10 @@ pub fn run_scene(
     out: &Path,
     progress: impl FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
-    let scene = scene(name).ok_or_else(|| RunError::UnknownScene(name.to_string()))?;
-    run_stretch_scene(name, &scene, out, progress)
+    match builtin(name).ok_or_else(|| RunError::UnknownScene(name.to_string()))? {
+        Scene::Stretch(scene) => run_stretch_scene(name, &scene, out, progress),
+        Scene::Wound(scene) => run_wound_scene(name, &scene, out, progress),
+    }
 }
 
 /// Runs `scene` (a built-in or one read from a file), labelled `name` in
@@ -186,10 +248,9 @@ pub fn run_stretch_scene(
             return;
         }
         let frame = tissue.frame(model, u, step.time);
-        let result = series.row_with(&row(step)).and_then(|_| {
-            pvd.write_frame(PvdWriter::frame_name("frame", step.step), &frame)
-                .map(|_| ())
-        });
+        let result = pvd
+            .write_frame(PvdWriter::frame_name("frame", step.step), &frame)
+            .map(|_| ());
         if let Err(e) = result {
             failure = Some(e);
         }
@@ -198,6 +259,11 @@ pub fn run_stretch_scene(
     })?;
     if let Some(e) = failure {
         return Err(e.into());
+    }
+    // rows after the run: a step's remodelling events are known only
+    // after the observer has seen its converged state
+    for step in &run.steps {
+        series.row_with(&row(step))?;
     }
     series.finish()?;
     let points: Vec<(f64, f64)> = run
@@ -239,6 +305,7 @@ pub fn run_stretch_scene(
         remodel_seconds: run.remodel_seconds,
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
         final_reaction: run.steps.last().map_or(0.0, |s| s.reaction),
+        final_wound_ratio: None,
         remodelling_events: run
             .steps
             .iter()
@@ -250,6 +317,168 @@ pub fn run_stretch_scene(
             output::PVD_FILE.into(),
             "frame_*.vtu".into(),
             "reaction.png".into(),
+            "tissue_final.png".into(),
+        ],
+    };
+    write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
+    Ok(summary)
+}
+
+const WOUND_COLUMNS: &[&str] = &[
+    "step",
+    "time",
+    "phase",
+    "wound_area",
+    "ring_tension",
+    "energy_nodal",
+    "energy_vertex",
+    "energy_area",
+    "energy_xi",
+    "newton_iterations",
+    "e_nodal",
+    "e_vertex",
+    "remodelling_events",
+];
+
+fn wound_row(s: &WoundStep) -> Vec<Option<f64>> {
+    let e = &s.energies;
+    let mut v: Vec<Option<f64>> = [
+        s.step as f64,
+        s.time,
+        f64::from(s.phase),
+        s.wound_area,
+        s.ring_tension,
+        e.nodal,
+        e.vertex,
+        e.area,
+        e.xi,
+        s.iterations as f64,
+        s.e_nodal,
+        s.e_vertex,
+        s.events as f64,
+    ]
+    .into_iter()
+    .map(Some)
+    .collect();
+    // no wound before ablation: empty cells, not NaN
+    v.push(s.wound_ratio.is_finite().then_some(s.wound_ratio));
+    v.push(s.map.as_ref().map(|m| m.error_before));
+    v.push(s.map.as_ref().map(|m| m.error_after));
+    v
+}
+
+/// Runs the wound scene `scene`, labelled `name`, writing into `out`:
+/// `series.csv` (with the wound-area ratio and the ring tension),
+/// `summary.json`, `frames.pvd` with one `.vtu` per step,
+/// `wound_ratio.png` (`r_A` vs time) and pictures of the tissue at
+/// ablation, when the ring starts contracting and at the end, cells
+/// coloured by area change.
+pub fn run_wound_scene(
+    name: &str,
+    scene: &WoundHealing,
+    out: &Path,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<RunSummary, RunError> {
+    std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let started = Instant::now();
+    let mut columns: Vec<Column> = WOUND_COLUMNS.iter().map(|&c| Column::required(c)).collect();
+    for c in ["wound_ratio", "map_error_before", "map_error_after"] {
+        columns.push(Column::optional(c));
+    }
+    let mut series = SeriesWriter::create(out.join(output::SERIES_FILE), columns)?;
+    let mut pvd = PvdWriter::new(out.join(output::PVD_FILE));
+    let ablation = scene.contract_steps + 1;
+    let ring = ablation + scene.ring_delay;
+    let pictures = [
+        (ablation, "tissue_ablation.png", "ablated"),
+        (ring, "tissue_ring.png", "ring contractility up"),
+        (scene.steps(), "tissue_final.png", "end"),
+    ];
+    let mut failure: Option<output::OutputError> = None;
+    let total = scene.steps();
+    let run = run_wound(scene, &mut |tissue, model, u, step| {
+        if failure.is_some() {
+            return;
+        }
+        let frame = tissue.frame(model, u, step.time);
+        let mut result = pvd
+            .write_frame(PvdWriter::frame_name("frame", step.step), &frame)
+            .map(|_| ());
+        for (at, file, what) in pictures {
+            if step.step == at && result.is_ok() {
+                result = output::plot_frame(
+                    out.join(file),
+                    &frame,
+                    Some("area_change"),
+                    &format!(
+                        "{name}, step {at} (t = {:.2}, {what}): cells coloured by A/A0 − 1",
+                        step.time
+                    ),
+                    output::DEFAULT_PLOT_SIZE,
+                );
+            }
+        }
+        if let Err(e) = result {
+            failure = Some(e);
+        }
+        progress(step.step, total);
+    })?;
+    if let Some(e) = failure {
+        return Err(e.into());
+    }
+    for step in &run.steps {
+        series.row_with(&wound_row(step))?;
+    }
+    series.finish()?;
+    // r_A = 100 % at the ablation itself (the end of the contraction phase)
+    let ablated_at = run.steps.iter().rfind(|s| s.phase == 0).map(|s| s.time);
+    let ratio: Vec<(f64, f64)> = ablated_at
+        .map(|t| (t, 100.0))
+        .into_iter()
+        .chain(
+            run.steps
+                .iter()
+                .filter(|s| s.wound_ratio.is_finite())
+                .map(|s| (s.time, 100.0 * s.wound_ratio)),
+        )
+        .collect();
+    let ring_start = run
+        .steps
+        .iter()
+        .find(|s| s.phase == 2)
+        .map(|s| s.time)
+        .unwrap_or(f64::NAN);
+    output::plot_series(
+        out.join("wound_ratio.png"),
+        &format!(
+            "Scene {name}: wound area after ablation (ring contractility ×{} from t = {ring_start:.2})",
+            scene.ring_factor
+        ),
+        &format!("time t (time units; Δt = {})", scene.spec.dt),
+        "wound-area ratio r_A = A_wound / A_wound(ablation) (%)",
+        &[("r_A", ratio)],
+        output::DEFAULT_PLOT_SIZE,
+    )?;
+    let summary = RunSummary {
+        scene: name.to_string(),
+        steps: run.steps.len(),
+        seconds: started.elapsed().as_secs_f64(),
+        remodel_seconds: run.remodel_seconds,
+        newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
+        final_reaction: 0.0,
+        final_wound_ratio: run.steps.last().map(|s| s.wound_ratio),
+        remodelling_events: run.steps.iter().map(|s| s.events).sum(),
+        files: vec![
+            output::SERIES_FILE.into(),
+            output::SUMMARY_FILE.into(),
+            output::PVD_FILE.into(),
+            "frame_*.vtu".into(),
+            "wound_ratio.png".into(),
+            "tissue_ablation.png".into(),
+            "tissue_ring.png".into(),
             "tissue_final.png".into(),
         ],
     };

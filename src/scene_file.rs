@@ -1,8 +1,10 @@
-//! Stretch scenes read from TOML files.
+//! Scenes read from TOML files.
 //!
-//! [`parse_scene`] and [`load_scene`] turn a TOML description into a
-//! [`Stretch`] — the same scene type as the built-in scenes, so a file adds
-//! no new scene kind, only new parameters. Only what the file names is
+//! [`parse`] and [`load`] turn a TOML description into a [`Scene`] — a
+//! [`Stretch`] (a `[loading]` table) or a [`WoundHealing`] (a `[wound]`
+//! table), the same scene types as the built-in scenes, so a file adds no
+//! new scene kind, only new parameters; [`parse_scene`] and [`load_scene`]
+//! take stretch scenes only. Only what the file names is
 //! simulated: no `[[tissue.vertex]]` table means no vertex bars, an
 //! `area_penalty` of 0 means no area elements.
 //!
@@ -16,7 +18,8 @@
 //!
 //! ```toml
 //! [geometry]            # required: a perturbed grid of grid × grid unit squares
-//! grid = 10             # ≥ 1
+//! grid = 10             # ≥ 1 (squares along x)
+//! grid_y = 10           # ≥ 1, squares along y (default: grid)
 //! amplitude = 0.1       # perturbation, fraction of the spacing, in [0, 0.5)
 //! seed = 1              # ≥ 0
 //!
@@ -28,6 +31,8 @@
 //! dt = 1.0              # Δt > 0 (default 1)
 //! theta = 0.5           # θ in (0, 1] (default 0.5)
 //! vertex_prestrain = 0.0  # > −1 (default 0)
+//! flip_hysteresis = 0.0 # remodelling hysteresis (rad), in [0, π) (default 0)
+//! area_transfer = "keep-reference"  # keep-reference | keep-pressure (default keep-reference)
 //!
 //! [[tissue.nodal]]      # zero or more parallel branches; none: no nodal bars
 //! k = 1.0               # stiffness ≥ 0 (required, except for a dashpot, which takes none)
@@ -39,15 +44,24 @@
 //! k = 0.1
 //! law = "elastic"
 //!
-//! [loading]             # required
+//! [loading]             # a stretch scene: this table, or [wound], is required
 //! stretch = 0.3         # final extension, fraction of the width (> −1)
 //! steps = 60            # load steps ≥ 1
 //! hold_steps = 0        # steps held at the final extension (default 0)
 //! clamped = false       # true: whole boundary clamped (default false: rollers)
+//! max_cuts = 6          # automatic load-step cutting, halvings per step, 0…30 (default 6)
+//!
+//! [wound]               # a wound-healing scene (S7): the whole boundary clamped
+//! contract_steps = 50   # steps of contraction before ablation, ≥ 0
+//! ablated_cells = 5     # cells nearest the centre ablated, ≥ 1
+//! interior_stiffness = 0.1  # stiffness factor of the wound interior, ≥ 0
+//! ring_delay = 12       # steps after ablation before the ring contracts, ≥ 0
+//! ring_factor = 5.0     # factor on the wound-ring vertex bars' ε_c, > 0
+//! heal_steps = 40       # steps after that, ≥ 0
 //!
 //! [remodel]             # optional; absent: a fixed topology
 //! policy = "refresh"    # refresh | keep | ltensor
-//! map = "full"          # none | full | split | source-full | source-split
+//! map = "full"          # none | full | split | split-balanced | source-full | source-split
 //!
 //! [newton]              # optional; every key optional, defaults of NewtonOptions::default()
 //! residual_tol = 1e-10  # > 0
@@ -95,14 +109,20 @@
 //! ```
 
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
-use crate::scenes::stretch::{Remodel, Stretch};
+use crate::scenes::Scene;
+use crate::scenes::stretch::{DEFAULT_MAX_CUTS, MAX_GRID_NODES, Remodel, Stretch};
+use crate::scenes::wound::WoundHealing;
 use crate::solver::NewtonOptions;
-use crate::tissue::{Branch, Network, Relaxed, TissueSpec};
+use crate::tissue::{AreaTransfer, Branch, Network, Relaxed, TissueSpec};
 use monolayer_elements::law::{LawError, Material};
 use serde::Deserialize;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
+
+/// Largest `loading.max_cuts` (a step cut into 2^30 sub-steps is already
+/// far below any meaningful increment).
+const MAX_CUTS_LIMIT: u32 = 30;
 
 /// Why a scene file could not be read.
 #[derive(Debug)]
@@ -179,6 +199,23 @@ impl std::error::Error for SceneFileError {
 
 /// Reads the scene file at `path` (see the [module docs](self) for the
 /// format); errors name the file by its path.
+pub fn load(path: &Path) -> Result<Scene, SceneFileError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SceneFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse(&text, &path.display().to_string())
+}
+
+/// Parses the TOML text of a scene (see the [module docs](self) for the
+/// format); `origin` names the text in errors (usually the file's path).
+pub fn parse(text: &str, origin: &str) -> Result<Scene, SceneFileError> {
+    let cx = Context { text, origin };
+    let file: File = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
+    file.into_scene(&cx)
+}
+
+/// [`load`] of a stretch scene; a wound scene is an error.
 pub fn load_scene(path: &Path) -> Result<Stretch, SceneFileError> {
     let text = std::fs::read_to_string(path).map_err(|source| SceneFileError::Io {
         path: path.to_path_buf(),
@@ -187,12 +224,21 @@ pub fn load_scene(path: &Path) -> Result<Stretch, SceneFileError> {
     parse_scene(&text, &path.display().to_string())
 }
 
-/// Parses the TOML text of a scene (see the [module docs](self) for the
-/// format); `origin` names the text in errors (usually the file's path).
+/// [`parse`] of a stretch scene; a wound scene is an error naming its
+/// `[wound]` table.
 pub fn parse_scene(text: &str, origin: &str) -> Result<Stretch, SceneFileError> {
-    let cx = Context { text, origin };
-    let file: File = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
-    file.into_scene(&cx)
+    match parse(text, origin)? {
+        Scene::Stretch(s) => Ok(s),
+        Scene::Wound(_) => Err(SceneFileError::Invalid {
+            origin: origin.to_string(),
+            key: "wound".into(),
+            line: text
+                .lines()
+                .position(|l| l.trim_start().starts_with("[wound]"))
+                .map_or(1, |k| k + 1),
+            message: "a wound-healing scene where a stretch scene is expected".into(),
+        }),
+    }
 }
 
 // ---------------------------------------------------------------------------
@@ -207,7 +253,8 @@ type S = Spanned<String>;
 struct File {
     geometry: Geometry,
     tissue: TissueRaw,
-    loading: Loading,
+    loading: Option<Loading>,
+    wound: Option<WoundRaw>,
     remodel: Option<RemodelRaw>,
     newton: Option<NewtonRaw>,
 }
@@ -216,6 +263,7 @@ struct File {
 #[serde(deny_unknown_fields)]
 struct Geometry {
     grid: I,
+    grid_y: Option<I>,
     amplitude: F,
     seed: I,
 }
@@ -230,6 +278,8 @@ struct TissueRaw {
     dt: Option<F>,
     theta: Option<F>,
     vertex_prestrain: Option<F>,
+    flip_hysteresis: Option<F>,
+    area_transfer: Option<S>,
     #[serde(default)]
     nodal: Vec<BranchRaw>,
     #[serde(default)]
@@ -254,6 +304,18 @@ struct Loading {
     steps: I,
     hold_steps: Option<I>,
     clamped: Option<bool>,
+    max_cuts: Option<I>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WoundRaw {
+    contract_steps: I,
+    ablated_cells: I,
+    interior_stiffness: F,
+    ring_delay: I,
+    ring_factor: F,
+    heal_steps: I,
 }
 
 #[derive(Deserialize)]
@@ -497,9 +559,13 @@ impl LawName {
 }
 
 impl File {
-    fn into_scene(self, cx: &Context<'_>) -> Result<Stretch, SceneFileError> {
+    fn into_scene(self, cx: &Context<'_>) -> Result<Scene, SceneFileError> {
         let g = &self.geometry;
         let grid = cx.count("geometry.grid", &g.grid, 1)?;
+        let grid_y = match &g.grid_y {
+            Some(v) => Some(cx.count("geometry.grid_y", v, 1)?),
+            None => None,
+        };
         let amplitude = cx.float(
             "geometry.amplitude",
             &g.amplitude,
@@ -565,6 +631,24 @@ impl File {
                 .collect::<Result<_, _>>()?;
             Ok(Network { branches })
         };
+        let flip_hysteresis = cx.float_or(
+            "tissue.flip_hysteresis",
+            &t.flip_hysteresis,
+            d.flip_hysteresis,
+            |x| (0.0..std::f64::consts::PI).contains(&x),
+            "in [0, π)",
+        )?;
+        let area_transfer = match &t.area_transfer {
+            Some(v) => cx.choice(
+                "tissue.area_transfer",
+                v,
+                &[
+                    ("keep-reference", AreaTransfer::KeepReference),
+                    ("keep-pressure", AreaTransfer::KeepPressure),
+                ],
+            )?,
+            None => d.area_transfer,
+        };
         let spec = TissueSpec {
             nodal: network("nodal", &t.nodal)?,
             vertex: network("vertex", &t.vertex)?,
@@ -575,10 +659,75 @@ impl File {
             vertex_prestrain,
             dt,
             theta,
+            flip_hysteresis,
+            area_transfer,
             ..TissueSpec::default()
         };
 
-        let l = &self.loading;
+        let remodel = match &self.remodel {
+            Some(r) => Some(r.remodel(cx)?),
+            None => None,
+        };
+        let newton = match &self.newton {
+            Some(n) => n.options(cx)?,
+            None => NewtonOptions::default(),
+        };
+        let l = match (&self.loading, &self.wound) {
+            (Some(_), Some(w)) => {
+                return Err(cx.at(
+                    "wound",
+                    &w.contract_steps,
+                    "a scene has either a [loading] or a [wound] table, not both",
+                ));
+            }
+            (None, None) => {
+                return Err(cx.error(
+                    "loading",
+                    1,
+                    "missing table [loading] (a stretch scene) or [wound] (a wound-healing scene)",
+                ));
+            }
+            (None, Some(w)) => {
+                if let Some(v) = &g.grid_y {
+                    return Err(cx.at("geometry.grid_y", v, "a wound scene takes a square grid"));
+                }
+                let nodes = grid.checked_add(1).and_then(|a| a.checked_mul(a));
+                if nodes.is_none_or(|n| n > MAX_GRID_NODES) {
+                    return Err(cx.at(
+                        "geometry.grid",
+                        &g.grid,
+                        format!(
+                            "a grid of {grid} × {grid} squares has more than {MAX_GRID_NODES} nodes"
+                        ),
+                    ));
+                }
+                return Ok(Scene::Wound(WoundHealing {
+                    grid,
+                    amplitude,
+                    seed,
+                    spec,
+                    contract_steps: cx.count("wound.contract_steps", &w.contract_steps, 0)?,
+                    ablated_cells: cx.count("wound.ablated_cells", &w.ablated_cells, 1)?,
+                    interior_stiffness: cx.float(
+                        "wound.interior_stiffness",
+                        &w.interior_stiffness,
+                        |x| x >= 0.0,
+                        "≥ 0",
+                    )?,
+                    ring_delay: cx.count("wound.ring_delay", &w.ring_delay, 0)?,
+                    ring_factor: cx.float(
+                        "wound.ring_factor",
+                        &w.ring_factor,
+                        |x| x > 0.0,
+                        "> 0",
+                    )?,
+                    heal_steps: cx.count("wound.heal_steps", &w.heal_steps, 0)?,
+                    remodel,
+                    newton,
+                }));
+            }
+            (Some(l), None) => l,
+        };
         let stretch = cx.float("loading.stretch", &l.stretch, |x| x > -1.0, "> −1")?;
         let steps = cx.count("loading.steps", &l.steps, 1)?;
         let hold_steps = match &l.hold_steps {
@@ -586,43 +735,43 @@ impl File {
             None => 0,
         };
         let clamped = l.clamped.unwrap_or(false);
-
-        let remodel = match &self.remodel {
-            Some(r) => Some(Remodel {
-                policy: cx.choice(
-                    "remodel.policy",
-                    &r.policy,
-                    &[
-                        ("refresh", RestPolicy::Refresh),
-                        ("keep", RestPolicy::Keep),
-                        ("ltensor", RestPolicy::LTensor),
-                    ],
-                )?,
-                map: cx.choice(
-                    "remodel.map",
-                    &r.map,
-                    &[
-                        ("none", None),
-                        ("full", Some((MapNetworks::Full, MapVariant::Consistent))),
-                        ("split", Some((MapNetworks::Split, MapVariant::Consistent))),
-                        ("source-full", Some((MapNetworks::Full, MapVariant::Source))),
-                        (
-                            "source-split",
-                            Some((MapNetworks::Split, MapVariant::Source)),
-                        ),
-                    ],
-                )?,
-            }),
-            None => None,
+        let max_cuts = match &l.max_cuts {
+            Some(v) => {
+                let n = cx.count("loading.max_cuts", v, 0)?;
+                u32::try_from(n)
+                    .ok()
+                    .filter(|&n| n <= MAX_CUTS_LIMIT)
+                    .ok_or_else(|| {
+                        cx.at(
+                            "loading.max_cuts",
+                            v,
+                            format!(
+                                "{n} is out of range (expected an integer in 0…{MAX_CUTS_LIMIT})"
+                            ),
+                        )
+                    })?
+            }
+            None => DEFAULT_MAX_CUTS,
         };
 
-        let newton = match &self.newton {
-            Some(n) => n.options(cx)?,
-            None => NewtonOptions::default(),
-        };
+        // a grid too large to allocate is refused here, not by the allocator
+        let nodes = (grid.checked_add(1))
+            .zip(grid_y.unwrap_or(grid).checked_add(1))
+            .and_then(|(a, b)| a.checked_mul(b));
+        if nodes.is_none_or(|n| n > MAX_GRID_NODES) {
+            return Err(cx.at(
+                "geometry.grid",
+                &g.grid,
+                format!(
+                    "a grid of {grid} × {} squares has more than {MAX_GRID_NODES} nodes",
+                    grid_y.unwrap_or(grid)
+                ),
+            ));
+        }
 
-        Ok(Stretch {
+        Ok(Scene::Stretch(Stretch {
             grid,
+            grid_y,
             amplitude,
             seed,
             spec,
@@ -632,6 +781,41 @@ impl File {
             remodel,
             clamped,
             newton,
+            max_cuts,
+        }))
+    }
+}
+
+impl RemodelRaw {
+    fn remodel(&self, cx: &Context<'_>) -> Result<Remodel, SceneFileError> {
+        Ok(Remodel {
+            policy: cx.choice(
+                "remodel.policy",
+                &self.policy,
+                &[
+                    ("refresh", RestPolicy::Refresh),
+                    ("keep", RestPolicy::Keep),
+                    ("ltensor", RestPolicy::LTensor),
+                ],
+            )?,
+            map: cx.choice(
+                "remodel.map",
+                &self.map,
+                &[
+                    ("none", None),
+                    ("full", Some((MapNetworks::Full, MapVariant::Consistent))),
+                    ("split", Some((MapNetworks::Split, MapVariant::Consistent))),
+                    (
+                        "split-balanced",
+                        Some((MapNetworks::SplitBalanced, MapVariant::Consistent)),
+                    ),
+                    ("source-full", Some((MapNetworks::Full, MapVariant::Source))),
+                    (
+                        "source-split",
+                        Some((MapNetworks::Split, MapVariant::Source)),
+                    ),
+                ],
+            )?,
         })
     }
 }

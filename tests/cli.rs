@@ -75,20 +75,25 @@ fn check_tangents_exits_non_zero_when_a_bound_is_exceeded() {
 fn default_run_writes_the_outputs_and_unknown_scene_is_a_clear_error() {
     let out = std::env::temp_dir().join(format!("monolayer-cli-{}", std::process::id()));
     let out_s = out.to_string_lossy().to_string();
-    let run = monolayer(&["run", "s5", "--out", &out_s]);
+    // no scene named: the default, S7 wound healing
+    let run = monolayer(&["run", "--out", &out_s]);
     assert!(
         run.status.success(),
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
-    assert!(String::from_utf8_lossy(&run.stdout).contains("scene 's5': 60 steps"));
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(stdout.contains("scene 's7': 102 steps"), "{stdout}");
+    assert!(stdout.contains("final wound-area ratio"), "{stdout}");
     for f in [
         "series.csv",
         "summary.json",
         "frames.pvd",
-        "reaction.png",
+        "wound_ratio.png",
+        "tissue_ablation.png",
+        "tissue_ring.png",
         "tissue_final.png",
-        "frame_000060.vtu",
+        "frame_000102.vtu",
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }

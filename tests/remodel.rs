@@ -84,7 +84,11 @@ fn s5_variable_topology_epm_keeps_equilibrium_and_the_reaction() {
     let base = Stretch::s5(1.0, 0.1, 0.0);
     let fixed = run_stretch(&base).unwrap();
     let mut worst_refresh: f64 = 0.0;
-    for networks in [MapNetworks::Full, MapNetworks::Split] {
+    for networks in [
+        MapNetworks::Full,
+        MapNetworks::Split,
+        MapNetworks::SplitBalanced,
+    ] {
         let mut scene = base.clone();
         scene.remodel = Some(Remodel {
             policy: RestPolicy::Refresh,
@@ -103,13 +107,19 @@ fn s5_variable_topology_epm_keeps_equilibrium_and_the_reaction() {
             worst_refresh = worst_refresh.max(m.error_before);
             if m.feasible {
                 assert!(m.error_after <= 1e-8, "{networks:?}: {m:?}");
-                if networks == MapNetworks::Split {
+                if networks != MapNetworks::Full {
                     assert!(
                         m.nodal_error_after.unwrap() <= 1e-8
-                            && m.vertex_error_after.unwrap() <= 1e-8,
+                            && m.vertex_error_after.unwrap() <= 1e-8
+                            && m.transferred <= 1e-8
+                            && !m.corrected,
                         "{m:?}"
                     );
                 }
+            } else if networks == MapNetworks::SplitBalanced && m.infeasible_bars == 0 {
+                // the vertex network could not match alone: its remainder
+                // went to the nodal network, and the total still matches
+                assert!(m.transferred > 1e-8 && m.error_after <= 1e-8, "{m:?}");
             }
         }
         let feasible = maps.iter().filter(|m| m.feasible).count();
@@ -161,11 +171,19 @@ fn s5_stiff_vertex_network_full_epm_vs_refresh() {
     };
     let full = deviation(Some((MapNetworks::Full, MapVariant::Consistent)));
     let split = deviation(Some((MapNetworks::Split, MapVariant::Consistent)));
+    let balanced = deviation(Some((MapNetworks::SplitBalanced, MapVariant::Consistent)));
     let refresh = deviation(None);
     eprintln!(
-        "k_D = 0.1 k_V: worst deviation full {full:.3}, split {split:.3}, refresh only {refresh:.3}"
+        "k_D = 0.1 k_V: worst deviation full {full:.3}, split {split:.3}, balanced split \
+         {balanced:.3}, refresh only {refresh:.3}"
     );
     assert!(full < 0.05, "full EPM deviates by {full}");
+    // the plain split leaves unmatched what the new vertex bars cannot
+    // carry (≈ 7 %); the balanced split hands it to the nodal network, then
+    // corrects what the soft nodal network had to clamp (5.2 % without the
+    // correction)
+    assert!(balanced < 0.05, "balanced split EPM deviates by {balanced}");
+    assert!(split > balanced, "split {split} vs balanced {balanced}");
     assert!(refresh > 3.0 * full, "refresh {refresh} vs full {full}");
 }
 
@@ -227,4 +245,128 @@ fn s1_frozen_is_linear_and_neighbour_changes_make_the_slope_jump() {
         "S1: frozen R² {r2:.6}; events at {events:?}; final displacement frozen {f_end:.4}, dynamic {d_end:.4}"
     );
     assert!(d_end > f_end, "remodelling must soften the response");
+}
+
+fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let sab: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let saa: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+    let sbb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+    sab / (saa * sbb).sqrt()
+}
+
+fn max_reaction(run: &StretchRun) -> f64 {
+    run.steps
+        .iter()
+        .map(|s| s.reaction)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// S3 with M1 (elastic, k = 0.8): the frozen network's reaction grows
+/// linearly to u_x = 20; re-triangulating after every step (with or
+/// without relaxation) caps it, the series carries the neighbour changes
+/// per step, and the reaction drops exactly where neighbours changed.
+#[test]
+fn s3_elastic_remodelling_caps_the_reaction_and_its_drops_follow_neighbour_changes() {
+    use monolayer::scenes::pull::{S3_PULL, S3Material};
+    let frozen = run_stretch(&Stretch::s3(S3Material::Elastic, None)).unwrap();
+    assert!(frozen.steps.iter().all(|s| s.nodal_events == 0));
+    let frozen_max = max_reaction(&frozen);
+    assert!((S3_PULL - frozen.steps.last().unwrap().u_x).abs() < 1e-12);
+    for policy in [RestPolicy::Refresh, RestPolicy::Keep] {
+        let run = run_stretch(&Stretch::s3(S3Material::Elastic, Some(policy))).unwrap();
+        let events: Vec<f64> = run.steps.iter().map(|s| s.nodal_events as f64).collect();
+        let total: f64 = events.iter().sum();
+        let remodelled = events.iter().filter(|&&e| e > 0.0).count();
+        assert!(run.steps.iter().all(|s| s.vertex_events == 0));
+        let max = max_reaction(&run);
+        // ΔR of step n, against the events of the remodelling after step n − 1
+        // (the topology step n is solved on)
+        let d: Vec<f64> = run
+            .steps
+            .windows(2)
+            .map(|w| w[1].reaction - w[0].reaction)
+            .collect();
+        let before = &events[..d.len()];
+        let r = pearson(&d, before);
+        let mean = d.iter().sum::<f64>() / d.len() as f64;
+        let mut by_jump: Vec<usize> = (0..d.len()).collect();
+        by_jump.sort_by(|&a, &b| (d[b] - mean).abs().total_cmp(&(d[a] - mean).abs()));
+        let drops_without_events = (0..d.len())
+            .filter(|&k| d[k] < 0.0 && before[k] == 0.0)
+            .count();
+        eprintln!(
+            "S3 M1 {policy:?}: max reaction {max:.3} (frozen {frozen_max:.3}), {total} events \
+             over {remodelled} of {} steps, corr(ΔR, events) {r:.3}, largest jumps at steps {:?}",
+            run.steps.len(),
+            by_jump[..5].iter().map(|&k| k + 2).collect::<Vec<_>>()
+        );
+        assert!(
+            total >= 100.0 && remodelled >= 30,
+            "{policy:?}: {total} events in {remodelled} steps"
+        );
+        // the source reports ≈ 2.5 (with its own, unstated, perturbation and
+        // grips); ours saturates near 5, a quarter of the frozen network's
+        assert!((4.0..6.5).contains(&max), "{policy:?}: max reaction {max}");
+        assert!(max < 0.35 * frozen_max, "{policy:?}: {max} vs {frozen_max}");
+        if policy == RestPolicy::Refresh {
+            assert!(r < -0.5, "corr(ΔR, events) = {r}");
+            for &k in &by_jump[..5] {
+                assert!(
+                    before[k] > 0.0,
+                    "jump {:.3} at step {} without a neighbour change before it",
+                    d[k],
+                    k + 2
+                );
+            }
+            assert_eq!(
+                drops_without_events, 0,
+                "the reaction drops only after remodelling"
+            );
+        }
+    }
+}
+
+/// S3 with M2 (active, γ = 0.01, ε_c = 0), remodelled with relaxation:
+/// held at u_x = 20 the reaction relaxes towards zero, like a Maxwell fluid.
+#[test]
+fn s3_active_held_tissue_relaxes_towards_zero_reaction() {
+    use monolayer::scenes::pull::S3Material;
+    let scene = Stretch::s3(S3Material::Active, Some(RestPolicy::Refresh));
+    assert!(scene.hold_steps > 0);
+    let run = run_stretch(&scene).unwrap();
+    let pulled = run.steps[scene.steps - 1].reaction;
+    let held = run.steps.last().unwrap().reaction;
+    let events: usize = run.steps.iter().map(|s| s.nodal_events).sum();
+    let ratio = held / pulled;
+    eprintln!(
+        "S3 M2 refresh: reaction {pulled:.4} at the end of the pull, {held:.4} after {} held \
+         steps ({:.2} %), max {:.3}, {events} events",
+        scene.hold_steps,
+        100.0 * ratio,
+        max_reaction(&run)
+    );
+    assert!(events > 0);
+    assert!(pulled > 0.5, "{pulled}");
+    assert!(
+        (0.0..0.05).contains(&ratio),
+        "relaxed to {ratio} of the pull"
+    );
+    // the active bars also relax while pulling: M2 stays below M1
+    let elastic =
+        run_stretch(&Stretch::s3(S3Material::Elastic, Some(RestPolicy::Refresh))).unwrap();
+    assert!(max_reaction(&run) < 0.9 * max_reaction(&elastic));
+}
+
+#[test]
+fn s3_scene_file_equals_the_built_in_scene() {
+    use monolayer::scenes::pull::S3Material;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes/s3.toml");
+    let file = monolayer::scene_file::load_scene(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        file,
+        Stretch::s3(S3Material::Elastic, Some(RestPolicy::Refresh))
+    );
+    assert_eq!(monolayer::run::scene("s3"), Some(file));
 }

@@ -2,8 +2,10 @@
 //! malformed file fails with its key and line (never a panic).
 
 use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
-use monolayer::scene_file::{SceneFileError, load_scene, parse_scene};
+use monolayer::scene_file::{SceneFileError, load, load_scene, parse_scene};
+use monolayer::scenes::Scene;
 use monolayer::scenes::stretch::{Remodel, Stretch, run_stretch};
+use monolayer::scenes::wound::run_wound;
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
@@ -31,6 +33,14 @@ fn examples_equal_the_built_in_scenes() {
     assert_eq!(example("s6.toml"), Stretch::s6(0.5, Some(1e-4)));
     assert_eq!(example("s8.toml"), Stretch::s8_hybrid(240));
     assert_eq!(example("relax.toml"), Stretch::held_active(0.5, 0.0, 30));
+    for name in ["s7", "s7-fixed"] {
+        let path = root().join(format!("examples/scenes/{name}.toml"));
+        let file = load(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(Some(file), monolayer::run::builtin(name), "{name}");
+    }
+    // a wound file where a stretch scene is expected names its table
+    let e = load_scene(&root().join("examples/scenes/s7.toml")).unwrap_err();
+    assert_eq!(e.key(), Some("wound"), "{e}");
 }
 
 fn toml_files(dir: &Path) -> Vec<PathBuf> {
@@ -48,7 +58,19 @@ fn every_example_runs_a_short_version() {
     let files = toml_files(&root().join("examples/scenes"));
     assert!(files.len() >= 5, "{files:?}");
     for path in files {
-        let mut scene = load_scene(&path).unwrap_or_else(|e| panic!("{e}"));
+        let mut scene = match load(&path).unwrap_or_else(|e| panic!("{e}")) {
+            Scene::Stretch(s) => s,
+            Scene::Wound(mut w) => {
+                // two steps of each phase: contraction, wounded, ring contracting
+                (w.contract_steps, w.ring_delay, w.heal_steps) = (2, 2, 2);
+                let run = run_wound(&w, &mut |_, _, _, _| {})
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                assert_eq!(run.steps.len(), 6, "{}", path.display());
+                let last = run.steps.last().unwrap();
+                assert!(last.wound_ratio.is_finite() && last.ring_tension > 0.0);
+                continue;
+            }
+        };
         scene.steps = scene.steps.min(3);
         scene.hold_steps = scene.hold_steps.min(3);
         let run = run_stretch(&scene)
@@ -91,6 +113,12 @@ const MALFORMED: &[(&str, &str, usize)] = &[
     ("unknown-relaxed", "tissue.relaxed", 11),
     ("newton-unknown-key", "newton.line_serach", 22),
     ("second-branch-type", "tissue.vertex[1].k", 21),
+    ("wound-and-loading", "wound", 16),
+    ("wound-ring-factor-negative", "wound.ring_factor", 17),
+    ("wound-grid-y", "geometry.grid_y", 4),
+    ("wound-unknown-key", "wound.ablate", 14),
+    ("flip-hysteresis-large", "tissue.flip_hysteresis", 9),
+    ("unknown-area-transfer", "tissue.area_transfer", 9),
 ];
 
 #[test]
@@ -104,7 +132,7 @@ fn malformed_files_name_key_and_line() {
     );
     for &(name, key, line) in MALFORMED {
         let path = dir.join(format!("{name}.toml"));
-        let e = load_scene(&path).expect_err(name);
+        let e = load(&path).expect_err(name);
         let message = e.to_string();
         eprintln!("{name}: {message}");
         assert!(matches!(e, SceneFileError::Invalid { .. }), "{message}");

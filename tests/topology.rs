@@ -700,3 +700,86 @@ fn hundred_thousand_nodes_build() {
         t1.elapsed().as_secs_f64()
     );
 }
+
+/// Remodelling with hysteresis: an edge survives until its opposite angles
+/// exceed π by more than the hysteresis, then flips; small random motions
+/// of a nearly cocircular grid flip nothing, where a rebuild from scratch
+/// flips many; every result is a valid triangulation; zero hysteresis is
+/// the plain rebuild.
+#[test]
+fn hysteresis_keeps_edges_until_they_violate_by_more_than_the_angle() {
+    let n = 8;
+    let pts = grid(n, n, JITTER, 5);
+    let topo = Topology::build(&pts, DEFAULT_TOL_R).unwrap();
+    // zero hysteresis: exactly the rebuild
+    let mut rng = Rng(9);
+    let shaken: Vec<[f64; 2]> = pts
+        .iter()
+        .map(|q| [q[0] + rng.range(-0.08, 0.08), q[1] + rng.range(-0.08, 0.08)])
+        .collect();
+    let rebuilt = Topology::build(&shaken, DEFAULT_TOL_R).unwrap();
+    assert_eq!(
+        Topology::build_with_hysteresis(&topo, &shaken, DEFAULT_TOL_R, 0.0).unwrap(),
+        rebuilt
+    );
+    // a shake of the nearly cocircular grid flips diagonals when rebuilt …
+    let storm = topo.diff(&rebuilt).edges_born.len();
+    assert!(storm >= 3, "the shake flips only {storm} edges");
+    // … and none with a hysteresis above the worst violation it causes
+    let kept = Topology::build_with_hysteresis(&topo, &shaken, DEFAULT_TOL_R, 0.6).unwrap();
+    assert_well_formed_disc(&shaken, &kept);
+    assert!(topo.diff(&kept).is_empty(), "{:?}", topo.diff(&kept));
+
+    // one diagonal pushed past the hysteresis flips, alone
+    let diag = topo
+        .interior_edges()
+        .find(|e| {
+            let [a, b] = e.nodes;
+            let (ia, ib) = (a as usize % (n + 1), b as usize % (n + 1));
+            ia != ib && a as usize / (n + 1) != b as usize / (n + 1) && ia > 2 && ia < n - 2
+        })
+        .copied()
+        .unwrap();
+    let third = |t: u32| {
+        *topo.triangles()[t as usize]
+            .iter()
+            .find(|v| !diag.nodes.contains(v))
+            .unwrap()
+    };
+    let (c, d) = (third(diag.triangles[0]), third(diag.triangles[1]));
+    // pull c and d towards each other: the angles at c and d opening ab grow
+    let pulled = |s: f64| {
+        let mut q = pts.clone();
+        let (pc, pd) = (pts[c as usize], pts[d as usize]);
+        let mid = [(pc[0] + pd[0]) / 2.0, (pc[1] + pd[1]) / 2.0];
+        q[c as usize] = [pc[0] + s * (mid[0] - pc[0]), pc[1] + s * (mid[1] - pc[1])];
+        q[d as usize] = [pd[0] + s * (mid[0] - pd[0]), pd[1] + s * (mid[1] - pd[1])];
+        q
+    };
+    let angle = |q: &[[f64; 2]], at: u32| {
+        let (o, a, b) = (
+            q[at as usize],
+            q[diag.nodes[0] as usize],
+            q[diag.nodes[1] as usize],
+        );
+        let (u, v) = ([a[0] - o[0], a[1] - o[1]], [b[0] - o[0], b[1] - o[1]]);
+        (u[0] * v[1] - u[1] * v[0])
+            .abs()
+            .atan2(u[0] * v[0] + u[1] * v[1])
+    };
+    let violation = |q: &[[f64; 2]]| angle(q, c) + angle(q, d) - std::f64::consts::PI;
+    let h = 0.5;
+    for s in [0.1, 0.3, 0.5, 0.7, 0.9] {
+        let q = pulled(s);
+        let t = Topology::build_with_hysteresis(&topo, &q, DEFAULT_TOL_R, h).unwrap();
+        assert_well_formed_disc(&q, &t);
+        let has_ab = t.find_edge(diag.nodes[0], diag.nodes[1]).is_some();
+        let v = violation(&q);
+        if v < h - 1e-9 {
+            assert!(has_ab, "s = {s}: violation {v} < {h} but ab flipped");
+        } else if v > h + 1e-9 {
+            assert!(!has_ab, "s = {s}: violation {v} > {h} but ab kept");
+        }
+    }
+    assert!(violation(&pulled(0.1)) < h && violation(&pulled(0.9)) > h);
+}

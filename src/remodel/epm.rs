@@ -10,10 +10,30 @@
 //! (`f_ref`: a surviving bar's old force, zero for a bar born stress-free),
 //! `f = f_ref + Bᵀ (B Bᵀ)⁻¹ (c − B f_ref)` — a sparse SPD solve the size of
 //! the DOFs, no tiny regulariser — and recover each rest length from the
-//! element law, `1/L = (k + √(k² + 4klf)) / (2kl)`, clamping forces beyond
-//! the largest compression `−k/(4l)` any rest length can give (reported).
-//! On an unchanged topology `B f_ref = c` already and the map is an exact
-//! no-op.
+//! element law, `1/L = (k + √(k² + 4klf)) / (2kl)`. No rest length gives a
+//! compression beyond `−k/(4l)`: the correction is bounded there by an
+//! active set (a bar that falls below is pinned at the bound and the rest
+//! re-solved; reported). When the forces cannot be matched and the map
+//! would leave the equilibrium error above what the transfer alone gave,
+//! it falls back to no map ([`MapReport::fell_back`]). On an unchanged
+//! topology `B f_ref = c` already and the map is an exact no-op. `B Bᵀ` always has the rigid motions in its null space, so it is
+//! factorised with the shift `μ = 10⁻⁸ max|diag|` straight away and the
+//! shift's bias refined out.
+//!
+//! The **balanced split** map ([`MapNetworks::SplitBalanced`]) solves the
+//! vertex network first (target
+//! `r_V = g_V + g_A` before): after a neighbour change its new bars cannot
+//! always carry that force field exactly (a node may lose every vertex bar;
+//! the degree-3 vertex network has fewer bars than the nodes have DOFs).
+//! The least-squares remainder is handed to the nodal network's target
+//! (`r_D` plus the remainder), and if the total force is still off — the
+//! soft nodal network had to clamp compressions — a full minimum-norm
+//! correction from the split's forces follows. When each network can match
+//! its own target both steps do nothing and the split is the plain
+//! two-problem map of spec §8; otherwise the total equilibrium is kept as
+//! far as the full map would keep it, and the stress contrast as far as the
+//! vertex network can carry it ([`MapReport::transferred`],
+//! [`MapReport::corrected`]).
 //!
 //! **Source** reproduces the published formulation for comparison: the
 //! simplified traction `t = k(l/L − 1)` (a factor `1/L` off the element
@@ -26,6 +46,7 @@ use crate::tissue::{Tissue, TissueLaw, sets};
 use faer::sparse::SymbolicSparseColMat;
 use monolayer_elements::geometry::segment_length_gradient;
 use monolayer_elements::{EvalPath, MAX_DOFS, NodalBar, VertexBar};
+use std::collections::HashMap;
 
 /// Which bars one mapping problem holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -34,8 +55,14 @@ pub enum MapNetworks {
     Full,
     /// Nodal bars match the old nodal-network force, vertex bars the old
     /// vertex-network (plus area) force: the stress contrast of the two
-    /// networks survives.
+    /// networks survives (spec §8). When the new vertex bars cannot carry
+    /// their target the total force is not matched.
     Split,
+    /// [`MapNetworks::Split`], then what the vertex bars could not carry
+    /// goes to the nodal bars' target, and what is still off (clamped
+    /// nodal bars) to a full correction (see the module docs): the total
+    /// force is kept as far as the full map keeps it.
+    SplitBalanced,
 }
 
 /// Which formulation.
@@ -90,7 +117,8 @@ pub struct MapReport {
     pub nodal_error_after: Option<f64>,
     /// Split map: the vertex network's (with areas) error after mapping.
     pub vertex_error_after: Option<f64>,
-    /// Bars whose force had to be clamped at `−k/(4l)` (consistent) or
+    /// Bars whose force is held at the largest compression `−k/(4l)` any
+    /// rest length gives (consistent: the bound of its active set) or
     /// whose rest length came out non-positive and was left unchanged
     /// (source).
     pub infeasible_bars: usize,
@@ -98,9 +126,24 @@ pub struct MapReport {
     pub max_relative_change: f64,
     /// Bars mapped.
     pub bars: usize,
-    /// Whether the bar forces could match the target exactly: the linear
-    /// system was consistent (relative residual ≤ 1e-9) and no force had to
-    /// be clamped. Only then is `error_after` at round-off level.
+    /// Split maps: the part of the vertex network's target (`r_V` at the
+    /// nodes) its new bars could not carry — handed to the nodal network's
+    /// target by the balanced split so that the total force is matched —
+    /// `‖r_V − g_V‖ / max(‖r‖, 1)`; 0 when the vertex problem is feasible.
+    pub transferred: f64,
+    /// Balanced split: whether the total force was still off after both
+    /// networks (the nodal one had to clamp), and a full minimum-norm
+    /// correction from the split's forces followed.
+    pub corrected: bool,
+    /// Consistent map: whether it made the equilibrium error worse than no
+    /// map, so every rest length was put back as the transfer left it (then
+    /// `error_after == error_before`).
+    pub fell_back: bool,
+    /// Whether the bar forces matched the target exactly with positive rest
+    /// lengths: every linear problem consistent (relative residual ≤ 1e-9),
+    /// bars held at the compression bound included (consistent map); for
+    /// the source's map, also no rest length non-positive. Only then is
+    /// `error_after` at round-off level.
     pub feasible: bool,
 }
 
@@ -116,6 +159,9 @@ pub enum MapError {
     #[error("the mapping system is singular: {0}")]
     Singular(String),
 }
+
+/// Split map: total equilibrium error above which the full correction runs.
+const CORRECTION_TOL: f64 = 1e-9;
 
 /// The global residual of the groups whose name `pick` accepts.
 pub fn residual_of(model: &Model, u: &[f64], pick: impl Fn(&str) -> bool) -> Vec<f64> {
@@ -250,6 +296,77 @@ fn lower_csc(
     )
 }
 
+/// The lower triangle of `B Bᵀ` over the `n` touched DOFs (`touched[dof]`
+/// their index), assembled column by column without an entry list: a
+/// column's rows are the DOFs sharing a bar with it (deduplicated by a
+/// marker, then sorted — a few dozen), its values the sums of the
+/// gradient products of those bars. Every diagonal is present.
+fn gram(
+    cols: &[&Column],
+    touched: &[usize],
+    n: usize,
+) -> (SymbolicSparseColMat<usize>, Vec<f64>, Vec<usize>) {
+    // the bars at each touched DOF, as (bar, its gradient there)
+    let mut start = vec![0usize; n + 1];
+    for c in cols {
+        c.rows.iter().for_each(|&(r, _)| start[touched[r] + 1] += 1);
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut incident = vec![(0usize, 0.0f64); start[n]];
+    for (j, c) in cols.iter().enumerate() {
+        for &(r, v) in &c.rows {
+            let a = touched[r];
+            incident[fill[a]] = (j, v);
+            fill[a] += 1;
+        }
+    }
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0usize);
+    let mut rows: Vec<usize> = Vec::new();
+    let mut values: Vec<f64> = Vec::new();
+    let mut diag = vec![0usize; n];
+    let mut seen = vec![usize::MAX; n];
+    let mut slot = vec![0usize; n];
+    for a in 0..n {
+        let first = rows.len();
+        for &(j, _) in &incident[start[a]..start[a + 1]] {
+            for &(r, _) in &cols[j].rows {
+                let b = touched[r];
+                if b >= a && seen[b] != a {
+                    seen[b] = a;
+                    rows.push(b);
+                }
+            }
+        }
+        if seen[a] != a {
+            rows.push(a);
+        }
+        rows[first..].sort_unstable();
+        for (k, &b) in rows[first..].iter().enumerate() {
+            slot[b] = first + k;
+        }
+        diag[a] = slot[a];
+        values.resize(rows.len(), 0.0);
+        for &(j, va) in &incident[start[a]..start[a + 1]] {
+            for &(r, vb) in &cols[j].rows {
+                let b = touched[r];
+                if b >= a {
+                    values[slot[b]] += va * vb;
+                }
+            }
+        }
+        col_ptr.push(rows.len());
+    }
+    (
+        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows),
+        values,
+        diag,
+    )
+}
+
 /// Solves the symmetric system given by lower-triangle entries, refining
 /// `refine` times with `apply` (the exact operator): when the matrix is
 /// singular (rigid-body modes of `B Bᵀ`) the factorisation is of `K + μI`,
@@ -262,10 +379,26 @@ fn solve_spd(
     apply: impl Fn(&[f64]) -> Vec<f64>,
 ) -> Result<f64, MapError> {
     let (pattern, values, diag) = lower_csc(n, entries);
+    solve_lower(pattern, &values, &diag, false, rhs, refine, apply)
+}
+
+/// [`solve_spd`] of a matrix already in lower CSC form.
+fn solve_lower(
+    pattern: SymbolicSparseColMat<usize>,
+    values: &[f64],
+    diag: &[usize],
+    singular: bool,
+    rhs: &mut [f64],
+    refine: usize,
+    apply: impl Fn(&[f64]) -> Vec<f64>,
+) -> Result<f64, MapError> {
     let mut chol =
         SparseCholesky::new(pattern.as_ref()).map_err(|e| MapError::Singular(format!("{e:?}")))?;
+    // `B Bᵀ` is always singular — a rigid motion of everything the bars
+    // touch changes no length — so an unshifted factorisation only fails:
+    // go straight to the shift (`singular`)
     let factor = chol
-        .factor(&values, &diag, false)
+        .factor(values, diag, singular)
         .ok_or_else(|| MapError::Singular("no diagonal shift makes it positive definite".into()))?;
     let b = rhs.to_vec();
     factor.solve_in_place(rhs);
@@ -303,6 +436,44 @@ fn force_residual(cols: &[Column], f: &[f64], target: &[f64]) -> f64 {
     num.sqrt() / norm(target).max(1.0)
 }
 
+/// Most rounds of the bounded map's active set (each pins at least one bar).
+const MAX_ACTIVE_SET_ROUNDS: usize = 50;
+
+/// The multipliers `λ` (one per DOF, zero where no bar of `cols` reaches)
+/// of the minimum-norm force correction `δf = Bᵀ λ` with `B δf = rhs`:
+/// `(B Bᵀ) λ = rhs` over the DOFs the bars touch (always singular — a rigid
+/// motion of everything the bars touch changes no length — so factorised
+/// with the shift and refined).
+fn min_norm_multipliers(cols: &[&Column], rhs: &[f64], ndofs: usize) -> Result<Vec<f64>, MapError> {
+    let mut touched = vec![usize::MAX; ndofs];
+    let mut order = Vec::new();
+    for c in cols {
+        for &(r, _) in &c.rows {
+            if touched[r] == usize::MAX {
+                touched[r] = order.len();
+                order.push(r);
+            }
+        }
+    }
+    let (pattern, values, diag) = gram(cols, &touched, order.len());
+    let mut lambda: Vec<f64> = order.iter().map(|&r| rhs[r]).collect();
+    // B Bᵀ v, applied through B
+    let apply = |v: &[f64]| {
+        let mut out = vec![0.0; v.len()];
+        for c in cols {
+            let w: f64 = c.rows.iter().map(|&(r, x)| x * v[touched[r]]).sum();
+            c.rows.iter().for_each(|&(r, x)| out[touched[r]] += x * w);
+        }
+        out
+    };
+    solve_lower(pattern, &values, &diag, true, &mut lambda, 4, apply)?;
+    let mut full = vec![0.0; ndofs];
+    for (&r, &l) in order.iter().zip(&lambda) {
+        full[r] = l;
+    }
+    Ok(full)
+}
+
 /// One mapping problem: bars `cols` match `target` (over all DOFs). Returns
 /// each bar's `(rest length, clamped)` and whether the linear problem was
 /// consistent.
@@ -319,64 +490,58 @@ fn solve_forces(
                 .iter()
                 .map(|c| c.law.static_tension(c.length).unwrap_or(0.0))
                 .collect();
-            // rhs = c − B f_ref; (B Bᵀ) λ = rhs over the DOFs the bars touch
-            let mut rhs = target.to_vec();
-            for (c, &f) in cols.iter().zip(&f_ref) {
-                for &(r, v) in &c.rows {
-                    rhs[r] -= v * f;
-                }
-            }
-            let mut touched = vec![usize::MAX; ndofs];
-            let mut order = Vec::new();
-            for c in cols {
-                for &(r, _) in &c.rows {
-                    if touched[r] == usize::MAX {
-                        touched[r] = order.len();
-                        order.push(r);
-                    }
-                }
-            }
-            let mut entries = Vec::new();
-            for c in cols {
-                for &(r1, v1) in &c.rows {
-                    for &(r2, v2) in &c.rows {
-                        let (a, b) = (touched[r1], touched[r2]);
-                        if a >= b {
-                            entries.push((a, b, v1 * v2));
-                        }
-                    }
-                }
-            }
-            let mut lambda: Vec<f64> = order.iter().map(|&r| rhs[r]).collect();
-            // B Bᵀ v, applied through B
-            let apply = |v: &[f64]| {
-                let mut out = vec![0.0; v.len()];
-                for c in cols {
-                    let w: f64 = c.rows.iter().map(|&(r, x)| x * v[touched[r]]).sum();
-                    c.rows.iter().for_each(|&(r, x)| out[touched[r]] += x * w);
-                }
-                out
-            };
-            solve_spd(order.len(), entries, &mut lambda, 4, apply)?;
-            let f: Vec<f64> = cols
+            // the largest compression any rest length gives (at L = 2l)
+            let f_min: Vec<f64> = cols
                 .iter()
-                .zip(&f_ref)
-                .map(|(c, &f0)| {
-                    f0 + c
-                        .rows
-                        .iter()
-                        .map(|&(r, v)| v * lambda[touched[r]])
-                        .sum::<f64>()
-                })
+                .map(|c| -c.law.stiffness() / (4.0 * c.length))
                 .collect();
+            // the minimum-norm correction, bounded by an active set: a bar
+            // whose force falls below its bound is pinned there and the
+            // others re-solved, until no free bar violates its bound
+            let mut f = f_ref.clone();
+            let mut pinned = vec![false; cols.len()];
+            for _ in 0..MAX_ACTIVE_SET_ROUNDS {
+                let free: Vec<&Column> = cols
+                    .iter()
+                    .zip(&pinned)
+                    .filter(|(_, p)| !**p)
+                    .map(|(c, _)| c)
+                    .collect();
+                if free.is_empty() {
+                    break;
+                }
+                // rhs = c − B f
+                let mut rhs = target.to_vec();
+                for (c, &fc) in cols.iter().zip(&f) {
+                    for &(r, v) in &c.rows {
+                        rhs[r] -= v * fc;
+                    }
+                }
+                let lambda = min_norm_multipliers(&free, &rhs, ndofs)?;
+                let mut violated = false;
+                for (j, c) in cols.iter().enumerate() {
+                    if pinned[j] {
+                        continue;
+                    }
+                    f[j] += c.rows.iter().map(|&(r, v)| v * lambda[r]).sum::<f64>();
+                    if f[j] < f_min[j] {
+                        (f[j], pinned[j], violated) = (f_min[j], true, true);
+                    }
+                }
+                if !violated {
+                    break;
+                }
+            }
             let consistent = force_residual(cols, &f, target) <= 1e-9;
+            // a pinned bar sits at the bound: reported like a clamped one
             let rests = cols
                 .iter()
                 .zip(&f)
-                .map(|(c, &fc)| {
+                .zip(&pinned)
+                .map(|((c, &fc), &p)| {
                     c.law
                         .rest_for_tension(fc, c.length)
-                        .unwrap_or((c.length, true))
+                        .map_or((c.length, true), |(rest, clamped)| (rest, clamped || p))
                 })
                 .collect();
             Ok((rests, consistent))
@@ -453,26 +618,40 @@ pub fn map_rest_lengths(
         t
     };
     let total = pad(&targets.total());
-    let error_before = relative(&residual_of(model, u, |_| true), &total);
-    // what is not mapped (areas, ξ-penalties) stays as it is
+    // what is not mapped (areas, ξ-penalties) stays as it is: assembled
+    // once (areas are the costly elements), the bars' part per network
     let fixed = residual_of(model, u, |name| {
         !name.starts_with(sets::NODAL) && !name.starts_with(sets::VERTEX)
     });
+    let networks_residual = |model: &Model| {
+        let nodal = residual_of(model, u, |name| name.starts_with(sets::NODAL));
+        let vertex = residual_of(model, u, |name| name.starts_with(sets::VERTEX));
+        let all: Vec<f64> = nodal
+            .iter()
+            .zip(&vertex)
+            .zip(&fixed)
+            .map(|((a, b), c)| a + b + c)
+            .collect();
+        (nodal, vertex, all)
+    };
+    let error_before = relative(&networks_residual(model).2, &total);
     let problems: Vec<(bool, bool, Vec<f64>)> = match networks {
         MapNetworks::Full => vec![(
             true,
             true,
             total.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
         )],
-        MapNetworks::Split => {
+        // the vertex network first: what it cannot carry goes to the nodal
+        // network's target below
+        MapNetworks::Split | MapNetworks::SplitBalanced => {
             let rest = pad(&targets.rest);
             vec![
-                (true, false, pad(&targets.nodal)),
                 (
                     false,
                     true,
                     rest.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
                 ),
+                (true, false, pad(&targets.nodal)),
             ]
         }
     };
@@ -481,34 +660,104 @@ pub fn map_rest_lengths(
         feasible: true,
         ..MapReport::default()
     };
-    for (nodal, vertex, target) in problems {
-        let cols = columns(model, u, nodal, vertex)?;
-        if cols.is_empty() {
-            continue;
+    let balanced = networks == MapNetworks::SplitBalanced;
+    // the vertex network's target it could not match, at node DOFs
+    let mut unmatched: Option<Vec<f64>> = None;
+    // each bar's rest length before mapping, by (nodal, index)
+    let mut original: HashMap<(bool, usize), f64> = HashMap::new();
+    // each mapped bar's law before mapping, to fall back to
+    let mut saved: HashMap<(String, usize), TissueLaw> = HashMap::new();
+    let mut problems = std::collections::VecDeque::from(problems);
+    let mut correction = false;
+    while let Some((nodal, vertex, mut target)) = problems.pop_front() {
+        if let (true, false, Some(extra), true) = (nodal, vertex, &unmatched, balanced) {
+            target.iter_mut().zip(extra).for_each(|(t, e)| *t += e);
         }
-        let (solution, consistent) = solve_forces(&cols, &target, variant)?;
-        report.feasible &= consistent;
-        report.bars += cols.len();
-        for (c, (rest, infeasible)) in cols.iter().zip(solution) {
-            report.infeasible_bars += usize::from(infeasible);
-            let old = c.law.committed_rest().unwrap_or(rest);
-            report.max_relative_change = report.max_relative_change.max((rest / old - 1.0).abs());
-            let mut law = c.law.clone();
-            law.reset_rest(rest, c.length);
-            if c.set.starts_with(sets::NODAL) {
-                if let Some(set) = model.set_mut::<NodalBar<TissueLaw>>(&c.set) {
+        let cols = columns(model, u, nodal, vertex)?;
+        if !cols.is_empty() {
+            let (solution, consistent) = solve_forces(&cols, &target, variant)?;
+            if !correction {
+                report.feasible &= consistent;
+                report.bars += cols.len();
+            }
+            for (c, (rest, infeasible)) in cols.iter().zip(solution) {
+                let is_nodal = c.set.starts_with(sets::NODAL);
+                let current = c.law.committed_rest().unwrap_or(rest);
+                let old = *original.entry((is_nodal, c.index)).or_insert(current);
+                saved
+                    .entry((c.set.clone(), c.index))
+                    .or_insert_with(|| c.law.clone());
+                if !correction {
+                    report.infeasible_bars += usize::from(infeasible);
+                }
+                report.max_relative_change =
+                    report.max_relative_change.max((rest / old - 1.0).abs());
+                let mut law = c.law.clone();
+                law.reset_rest(rest, c.length);
+                if is_nodal {
+                    if let Some(set) = model.set_mut::<NodalBar<TissueLaw>>(&c.set) {
+                        set.elements_mut()[c.index].law = law;
+                    }
+                } else if let Some(set) = model.set_mut::<VertexBar<TissueLaw>>(&c.set) {
                     set.elements_mut()[c.index].law = law;
                 }
-            } else if let Some(set) = model.set_mut::<VertexBar<TissueLaw>>(&c.set) {
-                set.elements_mut()[c.index].law = law;
+            }
+        }
+        if vertex && !nodal {
+            let g = residual_of(model, u, |name| name.starts_with(sets::VERTEX));
+            let mut rest: Vec<f64> = target.iter().zip(&g).map(|(t, g)| t - g).collect();
+            rest.truncate(targets.nodal.len());
+            report.transferred = norm(&rest) / norm(&total).max(1.0);
+            unmatched = Some(rest);
+        }
+        if balanced && nodal && !vertex && !correction && variant == MapVariant::Consistent {
+            // what neither network could match on its own (the nodal one
+            // clamped): a full minimum-norm correction from the split's
+            // forces, a no-op when the split matched
+            let all = networks_residual(model).2;
+            if relative(&all, &total) > CORRECTION_TOL {
+                report.corrected = true;
+                correction = true;
+                problems.push_back((
+                    true,
+                    true,
+                    total.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
+                ));
             }
         }
     }
-    report.feasible &= report.infeasible_bars == 0;
-    report.error_after = relative(&residual_of(model, u, |_| true), &total);
-    if networks == MapNetworks::Split {
-        let nodal = residual_of(model, u, |name| name.starts_with(sets::NODAL));
-        let rest = residual_of(model, u, |name| !name.starts_with(sets::NODAL));
+    // the consistent map's bound bars have valid rest lengths (L = 2l):
+    // only the source's left-unchanged bars make a matched map infeasible
+    if variant == MapVariant::Source {
+        report.feasible &= report.infeasible_bars == 0;
+    }
+    let (mut nodal, mut vertex, all) = networks_residual(model);
+    report.error_after = relative(&all, &total);
+    if variant == MapVariant::Consistent && report.error_after > report.error_before.max(1e-9) {
+        // an infeasible map that made things worse: no map at all (the
+        // source's variant is kept as published, for comparison)
+        for ((set, index), law) in saved {
+            if set.starts_with(sets::NODAL) {
+                if let Some(bar) = model
+                    .set_mut::<NodalBar<TissueLaw>>(&set)
+                    .and_then(|s| s.elements_mut().get_mut(index))
+                {
+                    bar.law = law;
+                }
+            } else if let Some(bar) = model
+                .set_mut::<VertexBar<TissueLaw>>(&set)
+                .and_then(|s| s.elements_mut().get_mut(index))
+            {
+                bar.law = law;
+            }
+        }
+        let back;
+        (nodal, vertex, back) = networks_residual(model);
+        report.error_after = relative(&back, &total);
+        report.fell_back = true;
+    }
+    if networks != MapNetworks::Full {
+        let rest: Vec<f64> = vertex.iter().zip(&fixed).map(|(a, b)| a + b).collect();
         report.nodal_error_after = Some(relative(&nodal, &pad(&targets.nodal)));
         report.vertex_error_after = Some(relative(&rest, &pad(&targets.rest)));
     }

@@ -63,10 +63,18 @@ impl LTensors {
         let l = d[0].hypot(d[1]);
         let (x, y) = (d[0] / l, d[1] / l);
         let project = |t: [f64; 3]| t[0] * x * x + 2.0 * t[1] * x * y + t[2] * y * y;
-        match (self.tensor(i), self.tensor(j)) {
+        let rest = match (self.tensor(i), self.tensor(j)) {
             (Some(a), Some(b)) => 0.5 * (project(a) + project(b)),
             (Some(a), None) | (None, Some(a)) => project(a),
             (None, None) => l,
+        };
+        // a least-squares tensor need not be positive definite: a
+        // non-positive (or, for coincident ends, NaN) projection falls back
+        // to a stress-free bar
+        if rest.is_finite() && rest > 0.0 {
+            rest
+        } else {
+            l
         }
     }
 }

@@ -5,7 +5,7 @@
 
 use super::ltensor::LTensors;
 use crate::model::Model;
-use crate::tissue::{Relaxed, Tissue, TissueError, TissueLaw, sets};
+use crate::tissue::{AreaTransfer, Relaxed, Tissue, TissueError, TissueLaw, sets};
 use crate::topology::{Topology, TopologyDiff};
 use monolayer_elements::{NodalBar, VertexBar, XiPenalty};
 use std::collections::HashMap;
@@ -76,7 +76,12 @@ pub fn remesh(
 ) -> Result<Option<Remeshed>, TissueError> {
     let n = old.nodes.len();
     let positions: Vec<[f64; 2]> = (0..n).map(|i| [u[2 * i], u[2 * i + 1]]).collect();
-    let topology = Topology::build(&positions, old.spec.tol_r)?;
+    let topology = Topology::build_with_hysteresis(
+        &old.topology,
+        &positions,
+        old.spec.tol_r,
+        old.spec.flip_hysteresis,
+    )?;
     let diff = old.topology.diff(&topology);
     if diff.is_empty() {
         return Ok(None);
@@ -125,6 +130,10 @@ pub fn rebuild(
             state[d + 1] = u[dk + 1];
         }
     }
+    let mut tissue = tissue;
+    if tissue.spec.area_transfer == AreaTransfer::KeepPressure {
+        keep_area_pressure(old, u, &mut tissue, &state);
+    }
     // a stress-free model at the current state, then the old laws where bars survive
     let mut model = tissue.build_model_at(&state)?;
     let nodal_events = diff.events();
@@ -145,6 +154,34 @@ pub fn rebuild(
         nodal_events,
         vertex_events,
     })
+}
+
+/// Sets the reference area of every cell that survives so that its area
+/// excess `A − A_0` (the pressure `λ_A (A − A_0)`) is what it was before
+/// remodelling; a cell whose ring changed would otherwise jump in pressure
+/// with its new vertices. A reference area that would not be positive is
+/// left as it was.
+fn keep_area_pressure(old: &Tissue, u: &[f64], tissue: &mut Tissue, state: &[f64]) {
+    let old_areas = old.cell_areas(u);
+    let new_areas = tissue.cell_areas(state);
+    let old_cells: HashMap<u32, usize> = old
+        .topology
+        .cells()
+        .iter()
+        .enumerate()
+        .map(|(k, c)| (c.node, k))
+        .collect();
+    for (c, &area) in tissue.topology.cells().iter().zip(&new_areas) {
+        let m = c.node as usize;
+        if let (Some(&k), Some(&a0)) = (old_cells.get(&c.node), old.area0.get(m)) {
+            let reference = area - (old_areas[k] - a0);
+            if reference > 0.0
+                && let Some(slot) = tissue.area0.get_mut(m)
+            {
+                *slot = reference;
+            }
+        }
+    }
 }
 
 fn transfer_nodal(
@@ -198,6 +235,10 @@ fn transfer_vertex(
     u: &[f64],
     policy: RestPolicy,
 ) -> usize {
+    if new.spec.vertex.branches.is_empty() {
+        // no vertex network: no vertex bar is born or dies
+        return 0;
+    }
     let old_keys = vertex_keys(&old.topology);
     let new_keys = vertex_keys(&new.topology);
     let old_index: HashMap<VertexKey, usize> = old_keys

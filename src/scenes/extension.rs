@@ -101,7 +101,7 @@ pub fn run_extension(scene: &Extension) -> Result<Vec<ExtensionStep>, SceneError
         constraints(&tissue),
     )?;
     let newton = NewtonOptions::default();
-    let mut out = Vec::with_capacity(scene.steps);
+    let mut out = Vec::with_capacity(scene.steps.min(1 << 16));
     for step in 1..=scene.steps {
         let force = scene.force * step as f64 / scene.steps as f64;
         let per_node = force / right.len() as f64;

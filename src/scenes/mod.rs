@@ -1,9 +1,30 @@
 //! The scenes of the source study as library builders (spec §10).
 
 pub mod extension;
+pub mod pull;
 pub mod single_bar;
 pub mod stretch;
 pub mod wound;
+
+/// A scene of either protocol: what a scene file or a built-in name
+/// stands for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Scene {
+    /// A stretch or hold of a tissue between grips.
+    Stretch(stretch::Stretch),
+    /// The wound-healing protocol.
+    Wound(wound::WoundHealing),
+}
+
+impl Scene {
+    /// Steps the scene runs.
+    pub fn steps(&self) -> usize {
+        match self {
+            Scene::Stretch(s) => s.steps + s.hold_steps,
+            Scene::Wound(w) => w.steps(),
+        }
+    }
+}
 
 /// What a scene shows an observer after every converged step: the tissue,
 /// its model, the state and the step's record (for output while running).

@@ -9,7 +9,7 @@ use crate::remodel::{
 };
 use crate::solver::{NewtonOptions, SolveError};
 use crate::system::{SetupError, System};
-use crate::tissue::points::perturbed_grid;
+use crate::tissue::points::rectangle_grid;
 use crate::tissue::{Energies, Network, Relaxed, Tissue, TissueError, TissueSpec};
 use monolayer_elements::law::Material;
 use std::time::Instant;
@@ -39,14 +39,58 @@ pub enum SceneError {
         /// The solver's error.
         source: SolveError,
     },
+    /// A scene parameter is out of range.
+    #[error("scene parameter {name} = {value} is invalid: {why}")]
+    Parameter {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        why: &'static str,
+    },
+}
+
+/// The largest grid a stretch scene builds (nodes): beyond it the node
+/// arrays alone would take gigabytes.
+pub const MAX_GRID_NODES: usize = 4_000_000;
+
+impl Stretch {
+    /// Checks the parameters the tissue builder does not: grid size,
+    /// amplitude, stretch and Newton's options.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let bad = |name, value: f64, why| Err(SceneError::Parameter { name, value, why });
+        let ny = self.grid_y.unwrap_or(self.grid);
+        let nodes = self
+            .grid
+            .checked_add(1)
+            .zip(ny.checked_add(1))
+            .and_then(|(a, b)| a.checked_mul(b));
+        if self.grid == 0 || ny == 0 || nodes.is_none_or(|n| n > MAX_GRID_NODES) {
+            let why = "≥ 1 square per side, at most MAX_GRID_NODES = 4e6 nodes";
+            return bad("grid", self.grid.max(ny) as f64, why);
+        }
+        if !(self.amplitude.is_finite() && self.amplitude >= 0.0) {
+            return bad("amplitude", self.amplitude, "finite and ≥ 0");
+        }
+        if !(self.stretch.is_finite() && self.stretch > -1.0) {
+            return bad("stretch", self.stretch, "finite and > −1");
+        }
+        match self.newton.first_invalid() {
+            Some((name, value, why)) => bad(name, value, why),
+            None => Ok(()),
+        }
+    }
 }
 
 /// A stretch test on a perturbed grid: the left side held and the right side
 /// pulled in `x`, both free to slide in `y` (one node pinned in `y`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stretch {
-    /// Grid of `grid × grid` unit squares.
+    /// Grid of `grid × grid` unit squares (`grid` along `x`).
     pub grid: usize,
+    /// Squares along `y`, if not `grid`: a rectangular patch (S3: 11×10).
+    pub grid_y: Option<usize>,
     /// Perturbation amplitude of the nodes (fraction of the spacing).
     pub amplitude: f64,
     /// Seed of the perturbation.
@@ -67,13 +111,23 @@ pub struct Stretch {
     pub clamped: bool,
     /// Newton's options.
     pub newton: NewtonOptions,
+    /// Automatic load-step cutting: a step whose Newton solve fails is
+    /// retried from its start as two half steps (half the displacement
+    /// increment and half `Δt` each, each a full step of the laws with its
+    /// own commit), recursively, at most `max_cuts` halvings deep (the
+    /// smallest sub-step is `2^-max_cuts` of a step). 0: no cutting.
+    pub max_cuts: u32,
 }
+
+/// The default of [`Stretch::max_cuts`].
+pub const DEFAULT_MAX_CUTS: u32 = 6;
 
 impl Stretch {
     /// S5 of the source: 10×10 grid (81 cells), 30 % extension in 60 steps.
     pub fn s5(k_nodal: f64, k_vertex: f64, area_penalty: f64) -> Self {
         Stretch {
             grid: 10,
+            grid_y: None,
             amplitude: 0.1,
             seed: 1,
             spec: TissueSpec {
@@ -88,6 +142,7 @@ impl Stretch {
             remodel: None,
             clamped: false,
             newton: NewtonOptions::default(),
+            max_cuts: DEFAULT_MAX_CUTS,
         }
     }
 
@@ -184,8 +239,12 @@ pub struct StretchStep {
     pub reaction: f64,
     /// Energy per network.
     pub energies: Energies,
-    /// Newton iterations.
+    /// Newton iterations (summed over the converged sub-steps if the step
+    /// was cut).
     pub iterations: usize,
+    /// Load-step cuts: how many times a failed (sub-)step was halved (0: the
+    /// step converged at once).
+    pub cuts: u32,
     /// Equilibrium measure of the nodal network.
     pub e_nodal: f64,
     /// Equilibrium measure of the vertex network.
@@ -308,6 +367,74 @@ fn grips(scene: &Stretch, tissue: &Tissue) -> (Constraints, Vec<usize>, Vec<usiz
     (constraints, moved, right)
 }
 
+/// The moved nodes of a stretch: their initial `x` and their displacement at
+/// full stretch.
+struct Grip<'a> {
+    moved: &'a [usize],
+    x0: &'a [f64],
+    full: &'a [f64],
+}
+
+impl Grip<'_> {
+    /// Puts the moved nodes at `fraction` of the full stretch.
+    fn apply(&self, u: &mut [f64], fraction: f64) {
+        for ((&i, &x), &d) in self.moved.iter().zip(self.x0).zip(self.full) {
+            u[2 * i] = x + d * fraction;
+        }
+    }
+}
+
+/// Automatic load-step cutting (see [`Stretch::max_cuts`]).
+struct Cutting {
+    max_cuts: u32,
+    cuts: u32,
+    iterations: usize,
+}
+
+impl Cutting {
+    /// Solves the (sub-)step from fraction `span.0` to `span.1` of the full
+    /// stretch with time step `dt`, `depth` halvings deep. On a failed solve
+    /// the state is restored and the step done as two halves, the first
+    /// committed (a full step of the laws). The last (sub-)step is left
+    /// uncommitted, as a plain step is: the caller records, then commits.
+    #[allow(clippy::too_many_arguments)]
+    fn advance(
+        &mut self,
+        system: &mut System,
+        u: &mut [f64],
+        grip: &Grip<'_>,
+        span: (f64, f64),
+        dt: f64,
+        depth: u32,
+        newton: &NewtonOptions,
+    ) -> Result<(), SolveError> {
+        let start = (depth < self.max_cuts).then(|| u.to_vec());
+        grip.apply(u, span.1);
+        let error = match system.solve(u, newton, &mut ()) {
+            Ok(report) => {
+                self.iterations += report.iterations;
+                return Ok(());
+            }
+            Err(e) => e,
+        };
+        let recoverable = !matches!(
+            error,
+            SolveError::PatternMismatch | SolveError::InvalidOption { .. }
+        );
+        let Some(start) = start.filter(|_| recoverable) else {
+            return Err(error);
+        };
+        u.copy_from_slice(&start);
+        self.cuts += 1;
+        let (mid, half) = (0.5 * (span.0 + span.1), 0.5 * dt);
+        system.model.set_time_step(half);
+        self.advance(system, u, grip, (span.0, mid), half, depth + 1, newton)?;
+        system.model.commit(u);
+        system.model.set_time_step(half);
+        self.advance(system, u, grip, (mid, span.1), half, depth + 1, newton)
+    }
+}
+
 /// Runs a stretch scene.
 pub fn run_stretch(scene: &Stretch) -> Result<StretchRun, SceneError> {
     run_stretch_with(scene, &mut |_, _, _, _| {})
@@ -318,10 +445,16 @@ pub fn run_stretch_with(
     scene: &Stretch,
     observe: &mut super::StepObserver<'_, StretchStep>,
 ) -> Result<StretchRun, SceneError> {
+    scene.validate()?;
     let started = Instant::now();
     let mut remodel_seconds = 0.0;
     let mut tissue = Tissue::new(
-        perturbed_grid(scene.grid, scene.amplitude, scene.seed),
+        rectangle_grid(
+            scene.grid,
+            scene.grid_y.unwrap_or(scene.grid),
+            scene.amplitude,
+            scene.seed,
+        ),
         scene.spec.clone(),
     )?;
     let (constraints, moved, right) = grips(scene, &tissue);
@@ -348,13 +481,28 @@ pub fn run_stretch_with(
     let mut steps = Vec::with_capacity(scene.steps + scene.hold_steps);
     for step in 1..=scene.steps + scene.hold_steps {
         let fraction = step.min(scene.steps) as f64 / scene.steps.max(1) as f64;
+        let previous = (step - 1).min(scene.steps) as f64 / scene.steps.max(1) as f64;
         let u_x = scene.stretch * width * fraction;
-        for ((&i, &x), &d) in moved.iter().zip(&x0).zip(&full) {
-            u[2 * i] = x + d * fraction;
-        }
-        let report = system
-            .solve(&mut u, &scene.newton, &mut ())
-            .map_err(|source| SceneError::Solve { step, source })?;
+        let grip = Grip {
+            moved: &moved,
+            x0: &x0,
+            full: &full,
+        };
+        let mut cut = Cutting {
+            max_cuts: scene.max_cuts,
+            cuts: 0,
+            iterations: 0,
+        };
+        let solved = cut.advance(
+            &mut system,
+            &mut u,
+            &grip,
+            (previous, fraction),
+            scene.spec.dt,
+            0,
+            &scene.newton,
+        );
+        solved.map_err(|source| SceneError::Solve { step, source })?;
         let residual = system.residual(&u);
         let changes: Vec<f64> = tissue
             .cell_areas(&u)
@@ -374,7 +522,8 @@ pub fn run_stretch_with(
             u_x,
             reaction: tissue.reaction_x(&residual, &right),
             energies: tissue.energies(&system.model, &u),
-            iterations: report.iterations,
+            iterations: cut.iterations,
+            cuts: cut.cuts,
             e_nodal: tissue.e_nodal(&system.model, &u, &system.constraints),
             e_vertex: tissue.e_vertex(&system.model, &u),
             e_vertex_boundary: tissue.e_vertex_over(&system.model, &u, |t| boundary[t]),
@@ -386,6 +535,11 @@ pub fn run_stretch_with(
         };
         observe(&tissue, &system.model, &u, &record);
         system.model.commit(&u);
+        if cut.cuts > 0 {
+            // the last sub-step ran (and is recorded and committed) with a
+            // fraction of Δt; the next step has the full one
+            system.model.set_time_step(scene.spec.dt);
+        }
         if let Some(remodel) = &scene.remodel {
             let t = Instant::now();
             if let Some(r) = remodel.after_step(&tissue, &system.model, &u, step)? {

@@ -3,17 +3,35 @@
 //! weakened, their area terms removed, the wound-edge vertices relaxed),
 //! and later the wound ring's contractility rises, closing the wound.
 //!
-//! **Status:** the protocol runs as specified, but with the source's
-//! parameters the contraction phase does not reach a steady state here:
-//! an active bar at its homeostatic strain pulls with `k ε_c / L`, which
-//! grows as it shortens, so the shortest vertex bars keep shrinking (the
-//! shortest falls from 0.39 to 0.025 in 12 steps) until Newton stalls
-//! around step 15–20, with or without remodelling. Reproducing S7 needs a
-//! resolution of that instability (line-tension-like contractility, T1
-//! transitions of collapsing vertex bars, or the source's missing details)
-//! — open work; no test asserts S7's claims yet.
+//! **Time step.** The source gives no `Δt`. The active law with `ε_c > 0`
+//! has a negative long-time stiffness under the element law `t = kε/L`: a
+//! bar at its homeostatic strain pulls with `k ε_c (1 + ε_c) / l`, which
+//! grows as it shortens, so the contractile steady state is reached by the
+//! rest lengths (rate `γ(1 + ε_c) ≈ 1`) while the shortest vertex bars
+//! keep shortening slowly. With `Δt = 1` the 50 contraction steps span 25
+//! relaxation times and the shortest vertex bar collapses (0.39 → 0.002,
+//! Newton stalls at step 20); with `Δt = 0.05` they span 2.5 time units
+//! (the rest lengths 88–92 % of the way to homeostasis) and the protocol
+//! runs through. The scene states `Δt = 0.05` explicitly.
+//!
+//! **Remodelling hysteresis.** A perturbed square grid is nearly cocircular
+//! everywhere; re-triangulating from scratch flips dozens of diagonals per
+//! step on deformations far below the cell size. The remodelled variants
+//! therefore flip only edges violating the empty-circle condition by more
+//! than 1 rad ([`TissueSpec::flip_hysteresis`]), and a cell whose ring
+//! changes keeps its pressure `λ_A (A − A_0)` ([`AreaTransfer::KeepPressure`];
+//! with `A_0` kept, the area force jumps at every flip near the wound and
+//! the run degenerates into a storm of flips).
+//!
+//! **Remodelled variants.** They run through and recoil like the fixed
+//! topology; with the bounded consistent map the split map keeps the mean
+//! wound-ring tension while healing ≈ 1.2× the full map's, and the full
+//! map's wound closes more slowly (r_A ends ≈ 47 % against ≈ 8 %), as a
+//! smeared ring tension would. Most maps are still not exact (mean relative equilibrium
+//! error ≈ 0.6 → 0.4): the new topology's bars cannot carry every old
+//! nodal force with positive rest lengths.
 
-use super::stretch::{Remodel, SceneError};
+use super::stretch::{MAX_GRID_NODES, Remodel, SceneError};
 use crate::dofs::Constraints;
 use crate::model::Model;
 use crate::remodel::{MapReport, RestPolicy, rebuild};
@@ -21,10 +39,10 @@ use crate::solver::NewtonOptions;
 use crate::system::System;
 use crate::tissue::points::perturbed_grid;
 use crate::tissue::{
-    Energies, Network, Relaxed, Tissue, TissueLaw, TissueSpec, Wound, WoundPart, sets,
+    AreaTransfer, Energies, Network, Relaxed, Tissue, TissueLaw, TissueSpec, Wound, WoundPart, sets,
 };
-use monolayer_elements::VertexBar;
 use monolayer_elements::law::{BarLaw, Material};
+use monolayer_elements::{NodalBar, VertexBar};
 use std::time::Instant;
 
 /// The wound-healing protocol.
@@ -61,8 +79,9 @@ impl WoundHealing {
     /// `γ_D = γ_V = 0.5`, `ε_cD = 1.0`, `ε_cV = 0.7`, `λ_A = 10`; 50 steps
     /// of contraction; 5 central cells ablated (stiffness ×0.1); 12 steps
     /// later the ring's `ε_c` ×5; 40 more steps; the outer boundary
-    /// clamped. The source gives no `Δt`: here `Δt = 1` (minute), and the
-    /// ξ-penalty of relaxed vertices `λ_ξ = 1`.
+    /// clamped. The source gives no `Δt`: here `Δt = 0.05` (see the module
+    /// notes), and the ξ-penalty of relaxed vertices `λ_ξ = 1`. With
+    /// remodelling, flips need an empty-circle violation of 1 rad.
     pub fn s7(grid: usize, ablated_cells: usize, remodel: Option<Remodel>) -> Self {
         let active = |gamma, eps_c| Material::Active { gamma, eps_c };
         WoundHealing {
@@ -74,7 +93,9 @@ impl WoundHealing {
                 vertex: Network::of(2.0, active(0.5, 0.7)),
                 area_penalty: 10.0,
                 xi_penalty: 1.0,
-                dt: 1.0,
+                dt: 0.05,
+                flip_hysteresis: if remodel.is_some() { 1.0 } else { 0.0 },
+                area_transfer: AreaTransfer::KeepPressure,
                 ..TissueSpec::default()
             },
             contract_steps: 50,
@@ -91,6 +112,58 @@ impl WoundHealing {
                 force_scale: 10.0,
                 ..NewtonOptions::default()
             },
+        }
+    }
+
+    /// The scene with every nodal-bar branch's stiffness scaled by `nodal`
+    /// and every vertex-bar branch's by `vertex` (the source's "no nodal
+    /// stiffness" and "no vertex stiffness" variants use 1e-6).
+    pub fn with_stiffness_factors(mut self, nodal: f64, vertex: f64) -> Self {
+        let scale = |net: &mut Network, f: f64| {
+            net.branches.iter_mut().for_each(|b| *b = b.stiffer(f));
+        };
+        scale(&mut self.spec.nodal, nodal);
+        scale(&mut self.spec.vertex, vertex);
+        self
+    }
+
+    /// Refuses parameters no run can use, naming them: the grid (as
+    /// [`Stretch::validate`](super::stretch::Stretch::validate)), the
+    /// perturbation, the wound's factors and cell count, Newton's options.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let bad = |name, value: f64, why| Err(SceneError::Parameter { name, value, why });
+        let nodes = self.grid.checked_add(1).and_then(|a| a.checked_mul(a));
+        if self.grid < 2 || nodes.is_none_or(|n| n > MAX_GRID_NODES) {
+            return bad(
+                "grid",
+                self.grid as f64,
+                "≥ 2 squares per side, at most 4e6 nodes",
+            );
+        }
+        if !(self.amplitude.is_finite() && (0.0..0.5).contains(&self.amplitude)) {
+            return bad("amplitude", self.amplitude, "in [0, 0.5)");
+        }
+        let cells = (self.grid - 1) * (self.grid - 1);
+        if self.ablated_cells == 0 || self.ablated_cells >= cells {
+            return bad(
+                "wound.ablated_cells",
+                self.ablated_cells as f64,
+                "≥ 1 and fewer than the tissue's cells",
+            );
+        }
+        if !(self.interior_stiffness.is_finite() && self.interior_stiffness >= 0.0) {
+            return bad(
+                "wound.interior_stiffness",
+                self.interior_stiffness,
+                "finite and ≥ 0",
+            );
+        }
+        if !(self.ring_factor.is_finite() && self.ring_factor > 0.0) {
+            return bad("wound.ring_factor", self.ring_factor, "finite and > 0");
+        }
+        match self.newton.first_invalid() {
+            Some((name, value, why)) => bad(name, value, why),
+            None => Ok(()),
         }
     }
 
@@ -197,6 +270,29 @@ fn ring_tension(t: &Tissue, model: &Model, u: &[f64]) -> f64 {
     if count == 0 { 0.0 } else { sum / count as f64 }
 }
 
+/// Applies `f` to the law of every bar of type `E` (all branches of the
+/// network `base`) whose part is `part`; `parts` holds one entry per bar in
+/// the order the builder made them.
+fn for_bars<E: monolayer_elements::Element + 'static>(
+    model: &mut Model,
+    base: &str,
+    parts: &[WoundPart],
+    part: WoundPart,
+    law: impl Fn(&mut E) -> &mut TissueLaw,
+    f: impl Fn(&mut TissueLaw),
+) {
+    for b in 0.. {
+        let Some(set) = model.set_mut::<E>(&sets::branch(base, b)) else {
+            break;
+        };
+        for (bar, p) in set.elements_mut().iter_mut().zip(parts) {
+            if *p == part {
+                f(law(bar));
+            }
+        }
+    }
+}
+
 /// Applies `f` to the law of every vertex bar (all branches) in `part`.
 fn for_vertex_bars(t: &Tissue, model: &mut Model, part: WoundPart, f: impl Fn(&mut TissueLaw)) {
     let parts: Vec<WoundPart> = t
@@ -204,17 +300,32 @@ fn for_vertex_bars(t: &Tissue, model: &mut Model, part: WoundPart, f: impl Fn(&m
         .interior_edges()
         .map(|e| t.vertex_part(e.nodes))
         .collect();
-    for b in 0.. {
-        let Some(set) = model.set_mut::<VertexBar<TissueLaw>>(&sets::branch(sets::VERTEX, b))
-        else {
-            break;
-        };
-        for (bar, p) in set.elements_mut().iter_mut().zip(&parts) {
-            if *p == part {
-                f(&mut bar.law);
-            }
-        }
-    }
+    for_bars(
+        model,
+        sets::VERTEX,
+        &parts,
+        part,
+        |b: &mut VertexBar<TissueLaw>| &mut b.law,
+        f,
+    );
+}
+
+/// Applies `f` to the law of every nodal bar (all branches) in `part`.
+fn for_nodal_bars(t: &Tissue, model: &mut Model, part: WoundPart, f: impl Fn(&mut TissueLaw)) {
+    let parts: Vec<WoundPart> = t
+        .topology
+        .edges()
+        .iter()
+        .map(|e| t.nodal_part(e.nodes))
+        .collect();
+    for_bars(
+        model,
+        sets::NODAL,
+        &parts,
+        part,
+        |b: &mut NodalBar<TissueLaw>| &mut b.law,
+        f,
+    );
 }
 
 /// Runs the protocol; `observe` sees every converged step (for output).
@@ -222,6 +333,7 @@ pub fn run_wound(
     scene: &WoundHealing,
     observe: &mut super::StepObserver<'_, WoundStep>,
 ) -> Result<WoundRun, SceneError> {
+    scene.validate()?;
     let started = Instant::now();
     let mut remodel_seconds = 0.0;
     let mut tissue = Tissue::new(
@@ -255,31 +367,9 @@ pub fn run_wound(
             )?;
             let mut r = rebuild(&tissue, &system.model, &u, wounded, RestPolicy::Refresh)?;
             // surviving bars carry their old laws: weaken the interior ones
-            for b in 0..r.tissue.spec.nodal.branches.len() {
-                let parts: Vec<WoundPart> = r
-                    .tissue
-                    .topology
-                    .edges()
-                    .iter()
-                    .map(|e| r.tissue.nodal_part(e.nodes))
-                    .collect();
-                if let Some(set) =
-                    r.model
-                        .set_mut::<monolayer_elements::NodalBar<TissueLaw>>(&sets::branch(
-                            sets::NODAL,
-                            b,
-                        ))
-                {
-                    for (bar, p) in set.elements_mut().iter_mut().zip(&parts) {
-                        if *p == WoundPart::Interior {
-                            bar.law.scale_stiffness(scene.interior_stiffness);
-                        }
-                    }
-                }
-            }
-            for_vertex_bars(&r.tissue, &mut r.model, WoundPart::Interior, |law| {
-                law.scale_stiffness(scene.interior_stiffness)
-            });
+            let weaken = |law: &mut TissueLaw| law.scale_stiffness(scene.interior_stiffness);
+            for_nodal_bars(&r.tissue, &mut r.model, WoundPart::Interior, weaken);
+            for_vertex_bars(&r.tissue, &mut r.model, WoundPart::Interior, weaken);
             area_at_ablation = wound_area(&r.tissue, &r.state);
             system = System::new(r.model, clamp_boundary(&r.tissue))?;
             (tissue, u) = (r.tissue, r.state);

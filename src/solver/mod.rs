@@ -9,6 +9,9 @@ mod linear;
 mod newton;
 mod problem;
 
-pub use linear::{Factorization, SparseCholesky};
+pub use linear::{
+    Factor, Factorization, LinearOptions, LinearStats, NESTED_DISSECTION_MIN, Ordering,
+    PARALLEL_MIN, Precision, SUPERNODAL_MIN, SparseCholesky, nested_dissection,
+};
 pub use newton::{Iteration, NewtonOptions, NewtonReport, Observer, SolveError, newton};
 pub use problem::Problem;

@@ -41,6 +41,34 @@ impl Default for NewtonOptions {
     }
 }
 
+impl NewtonOptions {
+    /// The first option out of range, as `(name, value, what it must be)`:
+    /// the tolerances and scales finite and positive, Armijo's constant in
+    /// (0, 1), the smallest step in (0, 1], at least one iteration.
+    pub fn first_invalid(&self) -> Option<(&'static str, f64, &'static str)> {
+        for (name, value) in [
+            ("newton.residual_tol", self.residual_tol),
+            ("newton.step_tol", self.step_tol),
+            ("newton.force_scale", self.force_scale),
+            ("newton.length_scale", self.length_scale),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Some((name, value, "finite and > 0"));
+            }
+        }
+        if !(self.armijo > 0.0 && self.armijo < 1.0) {
+            return Some(("newton.armijo", self.armijo, "in (0, 1)"));
+        }
+        if !(self.min_step > 0.0 && self.min_step <= 1.0) {
+            return Some(("newton.min_step", self.min_step, "in (0, 1]"));
+        }
+        if self.max_iterations == 0 {
+            return Some(("newton.max_iterations", 0.0, "≥ 1"));
+        }
+        None
+    }
+}
+
 /// One Newton iteration as seen by an [`Observer`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Iteration {
@@ -140,6 +168,16 @@ pub enum SolveError {
         /// The smallest fraction tried.
         min_step: f64,
     },
+    /// An option of [`NewtonOptions`] is out of range.
+    #[error("Newton option `{name}` = {value} is out of range (expected {why})")]
+    InvalidOption {
+        /// The option.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        why: &'static str,
+    },
     /// The linear solver was analysed for another pattern.
     #[error("the linear solver was analysed for another sparsity pattern")]
     PatternMismatch,
@@ -166,6 +204,9 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
     options: &NewtonOptions,
     observer: &mut O,
 ) -> Result<NewtonReport, SolveError> {
+    if let Some((name, value, why)) = options.first_invalid() {
+        return Err(SolveError::InvalidOption { name, value, why });
+    }
     if !linear.fits(problem.pattern()) {
         return Err(SolveError::PatternMismatch);
     }

@@ -104,6 +104,18 @@ pub enum Relaxed {
     WoundEdge,
 }
 
+/// What a cell's reference area does when remodelling changes its ring.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AreaTransfer {
+    /// The cell keeps `A_0` (spec §8): its pressure jumps with its new ring.
+    #[default]
+    KeepReference,
+    /// `A_0` moves with the ring so that `A − A_0` — the pressure — is
+    /// continuous: the Equilibrium-Preserving Map's idea applied to the
+    /// area terms, which the map itself cannot change.
+    KeepPressure,
+}
+
 /// An ablation (spec §8b): the ablated cells (nodes), what happens to the
 /// wound interior, and the contractility of the wound ring.
 #[derive(Clone, Debug, PartialEq)]
@@ -177,6 +189,13 @@ pub struct TissueSpec {
     pub xi_penalty: f64,
     /// Boundary-filter tolerance on `q = 2r/R`.
     pub tol_r: f64,
+    /// Remodelling hysteresis (radians): 0 re-triangulates from scratch
+    /// after every step; a positive angle keeps the previous topology's
+    /// edges until their opposite angles exceed `π` by more than it (see
+    /// [`Topology::build_with_hysteresis`]).
+    pub flip_hysteresis: f64,
+    /// What a cell's reference area does when remodelling changes its ring.
+    pub area_transfer: AreaTransfer,
     /// Initial strain of the vertex bars: rest lengths `l0/(1 + ε0)`
     /// (positive: a line tension, as in vertex models).
     pub vertex_prestrain: f64,
@@ -197,6 +216,8 @@ impl Default for TissueSpec {
             relaxed: Relaxed::None,
             xi_penalty: 1.0,
             tol_r: 0.54,
+            flip_hysteresis: 0.0,
+            area_transfer: AreaTransfer::KeepReference,
             vertex_prestrain: 0.0,
             dt: 1.0,
             wound: Wound::default(),
@@ -240,6 +261,14 @@ pub enum TissueError {
     /// A cell or bar is degenerate in the initial configuration.
     #[error("degenerate initial geometry: {0}")]
     Degenerate(String),
+    /// A topology given for other nodes ([`Tissue::with_topology`]).
+    #[error("the topology has {topology} nodes, the tissue {nodes}")]
+    TopologyMismatch {
+        /// Nodes of the topology.
+        topology: usize,
+        /// Nodes given.
+        nodes: usize,
+    },
 }
 
 /// A tissue: nodes, their topology and the DOF layout. Its element model
@@ -297,6 +326,30 @@ impl Tissue {
             spec.xi_penalty >= 0.0,
             "a penalty ≥ 0",
         )?;
+        check(
+            "wound.stiffness",
+            spec.wound.stiffness,
+            spec.wound.stiffness >= 0.0,
+            "a stiffness factor ≥ 0",
+        )?;
+        check(
+            "wound.ring_contractility",
+            spec.wound.ring_contractility,
+            true,
+            "a finite factor",
+        )?;
+        if let Some(&a) = spec
+            .wound
+            .ablated
+            .iter()
+            .find(|&&a| a as usize >= nodes.len())
+        {
+            return Err(TissueError::Parameter {
+                name: "wound.ablated",
+                value: f64::from(a),
+                why: "a node of the tissue",
+            });
+        }
         let topology = Topology::build(&nodes, spec.tol_r)?;
         let mut tissue = Self::with_topology(nodes, topology, spec, vec![])?;
         let u = tissue.initial_state();
@@ -316,6 +369,12 @@ impl Tissue {
         spec: TissueSpec,
         mut area0: Vec<f64>,
     ) -> Result<Self, TissueError> {
+        if topology.n_nodes() != nodes.len() {
+            return Err(TissueError::TopologyMismatch {
+                topology: topology.n_nodes(),
+                nodes: nodes.len(),
+            });
+        }
         area0.resize(nodes.len(), f64::NAN);
         let n_tri = topology.triangles().len();
         let relaxed: Vec<bool> = match &spec.relaxed {

@@ -8,7 +8,9 @@ use std::path::Path;
 /// An `n × n` grid of unit squares — `(n+1)²` nodes at integer
 /// coordinates — each node moved by a uniform random offset in
 /// `[−amplitude, amplitude]²` (seeded). A 10×10 grid has 121 nodes and 81
-/// interior nodes (cells), the convention of the source study.
+/// interior nodes (cells), the convention of the source study. An amplitude
+/// ≤ 0 leaves the grid regular; a NaN one, or one so large that the offsets
+/// overflow, gives NaN coordinates (refused by name by the triangulation).
 pub fn perturbed_grid(n: usize, amplitude: f64, seed: u64) -> Vec<[f64; 2]> {
     rectangle_grid(n, n, amplitude, seed)
 }
@@ -16,10 +18,18 @@ pub fn perturbed_grid(n: usize, amplitude: f64, seed: u64) -> Vec<[f64; 2]> {
 /// A grid of `nx × ny` unit squares, perturbed as [`perturbed_grid`].
 pub fn rectangle_grid(nx: usize, ny: usize, amplitude: f64, seed: u64) -> Vec<[f64; 2]> {
     let mut rng = StdRng::seed_from_u64(seed);
-    let mut p = Vec::with_capacity((nx + 1) * (ny + 1));
+    // no capacity overflow for absurd sizes (callers that take sizes from
+    // input bound them first; see `scenes::stretch::MAX_GRID_NODES`)
+    let nodes = nx.saturating_add(1).saturating_mul(ny.saturating_add(1));
+    let mut p = Vec::with_capacity(nodes.min(1 << 22));
+    // an amplitude that is NaN or whose range overflows (the sampler would
+    // panic) gives NaN coordinates, which the triangulation refuses by name
+    let unusable = amplitude.is_nan() || (amplitude > 0.0 && !(2.0 * amplitude).is_finite());
     for j in 0..=ny {
         for i in 0..=nx {
-            let (dx, dy) = if amplitude > 0.0 {
+            let (dx, dy) = if unusable {
+                (f64::NAN, f64::NAN)
+            } else if amplitude > 0.0 {
                 (
                     rng.random_range(-amplitude..amplitude),
                     rng.random_range(-amplitude..amplitude),

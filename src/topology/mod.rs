@@ -37,6 +37,7 @@
 mod cells;
 mod diff;
 mod filter;
+mod flip;
 mod triangulate;
 mod voronoi;
 

@@ -1,14 +1,13 @@
-//! Benchmarks that time themselves: element evaluation along every
+//! Element-level benchmarks: element evaluation along every
 //! derivation path, cell-area cost by ring size, and assembly of a large
-//! synthetic hybrid model. `monolayer bench` prints the tables (and writes
-//! them to a file with `--out`); figures are ratios measured in one run.
+//! synthetic hybrid model, and the price of each effect on S5 — the tables
+//! that time elements and assembly rather than a solve.
 
 use crate::assembly::Assembler;
 use crate::synthetic::hybrid_grid;
 use monolayer_elements::check::law_samples;
 use monolayer_elements::check::samples::{self, Rng};
 use monolayer_elements::{Element, EvalPath, MAX_DOFS};
-use std::fmt::Write as _;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -256,128 +255,4 @@ pub fn effect_timings(steps: usize, repeats: usize) -> Vec<Result<EffectTiming, 
             })
         })
         .collect()
-}
-
-/// Runs every benchmark and renders a Markdown report.
-pub fn report(quick: bool) -> String {
-    let (n, repeats) = if quick { (2_000, 9) } else { (10_000, 25) };
-    let mut s = String::new();
-    let threads = rayon::current_num_threads();
-    let memory = std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|m| {
-            m.lines()
-                .next()
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|kb| kb.parse::<f64>().ok())
-        })
-        .map_or("unknown memory".to_string(), |kb| {
-            format!("{:.0} GiB of memory", kb / 1048576.0)
-        });
-    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    let _ = writeln!(s, "Machine: {cores} cores, {memory}.");
-    let _ = writeln!(
-        s,
-        "{threads} threads available to rayon. Figures are the best of {repeats} sweeps over {n} random local states per element (`ns` per energy + residual + tangent evaluation, written to a local buffer).\n"
-    );
-    let _ = writeln!(s, "## Element evaluation: hand vs AD\n");
-    let _ = writeln!(
-        s,
-        "| element | local DOFs | hand (ns) | AD (ns) | full AD (ns) | AD / hand | full AD / hand |"
-    );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|");
-    let timings = element_timings(n, repeats);
-    for t in &timings {
-        let _ = writeln!(
-            s,
-            "| {} | {:.1} | {:.1} | {:.1} | {:.0} | {:.2} | {:.0} |",
-            t.label,
-            t.dofs,
-            t.hand,
-            t.ad,
-            t.full_ad,
-            t.ad / t.hand,
-            t.full_ad / t.hand
-        );
-    }
-    let bar = &timings[0];
-    let _ = writeln!(
-        s,
-        "\nHand-derived nodal bar: {:.1} million evaluations per second on one core.\n",
-        1e3 / bar.hand
-    );
-    let _ = writeln!(
-        s,
-        "*AD* is the element's own AD path: num-dual differentiates the scalar constitutive function (the bar law `ψ(l)`, the area penalty `ψ(A)`), composed with the exact derivatives of the geometric piece. *Full AD* differentiates the whole energy with one hyper-dual evaluation per DOF pair: the reference the checker compares against.\n"
-    );
-    let _ = writeln!(
-        s,
-        "## Cell area by ring size (fixed ξ; stack buffers, no allocation)\n"
-    );
-    let _ = writeln!(s, "| ring | local DOFs | hand (ns) | AD (ns) | AD / hand |");
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|");
-    for (m, d, hand, ad) in cell_area_by_ring(n / 4, repeats) {
-        let _ = writeln!(s, "| {m} | {d} | {hand:.0} | {ad:.0} | {:.2} |", ad / hand);
-    }
-    let _ = writeln!(
-        s,
-        "\n## The price of each effect (S5 geometry, 81 cells, fixed topology)\n"
-    );
-    let steps = if quick { 10 } else { 60 };
-    let _ = writeln!(
-        s,
-        "30 % stretch in {steps} steps; best of {} runs. Absent effects build no elements and no DOFs.\n",
-        repeats.min(5)
-    );
-    let _ = writeln!(
-        s,
-        "| scene | DOFs | elements | wall time (ms) | Newton iterations | final reaction |"
-    );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
-    for row in effect_timings(steps, repeats.min(5)) {
-        let _ = match row {
-            Ok(e) => writeln!(
-                s,
-                "| {} | {} | {} | {:.1} | {} | {:.4} |",
-                e.label,
-                e.dofs,
-                e.elements,
-                e.seconds * 1e3,
-                e.iterations,
-                e.reaction
-            ),
-            Err(e) => writeln!(s, "| {e} | | | | | |"),
-        };
-    }
-    let _ = writeln!(
-        s,
-        "\n## Assembly of a synthetic hybrid model (pattern reused)\n"
-    );
-    let _ = writeln!(
-        s,
-        "Regular triangulated grid: a nodal bar per edge, a vertex bar per interior edge, an area penalty per interior node. Best of {repeats} (pattern: once).\n"
-    );
-    let _ = writeln!(
-        s,
-        "| cells | free DOFs | elements | nnz (lower) | model build (s) | pattern + scatter map (s) | values, 1 thread (s) | values, {threads} threads (s) | energy only (s) |"
-    );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
-    let sizes: &[usize] = if quick { &[33, 101] } else { &[33, 101, 317] };
-    for &m in sizes {
-        let a = assembly_timing(m, if m > 200 { 3 } else { repeats });
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.4} | {:.4} | {:.4} |",
-            a.cells,
-            a.dofs,
-            a.elements,
-            a.nnz,
-            a.build,
-            a.pattern,
-            a.values_serial,
-            a.values_parallel,
-            a.energy
-        );
-    }
-    s
 }

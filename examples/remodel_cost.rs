@@ -1,0 +1,182 @@
+//! The cost of remodelling in S5 on a Delaunay-updated topology (spec §8;
+//! issue 5 asks for < 20 % of the run).
+//!
+//! First the share as the scene reports it ([`StretchRun::remodel_seconds`]
+//! over [`StretchRun::seconds`], the fastest of a few runs), then the split
+//! of the remodelling by stage, timed in a loop that repeats the scene's
+//! stages by hand (same grips, same calls): triangulation and filtering,
+//! diff and transfer of the state, recording the map's targets, the map,
+//! and the rebuild of the system (assembler, sparsity pattern, symbolic
+//! factorisation).
+//!
+//!     cargo run --release --example remodel_cost [repeats]
+
+use monolayer::remodel::{MapNetworks, MapTargets, MapVariant, RestPolicy, map_rest_lengths};
+use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
+use monolayer::system::System;
+use monolayer::tissue::Tissue;
+use monolayer::tissue::points::perturbed_grid;
+use monolayer::topology::Topology;
+use std::time::Instant;
+
+fn scene(areas: f64, networks: MapNetworks) -> Stretch {
+    Stretch {
+        remodel: Some(Remodel {
+            policy: RestPolicy::Refresh,
+            map: Some((networks, MapVariant::Consistent)),
+        }),
+        ..Stretch::s5(1.0, 0.1, areas)
+    }
+}
+
+/// Seconds per stage.
+#[derive(Default, Clone, Copy)]
+struct Split {
+    solve: f64,
+    triangulate: f64,
+    transfer: f64,
+    targets: f64,
+    map: f64,
+    system: f64,
+    rebuilds: usize,
+}
+
+fn rollers(tissue: &Tissue) -> monolayer::dofs::Constraints {
+    let (left, right) = (tissue.left_side(0.5), tissue.right_side(0.5));
+    let mut c = tissue.no_constraints();
+    left.iter().chain(&right).for_each(|&i| c.fix(2 * i));
+    if let Some(&pin) = left
+        .iter()
+        .min_by(|&&a, &&b| tissue.nodes[a][1].total_cmp(&tissue.nodes[b][1]))
+    {
+        c.fix(2 * pin + 1);
+    }
+    c
+}
+
+/// The scene's stages by hand (rollers, a fixed step size), each timed.
+fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
+    let mut s = Split::default();
+    let remodel = scene.remodel.expect("a remodelling scene");
+    let mut tissue = Tissue::new(
+        perturbed_grid(scene.grid, scene.amplitude, scene.seed),
+        scene.spec.clone(),
+    )?;
+    let right = tissue.right_side(0.5);
+    let x0: Vec<f64> = right.iter().map(|&i| tissue.nodes[i][0]).collect();
+    let mut u = tissue.initial_state();
+    let mut system = System::new(tissue.build_model()?, rollers(&tissue))?;
+    let full = scene.stretch * scene.grid as f64;
+    for step in 1..=scene.steps {
+        let fraction = step as f64 / scene.steps as f64;
+        for (&i, &x) in right.iter().zip(&x0) {
+            u[2 * i] = x + full * fraction;
+        }
+        let t = Instant::now();
+        system.solve(&mut u, &scene.newton, &mut ())?;
+        system.model.commit(&u);
+        s.solve += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let n = tissue.nodes.len();
+        let positions: Vec<[f64; 2]> = (0..n).map(|i| [u[2 * i], u[2 * i + 1]]).collect();
+        let topology = Topology::build(&positions, tissue.spec.tol_r)?;
+        let unchanged = tissue.topology.diff(&topology).is_empty();
+        s.triangulate += t.elapsed().as_secs_f64();
+        if unchanged {
+            continue;
+        }
+        let t = Instant::now();
+        // (remesh triangulates again: its own time is counted as transfer
+        // minus one triangulation)
+        let Some(mut r) = monolayer::remodel::remesh(&tissue, &system.model, &u, remodel.policy)?
+        else {
+            continue;
+        };
+        s.transfer += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let targets = MapTargets::record(&tissue, &system.model, &u);
+        s.targets += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        if let Some((networks, variant)) = remodel.map {
+            map_rest_lengths(&mut r.model, &r.state, &targets, networks, variant)?;
+        }
+        s.map += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        system = System::new(r.model, rollers(&r.tissue))?;
+        s.system += t.elapsed().as_secs_f64();
+        s.rebuilds += 1;
+        (tissue, u) = (r.tissue, r.state);
+    }
+    s.transfer = (s.transfer - s.triangulate * s.rebuilds as f64 / scene.steps as f64).max(0.0);
+    Ok(s)
+}
+
+fn fastest(scene: &Stretch, repeats: usize) -> Result<StretchRun, Box<dyn std::error::Error>> {
+    let mut best: Option<StretchRun> = None;
+    for _ in 0..repeats {
+        let run = run_stretch(scene)?;
+        if best.as_ref().is_none_or(|b| run.seconds < b.seconds) {
+            best = Some(run);
+        }
+    }
+    best.ok_or_else(|| "no run".into())
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let repeats: usize = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(3);
+    let configs = [
+        ("full EPM, λ_A = 0", 0.0, MapNetworks::Full),
+        ("split EPM, λ_A = 0", 0.0, MapNetworks::Split),
+        ("full EPM, λ_A = 5", 5.0, MapNetworks::Full),
+        ("split EPM, λ_A = 5", 5.0, MapNetworks::Split),
+    ];
+    println!("S5 on a Delaunay-updated topology (k_D = 10 k_V), fastest of {repeats} runs");
+    println!(
+        "{:<20} {:>8} {:>9} {:>7} {:>7} {:>9}",
+        "", "run (s)", "remodel", "share", "events", "rebuilds"
+    );
+    for &(label, areas, networks) in &configs {
+        let run = fastest(&scene(areas, networks), repeats)?;
+        let events: usize = run
+            .steps
+            .iter()
+            .map(|s| s.nodal_events + s.vertex_events)
+            .sum();
+        let rebuilds = run.steps.iter().filter(|s| s.map.is_some()).count();
+        println!(
+            "{label:<20} {:>8.3} {:>9.3} {:>6.1}% {events:>7} {rebuilds:>9}",
+            run.seconds,
+            run.remodel_seconds,
+            100.0 * run.remodel_seconds / run.seconds
+        );
+    }
+    println!("\nsplit by stage (ms, summed over the run; fastest of {repeats})");
+    println!(
+        "{:<20} {:>8} {:>11} {:>9} {:>8} {:>7} {:>8}",
+        "", "solve", "triangulate", "transfer", "targets", "map", "system"
+    );
+    for &(label, areas, networks) in &configs {
+        let mut best: Option<Split> = None;
+        for _ in 0..repeats {
+            let s = split(&scene(areas, networks))?;
+            let total = |s: &Split| s.triangulate + s.transfer + s.targets + s.map + s.system;
+            if best.as_ref().is_none_or(|b| total(&s) < total(b)) {
+                best = Some(s);
+            }
+        }
+        let s = best.unwrap_or_default();
+        println!(
+            "{label:<20} {:>8.1} {:>11.1} {:>9.1} {:>8.1} {:>7.1} {:>8.1}",
+            1e3 * s.solve,
+            1e3 * s.triangulate,
+            1e3 * s.transfer,
+            1e3 * s.targets,
+            1e3 * s.map,
+            1e3 * s.system
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,336 @@
+//! The scaling table: the synthetic hybrid model from 81 to 10⁵ cells, a
+//! Newton solve per size, its time per iteration split by stage and the
+//! peak memory. Each size runs in a child process of the same binary
+//! (`monolayer bench --scaling-size M`, hidden) so that `VmHWM` is that
+//! size's own peak.
+
+use super::driver::{Tangent, TimedProblem, TimedSolve, TimedSystem, peak_memory};
+use crate::solver::{
+    Factor, LinearOptions, NewtonOptions, NewtonReport, Ordering, Problem, SparseCholesky,
+};
+use crate::synthetic::hybrid_grid;
+use monolayer_elements::EvalPath;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// The stretch of the scaling solve (fraction of the width, one step).
+pub const STRAIN: f64 = 0.01;
+
+/// One size of the scaling table.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ScalingRow {
+    /// Squares per side of the grid.
+    pub m: usize,
+    /// Interior cells.
+    pub cells: usize,
+    /// Free DOFs.
+    pub dofs: usize,
+    /// Elements.
+    pub elements: usize,
+    /// Stored tangent entries (lower triangle).
+    pub nnz: usize,
+    /// Stored entries of the Cholesky factor.
+    pub factor_nnz: usize,
+    /// Ordering used.
+    pub ordering: String,
+    /// Supernodal factor.
+    pub supernodal: bool,
+    /// Building the model (s).
+    pub build: f64,
+    /// Pattern and scatter map (s).
+    pub pattern: f64,
+    /// Fill-reducing ordering (s; AMD is inside `symbolic`).
+    pub ordering_seconds: f64,
+    /// Symbolic factorisation (s).
+    pub symbolic: f64,
+    /// Newton iterations of the solve.
+    pub iterations: usize,
+    /// Numeric factorisations (more than the iterations when a tangent
+    /// needed a diagonal shift).
+    pub factorizations: usize,
+    /// Wall time of the Newton solve (s).
+    pub newton: f64,
+    /// Per iteration: residual + tangent assembly (s).
+    pub assembly: f64,
+    /// Per iteration: numeric factorisation (s).
+    pub numeric: f64,
+    /// Per iteration: triangular solves (s).
+    pub solve: f64,
+    /// Per iteration: line search and the rest (s).
+    pub other: f64,
+    /// Peak resident memory of the process (bytes).
+    pub peak_bytes: f64,
+    /// Mixed precision: refinement steps over all solves.
+    #[serde(default)]
+    pub refinements: usize,
+}
+
+impl ScalingRow {
+    /// Wall time per Newton iteration (s).
+    pub fn per_iteration(&self) -> f64 {
+        self.newton / self.iterations.max(1) as f64
+    }
+}
+
+/// Parses an ordering name (`auto`, `amd`, `nd`).
+pub fn parse_ordering(s: &str) -> Option<Ordering> {
+    match s {
+        "auto" => Some(Ordering::Auto),
+        "amd" => Some(Ordering::Amd),
+        "nd" => Some(Ordering::NestedDissection),
+        _ => None,
+    }
+}
+
+/// Parses a factor name (`auto`, `supernodal`, `simplicial`).
+pub fn parse_factor(s: &str) -> Option<Factor> {
+    match s {
+        "auto" => Some(Factor::Auto),
+        "supernodal" => Some(Factor::Supernodal),
+        "simplicial" => Some(Factor::Simplicial),
+        _ => None,
+    }
+}
+
+/// Modified Newton: the factorisation is kept while the residual contracts
+/// by at least [`REUSE_CONTRACTION`] per iteration and refreshed (a new
+/// tangent assembled and factorised) when it does not. Backtracks on the
+/// energy like [`crate::solver::newton`]. Returns (iterations,
+/// factorisations).
+pub fn modified_newton(
+    problem: &mut TimedProblem<'_>,
+    x: &mut [f64],
+    linear: &mut SparseCholesky,
+    tol: f64,
+    max_iterations: usize,
+) -> Result<(usize, usize), String> {
+    let n = problem.dim();
+    let nnz = problem.pattern().row_idx().len();
+    let (mut g, mut values, mut delta, mut trial) =
+        (vec![0.0; n], vec![0.0; nnz], vec![0.0; n], vec![0.0; n]);
+    let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let diagonal = problem.diagonal().to_vec();
+    let mut factor = None;
+    let (mut r_prev, mut factorizations) = (f64::INFINITY, 0);
+    for it in 0..=max_iterations {
+        let mut w = problem.residual(x, &mut g);
+        let r = norm(&g);
+        if r <= tol {
+            return Ok((it, factorizations));
+        }
+        if it == max_iterations {
+            break;
+        }
+        if factor.is_none() || r > REUSE_CONTRACTION * r_prev {
+            w = problem.residual_tangent(x, &mut g, &mut values);
+            factor = linear.factor(&values, &diagonal, false);
+            factorizations += 1;
+        }
+        let f = factor.as_ref().ok_or("singular tangent")?;
+        r_prev = r;
+        delta.iter_mut().zip(&g).for_each(|(d, gi)| *d = -gi);
+        f.solve_in_place(&mut delta);
+        let slope: f64 = g.iter().zip(&delta).map(|(a, b)| a * b).sum();
+        let mut alpha = 1.0;
+        loop {
+            trial
+                .iter_mut()
+                .zip(x.iter().zip(&delta))
+                .for_each(|(t, (xi, di))| *t = xi + alpha * di);
+            let e = problem.energy(&trial);
+            let slack = 1e3 * f64::EPSILON * w.abs();
+            if (e.is_finite() && e <= w + 1e-4 * alpha * slope.min(0.0) + slack) || alpha < 1e-6 {
+                break;
+            }
+            alpha *= 0.5;
+        }
+        x.copy_from_slice(&trial);
+    }
+    Err(format!(
+        "modified Newton: no convergence in {max_iterations} iterations"
+    ))
+}
+
+/// A kept factorisation is refreshed when the residual shrinks by less
+/// than this factor in one iteration.
+pub const REUSE_CONTRACTION: f64 = 0.25;
+
+/// Stretches the `m × m` synthetic grid by [`STRAIN`] and solves it with
+/// full Newton, in this process.
+pub fn scaling_row(m: usize, options: LinearOptions) -> Result<ScalingRow, String> {
+    scaling_row_with(m, options, false)
+}
+
+/// [`scaling_row`], with `reuse`: modified Newton ([`modified_newton`]).
+pub fn scaling_row_with(
+    m: usize,
+    options: LinearOptions,
+    reuse: bool,
+) -> Result<ScalingRow, String> {
+    let t = Instant::now();
+    let (model, mut u, constraints) =
+        hybrid_grid(m, STRAIN * m as f64).map_err(|e| e.to_string())?;
+    let build = t.elapsed().as_secs_f64();
+    let elements = model.n_elements();
+    let mut sys = TimedSystem::new(model, &constraints, options)?;
+    let stats = sys.linear.stats();
+    let newton = NewtonOptions {
+        residual_tol: 1e-8,
+        step_tol: 1e-8,
+        ..NewtonOptions::default()
+    };
+    let s = if reuse {
+        let t = Instant::now();
+        let free = sys.assembler.free();
+        let mut x = vec![0.0; free.len()];
+        free.gather(&u, &mut x);
+        let mut problem = TimedProblem::new(
+            &sys.model,
+            &sys.assembler,
+            &u,
+            Tangent::Elements(EvalPath::Fast),
+        );
+        let (iterations, _) = modified_newton(
+            &mut problem,
+            &mut x,
+            &mut sys.linear,
+            newton.residual_tol,
+            200,
+        )?;
+        TimedSolve {
+            report: NewtonReport {
+                iterations,
+                energy: 0.0,
+                residual_norm: 0.0,
+                shifted_iterations: 0,
+                cut_iterations: 0,
+            },
+            seconds: t.elapsed().as_secs_f64(),
+            split: problem.split,
+            linear: sys.linear.stats(),
+        }
+    } else {
+        sys.solve(&mut u, &newton, Tangent::Elements(EvalPath::Fast))
+            .map_err(|e| e.to_string())?
+    };
+    let it = s.report.iterations.max(1) as f64;
+    // the modified Newton's residual-only evaluations count as assembly
+    let (assembly, numeric, solve) = (
+        (s.split.assembly + if reuse { s.split.line_search } else { 0.0 }) / it,
+        s.linear.factor_seconds / it,
+        s.linear.solve_seconds / it,
+    );
+    Ok(ScalingRow {
+        m,
+        cells: (m - 1) * (m - 1),
+        dofs: stats.n,
+        elements,
+        nnz: stats.nnz,
+        factor_nnz: stats.factor_nnz,
+        ordering: format!("{:?}", stats.ordering),
+        supernodal: stats.supernodal,
+        build,
+        pattern: sys.pattern_seconds,
+        ordering_seconds: stats.ordering_seconds,
+        symbolic: stats.symbolic_seconds,
+        iterations: s.report.iterations,
+        factorizations: s.linear.factorizations,
+        newton: s.seconds,
+        assembly,
+        numeric,
+        solve,
+        other: s.seconds / it - assembly - numeric - solve,
+        peak_bytes: peak_memory().unwrap_or(f64::NAN),
+        refinements: s.linear.refinements,
+    })
+}
+
+/// Runs [`scaling_row`] in a child process of this binary (its own peak
+/// memory); falls back to this process when the binary cannot be re-run.
+pub fn scaling_row_isolated(
+    m: usize,
+    ordering: &str,
+    factor: &str,
+    reuse: bool,
+    mixed: bool,
+) -> Result<ScalingRow, String> {
+    let mut cmd = std::process::Command::new(child_exe()?);
+    cmd.args([
+        "bench",
+        "--scaling-size",
+        &m.to_string(),
+        "--ordering",
+        ordering,
+        "--factor",
+        factor,
+    ]);
+    if reuse {
+        cmd.arg("--reuse-factorization");
+    }
+    if mixed {
+        cmd.arg("--mixed-precision");
+    }
+    let out = cmd.output().map_err(|e| e.to_string())?;
+    if !out.status.success() {
+        return Err(format!(
+            "child for m = {m} failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text
+        .lines()
+        .rev()
+        .find(|l| l.starts_with('{'))
+        .ok_or("no JSON from the child")?;
+    serde_json::from_str(line).map_err(|e| e.to_string())
+}
+
+static CHILD_EXE: std::sync::OnceLock<Result<std::path::PathBuf, String>> =
+    std::sync::OnceLock::new();
+
+/// The binary the children run: a private copy of this one, made on the
+/// first call (the shared target folder may be rebuilt, and the running
+/// binary replaced, while the benchmark runs).
+pub fn child_exe() -> Result<std::path::PathBuf, String> {
+    CHILD_EXE
+        .get_or_init(|| {
+            let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+            let copy = std::env::temp_dir().join(format!("monolayer-bench-{}", std::process::id()));
+            match std::fs::copy(&exe, &copy) {
+                Ok(_) => Ok(copy),
+                Err(_) => Ok(exe),
+            }
+        })
+        .clone()
+}
+
+/// Removes the private copy made by [`child_exe`], if any.
+pub fn remove_child_exe() {
+    if let Some(Ok(p)) = CHILD_EXE.get()
+        && p.file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with("monolayer-bench-"))
+    {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+/// Least-squares slope of `log y` against `log x`.
+pub fn growth_exponent(points: &[(f64, f64)]) -> f64 {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0 && y.is_finite())
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    let n = pts.len() as f64;
+    if pts.len() < 2 {
+        return f64::NAN;
+    }
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}

@@ -1,0 +1,397 @@
+//! Scene-level benchmarks on S5/S6 (81 cells): the tangent path of a whole
+//! run (hand, AD, full AD, finite-difference Jacobians), Newton's
+//! tolerance, ξ-relaxation, the Equilibrium-Preserving Map, and the
+//! replica of the source's run-time table 4.2.
+
+use super::driver::{Split, Tangent, TimedSystem, best_of};
+use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
+use crate::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
+use crate::solver::{LinearOptions, LinearStats};
+use crate::tissue::Tissue;
+use crate::tissue::points::perturbed_grid;
+use monolayer_elements::EvalPath;
+use std::time::Instant;
+
+/// A fixed-topology stretch run through the instrumented driver.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StretchTiming {
+    /// Wall time of the run, tissue build included (s).
+    pub seconds: f64,
+    /// Newton iterations over all steps.
+    pub iterations: usize,
+    /// Final reaction.
+    pub reaction: f64,
+    /// Assembly and line-search time over all steps.
+    pub split: Split,
+    /// Linear-solver time over all steps.
+    pub linear: LinearStats,
+    /// Unknowns (free DOFs).
+    pub dofs: usize,
+    /// FD colours (0 unless coloured FD).
+    pub colours: usize,
+}
+
+/// Runs `scene` (fixed topology, grips on rollers) with the tangent
+/// `tangent`, timing every stage — the same loading as
+/// [`run_stretch`], re-implemented on the instrumented driver.
+pub fn timed_stretch(scene: &Stretch, tangent: Tangent) -> Result<StretchTiming, String> {
+    if scene.remodel.is_some() || scene.clamped {
+        return Err("timed_stretch: fixed topology, rollers only".into());
+    }
+    let started = Instant::now();
+    let tissue = Tissue::new(
+        perturbed_grid(scene.grid, scene.amplitude, scene.seed),
+        scene.spec.clone(),
+    )
+    .map_err(|e| e.to_string())?;
+    let (left, right) = (tissue.left_side(0.5), tissue.right_side(0.5));
+    let mut constraints = tissue.no_constraints();
+    left.iter()
+        .chain(&right)
+        .for_each(|&i| constraints.fix(2 * i));
+    if let Some(&pin) = left
+        .iter()
+        .min_by(|&&a, &&b| tissue.nodes[a][1].total_cmp(&tissue.nodes[b][1]))
+    {
+        constraints.fix(2 * pin + 1);
+    }
+    let mut u = tissue.initial_state();
+    let x0: Vec<f64> = right.iter().map(|&i| u[2 * i]).collect();
+    let model = tissue.build_model().map_err(|e| e.to_string())?;
+    let mut sys = TimedSystem::new(model, &constraints, LinearOptions::default())?;
+    let mut out = StretchTiming {
+        dofs: sys.assembler.free().len(),
+        ..Default::default()
+    };
+    let width = scene.grid as f64;
+    for step in 1..=scene.steps + scene.hold_steps {
+        let fraction = step.min(scene.steps) as f64 / scene.steps.max(1) as f64;
+        for (&i, &x) in right.iter().zip(&x0) {
+            u[2 * i] = x + scene.stretch * width * fraction;
+        }
+        let s = sys
+            .solve(&mut u, &scene.newton, tangent)
+            .map_err(|e| format!("step {step}: {e}"))?;
+        out.iterations += s.report.iterations;
+        out.split.assembly += s.split.assembly;
+        out.split.line_search += s.split.line_search;
+        out.split.assemblies += s.split.assemblies;
+        out.linear.factor_seconds += s.linear.factor_seconds;
+        out.linear.solve_seconds += s.linear.solve_seconds;
+        out.linear.factorizations += s.linear.factorizations;
+        sys.model.commit(&u);
+        if step == scene.steps + scene.hold_steps {
+            out.reaction = tissue.reaction_x(&sys.residual(&u), &right);
+        }
+    }
+    if tangent == Tangent::ColouredFiniteDifference {
+        out.colours = super::driver::distance2_colouring(sys.assembler.pattern()).len();
+    }
+    out.seconds = started.elapsed().as_secs_f64();
+    Ok(out)
+}
+
+/// Best of `repeats` instrumented runs (by wall time).
+pub fn best_timed(
+    scene: &Stretch,
+    tangent: Tangent,
+    repeats: usize,
+) -> Result<StretchTiming, String> {
+    let mut best: Option<StretchTiming> = None;
+    for _ in 0..repeats.max(1) {
+        let t = timed_stretch(scene, tangent)?;
+        if best.is_none_or(|b| t.seconds < b.seconds) {
+            best = Some(t);
+        }
+    }
+    best.ok_or_else(|| "no run".into())
+}
+
+/// Best of `repeats` plain runs: wall time and the last run.
+pub fn best_run(scene: &Stretch, repeats: usize) -> Result<(f64, StretchRun), String> {
+    let mut best = f64::INFINITY;
+    let mut last = None;
+    for _ in 0..repeats.max(1) {
+        let t = Instant::now();
+        let run = run_stretch(scene).map_err(|e| e.to_string())?;
+        best = best.min(t.elapsed().as_secs_f64());
+        last = Some(run);
+    }
+    Ok((best, last.ok_or("no run")?))
+}
+
+/// The default S5 of the command line (`monolayer run s5`): `k_D = 1`,
+/// `k_V = 0.1`, `λ_A = 5`, 30 % in `steps` steps.
+pub fn s5(steps: usize) -> Stretch {
+    let mut s = Stretch::s5(1.0, 0.1, 5.0);
+    s.steps = steps;
+    s
+}
+
+/// One row of the tangent-path table.
+#[derive(Clone, Debug)]
+pub struct PathRow {
+    /// How the tangent was obtained.
+    pub label: &'static str,
+    /// The run.
+    pub timing: StretchTiming,
+}
+
+/// S5 with every tangent path.
+pub fn tangent_paths(steps: usize, repeats: usize, fd: bool) -> Vec<Result<PathRow, String>> {
+    let scene = s5(steps);
+    let mut cases = vec![
+        ("hand (EvalPath::Fast)", Tangent::Elements(EvalPath::Fast)),
+        ("AD (EvalPath::Ad)", Tangent::Elements(EvalPath::Ad)),
+        (
+            "full AD (EvalPath::FullAd)",
+            Tangent::Elements(EvalPath::FullAd),
+        ),
+        (
+            "FD Jacobian, coloured columns",
+            Tangent::ColouredFiniteDifference,
+        ),
+    ];
+    if fd {
+        cases.push(("FD Jacobian, column by column", Tangent::FiniteDifference));
+    }
+    cases
+        .into_iter()
+        .map(|(label, tangent)| {
+            let r = if matches!(tangent, Tangent::Elements(_)) {
+                repeats
+            } else {
+                1
+            };
+            best_timed(&scene, tangent, r).map(|timing| PathRow { label, timing })
+        })
+        .collect()
+}
+
+/// One row of the Newton-tolerance table.
+#[derive(Clone, Debug)]
+pub struct ToleranceRow {
+    /// `residual_tol = step_tol`.
+    pub tol: f64,
+    /// Best wall time (s).
+    pub seconds: f64,
+    /// Newton iterations over the run.
+    pub iterations: usize,
+    /// Final reaction.
+    pub reaction: f64,
+}
+
+/// S5 at Newton tolerances `tols` (the last is the reference).
+pub fn tolerances(steps: usize, tols: &[f64], repeats: usize) -> Vec<Result<ToleranceRow, String>> {
+    tols.iter()
+        .map(|&tol| {
+            let mut scene = s5(steps);
+            scene.newton.residual_tol = tol;
+            scene.newton.step_tol = tol;
+            let (seconds, run) = best_run(&scene, repeats)?;
+            Ok(ToleranceRow {
+                tol,
+                seconds,
+                iterations: run.steps.iter().map(|s| s.iterations).sum(),
+                reaction: run.steps.last().map_or(f64::NAN, |s| s.reaction),
+            })
+        })
+        .collect()
+}
+
+/// One row of the ξ-relaxation table.
+#[derive(Clone, Debug)]
+pub struct XiRow {
+    /// `λ_ξ` (`None`: every vertex at its barycentre).
+    pub lambda: Option<f64>,
+    /// Best wall time (s).
+    pub seconds: f64,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// `E_V` over all vertices.
+    pub e_vertex: f64,
+    /// `E_V` over the tissue-boundary vertices (where S6 relaxes).
+    pub e_vertex_boundary: f64,
+    /// Reaction.
+    pub reaction: f64,
+    /// Unknowns.
+    pub dofs: usize,
+}
+
+/// S6 (`k_V = k_vertex`) at each `λ_ξ`.
+pub fn xi_relaxation(
+    k_vertex: f64,
+    lambdas: &[Option<f64>],
+    repeats: usize,
+) -> Vec<Result<XiRow, String>> {
+    lambdas
+        .iter()
+        .map(|&lambda| {
+            let scene = Stretch::s6(k_vertex, lambda);
+            let (seconds, run) = best_run(&scene, repeats)?;
+            let last = run.steps.last().ok_or("no step")?;
+            Ok(XiRow {
+                lambda,
+                seconds,
+                iterations: run.steps.iter().map(|s| s.iterations).sum(),
+                e_vertex: last.e_vertex,
+                e_vertex_boundary: last.e_vertex_boundary,
+                reaction: last.reaction,
+                dofs: run.tissue.dofs.len(),
+            })
+        })
+        .collect()
+}
+
+/// Newton's iteration limit on remodelled runs: a map that breaks
+/// equilibrium (the source's) needs more than the default 50 at some steps.
+pub const REMODEL_MAX_ITERATIONS: usize = 200;
+
+/// One row of the EPM table.
+#[derive(Clone, Debug)]
+pub struct EpmRow {
+    /// The map (`None`: no map, rest lengths by the policy only).
+    pub map: Option<(MapNetworks, MapVariant)>,
+    /// Best wall time of the run (s).
+    pub seconds: f64,
+    /// Remodelling (re-triangulation, transfer, map, rebuild) of that run (s).
+    pub remodel_seconds: f64,
+    /// Steps whose topology changed (a map ran).
+    pub remodel_steps: usize,
+    /// Mean post-map equilibrium error `‖g − r‖/max(‖r‖, 1)`.
+    pub mean_error_after: f64,
+    /// Largest post-map error.
+    pub max_error_after: f64,
+    /// Mean error before mapping (on the new topology).
+    pub mean_error_before: f64,
+    /// Steps where the map could not match exactly.
+    pub infeasible_steps: usize,
+    /// Newton iterations over the run.
+    pub iterations: usize,
+    /// Final reaction.
+    pub reaction: f64,
+    /// Final total energy.
+    pub energy: f64,
+}
+
+/// S5 (`k_D`, `k_V`, no areas) on a Delaunay-updated topology, with each
+/// map.
+pub fn epm(
+    k_nodal: f64,
+    k_vertex: f64,
+    steps: usize,
+    repeats: usize,
+) -> Vec<Result<EpmRow, String>> {
+    let maps = [
+        None,
+        Some((MapNetworks::Full, MapVariant::Source)),
+        Some((MapNetworks::Full, MapVariant::Consistent)),
+        Some((MapNetworks::Split, MapVariant::Source)),
+        Some((MapNetworks::Split, MapVariant::Consistent)),
+    ];
+    maps.into_iter()
+        .map(|map| {
+            let mut scene = Stretch::s5(k_nodal, k_vertex, 0.0);
+            scene.steps = steps;
+            scene.newton.max_iterations = REMODEL_MAX_ITERATIONS;
+            scene.remodel = Some(Remodel {
+                policy: RestPolicy::Refresh,
+                map,
+            });
+            let (seconds, run) = best_run(&scene, repeats)?;
+            let reports: Vec<_> = run.steps.iter().filter_map(|s| s.map.as_ref()).collect();
+            let remodel_steps = run
+                .steps
+                .iter()
+                .filter(|s| s.nodal_events + s.vertex_events > 0)
+                .count();
+            let n = reports.len().max(1) as f64;
+            let last = run.steps.last().ok_or("no step")?;
+            Ok(EpmRow {
+                map,
+                seconds,
+                remodel_seconds: run.remodel_seconds,
+                remodel_steps,
+                mean_error_after: reports.iter().map(|r| r.error_after).sum::<f64>() / n,
+                max_error_after: reports.iter().map(|r| r.error_after).fold(0.0, f64::max),
+                mean_error_before: reports.iter().map(|r| r.error_before).sum::<f64>() / n,
+                infeasible_steps: reports.iter().filter(|r| !r.feasible).count(),
+                iterations: run.steps.iter().map(|s| s.iterations).sum(),
+                reaction: last.reaction,
+                energy: last.energies.total(),
+            })
+        })
+        .collect()
+}
+
+/// The source's table 4.2 (MATLAB seconds, S5 on 81 cells): networks ×
+/// (remodelling, λ_A) → seconds.
+pub const SOURCE_TABLE_4_2: [(&str, [f64; 4]); 3] = [
+    ("nodal only", [59.0, 321.0, 44.0, 257.0]),
+    ("vertex only", [153.0, 376.0, 108.0, 376.0]),
+    ("nodal + vertex", [183.0, 397.0, 125.0, 343.0]),
+];
+
+/// One cell of the table-4.2 replica.
+#[derive(Clone, Debug)]
+pub struct Table42Cell {
+    /// Networks.
+    pub networks: &'static str,
+    /// Remodelling on.
+    pub remodel: bool,
+    /// Area penalty on.
+    pub areas: bool,
+    /// Our best wall time (s).
+    pub seconds: f64,
+    /// The source's MATLAB time (s).
+    pub source: f64,
+    /// Newton iterations of our run.
+    pub iterations: usize,
+    /// Of our time, remodelling (re-triangulation, transfer, map, rebuild).
+    pub remodel_seconds: f64,
+    /// Most Newton iterations of one step.
+    pub max_step_iterations: usize,
+}
+
+/// The 12 combinations of table 4.2 on S5 (81 cells, 60 steps).
+pub fn table_4_2(repeats: usize) -> Vec<Result<Table42Cell, String>> {
+    let mut out = Vec::new();
+    for (networks, source) in SOURCE_TABLE_4_2 {
+        let (kd, kv) = match networks {
+            "nodal only" => (1.0, 0.0),
+            "vertex only" => (0.0, 1.0),
+            _ => (1.0, 0.1),
+        };
+        for (k, (remodel, areas)) in [(true, false), (true, true), (false, false), (false, true)]
+            .into_iter()
+            .enumerate()
+        {
+            let lambda = if areas { 5.0 * f64::max(kd, kv) } else { 0.0 };
+            let mut scene = Stretch::s5(kd, kv, lambda);
+            if remodel {
+                scene.newton.max_iterations = REMODEL_MAX_ITERATIONS;
+                scene.remodel = Some(Remodel {
+                    policy: RestPolicy::Refresh,
+                    map: Some((MapNetworks::Full, MapVariant::Consistent)),
+                });
+            }
+            out.push(best_run(&scene, repeats).map(|(seconds, run)| Table42Cell {
+                networks,
+                remodel,
+                areas,
+                seconds,
+                source: source[k],
+                iterations: run.steps.iter().map(|s| s.iterations).sum(),
+                remodel_seconds: run.remodel_seconds,
+                max_step_iterations: run.steps.iter().map(|s| s.iterations).max().unwrap_or(0),
+            }));
+        }
+    }
+    out
+}
+
+/// Wall time of one closure, best of `repeats` (re-exported for the
+/// report).
+pub fn best_seconds(repeats: usize, f: impl FnMut()) -> f64 {
+    best_of(repeats, f).0
+}

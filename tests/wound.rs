@@ -1,0 +1,206 @@
+//! Wound healing (S7, spec §10): recoil after ablation, closure by the
+//! contractile ring, and what each network's stiffness does to it.
+
+use monolayer::scenes::wound::{WoundHealing, WoundRun, WoundStep, run_wound};
+
+fn run(scene: &WoundHealing) -> WoundRun {
+    run_wound(scene, &mut |_, _, _, _| {}).unwrap_or_else(|e| panic!("S7: {e}"))
+}
+
+fn phase(run: &WoundRun, p: u8) -> Vec<&WoundStep> {
+    run.steps.iter().filter(|s| s.phase == p).collect()
+}
+
+fn final_ratio(run: &WoundRun) -> f64 {
+    run.steps.last().map_or(f64::NAN, |s| s.wound_ratio)
+}
+
+/// Recoil above 100 % while the ring is at its intact contractility, then
+/// closure below 50 % once it rises; every recorded number finite.
+fn assert_recoil_then_closure(run: &WoundRun, label: &str) -> (f64, f64) {
+    let wounded = phase(run, 1);
+    let healing = phase(run, 2);
+    assert!(!wounded.is_empty() && !healing.is_empty(), "{label}");
+    let recoil = wounded.iter().map(|s| s.wound_ratio).fold(0.0, f64::max);
+    let closed = final_ratio(run);
+    eprintln!(
+        "{label}: r_A peaks at {recoil:.4} before the ring contracts, ends at {closed:.4}; \
+         {} steps, {:.2} s",
+        run.steps.len(),
+        run.seconds
+    );
+    assert!(recoil > 1.05, "{label}: no recoil (peak r_A {recoil})");
+    // the recoil is the wound opening: r_A grows through the wounded phase
+    assert!(wounded.last().unwrap().wound_ratio > wounded[0].wound_ratio);
+    assert!(
+        closed < 0.5,
+        "{label}: the wound did not close (r_A {closed})"
+    );
+    // closure: r_A falls through the healing phase
+    let first = healing[0].wound_ratio;
+    assert!(closed < first, "{label}: r_A {first} → {closed}");
+    for s in &run.steps {
+        assert!(
+            s.energies.total().is_finite() && s.ring_tension.is_finite(),
+            "{label}: step {}",
+            s.step
+        );
+    }
+    (recoil, closed)
+}
+
+/// The mean wound-ring tension in phase `p`.
+fn mean_ring_tension(run: &WoundRun, p: u8) -> f64 {
+    let steps = phase(run, p);
+    steps.iter().map(|s| s.ring_tension).sum::<f64>() / steps.len() as f64
+}
+
+#[test]
+fn s7_recoils_then_closes() {
+    let run = run(&WoundHealing::s7(10, 5, None));
+    assert_eq!(run.ablated.len(), 5);
+    assert_eq!(run.steps.len(), 102);
+    let (recoil, closed) = assert_recoil_then_closure(&run, "S7 10×10");
+    // the ring carries tension, and more once its contractility rises
+    let (wounded, healing) = (mean_ring_tension(&run, 1), mean_ring_tension(&run, 2));
+    assert!(
+        wounded > 0.0 && healing > 2.0 * wounded,
+        "{wounded} → {healing}"
+    );
+    // the figures of this scene (Δt = 0.05, seed 1): 1.418 and 0.0022
+    assert!((1.2..1.7).contains(&recoil), "{recoil}");
+    assert!(closed < 0.05, "{closed}");
+}
+
+#[test]
+fn s7_on_a_20_by_20_grid_with_7_ablated_cells() {
+    let run = run(&WoundHealing::s7(20, 7, None));
+    assert_eq!(run.ablated.len(), 7);
+    assert_recoil_then_closure(&run, "S7 20×20");
+}
+
+/// Removing vertex stiffness (×1e-6) leaves the wound open — the ring is a
+/// vertex-bar structure; removing nodal stiffness barely matters.
+#[test]
+fn s7_vertex_stiffness_closes_the_wound_nodal_barely_matters() {
+    let reference = final_ratio(&run(&WoundHealing::s7(10, 5, None)));
+    let no_vertex = final_ratio(&run(
+        &WoundHealing::s7(10, 5, None).with_stiffness_factors(1.0, 1e-6)
+    ));
+    let no_nodal = final_ratio(&run(
+        &WoundHealing::s7(10, 5, None).with_stiffness_factors(1e-6, 1.0)
+    ));
+    eprintln!(
+        "final r_A: reference {reference:.4}, no vertex {no_vertex:.4}, no nodal {no_nodal:.4}"
+    );
+    assert!(no_vertex > reference + 0.5, "{no_vertex} vs {reference}");
+    assert!(
+        (no_nodal - reference).abs() < 0.1 * (no_vertex - reference).abs(),
+        "{no_nodal} vs {reference} vs {no_vertex}"
+    );
+}
+
+/// S7 on a remodelled topology (flip hysteresis 1 rad, cells keep their
+/// pressure across ring changes) with the full and the split map: the
+/// protocol runs through, neighbours change, the wound recoils and closes,
+/// and the split map keeps the mean wound-ring tension above the full
+/// map's (the source's claim).
+#[test]
+fn s7_remodelled_with_full_and_split_maps() {
+    use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
+    use monolayer::scenes::stretch::Remodel;
+    let mut ring = Vec::new();
+    for networks in [MapNetworks::Full, MapNetworks::Split] {
+        let remodel = Remodel {
+            policy: RestPolicy::Refresh,
+            map: Some((networks, MapVariant::Consistent)),
+        };
+        let run = run(&WoundHealing::s7(10, 5, Some(remodel)));
+        let label = format!("S7 {networks:?} map");
+        assert_recoil_then_closure(&run, &label);
+        let events: usize = run.steps.iter().map(|s| s.events).sum();
+        let maps: Vec<_> = run.steps.iter().filter_map(|s| s.map.as_ref()).collect();
+        assert!(events > 0 && !maps.is_empty(), "{label}: no remodelling");
+        for m in &maps {
+            assert!(m.error_before.is_finite() && m.error_after.is_finite());
+        }
+        let mean = mean_ring_tension(&run, 2);
+        eprintln!(
+            "{label}: {events} events in {} remodelling steps, mean map error {:.3} → {:.3}, \
+             mean ring tension while healing {mean:.3}",
+            maps.len(),
+            maps.iter().map(|m| m.error_before).sum::<f64>() / maps.len() as f64,
+            maps.iter().map(|m| m.error_after).sum::<f64>() / maps.len() as f64,
+        );
+        ring.push(mean);
+    }
+    // the split map keeps the wound ring's tension, the full map smears it
+    // into the nodal network (source: S7); measured 1.20
+    let ratio = ring[1] / ring[0];
+    eprintln!("ring tension split / full = {ratio:.3}");
+    assert!(ratio > 1.05, "split / full ring tension {ratio}");
+}
+
+/// Impossible wound parameters are errors naming them, before any step.
+#[test]
+fn bad_wound_parameters_are_errors() {
+    let base = WoundHealing::s7(10, 5, None);
+    let cases: Vec<(&str, WoundHealing)> = vec![
+        (
+            "wound.ring_factor",
+            WoundHealing {
+                ring_factor: f64::NAN,
+                ..base.clone()
+            },
+        ),
+        (
+            "wound.interior_stiffness",
+            WoundHealing {
+                interior_stiffness: -0.1,
+                ..base.clone()
+            },
+        ),
+        (
+            "wound.ablated_cells",
+            WoundHealing {
+                ablated_cells: 0,
+                ..base.clone()
+            },
+        ),
+        (
+            "wound.ablated_cells",
+            WoundHealing {
+                ablated_cells: 81,
+                ..base.clone()
+            },
+        ),
+        (
+            "grid",
+            WoundHealing {
+                grid: 1,
+                ..base.clone()
+            },
+        ),
+        (
+            "amplitude",
+            WoundHealing {
+                amplitude: f64::INFINITY,
+                ..base.clone()
+            },
+        ),
+    ];
+    for (name, scene) in cases {
+        let e = run_wound(&scene, &mut |_, _, _, _| {})
+            .err()
+            .expect(name)
+            .to_string();
+        assert!(e.contains(name), "{name}: {e}");
+    }
+    let mut scene = base;
+    scene.newton.min_step = 0.0;
+    let e = run_wound(&scene, &mut |_, _, _, _| {})
+        .err()
+        .expect("min_step")
+        .to_string();
+    assert!(e.contains("newton.min_step"), "{e}");
+}
