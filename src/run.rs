@@ -230,42 +230,21 @@ pub fn run_stretch_scene(
     out: &Path,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
-    std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
-        path: out.to_path_buf(),
-        source,
-    })?;
     let started = Instant::now();
-    let mut columns: Vec<Column> = COLUMNS.iter().map(|&c| Column::required(c)).collect();
-    columns.push(Column::optional("map_error_before"));
-    columns.push(Column::optional("map_error_after"));
-    let mut series = SeriesWriter::create(out.join(output::SERIES_FILE), columns)?;
-    let mut pvd = PvdWriter::new(out.join(output::PVD_FILE));
+    let mut frames = Frames::create(out)?;
     let mut last_frame = None;
-    let mut failure: Option<output::OutputError> = None;
     let total = scene.steps + scene.hold_steps;
     let run = run_stretch_with(scene, &mut |tissue, model, u, step| {
-        if failure.is_some() {
-            return;
-        }
-        let frame = tissue.frame(model, u, step.time);
-        let result = pvd
-            .write_frame(PvdWriter::frame_name("frame", step.step), &frame)
-            .map(|_| ());
-        if let Err(e) = result {
-            failure = Some(e);
-        }
-        last_frame = Some(frame);
+        last_frame = frames.write(tissue.frame(model, u, step.time), step.step);
         progress(step.step, total);
     })?;
-    if let Some(e) = failure {
-        return Err(e.into());
-    }
-    // rows after the run: a step's remodelling events are known only
-    // after the observer has seen its converged state
-    for step in &run.steps {
-        series.row_with(&row(step))?;
-    }
-    series.finish()?;
+    frames.finish()?;
+    write_series(
+        out,
+        COLUMNS,
+        &["map_error_before", "map_error_after"],
+        run.steps.iter().map(row),
+    )?;
     let points: Vec<(f64, f64)> = run
         .steps
         .iter()
@@ -379,17 +358,8 @@ pub fn run_wound_scene(
     out: &Path,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
-    std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
-        path: out.to_path_buf(),
-        source,
-    })?;
     let started = Instant::now();
-    let mut columns: Vec<Column> = WOUND_COLUMNS.iter().map(|&c| Column::required(c)).collect();
-    for c in ["wound_ratio", "map_error_before", "map_error_after"] {
-        columns.push(Column::optional(c));
-    }
-    let mut series = SeriesWriter::create(out.join(output::SERIES_FILE), columns)?;
-    let mut pvd = PvdWriter::new(out.join(output::PVD_FILE));
+    let mut frames = Frames::create(out)?;
     let ablation = scene.contract_steps + 1;
     let ring = ablation + scene.ring_delay;
     let pictures = [
@@ -397,42 +367,33 @@ pub fn run_wound_scene(
         (ring, "tissue_ring.png", "ring contractility up"),
         (scene.steps(), "tissue_final.png", "end"),
     ];
-    let mut failure: Option<output::OutputError> = None;
     let total = scene.steps();
     let run = run_wound(scene, &mut |tissue, model, u, step| {
-        if failure.is_some() {
-            return;
-        }
-        let frame = tissue.frame(model, u, step.time);
-        let mut result = pvd
-            .write_frame(PvdWriter::frame_name("frame", step.step), &frame)
-            .map(|_| ());
+        let frame = frames.write(tissue.frame(model, u, step.time), step.step);
         for (at, file, what) in pictures {
-            if step.step == at && result.is_ok() {
-                result = output::plot_frame(
-                    out.join(file),
-                    &frame,
-                    Some("area_change"),
-                    &format!(
-                        "{name}, step {at} (t = {:.2}, {what}): cells coloured by A/A0 − 1",
-                        step.time
-                    ),
-                    output::DEFAULT_PLOT_SIZE,
+            if let (true, Some(frame)) = (step.step == at, &frame) {
+                let title = format!(
+                    "{name}, step {at} (t = {:.2}, {what}): cells coloured by A/A0 − 1",
+                    step.time
                 );
+                frames.keep(output::plot_frame(
+                    out.join(file),
+                    frame,
+                    Some("area_change"),
+                    &title,
+                    output::DEFAULT_PLOT_SIZE,
+                ));
             }
-        }
-        if let Err(e) = result {
-            failure = Some(e);
         }
         progress(step.step, total);
     })?;
-    if let Some(e) = failure {
-        return Err(e.into());
-    }
-    for step in &run.steps {
-        series.row_with(&wound_row(step))?;
-    }
-    series.finish()?;
+    frames.finish()?;
+    write_series(
+        out,
+        WOUND_COLUMNS,
+        &["wound_ratio", "map_error_before", "map_error_after"],
+        run.steps.iter().map(wound_row),
+    )?;
     // r_A = 100 % at the ablation itself (the end of the contraction phase)
     let ablated_at = run.steps.iter().rfind(|s| s.phase == 0).map(|s| s.time);
     let ratio: Vec<(f64, f64)> = ablated_at
@@ -484,4 +445,71 @@ pub fn run_wound_scene(
     };
     write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
     Ok(summary)
+}
+
+/// The ParaView frames of a run, written as it goes (a `.vtu` per converged
+/// step in a `.pvd` collection); the first write error is kept, later
+/// frames skipped, and the error returned by [`Frames::finish`].
+struct Frames {
+    pvd: PvdWriter,
+    failure: Option<output::OutputError>,
+}
+
+impl Frames {
+    /// Makes the output folder `out`.
+    fn create(out: &Path) -> Result<Self, RunError> {
+        std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
+            path: out.to_path_buf(),
+            source,
+        })?;
+        Ok(Self {
+            pvd: PvdWriter::new(out.join(output::PVD_FILE)),
+            failure: None,
+        })
+    }
+
+    /// Writes `frame` as step `step`; hands it back unless writing failed
+    /// (now or before).
+    fn write(&mut self, frame: output::Frame, step: usize) -> Option<output::Frame> {
+        if self.failure.is_some() {
+            return None;
+        }
+        let written = self
+            .pvd
+            .write_frame(PvdWriter::frame_name("frame", step), &frame);
+        self.keep(written.map(|_| ()));
+        self.failure.is_none().then_some(frame)
+    }
+
+    /// Keeps the first error of another output written during the run.
+    fn keep(&mut self, result: Result<(), output::OutputError>) {
+        if let (Err(e), None) = (result, &self.failure) {
+            self.failure = Some(e);
+        }
+    }
+
+    fn finish(self) -> Result<(), RunError> {
+        self.failure.map_or(Ok(()), |e| Err(e.into()))
+    }
+}
+
+/// Writes `series.csv` in `out` after the run (a step's remodelling events
+/// are known only after the observer has seen its converged state).
+fn write_series(
+    out: &Path,
+    required: &[&str],
+    optional: &[&str],
+    rows: impl Iterator<Item = Vec<Option<f64>>>,
+) -> Result<(), RunError> {
+    let columns: Vec<Column> = required
+        .iter()
+        .map(|&c| Column::required(c))
+        .chain(optional.iter().map(|&c| Column::optional(c)))
+        .collect();
+    let mut series = SeriesWriter::create(out.join(output::SERIES_FILE), columns)?;
+    for row in rows {
+        series.row_with(&row)?;
+    }
+    series.finish()?;
+    Ok(())
 }
