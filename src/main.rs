@@ -146,6 +146,7 @@ fn main() -> ExitCode {
                         w.remodel.is_some(),
                         format!("wound healing ({} ablated cells)", w.ablated_cells),
                     ),
+                    Scene::Extension(e) => (e.remodel, format!("end force ramped to {}", e.force)),
                 };
                 println!(
                     "{}: ok — {} steps, {what}, remodelling {}",
@@ -194,6 +195,7 @@ fn run(scene: &str, out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Erro
         match monolayer::scene_file::load(path)? {
             Scene::Stretch(s) => monolayer::run::run_stretch_scene(&label, &s, &out, progress),
             Scene::Wound(w) => monolayer::run::run_wound_scene(&label, &w, &out, progress),
+            Scene::Extension(e) => monolayer::run::run_extension_scene(&label, &e, &out, progress),
         }
     } else {
         monolayer::run::run_scene(scene, &out, progress)

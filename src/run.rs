@@ -4,6 +4,7 @@
 use crate::output::{self, Column, PvdWriter, SeriesWriter, write_summary_json};
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
 use crate::scenes::Scene;
+use crate::scenes::extension::{Extension, run_extension};
 use crate::scenes::pull::S3Material;
 use crate::scenes::stretch::{Remodel, SceneError, Stretch, StretchStep, run_stretch_with};
 use crate::scenes::wound::{WoundHealing, WoundStep, run_wound};
@@ -21,6 +22,14 @@ pub const SCENES: &[(&str, &str)] = &[
         "S7 remodelled with the full Equilibrium-Preserving Map (the ring tension smeared into the nodal network)",
     ),
     ("s7-fixed", "S7 on a fixed topology (no remodelling)"),
+    (
+        "s1",
+        "S1 cell-centred extension: 45 nodes, end force ramped over 80 steps, frozen topology",
+    ),
+    (
+        "s1-remodel",
+        "S1 on a Delaunay-updated topology (new bars stress-free)",
+    ),
     (
         "s7-large",
         "S7 on the 20×20 grid (361 cells, 7 ablated), fixed topology",
@@ -81,9 +90,11 @@ pub fn builtin(name: &str) -> Option<Scene> {
         "s7-large" => Some(WoundHealing::s7(20, 7, None)),
         _ => None,
     };
-    match wound {
-        Some(w) => Some(Scene::Wound(w)),
-        None => scene(name).map(Scene::Stretch),
+    match (wound, name) {
+        (Some(w), _) => Some(Scene::Wound(w)),
+        (None, "s1") => Some(Scene::Extension(Extension::s1(false))),
+        (None, "s1-remodel") => Some(Scene::Extension(Extension::s1(true))),
+        _ => scene(name).map(Scene::Stretch),
     }
 }
 
@@ -219,6 +230,7 @@ pub fn run_scene(
     match builtin(name).ok_or_else(|| RunError::UnknownScene(name.to_string()))? {
         Scene::Stretch(scene) => run_stretch_scene(name, &scene, out, progress),
         Scene::Wound(scene) => run_wound_scene(name, &scene, out, progress),
+        Scene::Extension(scene) => run_extension_scene(name, &scene, out, progress),
     }
 }
 
@@ -447,6 +459,80 @@ pub fn run_wound_scene(
     Ok(summary)
 }
 
+/// Runs the extension scene `scene` (S1), labelled `name`, writing into
+/// `out`: `series.csv` (step, total force, mean displacement of the loaded
+/// side, neighbour changes), `summary.json` and `force_displacement.png`.
+/// (The extension runner keeps no tissue frames.)
+pub fn run_extension_scene(
+    name: &str,
+    scene: &Extension,
+    out: &Path,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<RunSummary, RunError> {
+    let started = Instant::now();
+    create_folder(out)?;
+    let steps = run_extension(scene)?;
+    progress(steps.len(), scene.steps);
+    write_series(
+        out,
+        &[
+            "step",
+            "force",
+            "displacement",
+            "nodal_events",
+            "newton_iterations",
+        ],
+        &[],
+        steps.iter().map(|s| {
+            [
+                s.step as f64,
+                s.force,
+                s.displacement,
+                s.events as f64,
+                s.iterations as f64,
+            ]
+            .into_iter()
+            .map(Some)
+            .collect()
+        }),
+    )?;
+    output::plot_series(
+        out.join("force_displacement.png"),
+        &format!(
+            "Scene {name}: end force vs extension ({} topology)",
+            if scene.remodel {
+                "Delaunay-updated"
+            } else {
+                "frozen"
+            }
+        ),
+        "mean x displacement of the loaded side (cell spacings)",
+        "total end force (force units)",
+        &[(
+            "F",
+            steps.iter().map(|s| (s.displacement, s.force)).collect(),
+        )],
+        output::DEFAULT_PLOT_SIZE,
+    )?;
+    let summary = RunSummary {
+        scene: name.to_string(),
+        steps: steps.len(),
+        seconds: started.elapsed().as_secs_f64(),
+        remodel_seconds: 0.0,
+        newton_iterations: steps.iter().map(|s| s.iterations).sum(),
+        final_reaction: steps.last().map_or(0.0, |s| s.force),
+        final_wound_ratio: None,
+        remodelling_events: steps.iter().map(|s| s.events).sum(),
+        files: vec![
+            output::SERIES_FILE.into(),
+            output::SUMMARY_FILE.into(),
+            "force_displacement.png".into(),
+        ],
+    };
+    write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
+    Ok(summary)
+}
+
 /// The ParaView frames of a run, written as it goes (a `.vtu` per converged
 /// step in a `.pvd` collection); the first write error is kept, later
 /// frames skipped, and the error returned by [`Frames::finish`].
@@ -458,10 +544,7 @@ struct Frames {
 impl Frames {
     /// Makes the output folder `out`.
     fn create(out: &Path) -> Result<Self, RunError> {
-        std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
-            path: out.to_path_buf(),
-            source,
-        })?;
+        create_folder(out)?;
         Ok(Self {
             pvd: PvdWriter::new(out.join(output::PVD_FILE)),
             failure: None,
@@ -491,6 +574,13 @@ impl Frames {
     fn finish(self) -> Result<(), RunError> {
         self.failure.map_or(Ok(()), |e| Err(e.into()))
     }
+}
+
+fn create_folder(out: &Path) -> Result<(), RunError> {
+    std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
+        path: out.to_path_buf(),
+        source,
+    })
 }
 
 /// Writes `series.csv` in `out` after the run (a step's remodelling events

@@ -51,6 +51,11 @@
 //! clamped = false       # true: whole boundary clamped (default false: rollers)
 //! max_cuts = 6          # automatic load-step cutting, halvings per step, 0…30 (default 6)
 //!
+//! [force]               # an extension scene (S1): one elastic nodal branch only,
+//! total = 2.0           # the total end force on the right side at the last step
+//! steps = 80            # ≥ 1; the left side clamped; [remodel] may only be
+//!                       # policy = "refresh", map = "none" (re-triangulated)
+//!
 //! [wound]               # a wound-healing scene (S7): the whole boundary clamped
 //! contract_steps = 50   # steps of contraction before ablation, ≥ 0
 //! ablated_cells = 5     # cells nearest the centre ablated, ≥ 1
@@ -110,6 +115,7 @@
 
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
 use crate::scenes::Scene;
+use crate::scenes::extension::Extension;
 use crate::scenes::stretch::{DEFAULT_MAX_CUTS, MAX_GRID_NODES, Remodel, Stretch};
 use crate::scenes::wound::WoundHealing;
 use crate::solver::NewtonOptions;
@@ -229,15 +235,22 @@ pub fn load_scene(path: &Path) -> Result<Stretch, SceneFileError> {
 pub fn parse_scene(text: &str, origin: &str) -> Result<Stretch, SceneFileError> {
     match parse(text, origin)? {
         Scene::Stretch(s) => Ok(s),
-        Scene::Wound(_) => Err(SceneFileError::Invalid {
-            origin: origin.to_string(),
-            key: "wound".into(),
-            line: text
-                .lines()
-                .position(|l| l.trim_start().starts_with("[wound]"))
-                .map_or(1, |k| k + 1),
-            message: "a wound-healing scene where a stretch scene is expected".into(),
-        }),
+        other => {
+            let table = if matches!(other, Scene::Wound(_)) {
+                "wound"
+            } else {
+                "force"
+            };
+            Err(SceneFileError::Invalid {
+                origin: origin.to_string(),
+                key: table.into(),
+                line: text
+                    .lines()
+                    .position(|l| l.trim_start().starts_with(&format!("[{table}]")))
+                    .map_or(1, |k| k + 1),
+                message: format!("a [{table}] scene where a stretch scene is expected"),
+            })
+        }
     }
 }
 
@@ -255,6 +268,7 @@ struct File {
     tissue: TissueRaw,
     loading: Option<Loading>,
     wound: Option<WoundRaw>,
+    force: Option<ForceRaw>,
     remodel: Option<RemodelRaw>,
     newton: Option<NewtonRaw>,
 }
@@ -305,6 +319,13 @@ struct Loading {
     hold_steps: Option<I>,
     clamped: Option<bool>,
     max_cuts: Option<I>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ForceRaw {
+    total: F,
+    steps: I,
 }
 
 #[derive(Deserialize)]
@@ -672,34 +693,90 @@ impl File {
             Some(n) => n.options(cx)?,
             None => NewtonOptions::default(),
         };
+        // a grid too large to allocate is refused here, not by the allocator
+        let nodes = (grid.checked_add(1))
+            .zip(grid_y.unwrap_or(grid).checked_add(1))
+            .and_then(|(a, b)| a.checked_mul(b));
+        if nodes.is_none_or(|n| n > MAX_GRID_NODES) {
+            return Err(cx.at(
+                "geometry.grid",
+                &g.grid,
+                format!(
+                    "a grid of {grid} × {} squares has more than {MAX_GRID_NODES} nodes",
+                    grid_y.unwrap_or(grid)
+                ),
+            ));
+        }
+
+        if let Some(f) = &self.force {
+            if self.loading.is_some() || self.wound.is_some() {
+                return Err(cx.at(
+                    "force",
+                    &f.total,
+                    "a scene has one of the tables [loading], [wound], [force]",
+                ));
+            }
+            let elastic = matches!(
+                spec.nodal.branches.as_slice(),
+                [Branch {
+                    material: Material::Elastic,
+                    ..
+                }]
+            );
+            if !elastic || !spec.vertex.is_empty() || spec.area_penalty != 0.0 {
+                return Err(cx.at(
+                    "force",
+                    &f.total,
+                    "an extension scene is cell-centred: one elastic [[tissue.nodal]] branch, \
+                     no [[tissue.vertex]], no area penalty",
+                ));
+            }
+            let re = match (&self.remodel, &remodel) {
+                (None, _) => false,
+                (
+                    Some(_),
+                    Some(Remodel {
+                        policy: RestPolicy::Refresh,
+                        map: None,
+                    }),
+                ) => true,
+                (Some(r), _) => {
+                    return Err(cx.at(
+                        "remodel.policy",
+                        &r.policy,
+                        "an extension scene remodels with policy = \"refresh\", map = \"none\" only",
+                    ));
+                }
+            };
+            return Ok(Scene::Extension(Extension {
+                nx: grid,
+                ny: grid_y.unwrap_or(grid),
+                amplitude,
+                seed,
+                k: spec.nodal.branches[0].k,
+                force: cx.float("force.total", &f.total, |_| true, "a finite force")?,
+                steps: cx.count("force.steps", &f.steps, 1)?,
+                remodel: re,
+            }));
+        }
         let l = match (&self.loading, &self.wound) {
             (Some(_), Some(w)) => {
                 return Err(cx.at(
                     "wound",
                     &w.contract_steps,
-                    "a scene has either a [loading] or a [wound] table, not both",
+                    "a scene has one of the tables [loading], [wound], [force]",
                 ));
             }
             (None, None) => {
                 return Err(cx.error(
                     "loading",
                     1,
-                    "missing table [loading] (a stretch scene) or [wound] (a wound-healing scene)",
+                    "missing table [loading] (a stretch scene), [wound] (wound healing) or [force] (an extension)",
                 ));
             }
             (None, Some(w)) => {
                 if let Some(v) = &g.grid_y {
                     return Err(cx.at("geometry.grid_y", v, "a wound scene takes a square grid"));
-                }
-                let nodes = grid.checked_add(1).and_then(|a| a.checked_mul(a));
-                if nodes.is_none_or(|n| n > MAX_GRID_NODES) {
-                    return Err(cx.at(
-                        "geometry.grid",
-                        &g.grid,
-                        format!(
-                            "a grid of {grid} × {grid} squares has more than {MAX_GRID_NODES} nodes"
-                        ),
-                    ));
                 }
                 return Ok(Scene::Wound(WoundHealing {
                     grid,
@@ -753,21 +830,6 @@ impl File {
             }
             None => DEFAULT_MAX_CUTS,
         };
-
-        // a grid too large to allocate is refused here, not by the allocator
-        let nodes = (grid.checked_add(1))
-            .zip(grid_y.unwrap_or(grid).checked_add(1))
-            .and_then(|(a, b)| a.checked_mul(b));
-        if nodes.is_none_or(|n| n > MAX_GRID_NODES) {
-            return Err(cx.at(
-                "geometry.grid",
-                &g.grid,
-                format!(
-                    "a grid of {grid} × {} squares has more than {MAX_GRID_NODES} nodes",
-                    grid_y.unwrap_or(grid)
-                ),
-            ));
-        }
 
         Ok(Scene::Stretch(Stretch {
             grid,

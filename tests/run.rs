@@ -18,6 +18,10 @@ fn every_builtin_scene_writes_outputs_that_parse() {
                 &["reaction", "energy_vertex", "e_vertex", "nodal_events"],
                 &["reaction.png", "tissue_final.png"],
             ),
+            Scene::Extension(_) => (
+                &["force", "displacement"][..],
+                &["force_displacement.png"][..],
+            ),
             Scene::Wound(_) => (
                 &[
                     "wound_ratio",
@@ -37,13 +41,16 @@ fn every_builtin_scene_writes_outputs_that_parse() {
         let csv = std::fs::read_to_string(out.join("series.csv")).unwrap();
         let mut lines = csv.lines();
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let common = [
-            "step",
-            "time",
-            "energy_nodal",
-            "newton_iterations",
-            "e_nodal",
-        ];
+        let common: &[&str] = match s {
+            Scene::Extension(_) => &["step"],
+            _ => &[
+                "step",
+                "time",
+                "energy_nodal",
+                "newton_iterations",
+                "e_nodal",
+            ],
+        };
         for &col in common.iter().chain(columns) {
             assert!(
                 header.contains(&col),
@@ -66,15 +73,18 @@ fn every_builtin_scene_writes_outputs_that_parse() {
             last_row[measure].parse::<f64>().unwrap().is_finite(),
             "{name}"
         );
-        // the last frame reads back with vtkio and holds the tissue
-        let last = out.join(format!("frame_{:06}.vtu", summary.steps));
-        let vtk = vtkio::Vtk::import(&last).unwrap_or_else(|e| panic!("{name}: {e:?}"));
-        let vtkio::model::DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
-            panic!("{name}: not a grid")
-        };
-        assert_eq!(pieces.len(), 1);
-        let pvd = std::fs::read_to_string(out.join("frames.pvd")).unwrap();
-        assert_eq!(pvd.matches("<DataSet").count(), summary.steps, "{name}");
+        // the last frame reads back with vtkio and holds the tissue (the
+        // extension scene keeps no frames)
+        if !matches!(s, Scene::Extension(_)) {
+            let last = out.join(format!("frame_{:06}.vtu", summary.steps));
+            let vtk = vtkio::Vtk::import(&last).unwrap_or_else(|e| panic!("{name}: {e:?}"));
+            let vtkio::model::DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
+                panic!("{name}: not a grid")
+            };
+            assert_eq!(pieces.len(), 1);
+            let pvd = std::fs::read_to_string(out.join("frames.pvd")).unwrap();
+            assert_eq!(pvd.matches("<DataSet").count(), summary.steps, "{name}");
+        }
         for png in pngs {
             let bytes = std::fs::read(out.join(png)).unwrap();
             assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{name}: {png}");

@@ -33,7 +33,7 @@ fn examples_equal_the_built_in_scenes() {
     assert_eq!(example("s6.toml"), Stretch::s6(0.5, Some(1e-4)));
     assert_eq!(example("s8.toml"), Stretch::s8_hybrid(240));
     assert_eq!(example("relax.toml"), Stretch::held_active(0.5, 0.0, 30));
-    for name in ["s7", "s7-fixed"] {
+    for name in ["s7", "s7-fixed", "s1"] {
         let path = root().join(format!("examples/scenes/{name}.toml"));
         let file = load(&path).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(Some(file), monolayer::run::builtin(name), "{name}");
@@ -60,6 +60,14 @@ fn every_example_runs_a_short_version() {
     for path in files {
         let mut scene = match load(&path).unwrap_or_else(|e| panic!("{e}")) {
             Scene::Stretch(s) => s,
+            Scene::Extension(mut e) => {
+                e.steps = e.steps.min(3);
+                let run = monolayer::scenes::extension::run_extension(&e)
+                    .unwrap_or_else(|err| panic!("{}: {err}", path.display()));
+                assert_eq!(run.len(), e.steps, "{}", path.display());
+                assert!(run.iter().all(|s| s.displacement > 0.0));
+                continue;
+            }
             Scene::Wound(mut w) => {
                 // two steps of each phase: contraction, wounded, ring contracting
                 (w.contract_steps, w.ring_delay, w.heal_steps) = (2, 2, 2);
@@ -119,6 +127,7 @@ const MALFORMED: &[(&str, &str, usize)] = &[
     ("wound-unknown-key", "wound.ablate", 14),
     ("flip-hysteresis-large", "tissue.flip_hysteresis", 9),
     ("unknown-area-transfer", "tissue.area_transfer", 9),
+    ("force-with-vertex-bars", "force", 15),
 ];
 
 #[test]

@@ -62,6 +62,8 @@ pub struct ExtensionStep {
     pub displacement: f64,
     /// Nodal bars born + died after the step.
     pub events: usize,
+    /// Newton iterations of the step.
+    pub iterations: usize,
 }
 
 const LOADS: &str = "end loads";
@@ -110,7 +112,7 @@ pub fn run_extension(scene: &Extension) -> Result<Vec<ExtensionStep>, SceneError
                 .iter_mut()
                 .for_each(|l| l.force = [per_node, 0.0]);
         }
-        system
+        let report = system
             .solve(&mut u, &newton, &mut ())
             .map_err(|source| SceneError::Solve { step, source })?;
         system.model.commit(&u);
@@ -136,6 +138,7 @@ pub fn run_extension(scene: &Extension) -> Result<Vec<ExtensionStep>, SceneError
             force,
             displacement,
             events,
+            iterations: report.iterations,
         });
     }
     Ok(out)

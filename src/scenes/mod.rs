@@ -14,6 +14,8 @@ pub enum Scene {
     Stretch(stretch::Stretch),
     /// The wound-healing protocol.
     Wound(wound::WoundHealing),
+    /// A cell-centred rectangle under a ramped end force (S1).
+    Extension(extension::Extension),
 }
 
 impl Scene {
@@ -22,6 +24,7 @@ impl Scene {
         match self {
             Scene::Stretch(s) => s.steps + s.hold_steps,
             Scene::Wound(w) => w.steps(),
+            Scene::Extension(e) => e.steps,
         }
     }
 }
