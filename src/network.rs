@@ -58,7 +58,22 @@ impl BarNetwork {
 
     /// The system to solve: one group of nodal bars, one of loads.
     pub fn system(&self) -> Result<System, SetupError> {
-        let dofs = DofMap::new(self.nodes.len());
+        let nodes = self.nodes.len();
+        let named = self
+            .bars
+            .iter()
+            .flat_map(|b| [("a bar", b.i), ("a bar", b.j)])
+            .chain(self.loads.iter().map(|&(i, _)| ("a load", i)))
+            .chain(self.supports.iter().map(|&(i, _)| ("a support", i)));
+        for (what, node) in named {
+            if node >= nodes {
+                return Err(SetupError::NoSuchNode { what, node, nodes });
+            }
+        }
+        if let Some(&(node, component)) = self.supports.iter().find(|s| s.1 > 1) {
+            return Err(SetupError::NoSuchComponent { node, component });
+        }
+        let dofs = DofMap::new(nodes);
         let mut bars = ElementSet::new("bars");
         for b in &self.bars {
             let (p, q) = (self.nodes[b.i], self.nodes[b.j]);

@@ -15,6 +15,24 @@ pub enum SetupError {
     /// The connectivity does not fit the model.
     #[error(transparent)]
     Connectivity(#[from] ConnectivityError),
+    /// A bar network names a node it does not have.
+    #[error("{what} names node {node}, but the network has {nodes} nodes")]
+    NoSuchNode {
+        /// What names it (a bar, a load, a support).
+        what: &'static str,
+        /// The node named.
+        node: usize,
+        /// Nodes the network has.
+        nodes: usize,
+    },
+    /// A support names a component other than 0 (x) or 1 (y).
+    #[error("a support of node {node} names component {component} (0: x, 1: y)")]
+    NoSuchComponent {
+        /// The node.
+        node: usize,
+        /// The component named.
+        component: usize,
+    },
     /// The sparse symbolic analysis failed (out of memory).
     #[error("sparse symbolic analysis failed: {0:?}")]
     Symbolic(faer::sparse::FaerError),
@@ -64,6 +82,12 @@ impl System {
         options: &NewtonOptions,
         observer: &mut O,
     ) -> Result<NewtonReport, SolveError> {
+        if u.len() != self.model.ndofs() {
+            return Err(SolveError::StateLength {
+                expected: self.model.ndofs(),
+                given: u.len(),
+            });
+        }
         let free = self.assembler.free();
         let mut x = vec![0.0; free.len()];
         free.gather(u, &mut x);
@@ -80,6 +104,9 @@ impl System {
 
     /// The global residual at `u`: zero (to tolerance) at free DOFs after a
     /// solve, the reaction force at prescribed ones.
+    ///
+    /// Panics if `u` is not one value per DOF of the model (a programming
+    /// error: every caller builds `u` from this model's DOF layout).
     pub fn residual(&self, u: &[f64]) -> Vec<f64> {
         let mut g = vec![0.0; u.len()];
         self.assembler.assemble(&self.model, u, &mut g, None);
@@ -87,6 +114,8 @@ impl System {
     }
 
     /// The total energy at `u`.
+    ///
+    /// Panics as [`System::residual`] does.
     pub fn energy(&self, u: &[f64]) -> f64 {
         self.assembler.energy(&self.model, u)
     }

@@ -1415,3 +1415,23 @@ fn invalid_newton_options_are_errors() {
         assert_eq!(u, u0);
     }
 }
+
+/// A bar network naming a node it does not have, a support on a third
+/// component, and a state of the wrong length are typed errors, not panics.
+#[test]
+fn bad_indices_from_code_are_errors() {
+    let mut t = BarNetwork::pratt_truss(2, 1.0, 1.0);
+    t.bar(0, 99, 1.0);
+    let e = t.system().err().expect("a bar to node 99").to_string();
+    assert!(e.contains("node 99") && e.contains("a bar"), "{e}");
+    let mut t = BarNetwork::pratt_truss(2, 1.0, 1.0);
+    t.supports.push((1, 2));
+    let e = t.system().err().expect("component 2").to_string();
+    assert!(e.contains("component 2"), "{e}");
+    let mut system = BarNetwork::pratt_truss(2, 1.0, 1.0).system().unwrap();
+    let mut short = vec![0.0; 3];
+    let e = system
+        .solve(&mut short, &NewtonOptions::default(), &mut ())
+        .unwrap_err();
+    assert!(matches!(e, SolveError::StateLength { given: 3, .. }), "{e}");
+}

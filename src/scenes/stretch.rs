@@ -419,7 +419,9 @@ impl Cutting {
         };
         let recoverable = !matches!(
             error,
-            SolveError::PatternMismatch | SolveError::InvalidOption { .. }
+            SolveError::PatternMismatch
+                | SolveError::InvalidOption { .. }
+                | SolveError::StateLength { .. }
         );
         let Some(start) = start.filter(|_| recoverable) else {
             return Err(error);

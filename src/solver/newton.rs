@@ -168,6 +168,14 @@ pub enum SolveError {
         /// The smallest fraction tried.
         min_step: f64,
     },
+    /// The state handed to a solve is not one value per DOF.
+    #[error("the state has {given} values but the model has {expected} DOFs")]
+    StateLength {
+        /// The model's DOFs.
+        expected: usize,
+        /// Values given.
+        given: usize,
+    },
     /// An option of [`NewtonOptions`] is out of range.
     #[error("Newton option `{name}` = {value} is out of range (expected {why})")]
     InvalidOption {
