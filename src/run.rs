@@ -4,7 +4,7 @@
 use crate::output::{self, Column, PvdWriter, SeriesWriter, write_summary_json};
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
 use crate::scenes::Scene;
-use crate::scenes::extension::{Extension, run_extension};
+use crate::scenes::extension::{Extension, run_extension_with};
 use crate::scenes::pull::S3Material;
 use crate::scenes::stretch::{Remodel, SceneError, Stretch, StretchStep, run_stretch_with};
 use crate::scenes::wound::{WoundHealing, WoundStep, run_wound};
@@ -461,8 +461,9 @@ pub fn run_wound_scene(
 
 /// Runs the extension scene `scene` (S1), labelled `name`, writing into
 /// `out`: `series.csv` (step, total force, mean displacement of the loaded
-/// side, neighbour changes), `summary.json` and `force_displacement.png`.
-/// (The extension runner keeps no tissue frames.)
+/// side, neighbour changes, Newton iterations), `summary.json`,
+/// `frames.pvd` with one `.vtu` per step (its time: the force) and
+/// `force_displacement.png`.
 pub fn run_extension_scene(
     name: &str,
     scene: &Extension,
@@ -470,9 +471,12 @@ pub fn run_extension_scene(
     mut progress: impl FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
-    create_folder(out)?;
-    let steps = run_extension(scene)?;
-    progress(steps.len(), scene.steps);
+    let mut frames = Frames::create(out)?;
+    let steps = run_extension_with(scene, &mut |tissue, model, u, step| {
+        frames.write(tissue.frame(model, u, step.force), step.step);
+        progress(step.step, scene.steps);
+    })?;
+    frames.finish()?;
     write_series(
         out,
         &[
@@ -526,6 +530,8 @@ pub fn run_extension_scene(
         files: vec![
             output::SERIES_FILE.into(),
             output::SUMMARY_FILE.into(),
+            output::PVD_FILE.into(),
+            "frame_*.vtu".into(),
             "force_displacement.png".into(),
         ],
     };
@@ -544,7 +550,10 @@ struct Frames {
 impl Frames {
     /// Makes the output folder `out`.
     fn create(out: &Path) -> Result<Self, RunError> {
-        create_folder(out)?;
+        std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
+            path: out.to_path_buf(),
+            source,
+        })?;
         Ok(Self {
             pvd: PvdWriter::new(out.join(output::PVD_FILE)),
             failure: None,
@@ -574,13 +583,6 @@ impl Frames {
     fn finish(self) -> Result<(), RunError> {
         self.failure.map_or(Ok(()), |e| Err(e.into()))
     }
-}
-
-fn create_folder(out: &Path) -> Result<(), RunError> {
-    std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
-        path: out.to_path_buf(),
-        source,
-    })
 }
 
 /// Writes `series.csv` in `out` after the run (a step's remodelling events

@@ -73,18 +73,15 @@ fn every_builtin_scene_writes_outputs_that_parse() {
             last_row[measure].parse::<f64>().unwrap().is_finite(),
             "{name}"
         );
-        // the last frame reads back with vtkio and holds the tissue (the
-        // extension scene keeps no frames)
-        if !matches!(s, Scene::Extension(_)) {
-            let last = out.join(format!("frame_{:06}.vtu", summary.steps));
-            let vtk = vtkio::Vtk::import(&last).unwrap_or_else(|e| panic!("{name}: {e:?}"));
-            let vtkio::model::DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
-                panic!("{name}: not a grid")
-            };
-            assert_eq!(pieces.len(), 1);
-            let pvd = std::fs::read_to_string(out.join("frames.pvd")).unwrap();
-            assert_eq!(pvd.matches("<DataSet").count(), summary.steps, "{name}");
-        }
+        // the last frame reads back with vtkio and holds the tissue
+        let last = out.join(format!("frame_{:06}.vtu", summary.steps));
+        let vtk = vtkio::Vtk::import(&last).unwrap_or_else(|e| panic!("{name}: {e:?}"));
+        let vtkio::model::DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
+            panic!("{name}: not a grid")
+        };
+        assert_eq!(pieces.len(), 1);
+        let pvd = std::fs::read_to_string(out.join("frames.pvd")).unwrap();
+        assert_eq!(pvd.matches("<DataSet").count(), summary.steps, "{name}");
         for png in pngs {
             let bytes = std::fs::read(out.join(png)).unwrap();
             assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{name}: {png}");

@@ -81,6 +81,15 @@ fn with_loads(mut model: Model, right: &[usize], per_node: f64) -> Result<Model,
 
 /// Runs S1.
 pub fn run_extension(scene: &Extension) -> Result<Vec<ExtensionStep>, SceneError> {
+    run_extension_with(scene, &mut |_, _, _, _| {})
+}
+
+/// Runs S1; `observe` sees every converged step before any remodelling
+/// (its `events` are filled in afterwards, in the returned steps).
+pub fn run_extension_with(
+    scene: &Extension,
+    observe: &mut super::StepObserver<'_, ExtensionStep>,
+) -> Result<Vec<ExtensionStep>, SceneError> {
     let spec = TissueSpec {
         nodal: Network::elastic(scene.k),
         vertex: Network::none(),
@@ -122,24 +131,25 @@ pub fn run_extension(scene: &Extension) -> Result<Vec<ExtensionStep>, SceneError
             .map(|(&i, &x)| u[2 * i] - x)
             .sum::<f64>()
             / right.len() as f64;
-        let mut events = 0;
+        let mut record = ExtensionStep {
+            step,
+            force,
+            displacement,
+            events: 0,
+            iterations: report.iterations,
+        };
+        observe(&tissue, &system.model, &u, &record);
         if scene.remodel
             && let Some(r) = remesh(&tissue, &system.model, &u, RestPolicy::Refresh)?
         {
-            events = r.nodal_events;
+            record.events = r.nodal_events;
             system = System::new(
                 with_loads(r.model, &right, per_node)?,
                 constraints(&r.tissue),
             )?;
             (tissue, u) = (r.tissue, r.state);
         }
-        out.push(ExtensionStep {
-            step,
-            force,
-            displacement,
-            events,
-            iterations: report.iterations,
-        });
+        out.push(record);
     }
     Ok(out)
 }
