@@ -126,6 +126,7 @@ pub fn report_with_plots(quick: bool, plots: Option<&Path>) -> String {
         "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model.\n"
     );
     section_time_step(&mut s, &plan, &tag, plots);
+    section_wound_time_step(&mut s, &plan, &tag);
     section_tolerance(&mut s, &plan, &tag, plots);
     section_tangent_path(&mut s, &plan, &tag);
     section_xi(&mut s, &plan, &tag, plots);
@@ -231,6 +232,48 @@ fn section_time_step(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path
         ("log10 wall time (s)", "log10 max relative error"),
         &series,
     );
+}
+
+/// The S7 rows of the time-step table.
+fn section_wound_time_step(s: &mut String, plan: &Plan, tag: &str) {
+    let levels = if plan.quick { 2 } else { 3 };
+    let _ = writeln!(s, "\n### S7 wound healing\n");
+    let _ = writeln!(
+        s,
+        "{tag}\nS7 on the fixed topology (`s7-fixed`) with every phase refined `m` times (`Δt = 0.05/m`, `m` times the steps, so that ablation and the ring's rise fall at the same times); error: the largest `|r_A − r_A,ref|` over the unrefined steps after ablation, against θ = ½ at `m = {}`; time: the whole run, best of {}.\n",
+        1 << levels,
+        plan.scene_repeats
+    );
+    match accuracy::wound_time_steps(levels, plan.scene_repeats) {
+        Ok(rows) => {
+            let _ = writeln!(
+                s,
+                "| θ | m | Δt | max \\|Δr_A\\| | wall time (s) | Pareto |"
+            );
+            let _ = writeln!(s, "|---:|---:|---:|---:|---:|:---:|");
+            let front = accuracy::pareto(
+                &rows
+                    .iter()
+                    .map(|r| (r.seconds, r.error))
+                    .collect::<Vec<_>>(),
+            );
+            for (r, f) in rows.iter().zip(&front) {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:.4} | {:.2e} | {:.3} | {} |",
+                    r.theta,
+                    r.m,
+                    0.05 / r.m as f64,
+                    r.error,
+                    r.seconds,
+                    if *f { "★" } else { "" }
+                );
+            }
+        }
+        Err(e) => {
+            let _ = writeln!(s, "S7 failed: {e}");
+        }
+    }
 }
 
 fn section_tolerance(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>) {
