@@ -44,17 +44,8 @@ pub fn timed_stretch(scene: &Stretch, tangent: Tangent) -> Result<StretchTiming,
         scene.spec.clone(),
     )
     .map_err(|e| e.to_string())?;
-    let (left, right) = (tissue.left_side(0.5), tissue.right_side(0.5));
-    let mut constraints = tissue.no_constraints();
-    left.iter()
-        .chain(&right)
-        .for_each(|&i| constraints.fix(2 * i));
-    if let Some(&pin) = left
-        .iter()
-        .min_by(|&&a, &&b| tissue.nodes[a][1].total_cmp(&tissue.nodes[b][1]))
-    {
-        constraints.fix(2 * pin + 1);
-    }
+    // the stretch scene's own grips (rollers: checked above)
+    let (constraints, _, right) = crate::scenes::stretch::grips(scene, &tissue);
     let mut u = tissue.initial_state();
     let x0: Vec<f64> = right.iter().map(|&i| u[2 * i]).collect();
     let model = tissue.build_model().map_err(|e| e.to_string())?;

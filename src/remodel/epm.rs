@@ -602,6 +602,23 @@ fn solve_forces(
     }
 }
 
+/// Puts `law` on bar `index` of the nodal or vertex set `set`.
+fn set_law(model: &mut Model, set: &str, index: usize, law: TissueLaw) {
+    if set.starts_with(sets::NODAL) {
+        if let Some(bar) = model
+            .set_mut::<NodalBar<TissueLaw>>(set)
+            .and_then(|s| s.elements_mut().get_mut(index))
+        {
+            bar.law = law;
+        }
+    } else if let Some(bar) = model
+        .set_mut::<VertexBar<TissueLaw>>(set)
+        .and_then(|s| s.elements_mut().get_mut(index))
+    {
+        bar.law = law;
+    }
+}
+
 /// Maps the rest lengths of `model` (on the new topology, at state `u`) so
 /// that its nodal forces match `targets`, in place.
 pub fn map_rest_lengths(
@@ -663,9 +680,8 @@ pub fn map_rest_lengths(
     let balanced = networks == MapNetworks::SplitBalanced;
     // the vertex network's target it could not match, at node DOFs
     let mut unmatched: Option<Vec<f64>> = None;
-    // each bar's rest length before mapping, by (nodal, index)
-    let mut original: HashMap<(bool, usize), f64> = HashMap::new();
-    // each mapped bar's law before mapping, to fall back to
+    // each mapped bar's law before mapping (its rest length measures the
+    // change; the fall-back restores it)
     let mut saved: HashMap<(String, usize), TissueLaw> = HashMap::new();
     let mut problems = std::collections::VecDeque::from(problems);
     let mut correction = false;
@@ -681,12 +697,11 @@ pub fn map_rest_lengths(
                 report.bars += cols.len();
             }
             for (c, (rest, infeasible)) in cols.iter().zip(solution) {
-                let is_nodal = c.set.starts_with(sets::NODAL);
-                let current = c.law.committed_rest().unwrap_or(rest);
-                let old = *original.entry((is_nodal, c.index)).or_insert(current);
-                saved
+                let old = saved
                     .entry((c.set.clone(), c.index))
-                    .or_insert_with(|| c.law.clone());
+                    .or_insert_with(|| c.law.clone())
+                    .committed_rest()
+                    .unwrap_or(rest);
                 if !correction {
                     report.infeasible_bars += usize::from(infeasible);
                 }
@@ -694,13 +709,7 @@ pub fn map_rest_lengths(
                     report.max_relative_change.max((rest / old - 1.0).abs());
                 let mut law = c.law.clone();
                 law.reset_rest(rest, c.length);
-                if is_nodal {
-                    if let Some(set) = model.set_mut::<NodalBar<TissueLaw>>(&c.set) {
-                        set.elements_mut()[c.index].law = law;
-                    }
-                } else if let Some(set) = model.set_mut::<VertexBar<TissueLaw>>(&c.set) {
-                    set.elements_mut()[c.index].law = law;
-                }
+                set_law(model, &c.set, c.index, law);
             }
         }
         if vertex && !nodal {
@@ -737,19 +746,7 @@ pub fn map_rest_lengths(
         // an infeasible map that made things worse: no map at all (the
         // source's variant is kept as published, for comparison)
         for ((set, index), law) in saved {
-            if set.starts_with(sets::NODAL) {
-                if let Some(bar) = model
-                    .set_mut::<NodalBar<TissueLaw>>(&set)
-                    .and_then(|s| s.elements_mut().get_mut(index))
-                {
-                    bar.law = law;
-                }
-            } else if let Some(bar) = model
-                .set_mut::<VertexBar<TissueLaw>>(&set)
-                .and_then(|s| s.elements_mut().get_mut(index))
-            {
-                bar.law = law;
-            }
+            set_law(model, &set, index, law);
         }
         let back;
         (nodal, vertex, back) = networks_residual(model);
