@@ -19,14 +19,17 @@ use monolayer::tissue::points::perturbed_grid;
 use monolayer::topology::Topology;
 use std::time::Instant;
 
-fn scene(areas: f64, networks: MapNetworks) -> Stretch {
-    Stretch {
+fn scene(k_nodal: f64, areas: f64, networks: MapNetworks) -> Stretch {
+    let mut scene = Stretch {
         remodel: Some(Remodel {
             policy: RestPolicy::Refresh,
             map: Some((networks, MapVariant::Consistent)),
         }),
-        ..Stretch::s5(1.0, 0.1, areas)
-    }
+        ..Stretch::s5(k_nodal, 0.1 / k_nodal, areas)
+    };
+    // a changed topology with areas starts Newton far from equilibrium
+    scene.newton.max_iterations = 200;
+    scene
 }
 
 /// Seconds per stage.
@@ -128,18 +131,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .and_then(|a| a.parse().ok())
         .unwrap_or(3);
     let configs = [
-        ("full EPM, λ_A = 0", 0.0, MapNetworks::Full),
-        ("split EPM, λ_A = 0", 0.0, MapNetworks::Split),
-        ("full EPM, λ_A = 5", 5.0, MapNetworks::Full),
-        ("split EPM, λ_A = 5", 5.0, MapNetworks::Split),
+        ("10, full, λ_A = 0", 1.0, 0.0, MapNetworks::Full),
+        ("10, split, λ_A = 0", 1.0, 0.0, MapNetworks::SplitBalanced),
+        ("10, full, λ_A = 5", 1.0, 5.0, MapNetworks::Full),
+        ("0.1, full, λ_A = 0", 0.1, 0.0, MapNetworks::Full),
+        ("0.1, split, λ_A = 0", 0.1, 0.0, MapNetworks::SplitBalanced),
     ];
-    println!("S5 on a Delaunay-updated topology (k_D = 10 k_V), fastest of {repeats} runs");
+    println!("S5 on a Delaunay-updated topology, fastest of {repeats} runs");
+    println!("(k_D / k_V, map (balanced split), area penalty)");
     println!(
         "{:<20} {:>8} {:>9} {:>7} {:>7} {:>9}",
         "", "run (s)", "remodel", "share", "events", "rebuilds"
     );
-    for &(label, areas, networks) in &configs {
-        let run = fastest(&scene(areas, networks), repeats)?;
+    for &(label, kd, areas, networks) in &configs {
+        let run = fastest(&scene(kd, areas, networks), repeats)?;
         let events: usize = run
             .steps
             .iter()
@@ -158,10 +163,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{:<20} {:>8} {:>11} {:>9} {:>8} {:>7} {:>8}",
         "", "solve", "triangulate", "transfer", "targets", "map", "system"
     );
-    for &(label, areas, networks) in &configs {
+    for &(label, kd, areas, networks) in &configs {
         let mut best: Option<Split> = None;
         for _ in 0..repeats {
-            let s = split(&scene(areas, networks))?;
+            let s = split(&scene(kd, areas, networks))?;
             let total = |s: &Split| s.triangulate + s.transfer + s.targets + s.map + s.system;
             if best.as_ref().is_none_or(|b| total(&s) < total(b)) {
                 best = Some(s);

@@ -75,16 +75,18 @@ impl Assembler {
                     .binary_search(&r)
                     .map_or(u32::MAX - lo as u32, |p| p as u32)
         };
+        let mut index: Vec<Option<usize>> = Vec::new();
         let scatter = model
             .groups()
             .iter()
             .map(|group| {
                 let mut map = Vec::with_capacity(group.pair_offset(group.len()));
                 for k in 0..group.len() {
-                    let dofs = group.dofs(k);
-                    for (a, &da) in dofs.iter().enumerate() {
-                        for &db in &dofs[a..] {
-                            map.push(match (free.index(da as usize), free.index(db as usize)) {
+                    index.clear();
+                    index.extend(group.dofs(k).iter().map(|&d| free.index(d as usize)));
+                    for (a, &ia) in index.iter().enumerate() {
+                        for &ib in &index[a..] {
+                            map.push(match (ia, ib) {
                                 (Some(i), Some(j)) => find(i.max(j), i.min(j)),
                                 _ => u32::MAX,
                             });

@@ -783,3 +783,58 @@ fn hysteresis_keeps_edges_until_they_violate_by_more_than_the_angle() {
     }
     assert!(violation(&pulled(0.1)) < h && violation(&pulled(0.9)) > h);
 }
+
+/// `Topology::rebuilt_for` answers "unchanged" without re-triangulating
+/// only when a rebuild would give the same topology: over random walks of
+/// perturbed grids and random point sets (small steps that mostly change
+/// nothing, and now and then flip an edge or change what the filter
+/// keeps), every "unchanged" is checked against a full rebuild, and every
+/// rebuild equals `Topology::build`. The fast answer must also be the
+/// common one on small steps.
+#[test]
+fn unchanged_topology_is_recognised_exactly() {
+    let (mut fast, mut rebuilt, mut changes) = (0, 0, 0);
+    for seed in 0..12u64 {
+        let mut pts = if seed % 3 == 2 {
+            random_points(150, seed)
+        } else {
+            grid(9, 7, JITTER, seed)
+        };
+        let mut topo = Topology::build(&pts, DEFAULT_TOL_R).unwrap();
+        let mut rng = Rng(100 + seed);
+        for step in 0..60 {
+            let h = if step % 10 == 9 { 0.03 } else { 3e-4 };
+            let scale = if seed % 3 == 2 { 0.05 } else { 1.0 };
+            for q in pts.iter_mut() {
+                q[0] += scale * rng.range(-h, h);
+                q[1] += scale * rng.range(-h, h);
+            }
+            let full = Topology::build(&pts, DEFAULT_TOL_R).unwrap();
+            match topo.rebuilt_for(&pts, DEFAULT_TOL_R).unwrap() {
+                None => {
+                    fast += 1;
+                    assert_eq!(
+                        full, topo,
+                        "seed {seed} step {step}: a changed topology missed"
+                    );
+                    assert!(topo.diff(&full).is_empty());
+                }
+                Some(t) => {
+                    rebuilt += 1;
+                    assert_eq!(t, full);
+                    changes += usize::from(t != topo);
+                    topo = t;
+                }
+            }
+            // the hysteresis-free update agrees
+            let updated = Topology::updated(&topo, &pts, DEFAULT_TOL_R, 0.0).unwrap();
+            assert!(updated.is_none(), "seed {seed} step {step}");
+        }
+    }
+    eprintln!("{fast} steps recognised unchanged, {rebuilt} rebuilt ({changes} changed)");
+    assert!(
+        changes >= 10,
+        "the walks must change the topology: {changes}"
+    );
+    assert!(fast > 3 * rebuilt, "{fast} fast vs {rebuilt} rebuilt");
+}

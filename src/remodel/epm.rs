@@ -41,7 +41,7 @@
 //! `λ_L = 10⁻¹²`, solved through the normal equations.
 
 use crate::model::Model;
-use crate::solver::SparseCholesky;
+use crate::solver::{Factorization, SparseCholesky};
 use crate::tissue::{Tissue, TissueLaw, sets};
 use faer::sparse::SymbolicSparseColMat;
 use monolayer_elements::geometry::segment_length_gradient;
@@ -296,110 +296,200 @@ fn lower_csc(
     )
 }
 
-/// The lower triangle of `B Bᵀ` over the `n` touched DOFs (`touched[dof]`
-/// their index), assembled column by column without an entry list: a
-/// column's rows are the DOFs sharing a bar with it (deduplicated by a
-/// marker, then sorted — a few dozen), its values the sums of the
-/// gradient products of those bars. Every diagonal is present.
-fn gram(
-    cols: &[&Column],
-    touched: &[usize],
-    n: usize,
-) -> (SymbolicSparseColMat<usize>, Vec<f64>, Vec<usize>) {
-    // the bars at each touched DOF, as (bar, its gradient there)
-    let mut start = vec![0usize; n + 1];
-    for c in cols {
-        c.rows.iter().for_each(|&(r, _)| start[touched[r] + 1] += 1);
-    }
-    for k in 0..n {
-        start[k + 1] += start[k];
-    }
-    let mut fill = start.clone();
-    let mut incident = vec![(0usize, 0.0f64); start[n]];
-    for (j, c) in cols.iter().enumerate() {
-        for &(r, v) in &c.rows {
-            let a = touched[r];
-            incident[fill[a]] = (j, v);
-            fill[a] += 1;
-        }
-    }
-    let mut col_ptr = Vec::with_capacity(n + 1);
-    col_ptr.push(0usize);
-    let mut rows: Vec<usize> = Vec::new();
-    let mut values: Vec<f64> = Vec::new();
-    let mut diag = vec![0usize; n];
-    let mut seen = vec![usize::MAX; n];
-    let mut slot = vec![0usize; n];
-    for a in 0..n {
-        let first = rows.len();
-        for &(j, _) in &incident[start[a]..start[a + 1]] {
-            for &(r, _) in &cols[j].rows {
-                let b = touched[r];
-                if b >= a && seen[b] != a {
-                    seen[b] = a;
-                    rows.push(b);
-                }
-            }
-        }
-        if seen[a] != a {
-            rows.push(a);
-        }
-        rows[first..].sort_unstable();
-        for (k, &b) in rows[first..].iter().enumerate() {
-            slot[b] = first + k;
-        }
-        diag[a] = slot[a];
-        values.resize(rows.len(), 0.0);
-        for &(j, va) in &incident[start[a]..start[a + 1]] {
-            for &(r, vb) in &cols[j].rows {
-                let b = touched[r];
-                if b >= a {
-                    values[slot[b]] += va * vb;
-                }
-            }
-        }
-        col_ptr.push(rows.len());
-    }
-    (
-        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows),
-        values,
-        diag,
-    )
+/// `B Bᵀ` over the DOFs a set of bars touches, analysed once for the
+/// bounded map: each round of its active set refactorises the same pattern
+/// with the pinned bars' products left out (a pinned bar only removes
+/// values), so the ordering and symbolic factorisation are paid once per
+/// map, not once per round.
+struct Gram {
+    /// Per global DOF: its index among the touched DOFs, or `usize::MAX`.
+    touched: Vec<usize>,
+    /// Per touched DOF: the global DOF.
+    order: Vec<usize>,
+    /// Positions of the diagonal entries.
+    diag: Vec<usize>,
+    /// Per bar, from `slot_start[j]`: the value slot of each product of
+    /// its gradient entries `(p, q)` (`p ≤ q` in the bar's row order).
+    slot_start: Vec<usize>,
+    slots: Vec<usize>,
+    values: Vec<f64>,
+    chol: SparseCholesky,
 }
 
-/// Solves the symmetric system given by lower-triangle entries, refining
-/// `refine` times with `apply` (the exact operator): when the matrix is
-/// singular (rigid-body modes of `B Bᵀ`) the factorisation is of `K + μI`,
-/// and refinement removes the shift's bias on every consistent component.
-fn solve_spd(
-    n: usize,
-    entries: Vec<(usize, usize, f64)>,
-    rhs: &mut [f64],
-    refine: usize,
-    apply: impl Fn(&[f64]) -> Vec<f64>,
-) -> Result<f64, MapError> {
+impl Gram {
+    /// The pattern of `B Bᵀ` for bars `cols` over `ndofs` global DOFs,
+    /// built column by column without an entry list: a column's rows are
+    /// the DOFs sharing a bar with it (deduplicated by a marker, then
+    /// sorted — a few dozen). Every diagonal is present.
+    fn new(cols: &[Column], ndofs: usize) -> Result<Self, MapError> {
+        let mut touched = vec![usize::MAX; ndofs];
+        let mut order = Vec::new();
+        for c in cols {
+            for &(r, _) in &c.rows {
+                if touched[r] == usize::MAX {
+                    touched[r] = order.len();
+                    order.push(r);
+                }
+            }
+        }
+        let n = order.len();
+        // the bars at each touched DOF
+        let mut start = vec![0usize; n + 1];
+        for c in cols {
+            c.rows.iter().for_each(|&(r, _)| start[touched[r] + 1] += 1);
+        }
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut incident = vec![0usize; start[n]];
+        for (j, c) in cols.iter().enumerate() {
+            for &(r, _) in &c.rows {
+                let a = touched[r];
+                incident[fill[a]] = j;
+                fill[a] += 1;
+            }
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        col_ptr.push(0usize);
+        let mut rows: Vec<usize> = Vec::new();
+        let mut diag = vec![0usize; n];
+        let mut seen = vec![usize::MAX; n];
+        for a in 0..n {
+            let first = rows.len();
+            for &j in &incident[start[a]..start[a + 1]] {
+                for &(r, _) in &cols[j].rows {
+                    let b = touched[r];
+                    if b >= a && seen[b] != a {
+                        seen[b] = a;
+                        rows.push(b);
+                    }
+                }
+            }
+            if seen[a] != a {
+                rows.push(a);
+            }
+            rows[first..].sort_unstable();
+            diag[a] = first + rows[first..].partition_point(|&b| b < a);
+            col_ptr.push(rows.len());
+        }
+        let slot = |a: usize, b: usize| {
+            let (lo, hi) = (col_ptr[a], col_ptr[a + 1]);
+            lo + rows[lo..hi].partition_point(|&x| x < b)
+        };
+        let mut slot_start = Vec::with_capacity(cols.len() + 1);
+        let mut slots = Vec::new();
+        for c in cols {
+            slot_start.push(slots.len());
+            for (p, &(rp, _)) in c.rows.iter().enumerate() {
+                for &(rq, _) in &c.rows[p..] {
+                    let (a, b) = (touched[rp], touched[rq]);
+                    slots.push(slot(a.min(b), a.max(b)));
+                }
+            }
+        }
+        slot_start.push(slots.len());
+        let values = vec![0.0; rows.len()];
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
+        let chol = SparseCholesky::new(pattern.as_ref())
+            .map_err(|e| MapError::Singular(format!("{e:?}")))?;
+        Ok(Gram {
+            touched,
+            order,
+            diag,
+            slot_start,
+            slots,
+            values,
+            chol,
+        })
+    }
+
+    /// The multipliers `λ` (one per global DOF, zero where no free bar
+    /// reaches) of the minimum-norm force correction `δf = Bᵀ λ` of the
+    /// bars not `pinned`, with `B δf = rhs`: `(B Bᵀ) λ = rhs` over the
+    /// DOFs they touch (always singular — a rigid motion of everything the
+    /// bars touch changes no length — so factorised with the shift and
+    /// refined).
+    fn multipliers(
+        &mut self,
+        cols: &[Column],
+        pinned: &[bool],
+        rhs: &[f64],
+    ) -> Result<Vec<f64>, MapError> {
+        self.values.fill(0.0);
+        let mut live = vec![false; self.order.len()];
+        for (j, c) in cols.iter().enumerate() {
+            if pinned[j] {
+                continue;
+            }
+            let mut slot = self.slots[self.slot_start[j]..].iter();
+            for (p, &(rp, vp)) in c.rows.iter().enumerate() {
+                live[self.touched[rp]] = true;
+                for &(_, vq) in &c.rows[p..] {
+                    if let Some(&k) = slot.next() {
+                        self.values[k] += vp * vq;
+                    }
+                }
+            }
+        }
+        // a DOF only pinned bars reach is not the correction's to match
+        let mut lambda: Vec<f64> = self
+            .order
+            .iter()
+            .zip(&live)
+            .map(|(&r, &l)| if l { rhs[r] } else { 0.0 })
+            .collect();
+        let touched = &self.touched;
+        // B Bᵀ v over the free bars, applied through B
+        let apply = |v: &[f64]| {
+            let mut out = vec![0.0; v.len()];
+            for (c, _) in cols.iter().zip(pinned).filter(|(_, p)| !**p) {
+                let w: f64 = c.rows.iter().map(|&(r, x)| x * v[touched[r]]).sum();
+                c.rows.iter().for_each(|&(r, x)| out[touched[r]] += x * w);
+            }
+            out
+        };
+        // `B Bᵀ` is always singular — a rigid motion of everything the bars
+        // touch changes no length — so an unshifted factorisation only
+        // fails: go straight to the shift
+        let factor = self
+            .chol
+            .factor(&self.values, &self.diag, true)
+            .ok_or_else(|| {
+                MapError::Singular("no diagonal shift makes it positive definite".into())
+            })?;
+        refined_solve(&factor, &mut lambda, 4, apply);
+        let mut full = vec![0.0; rhs.len()];
+        for (&r, &l) in self.order.iter().zip(&lambda) {
+            full[r] = l;
+        }
+        Ok(full)
+    }
+}
+
+/// Solves the symmetric positive definite system given by lower-triangle
+/// entries (duplicates summed) once, without refinement (the source's
+/// normal equations, as published).
+fn solve_spd(n: usize, entries: Vec<(usize, usize, f64)>, rhs: &mut [f64]) -> Result<(), MapError> {
     let (pattern, values, diag) = lower_csc(n, entries);
-    solve_lower(pattern, &values, &diag, false, rhs, refine, apply)
-}
-
-/// [`solve_spd`] of a matrix already in lower CSC form.
-fn solve_lower(
-    pattern: SymbolicSparseColMat<usize>,
-    values: &[f64],
-    diag: &[usize],
-    singular: bool,
-    rhs: &mut [f64],
-    refine: usize,
-    apply: impl Fn(&[f64]) -> Vec<f64>,
-) -> Result<f64, MapError> {
     let mut chol =
         SparseCholesky::new(pattern.as_ref()).map_err(|e| MapError::Singular(format!("{e:?}")))?;
-    // `B Bᵀ` is always singular — a rigid motion of everything the bars
-    // touch changes no length — so an unshifted factorisation only fails:
-    // go straight to the shift (`singular`)
     let factor = chol
-        .factor(values, diag, singular)
+        .factor(&values, &diag, false)
         .ok_or_else(|| MapError::Singular("no diagonal shift makes it positive definite".into()))?;
+    factor.solve_in_place(rhs);
+    Ok(())
+}
+
+/// Solves `factor`'s system for `rhs` in place, then refines `refine`
+/// times against `apply`, the exact operator (removes a shift's bias on
+/// every consistent component).
+fn refined_solve(
+    factor: &Factorization<'_>,
+    rhs: &mut [f64],
+    refine: usize,
+    apply: impl Fn(&[f64]) -> Vec<f64>,
+) {
     let b = rhs.to_vec();
     factor.solve_in_place(rhs);
     for _ in 0..refine {
@@ -411,7 +501,6 @@ fn solve_lower(
         factor.solve_in_place(&mut r);
         rhs.iter_mut().zip(&r).for_each(|(x, d)| *x += d);
     }
-    Ok(factor.shift)
 }
 
 /// Relative residual `‖B f − c‖ / max(‖c‖, 1)` of bar forces `f`.
@@ -439,41 +528,6 @@ fn force_residual(cols: &[Column], f: &[f64], target: &[f64]) -> f64 {
 /// Most rounds of the bounded map's active set (each pins at least one bar).
 const MAX_ACTIVE_SET_ROUNDS: usize = 50;
 
-/// The multipliers `λ` (one per DOF, zero where no bar of `cols` reaches)
-/// of the minimum-norm force correction `δf = Bᵀ λ` with `B δf = rhs`:
-/// `(B Bᵀ) λ = rhs` over the DOFs the bars touch (always singular — a rigid
-/// motion of everything the bars touch changes no length — so factorised
-/// with the shift and refined).
-fn min_norm_multipliers(cols: &[&Column], rhs: &[f64], ndofs: usize) -> Result<Vec<f64>, MapError> {
-    let mut touched = vec![usize::MAX; ndofs];
-    let mut order = Vec::new();
-    for c in cols {
-        for &(r, _) in &c.rows {
-            if touched[r] == usize::MAX {
-                touched[r] = order.len();
-                order.push(r);
-            }
-        }
-    }
-    let (pattern, values, diag) = gram(cols, &touched, order.len());
-    let mut lambda: Vec<f64> = order.iter().map(|&r| rhs[r]).collect();
-    // B Bᵀ v, applied through B
-    let apply = |v: &[f64]| {
-        let mut out = vec![0.0; v.len()];
-        for c in cols {
-            let w: f64 = c.rows.iter().map(|&(r, x)| x * v[touched[r]]).sum();
-            c.rows.iter().for_each(|&(r, x)| out[touched[r]] += x * w);
-        }
-        out
-    };
-    solve_lower(pattern, &values, &diag, true, &mut lambda, 4, apply)?;
-    let mut full = vec![0.0; ndofs];
-    for (&r, &l) in order.iter().zip(&lambda) {
-        full[r] = l;
-    }
-    Ok(full)
-}
-
 /// One mapping problem: bars `cols` match `target` (over all DOFs). Returns
 /// each bar's `(rest length, clamped)` and whether the linear problem was
 /// consistent.
@@ -500,14 +554,9 @@ fn solve_forces(
             // others re-solved, until no free bar violates its bound
             let mut f = f_ref.clone();
             let mut pinned = vec![false; cols.len()];
+            let mut gram = Gram::new(cols, ndofs)?;
             for _ in 0..MAX_ACTIVE_SET_ROUNDS {
-                let free: Vec<&Column> = cols
-                    .iter()
-                    .zip(&pinned)
-                    .filter(|(_, p)| !**p)
-                    .map(|(c, _)| c)
-                    .collect();
-                if free.is_empty() {
+                if pinned.iter().all(|&p| p) {
                     break;
                 }
                 // rhs = c − B f
@@ -517,7 +566,7 @@ fn solve_forces(
                         rhs[r] -= v * fc;
                     }
                 }
-                let lambda = min_norm_multipliers(&free, &rhs, ndofs)?;
+                let lambda = gram.multipliers(cols, &pinned, &rhs)?;
                 let mut violated = false;
                 for (j, c) in cols.iter().enumerate() {
                     if pinned[j] {
@@ -577,7 +626,7 @@ fn solve_forces(
             }
             entries.extend((0..cols.len()).map(|j| (j, j, LAMBDA_L)));
             // the source solves its normal equations once, as published
-            solve_spd(cols.len(), entries, &mut rhs, 0, |v| v.to_vec())?;
+            solve_spd(cols.len(), entries, &mut rhs)?;
             // the simplified traction of the source's own model
             let f: Vec<f64> = cols
                 .iter()

@@ -76,16 +76,15 @@ pub fn remesh(
 ) -> Result<Option<Remeshed>, TissueError> {
     let n = old.nodes.len();
     let positions: Vec<[f64; 2]> = (0..n).map(|i| [u[2 * i], u[2 * i + 1]]).collect();
-    let topology = Topology::build_with_hysteresis(
+    let Some(topology) = Topology::updated(
         &old.topology,
         &positions,
         old.spec.tol_r,
         old.spec.flip_hysteresis,
-    )?;
-    let diff = old.topology.diff(&topology);
-    if diff.is_empty() {
+    )?
+    else {
         return Ok(None);
-    }
+    };
     // the relaxed set on the new topology
     let mut spec = old.spec.clone();
     if let Relaxed::Triangles(list) = &spec.relaxed {

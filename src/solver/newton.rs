@@ -204,7 +204,9 @@ fn norm(v: &[f64]) -> f64 {
 /// (`10 ε |W|`). Converged when `‖g‖₂ ≤ residual_tol · force_scale` and the
 /// last step `‖α δ‖₂ ≤ step_tol · length_scale`, or when `‖g‖₂` is a
 /// thousand times below its tolerance (a start that already meets the
-/// residual tolerance is converged with no step).
+/// residual tolerance is converged with no step), or when `‖g‖₂` meets its
+/// tolerance and the next step would change the energy by less than its
+/// round-off (`|g·δ| ≤ 10 ε |W|`: a soft direction).
 pub fn newton<P: Problem, O: Observer + ?Sized>(
     problem: &mut P,
     x: &mut [f64],
@@ -297,6 +299,20 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         // Backtracking line search on the energy (Armijo).
         let slope: f64 = g.iter().zip(&delta).map(|(a, b)| a * b).sum();
         let slack = 10.0 * f64::EPSILON * energy.abs();
+        // Balanced to the residual tolerance, and the step would change the
+        // energy by less than its round-off: a soft (nearly singular)
+        // direction, along which further steps only wander at round-off
+        // level without moving the residual. Converged.
+        if residual_norm <= g_tol && slope.abs() <= slack {
+            observer.iteration(&it);
+            return Ok(NewtonReport {
+                iterations: iteration,
+                energy,
+                residual_norm,
+                shifted_iterations,
+                cut_iterations,
+            });
+        }
         let mut alpha = 1.0;
         loop {
             trial

@@ -65,7 +65,21 @@ impl Topology {
         tol_r: f64,
         excess: f64,
     ) -> Result<Topology, TopologyError> {
-        let delaunay = Topology::build(points, tol_r)?;
+        Ok(Self::updated(previous, points, tol_r, excess)?.unwrap_or_else(|| previous.clone()))
+    }
+
+    /// [`Topology::build_with_hysteresis`], or `None` when the result is
+    /// `previous` again — the remodelling step that changes nothing. With
+    /// `excess = 0` and `previous` from [`Topology::build`] that is most
+    /// often known without re-triangulating ([`Topology::rebuilt_for`]).
+    ///
+    /// Errors: those of [`Topology::build_with_hysteresis`].
+    pub fn updated(
+        previous: &Topology,
+        points: &[[f64; 2]],
+        tol_r: f64,
+        excess: f64,
+    ) -> Result<Option<Topology>, TopologyError> {
         if previous.n_nodes != points.len() {
             return Err(TopologyError::Internal(format!(
                 "{} points for a previous topology of {} nodes",
@@ -78,9 +92,11 @@ impl Topology {
                 "flip hysteresis {excess} is not a finite angle ≥ 0"
             )));
         }
+        let changed = |t: Topology| (t != *previous).then_some(t);
         if excess == 0.0 {
-            return Ok(delaunay);
+            return Ok(previous.rebuilt_for(points, tol_r)?.and_then(changed));
         }
+        let delaunay = Topology::build(points, tol_r)?;
         let p = |i: u32| points[i as usize];
         let mut triangles = delaunay.triangles.clone();
         let mut restored_any = false;
@@ -125,8 +141,8 @@ impl Topology {
             restored_any = true;
         }
         if !restored_any {
-            return Ok(delaunay);
+            return Ok(changed(delaunay));
         }
-        Self::from_triangles(delaunay.n_nodes, triangles)
+        Self::from_triangles(delaunay.n_nodes, triangles).map(changed)
     }
 }

@@ -39,6 +39,7 @@ mod diff;
 mod filter;
 mod flip;
 mod triangulate;
+mod unchanged;
 mod voronoi;
 
 pub use diff::TopologyDiff;
@@ -158,8 +159,9 @@ pub enum TopologyError {
 
 /// The topology of a monolayer: (filtered) Delaunay triangles, edges,
 /// boundary, cells. Immutable; build it with [`Topology::delaunay`] or
-/// [`Topology::build`].
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// [`Topology::build`]. Two topologies are equal when their nodes and
+/// triangles are (whatever they were built from).
+#[derive(Clone, Debug)]
 pub struct Topology {
     n_nodes: usize,
     /// Canonical, sorted, counter-clockwise.
@@ -174,7 +176,19 @@ pub struct Topology {
     isolated: Vec<bool>,
     /// One per interior node, sorted by node.
     cells: Vec<Cell>,
+    /// [`Topology::build`]: the triangulation before filtering, to
+    /// recognise an unchanged topology cheaply.
+    unfiltered: Option<Box<unchanged::Unfiltered>>,
 }
+
+impl PartialEq for Topology {
+    fn eq(&self, other: &Self) -> bool {
+        // everything else follows from the nodes and the triangles
+        self.n_nodes == other.n_nodes && self.triangles == other.triangles
+    }
+}
+
+impl Eq for Topology {}
 
 impl Topology {
     /// Delaunay triangulation of all points (it covers their convex hull),
@@ -212,7 +226,40 @@ impl Topology {
             .filter(|&(_, &k)| k)
             .map(|(t, _)| *t)
             .collect();
-        Self::from_triangles(points.len(), kept)
+        let mut topology = Self::from_triangles(points.len(), kept)?;
+        topology.unfiltered = Some(Box::new(unchanged::Unfiltered {
+            triangles,
+            neighbours,
+            keep,
+            tol_r,
+        }));
+        Ok(topology)
+    }
+
+    /// [`Topology::build`] of moved `points`, or `None` when it is known
+    /// without re-triangulating to equal `self` (built by
+    /// [`Topology::build`] with the same `tol_r`): every triangle before
+    /// filtering still strictly counter-clockwise, the hull strictly
+    /// convex, every interior edge strictly Delaunay — so the Delaunay
+    /// triangulation is the same — and the filter keeps the same
+    /// triangles. A `None` is exact; any doubt re-triangulates.
+    ///
+    /// Errors: those of [`Topology::build`].
+    pub fn rebuilt_for(
+        &self,
+        points: &[[f64; 2]],
+        tol_r: f64,
+    ) -> Result<Option<Self>, TopologyError> {
+        let unchanged = points.len() == self.n_nodes
+            && self
+                .unfiltered
+                .as_ref()
+                .is_some_and(|u| u.holds_for(points, tol_r));
+        if unchanged {
+            Ok(None)
+        } else {
+            Self::build(points, tol_r).map(Some)
+        }
     }
 
     /// Everything else from a canonical, sorted, counter-clockwise,
@@ -229,6 +276,7 @@ impl Topology {
             boundary,
             isolated,
             cells,
+            unfiltered: None,
         })
     }
 
