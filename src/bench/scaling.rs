@@ -4,7 +4,7 @@
 //! (`monolayer bench --scaling-size M`, hidden) so that `VmHWM` is that
 //! size's own peak.
 
-use super::driver::{Tangent, TimedProblem, TimedSolve, TimedSystem, peak_memory};
+use super::driver::{Tangent, TimedProblem, TimedSystem, peak_memory};
 use crate::solver::{
     Factor, LinearOptions, NewtonOptions, NewtonReport, Ordering, Problem, SparseCholesky,
 };
@@ -180,35 +180,21 @@ pub fn scaling_row_with(
         ..NewtonOptions::default()
     };
     let s = if reuse {
-        let t = Instant::now();
-        let free = sys.assembler.free();
-        let mut x = vec![0.0; free.len()];
-        free.gather(&u, &mut x);
-        let mut problem = TimedProblem::new(
-            &sys.model,
-            &sys.assembler,
-            &u,
+        sys.solve_with(
+            &mut u,
             Tangent::Elements(EvalPath::Fast),
-        );
-        let (iterations, _) = modified_newton(
-            &mut problem,
-            &mut x,
-            &mut sys.linear,
-            newton.residual_tol,
-            200,
-        )?;
-        TimedSolve {
-            report: NewtonReport {
-                iterations,
-                energy: 0.0,
-                residual_norm: 0.0,
-                shifted_iterations: 0,
-                cut_iterations: 0,
+            |problem, x, linear| {
+                let (iterations, _) =
+                    modified_newton(problem, x, linear, newton.residual_tol, 200)?;
+                Ok::<_, String>(NewtonReport {
+                    iterations,
+                    energy: 0.0,
+                    residual_norm: 0.0,
+                    shifted_iterations: 0,
+                    cut_iterations: 0,
+                })
             },
-            seconds: t.elapsed().as_secs_f64(),
-            split: problem.split,
-            linear: sys.linear.stats(),
-        }
+        )?
     } else {
         sys.solve(&mut u, &newton, Tangent::Elements(EvalPath::Fast))
             .map_err(|e| e.to_string())?
