@@ -23,6 +23,7 @@ pub mod scenes;
 pub use elements::*;
 
 use crate::output::plot_series;
+use crate::scenes::wound::WoundHealing;
 use scaling::{ScalingRow, growth_exponent, scaling_row_isolated};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -278,7 +279,7 @@ fn section_wound_time_step(s: &mut String, plan: &Plan, tag: &str) {
 
 fn section_tolerance(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>) {
     let tols = [1e-4, 1e-6, 1e-8, 1e-10, 1e-12];
-    let _ = writeln!(s, "\n## 2. Accuracy vs time — Newton tolerance (S5)\n");
+    let _ = writeln!(s, "\n## 2. Accuracy vs time — Newton tolerance (S5, S7)\n");
     let _ = writeln!(
         s,
         "{tag}\nS5 as `monolayer run s5` (81 cells, `k_D = 1, k_V = 0.1, λ_A = 5`, 30 % in {} steps); `residual_tol = step_tol = tol`; error: the final reaction against the 1e-12 run; best of {}.\n",
@@ -322,6 +323,113 @@ fn section_tolerance(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path
         "S5: reaction error vs wall time, Newton tolerance 1e-4 … 1e-10",
         ("wall time (ms)", "log10 ΔR (absolute) against tol = 1e-12"),
         &series,
+    );
+    section_wound_tolerance(s, plan, tag, plots, &tols);
+}
+
+/// The S7 rows of the Newton-tolerance table.
+fn section_wound_tolerance(
+    s: &mut String,
+    plan: &Plan,
+    tag: &str,
+    plots: Option<&Path>,
+    tols: &[f64],
+) {
+    let _ = writeln!(s, "\n### S7 wound healing\n");
+    let rows = scenes::wound_tolerances(tols, plan.scene_repeats);
+    let ok: Vec<_> = rows.iter().filter_map(|r| r.as_ref().ok()).collect();
+    let Some(&reference) = ok.last() else {
+        for r in &rows {
+            if let Err(e) = r {
+                let _ = writeln!(s, "S7 failed: {e}");
+            }
+        }
+        return;
+    };
+    let _ = writeln!(
+        s,
+        "{tag}\nS7 on the fixed topology (`s7-fixed`: 81 cells, 5 ablated, `Δt = 0.05`, the whole protocol of {} steps); `residual_tol = step_tol = tol` (the residual against S7's force scale 10); headline measure: the wound-area ratio `r_A` — its maximum (the recoil), its final value, and the largest `|r_A − r_A,ref|` over the steps after ablation, all against the {:.0e} run; best of {}.\n",
+        WoundHealing::s7(10, 5, None).steps(),
+        reference.tol,
+        plan.scene_repeats
+    );
+    let _ = writeln!(
+        s,
+        "| tol | Newton iterations | wall time (s) | max r_A | final r_A | \\|Δ max r_A\\| | \\|Δ final r_A\\| | max over steps \\|Δr_A\\| | time / time(ref) |"
+    );
+    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in &rows {
+        let _ = match r {
+            Ok(r) => writeln!(
+                s,
+                "| {:.0e} | {} | {:.3} | {:.10} | {:.10} | {:.1e} | {:.1e} | {:.1e} | {:.2} |",
+                r.tol,
+                r.iterations,
+                r.seconds,
+                r.max_ratio(),
+                r.final_ratio(),
+                (r.max_ratio() - reference.max_ratio()).abs(),
+                (r.final_ratio() - reference.final_ratio()).abs(),
+                r.max_deviation(reference),
+                r.seconds / reference.seconds
+            ),
+            Err(e) => writeln!(s, "| error: {e} | | | | | | | | |"),
+        };
+    }
+    let failed: Vec<String> = tols
+        .iter()
+        .zip(&rows)
+        .filter(|(_, r)| r.is_err())
+        .map(|(t, _)| format!("{t:.0e}"))
+        .collect();
+    if !failed.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nNot converged: tol = {} (the row's error above: Newton stalls with the residual just above the tolerance); the reference is the tightest tolerance that converged, {:.0e}.",
+            failed.join(", "),
+            reference.tol
+        );
+    }
+    // errors of exactly 0 have no logarithm: left out of the plot
+    let points = |f: &dyn Fn(&scenes::WoundToleranceRow) -> f64| {
+        ok.iter()
+            .filter(|r| r.tol > reference.tol && f(r) > 0.0 && f(r).is_finite())
+            .map(|r| (r.iterations as f64, lg(f(r))))
+            .collect::<Vec<_>>()
+    };
+    let plotted: Vec<String> = ok
+        .iter()
+        .filter(|r| r.tol > reference.tol)
+        .map(|r| format!("{:.0e}", r.tol))
+        .collect();
+    let title = format!(
+        "S7: wound-area ratio error vs Newton iterations (tolerance {}; against {:.0e})",
+        plotted.join(", "),
+        reference.tol
+    );
+    plot(
+        s,
+        plots,
+        "newton_tolerance_s7.png",
+        &title,
+        (
+            "Newton iterations over the run",
+            "log10 error against the tightest tolerance",
+        ),
+        &[
+            (
+                "max over steps |Δr_A|".to_string(),
+                points(&|r| r.max_deviation(reference)),
+            ),
+            (
+                "|Δ max r_A| (recoil)".to_string(),
+                points(&|r| (r.max_ratio() - reference.max_ratio()).abs()),
+            ),
+            (
+                "|Δ final r_A|".to_string(),
+                points(&|r| (r.final_ratio() - reference.final_ratio()).abs()),
+            ),
+        ],
     );
 }
 

@@ -1,11 +1,12 @@
-//! Scene-level benchmarks on S5/S6 (81 cells): the tangent path of a whole
-//! run (hand, AD, full AD, finite-difference Jacobians), Newton's
-//! tolerance, ξ-relaxation, the Equilibrium-Preserving Map, and the
+//! Scene-level benchmarks on S5/S6/S7 (81 cells): the tangent path of a
+//! whole run (hand, AD, full AD, finite-difference Jacobians), Newton's
+//! tolerance (S5 and S7), ξ-relaxation, the Equilibrium-Preserving Map, and the
 //! replica of the source's run-time table 4.2.
 
 use super::driver::{Split, Tangent, TimedSystem, best_of};
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
 use crate::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
+use crate::scenes::wound::{WoundHealing, run_wound};
 use crate::solver::{LinearOptions, LinearStats};
 use crate::tissue::Tissue;
 use crate::tissue::points::perturbed_grid;
@@ -179,12 +180,78 @@ pub fn tolerances(steps: usize, tols: &[f64], repeats: usize) -> Vec<Result<Tole
             let mut scene = s5(steps);
             scene.newton.residual_tol = tol;
             scene.newton.step_tol = tol;
-            let (seconds, run) = best_run(&scene, repeats)?;
+            let (seconds, run) =
+                best_run(&scene, repeats).map_err(|e| format!("tol {tol:.0e}: {e}"))?;
             Ok(ToleranceRow {
                 tol,
                 seconds,
                 iterations: run.steps.iter().map(|s| s.iterations).sum(),
                 reaction: run.steps.last().map_or(f64::NAN, |s| s.reaction),
+            })
+        })
+        .collect()
+}
+
+/// One row of the S7 Newton-tolerance table.
+#[derive(Clone, Debug)]
+pub struct WoundToleranceRow {
+    /// `residual_tol = step_tol` (the residual against S7's force scale).
+    pub tol: f64,
+    /// Best wall time of the whole run (s).
+    pub seconds: f64,
+    /// Newton iterations over the run.
+    pub iterations: usize,
+    /// `r_A` at every step after ablation.
+    pub ratios: Vec<f64>,
+}
+
+impl WoundToleranceRow {
+    /// The recoil: the largest `r_A`.
+    pub fn max_ratio(&self) -> f64 {
+        self.ratios.iter().copied().fold(f64::NAN, f64::max)
+    }
+
+    /// `r_A` at the last step.
+    pub fn final_ratio(&self) -> f64 {
+        self.ratios.last().copied().unwrap_or(f64::NAN)
+    }
+
+    /// The largest `|r_A − r_A,ref|` over the steps after ablation; NaN when
+    /// the two runs do not have the same steps.
+    pub fn max_deviation(&self, reference: &Self) -> f64 {
+        if self.ratios.len() != reference.ratios.len() {
+            return f64::NAN;
+        }
+        self.ratios
+            .iter()
+            .zip(&reference.ratios)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// S7 on the fixed topology (`s7-fixed`: 81 cells, 5 ablated, the whole
+/// protocol) at Newton tolerances `tols` (the last is the reference).
+pub fn wound_tolerances(tols: &[f64], repeats: usize) -> Vec<Result<WoundToleranceRow, String>> {
+    tols.iter()
+        .map(|&tol| {
+            let mut scene = WoundHealing::s7(10, 5, None);
+            scene.newton.residual_tol = tol;
+            scene.newton.step_tol = tol;
+            let (seconds, run) = best_of(repeats, || {
+                run_wound(&scene, &mut |_, _, _, _| {}).map_err(|e| e.to_string())
+            });
+            let run = run.map_err(|e| format!("tol {tol:.0e}: {e}"))?;
+            Ok(WoundToleranceRow {
+                tol,
+                seconds,
+                iterations: run.steps.iter().map(|s| s.iterations).sum(),
+                ratios: run
+                    .steps
+                    .iter()
+                    .filter(|s| s.wound_ratio.is_finite())
+                    .map(|s| s.wound_ratio)
+                    .collect(),
             })
         })
         .collect()
@@ -385,4 +452,29 @@ pub fn table_4_2(repeats: usize) -> Vec<Result<Table42Cell, String>> {
 /// report).
 pub fn best_seconds(repeats: usize, f: impl FnMut()) -> f64 {
     best_of(repeats, f).0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(tol: f64, ratios: Vec<f64>) -> WoundToleranceRow {
+        WoundToleranceRow {
+            tol,
+            seconds: 1.0,
+            iterations: 1,
+            ratios,
+        }
+    }
+
+    #[test]
+    fn wound_tolerance_measures() {
+        let reference = row(1e-12, vec![1.0, 1.4, 0.5]);
+        let r = row(1e-4, vec![1.0, 1.5, 0.25]);
+        assert_eq!(r.max_ratio(), 1.5);
+        assert_eq!(r.final_ratio(), 0.25);
+        assert!((r.max_deviation(&reference) - 0.25).abs() < 1e-15);
+        assert!(row(1e-4, vec![1.0]).max_deviation(&reference).is_nan());
+        assert!(row(1e-4, vec![]).final_ratio().is_nan());
+    }
 }
