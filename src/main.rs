@@ -81,6 +81,10 @@ enum Command {
         /// iterative refinement.
         #[arg(long, hide = true)]
         mixed_precision: bool,
+        /// Internal: after the `--scaling-size` solve, time one remodelling
+        /// check of the stretch scene's tissue at that size.
+        #[arg(long, hide = true)]
+        remodel_check: bool,
     },
 }
 
@@ -131,8 +135,14 @@ fn main() -> ExitCode {
             factor,
             reuse_factorization,
             mixed_precision,
+            remodel_check,
         } => match scaling_size {
-            Some(m) => scaling_child(m, &ordering, &factor, reuse_factorization, mixed_precision),
+            Some(m) => scaling_child(
+                m,
+                &ordering,
+                &factor,
+                (reuse_factorization, mixed_precision, remodel_check),
+            ),
             None => bench(quick, out),
         },
         Command::Validate { file } => monolayer::scene_file::load(&file)
@@ -304,12 +314,13 @@ fn check_tangents(json: bool, samples: usize, seed: u64, bounds: Bounds) -> Exit
     }
 }
 
+/// One size of the scaling table; `flags`: (reuse the factorisation, mixed
+/// precision, time a remodelling check).
 fn scaling_child(
     m: usize,
     ordering: &str,
     factor: &str,
-    reuse: bool,
-    mixed: bool,
+    (reuse, mixed, remodel): (bool, bool, bool),
 ) -> Result<(), Box<dyn std::error::Error>> {
     use monolayer::bench::scaling;
     let options = monolayer::solver::LinearOptions {
@@ -321,7 +332,7 @@ fn scaling_child(
             monolayer::solver::Precision::Double
         },
     };
-    let row = scaling::scaling_row_with(m, options, reuse)?;
+    let row = scaling::scaling_row_with(m, options, reuse, remodel)?;
     println!("{}", serde_json::to_string(&row)?);
     Ok(())
 }

@@ -657,17 +657,31 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
     );
     let _ = writeln!(
         s,
-        "| cells | DOFs | nnz(K) | nnz(L) | ordering | pattern (s) | ordering + symbolic (s) | iterations | per iteration (s) | assembly | numeric factor | solve | other | peak memory (MB) |"
+        "*Topology and remodelling* (per remodelling step, the default rows; the synthetic model has no Delaunay machinery, so they are measured in the same child on the real one): the S5 tissue (`k_D = 1, k_V = 0.1, λ_A = 5`) on the perturbed m×m grid (`tissue::points::perturbed_grid`, amplitude 0.1: the same cells), its nodes stretched affinely by {} % in x and moved by a seeded random displacement of up to {} (a step's non-affine part; it flips about 3 % of the diagonals at every size: column *bars changed*, nodal + vertex bars born and died). *Re-triangulation*: `Topology::build_with_hysteresis` as `remesh` calls it (Delaunay, boundary filtering, cells) and `Topology::diff` against the old topology; *full remodelling*: `remodel::remesh` (re-triangulation, diff, the new tissue, the state and every surviving bar's law carried over, the new model) and `System::new` on it (pattern, scatter map, ordering, symbolic analysis) — a remodelled step without the EPM. Best of 5 below 20000 cells, one run above; after the solve's system is dropped and its peak recorded.\n",
+        scaling::STRAIN * 100.0,
+        scaling::REMODEL_JITTER
     );
     let _ = writeln!(
         s,
-        "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "| cells | DOFs | nnz(K) | nnz(L) | ordering | pattern (s) | ordering + symbolic (s) | iterations | per iteration (s) | assembly | numeric factor | solve | other | re-triangulation per step (s) | full remodelling per step (s) | bars changed | peak memory (MB) |"
+    );
+    let _ = writeln!(
+        s,
+        "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     let mut rows: Vec<ScalingRow> = Vec::new();
     let fmt_row = |s: &mut String, r: &ScalingRow, label: &str| {
+        let (retriangulate, full, events) = match &r.remodel {
+            Some(t) => (
+                format!("{:.4}", t.retriangulate),
+                format!("{:.4}", t.full()),
+                format!("{}", t.nodal_events + t.vertex_events),
+            ),
+            None => ("–".into(), "–".into(), "–".into()),
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {label} | {:.3} | {:.3} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.0} |",
+            "| {} | {} | {} | {} | {label} | {:.3} | {:.3} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {retriangulate} | {full} | {events} | {:.0} |",
             r.cells,
             r.dofs,
             r.nnz,
@@ -684,13 +698,13 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
         );
     };
     for &m in sizes {
-        match scaling_row_isolated(m, "auto", "auto", false, false) {
+        match scaling_row_isolated(m, "auto", "auto", false, false, true) {
             Ok(r) => {
                 fmt_row(s, &r, &r.ordering);
                 rows.push(r);
             }
             Err(e) => {
-                let _ = writeln!(s, "| m = {m}: {e} | | | | | | | | | | | | | |");
+                let _ = writeln!(s, "| m = {m}: {e} | | | | | | | | | | | | | | | | |");
             }
         }
     }
@@ -727,24 +741,24 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
     for (ord, fac, reuse, mixed, label) in variants {
         if fac == "simplicial" && big > 101 {
             // a simplicial factor at 10⁵ cells takes minutes: shown at 10⁴
-            match scaling_row_isolated(101, ord, fac, reuse, mixed) {
+            match scaling_row_isolated(101, ord, fac, reuse, mixed, false) {
                 Ok(r) => {
                     fmt_row(s, &r, label);
                     variant_rows.push((label, r));
                 }
                 Err(e) => {
-                    let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | |");
+                    let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | | | | |");
                 }
             }
             continue;
         }
-        match scaling_row_isolated(big, ord, fac, reuse, mixed) {
+        match scaling_row_isolated(big, ord, fac, reuse, mixed, false) {
             Ok(r) => {
                 fmt_row(s, &r, label);
                 variant_rows.push((label, r));
             }
             Err(e) => {
-                let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | |");
+                let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | | | | |");
             }
         }
     }
@@ -759,7 +773,7 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
     };
     let _ = writeln!(
         s,
-        "\nFitted growth exponents (time or memory ∝ cells^p, least squares over the sizes from 361 cells): per iteration {:.2}, assembly {:.2}, numeric factorisation {:.2}, solve {:.2}, nnz(L) {:.2}, peak memory {:.2}, pattern build {:.2}.",
+        "\nFitted growth exponents (time or memory ∝ cells^p, least squares over the sizes from 361 cells): per iteration {:.2}, assembly {:.2}, numeric factorisation {:.2}, solve {:.2}, nnz(L) {:.2}, peak memory {:.2}, pattern build {:.2}; per remodelling step: re-triangulation {:.2}, full remodelling {:.2} (of which `remesh` {:.2}, `System::new` {:.2}).",
         fit(&|r| r.per_iteration()),
         fit(&|r| r.assembly),
         fit(&|r| r.numeric),
@@ -767,6 +781,10 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
         fit(&|r| r.factor_nnz as f64),
         fit(&|r| r.peak_bytes),
         fit(&|r| r.pattern),
+        fit(&|r| r.remodel.as_ref().map_or(f64::NAN, |t| t.retriangulate)),
+        fit(&|r| r.remodel.as_ref().map_or(f64::NAN, |t| t.full())),
+        fit(&|r| r.remodel.as_ref().map_or(f64::NAN, |t| t.remesh)),
+        fit(&|r| r.remodel.as_ref().map_or(f64::NAN, |t| t.system)),
     );
     if let Some(top) = rows.last() {
         let per = top.per_iteration();
@@ -789,6 +807,40 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
             rest / linear,
             top.peak_bytes / 1e9
         );
+        match &top.remodel {
+            Some(t) => {
+                // a remodelled load step: the solve's iterations, then one
+                // remodelling
+                let k = top.iterations.max(1) as f64;
+                let _ = writeln!(
+                    s,
+                    "With topology and remodelling, per load step of this solve's {} iterations followed by one remodelling: re-triangulation + diff {:.3} s, full remodelling {:.3} s (`remesh` {:.3} s — {:.3} s of it the re-triangulation — and `System::new` {:.3} s; {} bars changed; the tissue's first build {:.3} s), i.e. {:.2}× one iteration. Everything but the linear solve is then {:.2}× the solve (target ≤ 0.5×: {}); with only the re-triangulation (a step whose topology did not change) {:.2}×. The remodelling check's own peak memory: {:.2} GB.",
+                    top.iterations,
+                    t.retriangulate,
+                    t.full(),
+                    t.remesh,
+                    t.retriangulate,
+                    t.system,
+                    t.nodal_events + t.vertex_events,
+                    t.build,
+                    t.full() / per,
+                    (k * rest + t.full()) / (k * linear),
+                    if (k * rest + t.full()) / (k * linear) <= 0.5 {
+                        "met".to_string()
+                    } else {
+                        format!(
+                            "missed by {:.1}×",
+                            (k * rest + t.full()) / (k * linear) / 0.5
+                        )
+                    },
+                    (k * rest + t.retriangulate) / (k * linear),
+                    t.peak_bytes / 1e9
+                );
+            }
+            None => {
+                let _ = writeln!(s, "(No remodelling check at {} cells.)", top.cells);
+            }
+        }
         for (label, v) in &variant_rows {
             if v.cells == top.cells {
                 let _ = writeln!(
@@ -832,17 +884,32 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
                 .collect::<Vec<_>>(),
         )
     };
+    let remodel_series = |name: &str, f: &dyn Fn(&scaling::RemodelTiming) -> f64| {
+        (
+            name.to_string(),
+            rows.iter()
+                .filter_map(|r| r.remodel.as_ref().map(|t| (r.cells, f(t))))
+                .filter(|&(_, y)| y > 0.0 && y.is_finite())
+                .map(|(c, y)| (lg(c as f64), lg(y)))
+                .collect::<Vec<_>>(),
+        )
+    };
     plot(
         s,
         plots,
         "scaling.png",
-        "Synthetic hybrid model: time per Newton iteration by stage",
-        ("log10 cells", "log10 seconds per iteration"),
+        "Synthetic hybrid model: time per Newton iteration by stage, remodelling per step",
+        (
+            "log10 cells",
+            "log10 seconds (per iteration; remodelling per step)",
+        ),
         &[
             series("total", &|r| r.per_iteration()),
             series("assembly", &|r| r.assembly),
             series("numeric factorisation", &|r| r.numeric),
             series("solve", &|r| r.solve),
+            remodel_series("re-triangulation + diff (per step)", &|t| t.retriangulate),
+            remodel_series("full remodelling (per step)", &|t| t.full()),
         ],
     );
     plot(

@@ -4,12 +4,20 @@
 //! (`monolayer bench --scaling-size M`, hidden) so that `VmHWM` is that
 //! size's own peak.
 
-use super::driver::{Tangent, TimedProblem, TimedSystem, peak_memory};
+use super::driver::{Tangent, TimedProblem, TimedSystem, best_of, peak_memory, reset_peak_memory};
+use crate::remodel::{RestPolicy, remesh};
+use crate::scenes::stretch::{Stretch, grips};
 use crate::solver::{
     Factor, LinearOptions, NewtonOptions, NewtonReport, Ordering, Problem, SparseCholesky,
 };
 use crate::synthetic::hybrid_grid;
+use crate::system::System;
+use crate::tissue::Tissue;
+use crate::tissue::points::perturbed_grid;
+use crate::topology::Topology;
 use monolayer_elements::EvalPath;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -63,6 +71,128 @@ pub struct ScalingRow {
     /// Mixed precision: refinement steps over all solves.
     #[serde(default)]
     pub refinements: usize,
+    /// One remodelling check of the stretch scene's tissue at this size
+    /// (`None`: not measured).
+    #[serde(default)]
+    pub remodel: Option<RemodelTiming>,
+}
+
+/// One remodelling check on the real machinery at a scaling size: the S5
+/// tissue on the perturbed `m × m` grid (the same cells as the synthetic
+/// model), its nodes stretched affinely by [`STRAIN`] in `x` and jittered by
+/// [`REMODEL_JITTER`], re-triangulated and rebuilt — what a remodelled run
+/// pays after a step that changed the topology.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct RemodelTiming {
+    /// Interior cells of the tissue.
+    pub cells: usize,
+    /// `Tissue::new` (Delaunay, filtering, cells, sets, DOFs) and
+    /// `build_model`, once (s).
+    pub build: f64,
+    /// Re-triangulation of the moved nodes (Delaunay + filtering + cells,
+    /// `Topology::build_with_hysteresis` as `remesh` calls it) and
+    /// `Topology::diff` against the old topology (s).
+    pub retriangulate: f64,
+    /// `remesh`: re-triangulation, diff, the new tissue, the state and every
+    /// surviving bar's law carried over, the new model (s).
+    pub remesh: f64,
+    /// `System::new` on the new model with the grips: pattern, scatter map,
+    /// ordering, symbolic analysis (s).
+    pub system: f64,
+    /// Nodal bars born + died.
+    pub nodal_events: usize,
+    /// Vertex bars born + died.
+    pub vertex_events: usize,
+    /// Peak resident memory of the check alone (bytes; `VmHWM` reset after
+    /// the solve was dropped, NaN when the reset is not available).
+    pub peak_bytes: f64,
+}
+
+impl RemodelTiming {
+    /// A whole remodelling step without a map: `remesh` + `System::new`.
+    pub fn full(&self) -> f64 {
+        self.remesh + self.system
+    }
+}
+
+/// Amplitude of the seeded random displacement added to the stretch of a
+/// remodelling check (cell spacing 1): it flips the nearly cocircular
+/// quads of the perturbed grid at every size, as a step's non-affine motion
+/// does.
+pub const REMODEL_JITTER: f64 = 0.01;
+
+/// Times one remodelling check of the S5 tissue on the perturbed `m × m`
+/// grid (see [`RemodelTiming`]), best of `repeats`.
+pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String> {
+    let mut scene = Stretch::s5(1.0, 0.1, 5.0);
+    scene.grid = m;
+    scene.validate().map_err(|e| e.to_string())?;
+    let t = Instant::now();
+    let tissue = Tissue::new(
+        perturbed_grid(m, scene.amplitude, scene.seed),
+        scene.spec.clone(),
+    )
+    .map_err(|e| e.to_string())?;
+    let model = tissue.build_model().map_err(|e| e.to_string())?;
+    let build = t.elapsed().as_secs_f64();
+    // the nodes stretched by STRAIN in x about the left edge, and moved by
+    // a seeded jitter of REMODEL_JITTER (a step's non-affine part)
+    let mut u = tissue.initial_state();
+    let n = tissue.nodes.len();
+    let x_min = tissue
+        .nodes
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::INFINITY, f64::min);
+    let mut rng = StdRng::seed_from_u64(scene.seed + 1);
+    for i in 0..n {
+        u[2 * i] = x_min
+            + (1.0 + STRAIN) * (u[2 * i] - x_min)
+            + rng.random_range(-REMODEL_JITTER..REMODEL_JITTER);
+        u[2 * i + 1] += rng.random_range(-REMODEL_JITTER..REMODEL_JITTER);
+    }
+    let positions: Vec<[f64; 2]> = (0..n).map(|i| [u[2 * i], u[2 * i + 1]]).collect();
+    let (retriangulate, events) = best_of(repeats, || {
+        Topology::build_with_hysteresis(
+            &tissue.topology,
+            &positions,
+            tissue.spec.tol_r,
+            tissue.spec.flip_hysteresis,
+        )
+        .map(|topology| tissue.topology.diff(&topology).events())
+        .map_err(|e| e.to_string())
+    });
+    events?;
+    let (mut remesh_seconds, mut system_seconds) = (f64::INFINITY, f64::INFINITY);
+    let (mut nodal_events, mut vertex_events) = (0, 0);
+    for _ in 0..repeats.max(1) {
+        let t = Instant::now();
+        let r = remesh(&tissue, &model, &u, RestPolicy::Refresh)
+            .map_err(|e| e.to_string())?
+            .ok_or_else(|| {
+                format!(
+                    "m = {m}: a {} % stretch and a {REMODEL_JITTER} jitter changed no edge",
+                    STRAIN * 100.0
+                )
+            })?;
+        remesh_seconds = remesh_seconds.min(t.elapsed().as_secs_f64());
+        (nodal_events, vertex_events) = (r.nodal_events, r.vertex_events);
+        let t = Instant::now();
+        let (constraints, _, _) = grips(&scene, &r.tissue);
+        let system = System::new(r.model, constraints).map_err(|e| e.to_string())?;
+        system_seconds = system_seconds.min(t.elapsed().as_secs_f64());
+        drop(system);
+    }
+    Ok(RemodelTiming {
+        cells: tissue.topology.cells().len(),
+        build,
+        retriangulate,
+        remesh: remesh_seconds,
+        system: system_seconds,
+        nodal_events,
+        vertex_events,
+        peak_bytes: peak_memory().unwrap_or(f64::NAN),
+    })
 }
 
 impl ScalingRow {
@@ -158,15 +288,25 @@ pub const REUSE_CONTRACTION: f64 = 0.25;
 /// Stretches the `m × m` synthetic grid by [`STRAIN`] and solves it with
 /// full Newton, in this process.
 pub fn scaling_row(m: usize, options: LinearOptions) -> Result<ScalingRow, String> {
-    scaling_row_with(m, options, false)
+    scaling_row_with(m, options, false, false)
 }
 
-/// [`scaling_row`], with `reuse`: modified Newton ([`modified_newton`]).
+/// [`scaling_row`], with `reuse`: modified Newton ([`modified_newton`]);
+/// with `remodel`, then (the solve dropped, the peak memory recorded) one
+/// remodelling check at the same size ([`remodel_timing`]).
 pub fn scaling_row_with(
     m: usize,
     options: LinearOptions,
     reuse: bool,
+    remodel: bool,
 ) -> Result<ScalingRow, String> {
+    let nodes = m.checked_add(1).and_then(|a| a.checked_mul(a));
+    if m < 2 || nodes.is_none_or(|n| n > crate::scenes::stretch::MAX_GRID_NODES) {
+        return Err(format!(
+            "scaling size m = {m}: ≥ 2 squares per side, at most {} nodes",
+            crate::scenes::stretch::MAX_GRID_NODES
+        ));
+    }
     let t = Instant::now();
     let (model, mut u, constraints) =
         hybrid_grid(m, STRAIN * m as f64).map_err(|e| e.to_string())?;
@@ -206,7 +346,7 @@ pub fn scaling_row_with(
         s.linear.factor_seconds / it,
         s.linear.solve_seconds / it,
     );
-    Ok(ScalingRow {
+    let mut row = ScalingRow {
         m,
         cells: (m - 1) * (m - 1),
         dofs: stats.n,
@@ -228,7 +368,18 @@ pub fn scaling_row_with(
         other: s.seconds / it - assembly - numeric - solve,
         peak_bytes: peak_memory().unwrap_or(f64::NAN),
         refinements: s.linear.refinements,
-    })
+        remodel: None,
+    };
+    if remodel {
+        drop((sys, u));
+        let peak = reset_peak_memory();
+        let mut timing = remodel_timing(m, if row.cells < 20_000 { 5 } else { 1 })?;
+        if !peak {
+            timing.peak_bytes = f64::NAN;
+        }
+        row.remodel = Some(timing);
+    }
+    Ok(row)
 }
 
 /// Runs [`scaling_row`] in a child process of this binary (its own peak
@@ -239,6 +390,7 @@ pub fn scaling_row_isolated(
     factor: &str,
     reuse: bool,
     mixed: bool,
+    remodel: bool,
 ) -> Result<ScalingRow, String> {
     let mut cmd = std::process::Command::new(child_exe()?);
     cmd.args([
@@ -255,6 +407,9 @@ pub fn scaling_row_isolated(
     }
     if mixed {
         cmd.arg("--mixed-precision");
+    }
+    if remodel {
+        cmd.arg("--remodel-check");
     }
     let out = cmd.output().map_err(|e| e.to_string())?;
     if !out.status.success() {
@@ -319,4 +474,34 @@ pub fn growth_exponent(points: &[(f64, f64)]) -> f64 {
     let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
     sxy / sxx
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_sizes_are_errors() {
+        for m in [0, 1, 2001] {
+            assert!(scaling_row_with(m, LinearOptions::default(), false, true).is_err());
+        }
+    }
+
+    #[test]
+    fn a_remodelling_check_changes_the_topology_and_keeps_the_cells() {
+        let t = remodel_timing(10, 1).unwrap();
+        assert_eq!(t.cells, 81);
+        assert!(t.nodal_events > 0 && t.vertex_events > 0);
+        assert!(t.retriangulate > 0.0 && t.retriangulate <= t.full());
+    }
+
+    #[test]
+    fn a_small_row_carries_its_remodelling_check() {
+        let row = scaling_row_with(10, LinearOptions::default(), false, true).unwrap();
+        assert_eq!(row.cells, 81);
+        assert!(row.iterations > 0);
+        assert!(row.remodel.is_some_and(|t| t.cells == row.cells));
+        let plain = scaling_row(10, LinearOptions::default()).unwrap();
+        assert!(plain.remodel.is_none());
+    }
 }
