@@ -644,7 +644,7 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
     let sizes: &[usize] = if plan.quick {
         &[10, 20, 33, 101]
     } else {
-        &[10, 20, 33, 101, 317]
+        &[10, 20, 33, 101, 318]
     };
     let _ = writeln!(s, "\n## 6. Scaling (synthetic hybrid model)\n");
     let _ = writeln!(
@@ -1042,7 +1042,7 @@ fn section_assembly(s: &mut String, plan: &Plan, tag: &str) {
     let sizes: &[usize] = if plan.quick {
         &[33, 101]
     } else {
-        &[33, 101, 317]
+        &[33, 101, 318]
     };
     for &m in sizes {
         let a = assembly_timing(m, if m > 200 { 3 } else { plan.repeats });
