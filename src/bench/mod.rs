@@ -23,6 +23,7 @@ pub mod scenes;
 pub use elements::*;
 
 use crate::output::plot_series;
+use crate::scenes::wound::WoundHealing;
 use scaling::{ScalingRow, growth_exponent, scaling_row_isolated};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -278,7 +279,7 @@ fn section_wound_time_step(s: &mut String, plan: &Plan, tag: &str) {
 
 fn section_tolerance(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>) {
     let tols = [1e-4, 1e-6, 1e-8, 1e-10, 1e-12];
-    let _ = writeln!(s, "\n## 2. Accuracy vs time — Newton tolerance (S5)\n");
+    let _ = writeln!(s, "\n## 2. Accuracy vs time — Newton tolerance (S5, S7)\n");
     let _ = writeln!(
         s,
         "{tag}\nS5 as `monolayer run s5` (81 cells, `k_D = 1, k_V = 0.1, λ_A = 5`, 30 % in {} steps); `residual_tol = step_tol = tol`; error: the final reaction against the 1e-12 run; best of {}.\n",
@@ -322,6 +323,113 @@ fn section_tolerance(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path
         "S5: reaction error vs wall time, Newton tolerance 1e-4 … 1e-10",
         ("wall time (ms)", "log10 ΔR (absolute) against tol = 1e-12"),
         &series,
+    );
+    section_wound_tolerance(s, plan, tag, plots, &tols);
+}
+
+/// The S7 rows of the Newton-tolerance table.
+fn section_wound_tolerance(
+    s: &mut String,
+    plan: &Plan,
+    tag: &str,
+    plots: Option<&Path>,
+    tols: &[f64],
+) {
+    let _ = writeln!(s, "\n### S7 wound healing\n");
+    let rows = scenes::wound_tolerances(tols, plan.scene_repeats);
+    let ok: Vec<_> = rows.iter().filter_map(|r| r.as_ref().ok()).collect();
+    let Some(&reference) = ok.last() else {
+        for r in &rows {
+            if let Err(e) = r {
+                let _ = writeln!(s, "S7 failed: {e}");
+            }
+        }
+        return;
+    };
+    let _ = writeln!(
+        s,
+        "{tag}\nS7 on the fixed topology (`s7-fixed`: 81 cells, 5 ablated, `Δt = 0.05`, the whole protocol of {} steps); `residual_tol = step_tol = tol` (the residual against S7's force scale 10); headline measure: the wound-area ratio `r_A` — its maximum (the recoil), its final value, and the largest `|r_A − r_A,ref|` over the steps after ablation, all against the {:.0e} run; best of {}.\n",
+        WoundHealing::s7(10, 5, None).steps(),
+        reference.tol,
+        plan.scene_repeats
+    );
+    let _ = writeln!(
+        s,
+        "| tol | Newton iterations | wall time (s) | max r_A | final r_A | \\|Δ max r_A\\| | \\|Δ final r_A\\| | max over steps \\|Δr_A\\| | time / time(ref) |"
+    );
+    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in &rows {
+        let _ = match r {
+            Ok(r) => writeln!(
+                s,
+                "| {:.0e} | {} | {:.3} | {:.10} | {:.10} | {:.1e} | {:.1e} | {:.1e} | {:.2} |",
+                r.tol,
+                r.iterations,
+                r.seconds,
+                r.max_ratio(),
+                r.final_ratio(),
+                (r.max_ratio() - reference.max_ratio()).abs(),
+                (r.final_ratio() - reference.final_ratio()).abs(),
+                r.max_deviation(reference),
+                r.seconds / reference.seconds
+            ),
+            Err(e) => writeln!(s, "| error: {e} | | | | | | | | |"),
+        };
+    }
+    let failed: Vec<String> = tols
+        .iter()
+        .zip(&rows)
+        .filter(|(_, r)| r.is_err())
+        .map(|(t, _)| format!("{t:.0e}"))
+        .collect();
+    if !failed.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nNot converged: tol = {} (the row's error above: Newton stalls with the residual just above the tolerance); the reference is the tightest tolerance that converged, {:.0e}.",
+            failed.join(", "),
+            reference.tol
+        );
+    }
+    // errors of exactly 0 have no logarithm: left out of the plot
+    let points = |f: &dyn Fn(&scenes::WoundToleranceRow) -> f64| {
+        ok.iter()
+            .filter(|r| r.tol > reference.tol && f(r) > 0.0 && f(r).is_finite())
+            .map(|r| (r.iterations as f64, lg(f(r))))
+            .collect::<Vec<_>>()
+    };
+    let plotted: Vec<String> = ok
+        .iter()
+        .filter(|r| r.tol > reference.tol)
+        .map(|r| format!("{:.0e}", r.tol))
+        .collect();
+    let title = format!(
+        "S7: wound-area ratio error vs Newton iterations (tolerance {}; against {:.0e})",
+        plotted.join(", "),
+        reference.tol
+    );
+    plot(
+        s,
+        plots,
+        "newton_tolerance_s7.png",
+        &title,
+        (
+            "Newton iterations over the run",
+            "log10 error against the tightest tolerance",
+        ),
+        &[
+            (
+                "max over steps |Δr_A|".to_string(),
+                points(&|r| r.max_deviation(reference)),
+            ),
+            (
+                "|Δ max r_A| (recoil)".to_string(),
+                points(&|r| (r.max_ratio() - reference.max_ratio()).abs()),
+            ),
+            (
+                "|Δ final r_A|".to_string(),
+                points(&|r| (r.final_ratio() - reference.final_ratio()).abs()),
+            ),
+        ],
     );
 }
 
@@ -536,7 +644,7 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
     let sizes: &[usize] = if plan.quick {
         &[10, 20, 33, 101]
     } else {
-        &[10, 20, 33, 101, 317]
+        &[10, 20, 33, 101, 318]
     };
     let _ = writeln!(s, "\n## 6. Scaling (synthetic hybrid model)\n");
     let _ = writeln!(
@@ -549,17 +657,31 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
     );
     let _ = writeln!(
         s,
-        "| cells | DOFs | nnz(K) | nnz(L) | ordering | pattern (s) | ordering + symbolic (s) | iterations | per iteration (s) | assembly | numeric factor | solve | other | peak memory (MB) |"
+        "*Topology and remodelling* (per remodelling step, the default rows; the synthetic model has no Delaunay machinery, so they are measured in the same child on the real one): the S5 tissue (`k_D = 1, k_V = 0.1, λ_A = 5`) on the perturbed m×m grid (`tissue::points::perturbed_grid`, amplitude 0.1: the same cells), its nodes stretched affinely by {} % in x and moved by a seeded random displacement of up to {} (a step's non-affine part; it flips about 3 % of the diagonals at every size: column *bars changed*, nodal + vertex bars born and died). *Re-triangulation*: `Topology::build_with_hysteresis` as `remesh` calls it (Delaunay, boundary filtering, cells) and `Topology::diff` against the old topology; *full remodelling*: `remodel::remesh` (re-triangulation, diff, the new tissue, the state and every surviving bar's law carried over, the new model) and `System::new` on it (pattern, scatter map, ordering, symbolic analysis) — a remodelled step without the EPM. Best of 5 below 20000 cells, one run above; after the solve's system is dropped and its peak recorded.\n",
+        scaling::STRAIN * 100.0,
+        scaling::REMODEL_JITTER
     );
     let _ = writeln!(
         s,
-        "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "| cells | DOFs | nnz(K) | nnz(L) | ordering | pattern (s) | ordering + symbolic (s) | iterations | per iteration (s) | assembly | numeric factor | solve | other | re-triangulation per step (s) | full remodelling per step (s) | bars changed | peak memory (MB) |"
+    );
+    let _ = writeln!(
+        s,
+        "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     let mut rows: Vec<ScalingRow> = Vec::new();
     let fmt_row = |s: &mut String, r: &ScalingRow, label: &str| {
+        let (retriangulate, full, events) = match &r.remodel {
+            Some(t) => (
+                format!("{:.4}", t.retriangulate),
+                format!("{:.4}", t.full()),
+                format!("{}", t.nodal_events + t.vertex_events),
+            ),
+            None => ("–".into(), "–".into(), "–".into()),
+        };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {label} | {:.3} | {:.3} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.0} |",
+            "| {} | {} | {} | {} | {label} | {:.3} | {:.3} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {retriangulate} | {full} | {events} | {:.0} |",
             r.cells,
             r.dofs,
             r.nnz,
@@ -576,13 +698,13 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
         );
     };
     for &m in sizes {
-        match scaling_row_isolated(m, "auto", "auto", false, false) {
+        match scaling_row_isolated(m, "auto", "auto", false, false, true) {
             Ok(r) => {
                 fmt_row(s, &r, &r.ordering);
                 rows.push(r);
             }
             Err(e) => {
-                let _ = writeln!(s, "| m = {m}: {e} | | | | | | | | | | | | | |");
+                let _ = writeln!(s, "| m = {m}: {e} | | | | | | | | | | | | | | | | |");
             }
         }
     }
@@ -619,24 +741,24 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
     for (ord, fac, reuse, mixed, label) in variants {
         if fac == "simplicial" && big > 101 {
             // a simplicial factor at 10⁵ cells takes minutes: shown at 10⁴
-            match scaling_row_isolated(101, ord, fac, reuse, mixed) {
+            match scaling_row_isolated(101, ord, fac, reuse, mixed, false) {
                 Ok(r) => {
                     fmt_row(s, &r, label);
                     variant_rows.push((label, r));
                 }
                 Err(e) => {
-                    let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | |");
+                    let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | | | | |");
                 }
             }
             continue;
         }
-        match scaling_row_isolated(big, ord, fac, reuse, mixed) {
+        match scaling_row_isolated(big, ord, fac, reuse, mixed, false) {
             Ok(r) => {
                 fmt_row(s, &r, label);
                 variant_rows.push((label, r));
             }
             Err(e) => {
-                let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | |");
+                let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | | | | |");
             }
         }
     }
@@ -651,7 +773,7 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
     };
     let _ = writeln!(
         s,
-        "\nFitted growth exponents (time or memory ∝ cells^p, least squares over the sizes from 361 cells): per iteration {:.2}, assembly {:.2}, numeric factorisation {:.2}, solve {:.2}, nnz(L) {:.2}, peak memory {:.2}, pattern build {:.2}.",
+        "\nFitted growth exponents (time or memory ∝ cells^p, least squares over the sizes from 361 cells): per iteration {:.2}, assembly {:.2}, numeric factorisation {:.2}, solve {:.2}, nnz(L) {:.2}, peak memory {:.2}, pattern build {:.2}; per remodelling step: re-triangulation {:.2}, full remodelling {:.2} (of which `remesh` {:.2}, `System::new` {:.2}).",
         fit(&|r| r.per_iteration()),
         fit(&|r| r.assembly),
         fit(&|r| r.numeric),
@@ -659,6 +781,10 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
         fit(&|r| r.factor_nnz as f64),
         fit(&|r| r.peak_bytes),
         fit(&|r| r.pattern),
+        fit(&|r| r.remodel.as_ref().map_or(f64::NAN, |t| t.retriangulate)),
+        fit(&|r| r.remodel.as_ref().map_or(f64::NAN, |t| t.full())),
+        fit(&|r| r.remodel.as_ref().map_or(f64::NAN, |t| t.remesh)),
+        fit(&|r| r.remodel.as_ref().map_or(f64::NAN, |t| t.system)),
     );
     if let Some(top) = rows.last() {
         let per = top.per_iteration();
@@ -681,6 +807,40 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
             rest / linear,
             top.peak_bytes / 1e9
         );
+        match &top.remodel {
+            Some(t) => {
+                // a remodelled load step: the solve's iterations, then one
+                // remodelling
+                let k = top.iterations.max(1) as f64;
+                let _ = writeln!(
+                    s,
+                    "With topology and remodelling, per load step of this solve's {} iterations followed by one remodelling: re-triangulation + diff {:.3} s, full remodelling {:.3} s (`remesh` {:.3} s — {:.3} s of it the re-triangulation — and `System::new` {:.3} s; {} bars changed; the tissue's first build {:.3} s), i.e. {:.2}× one iteration. Everything but the linear solve is then {:.2}× the solve (target ≤ 0.5×: {}); with only the re-triangulation (a step whose topology did not change) {:.2}×. The remodelling check's own peak memory: {:.2} GB.",
+                    top.iterations,
+                    t.retriangulate,
+                    t.full(),
+                    t.remesh,
+                    t.retriangulate,
+                    t.system,
+                    t.nodal_events + t.vertex_events,
+                    t.build,
+                    t.full() / per,
+                    (k * rest + t.full()) / (k * linear),
+                    if (k * rest + t.full()) / (k * linear) <= 0.5 {
+                        "met".to_string()
+                    } else {
+                        format!(
+                            "missed by {:.1}×",
+                            (k * rest + t.full()) / (k * linear) / 0.5
+                        )
+                    },
+                    (k * rest + t.retriangulate) / (k * linear),
+                    t.peak_bytes / 1e9
+                );
+            }
+            None => {
+                let _ = writeln!(s, "(No remodelling check at {} cells.)", top.cells);
+            }
+        }
         for (label, v) in &variant_rows {
             if v.cells == top.cells {
                 let _ = writeln!(
@@ -724,17 +884,32 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
                 .collect::<Vec<_>>(),
         )
     };
+    let remodel_series = |name: &str, f: &dyn Fn(&scaling::RemodelTiming) -> f64| {
+        (
+            name.to_string(),
+            rows.iter()
+                .filter_map(|r| r.remodel.as_ref().map(|t| (r.cells, f(t))))
+                .filter(|&(_, y)| y > 0.0 && y.is_finite())
+                .map(|(c, y)| (lg(c as f64), lg(y)))
+                .collect::<Vec<_>>(),
+        )
+    };
     plot(
         s,
         plots,
         "scaling.png",
-        "Synthetic hybrid model: time per Newton iteration by stage",
-        ("log10 cells", "log10 seconds per iteration"),
+        "Synthetic hybrid model: time per Newton iteration by stage, remodelling per step",
+        (
+            "log10 cells",
+            "log10 seconds (per iteration; remodelling per step)",
+        ),
         &[
             series("total", &|r| r.per_iteration()),
             series("assembly", &|r| r.assembly),
             series("numeric factorisation", &|r| r.numeric),
             series("solve", &|r| r.solve),
+            remodel_series("re-triangulation + diff (per step)", &|t| t.retriangulate),
+            remodel_series("full remodelling (per step)", &|t| t.full()),
         ],
     );
     plot(
@@ -867,7 +1042,7 @@ fn section_assembly(s: &mut String, plan: &Plan, tag: &str) {
     let sizes: &[usize] = if plan.quick {
         &[33, 101]
     } else {
-        &[33, 101, 317]
+        &[33, 101, 318]
     };
     for &m in sizes {
         let a = assembly_timing(m, if m > 200 { 3 } else { plan.repeats });
