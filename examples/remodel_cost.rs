@@ -4,8 +4,9 @@
 //! First the share as the scene reports it ([`StretchRun::remodel_seconds`]
 //! over [`StretchRun::seconds`], the fastest of a few runs), then the split
 //! of the remodelling by stage, timed in a loop that repeats the scene's
-//! stages by hand (same grips, same calls): triangulation and filtering,
-//! diff and transfer of the state, recording the map's targets, the map,
+//! stages by hand (same grips, same calls): the check for a changed
+//! topology (re-triangulation and filtering, or its cheap recognition that
+//! nothing changed), transfer of the state (with its own triangulation), recording the map's targets, the map,
 //! and the rebuild of the system (assembler, sparsity pattern, symbolic
 //! factorisation).
 //!
@@ -14,8 +15,8 @@
 use monolayer::remodel::{MapNetworks, MapTargets, MapVariant, RestPolicy, map_rest_lengths};
 use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
 use monolayer::system::System;
-use monolayer::tissue::Tissue;
 use monolayer::tissue::points::perturbed_grid;
+use monolayer::tissue::{AreaTransfer, Tissue};
 use monolayer::topology::Topology;
 use std::time::Instant;
 
@@ -27,8 +28,12 @@ fn scene(k_nodal: f64, areas: f64, networks: MapNetworks) -> Stretch {
         }),
         ..Stretch::s5(k_nodal, 0.1 / k_nodal, areas)
     };
-    // a changed topology with areas starts Newton far from equilibrium
-    scene.newton.max_iterations = 200;
+    // cells keep their pressure across a neighbour change: with their
+    // reference area kept, the ring's jump in area starts Newton far from
+    // equilibrium and the tissue crumples (see `AreaTransfer`)
+    if areas > 0.0 {
+        scene.spec.area_transfer = AreaTransfer::KeepPressure;
+    }
     scene
 }
 
@@ -82,15 +87,14 @@ fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
         let t = Instant::now();
         let n = tissue.nodes.len();
         let positions: Vec<[f64; 2]> = (0..n).map(|i| [u[2 * i], u[2 * i + 1]]).collect();
-        let topology = Topology::build(&positions, tissue.spec.tol_r)?;
-        let unchanged = tissue.topology.diff(&topology).is_empty();
+        let changed = Topology::updated(&tissue.topology, &positions, tissue.spec.tol_r, 0.0)?;
         s.triangulate += t.elapsed().as_secs_f64();
-        if unchanged {
+        if changed.is_none() {
             continue;
         }
         let t = Instant::now();
-        // (remesh triangulates again: its own time is counted as transfer
-        // minus one triangulation)
+        // (remesh triangulates again: the transfer column includes one
+        // full triangulation per rebuild)
         let Some(mut r) = monolayer::remodel::remesh(&tissue, &system.model, &u, remodel.policy)?
         else {
             continue;
@@ -105,12 +109,11 @@ fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
         }
         s.map += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        system = System::new(r.model, rollers(&r.tissue))?;
+        system = System::rebuilt(r.model, rollers(&r.tissue), &system)?;
         s.system += t.elapsed().as_secs_f64();
         s.rebuilds += 1;
         (tissue, u) = (r.tissue, r.state);
     }
-    s.transfer = (s.transfer - s.triangulate * s.rebuilds as f64 / scene.steps as f64).max(0.0);
     Ok(s)
 }
 

@@ -63,6 +63,27 @@ impl System {
         })
     }
 
+    /// [`System::new`] for a model whose tangent pattern changed only
+    /// locally from `previous`'s — a remodelled topology over the same
+    /// DOFs: the linear solver inherits `previous`'s fill-reducing
+    /// ordering instead of computing one ([`SparseCholesky::with_ordering_of`];
+    /// a fresh ordering when the DOF count differs or the fill has grown).
+    pub fn rebuilt(
+        model: Model,
+        constraints: Constraints,
+        previous: &System,
+    ) -> Result<Self, SetupError> {
+        let assembler = Assembler::new(&model, &constraints)?;
+        let linear = SparseCholesky::with_ordering_of(assembler.pattern(), &previous.linear)
+            .map_err(SetupError::Symbolic)?;
+        Ok(Self {
+            model,
+            constraints,
+            assembler,
+            linear,
+        })
+    }
+
     /// The assembler (pattern, free DOFs, evaluation path).
     pub fn assembler(&self) -> &Assembler {
         &self.assembler

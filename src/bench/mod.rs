@@ -929,22 +929,27 @@ fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
     );
     let _ = writeln!(
         s,
-        "{tag}\nS5 (30 % in 60 steps) with each combination of networks (nodal only: `k_D = 1`; vertex only: `k_V = 1`; both: `k_D = 1, k_V = 0.1`), area penalty (`λ_A = 5 max(k)` or off) and remodelling (Delaunay after every step, refresh + full consistent EPM, or a fixed topology). Ours: the whole run (tissue build included), best of {}; source: MATLAB seconds (MODEL.md §10).\n",
+        "{tag}\nS5 (30 % in 60 steps) with each combination of networks (nodal only: `k_D = 1`; vertex only: `k_V = 1`; both: `k_D = 1, k_V = 0.1`), area penalty (`λ_A = 5 max(k)` or off) and remodelling (Delaunay after every step, refresh + full consistent EPM, or a fixed topology). Remodelled with areas, a cell whose ring changes keeps its pressure `A − A_m0` (`AreaTransfer::KeepPressure`): keeping `A_m0` (spec §8), the barycentric ring's jump in area at a neighbour change is a large pressure jump that starts Newton far from equilibrium and crumples the tissue — the row *{}* shows it (final energy against the pressure-keeping run's), outside the 12 source cells. Ours: the whole run (tissue build included), best of {}; source: MATLAB seconds (MODEL.md §10).\n",
+        scenes::KEPT_REFERENCE,
         plan.scene_repeats.max(2)
     );
     let _ = writeln!(
         s,
-        "| networks | remodelling | λ_A | ours (ms) | of which remodelling (ms) | Newton iterations (most in a step) | ms per iteration | source (s) | source / ours |"
+        "| networks | remodelling | λ_A | ours (ms) | of which remodelling (ms) | Newton iterations (most in a step) | ms per iteration | final energy | source (s) | source / ours |"
     );
-    let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|");
     let mut ratios = Vec::new();
     let mut slow = Vec::new();
+    let mut failed = 0;
     for c in scenes::table_4_2(plan.scene_repeats.max(2)) {
         let _ = match c {
             Ok(c) => {
                 let ratio = c.source / c.seconds;
-                ratios.push(ratio);
-                if ratio < 1000.0 {
+                let counted = c.networks != scenes::KEPT_REFERENCE;
+                if counted {
+                    ratios.push(ratio);
+                }
+                if ratio < 1000.0 && counted {
                     slow.push(format!(
                         "{} / {} / λ_A {} ({ratio:.0}×: {} Newton iterations, up to {} in a step, remodelling {:.0} % of the time)",
                         c.networks,
@@ -957,7 +962,7 @@ fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
                 }
                 writeln!(
                     s,
-                    "| {} | {} | {} | {:.1} | {:.1} | {} ({}) | {:.2} | {:.0} | {:.0}× |",
+                    "| {} | {} | {} | {:.1} | {:.1} | {} ({}) | {:.2} | {:.3} | {:.0} | {:.0}× |",
                     c.networks,
                     if c.remodel { "Delaunay + EPM" } else { "fixed" },
                     if c.areas { "> 0" } else { "0" },
@@ -966,11 +971,15 @@ fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
                     c.iterations,
                     c.max_step_iterations,
                     (c.seconds - c.remodel_seconds) * 1e3 / c.iterations.max(1) as f64,
+                    c.final_energy,
                     c.source,
                     ratio
                 )
             }
-            Err(e) => writeln!(s, "| error: {e} | | | | | | | | |"),
+            Err(e) => {
+                failed += 1;
+                writeln!(s, "| error: {e} | | | | | | | | | |")
+            }
         };
     }
     let (lo, hi) = ratios
@@ -978,8 +987,18 @@ fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
         .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
     let _ = writeln!(
         s,
-        "\nSpeed-up over the source: {lo:.0}× to {hi:.0}× (target ≥ 1000× in every cell: {}).",
-        if lo >= 1000.0 { "met" } else { "missed" }
+        "\nSpeed-up over the source: {lo:.0}× to {hi:.0}× over the {} cells that ran (target ≥ 1000× in every cell: {}{}).",
+        ratios.len(),
+        if lo >= 1000.0 && failed == 0 {
+            "met"
+        } else {
+            "missed"
+        },
+        if failed > 0 {
+            format!("; {failed} cell(s) did not run to the end")
+        } else {
+            String::new()
+        }
     );
     if !slow.is_empty() {
         let _ = writeln!(

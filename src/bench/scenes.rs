@@ -8,8 +8,8 @@ use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
 use crate::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
 use crate::scenes::wound::{WoundHealing, run_wound};
 use crate::solver::{LinearOptions, LinearStats};
-use crate::tissue::Tissue;
 use crate::tissue::points::perturbed_grid;
+use crate::tissue::{AreaTransfer, Tissue};
 use monolayer_elements::EvalPath;
 use std::time::Instant;
 
@@ -409,6 +409,8 @@ pub struct Table42Cell {
     pub remodel_seconds: f64,
     /// Most Newton iterations of one step.
     pub max_step_iterations: usize,
+    /// Total energy at the end.
+    pub final_energy: f64,
 }
 
 /// The 12 combinations of table 4.2 on S5 (81 cells, 60 steps).
@@ -432,20 +434,59 @@ pub fn table_4_2(repeats: usize) -> Vec<Result<Table42Cell, String>> {
                     policy: RestPolicy::Refresh,
                     map: Some((MapNetworks::Full, MapVariant::Consistent)),
                 });
+                // cells keep their pressure across a neighbour change (with
+                // their reference area kept, the jump of the ring's area
+                // crumples the tissue: the extra row below)
+                scene.spec.area_transfer = AreaTransfer::KeepPressure;
             }
-            out.push(best_run(&scene, repeats).map(|(seconds, run)| Table42Cell {
-                networks,
-                remodel,
-                areas,
-                seconds,
-                source: source[k],
-                iterations: run.steps.iter().map(|s| s.iterations).sum(),
-                remodel_seconds: run.remodel_seconds,
-                max_step_iterations: run.steps.iter().map(|s| s.iterations).max().unwrap_or(0),
-            }));
+            out.push(table_cell(&scene, repeats, networks, source[k]));
+            if networks == "nodal + vertex" && remodel && areas {
+                scene.spec.area_transfer = AreaTransfer::KeepReference;
+                out.push(table_cell(&scene, repeats, KEPT_REFERENCE, source[k]));
+            }
         }
     }
     out
+}
+
+/// The extra row of table 4.2: remodelled with areas, cells keeping their
+/// reference area (spec §8) rather than their pressure.
+pub const KEPT_REFERENCE: &str = "nodal + vertex, A_m0 kept";
+
+fn table_cell(
+    scene: &Stretch,
+    repeats: usize,
+    networks: &'static str,
+    source: f64,
+) -> Result<Table42Cell, String> {
+    let label = |e: String| {
+        format!(
+            "{networks} / {} / λ_A {}: {e}",
+            if scene.remodel.is_some() {
+                "remodelled"
+            } else {
+                "fixed"
+            },
+            if scene.spec.area_penalty > 0.0 {
+                "> 0"
+            } else {
+                "= 0"
+            }
+        )
+    };
+    best_run(scene, repeats)
+        .map_err(label)
+        .map(|(seconds, run)| Table42Cell {
+            networks,
+            remodel: scene.remodel.is_some(),
+            areas: scene.spec.area_penalty > 0.0,
+            seconds,
+            source,
+            iterations: run.steps.iter().map(|s| s.iterations).sum(),
+            remodel_seconds: run.remodel_seconds,
+            max_step_iterations: run.steps.iter().map(|s| s.iterations).max().unwrap_or(0),
+            final_energy: run.steps.last().map_or(0.0, |s| s.energies.total()),
+        })
 }
 
 /// Wall time of one closure, best of `repeats` (re-exported for the

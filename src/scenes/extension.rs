@@ -143,9 +143,10 @@ pub fn run_extension_with(
             && let Some(r) = remesh(&tissue, &system.model, &u, RestPolicy::Refresh)?
         {
             record.events = r.nodal_events;
-            system = System::new(
+            system = System::rebuilt(
                 with_loads(r.model, &right, per_node)?,
                 constraints(&r.tissue),
+                &system,
             )?;
             (tissue, u) = (r.tissue, r.state);
         }

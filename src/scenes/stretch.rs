@@ -548,7 +548,7 @@ pub fn run_stretch_with(
                 (record.nodal_events, record.vertex_events, record.map) =
                     (r.nodal_events, r.vertex_events, r.map);
                 let (constraints, _, _) = grips(scene, &r.tissue);
-                system = System::new(r.model, constraints)?;
+                system = System::rebuilt(r.model, constraints, &system)?;
                 (tissue, u) = (r.tissue, r.state);
             }
             remodel_seconds += t.elapsed().as_secs_f64();

@@ -418,7 +418,7 @@ pub fn run_wound(
             let t = Instant::now();
             if let Some(r) = remodel.after_step(&tissue, &system.model, &u, step)? {
                 (record.events, record.map) = (r.nodal_events + r.vertex_events, r.map);
-                system = System::new(r.model, clamp_boundary(&r.tissue))?;
+                system = System::rebuilt(r.model, clamp_boundary(&r.tissue), &system)?;
                 (tissue, u) = (r.tissue, r.state);
             }
             remodel_seconds += t.elapsed().as_secs_f64();

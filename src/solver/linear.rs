@@ -100,6 +100,9 @@ pub struct LinearStats {
     pub supernodal: bool,
     /// Which ordering was used (never `Auto`).
     pub ordering: Ordering,
+    /// Whether the ordering was inherited from a previous analysis
+    /// ([`SparseCholesky::with_ordering_of`]) rather than computed.
+    pub inherited: bool,
     /// Computing the fill-reducing ordering.
     pub ordering_seconds: f64,
     /// The symbolic factorisation (elimination tree, supernodes), after
@@ -135,6 +138,25 @@ pub struct SparseCholesky {
     l32: Vec<f32>,
     a32: Vec<f32>,
     a64: Vec<f64>,
+    /// The options it was analysed with.
+    options: LinearOptions,
+    /// `nnz(L)` of the last analysis that computed its own ordering (an
+    /// inherited ordering is dropped when its fill grows past
+    /// [`INHERITED_FILL_MAX`] times this).
+    fresh_factor_nnz: usize,
+}
+
+/// An ordering inherited by [`SparseCholesky::with_ordering_of`] is
+/// recomputed once its factor holds this many times the entries of the
+/// last freshly ordered one.
+pub const INHERITED_FILL_MAX: f64 = 1.2;
+
+/// An ordering handed from one analysis to the next.
+struct Inherited {
+    fwd: Vec<usize>,
+    inv: Vec<usize>,
+    /// The fill of the fresh ordering it descends from.
+    fresh_factor_nnz: usize,
 }
 
 /// A numeric factorisation, ready to solve.
@@ -230,6 +252,46 @@ impl SparseCholesky {
         pattern: SymbolicSparseColMatRef<'_, usize>,
         options: LinearOptions,
     ) -> Result<Self, faer::sparse::FaerError> {
+        Self::analyse(pattern, options, None)
+    }
+
+    /// Analyses `pattern` with `previous`'s options and, when it has as
+    /// many unknowns, its fill-reducing ordering — for a pattern that
+    /// changed only locally (a remodelled topology over the same DOFs),
+    /// where computing an ordering costs more than the symbolic analysis
+    /// itself. The inherited ordering is dropped for a fresh one when the
+    /// factor grows past [`INHERITED_FILL_MAX`] times the fill of the last
+    /// fresh ordering ([`LinearStats::inherited`] says which was used).
+    pub fn with_ordering_of(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        previous: &SparseCholesky,
+    ) -> Result<Self, faer::sparse::FaerError> {
+        let options = previous.options;
+        let inherited = match previous.symbolic.perm() {
+            Some(perm) if perm.len() == pattern.ncols() => {
+                let (fwd, inv) = perm.arrays();
+                Inherited {
+                    fwd: fwd.to_vec(),
+                    inv: inv.to_vec(),
+                    fresh_factor_nnz: previous.fresh_factor_nnz,
+                }
+            }
+            _ => return Self::analyse(pattern, options, None),
+        };
+        let fresh = inherited.fresh_factor_nnz;
+        let reused = Self::analyse(pattern, options, Some(inherited))?;
+        if reused.symbolic.len_val() as f64 > INHERITED_FILL_MAX * fresh as f64 {
+            return Self::analyse(pattern, options, None);
+        }
+        Ok(reused)
+    }
+
+    /// The analysis, with an inherited ordering if given.
+    fn analyse(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        options: LinearOptions,
+        inherited: Option<Inherited>,
+    ) -> Result<Self, faer::sparse::FaerError> {
         let n = pattern.ncols();
         let ordering = match options.ordering {
             Ordering::Auto if n >= NESTED_DISSECTION_MIN => Ordering::NestedDissection,
@@ -237,9 +299,12 @@ impl SparseCholesky {
             o => o,
         };
         let t = Instant::now();
-        let perm = match ordering {
-            Ordering::NestedDissection => Some(nested_dissection(pattern)),
-            _ => None,
+        let (perm, fresh) = match inherited {
+            Some(i) => (Some((i.fwd, i.inv)), Some(i.fresh_factor_nnz)),
+            None => (
+                (ordering == Ordering::NestedDissection).then(|| nested_dissection(pattern)),
+                None,
+            ),
         };
         let ordering_seconds = t.elapsed().as_secs_f64();
         let t = Instant::now();
@@ -293,6 +358,7 @@ impl SparseCholesky {
             factor_nnz: symbolic.len_val(),
             supernodal: matches!(symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_)),
             ordering,
+            inherited: fresh.is_some(),
             ordering_seconds,
             symbolic_seconds,
             ..LinearStats::default()
@@ -309,6 +375,8 @@ impl SparseCholesky {
             l32,
             a32: Vec::new(),
             a64: Vec::new(),
+            options,
+            fresh_factor_nnz: fresh.unwrap_or(stats.factor_nnz),
         })
     }
 
@@ -737,6 +805,56 @@ mod tests {
             col_ptr.push(row_idx.len());
         }
         SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx)
+    }
+
+    /// `4.5 I − adjacency` on `p`, and its diagonal positions.
+    fn laplacian(p: &SymbolicSparseColMat<usize>) -> (Vec<f64>, Vec<usize>) {
+        let values = (0..p.ncols())
+            .flat_map(|c| {
+                p.row_idx_of_col(c)
+                    .map(move |r| if r == c { 4.5 } else { -1.0 })
+            })
+            .collect();
+        (values, p.col_ptr()[..p.ncols()].to_vec())
+    }
+
+    /// A pattern that changed locally (one coupling added) inherits the
+    /// ordering, fills about as much and solves as exactly; another size
+    /// gets a fresh ordering.
+    #[test]
+    fn inherited_ordering_solves_and_falls_back() {
+        let before = grid(30);
+        let first = SparseCholesky::new(before.as_ref()).unwrap();
+        // couple unknown 0 with unknown 2: a changed pattern, same size
+        let mut col_ptr = before.col_ptr().to_vec();
+        let mut rows = before.row_idx().to_vec();
+        rows.insert(2, 2);
+        col_ptr.iter_mut().skip(1).for_each(|c| *c += 1);
+        let after = SymbolicSparseColMat::new_checked(900, 900, col_ptr, None, rows);
+        let mut fresh = SparseCholesky::new(after.as_ref()).unwrap();
+        let mut reused = SparseCholesky::with_ordering_of(after.as_ref(), &first).unwrap();
+        assert!(reused.stats().inherited && !fresh.stats().inherited);
+        let fill = reused.stats().factor_nnz as f64 / fresh.stats().factor_nnz as f64;
+        assert!(fill < INHERITED_FILL_MAX, "fill ratio {fill}");
+        let (values, diagonal) = laplacian(&after);
+        let solve = |c: &mut SparseCholesky| {
+            let mut b: Vec<f64> = (0..900).map(|k| (k as f64).sin()).collect();
+            c.factor(&values, &diagonal, false)
+                .unwrap()
+                .solve_in_place(&mut b);
+            b
+        };
+        let (x, y) = (solve(&mut fresh), solve(&mut reused));
+        let diff = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(diff < 1e-12, "{diff}");
+        // another size: a fresh ordering
+        let other = grid(20);
+        let c = SparseCholesky::with_ordering_of(other.as_ref(), &first).unwrap();
+        assert!(!c.stats().inherited);
     }
 
     #[test]
