@@ -39,63 +39,95 @@ impl Assembler {
         }
         let free = FreeDofs::new(constraints);
         let nf = free.len();
-        // Rows of each column (lower triangle: row ≥ col), diagonal first.
-        let mut cols: Vec<Vec<u32>> = (0..nf as u32).map(|k| vec![k]).collect();
-        let mut local = Vec::new();
-        for group in model.groups() {
+        let groups = model.groups();
+        // every element's free indices (u32::MAX: prescribed), element
+        // after element over all groups
+        let mut group_base = Vec::with_capacity(groups.len() + 1);
+        let mut loc_start = vec![0usize];
+        let mut loc: Vec<u32> = Vec::new();
+        for group in groups {
+            group_base.push(loc_start.len() - 1);
             for k in 0..group.len() {
-                local.clear();
-                local.extend(group.dofs(k).iter().filter_map(|&d| free.index(d as usize)));
-                for &a in &local {
-                    for &b in &local {
-                        if b > a {
-                            cols[a].push(b as u32);
-                        }
+                loc.extend(
+                    group
+                        .dofs(k)
+                        .iter()
+                        .map(|&d| free.index(d as usize).map_or(u32::MAX, |i| i as u32)),
+                );
+                loc_start.push(loc.len());
+            }
+        }
+        let element = |e: usize| &loc[loc_start[e]..loc_start[e + 1]];
+        // incidence: the elements at each free DOF
+        let mut inc_start = vec![0usize; nf + 1];
+        for &i in &loc {
+            if i != u32::MAX {
+                inc_start[i as usize + 1] += 1;
+            }
+        }
+        for c in 0..nf {
+            inc_start[c + 1] += inc_start[c];
+        }
+        let mut fill = inc_start.clone();
+        // (group, element in it, local position)
+        let mut incident = vec![(0u32, 0u32, 0u32); inc_start[nf]];
+        for (g, group) in (0u32..).zip(groups) {
+            for k in 0..group.len() {
+                let e = group_base[g as usize] + k;
+                for (p, &i) in (0u32..).zip(element(e)) {
+                    if i != u32::MAX {
+                        incident[fill[i as usize]] = (g, k as u32, p);
+                        fill[i as usize] += 1;
                     }
                 }
             }
         }
+        drop(fill);
+        // column by column: its rows (a marker deduplicates), then the
+        // positions of every element pair whose smaller index it is
+        let mut scatter: Vec<Vec<u32>> = groups
+            .iter()
+            .map(|g| vec![u32::MAX; g.pair_offset(g.len())])
+            .collect();
         let mut col_ptr = Vec::with_capacity(nf + 1);
         col_ptr.push(0usize);
-        let mut row_idx = Vec::new();
-        for c in &mut cols {
-            c.sort_unstable();
-            c.dedup();
-            row_idx.extend(c.iter().map(|&r| r as usize));
-            col_ptr.push(row_idx.len());
-        }
-        drop(cols);
-        let diagonal = col_ptr[..nf].to_vec();
-        // Scatter map: for each element pair (a ≤ b), the value position.
-        let find = |r: usize, c: usize| -> u32 {
-            let (lo, hi) = (col_ptr[c], col_ptr[c + 1]);
-            // The pattern holds every pair by construction.
-            lo as u32
-                + row_idx[lo..hi]
-                    .binary_search(&r)
-                    .map_or(u32::MAX - lo as u32, |p| p as u32)
-        };
-        let mut index: Vec<Option<usize>> = Vec::new();
-        let scatter = model
-            .groups()
-            .iter()
-            .map(|group| {
-                let mut map = Vec::with_capacity(group.pair_offset(group.len()));
-                for k in 0..group.len() {
-                    index.clear();
-                    index.extend(group.dofs(k).iter().map(|&d| free.index(d as usize)));
-                    for (a, &ia) in index.iter().enumerate() {
-                        for &ib in &index[a..] {
-                            map.push(match (ia, ib) {
-                                (Some(i), Some(j)) => find(i.max(j), i.min(j)),
-                                _ => u32::MAX,
-                            });
-                        }
+        let mut row_idx: Vec<usize> = Vec::new();
+        let mut seen = vec![u32::MAX; nf];
+        let mut pos = vec![0u32; nf];
+        for c in 0..nf {
+            let first = row_idx.len();
+            seen[c] = c as u32;
+            row_idx.push(c);
+            for &(g, k, _) in &incident[inc_start[c]..inc_start[c + 1]] {
+                for &r in element(group_base[g as usize] + k as usize) {
+                    if r != u32::MAX && r as usize > c && seen[r as usize] != c as u32 {
+                        seen[r as usize] = c as u32;
+                        row_idx.push(r as usize);
                     }
                 }
-                map
-            })
-            .collect();
+            }
+            row_idx[first..].sort_unstable();
+            for (k, &r) in row_idx[first..].iter().enumerate() {
+                pos[r] = (first + k) as u32;
+            }
+            col_ptr.push(row_idx.len());
+            for &(g, k, p) in &incident[inc_start[c]..inc_start[c + 1]] {
+                let (g, k, p) = (g as usize, k as usize, p as usize);
+                let base = groups[g].pair_offset(k);
+                let dofs = element(group_base[g] + k);
+                let n = dofs.len();
+                for (q, &r) in dofs.iter().enumerate() {
+                    if r == u32::MAX || (r as usize) < c {
+                        continue;
+                    }
+                    let (a, b) = (p.min(q), p.max(q));
+                    // pair (a ≤ b) of an n-DOF element, row-major upper triangle
+                    let idx = a * n - a * a.saturating_sub(1) / 2 + (b - a);
+                    scatter[g][base + idx] = pos[r as usize];
+                }
+            }
+        }
+        let diagonal = col_ptr[..nf].to_vec();
         let pattern = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
         Ok(Self {
             free,
@@ -191,5 +223,55 @@ impl Assembler {
             }
         }
         w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The assembled tangent of the hybrid model (bars, vertex bars, areas;
+    /// some DOFs prescribed) against central differences of the assembled
+    /// residual over the free DOFs: every entry sits where the pattern and
+    /// the scatter map say, and nothing outside the pattern is non-zero.
+    #[test]
+    fn tangent_entries_land_where_the_pattern_says() {
+        let (model, mut u, constraints) = crate::synthetic::hybrid_grid(4, 0.05).unwrap();
+        // move off the symmetric state
+        u.iter_mut()
+            .enumerate()
+            .for_each(|(k, x)| *x += 0.01 * (k as f64 * 0.7).sin());
+        let asm = Assembler::new(&model, &constraints).unwrap();
+        let (n, p) = (asm.free().len(), asm.pattern());
+        let mut values = vec![0.0; asm.nnz()];
+        let mut g = vec![0.0; u.len()];
+        asm.assemble(&model, &u, &mut g, Some(&mut values));
+        let mut dense = vec![vec![0.0; n]; n];
+        let entries =
+            (0..n).flat_map(|c| p.col_range(c).zip(p.row_idx_of_col(c)).map(move |e| (c, e)));
+        for (c, (k, r)) in entries {
+            assert!(r >= c, "lower triangle only");
+            dense[r][c] = values[k];
+            dense[c][r] = values[k];
+        }
+        let free: Vec<usize> = (0..u.len())
+            .filter(|&d| asm.free().index(d).is_some())
+            .collect();
+        assert_eq!(free.len(), n);
+        let h = 1e-6;
+        let (mut gp, mut gm) = (vec![0.0; u.len()], vec![0.0; u.len()]);
+        let mut worst: f64 = 0.0;
+        for (j, &dj) in free.iter().enumerate() {
+            let (mut up, mut um) = (u.clone(), u.clone());
+            up[dj] += h;
+            um[dj] -= h;
+            asm.assemble(&model, &up, &mut gp, None);
+            asm.assemble(&model, &um, &mut gm, None);
+            for (i, &di) in free.iter().enumerate() {
+                let fd = (gp[di] - gm[di]) / (2.0 * h);
+                worst = worst.max((fd - dense[i][j]).abs() / (1.0 + fd.abs()));
+            }
+        }
+        assert!(worst < 1e-6, "tangent vs central differences: {worst:e}");
     }
 }
