@@ -259,6 +259,65 @@ fn s5_areas_hold_reaction_is_smooth_and_newton_is_fast() {
     }
 }
 
+/// Why every cell does not stay within 5 % at `λ_A = 5 max(k)` (spec §3
+/// cites the source's "below 5 %"): the area energy `½ λ_A (A − A0)²` is
+/// absolute, and on a perturbed square grid the barycentric cells' `A0`
+/// range over 0.4–1.4 of the mean (a node's ring has 4 to 8 triangles,
+/// depending on which way the squares' diagonals fall), so the smallest
+/// cells change the most in relative terms. The worst change falls
+/// steadily with `λ_A` and is below 5 % for both stiffness ratios from
+/// `λ_A = 25 max(k)` (measured: 8.4 % → 6.7 % → 4.4 % with the vertex
+/// network stiffer, 6.8 % → 4.1 % → 2.6 % with the nodal one; the worst
+/// cell then has `A0 ≈ 0.4` of the mean).
+#[test]
+fn s5_area_change_falls_with_the_penalty() {
+    for (kd, kv) in [(1.0, 0.1), (0.1, 1.0)] {
+        let mut previous = f64::INFINITY;
+        for factor in [5.0, 10.0, 25.0] {
+            let run = run_stretch(&Stretch::s5(kd, kv, factor * f64::max(kd, kv))).unwrap();
+            let worst = run
+                .steps
+                .iter()
+                .map(|s| s.max_area_change)
+                .fold(0.0, f64::max);
+            assert!(
+                worst < 0.9 * previous,
+                "k_D={kd} k_V={kv} λ_A={factor}·max k: worst {worst} after {previous}"
+            );
+            previous = worst;
+            // the worst cell at the end is one of the small ones
+            let tissue = &run.tissue;
+            let a0: Vec<f64> = tissue
+                .topology
+                .cells()
+                .iter()
+                .map(|c| tissue.area0[c.node as usize])
+                .collect();
+            let mean = a0.iter().sum::<f64>() / a0.len() as f64;
+            let change = tissue
+                .cell_areas(&run.state)
+                .iter()
+                .zip(&a0)
+                .map(|(a, b)| (a / b - 1.0).abs())
+                .collect::<Vec<_>>();
+            let at = (0..a0.len())
+                .max_by(|&i, &j| change[i].total_cmp(&change[j]))
+                .unwrap();
+            if factor == 25.0 || kv > kd {
+                assert!(
+                    a0[at] < 0.5 * mean,
+                    "k_D={kd} k_V={kv} λ_A={factor}·max k: worst cell A0 {} of mean {mean}",
+                    a0[at]
+                );
+            }
+        }
+        assert!(
+            previous < 0.05,
+            "k_D={kd} k_V={kv}: {previous} at λ_A = 25 max k"
+        );
+    }
+}
+
 /// S6: the whole 30 % in one step, `k_D = 1 − k_V`, tissue-boundary
 /// vertices relaxed. `E_V` is measured over the relaxed (boundary) vertices,
 /// where the relaxation acts; the interior vertices stay at their
