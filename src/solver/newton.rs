@@ -205,8 +205,9 @@ fn norm(v: &[f64]) -> f64 {
 /// last step `‖α δ‖₂ ≤ step_tol · length_scale`, or when `‖g‖₂` is a
 /// thousand times below its tolerance (a start that already meets the
 /// residual tolerance is converged with no step), or when `‖g‖₂` meets its
-/// tolerance and the next step would change the energy by less than its
-/// round-off (`|g·δ| ≤ 10 ε |W|`: a soft direction).
+/// tolerance, did not halve over the last step, and the next step would
+/// change the energy by less than its round-off (`|g·δ| ≤ 10 ε |W|`: a
+/// soft direction, stagnating at round-off).
 pub fn newton<P: Problem, O: Observer + ?Sized>(
     problem: &mut P,
     x: &mut [f64],
@@ -228,6 +229,7 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
     let g_tol = options.residual_tol * options.force_scale;
     let x_tol = options.step_tol * options.length_scale;
     let mut last_step = 0.0;
+    let mut last_residual = f64::INFINITY;
     let (mut shifted_iterations, mut cut_iterations) = (0, 0);
     for iteration in 0.. {
         let energy = problem.residual_tangent(x, &mut g, &mut values);
@@ -299,11 +301,13 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         // Backtracking line search on the energy (Armijo).
         let slope: f64 = g.iter().zip(&delta).map(|(a, b)| a * b).sum();
         let slack = 10.0 * f64::EPSILON * energy.abs();
-        // Balanced to the residual tolerance, and the step would change the
-        // energy by less than its round-off: a soft (nearly singular)
-        // direction, along which further steps only wander at round-off
-        // level without moving the residual. Converged.
-        if residual_norm <= g_tol && slope.abs() <= slack {
+        // Balanced to the residual tolerance, the last step did not reduce
+        // the residual (stagnation at its round-off), and this one would
+        // change the energy by less than its round-off: a soft (nearly
+        // singular) direction, along which further steps only wander
+        // without moving the residual. Converged.
+        let stagnant = residual_norm >= 0.5 * last_residual;
+        if residual_norm <= g_tol && stagnant && slope.abs() <= slack {
             observer.iteration(&it);
             return Ok(NewtonReport {
                 iterations: iteration,
@@ -353,6 +357,7 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         observer.iteration(&it);
         x.copy_from_slice(&trial);
         last_step = alpha * step_norm;
+        last_residual = residual_norm;
     }
     unreachable!("the iteration loop only ends by returning")
 }
