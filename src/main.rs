@@ -58,6 +58,10 @@ enum Command {
         /// Smaller sizes, fewer repeats.
         #[arg(long)]
         quick: bool,
+        /// Add a 10⁶-cell row to the scaling table (the default solver;
+        /// ≈ 12 GB of memory, about a minute per factorisation).
+        #[arg(long)]
+        million: bool,
         /// Also write the report to this file (plots go to `bench/` next
         /// to it).
         #[arg(long)]
@@ -129,6 +133,7 @@ fn main() -> ExitCode {
         }
         Command::Bench {
             quick,
+            million,
             out,
             scaling_size,
             ordering,
@@ -143,7 +148,7 @@ fn main() -> ExitCode {
                 &factor,
                 (reuse_factorization, mixed_precision, remodel_check),
             ),
-            None => bench(quick, out),
+            None => bench(quick, million, out),
         },
         Command::Validate { file } => monolayer::scene_file::load(&file)
             .map(|scene| {
@@ -337,19 +342,23 @@ fn scaling_child(
     Ok(())
 }
 
-fn bench(quick: bool, out: Option<std::path::PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
+fn bench(
+    quick: bool,
+    million: bool,
+    out: Option<std::path::PathBuf>,
+) -> Result<(), Box<dyn std::error::Error>> {
     let plots = out.as_ref().map(|p| {
         p.parent()
             .unwrap_or(std::path::Path::new("."))
             .join("bench")
     });
-    let report = monolayer::bench::report_with_plots(quick, plots.as_deref());
+    let report = monolayer::bench::report_with_plots(quick, million, plots.as_deref());
     print!("{report}");
     if let Some(path) = out {
-        let cmd = if quick {
-            "cargo run --release -- bench --quick"
-        } else {
-            "cargo run --release -- bench --out docs/BENCHMARKS.md"
+        let cmd = match (quick, million) {
+            (true, _) => "cargo run --release -- bench --quick",
+            (false, true) => "cargo run --release -- bench --million --out docs/BENCHMARKS.md",
+            (false, false) => "cargo run --release -- bench --out docs/BENCHMARKS.md",
         };
         std::fs::write(
             &path,

@@ -33,6 +33,8 @@ use std::time::Instant;
 #[derive(Clone, Copy, Debug)]
 struct Plan {
     quick: bool,
+    /// Add a 10⁶-cell row to the scaling table.
+    million: bool,
     repeats: usize,
     scene_repeats: usize,
     steps: usize,
@@ -90,17 +92,20 @@ fn lg(x: f64) -> f64 {
 /// Runs every benchmark and renders a Markdown report; with `plots`, writes
 /// the PNGs there (the report links them as `bench/<file>`).
 pub fn report(quick: bool) -> String {
-    report_with_plots(quick, None)
+    report_with_plots(quick, false, None)
 }
 
-/// [`report`], writing plots into `plots` (created if missing).
-pub fn report_with_plots(quick: bool, plots: Option<&Path>) -> String {
+/// [`report`], with a 10⁶-cell row in the scaling table if `million`
+/// (the default solver: minutes and ≈ 12 GB), writing plots into `plots`
+/// (created if missing).
+pub fn report_with_plots(quick: bool, million: bool, plots: Option<&Path>) -> String {
     let started = Instant::now();
     // copy the binary for the scaling children now, before anything can
     // replace it
     let _ = scaling::child_exe();
     let plan = Plan {
         quick,
+        million,
         repeats: if quick { 9 } else { 25 },
         scene_repeats: if quick { 1 } else { 3 },
         steps: if quick { 10 } else { 60 },
@@ -108,10 +113,10 @@ pub fn report_with_plots(quick: bool, plots: Option<&Path>) -> String {
     if let Some(d) = plots {
         let _ = std::fs::create_dir_all(d);
     }
-    let cmd = if quick {
-        "cargo run --release -- bench --quick"
-    } else {
-        "cargo run --release -- bench --out docs/BENCHMARKS.md"
+    let cmd = match (quick, million) {
+        (true, _) => "cargo run --release -- bench --quick",
+        (false, true) => "cargo run --release -- bench --million --out docs/BENCHMARKS.md",
+        (false, false) => "cargo run --release -- bench --out docs/BENCHMARKS.md",
     };
     let tag = format!("_Reproduce: `{cmd}` · machine: {}._\n", machine());
     let mut s = String::new();
@@ -762,6 +767,20 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
             }
         }
     }
+    // a million cells, on request, with the default solver
+    const MILLION_M: usize = 1001;
+    if plan.million && !plan.quick {
+        let label = "NestedDissection (default), 10⁶ cells";
+        match scaling_row_isolated(MILLION_M, "auto", "auto", false, false, false) {
+            Ok(r) => {
+                fmt_row(s, &r, label);
+                variant_rows.push((label, r));
+            }
+            Err(e) => {
+                let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | | | | |");
+            }
+        }
+    }
     // growth exponents over the sizes ≥ 361 cells
     let fit = |f: &dyn Fn(&ScalingRow) -> f64| {
         let pts: Vec<(f64, f64)> = rows
@@ -874,6 +893,39 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
                     v.factor_nnz as f64 / same.factor_nnz as f64
                 );
             }
+        }
+        // the million-cell row against the default solver at the top size
+        let million = variant_rows
+            .iter()
+            .map(|(_, v)| v)
+            .find(|v| v.cells > top.cells);
+        match million {
+            Some(m) => {
+                let r = top;
+                let p = |a: f64, b: f64| (a / b).ln() / (m.cells as f64 / r.cells as f64).ln();
+                let _ = writeln!(
+                    s,
+                    "At {} cells (default solver): {} iterations ({} factorisations), {:.2} s per iteration, the whole solve {:.1} s, numeric factorisation {:.1} s each, nnz(L) {}, peak memory {:.1} GB; from {} cells with the same solver time per iteration grows as cells^{:.2}, memory as cells^{:.2}.",
+                    m.cells,
+                    m.iterations,
+                    m.factorizations,
+                    m.per_iteration(),
+                    m.newton,
+                    m.numeric * m.iterations as f64 / m.factorizations.max(1) as f64,
+                    m.factor_nnz,
+                    m.peak_bytes / 1e9,
+                    r.cells,
+                    p(m.per_iteration(), r.per_iteration()),
+                    p(m.peak_bytes, r.peak_bytes)
+                );
+            }
+            _ if !plan.million && !plan.quick => {
+                let _ = writeln!(
+                    s,
+                    "10⁶ cells are not in this run: `cargo run --release -- bench --million --out docs/BENCHMARKS.md` adds the row (the default solver; about ten times the memory of the 10⁵ rows, and minutes per factorisation)."
+                );
+            }
+            _ => {}
         }
     }
     let series = |name: &str, f: &dyn Fn(&ScalingRow) -> f64| {
