@@ -183,7 +183,8 @@ fn relative(g: &[f64], r: &[f64]) -> f64 {
 
 /// One mapped bar: its set, index, length and length gradient.
 struct Column {
-    set: String,
+    /// [`sets::NODAL`] or [`sets::VERTEX`] (the only sets mapped).
+    set: &'static str,
     index: usize,
     length: f64,
     rows: Vec<(usize, f64)>,
@@ -240,7 +241,7 @@ fn columns(model: &Model, u: &[f64], nodal: bool, vertex: bool) -> Result<Vec<Co
                 .map(|(&d, &v)| (d as usize, v))
                 .collect();
             cols.push(Column {
-                set: name.to_string(),
+                set: if is_nodal { sets::NODAL } else { sets::VERTEX },
                 index: k,
                 length,
                 rows,
@@ -731,7 +732,7 @@ pub fn map_rest_lengths(
     let mut unmatched: Option<Vec<f64>> = None;
     // each mapped bar's law before mapping (its rest length measures the
     // change; the fall-back restores it)
-    let mut saved: HashMap<(String, usize), TissueLaw> = HashMap::new();
+    let mut saved: HashMap<(&'static str, usize), TissueLaw> = HashMap::new();
     let mut problems = std::collections::VecDeque::from(problems);
     let mut correction = false;
     while let Some((nodal, vertex, mut target)) = problems.pop_front() {
@@ -747,7 +748,7 @@ pub fn map_rest_lengths(
             }
             for (c, (rest, infeasible)) in cols.iter().zip(solution) {
                 let old = saved
-                    .entry((c.set.clone(), c.index))
+                    .entry((c.set, c.index))
                     .or_insert_with(|| c.law.clone())
                     .committed_rest()
                     .unwrap_or(rest);
@@ -758,7 +759,7 @@ pub fn map_rest_lengths(
                     report.max_relative_change.max((rest / old - 1.0).abs());
                 let mut law = c.law.clone();
                 law.reset_rest(rest, c.length);
-                set_law(model, &c.set, c.index, law);
+                set_law(model, c.set, c.index, law);
             }
         }
         if vertex && !nodal {
@@ -795,7 +796,7 @@ pub fn map_rest_lengths(
         // an infeasible map that made things worse: no map at all (the
         // source's variant is kept as published, for comparison)
         for ((set, index), law) in saved {
-            set_law(model, &set, index, law);
+            set_law(model, set, index, law);
         }
         let back;
         (nodal, vertex, back) = networks_residual(model);

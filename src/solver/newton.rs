@@ -195,6 +195,17 @@ fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
+/// The report of a solve that converged at iterate `it`.
+fn converged(it: &Iteration, shifted_iterations: usize, cut_iterations: usize) -> NewtonReport {
+    NewtonReport {
+        iterations: it.iteration,
+        energy: it.energy,
+        residual_norm: it.residual_norm,
+        shifted_iterations,
+        cut_iterations,
+    }
+}
+
 /// Minimises `problem`'s energy from `x` by full Newton–Raphson.
 ///
 /// Each iteration assembles `g` and `K`, factorises `K` with `linear` (whose
@@ -253,13 +264,7 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         // direction at round-off level without moving the residual.
         if residual_norm <= g_tol && (last_step <= x_tol || residual_norm <= 1e-3 * g_tol) {
             observer.iteration(&it);
-            return Ok(NewtonReport {
-                iterations: iteration,
-                energy,
-                residual_norm,
-                shifted_iterations,
-                cut_iterations,
-            });
+            return Ok(converged(&it, shifted_iterations, cut_iterations));
         }
         if iteration >= options.max_iterations {
             observer.iteration(&it);
@@ -309,13 +314,7 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         let stagnant = residual_norm >= 0.5 * last_residual;
         if residual_norm <= g_tol && stagnant && slope.abs() <= slack {
             observer.iteration(&it);
-            return Ok(NewtonReport {
-                iterations: iteration,
-                energy,
-                residual_norm,
-                shifted_iterations,
-                cut_iterations,
-            });
+            return Ok(converged(&it, shifted_iterations, cut_iterations));
         }
         let mut alpha = 1.0;
         loop {
