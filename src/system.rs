@@ -112,12 +112,7 @@ impl System {
         let free = self.assembler.free();
         let mut x = vec![0.0; free.len()];
         free.gather(u, &mut x);
-        let mut problem = ModelProblem {
-            model: &self.model,
-            assembler: &self.assembler,
-            u: u.to_vec(),
-            g: vec![0.0; u.len()],
-        };
+        let mut problem = ModelProblem::new(&self.model, &self.assembler, u);
         let result = newton(&mut problem, &mut x, &mut self.linear, options, observer);
         self.assembler.free().scatter(&x, u);
         result
@@ -143,16 +138,26 @@ impl System {
 }
 
 /// The model restricted to its free DOFs, as Newton sees it.
-struct ModelProblem<'a> {
+pub(crate) struct ModelProblem<'a> {
     model: &'a Model,
     assembler: &'a Assembler,
     u: Vec<f64>,
     g: Vec<f64>,
 }
 
-impl ModelProblem<'_> {
+impl<'a> ModelProblem<'a> {
+    /// The problem at the global state `u` (prescribed DOFs keep theirs).
+    pub(crate) fn new(model: &'a Model, assembler: &'a Assembler, u: &[f64]) -> Self {
+        Self {
+            model,
+            assembler,
+            u: u.to_vec(),
+            g: vec![0.0; u.len()],
+        }
+    }
+
     /// Energy; the free part of the residual into `g`; the tangent if asked.
-    fn evaluate(&mut self, x: &[f64], g: &mut [f64], values: Option<&mut [f64]>) -> f64 {
+    pub(crate) fn evaluate(&mut self, x: &[f64], g: &mut [f64], values: Option<&mut [f64]>) -> f64 {
         let free = self.assembler.free();
         free.scatter(x, &mut self.u);
         let w = self

@@ -10,6 +10,7 @@ use crate::solver::{
     LinearOptions, LinearStats, NewtonOptions, NewtonReport, Problem, SolveError, SparseCholesky,
     newton,
 };
+use crate::system::ModelProblem;
 use faer::sparse::SymbolicSparseColMatRef;
 use monolayer_elements::EvalPath;
 use std::time::Instant;
@@ -40,10 +41,7 @@ pub struct Split {
 
 /// A model restricted to its free DOFs, timing what it evaluates.
 pub struct TimedProblem<'a> {
-    model: &'a Model,
-    assembler: &'a Assembler,
-    u: Vec<f64>,
-    g: Vec<f64>,
+    inner: ModelProblem<'a>,
     tangent: Tangent,
     colours: Option<Vec<Vec<usize>>>,
     /// The time split so far.
@@ -56,10 +54,7 @@ impl<'a> TimedProblem<'a> {
         let colours = (tangent == Tangent::ColouredFiniteDifference)
             .then(|| distance2_colouring(assembler.pattern()));
         Self {
-            model,
-            assembler,
-            u: u.to_vec(),
-            g: vec![0.0; u.len()],
+            inner: ModelProblem::new(model, assembler, u),
             tangent,
             colours,
             split: Split::default(),
@@ -71,22 +66,10 @@ impl<'a> TimedProblem<'a> {
         self.colours.as_ref().map_or(0, Vec::len)
     }
 
-    fn evaluate(&mut self, x: &[f64], g: &mut [f64], values: Option<&mut [f64]>) -> f64 {
-        let free = self.assembler.free();
-        free.scatter(x, &mut self.u);
-        let w = self
-            .assembler
-            .assemble(self.model, &self.u, &mut self.g, values);
-        for (gk, &d) in g.iter_mut().zip(free.global()) {
-            *gk = self.g[d as usize];
-        }
-        w
-    }
-
     /// The tangent by central differences of the residual.
     fn fd_tangent(&mut self, x: &[f64], values: &mut [f64]) {
         let n = x.len();
-        let pattern = self.assembler.pattern();
+        let pattern = self.inner.pattern();
         let (col_ptr, row_idx) = (pattern.col_ptr().to_vec(), pattern.row_idx().to_vec());
         let scale = x.iter().fold(1.0f64, |m, v| m.max(v.abs()));
         let h = f64::EPSILON.cbrt() * scale;
@@ -99,11 +82,11 @@ impl<'a> TimedProblem<'a> {
             for &j in group {
                 xp[j] = x[j] + h;
             }
-            self.evaluate(&xp, &mut gp, None);
+            self.inner.evaluate(&xp, &mut gp, None);
             for &j in group {
                 xp[j] = x[j] - h;
             }
-            self.evaluate(&xp, &mut gm, None);
+            self.inner.evaluate(&xp, &mut gm, None);
             for &j in group {
                 xp[j] = x[j];
             }
@@ -121,33 +104,32 @@ impl<'a> TimedProblem<'a> {
 
 impl Problem for TimedProblem<'_> {
     fn dim(&self) -> usize {
-        self.assembler.free().len()
+        self.inner.dim()
     }
     fn pattern(&self) -> SymbolicSparseColMatRef<'_, usize> {
-        self.assembler.pattern()
+        self.inner.pattern()
     }
     fn diagonal(&self) -> &[usize] {
-        self.assembler.diagonal()
+        self.inner.diagonal()
     }
     fn energy(&mut self, x: &[f64]) -> f64 {
         let t = Instant::now();
-        self.assembler.free().scatter(x, &mut self.u);
-        let w = self.assembler.energy(self.model, &self.u);
+        let w = self.inner.energy(x);
         self.split.line_search += t.elapsed().as_secs_f64();
         w
     }
     fn residual(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
         let t = Instant::now();
-        let w = self.evaluate(x, g, None);
+        let w = self.inner.evaluate(x, g, None);
         self.split.line_search += t.elapsed().as_secs_f64();
         w
     }
     fn residual_tangent(&mut self, x: &[f64], g: &mut [f64], values: &mut [f64]) -> f64 {
         let t = Instant::now();
         let w = match self.tangent {
-            Tangent::Elements(_) => self.evaluate(x, g, Some(values)),
+            Tangent::Elements(_) => self.inner.evaluate(x, g, Some(values)),
             Tangent::FiniteDifference | Tangent::ColouredFiniteDifference => {
-                let w = self.evaluate(x, g, None);
+                let w = self.inner.evaluate(x, g, None);
                 self.fd_tangent(x, values);
                 w
             }

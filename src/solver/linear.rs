@@ -459,30 +459,22 @@ impl SparseCholesky {
             self.a32.clear();
             self.a32.extend(values.iter().map(|&v| v as f32));
             let mat = SparseColMatRef::new(self.pattern.as_ref(), self.a32.as_slice());
-            self.symbolic
-                .factorize_numeric_llt::<f32>(
-                    &mut self.l32,
-                    mat,
-                    Side::Lower,
-                    Default::default(),
-                    self.par,
-                    MemStack::new(&mut self.workspace),
-                    Default::default(),
-                )
-                .is_ok()
+            numeric_llt(
+                &self.symbolic,
+                &mut self.l32,
+                mat,
+                self.par,
+                &mut self.workspace,
+            )
         } else {
             let mat = SparseColMatRef::new(self.pattern.as_ref(), values);
-            self.symbolic
-                .factorize_numeric_llt::<f64>(
-                    &mut self.l_values,
-                    mat,
-                    Side::Lower,
-                    Default::default(),
-                    self.par,
-                    MemStack::new(&mut self.workspace),
-                    Default::default(),
-                )
-                .is_ok()
+            numeric_llt(
+                &self.symbolic,
+                &mut self.l_values,
+                mat,
+                self.par,
+                &mut self.workspace,
+            )
         };
         let mut s = self.stats.get();
         s.factorizations += 1;
@@ -490,6 +482,28 @@ impl SparseCholesky {
         self.stats.set(s);
         ok
     }
+}
+
+/// The numeric `LLᵀ` of `mat` into `l` (storage and workspace reused);
+/// `false` if `mat` is not numerically positive definite.
+fn numeric_llt<T: faer::traits::ComplexField>(
+    symbolic: &SymbolicCholesky<usize>,
+    l: &mut [T],
+    mat: SparseColMatRef<'_, usize, T>,
+    par: Par,
+    workspace: &mut MemBuffer,
+) -> bool {
+    symbolic
+        .factorize_numeric_llt::<T>(
+            l,
+            mat,
+            Side::Lower,
+            Default::default(),
+            par,
+            MemStack::new(workspace),
+            Default::default(),
+        )
+        .is_ok()
 }
 
 /// Leaves of the dissection at most this many (compressed) vertices are
