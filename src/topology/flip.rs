@@ -94,7 +94,15 @@ impl Topology {
         }
         let changed = |t: Topology| (t != *previous).then_some(t);
         if excess == 0.0 {
-            return Ok(previous.rebuilt_for(points, tol_r)?.and_then(changed));
+            return Ok(match previous.rebuilt_for(points, tol_r)? {
+                // the same topology from another unfiltered triangulation:
+                // `previous` checks against the new one from now on
+                Some(t) if t == *previous => {
+                    previous.unfiltered.adopt(&t.unfiltered);
+                    None
+                }
+                other => other,
+            });
         }
         let delaunay = Topology::build(points, tol_r)?;
         let p = |i: u32| points[i as usize];

@@ -178,7 +178,7 @@ pub struct Topology {
     cells: Vec<Cell>,
     /// [`Topology::build`]: the triangulation before filtering, to
     /// recognise an unchanged topology cheaply.
-    unfiltered: Option<Box<unchanged::Unfiltered>>,
+    unfiltered: unchanged::Cache,
 }
 
 impl PartialEq for Topology {
@@ -227,12 +227,12 @@ impl Topology {
             .map(|(t, _)| *t)
             .collect();
         let mut topology = Self::from_triangles(points.len(), kept)?;
-        topology.unfiltered = Some(Box::new(unchanged::Unfiltered {
+        topology.unfiltered = unchanged::Cache::new(unchanged::Unfiltered {
             triangles,
             neighbours,
             keep,
             tol_r,
-        }));
+        });
         Ok(topology)
     }
 
@@ -253,7 +253,7 @@ impl Topology {
         let unchanged = points.len() == self.n_nodes
             && self
                 .unfiltered
-                .as_ref()
+                .get()
                 .is_some_and(|u| u.holds_for(points, tol_r));
         if unchanged {
             Ok(None)
@@ -276,7 +276,7 @@ impl Topology {
             boundary,
             isolated,
             cells,
-            unfiltered: None,
+            unfiltered: unchanged::Cache::default(),
         })
     }
 

@@ -20,6 +20,7 @@
 //! and the caller triangulates from scratch, so the answer "yes" is exact.
 
 use super::{NO_TRIANGLE, filter};
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// Margins relative to the size of the terms, far above round-off.
 const MARGIN: f64 = 1e-10;
@@ -35,6 +36,41 @@ pub(super) struct Unfiltered {
     pub keep: Vec<bool>,
     /// The filter tolerance.
     pub tol_r: f64,
+}
+
+/// A topology's [`Unfiltered`] triangulation, shared by its clones. It is
+/// replaced through a shared reference when a rebuild finds the same
+/// filtered topology from a different unfiltered one (a sliver the filter
+/// removes came or went): without that, every later step would miss the
+/// cheap check against the stale triangulation and rebuild again.
+#[derive(Debug, Default)]
+pub(super) struct Cache(Mutex<Option<Arc<Unfiltered>>>);
+
+impl Clone for Cache {
+    fn clone(&self) -> Self {
+        Cache(Mutex::new(self.get()))
+    }
+}
+
+impl Cache {
+    pub fn new(unfiltered: Unfiltered) -> Self {
+        Cache(Mutex::new(Some(Arc::new(unfiltered))))
+    }
+
+    /// The triangulation, if any (a poisoned lock still holds a valid one:
+    /// it is only ever swapped whole).
+    pub fn get(&self) -> Option<Arc<Unfiltered>> {
+        self.0
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    /// Takes `other`'s triangulation.
+    pub fn adopt(&self, other: &Cache) {
+        let new = other.get();
+        *self.0.lock().unwrap_or_else(PoisonError::into_inner) = new;
+    }
 }
 
 /// `orient(a, b, c) > 0` by a margin: `c` strictly left of `a → b`.
