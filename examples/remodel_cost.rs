@@ -12,7 +12,7 @@
 //!
 //!     cargo run --release --example remodel_cost [repeats]
 
-use monolayer::remodel::{MapNetworks, MapTargets, MapVariant, RestPolicy, map_rest_lengths};
+use monolayer::remodel::{EquilibriumMap, MapNetworks, MapTargets, MapVariant, RestPolicy};
 use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
 use monolayer::system::System;
 use monolayer::tissue::points::perturbed_grid;
@@ -74,6 +74,7 @@ fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
     let x0: Vec<f64> = right.iter().map(|&i| tissue.nodes[i][0]).collect();
     let mut u = tissue.initial_state();
     let mut system = System::new(tissue.build_model()?, rollers(&tissue))?;
+    let mut mapper = EquilibriumMap::new();
     let full = scene.stretch * scene.grid as f64;
     for step in 1..=scene.steps {
         let fraction = step as f64 / scene.steps as f64;
@@ -105,7 +106,7 @@ fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
         s.targets += t.elapsed().as_secs_f64();
         let t = Instant::now();
         if let Some((networks, variant)) = remodel.map {
-            map_rest_lengths(&mut r.model, &r.state, &targets, networks, variant)?;
+            mapper.map(&mut r.model, &r.state, &targets, networks, variant)?;
         }
         s.map += t.elapsed().as_secs_f64();
         let t = Instant::now();

@@ -6,7 +6,9 @@
 use monolayer::elements::law::{Active, AnyLaw, Material, PowerLaw};
 use monolayer::network::{Bar, BarNetwork};
 use monolayer::prelude::*;
-use monolayer::remodel::{MapNetworks, MapTargets, MapVariant, RestPolicy, map_rest_lengths};
+use monolayer::remodel::{
+    EquilibriumMap, MapNetworks, MapTargets, MapVariant, RestPolicy, map_rest_lengths,
+};
 use monolayer::scenes::single_bar::hold_bar;
 use monolayer::scenes::stretch::{Remodel, SceneError, Stretch, run_stretch, run_stretch_with};
 use monolayer::tissue::points::perturbed_grid;
@@ -753,6 +755,7 @@ fn remodelling_storm_stays_finite() {
     let mut tissue = Tissue::new(perturbed_grid(6, 0.4, 3), spec).unwrap();
     let mut model = tissue.build_model().unwrap();
     let mut u = tissue.initial_state();
+    let mut mapper = EquilibriumMap::new();
     let mut rng = Rng(7);
     let (mut events, mut infeasible, mut iterations) = (Vec::new(), 0, Vec::new());
     let options = NewtonOptions {
@@ -765,7 +768,7 @@ fn remodelling_storm_stays_finite() {
             u[2 * i] += rng.uniform(-0.3, 0.3);
             u[2 * i + 1] += rng.uniform(-0.3, 0.3);
         }
-        match remodel.after_step(&tissue, &model, &u, step) {
+        match remodel.after_step(&tissue, &model, &u, step, &mut mapper) {
             Ok(Some(r)) => {
                 let map = r.map.clone().unwrap();
                 eprintln!(

@@ -235,11 +235,14 @@ fn columns(model: &Model, u: &[f64], nodal: bool, vertex: bool) -> Result<Vec<Co
                     law_name(&law)
                 )));
             }
-            let rows = dofs
-                .iter()
-                .zip(&ds[..n])
-                .map(|(&d, &v)| (d as usize, v))
-                .collect();
+            // one entry per DOF (a vertex bar's two vertices share nodes)
+            let mut rows: Vec<(usize, f64)> = Vec::with_capacity(n);
+            for (&d, &v) in dofs.iter().zip(&ds[..n]) {
+                match rows.iter_mut().find(|(r, _)| *r == d as usize) {
+                    Some((_, x)) => *x += v,
+                    None => rows.push((d as usize, v)),
+                }
+            }
             cols.push(Column {
                 set: if is_nodal { sets::NODAL } else { sets::VERTEX },
                 index: k,
@@ -319,22 +322,28 @@ struct Gram {
 
 impl Gram {
     /// The pattern of `B Bᵀ` for bars `cols` over `ndofs` global DOFs,
-    /// built column by column without an entry list: a column's rows are
-    /// the DOFs sharing a bar with it (deduplicated by a marker, then
-    /// sorted — a few dozen). Every diagonal is present.
-    fn new(cols: &[Column], ndofs: usize) -> Result<Self, MapError> {
+    /// built column by column from the DOF–bar incidence: a column's rows
+    /// are the DOFs sharing a bar with it (deduplicated by a marker, then
+    /// sorted — a few dozen), and each product of a bar's gradient entries
+    /// finds its slot through the column's row positions. Every diagonal
+    /// is present.
+    fn new(
+        cols: &[Column],
+        ndofs: usize,
+        previous: Option<&SparseCholesky>,
+    ) -> Result<Self, MapError> {
+        // the touched DOFs in ascending order: a local index means the same
+        // DOF from one map to the next, so an inherited ordering fits
         let mut touched = vec![usize::MAX; ndofs];
-        let mut order = Vec::new();
         for c in cols {
-            for &(r, _) in &c.rows {
-                if touched[r] == usize::MAX {
-                    touched[r] = order.len();
-                    order.push(r);
-                }
-            }
+            c.rows.iter().for_each(|&(r, _)| touched[r] = 0);
+        }
+        let order: Vec<usize> = (0..ndofs).filter(|&r| touched[r] == 0).collect();
+        for (k, &r) in order.iter().enumerate() {
+            touched[r] = k;
         }
         let n = order.len();
-        // the bars at each touched DOF
+        // the (bar, position in the bar) pairs at each touched DOF
         let mut start = vec![0usize; n + 1];
         for c in cols {
             c.rows.iter().for_each(|&(r, _)| start[touched[r] + 1] += 1);
@@ -343,57 +352,69 @@ impl Gram {
             start[k + 1] += start[k];
         }
         let mut fill = start.clone();
-        let mut incident = vec![0usize; start[n]];
+        let mut incident = vec![(0usize, 0usize); start[n]];
         for (j, c) in cols.iter().enumerate() {
-            for &(r, _) in &c.rows {
+            for (p, &(r, _)) in c.rows.iter().enumerate() {
                 let a = touched[r];
-                incident[fill[a]] = j;
+                incident[fill[a]] = (j, p);
                 fill[a] += 1;
             }
         }
+        // per bar, its products (p ≤ q in row order) from `slot_start[j]`
+        let mut slot_start = Vec::with_capacity(cols.len() + 1);
+        slot_start.push(0usize);
+        for c in cols {
+            let m = c.rows.len();
+            slot_start.push(slot_start[slot_start.len() - 1] + m * (m + 1) / 2);
+        }
+        let mut slots = vec![0usize; slot_start[cols.len()]];
         let mut col_ptr = Vec::with_capacity(n + 1);
         col_ptr.push(0usize);
         let mut rows: Vec<usize> = Vec::new();
         let mut diag = vec![0usize; n];
         let mut seen = vec![usize::MAX; n];
+        // the value position of row `b` in the current column
+        let mut position = vec![0usize; n];
         for a in 0..n {
             let first = rows.len();
-            for &j in &incident[start[a]..start[a + 1]] {
+            seen[a] = a;
+            rows.push(a);
+            for &(j, _) in &incident[start[a]..start[a + 1]] {
                 for &(r, _) in &cols[j].rows {
                     let b = touched[r];
-                    if b >= a && seen[b] != a {
+                    if b > a && seen[b] != a {
                         seen[b] = a;
                         rows.push(b);
                     }
                 }
             }
-            if seen[a] != a {
-                rows.push(a);
-            }
             rows[first..].sort_unstable();
-            diag[a] = first + rows[first..].partition_point(|&b| b < a);
-            col_ptr.push(rows.len());
-        }
-        let slot = |a: usize, b: usize| {
-            let (lo, hi) = (col_ptr[a], col_ptr[a + 1]);
-            lo + rows[lo..hi].partition_point(|&x| x < b)
-        };
-        let mut slot_start = Vec::with_capacity(cols.len() + 1);
-        let mut slots = Vec::new();
-        for c in cols {
-            slot_start.push(slots.len());
-            for (p, &(rp, _)) in c.rows.iter().enumerate() {
-                for &(rq, _) in &c.rows[p..] {
-                    let (a, b) = (touched[rp], touched[rq]);
-                    slots.push(slot(a.min(b), a.max(b)));
+            for (k, &b) in rows.iter().enumerate().skip(first) {
+                position[b] = k;
+            }
+            diag[a] = position[a];
+            // each product lands in the column of its smaller DOF
+            for &(j, p) in &incident[start[a]..start[a + 1]] {
+                let c = &cols[j];
+                let m = c.rows.len();
+                for (q, &(r, _)) in c.rows.iter().enumerate() {
+                    let b = touched[r];
+                    if b >= a {
+                        let (lo, hi) = (p.min(q), p.max(q));
+                        slots[slot_start[j] + lo * m - lo * lo.saturating_sub(1) / 2 + (hi - lo)] =
+                            position[b];
+                    }
                 }
             }
+            col_ptr.push(rows.len());
         }
-        slot_start.push(slots.len());
         let values = vec![0.0; rows.len()];
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
-        let chol = SparseCholesky::new(pattern.as_ref())
-            .map_err(|e| MapError::Singular(format!("{e:?}")))?;
+        let chol = match previous {
+            Some(p) => SparseCholesky::with_ordering_of(pattern.as_ref(), p),
+            None => SparseCholesky::new(pattern.as_ref()),
+        }
+        .map_err(|e| MapError::Singular(format!("{e:?}")))?;
         Ok(Gram {
             touched,
             order,
@@ -532,10 +553,14 @@ const MAX_ACTIVE_SET_ROUNDS: usize = 50;
 /// One mapping problem: bars `cols` match `target` (over all DOFs). Returns
 /// each bar's `(rest length, clamped)` and whether the linear problem was
 /// consistent.
+///
+/// `previous` holds the previous Gram analysis of this kind of problem (its
+/// ordering is inherited) and receives this one's.
 fn solve_forces(
     cols: &[Column],
     target: &[f64],
     variant: MapVariant,
+    previous: &mut Option<SparseCholesky>,
 ) -> Result<(Vec<(f64, bool)>, bool), MapError> {
     let ndofs = target.len();
     match variant {
@@ -555,7 +580,7 @@ fn solve_forces(
             // others re-solved, until no free bar violates its bound
             let mut f = f_ref.clone();
             let mut pinned = vec![false; cols.len()];
-            let mut gram = Gram::new(cols, ndofs)?;
+            let mut gram = Gram::new(cols, ndofs, previous.as_ref())?;
             for _ in 0..MAX_ACTIVE_SET_ROUNDS {
                 if pinned.iter().all(|&p| p) {
                     break;
@@ -582,6 +607,7 @@ fn solve_forces(
                     break;
                 }
             }
+            *previous = Some(gram.chol);
             let consistent = force_residual(cols, &f, target) <= 1e-9;
             // a pinned bar sits at the bound: reported like a clamped one
             let rests = cols
@@ -670,13 +696,57 @@ fn set_law(model: &mut Model, set: &str, index: usize, law: TissueLaw) {
 }
 
 /// Maps the rest lengths of `model` (on the new topology, at state `u`) so
-/// that its nodal forces match `targets`, in place.
+/// that its nodal forces match `targets`, in place — a one-off
+/// [`EquilibriumMap::map`].
 pub fn map_rest_lengths(
     model: &mut Model,
     u: &[f64],
     targets: &MapTargets,
     networks: MapNetworks,
     variant: MapVariant,
+) -> Result<MapReport, MapError> {
+    EquilibriumMap::default().map(model, u, targets, networks, variant)
+}
+
+/// The map for a run that remodels again and again: each mapping problem
+/// (full, nodal network, vertex network) keeps its last Gram analysis, and
+/// the next map of that kind inherits its fill-reducing ordering
+/// ([`SparseCholesky::with_ordering_of`]) — a topology change alters `B Bᵀ`
+/// only locally, and the ordering costs more than the rest of the analysis
+/// on small tissues. The result is the same as [`map_rest_lengths`]'s to
+/// round-off.
+#[derive(Default)]
+pub struct EquilibriumMap {
+    /// Per problem kind (both networks, vertex only, nodal only).
+    grams: [Option<SparseCholesky>; 3],
+}
+
+impl EquilibriumMap {
+    /// A map with nothing to inherit yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// [`map_rest_lengths`], inheriting the orderings of the previous map.
+    pub fn map(
+        &mut self,
+        model: &mut Model,
+        u: &[f64],
+        targets: &MapTargets,
+        networks: MapNetworks,
+        variant: MapVariant,
+    ) -> Result<MapReport, MapError> {
+        map_with(model, u, targets, networks, variant, &mut self.grams)
+    }
+}
+
+fn map_with(
+    model: &mut Model,
+    u: &[f64],
+    targets: &MapTargets,
+    networks: MapNetworks,
+    variant: MapVariant,
+    grams: &mut [Option<SparseCholesky>; 3],
 ) -> Result<MapReport, MapError> {
     let n = u.len();
     let pad = |v: &[f64]| {
@@ -741,7 +811,12 @@ pub fn map_rest_lengths(
         }
         let cols = columns(model, u, nodal, vertex)?;
         if !cols.is_empty() {
-            let (solution, consistent) = solve_forces(&cols, &target, variant)?;
+            let kind = match (nodal, vertex) {
+                (true, true) => 0,
+                (false, true) => 1,
+                _ => 2,
+            };
+            let (solution, consistent) = solve_forces(&cols, &target, variant, &mut grams[kind])?;
             if !correction {
                 report.feasible &= consistent;
                 report.bars += cols.len();
@@ -809,4 +884,119 @@ pub fn map_rest_lengths(
         report.vertex_error_after = Some(relative(&rest, &pad(&targets.rest)));
     }
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The Gram matrix the slots assemble is `B Bᵀ`, entry by entry, on
+    /// the hybrid S5 network (vertex bars share nodes between their ends).
+    #[test]
+    fn gram_slots_assemble_b_bt() {
+        let scene = crate::scenes::stretch::Stretch::s5(1.0, 0.1, 0.0);
+        let points = crate::tissue::points::perturbed_grid(scene.grid, scene.amplitude, 3);
+        let tissue = Tissue::new(points, scene.spec.clone()).unwrap();
+        let model = tissue.build_model().unwrap();
+        let u = tissue.initial_state();
+        let cols = columns(&model, &u, true, true).unwrap();
+        assert!(
+            cols.iter().any(|c| c.rows.len() == 8),
+            "vertex bars over 4 nodes"
+        );
+        let mut gram = Gram::new(&cols, u.len(), None).unwrap();
+        let pinned = vec![false; cols.len()];
+        // assemble through the slots (multipliers fills `values`)
+        let rhs = vec![0.0; u.len()];
+        gram.multipliers(&cols, &pinned, &rhs).unwrap();
+        let n = gram.order.len();
+        let mut dense = vec![0.0; n * n];
+        for c in &cols {
+            for &(r, v) in &c.rows {
+                for &(s, w) in &c.rows {
+                    dense[gram.touched[r] * n + gram.touched[s]] += v * w;
+                }
+            }
+        }
+        let pattern = gram.chol.pattern();
+        let mut seen = 0;
+        for col in 0..n {
+            for (k, row) in pattern.col_range(col).zip(pattern.row_idx_of_col(col)) {
+                assert!(row >= col);
+                let expected = dense[row * n + col];
+                assert!(
+                    (gram.values[k] - expected).abs() <= 1e-12 * (1.0 + expected.abs()),
+                    "({row}, {col}): {} vs {expected}",
+                    gram.values[k]
+                );
+                seen += usize::from(expected != 0.0);
+            }
+        }
+        // every nonzero of the lower triangle is in the pattern
+        let nonzero = (0..n)
+            .flat_map(|c| (c..n).map(move |r| (r, c)))
+            .filter(|&(r, c)| dense[r * n + c] != 0.0)
+            .count();
+        assert_eq!(seen, nonzero);
+    }
+
+    /// A map kept across remodelling steps inherits its Gram ordering on
+    /// the next topology and maps the same rest lengths as a one-off map.
+    #[test]
+    fn a_kept_map_inherits_its_ordering_and_maps_the_same() {
+        use crate::remodel::{RestPolicy, remesh};
+        let scene = crate::scenes::stretch::Stretch::s5(1.0, 0.1, 0.0);
+        let points = crate::tissue::points::perturbed_grid(scene.grid, scene.amplitude, 5);
+        let tissue = Tissue::new(points, scene.spec.clone()).unwrap();
+        let model = tissue.build_model().unwrap();
+        let sheared = |s: f64| {
+            let mut u = tissue.initial_state();
+            for i in 0..tissue.nodes.len() {
+                u[2 * i] += s * tissue.nodes[i][1];
+            }
+            u
+        };
+        let mut mapper = EquilibriumMap::new();
+        let mut rests = Vec::new();
+        for (shear, kept) in [(0.3, true), (0.45, true), (0.45, false)] {
+            let u = sheared(shear);
+            let targets = MapTargets::record(&tissue, &model, &u);
+            let mut r = remesh(&tissue, &model, &u, RestPolicy::Refresh)
+                .unwrap()
+                .expect("the shear changes neighbours");
+            let report = if kept {
+                mapper.map(
+                    &mut r.model,
+                    &r.state,
+                    &targets,
+                    MapNetworks::Full,
+                    MapVariant::Consistent,
+                )
+            } else {
+                map_rest_lengths(
+                    &mut r.model,
+                    &r.state,
+                    &targets,
+                    MapNetworks::Full,
+                    MapVariant::Consistent,
+                )
+            }
+            .unwrap();
+            assert!(report.error_after < 1e-8, "{report:?}");
+            let stats = mapper.grams[0].as_ref().unwrap().stats();
+            if kept {
+                assert_eq!(stats.inherited, shear > 0.3);
+            }
+            let cols = columns(&r.model, &r.state, true, true).unwrap();
+            rests.push(
+                cols.iter()
+                    .map(|c| c.law.committed_rest().unwrap())
+                    .collect::<Vec<_>>(),
+            );
+        }
+        assert_ne!(rests[0].len(), 0);
+        for (a, b) in rests[1].iter().zip(&rests[2]) {
+            assert!((a - b).abs() <= 1e-9 * a.abs(), "{a} vs {b}");
+        }
+    }
 }

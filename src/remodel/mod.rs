@@ -7,5 +7,5 @@ pub mod epm;
 pub mod ltensor;
 mod transfer;
 
-pub use epm::{MapNetworks, MapReport, MapTargets, MapVariant, map_rest_lengths};
+pub use epm::{EquilibriumMap, MapNetworks, MapReport, MapTargets, MapVariant, map_rest_lengths};
 pub use transfer::{Remeshed, RestPolicy, rebuild, remesh};

@@ -5,7 +5,7 @@
 use crate::dofs::Constraints;
 use crate::remodel::epm::MapError;
 use crate::remodel::{
-    MapNetworks, MapReport, MapTargets, MapVariant, RestPolicy, map_rest_lengths, remesh,
+    EquilibriumMap, MapNetworks, MapReport, MapTargets, MapVariant, RestPolicy, remesh,
 };
 use crate::solver::{NewtonOptions, SolveError};
 use crate::system::{SetupError, System};
@@ -306,14 +306,16 @@ pub struct Remodelled {
 
 impl Remodel {
     /// The stages after a converged, committed step: re-triangulate the
-    /// current positions, carry the state over, map the rest lengths.
-    /// `None` when the topology did not change.
+    /// current positions, carry the state over, map the rest lengths
+    /// (`mapper` keeps what one map leaves for the next). `None` when the
+    /// topology did not change.
     pub fn after_step(
         &self,
         tissue: &Tissue,
         model: &crate::model::Model,
         u: &[f64],
         step: usize,
+        mapper: &mut EquilibriumMap,
     ) -> Result<Option<Remodelled>, SceneError> {
         let Some(mut r) = remesh(tissue, model, u, self.policy)? else {
             return Ok(None);
@@ -322,7 +324,8 @@ impl Remodel {
             Some((networks, variant)) => {
                 let targets = MapTargets::record(tissue, model, u);
                 Some(
-                    map_rest_lengths(&mut r.model, &r.state, &targets, networks, variant)
+                    mapper
+                        .map(&mut r.model, &r.state, &targets, networks, variant)
                         .map_err(|source| SceneError::Map { step, source })?,
                 )
             }
@@ -480,6 +483,7 @@ pub fn run_stretch_with(
         })
         .collect();
     let mut system = System::new(tissue.build_model()?, constraints)?;
+    let mut mapper = EquilibriumMap::new();
     let mut steps = Vec::with_capacity(scene.steps + scene.hold_steps);
     for step in 1..=scene.steps + scene.hold_steps {
         let fraction = step.min(scene.steps) as f64 / scene.steps.max(1) as f64;
@@ -544,7 +548,7 @@ pub fn run_stretch_with(
         }
         if let Some(remodel) = &scene.remodel {
             let t = Instant::now();
-            if let Some(r) = remodel.after_step(&tissue, &system.model, &u, step)? {
+            if let Some(r) = remodel.after_step(&tissue, &system.model, &u, step, &mut mapper)? {
                 (record.nodal_events, record.vertex_events, record.map) =
                     (r.nodal_events, r.vertex_events, r.map);
                 let (constraints, _, _) = grips(scene, &r.tissue);

@@ -343,6 +343,7 @@ pub fn run_wound(
     let ablated = central_cells(&tissue, scene.ablated_cells);
     let mut u = tissue.initial_state();
     let mut system = System::new(tissue.build_model()?, clamp_boundary(&tissue))?;
+    let mut mapper = crate::remodel::EquilibriumMap::new();
     let (ablate_at, ring_at) = (
         scene.contract_steps + 1,
         scene.contract_steps + scene.ring_delay + 1,
@@ -416,7 +417,7 @@ pub fn run_wound(
         system.model.commit(&u);
         if let Some(remodel) = &scene.remodel {
             let t = Instant::now();
-            if let Some(r) = remodel.after_step(&tissue, &system.model, &u, step)? {
+            if let Some(r) = remodel.after_step(&tissue, &system.model, &u, step, &mut mapper)? {
                 (record.events, record.map) = (r.nodal_events + r.vertex_events, r.map);
                 system = System::rebuilt(r.model, clamp_boundary(&r.tissue), &system)?;
                 (tissue, u) = (r.tissue, r.state);

@@ -385,6 +385,11 @@ impl SparseCholesky {
         self.pattern.col_ptr() == pattern.col_ptr() && self.pattern.row_idx() == pattern.row_idx()
     }
 
+    /// The pattern it was analysed for (lower triangle).
+    pub fn pattern(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        self.pattern.as_ref()
+    }
+
     /// Timings and sizes so far.
     pub fn stats(&self) -> LinearStats {
         self.stats.get()
