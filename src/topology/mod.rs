@@ -38,8 +38,8 @@ mod cells;
 mod diff;
 mod filter;
 mod flip;
+mod kinetic;
 mod triangulate;
-mod unchanged;
 mod voronoi;
 
 pub use diff::TopologyDiff;
@@ -178,7 +178,7 @@ pub struct Topology {
     cells: Vec<Cell>,
     /// [`Topology::build`]: the triangulation before filtering, to
     /// recognise an unchanged topology cheaply.
-    unfiltered: unchanged::Cache,
+    unfiltered: kinetic::Cache,
 }
 
 impl PartialEq for Topology {
@@ -219,6 +219,18 @@ impl Topology {
         }
         let triangles = triangulate::delaunay_triangles(points)?;
         let (_, neighbours) = cells::connectivity(&triangles)?;
+        Self::from_delaunay(points, triangles, neighbours, tol_r)
+    }
+
+    /// The filtered topology of the Delaunay triangulation `triangles`
+    /// (canonical, sorted, with their `neighbours`) of `points`, which it
+    /// keeps for [`Topology::rebuilt_for`].
+    fn from_delaunay(
+        points: &[[f64; 2]],
+        triangles: Vec<[u32; 3]>,
+        neighbours: Vec<[u32; 3]>,
+        tol_r: f64,
+    ) -> Result<Self, TopologyError> {
         let keep = filter::peel(points, &triangles, &neighbours, tol_r);
         let kept = triangles
             .iter()
@@ -227,7 +239,7 @@ impl Topology {
             .map(|(t, _)| *t)
             .collect();
         let mut topology = Self::from_triangles(points.len(), kept)?;
-        topology.unfiltered = unchanged::Cache::new(unchanged::Unfiltered {
+        topology.unfiltered = kinetic::Cache::new(kinetic::Unfiltered {
             triangles,
             neighbours,
             keep,
@@ -242,7 +254,11 @@ impl Topology {
     /// filtering still strictly counter-clockwise, the hull strictly
     /// convex, every interior edge strictly Delaunay — so the Delaunay
     /// triangulation is the same — and the filter keeps the same
-    /// triangles. A `None` is exact; any doubt re-triangulates.
+    /// triangles. Otherwise the triangulation before filtering is first
+    /// repaired by local operations (hull ears, Lawson flips) and used if
+    /// the result passes the same check; only then does it triangulate from
+    /// scratch. A `None` is exact, and so is a repaired topology; any doubt
+    /// re-triangulates.
     ///
     /// Errors: those of [`Topology::build`].
     pub fn rebuilt_for(
@@ -250,16 +266,23 @@ impl Topology {
         points: &[[f64; 2]],
         tol_r: f64,
     ) -> Result<Option<Self>, TopologyError> {
-        let unchanged = points.len() == self.n_nodes
-            && self
-                .unfiltered
-                .get()
-                .is_some_and(|u| u.holds_for(points, tol_r));
-        if unchanged {
-            Ok(None)
-        } else {
-            Self::build(points, tol_r).map(Some)
+        let cached = self
+            .unfiltered
+            .get()
+            .filter(|u| points.len() == self.n_nodes && u.tol_r == tol_r);
+        if let Some(unfiltered) = cached {
+            if unfiltered.holds_for(points, tol_r) {
+                return Ok(None);
+            }
+            if let Some(triangles) = unfiltered.repaired(points)
+                && let Ok((_, neighbours)) = cells::connectivity(&triangles)
+                && kinetic::is_delaunay(&triangles, &neighbours, points)
+            {
+                triangulate::check_points(points)?;
+                return Self::from_delaunay(points, triangles, neighbours, tol_r).map(Some);
+            }
         }
+        Self::build(points, tol_r).map(Some)
     }
 
     /// Everything else from a canonical, sorted, counter-clockwise,
@@ -276,7 +299,7 @@ impl Topology {
             boundary,
             isolated,
             cells,
-            unfiltered: unchanged::Cache::default(),
+            unfiltered: kinetic::Cache::default(),
         })
     }
 
