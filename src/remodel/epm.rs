@@ -46,7 +46,6 @@ use crate::tissue::{Tissue, TissueLaw, sets};
 use faer::sparse::SymbolicSparseColMat;
 use monolayer_elements::geometry::segment_length_gradient;
 use monolayer_elements::{EvalPath, MAX_DOFS, NodalBar, VertexBar};
-use std::collections::HashMap;
 
 /// Which bars one mapping problem holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -343,48 +342,55 @@ impl Gram {
             touched[r] = k;
         }
         let n = order.len();
+        // every bar's touched indices, bar after bar
+        let mut loc_start = Vec::with_capacity(cols.len() + 1);
+        loc_start.push(0usize);
+        let mut loc: Vec<u32> = Vec::new();
+        for c in cols {
+            loc.extend(c.rows.iter().map(|&(r, _)| touched[r] as u32));
+            loc_start.push(loc.len());
+        }
+        let bar = |j: usize| &loc[loc_start[j]..loc_start[j + 1]];
         // the (bar, position in the bar) pairs at each touched DOF
         let mut start = vec![0usize; n + 1];
-        for c in cols {
-            c.rows.iter().for_each(|&(r, _)| start[touched[r] + 1] += 1);
+        for &a in &loc {
+            start[a as usize + 1] += 1;
         }
         for k in 0..n {
             start[k + 1] += start[k];
         }
         let mut fill = start.clone();
-        let mut incident = vec![(0usize, 0usize); start[n]];
-        for (j, c) in cols.iter().enumerate() {
-            for (p, &(r, _)) in c.rows.iter().enumerate() {
-                let a = touched[r];
-                incident[fill[a]] = (j, p);
-                fill[a] += 1;
+        let mut incident = vec![(0u32, 0u32); start[n]];
+        for j in 0..cols.len() {
+            for (p, &a) in (0u32..).zip(bar(j)) {
+                incident[fill[a as usize]] = (j as u32, p);
+                fill[a as usize] += 1;
             }
         }
         // per bar, its products (p ≤ q in row order) from `slot_start[j]`
         let mut slot_start = Vec::with_capacity(cols.len() + 1);
         slot_start.push(0usize);
-        for c in cols {
-            let m = c.rows.len();
-            slot_start.push(slot_start[slot_start.len() - 1] + m * (m + 1) / 2);
+        for j in 0..cols.len() {
+            let m = bar(j).len();
+            slot_start.push(slot_start[j] + m * (m + 1) / 2);
         }
         let mut slots = vec![0usize; slot_start[cols.len()]];
         let mut col_ptr = Vec::with_capacity(n + 1);
         col_ptr.push(0usize);
         let mut rows: Vec<usize> = Vec::new();
         let mut diag = vec![0usize; n];
-        let mut seen = vec![usize::MAX; n];
+        let mut seen = vec![u32::MAX; n];
         // the value position of row `b` in the current column
         let mut position = vec![0usize; n];
         for a in 0..n {
             let first = rows.len();
-            seen[a] = a;
+            seen[a] = a as u32;
             rows.push(a);
             for &(j, _) in &incident[start[a]..start[a + 1]] {
-                for &(r, _) in &cols[j].rows {
-                    let b = touched[r];
-                    if b > a && seen[b] != a {
-                        seen[b] = a;
-                        rows.push(b);
+                for &b in bar(j as usize) {
+                    if b as usize > a && seen[b as usize] != a as u32 {
+                        seen[b as usize] = a as u32;
+                        rows.push(b as usize);
                     }
                 }
             }
@@ -395,14 +401,14 @@ impl Gram {
             diag[a] = position[a];
             // each product lands in the column of its smaller DOF
             for &(j, p) in &incident[start[a]..start[a + 1]] {
-                let c = &cols[j];
-                let m = c.rows.len();
-                for (q, &(r, _)) in c.rows.iter().enumerate() {
-                    let b = touched[r];
-                    if b >= a {
+                let (j, p) = (j as usize, p as usize);
+                let dofs = bar(j);
+                let m = dofs.len();
+                for (q, &b) in dofs.iter().enumerate() {
+                    if b as usize >= a {
                         let (lo, hi) = (p.min(q), p.max(q));
                         slots[slot_start[j] + lo * m - lo * lo.saturating_sub(1) / 2 + (hi - lo)] =
-                            position[b];
+                            position[b as usize];
                     }
                 }
             }
@@ -503,6 +509,10 @@ fn solve_spd(n: usize, entries: Vec<(usize, usize, f64)>, rhs: &mut [f64]) -> Re
     Ok(())
 }
 
+/// Refinement stops at this residual relative to the right-hand side: the
+/// map's forces then match to far below the `1e-9` it calls consistent.
+const REFINED: f64 = 1e-13;
+
 /// Solves `factor`'s system for `rhs` in place, then refines `refine`
 /// times against `apply`, the exact operator (removes a shift's bias on
 /// every consistent component).
@@ -517,7 +527,7 @@ fn refined_solve(
     for _ in 0..refine {
         let ax = apply(rhs);
         let mut r: Vec<f64> = b.iter().zip(&ax).map(|(bi, ai)| bi - ai).collect();
-        if norm(&r) <= 1e-15 * norm(&b) {
+        if norm(&r) <= REFINED * norm(&b) {
             break;
         }
         factor.solve_in_place(&mut r);
@@ -802,7 +812,8 @@ fn map_with(
     let mut unmatched: Option<Vec<f64>> = None;
     // each mapped bar's law before mapping (its rest length measures the
     // change; the fall-back restores it)
-    let mut saved: HashMap<(&'static str, usize), TissueLaw> = HashMap::new();
+    // (per set, nodal then vertex, by bar index)
+    let mut saved: [Vec<Option<TissueLaw>>; 2] = Default::default();
     let mut problems = std::collections::VecDeque::from(problems);
     let mut correction = false;
     while let Some((nodal, vertex, mut target)) = problems.pop_front() {
@@ -822,9 +833,12 @@ fn map_with(
                 report.bars += cols.len();
             }
             for (c, (rest, infeasible)) in cols.iter().zip(solution) {
-                let old = saved
-                    .entry((c.set, c.index))
-                    .or_insert_with(|| c.law.clone())
+                let slots = &mut saved[usize::from(c.set == sets::VERTEX)];
+                if slots.len() <= c.index {
+                    slots.resize(c.index + 1, None);
+                }
+                let old = slots[c.index]
+                    .get_or_insert_with(|| c.law.clone())
                     .committed_rest()
                     .unwrap_or(rest);
                 if !correction {
@@ -870,8 +884,12 @@ fn map_with(
     if variant == MapVariant::Consistent && report.error_after > report.error_before.max(1e-9) {
         // an infeasible map that made things worse: no map at all (the
         // source's variant is kept as published, for comparison)
-        for ((set, index), law) in saved {
-            set_law(model, set, index, law);
+        for (set, slots) in [sets::NODAL, sets::VERTEX].into_iter().zip(saved) {
+            for (index, law) in slots.into_iter().enumerate() {
+                if let Some(law) = law {
+                    set_law(model, set, index, law);
+                }
+            }
         }
         let back;
         (nodal, vertex, back) = networks_residual(model);
