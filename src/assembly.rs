@@ -58,6 +58,34 @@ impl Assembler {
             }
         }
         let element = |e: usize| &loc[loc_start[e]..loc_start[e + 1]];
+        // per element, its local positions of free DOFs by ascending free
+        // index (`by_index`, same layout as `loc`, prescribed ones left
+        // out at the end as u32::MAX), and each position's rank in it: the
+        // partners of position p with a larger (or equal) index are then
+        // `by_index[rank[p]..]`, no test per partner
+        let mut by_index = vec![u32::MAX; loc.len()];
+        let mut rank = vec![0u32; loc.len()];
+        for e in 0..loc_start.len() - 1 {
+            let (lo, hi) = (loc_start[e], loc_start[e + 1]);
+            let order = &mut by_index[lo..hi];
+            let mut m = 0;
+            for (p, &i) in (0u32..).zip(&loc[lo..hi]) {
+                if i != u32::MAX {
+                    order[m] = p;
+                    m += 1;
+                }
+            }
+            order[..m].sort_unstable_by_key(|&p| loc[lo + p as usize]);
+            for (r, &p) in (0u32..).zip(&order[..m]) {
+                rank[lo + p as usize] = r;
+            }
+        }
+        let partners = |e: usize, p: usize| {
+            let lo = loc_start[e];
+            let sorted = &by_index[lo + rank[lo + p] as usize..loc_start[e + 1]];
+            let m = sorted.partition_point(|&q| q != u32::MAX);
+            &sorted[..m]
+        };
         // incidence: the elements at each free DOF
         let mut inc_start = vec![0usize; nf + 1];
         for &i in &loc {
@@ -98,9 +126,12 @@ impl Assembler {
             let first = row_idx.len();
             seen[c] = c as u32;
             row_idx.push(c);
-            for &(g, k, _) in &incident[inc_start[c]..inc_start[c + 1]] {
-                for &r in element(group_base[g as usize] + k as usize) {
-                    if r != u32::MAX && r as usize > c && seen[r as usize] != c as u32 {
+            for &(g, k, p) in &incident[inc_start[c]..inc_start[c + 1]] {
+                let e = group_base[g as usize] + k as usize;
+                let dofs = element(e);
+                for &q in &partners(e, p as usize)[1..] {
+                    let r = dofs[q as usize];
+                    if seen[r as usize] != c as u32 {
                         seen[r as usize] = c as u32;
                         row_idx.push(r as usize);
                     }
@@ -114,12 +145,11 @@ impl Assembler {
             for &(g, k, p) in &incident[inc_start[c]..inc_start[c + 1]] {
                 let (g, k, p) = (g as usize, k as usize, p as usize);
                 let base = groups[g].pair_offset(k);
-                let dofs = element(group_base[g] + k);
+                let e = group_base[g] + k;
+                let dofs = element(e);
                 let n = dofs.len();
-                for (q, &r) in dofs.iter().enumerate() {
-                    if r == u32::MAX || (r as usize) < c {
-                        continue;
-                    }
+                for &q in partners(e, p) {
+                    let (q, r) = (q as usize, dofs[q as usize]);
                     let (a, b) = (p.min(q), p.max(q));
                     // pair (a ≤ b) of an n-DOF element, row-major upper triangle
                     let idx = a * n - a * a.saturating_sub(1) / 2 + (b - a);
