@@ -5,8 +5,10 @@
 //! over [`StretchRun::seconds`], the fastest of a few runs), then the split
 //! of the remodelling by stage, timed in a loop that repeats the scene's
 //! stages by hand (same grips, same calls): the check for a changed
-//! topology (re-triangulation and filtering, or its cheap recognition that
-//! nothing changed), transfer of the state (with its own triangulation), recording the map's targets, the map,
+//! topology (its cheap recognition that nothing changed, else the repaired
+//! or rebuilt triangulation and its filtering), transfer of the state (with
+//! its own topology update), recording the map's targets, the map (one
+//! [`EquilibriumMap`] kept over the run, as the scene keeps it),
 //! and the rebuild of the system (assembler, sparsity pattern, symbolic
 //! factorisation).
 //!
@@ -94,8 +96,8 @@ fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
             continue;
         }
         let t = Instant::now();
-        // (remesh triangulates again: the transfer column includes one
-        // full triangulation per rebuild)
+        // (remesh updates the topology again: the transfer column includes
+        // one more topology update per rebuild)
         let Some(mut r) = monolayer::remodel::remesh(&tissue, &system.model, &u, remodel.policy)?
         else {
             continue;

@@ -10,8 +10,8 @@ mod newton;
 mod problem;
 
 pub use linear::{
-    Factor, Factorization, LinearOptions, LinearStats, NESTED_DISSECTION_MIN, Ordering,
-    PARALLEL_MIN, Precision, SUPERNODAL_MIN, SparseCholesky, nested_dissection,
+    Factor, Factorization, INHERITED_FILL_MAX, LinearOptions, LinearStats, NESTED_DISSECTION_MIN,
+    Ordering, PARALLEL_MIN, Precision, SUPERNODAL_MIN, SparseCholesky, nested_dissection,
 };
 pub use newton::{Iteration, NewtonOptions, NewtonReport, Observer, SolveError, newton};
 pub use problem::Problem;
