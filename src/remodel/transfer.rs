@@ -163,16 +163,12 @@ pub fn rebuild(
 fn keep_area_pressure(old: &Tissue, u: &[f64], tissue: &mut Tissue, state: &[f64]) {
     let old_areas = old.cell_areas(u);
     let new_areas = tissue.cell_areas(state);
-    let old_cells: HashMap<u32, usize> = old
-        .topology
-        .cells()
-        .iter()
-        .enumerate()
-        .map(|(k, c)| (c.node, k))
-        .collect();
+    // cells are sorted by node
+    let old_cells = old.topology.cells();
     for (c, &area) in tissue.topology.cells().iter().zip(&new_areas) {
         let m = c.node as usize;
-        if let (Some(&k), Some(&a0)) = (old_cells.get(&c.node), old.area0.get(m)) {
+        let k = old_cells.binary_search_by_key(&c.node, |o| o.node).ok();
+        if let (Some(k), Some(&a0)) = (k, old.area0.get(m)) {
             let reference = area - (old_areas[k] - a0);
             if reference > 0.0
                 && let Some(slot) = tissue.area0.get_mut(m)
@@ -191,13 +187,6 @@ fn transfer_nodal(
     u: &[f64],
     policy: RestPolicy,
 ) {
-    let old_index: HashMap<[u32; 2], usize> = old
-        .topology
-        .edges()
-        .iter()
-        .enumerate()
-        .map(|(k, e)| (e.nodes, k))
-        .collect();
     let tensors = (policy == RestPolicy::LTensor).then(|| LTensors::fit(old, old_model, u));
     let edges: Vec<[u32; 2]> = new.topology.edges().iter().map(|e| e.nodes).collect();
     for b in 0..new.spec.nodal.branches.len() {
@@ -205,13 +194,17 @@ fn transfer_nodal(
         let Some(old_set) = old_model.set::<NodalBar<TissueLaw>>(&name) else {
             continue;
         };
-        let old_laws: Vec<TissueLaw> = old_set.elements().iter().map(|e| e.law.clone()).collect();
+        let old_bars = old_set.elements();
         let Some(set) = model.set_mut::<NodalBar<TissueLaw>>(&name) else {
             continue;
         };
         for (bar, nodes) in set.elements_mut().iter_mut().zip(&edges) {
-            if let Some(&k) = old_index.get(nodes) {
-                bar.law = old_laws[k].clone();
+            if let Some(old_bar) = old
+                .topology
+                .find_edge(nodes[0], nodes[1])
+                .and_then(|k| old_bars.get(k))
+            {
+                bar.law = old_bar.law.clone();
                 continue;
             }
             let [a, c] = nodes.map(|i| i as usize);
@@ -262,13 +255,13 @@ fn transfer_vertex(
         let Some(old_set) = old_model.set::<VertexBar<TissueLaw>>(&name) else {
             continue;
         };
-        let old_laws: Vec<TissueLaw> = old_set.elements().iter().map(|e| e.law.clone()).collect();
+        let old_bars = old_set.elements();
         let Some(set) = model.set_mut::<VertexBar<TissueLaw>>(&name) else {
             continue;
         };
         for ((bar, key), &[i, j]) in set.elements_mut().iter_mut().zip(&new_keys).zip(&ends) {
-            if let Some(&k) = old_index.get(key) {
-                bar.law = old_laws[k].clone();
+            if let Some(old_bar) = old_index.get(key).and_then(|&k| old_bars.get(k)) {
+                bar.law = old_bar.law.clone();
                 continue;
             }
             let l = distance(new.vertex_position(u, i), new.vertex_position(u, j));
