@@ -1029,7 +1029,11 @@ fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
                 )
             }
             Err(e) => {
-                failed += 1;
+                // the kept-reference row (its label leads the message) is
+                // not one of the source's cells
+                if !e.starts_with(scenes::KEPT_REFERENCE) {
+                    failed += 1;
+                }
                 writeln!(s, "| error: {e} | | | | | | | | | |")
             }
         };
