@@ -724,7 +724,8 @@ pub fn map_rest_lengths(
 /// ([`SparseCholesky::with_ordering_of`]) — a topology change alters `B Bᵀ`
 /// only locally, and the ordering costs more than the rest of the analysis
 /// on small tissues. The result is the same as [`map_rest_lengths`]'s to
-/// round-off.
+/// round-off (which a network with near-mechanisms can amplify, see
+/// docs/STABILITY.md).
 #[derive(Default)]
 pub struct EquilibriumMap {
     /// Per problem kind (both networks, vertex only, nodal only).
@@ -746,162 +747,153 @@ impl EquilibriumMap {
         networks: MapNetworks,
         variant: MapVariant,
     ) -> Result<MapReport, MapError> {
-        map_with(model, u, targets, networks, variant, &mut self.grams)
-    }
-}
-
-fn map_with(
-    model: &mut Model,
-    u: &[f64],
-    targets: &MapTargets,
-    networks: MapNetworks,
-    variant: MapVariant,
-    grams: &mut [Option<SparseCholesky>; 3],
-) -> Result<MapReport, MapError> {
-    let n = u.len();
-    let pad = |v: &[f64]| {
-        let mut t = v.to_vec();
-        t.resize(n, 0.0);
-        t
-    };
-    let total = pad(&targets.total());
-    // what is not mapped (areas, ξ-penalties) stays as it is: assembled
-    // once (areas are the costly elements), the bars' part per network
-    let fixed = residual_of(model, u, |name| {
-        !name.starts_with(sets::NODAL) && !name.starts_with(sets::VERTEX)
-    });
-    let networks_residual = |model: &Model| {
-        let nodal = residual_of(model, u, |name| name.starts_with(sets::NODAL));
-        let vertex = residual_of(model, u, |name| name.starts_with(sets::VERTEX));
-        let all: Vec<f64> = nodal
-            .iter()
-            .zip(&vertex)
-            .zip(&fixed)
-            .map(|((a, b), c)| a + b + c)
-            .collect();
-        (nodal, vertex, all)
-    };
-    let error_before = relative(&networks_residual(model).2, &total);
-    let problems: Vec<(bool, bool, Vec<f64>)> = match networks {
-        MapNetworks::Full => vec![(
-            true,
-            true,
-            total.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
-        )],
-        // the vertex network first: what it cannot carry goes to the nodal
-        // network's target below
-        MapNetworks::Split | MapNetworks::SplitBalanced => {
-            let rest = pad(&targets.rest);
-            vec![
-                (
-                    false,
-                    true,
-                    rest.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
-                ),
-                (true, false, pad(&targets.nodal)),
-            ]
-        }
-    };
-    let mut report = MapReport {
-        error_before,
-        feasible: true,
-        ..MapReport::default()
-    };
-    let balanced = networks == MapNetworks::SplitBalanced;
-    // the vertex network's target it could not match, at node DOFs
-    let mut unmatched: Option<Vec<f64>> = None;
-    // each mapped bar's law before mapping (its rest length measures the
-    // change; the fall-back restores it)
-    // (per set, nodal then vertex, by bar index)
-    let mut saved: [Vec<Option<TissueLaw>>; 2] = Default::default();
-    let mut problems = std::collections::VecDeque::from(problems);
-    let mut correction = false;
-    while let Some((nodal, vertex, mut target)) = problems.pop_front() {
-        if let (true, false, Some(extra), true) = (nodal, vertex, &unmatched, balanced) {
-            target.iter_mut().zip(extra).for_each(|(t, e)| *t += e);
-        }
-        let cols = columns(model, u, nodal, vertex)?;
-        if !cols.is_empty() {
-            let kind = match (nodal, vertex) {
-                (true, true) => 0,
-                (false, true) => 1,
-                _ => 2,
-            };
-            let (solution, consistent) = solve_forces(&cols, &target, variant, &mut grams[kind])?;
-            if !correction {
-                report.feasible &= consistent;
-                report.bars += cols.len();
+        let grams = &mut self.grams;
+        let n = u.len();
+        let pad = |v: &[f64]| {
+            let mut t = v.to_vec();
+            t.resize(n, 0.0);
+            t
+        };
+        let total = pad(&targets.total());
+        // what is not mapped (areas, ξ-penalties) stays as it is: assembled
+        // once (areas are the costly elements), the bars' part per network
+        let fixed = residual_of(model, u, |name| {
+            !name.starts_with(sets::NODAL) && !name.starts_with(sets::VERTEX)
+        });
+        let networks_residual = |model: &Model| {
+            let nodal = residual_of(model, u, |name| name.starts_with(sets::NODAL));
+            let vertex = residual_of(model, u, |name| name.starts_with(sets::VERTEX));
+            let all: Vec<f64> = nodal
+                .iter()
+                .zip(&vertex)
+                .zip(&fixed)
+                .map(|((a, b), c)| a + b + c)
+                .collect();
+            (nodal, vertex, all)
+        };
+        let error_before = relative(&networks_residual(model).2, &total);
+        let problems: Vec<(bool, bool, Vec<f64>)> = match networks {
+            MapNetworks::Full => vec![(
+                true,
+                true,
+                total.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
+            )],
+            // the vertex network first: what it cannot carry goes to the nodal
+            // network's target below
+            MapNetworks::Split | MapNetworks::SplitBalanced => {
+                let rest = pad(&targets.rest);
+                vec![
+                    (
+                        false,
+                        true,
+                        rest.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
+                    ),
+                    (true, false, pad(&targets.nodal)),
+                ]
             }
-            for (c, (rest, infeasible)) in cols.iter().zip(solution) {
-                let slots = &mut saved[usize::from(c.set == sets::VERTEX)];
-                if slots.len() <= c.index {
-                    slots.resize(c.index + 1, None);
-                }
-                let old = slots[c.index]
-                    .get_or_insert_with(|| c.law.clone())
-                    .committed_rest()
-                    .unwrap_or(rest);
+        };
+        let mut report = MapReport {
+            error_before,
+            feasible: true,
+            ..MapReport::default()
+        };
+        let balanced = networks == MapNetworks::SplitBalanced;
+        // the vertex network's target it could not match, at node DOFs
+        let mut unmatched: Option<Vec<f64>> = None;
+        // each mapped bar's law before mapping (its rest length measures the
+        // change; the fall-back restores it)
+        // (per set, nodal then vertex, by bar index)
+        let mut saved: [Vec<Option<TissueLaw>>; 2] = Default::default();
+        let mut problems = std::collections::VecDeque::from(problems);
+        let mut correction = false;
+        while let Some((nodal, vertex, mut target)) = problems.pop_front() {
+            if let (true, false, Some(extra), true) = (nodal, vertex, &unmatched, balanced) {
+                target.iter_mut().zip(extra).for_each(|(t, e)| *t += e);
+            }
+            let cols = columns(model, u, nodal, vertex)?;
+            if !cols.is_empty() {
+                let kind = match (nodal, vertex) {
+                    (true, true) => 0,
+                    (false, true) => 1,
+                    _ => 2,
+                };
+                let (solution, consistent) =
+                    solve_forces(&cols, &target, variant, &mut grams[kind])?;
                 if !correction {
-                    report.infeasible_bars += usize::from(infeasible);
+                    report.feasible &= consistent;
+                    report.bars += cols.len();
                 }
-                report.max_relative_change =
-                    report.max_relative_change.max((rest / old - 1.0).abs());
-                let mut law = c.law.clone();
-                law.reset_rest(rest, c.length);
-                set_law(model, c.set, c.index, law);
+                for (c, (rest, infeasible)) in cols.iter().zip(solution) {
+                    let slots = &mut saved[usize::from(c.set == sets::VERTEX)];
+                    if slots.len() <= c.index {
+                        slots.resize(c.index + 1, None);
+                    }
+                    let old = slots[c.index]
+                        .get_or_insert_with(|| c.law.clone())
+                        .committed_rest()
+                        .unwrap_or(rest);
+                    if !correction {
+                        report.infeasible_bars += usize::from(infeasible);
+                    }
+                    report.max_relative_change =
+                        report.max_relative_change.max((rest / old - 1.0).abs());
+                    let mut law = c.law.clone();
+                    law.reset_rest(rest, c.length);
+                    set_law(model, c.set, c.index, law);
+                }
             }
-        }
-        if vertex && !nodal {
-            let g = residual_of(model, u, |name| name.starts_with(sets::VERTEX));
-            let mut rest: Vec<f64> = target.iter().zip(&g).map(|(t, g)| t - g).collect();
-            rest.truncate(targets.nodal.len());
-            report.transferred = norm(&rest) / norm(&total).max(1.0);
-            unmatched = Some(rest);
-        }
-        if balanced && nodal && !vertex && !correction && variant == MapVariant::Consistent {
-            // what neither network could match on its own (the nodal one
-            // clamped): a full minimum-norm correction from the split's
-            // forces, a no-op when the split matched
-            let all = networks_residual(model).2;
-            if relative(&all, &total) > CORRECTION_TOL {
-                report.corrected = true;
-                correction = true;
-                problems.push_back((
-                    true,
-                    true,
-                    total.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
-                ));
+            if vertex && !nodal {
+                let g = residual_of(model, u, |name| name.starts_with(sets::VERTEX));
+                let mut rest: Vec<f64> = target.iter().zip(&g).map(|(t, g)| t - g).collect();
+                rest.truncate(targets.nodal.len());
+                report.transferred = norm(&rest) / norm(&total).max(1.0);
+                unmatched = Some(rest);
             }
-        }
-    }
-    // the consistent map's bound bars have valid rest lengths (L = 2l):
-    // only the source's left-unchanged bars make a matched map infeasible
-    if variant == MapVariant::Source {
-        report.feasible &= report.infeasible_bars == 0;
-    }
-    let (mut nodal, mut vertex, all) = networks_residual(model);
-    report.error_after = relative(&all, &total);
-    if variant == MapVariant::Consistent && report.error_after > report.error_before.max(1e-9) {
-        // an infeasible map that made things worse: no map at all (the
-        // source's variant is kept as published, for comparison)
-        for (set, slots) in [sets::NODAL, sets::VERTEX].into_iter().zip(saved) {
-            for (index, law) in slots.into_iter().enumerate() {
-                if let Some(law) = law {
-                    set_law(model, set, index, law);
+            if balanced && nodal && !vertex && !correction && variant == MapVariant::Consistent {
+                // what neither network could match on its own (the nodal one
+                // clamped): a full minimum-norm correction from the split's
+                // forces, a no-op when the split matched
+                let all = networks_residual(model).2;
+                if relative(&all, &total) > CORRECTION_TOL {
+                    report.corrected = true;
+                    correction = true;
+                    problems.push_back((
+                        true,
+                        true,
+                        total.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
+                    ));
                 }
             }
         }
-        let back;
-        (nodal, vertex, back) = networks_residual(model);
-        report.error_after = relative(&back, &total);
-        report.fell_back = true;
+        // the consistent map's bound bars have valid rest lengths (L = 2l):
+        // only the source's left-unchanged bars make a matched map infeasible
+        if variant == MapVariant::Source {
+            report.feasible &= report.infeasible_bars == 0;
+        }
+        let (mut nodal, mut vertex, all) = networks_residual(model);
+        report.error_after = relative(&all, &total);
+        if variant == MapVariant::Consistent && report.error_after > report.error_before.max(1e-9) {
+            // an infeasible map that made things worse: no map at all (the
+            // source's variant is kept as published, for comparison)
+            for (set, slots) in [sets::NODAL, sets::VERTEX].into_iter().zip(saved) {
+                for (index, law) in slots.into_iter().enumerate() {
+                    if let Some(law) = law {
+                        set_law(model, set, index, law);
+                    }
+                }
+            }
+            let back;
+            (nodal, vertex, back) = networks_residual(model);
+            report.error_after = relative(&back, &total);
+            report.fell_back = true;
+        }
+        if networks != MapNetworks::Full {
+            let rest: Vec<f64> = vertex.iter().zip(&fixed).map(|(a, b)| a + b).collect();
+            report.nodal_error_after = Some(relative(&nodal, &pad(&targets.nodal)));
+            report.vertex_error_after = Some(relative(&rest, &pad(&targets.rest)));
+        }
+        Ok(report)
     }
-    if networks != MapNetworks::Full {
-        let rest: Vec<f64> = vertex.iter().zip(&fixed).map(|(a, b)| a + b).collect();
-        report.nodal_error_after = Some(relative(&nodal, &pad(&targets.nodal)));
-        report.vertex_error_after = Some(relative(&rest, &pad(&targets.rest)));
-    }
-    Ok(report)
 }
 
 #[cfg(test)]
