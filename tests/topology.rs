@@ -879,3 +879,23 @@ fn an_unchanged_topology_adopts_the_new_unfiltered_triangulation() {
         "the walks must change what the filter removes: {adopted}"
     );
 }
+
+/// Moved points out of the triangulator's range are the error
+/// `Topology::build` gives, even when the cheap check would find the same
+/// triangulation (a uniform scaling keeps every predicate's sign).
+#[test]
+fn an_update_to_points_out_of_range_is_the_build_error() {
+    let pts = grid(5, 4, JITTER, 1);
+    let topo = Topology::build(&pts, DEFAULT_TOL_R).unwrap();
+    let huge: Vec<[f64; 2]> = pts.iter().map(|p| [p[0] * 1e70, p[1] * 1e70]).collect();
+    let expected = Topology::build(&huge, DEFAULT_TOL_R).unwrap_err();
+    assert!(matches!(expected, TopologyError::OutOfRange { .. }));
+    assert_eq!(
+        topo.rebuilt_for(&huge, DEFAULT_TOL_R).unwrap_err(),
+        expected
+    );
+    assert_eq!(
+        Topology::updated(&topo, &huge, DEFAULT_TOL_R, 0.0).unwrap_err(),
+        expected
+    );
+}

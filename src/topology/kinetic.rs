@@ -49,8 +49,9 @@ pub(super) struct Unfiltered {
     pub tol_r: f64,
 }
 
-/// A topology's [`Unfiltered`] triangulation, shared by its clones. It is
-/// replaced through a shared reference when a rebuild finds the same
+/// A topology's [`Unfiltered`] triangulation (a clone of the topology
+/// copies the handle; the triangulation itself is shared). It is replaced
+/// through a shared reference when a rebuild finds the same
 /// filtered topology from a different unfiltered one (a sliver the filter
 /// removes came or went): without that, every later step would miss the
 /// cheap check against the stale triangulation and rebuild again.
@@ -114,16 +115,28 @@ fn inside_circle(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> Option<b
 }
 
 /// Whether `triangles` (with `neighbours`) is exactly the Delaunay
-/// triangulation of `points`: conditions 1 and 2 of the module docs.
+/// triangulation of `points`: every point a vertex, and conditions 1 and 2
+/// of the module docs.
 pub(super) fn is_delaunay(
     triangles: &[[u32; 3]],
     neighbours: &[[u32; 3]],
     points: &[[f64; 2]],
 ) -> bool {
-    if points.iter().flatten().any(|x| !x.is_finite()) {
+    if triangles.len() != neighbours.len() || points.iter().flatten().any(|x| !x.is_finite()) {
         return false;
     }
     let p = |i: u32| points.get(i as usize).copied();
+    // every point a vertex (the Delaunay triangulation leaves none out)
+    let mut vertex = vec![false; points.len()];
+    for &c in triangles.iter().flatten() {
+        match vertex.get_mut(c as usize) {
+            Some(v) => *v = true,
+            None => return false,
+        }
+    }
+    if vertex.contains(&false) {
+        return false;
+    }
     let mut next = vec![u32::MAX; points.len()];
     let mut hull = 0usize;
     for (tri, nbrs) in triangles.iter().zip(neighbours) {
@@ -293,14 +306,16 @@ impl Unfiltered {
             if !strictly_left(p(a)?, p(c)?, p(b)?) {
                 return None;
             }
-            let ear = u32::try_from(tri.len()).ok()?;
+            let ear = u32::try_from(tri.len())
+                .ok()
+                .filter(|&e| e != NO_TRIANGLE)?;
             let (ta, ka) = edge_at[a as usize];
             let (tb, kb) = edge_at[bi];
+            *nb.get_mut(ta as usize)?.get_mut(ka)? = ear;
+            *nb.get_mut(tb as usize)?.get_mut(kb)? = ear;
             tri.push([a, c, b]);
             nb.push([NO_TRIANGLE, tb, ta]);
             dropped.push(false);
-            nb[ta as usize][ka] = ear;
-            nb[tb as usize][kb] = ear;
             (next[a as usize], prev[c as usize], edge_at[a as usize]) = (c, a, (ear, 0));
             (next[bi], prev[bi]) = (u32::MAX, u32::MAX);
             queue.extend([(ear, 1), (ear, 2)]);
@@ -321,7 +336,7 @@ impl Unfiltered {
             }
             let ni = n as usize;
             let (i, j, x) = (tri[ti][k], tri[ti][(k + 1) % 3], tri[ti][(k + 2) % 3]);
-            let m = slot_of(tri[ni], j, i)?;
+            let m = slot_of(*tri.get(ni)?, j, i)?;
             let y = tri[ni][(m + 2) % 3];
             if !inside_circle(p(i)?, p(j)?, p(x)?, p(y)?)? {
                 continue;

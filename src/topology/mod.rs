@@ -271,6 +271,9 @@ impl Topology {
             .get()
             .filter(|u| points.len() == self.n_nodes && u.tol_r == tol_r);
         if let Some(unfiltered) = cached {
+            // the input errors of `build` (a triangulation that passes the
+            // check has no coincident points: it covers each once)
+            triangulate::check_range(points)?;
             if unfiltered.holds_for(points, tol_r) {
                 return Ok(None);
             }
@@ -278,7 +281,6 @@ impl Topology {
                 && let Ok((_, neighbours)) = cells::connectivity(&triangles)
                 && kinetic::is_delaunay(&triangles, &neighbours, points)
             {
-                triangulate::check_points(points)?;
                 return Self::from_delaunay(points, triangles, neighbours, tol_r).map(Some);
             }
         }

@@ -23,9 +23,9 @@ impl HasPosition for Node {
 /// (fewer than `2n`) fit in `u32` below [`super::NO_TRIANGLE`].
 const MAX_POINTS: usize = (1 << 31) - 1;
 
-/// Checks the points: count, finiteness, the range spade's exact
-/// predicates accept, no two coincident.
-pub(super) fn check_points(points: &[[f64; 2]]) -> Result<(), TopologyError> {
+/// The checks of [`check_points`] but coincidence: count, finiteness, the
+/// range spade's exact predicates accept. O(n).
+pub(super) fn check_range(points: &[[f64; 2]]) -> Result<(), TopologyError> {
     let count = points.len();
     if count < 3 {
         return Err(TopologyError::TooFewPoints { count });
@@ -46,6 +46,13 @@ pub(super) fn check_points(points: &[[f64; 2]]) -> Result<(), TopologyError> {
             }
         }
     }
+    Ok(())
+}
+
+/// Checks the points: count, finiteness, the range spade's exact
+/// predicates accept, no two coincident.
+pub(super) fn check_points(points: &[[f64; 2]]) -> Result<(), TopologyError> {
+    check_range(points)?;
     // Coincident points: sort by position (+0.0 maps -0.0 to 0.0, the same
     // position), then compare neighbours. O(n log n).
     let mut keyed: Vec<([f64; 2], usize)> = points
