@@ -15,6 +15,133 @@ use monolayer_elements::EvalPath;
 /// more than it saves (see `monolayer bench`).
 const PARALLEL_MIN_ELEMENTS: usize = 20_000;
 
+/// The lower-triangle (CSC) pattern of a sum of dense symmetric blocks —
+/// one per element, over its indices — and where each block entry lands:
+/// the structure of a tangent, and of the map's Gram matrix `B Bᵀ`.
+pub(crate) struct BlockPattern {
+    /// Column starts (`n + 1`).
+    pub col_ptr: Vec<usize>,
+    /// Row indices, sorted within each column; every diagonal present.
+    pub rows: Vec<usize>,
+    /// Position of each diagonal entry.
+    pub diagonal: Vec<usize>,
+    /// For element after element, each local pair `(a ≤ b)` of its `m`
+    /// indices (row-major upper triangle, `m (m + 1) / 2` of them): the
+    /// position of its entry; `u32::MAX` if either index is left out.
+    pub pairs: Vec<u32>,
+}
+
+impl BlockPattern {
+    /// The pattern over `n` unknowns of the elements whose indices are
+    /// `loc[loc_start[e]..loc_start[e + 1]]` (`u32::MAX`: not an unknown;
+    /// no index twice in one element). Built column by column from the
+    /// unknown–element incidence: a column's rows are the unknowns sharing
+    /// an element with it (a marker deduplicates them, then they are
+    /// sorted), and each pair whose smaller index it is gets its position.
+    /// Each element's indices are ranked once, so a column visits only the
+    /// partners at or after it.
+    pub fn new(n: usize, loc: &[u32], loc_start: &[usize]) -> Self {
+        let elements = loc_start.len() - 1;
+        let element = |e: usize| &loc[loc_start[e]..loc_start[e + 1]];
+        // per element, its local positions of unknowns by ascending index
+        // (`by_index`, laid out as `loc`, the left-out ones at the end as
+        // u32::MAX), and each position's rank in it
+        let mut by_index = vec![u32::MAX; loc.len()];
+        let mut rank = vec![0u32; loc.len()];
+        for e in 0..elements {
+            let (lo, hi) = (loc_start[e], loc_start[e + 1]);
+            let order = &mut by_index[lo..hi];
+            let mut m = 0;
+            for (p, &i) in (0u32..).zip(&loc[lo..hi]) {
+                if i != u32::MAX {
+                    order[m] = p;
+                    m += 1;
+                }
+            }
+            order[..m].sort_unstable_by_key(|&p| loc[lo + p as usize]);
+            for (r, &p) in (0u32..).zip(&order[..m]) {
+                rank[lo + p as usize] = r;
+            }
+        }
+        // the partners of position p at or after its index
+        let partners = |e: usize, p: usize| {
+            let lo = loc_start[e];
+            let sorted = &by_index[lo + rank[lo + p] as usize..loc_start[e + 1]];
+            &sorted[..sorted.partition_point(|&q| q != u32::MAX)]
+        };
+        // incidence: the (element, local position) pairs at each unknown
+        let mut inc_start = vec![0usize; n + 1];
+        for &i in loc.iter().filter(|&&i| i != u32::MAX) {
+            inc_start[i as usize + 1] += 1;
+        }
+        for c in 0..n {
+            inc_start[c + 1] += inc_start[c];
+        }
+        let mut fill = inc_start.clone();
+        let mut incident = vec![(0u32, 0u32); inc_start[n]];
+        for e in 0..elements {
+            for (p, &i) in (0u32..).zip(element(e)) {
+                if i != u32::MAX {
+                    incident[fill[i as usize]] = (e as u32, p);
+                    fill[i as usize] += 1;
+                }
+            }
+        }
+        drop(fill);
+        let mut pair_start = Vec::with_capacity(elements + 1);
+        pair_start.push(0usize);
+        for e in 0..elements {
+            let m = element(e).len();
+            pair_start.push(pair_start[e] + m * (m + 1) / 2);
+        }
+        let mut pairs = vec![u32::MAX; pair_start[elements]];
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        col_ptr.push(0usize);
+        let mut rows: Vec<usize> = Vec::new();
+        let mut seen = vec![u32::MAX; n];
+        let mut pos = vec![0u32; n];
+        for c in 0..n {
+            let first = rows.len();
+            seen[c] = c as u32;
+            rows.push(c);
+            for &(e, p) in &incident[inc_start[c]..inc_start[c + 1]] {
+                let dofs = element(e as usize);
+                for &q in &partners(e as usize, p as usize)[1..] {
+                    let r = dofs[q as usize];
+                    if seen[r as usize] != c as u32 {
+                        seen[r as usize] = c as u32;
+                        rows.push(r as usize);
+                    }
+                }
+            }
+            rows[first..].sort_unstable();
+            for (k, &r) in rows[first..].iter().enumerate() {
+                pos[r] = (first + k) as u32;
+            }
+            col_ptr.push(rows.len());
+            for &(e, p) in &incident[inc_start[c]..inc_start[c + 1]] {
+                let (e, p) = (e as usize, p as usize);
+                let dofs = element(e);
+                let m = dofs.len();
+                for &q in partners(e, p) {
+                    let (q, r) = (q as usize, dofs[q as usize]);
+                    let (a, b) = (p.min(q), p.max(q));
+                    // pair (a ≤ b) of an m-index element, row-major upper triangle
+                    let idx = a * m - a * a.saturating_sub(1) / 2 + (b - a);
+                    pairs[pair_start[e] + idx] = pos[r as usize];
+                }
+            }
+        }
+        let diagonal = col_ptr[..n].to_vec();
+        Self {
+            col_ptr,
+            rows,
+            diagonal,
+            pairs,
+        }
+    }
+}
+
 /// The assembler of one model topology.
 pub struct Assembler {
     free: FreeDofs,
@@ -42,11 +169,9 @@ impl Assembler {
         let groups = model.groups();
         // every element's free indices (u32::MAX: prescribed), element
         // after element over all groups
-        let mut group_base = Vec::with_capacity(groups.len() + 1);
         let mut loc_start = vec![0usize];
         let mut loc: Vec<u32> = Vec::new();
         for group in groups {
-            group_base.push(loc_start.len() - 1);
             for k in 0..group.len() {
                 loc.extend(
                     group
@@ -57,113 +182,22 @@ impl Assembler {
                 loc_start.push(loc.len());
             }
         }
-        let element = |e: usize| &loc[loc_start[e]..loc_start[e + 1]];
-        // per element, its local positions of free DOFs by ascending free
-        // index (`by_index`, same layout as `loc`, prescribed ones left
-        // out at the end as u32::MAX), and each position's rank in it: the
-        // partners of position p with a larger (or equal) index are then
-        // `by_index[rank[p]..]`, no test per partner
-        let mut by_index = vec![u32::MAX; loc.len()];
-        let mut rank = vec![0u32; loc.len()];
-        for e in 0..loc_start.len() - 1 {
-            let (lo, hi) = (loc_start[e], loc_start[e + 1]);
-            let order = &mut by_index[lo..hi];
-            let mut m = 0;
-            for (p, &i) in (0u32..).zip(&loc[lo..hi]) {
-                if i != u32::MAX {
-                    order[m] = p;
-                    m += 1;
-                }
-            }
-            order[..m].sort_unstable_by_key(|&p| loc[lo + p as usize]);
-            for (r, &p) in (0u32..).zip(&order[..m]) {
-                rank[lo + p as usize] = r;
-            }
+        let blocks = BlockPattern::new(nf, &loc, &loc_start);
+        // each group's slice of the pairs (`pair_offset`: element after
+        // element, n (n + 1) / 2 pairs each, as the blocks lay them out)
+        let mut scatter = Vec::with_capacity(groups.len());
+        let mut base = 0;
+        for group in groups {
+            let len = group.pair_offset(group.len());
+            scatter.push(blocks.pairs[base..base + len].to_vec());
+            base += len;
         }
-        let partners = |e: usize, p: usize| {
-            let lo = loc_start[e];
-            let sorted = &by_index[lo + rank[lo + p] as usize..loc_start[e + 1]];
-            let m = sorted.partition_point(|&q| q != u32::MAX);
-            &sorted[..m]
-        };
-        // incidence: the elements at each free DOF
-        let mut inc_start = vec![0usize; nf + 1];
-        for &i in &loc {
-            if i != u32::MAX {
-                inc_start[i as usize + 1] += 1;
-            }
-        }
-        for c in 0..nf {
-            inc_start[c + 1] += inc_start[c];
-        }
-        let mut fill = inc_start.clone();
-        // (group, element in it, local position)
-        let mut incident = vec![(0u32, 0u32, 0u32); inc_start[nf]];
-        for (g, group) in (0u32..).zip(groups) {
-            for k in 0..group.len() {
-                let e = group_base[g as usize] + k;
-                for (p, &i) in (0u32..).zip(element(e)) {
-                    if i != u32::MAX {
-                        incident[fill[i as usize]] = (g, k as u32, p);
-                        fill[i as usize] += 1;
-                    }
-                }
-            }
-        }
-        drop(fill);
-        // column by column: its rows (a marker deduplicates), then the
-        // positions of every element pair whose smaller index it is
-        let mut scatter: Vec<Vec<u32>> = groups
-            .iter()
-            .map(|g| vec![u32::MAX; g.pair_offset(g.len())])
-            .collect();
-        let mut col_ptr = Vec::with_capacity(nf + 1);
-        col_ptr.push(0usize);
-        let mut row_idx: Vec<usize> = Vec::new();
-        let mut seen = vec![u32::MAX; nf];
-        let mut pos = vec![0u32; nf];
-        for c in 0..nf {
-            let first = row_idx.len();
-            seen[c] = c as u32;
-            row_idx.push(c);
-            for &(g, k, p) in &incident[inc_start[c]..inc_start[c + 1]] {
-                let e = group_base[g as usize] + k as usize;
-                let dofs = element(e);
-                for &q in &partners(e, p as usize)[1..] {
-                    let r = dofs[q as usize];
-                    if seen[r as usize] != c as u32 {
-                        seen[r as usize] = c as u32;
-                        row_idx.push(r as usize);
-                    }
-                }
-            }
-            row_idx[first..].sort_unstable();
-            for (k, &r) in row_idx[first..].iter().enumerate() {
-                pos[r] = (first + k) as u32;
-            }
-            col_ptr.push(row_idx.len());
-            for &(g, k, p) in &incident[inc_start[c]..inc_start[c + 1]] {
-                let (g, k, p) = (g as usize, k as usize, p as usize);
-                let base = groups[g].pair_offset(k);
-                let e = group_base[g] + k;
-                let dofs = element(e);
-                let n = dofs.len();
-                for &q in partners(e, p) {
-                    let (q, r) = (q as usize, dofs[q as usize]);
-                    let (a, b) = (p.min(q), p.max(q));
-                    // pair (a ≤ b) of an n-DOF element, row-major upper triangle
-                    let idx = a * n - a * a.saturating_sub(1) / 2 + (b - a);
-                    scatter[g][base + idx] = pos[r as usize];
-                }
-            }
-        }
-        let diagonal = col_ptr[..nf].to_vec();
-        let pattern = SymbolicSparseColMat::new_checked(nf, nf, col_ptr, None, row_idx);
+        let pattern = SymbolicSparseColMat::new_checked(nf, nf, blocks.col_ptr, None, blocks.rows);
         Ok(Self {
             free,
             pattern,
             scatter,
-            diagonal,
+            diagonal: blocks.diagonal,
             path: EvalPath::Fast,
             parallel: true,
         })

@@ -40,6 +40,7 @@
 //! law), unknowns `θ = 1/L`, Tikhonov `λ_L Σ (θ − 1/l)²` with
 //! `λ_L = 10⁻¹²`, solved through the normal equations.
 
+use crate::assembly::BlockPattern;
 use crate::model::Model;
 use crate::solver::{Factorization, SparseCholesky};
 use crate::tissue::{Tissue, TissueLaw, sets};
@@ -314,18 +315,16 @@ struct Gram {
     /// Per bar, from `slot_start[j]`: the value slot of each product of
     /// its gradient entries `(p, q)` (`p ≤ q` in the bar's row order).
     slot_start: Vec<usize>,
-    slots: Vec<usize>,
+    slots: Vec<u32>,
     values: Vec<f64>,
     chol: SparseCholesky,
 }
 
 impl Gram {
-    /// The pattern of `B Bᵀ` for bars `cols` over `ndofs` global DOFs,
-    /// built column by column from the DOF–bar incidence: a column's rows
-    /// are the DOFs sharing a bar with it (deduplicated by a marker, then
-    /// sorted — a few dozen), and each product of a bar's gradient entries
-    /// finds its slot through the column's row positions. Every diagonal
-    /// is present.
+    /// The pattern of `B Bᵀ` for bars `cols` over the `ndofs` global DOFs
+    /// they touch — a sum of one dense block per bar, as a tangent is
+    /// ([`BlockPattern`]) — analysed with `previous`'s ordering if given.
+    /// Every diagonal is present.
     fn new(
         cols: &[Column],
         ndofs: usize,
@@ -350,72 +349,16 @@ impl Gram {
             loc.extend(c.rows.iter().map(|&(r, _)| touched[r] as u32));
             loc_start.push(loc.len());
         }
-        let bar = |j: usize| &loc[loc_start[j]..loc_start[j + 1]];
-        // the (bar, position in the bar) pairs at each touched DOF
-        let mut start = vec![0usize; n + 1];
-        for &a in &loc {
-            start[a as usize + 1] += 1;
-        }
-        for k in 0..n {
-            start[k + 1] += start[k];
-        }
-        let mut fill = start.clone();
-        let mut incident = vec![(0u32, 0u32); start[n]];
-        for j in 0..cols.len() {
-            for (p, &a) in (0u32..).zip(bar(j)) {
-                incident[fill[a as usize]] = (j as u32, p);
-                fill[a as usize] += 1;
-            }
-        }
-        // per bar, its products (p ≤ q in row order) from `slot_start[j]`
+        let blocks = BlockPattern::new(n, &loc, &loc_start);
+        // per bar, where its products start in `slots`
         let mut slot_start = Vec::with_capacity(cols.len() + 1);
         slot_start.push(0usize);
         for j in 0..cols.len() {
-            let m = bar(j).len();
+            let m = loc_start[j + 1] - loc_start[j];
             slot_start.push(slot_start[j] + m * (m + 1) / 2);
         }
-        let mut slots = vec![0usize; slot_start[cols.len()]];
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        col_ptr.push(0usize);
-        let mut rows: Vec<usize> = Vec::new();
-        let mut diag = vec![0usize; n];
-        let mut seen = vec![u32::MAX; n];
-        // the value position of row `b` in the current column
-        let mut position = vec![0usize; n];
-        for a in 0..n {
-            let first = rows.len();
-            seen[a] = a as u32;
-            rows.push(a);
-            for &(j, _) in &incident[start[a]..start[a + 1]] {
-                for &b in bar(j as usize) {
-                    if b as usize > a && seen[b as usize] != a as u32 {
-                        seen[b as usize] = a as u32;
-                        rows.push(b as usize);
-                    }
-                }
-            }
-            rows[first..].sort_unstable();
-            for (k, &b) in rows.iter().enumerate().skip(first) {
-                position[b] = k;
-            }
-            diag[a] = position[a];
-            // each product lands in the column of its smaller DOF
-            for &(j, p) in &incident[start[a]..start[a + 1]] {
-                let (j, p) = (j as usize, p as usize);
-                let dofs = bar(j);
-                let m = dofs.len();
-                for (q, &b) in dofs.iter().enumerate() {
-                    if b as usize >= a {
-                        let (lo, hi) = (p.min(q), p.max(q));
-                        slots[slot_start[j] + lo * m - lo * lo.saturating_sub(1) / 2 + (hi - lo)] =
-                            position[b as usize];
-                    }
-                }
-            }
-            col_ptr.push(rows.len());
-        }
-        let values = vec![0.0; rows.len()];
-        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
+        let values = vec![0.0; blocks.rows.len()];
+        let pattern = SymbolicSparseColMat::new_checked(n, n, blocks.col_ptr, None, blocks.rows);
         let chol = match previous {
             Some(p) => SparseCholesky::with_ordering_of(pattern.as_ref(), p),
             None => SparseCholesky::new(pattern.as_ref()),
@@ -424,9 +367,9 @@ impl Gram {
         Ok(Gram {
             touched,
             order,
-            diag,
+            diag: blocks.diagonal,
             slot_start,
-            slots,
+            slots: blocks.pairs,
             values,
             chol,
         })
@@ -455,7 +398,7 @@ impl Gram {
                 live[self.touched[rp]] = true;
                 for &(_, vq) in &c.rows[p..] {
                     if let Some(&k) = slot.next() {
-                        self.values[k] += vp * vq;
+                        self.values[k as usize] += vp * vq;
                     }
                 }
             }
