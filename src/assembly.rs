@@ -29,6 +29,8 @@ pub(crate) struct BlockPattern {
     /// indices (row-major upper triangle, `m (m + 1) / 2` of them): the
     /// position of its entry; `u32::MAX` if either index is left out.
     pub pairs: Vec<u32>,
+    /// Where each element's pairs start in `pairs` (one more than elements).
+    pub pair_start: Vec<usize>,
 }
 
 impl BlockPattern {
@@ -138,6 +140,7 @@ impl BlockPattern {
             rows,
             diagonal,
             pairs,
+            pair_start,
         }
     }
 }

@@ -235,14 +235,12 @@ fn columns(model: &Model, u: &[f64], nodal: bool, vertex: bool) -> Result<Vec<Co
                     law_name(&law)
                 )));
             }
-            // one entry per DOF (a vertex bar's two vertices share nodes)
-            let mut rows: Vec<(usize, f64)> = Vec::with_capacity(n);
-            for (&d, &v) in dofs.iter().zip(&ds[..n]) {
-                match rows.iter_mut().find(|(r, _)| *r == d as usize) {
-                    Some((_, x)) => *x += v,
-                    None => rows.push((d as usize, v)),
-                }
-            }
+            // (an element reads each DOF once: the model rejects repeats)
+            let rows = dofs
+                .iter()
+                .zip(&ds[..n])
+                .map(|(&d, &v)| (d as usize, v))
+                .collect();
             cols.push(Column {
                 set: if is_nodal { sets::NODAL } else { sets::VERTEX },
                 index: k,
@@ -350,13 +348,6 @@ impl Gram {
             loc_start.push(loc.len());
         }
         let blocks = BlockPattern::new(n, &loc, &loc_start);
-        // per bar, where its products start in `slots`
-        let mut slot_start = Vec::with_capacity(cols.len() + 1);
-        slot_start.push(0usize);
-        for j in 0..cols.len() {
-            let m = loc_start[j + 1] - loc_start[j];
-            slot_start.push(slot_start[j] + m * (m + 1) / 2);
-        }
         let values = vec![0.0; blocks.rows.len()];
         let pattern = SymbolicSparseColMat::new_checked(n, n, blocks.col_ptr, None, blocks.rows);
         let chol = match previous {
@@ -368,7 +359,7 @@ impl Gram {
             touched,
             order,
             diag: blocks.diagonal,
-            slot_start,
+            slot_start: blocks.pair_start,
             slots: blocks.pairs,
             values,
             chol,
@@ -743,9 +734,9 @@ impl EquilibriumMap {
         let balanced = networks == MapNetworks::SplitBalanced;
         // the vertex network's target it could not match, at node DOFs
         let mut unmatched: Option<Vec<f64>> = None;
-        // each mapped bar's law before mapping (its rest length measures the
-        // change; the fall-back restores it)
-        // (per set, nodal then vertex, by bar index)
+        // each mapped bar's law before mapping, per set (nodal, vertex) by
+        // bar index: its rest length measures the change, the fall-back
+        // restores it
         let mut saved: [Vec<Option<TissueLaw>>; 2] = Default::default();
         let mut problems = std::collections::VecDeque::from(problems);
         let mut correction = false;
