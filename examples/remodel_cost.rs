@@ -15,7 +15,7 @@
 //!     cargo run --release --example remodel_cost [repeats]
 
 use monolayer::remodel::{EquilibriumMap, MapNetworks, MapTargets, MapVariant, RestPolicy};
-use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
+use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, grips, run_stretch};
 use monolayer::system::System;
 use monolayer::tissue::points::perturbed_grid;
 use monolayer::tissue::{AreaTransfer, Tissue};
@@ -51,20 +51,7 @@ struct Split {
     rebuilds: usize,
 }
 
-fn rollers(tissue: &Tissue) -> monolayer::dofs::Constraints {
-    let (left, right) = (tissue.left_side(0.5), tissue.right_side(0.5));
-    let mut c = tissue.no_constraints();
-    left.iter().chain(&right).for_each(|&i| c.fix(2 * i));
-    if let Some(&pin) = left
-        .iter()
-        .min_by(|&&a, &&b| tissue.nodes[a][1].total_cmp(&tissue.nodes[b][1]))
-    {
-        c.fix(2 * pin + 1);
-    }
-    c
-}
-
-/// The scene's stages by hand (rollers, a fixed step size), each timed.
+/// The scene's stages by hand (its grips, a fixed step size), each timed.
 fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
     let mut s = Split::default();
     let remodel = scene.remodel.expect("a remodelling scene");
@@ -75,7 +62,7 @@ fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
     let right = tissue.right_side(0.5);
     let x0: Vec<f64> = right.iter().map(|&i| tissue.nodes[i][0]).collect();
     let mut u = tissue.initial_state();
-    let mut system = System::new(tissue.build_model()?, rollers(&tissue))?;
+    let mut system = System::new(tissue.build_model()?, grips(scene, &tissue).0)?;
     let mut mapper = EquilibriumMap::new();
     let full = scene.stretch * scene.grid as f64;
     for step in 1..=scene.steps {
@@ -112,7 +99,7 @@ fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
         }
         s.map += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        system = System::rebuilt(r.model, rollers(&r.tissue), &system)?;
+        system = System::rebuilt(r.model, grips(scene, &r.tissue).0, &system)?;
         s.system += t.elapsed().as_secs_f64();
         s.rebuilds += 1;
         (tissue, u) = (r.tissue, r.state);

@@ -342,9 +342,10 @@ impl Remodel {
     }
 }
 
-/// Grip constraints of a stretch on `tissue`'s DOF layout, and the nodes
-/// whose `x` the stretch moves.
-pub(crate) fn grips(scene: &Stretch, tissue: &Tissue) -> (Constraints, Vec<usize>, Vec<usize>) {
+/// Grip constraints of a stretch on `tissue`'s DOF layout, the nodes
+/// whose `x` the stretch moves, and the right side's nodes (whose reaction
+/// it reports).
+pub fn grips(scene: &Stretch, tissue: &Tissue) -> (Constraints, Vec<usize>, Vec<usize>) {
     let (left, right) = (tissue.left_side(0.5), tissue.right_side(0.5));
     let mut constraints = tissue.no_constraints();
     let moved = if scene.clamped {
