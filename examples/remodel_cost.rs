@@ -12,6 +12,12 @@
 //! and the rebuild of the system (assembler, sparsity pattern, symbolic
 //! factorisation).
 //!
+//! *Per rebuild*: the remodelling time per remodelled step, in load steps
+//! of the rest of the run (its Newton solves and measures); *bound*: what
+//! it must stay below for the 20 % share at this run's rebuild frequency
+//! (`¼ · steps / rebuilds`). A run that remodels at every step needs a
+//! remodelled step cheaper than a quarter of a load step's solve.
+//!
 //!     cargo run --release --example remodel_cost [repeats]
 
 use monolayer::remodel::{EquilibriumMap, MapNetworks, MapTargets, MapVariant, RestPolicy};
@@ -133,8 +139,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("S5 on a Delaunay-updated topology, fastest of {repeats} runs");
     println!("(k_D / k_V, map (balanced split), area penalty)");
     println!(
-        "{:<20} {:>8} {:>9} {:>7} {:>7} {:>9}",
-        "", "run (s)", "remodel", "share", "events", "rebuilds"
+        "{:<20} {:>8} {:>9} {:>7} {:>7} {:>9} {:>12} {:>9}",
+        "", "run (s)", "remodel", "share", "events", "rebuilds", "per rebuild", "bound"
     );
     for &(label, kd, areas, networks) in &configs {
         let run = fastest(&scene(kd, areas, networks), repeats)?;
@@ -144,8 +150,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|s| s.nodal_events + s.vertex_events)
             .sum();
         let rebuilds = run.steps.iter().filter(|s| s.map.is_some()).count();
+        // a remodelled step's cost in load steps of the rest of the run; the
+        // share is below 20 % iff (rebuilds / steps) · per rebuild < 1/4
+        let rest = (run.seconds - run.remodel_seconds) / run.steps.len() as f64;
+        let per_rebuild = run.remodel_seconds / rebuilds.max(1) as f64 / rest;
+        let bound = 0.25 * run.steps.len() as f64 / rebuilds.max(1) as f64;
         println!(
-            "{label:<20} {:>8.3} {:>9.3} {:>6.1}% {events:>7} {rebuilds:>9}",
+            "{label:<20} {:>8.3} {:>9.3} {:>6.1}% {events:>7} {rebuilds:>9} {per_rebuild:>11.2}× {bound:>8.2}×",
             run.seconds,
             run.remodel_seconds,
             100.0 * run.remodel_seconds / run.seconds
