@@ -77,6 +77,7 @@
 //! line_search = true
 //! armijo = 1e-4         # in (0, 1)
 //! min_step = 1e-10      # in (0, 1]
+//! keep_factorization = 0.25 # in (0, 1): modified Newton (absent: full Newton)
 //! ```
 //!
 //! The maps `full` and `split` are [`MapVariant::Consistent`],
@@ -357,6 +358,7 @@ struct NewtonRaw {
     line_search: Option<bool>,
     armijo: Option<F>,
     min_step: Option<F>,
+    keep_factorization: Option<F>,
 }
 
 // ---------------------------------------------------------------------------
@@ -1035,6 +1037,18 @@ impl NewtonRaw {
                 |x| x > 0.0 && x <= 1.0,
                 "in (0, 1]",
             )?,
+            keep_factorization: self
+                .keep_factorization
+                .as_ref()
+                .map(|v| {
+                    cx.float(
+                        "newton.keep_factorization",
+                        v,
+                        |x| x > 0.0 && x < 1.0,
+                        "in (0, 1)",
+                    )
+                })
+                .transpose()?,
         })
     }
 }

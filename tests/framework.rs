@@ -87,6 +87,47 @@ fn newton_converges_quadratically_on_a_truss() {
     assert!(log.iter().all(|it| it.shift == 0.0));
 }
 
+/// Modified Newton (a kept factorisation) reaches full Newton's state on
+/// the heavily loaded truss with fewer factorisations than iterations.
+#[test]
+fn modified_newton_reaches_the_full_newton_state_with_fewer_factorisations() {
+    let mut truss = BarNetwork::pratt_truss(6, 1.0, 100.0);
+    truss.loads.push((3 + 7, [0.0, -2.0]));
+    let solve = |keep: Option<f64>| {
+        let mut sys = truss.system().unwrap();
+        let mut u = truss.state();
+        let options = NewtonOptions {
+            keep_factorization: keep,
+            max_iterations: 200,
+            ..Default::default()
+        };
+        let mut log: Vec<Iteration> = Vec::new();
+        let report = sys.solve(&mut u, &options, &mut log).unwrap();
+        (u, report, log)
+    };
+    let (full, full_report, _) = solve(None);
+    assert_eq!(full_report.factorizations, full_report.iterations);
+    for c in [0.01, 0.25, 0.9] {
+        let (kept, report, log) = solve(Some(c));
+        let diff = kept
+            .iter()
+            .zip(&full)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(diff < 1e-9, "c = {c}: states differ by {diff}");
+        assert!(report.residual_norm <= 1e-10, "{report:?}");
+        assert!(
+            report.factorizations < report.iterations,
+            "c = {c}: no factorisation kept: {report:?}"
+        );
+        eprintln!(
+            "c = {c}: {} iterations, {} factorisations (full: {})",
+            report.iterations, report.factorizations, full_report.iterations
+        );
+        assert_eq!(log.len(), report.iterations + 1);
+    }
+}
+
 /// Von Mises truss: two bars from (±1, 0) to an apex at (0, h); a downward
 /// load beyond the snap-through limit passes through an indefinite tangent.
 #[test]

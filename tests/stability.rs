@@ -1376,6 +1376,9 @@ fn bad_scene_parameters_are_errors() {
             .max_cuts,
         0
     );
+    let kept = text.replace("[newton]", "[newton]\nkeep_factorization = 0.0");
+    let e = monolayer::scene_file::parse_scene(&kept, "kept.toml").unwrap_err();
+    assert_eq!(e.key(), Some("newton.keep_factorization"), "{e}");
     let huge = text.replace("grid = 10", "grid = 100000");
     let e = monolayer::scene_file::parse_scene(&huge, "huge.toml").unwrap_err();
     eprintln!("{e}");
@@ -1407,6 +1410,13 @@ fn invalid_newton_options_are_errors() {
             "newton.max_iterations",
             NewtonOptions {
                 max_iterations: 0,
+                ..Default::default()
+            },
+        ),
+        (
+            "newton.keep_factorization",
+            NewtonOptions {
+                keep_factorization: Some(1.0),
                 ..Default::default()
             },
         ),

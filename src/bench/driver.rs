@@ -225,31 +225,15 @@ impl TimedSystem {
         })
     }
 
-    /// Solves from `u` (in place) with the tangent `tangent` by Newton.
+    /// Solves from `u` (in place) with the tangent `tangent` by Newton (on
+    /// the free DOFs, with this system's linear solver), timing the whole
+    /// solve and its stages.
     pub fn solve(
         &mut self,
         u: &mut [f64],
         options: &NewtonOptions,
         tangent: Tangent,
     ) -> Result<TimedSolve, SolveError> {
-        self.solve_with(u, tangent, |problem, x, linear| {
-            newton(problem, x, linear, options, &mut ())
-        })
-    }
-
-    /// Solves from `u` (in place) with the tangent `tangent` by `method`
-    /// (on the free DOFs `x`, with this system's linear solver), timing
-    /// the whole solve and its stages.
-    pub fn solve_with<E>(
-        &mut self,
-        u: &mut [f64],
-        tangent: Tangent,
-        method: impl FnOnce(
-            &mut TimedProblem<'_>,
-            &mut [f64],
-            &mut SparseCholesky,
-        ) -> Result<NewtonReport, E>,
-    ) -> Result<TimedSolve, E> {
         if let Tangent::Elements(path) = tangent {
             self.assembler.path = path;
         }
@@ -259,7 +243,7 @@ impl TimedSystem {
         let mut x = vec![0.0; free.len()];
         free.gather(u, &mut x);
         let mut problem = TimedProblem::new(&self.model, &self.assembler, u, tangent);
-        let report = method(&mut problem, &mut x, &mut self.linear);
+        let report = newton(&mut problem, &mut x, &mut self.linear, options, &mut ());
         self.assembler.free().scatter(&x, u);
         let seconds = t.elapsed().as_secs_f64();
         let after = self.linear.stats();

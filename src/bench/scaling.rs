@@ -4,12 +4,10 @@
 //! (`monolayer bench --scaling-size M`, hidden) so that `VmHWM` is that
 //! size's own peak.
 
-use super::driver::{Tangent, TimedProblem, TimedSystem, best_of, peak_memory, reset_peak_memory};
+use super::driver::{Tangent, TimedSystem, best_of, peak_memory, reset_peak_memory};
 use crate::remodel::{RestPolicy, remesh};
 use crate::scenes::stretch::{Stretch, grips};
-use crate::solver::{
-    Factor, LinearOptions, NewtonOptions, NewtonReport, Ordering, Problem, SparseCholesky,
-};
+use crate::solver::{Factor, LinearOptions, NewtonOptions, Ordering};
 use crate::synthetic::hybrid_grid;
 use crate::system::System;
 use crate::tissue::Tissue;
@@ -222,65 +220,6 @@ pub fn parse_factor(s: &str) -> Option<Factor> {
     }
 }
 
-/// Modified Newton: the factorisation is kept while the residual contracts
-/// by at least [`REUSE_CONTRACTION`] per iteration and refreshed (a new
-/// tangent assembled and factorised) when it does not. Backtracks on the
-/// energy like [`crate::solver::newton`]. Returns (iterations,
-/// factorisations).
-pub fn modified_newton(
-    problem: &mut TimedProblem<'_>,
-    x: &mut [f64],
-    linear: &mut SparseCholesky,
-    tol: f64,
-    max_iterations: usize,
-) -> Result<(usize, usize), String> {
-    let n = problem.dim();
-    let nnz = problem.pattern().row_idx().len();
-    let (mut g, mut values, mut delta, mut trial) =
-        (vec![0.0; n], vec![0.0; nnz], vec![0.0; n], vec![0.0; n]);
-    let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
-    let diagonal = problem.diagonal().to_vec();
-    let mut factor = None;
-    let (mut r_prev, mut factorizations) = (f64::INFINITY, 0);
-    for it in 0..=max_iterations {
-        let mut w = problem.residual(x, &mut g);
-        let r = norm(&g);
-        if r <= tol {
-            return Ok((it, factorizations));
-        }
-        if it == max_iterations {
-            break;
-        }
-        if factor.is_none() || r > REUSE_CONTRACTION * r_prev {
-            w = problem.residual_tangent(x, &mut g, &mut values);
-            factor = linear.factor(&values, &diagonal, false);
-            factorizations += 1;
-        }
-        let f = factor.as_ref().ok_or("singular tangent")?;
-        r_prev = r;
-        delta.iter_mut().zip(&g).for_each(|(d, gi)| *d = -gi);
-        f.solve_in_place(&mut delta);
-        let slope: f64 = g.iter().zip(&delta).map(|(a, b)| a * b).sum();
-        let mut alpha = 1.0;
-        loop {
-            trial
-                .iter_mut()
-                .zip(x.iter().zip(&delta))
-                .for_each(|(t, (xi, di))| *t = xi + alpha * di);
-            let e = problem.energy(&trial);
-            let slack = 1e3 * f64::EPSILON * w.abs();
-            if (e.is_finite() && e <= w + 1e-4 * alpha * slope.min(0.0) + slack) || alpha < 1e-6 {
-                break;
-            }
-            alpha *= 0.5;
-        }
-        x.copy_from_slice(&trial);
-    }
-    Err(format!(
-        "modified Newton: no convergence in {max_iterations} iterations"
-    ))
-}
-
 /// A kept factorisation is refreshed when the residual shrinks by less
 /// than this factor in one iteration.
 pub const REUSE_CONTRACTION: f64 = 0.25;
@@ -291,7 +230,8 @@ pub fn scaling_row(m: usize, options: LinearOptions) -> Result<ScalingRow, Strin
     scaling_row_with(m, options, false, false)
 }
 
-/// [`scaling_row`], with `reuse`: modified Newton ([`modified_newton`]);
+/// [`scaling_row`], with `reuse`: modified Newton ([`NewtonOptions::keep_factorization`] =
+/// [`REUSE_CONTRACTION`]);
 /// with `remodel`, then (the solve dropped, the peak memory recorded) one
 /// remodelling check at the same size ([`remodel_timing`]).
 pub fn scaling_row_with(
@@ -319,26 +259,18 @@ pub fn scaling_row_with(
         step_tol: 1e-8,
         ..NewtonOptions::default()
     };
-    let s = if reuse {
-        sys.solve_with(
-            &mut u,
-            Tangent::Elements(EvalPath::Fast),
-            |problem, x, linear| {
-                let (iterations, _) =
-                    modified_newton(problem, x, linear, newton.residual_tol, 200)?;
-                Ok::<_, String>(NewtonReport {
-                    iterations,
-                    energy: 0.0,
-                    residual_norm: 0.0,
-                    shifted_iterations: 0,
-                    cut_iterations: 0,
-                })
-            },
-        )?
+    let newton = if reuse {
+        NewtonOptions {
+            keep_factorization: Some(REUSE_CONTRACTION),
+            max_iterations: 200,
+            ..newton
+        }
     } else {
-        sys.solve(&mut u, &newton, Tangent::Elements(EvalPath::Fast))
-            .map_err(|e| e.to_string())?
+        newton
     };
+    let s = sys
+        .solve(&mut u, &newton, Tangent::Elements(EvalPath::Fast))
+        .map_err(|e| e.to_string())?;
     let it = s.report.iterations.max(1) as f64;
     // the modified Newton's residual-only evaluations count as assembly
     let (assembly, numeric, solve) = (

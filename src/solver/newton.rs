@@ -1,6 +1,8 @@
-//! Full Newton–Raphson with a backtracking line search on the energy.
+//! Newton–Raphson with a backtracking line search on the energy: full
+//! (a tangent factorised at every iteration) or modified (a factorisation
+//! kept while the residual contracts fast enough).
 
-use super::linear::SparseCholesky;
+use super::linear::{Factorization, SparseCholesky};
 use super::problem::Problem;
 
 /// Tolerances and limits of [`newton`].
@@ -24,6 +26,14 @@ pub struct NewtonOptions {
     pub armijo: f64,
     /// Smallest step fraction the line search tries.
     pub min_step: f64,
+    /// Modified Newton: `Some(c)` keeps the last tangent's factorisation
+    /// while every iteration shrinks `‖g‖₂` to at most `c` times its last
+    /// value (`0 < c < 1`), and assembles and factorises a fresh tangent at
+    /// the first iteration that does not (an iteration on a kept factor
+    /// evaluates only the residual). Worth it where a factorisation costs
+    /// far more than a residual (large models); the rate drops from
+    /// quadratic to linear. `None` (default): full Newton.
+    pub keep_factorization: Option<f64>,
 }
 
 impl Default for NewtonOptions {
@@ -37,6 +47,7 @@ impl Default for NewtonOptions {
             line_search: true,
             armijo: 1e-4,
             min_step: 1e-10,
+            keep_factorization: None,
         }
     }
 }
@@ -44,7 +55,8 @@ impl Default for NewtonOptions {
 impl NewtonOptions {
     /// The first option out of range, as `(name, value, what it must be)`:
     /// the tolerances and scales finite and positive, Armijo's constant in
-    /// (0, 1), the smallest step in (0, 1], at least one iteration.
+    /// (0, 1), the smallest step in (0, 1], at least one iteration, a kept
+    /// factorisation's contraction in (0, 1).
     pub fn first_invalid(&self) -> Option<(&'static str, f64, &'static str)> {
         for (name, value) in [
             ("newton.residual_tol", self.residual_tol),
@@ -64,6 +76,11 @@ impl NewtonOptions {
         }
         if self.max_iterations == 0 {
             return Some(("newton.max_iterations", 0.0, "≥ 1"));
+        }
+        if let Some(c) = self.keep_factorization
+            && !(c > 0.0 && c < 1.0)
+        {
+            return Some(("newton.keep_factorization", c, "in (0, 1)"));
         }
         None
     }
@@ -121,6 +138,9 @@ pub struct NewtonReport {
     pub shifted_iterations: usize,
     /// Iterations whose line search cut the step.
     pub cut_iterations: usize,
+    /// Tangents factorised (the iterations, for full Newton; fewer when
+    /// [`NewtonOptions::keep_factorization`] reused them).
+    pub factorizations: usize,
 }
 
 /// Why a solve failed. The state is left at the last accepted iterate.
@@ -195,18 +215,20 @@ fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// The report of a solve that converged at iterate `it`.
-fn converged(it: &Iteration, shifted_iterations: usize, cut_iterations: usize) -> NewtonReport {
+/// The report of a solve that converged at iterate `it`; `counts`:
+/// (shifted iterations, cut iterations, factorisations).
+fn converged(it: &Iteration, counts: (usize, usize, usize)) -> NewtonReport {
     NewtonReport {
         iterations: it.iteration,
         energy: it.energy,
         residual_norm: it.residual_norm,
-        shifted_iterations,
-        cut_iterations,
+        shifted_iterations: counts.0,
+        cut_iterations: counts.1,
+        factorizations: counts.2,
     }
 }
 
-/// Minimises `problem`'s energy from `x` by full Newton–Raphson.
+/// Minimises `problem`'s energy from `x` by Newton–Raphson.
 ///
 /// Each iteration assembles `g` and `K`, factorises `K` with `linear` (whose
 /// symbolic analysis is reused; a not positive-definite `K` is shifted, see
@@ -218,7 +240,10 @@ fn converged(it: &Iteration, shifted_iterations: usize, cut_iterations: usize) -
 /// residual tolerance is converged with no step), or when `‖g‖₂` meets its
 /// tolerance, did not halve over the last step, and the next step would
 /// change the energy by less than its round-off (`|g·δ| ≤ 10 ε |W|`: a
-/// soft direction, stagnating at round-off).
+/// soft direction, stagnating at round-off). With
+/// [`NewtonOptions::keep_factorization`], an iteration after one that
+/// factorised evaluates `g` alone and steps with the kept factorisation as
+/// long as `‖g‖₂` contracts fast enough (modified Newton).
 pub fn newton<P: Problem, O: Observer + ?Sized>(
     problem: &mut P,
     x: &mut [f64],
@@ -241,9 +266,22 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
     let x_tol = options.step_tol * options.length_scale;
     let mut last_step = 0.0;
     let mut last_residual = f64::INFINITY;
-    let (mut shifted_iterations, mut cut_iterations) = (0, 0);
+    let (mut shifted_iterations, mut cut_iterations, mut factorizations) = (0, 0, 0);
+    // modified Newton: the factorisation kept from an earlier iteration
+    let mut kept: Option<Factorization<'_>> = None;
     for iteration in 0.. {
-        let energy = problem.residual_tangent(x, &mut g, &mut values);
+        // a kept factorisation is used while the residual contracts by `c`
+        let reuse = match (options.keep_factorization, kept.take()) {
+            (Some(c), Some(factor)) => {
+                let energy = problem.residual(x, &mut g);
+                (norm(&g) <= c * last_residual).then_some((factor, energy))
+            }
+            _ => None,
+        };
+        let energy = match &reuse {
+            Some((_, energy)) => *energy,
+            None => problem.residual_tangent(x, &mut g, &mut values),
+        };
         let residual_norm = norm(&g);
         if !energy.is_finite() || !residual_norm.is_finite() {
             return Err(SolveError::NonFinite {
@@ -264,7 +302,10 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         // direction at round-off level without moving the residual.
         if residual_norm <= g_tol && (last_step <= x_tol || residual_norm <= 1e-3 * g_tol) {
             observer.iteration(&it);
-            return Ok(converged(&it, shifted_iterations, cut_iterations));
+            return Ok(converged(
+                &it,
+                (shifted_iterations, cut_iterations, factorizations),
+            ));
         }
         if iteration >= options.max_iterations {
             observer.iteration(&it);
@@ -274,26 +315,39 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
                 tolerance: g_tol,
             });
         }
-        if values.iter().any(|v| !v.is_finite()) {
-            return Err(SolveError::NonFinite {
-                what: "tangent",
-                iteration,
-            });
-        }
-        // A factorisation that succeeds but yields a non-finite step (a
-        // numerically singular K) is retried with a shift.
         let mut step_norm = f64::NAN;
-        for force_shift in [false, true] {
-            let factor = linear
-                .factor(&values, problem.diagonal(), force_shift)
-                .ok_or(SolveError::SingularTangent { iteration })?;
+        if let Some((factor, _)) = reuse {
             it.shift = factor.shift;
             delta.iter_mut().zip(&g).for_each(|(d, gi)| *d = -gi);
             factor.solve_in_place(&mut delta);
             step_norm = norm(&delta);
-            if step_norm.is_finite() || factor.shift > 0.0 {
-                break;
+            kept = Some(factor);
+        } else {
+            if values.iter().any(|v| !v.is_finite()) {
+                return Err(SolveError::NonFinite {
+                    what: "tangent",
+                    iteration,
+                });
             }
+            // A factorisation that succeeds but yields a non-finite step (a
+            // numerically singular K) is retried with a shift.
+            let mut fresh = None;
+            for force_shift in [false, true] {
+                let factor = linear
+                    .factor(&values, problem.diagonal(), force_shift)
+                    .ok_or(SolveError::SingularTangent { iteration })?;
+                factorizations += 1;
+                it.shift = factor.shift;
+                delta.iter_mut().zip(&g).for_each(|(d, gi)| *d = -gi);
+                factor.solve_in_place(&mut delta);
+                step_norm = norm(&delta);
+                let done = step_norm.is_finite() || factor.shift > 0.0;
+                fresh = Some(factor);
+                if done {
+                    break;
+                }
+            }
+            kept = options.keep_factorization.and(fresh);
         }
         if !step_norm.is_finite() {
             return Err(SolveError::NonFinite {
@@ -314,7 +368,10 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
         let stagnant = residual_norm >= 0.5 * last_residual;
         if residual_norm <= g_tol && stagnant && slope.abs() <= slack {
             observer.iteration(&it);
-            return Ok(converged(&it, shifted_iterations, cut_iterations));
+            return Ok(converged(
+                &it,
+                (shifted_iterations, cut_iterations, factorizations),
+            ));
         }
         let mut alpha = 1.0;
         loop {
