@@ -1,6 +1,9 @@
 //! The element framework's claims: closed-form bar, quadratic Newton,
 //! indefinite tangents handled, divergence reported as typed errors.
 
+mod support;
+use support::max_abs_diff;
+
 use monolayer::network::{Bar, BarNetwork};
 use monolayer::prelude::*;
 
@@ -109,11 +112,7 @@ fn modified_newton_reaches_the_full_newton_state_with_fewer_factorisations() {
     assert_eq!(full_report.factorizations, full_report.iterations);
     for c in [0.01, 0.25, 0.9] {
         let (kept, report, log) = solve(Some(c));
-        let diff = kept
-            .iter()
-            .zip(&full)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let diff = max_abs_diff(&kept, &full);
         assert!(diff < 1e-9, "c = {c}: states differ by {diff}");
         assert!(report.residual_norm <= 1e-10, "{report:?}");
         assert!(
@@ -256,11 +255,7 @@ fn all_evaluation_paths_give_the_same_solution() {
         match &reference {
             None => reference = Some(u),
             Some(r) => {
-                let d = r
-                    .iter()
-                    .zip(&u)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max);
+                let d = max_abs_diff(r, &u);
                 assert!(d < 1e-12, "{path:?} differs by {d}");
             }
         }

@@ -3,6 +3,9 @@
 //! forces after real neighbour changes whenever that is feasible, and keeps
 //! the stretch reaction near the fixed-topology curve.
 
+mod support;
+use support::max_abs_diff;
+
 use monolayer::elements::{NodalBar, VertexBar};
 use monolayer::remodel::{MapNetworks, MapTargets, MapVariant, RestPolicy, map_rest_lengths};
 use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
@@ -50,11 +53,7 @@ fn epm_is_an_exact_no_op_on_an_unchanged_topology() {
         assert!(report.feasible && report.error_after < 1e-12, "{report:?}");
         run.system.model = model;
         let r = run.system.residual(&u);
-        let d = r
-            .iter()
-            .zip(&reaction)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let d = max_abs_diff(&r, &reaction);
         assert!(d < 1e-12, "{networks:?}: reactions changed by {d}");
     }
     // the source's variant is not a no-op (spec §12.2): measure it

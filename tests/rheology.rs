@@ -6,6 +6,9 @@
 //! i.e. force × length), bar force `t = dW/dl` (`σ/L` for an elastic bar),
 //! `γ` in 1/time, `η` in energy × time.
 
+mod support;
+use support::max_abs_diff;
+
 use monolayer::dofs::DofMap;
 use monolayer::elements::law::{Active, Dashpot, LawError, Maxwell, PowerLaw, Relaxation};
 use monolayer::prelude::*;
@@ -319,11 +322,7 @@ fn newton_is_quadratic_with_the_consistent_tangent_and_linear_without() {
         report2.iterations
     );
     // the same equilibrium (the residual is exact either way) …
-    let d = u
-        .iter()
-        .zip(&u2)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let d = max_abs_diff(&u, &u2);
     assert!(d < 1e-9, "different solutions: {d:e}");
     // … reached linearly: in the asymptotic regime the residual only
     // shrinks by a constant factor per iteration

@@ -3,6 +3,9 @@
 //! infinity in the state. Measured outcomes are tabulated in
 //! `docs/STABILITY.md`.
 
+mod support;
+use support::max_abs_diff;
+
 use monolayer::elements::law::{Active, AnyLaw, Material, PowerLaw};
 use monolayer::network::{Bar, BarNetwork};
 use monolayer::prelude::*;
@@ -238,12 +241,7 @@ fn translated_pair(
     let (a, d0, r0) = solve(points);
     let (b, d1, r1) = solve(shifted);
     let max = d0.iter().map(|x| x.abs()).fold(0.0, f64::max);
-    let diff = d0
-        .iter()
-        .zip(&d1)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max)
-        / max;
+    let diff = max_abs_diff(&d0, &d1) / max;
     (a, b, diff, (r0 - r1).abs() / r0.abs())
 }
 
@@ -662,11 +660,7 @@ fn inverted_triangles_stay_finite() {
     let report = system
         .solve(&mut u, &NewtonOptions::default(), &mut ())
         .unwrap_or_else(|e| panic!("thrown node: {e}"));
-    let back = u
-        .iter()
-        .zip(&u0)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let back = max_abs_diff(&u, &u0);
     eprintln!(
         "thrown node: {flipped} inverted triangles, E {e_start:.3e} → {:.3e} in {} iterations ({} shifted, {} cut); max |u − u0| = {back:.2e}; inverted after {}",
         report.energy,
@@ -1174,12 +1168,7 @@ fn load_step_cutting_recovers_a_large_step() {
     s.max_cuts = 6;
     let cut = run_stretch(&s).unwrap_or_else(|e| panic!("with cuts: {e}"));
     let st = &cut.steps[0];
-    let du = cut
-        .state
-        .iter()
-        .zip(&ten.state)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let du = max_abs_diff(&cut.state, &ten.state);
     eprintln!(
         "100 % in 1 step with cuts: {} cuts, {} iterations, R = {} (10 steps: {r10}), max |Δu| = {du:.2e}",
         st.cuts, st.iterations, st.reaction
