@@ -39,6 +39,38 @@ struct Plan {
     scene_repeats: usize,
     steps: usize,
 }
+/// A Markdown table of the report: written header first, then rows; an
+/// error row (a case that failed) spans the table's width.
+#[derive(Clone, Copy)]
+struct Table {
+    columns: usize,
+}
+
+impl Table {
+    /// Writes the header: the columns' titles and their alignment, one
+    /// letter per column (`l` left, `c` centred, `r` right).
+    fn new(s: &mut String, titles: &[&str], align: &str) -> Table {
+        debug_assert_eq!(titles.len(), align.len(), "{titles:?}");
+        let _ = writeln!(s, "| {} |", titles.join(" | "));
+        let rule: String = align
+            .chars()
+            .map(|a| match a {
+                'l' => "---|",
+                'c' => ":---:|",
+                _ => "---:|",
+            })
+            .collect();
+        let _ = writeln!(s, "|{rule}");
+        Table {
+            columns: titles.len(),
+        }
+    }
+
+    /// A row that says what failed, the other cells empty.
+    fn error(self, s: &mut String, message: impl std::fmt::Display) -> std::fmt::Result {
+        writeln!(s, "| {message} |{}", " |".repeat(self.columns - 1))
+    }
+}
 
 /// The machine line of every table.
 fn machine() -> String {
@@ -159,17 +191,24 @@ fn section_time_step(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path
         "{tag}\nThe S8 single element (power law, `k = 0.011, γ = 1000, ε_c = 0.005, n = 6.4`) held at `l = {l}` from `t = {t0}` to `{t_end}` s; error: the largest relative stress error against the closed form `σ = A t^(−α) + B` over the samples; time: the whole hold, best of {}. ★ marks the Pareto front (no other setting is both faster and more accurate).\n",
         plan.repeats
     );
-    let _ = writeln!(
+    let table = Table::new(
         s,
-        "| θ | steps | Δt (s) | max relative error | wall time (µs) | Pareto |"
+        &[
+            "θ",
+            "steps",
+            "Δt (s)",
+            "max relative error",
+            "wall time (µs)",
+            "Pareto",
+        ],
+        "rrrrrc",
     );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|:---:|");
     let rows: Vec<_> = accuracy::time_steps(20, levels, plan.repeats)
         .into_iter()
         .filter_map(|r| match r {
             Ok(r) => Some(r),
             Err(e) => {
-                let _ = writeln!(s, "| error: {e} | | | | | |");
+                let _ = table.error(s, format_args!("error: {e}"));
                 None
             }
         })
@@ -252,11 +291,11 @@ fn section_wound_time_step(s: &mut String, plan: &Plan, tag: &str) {
     );
     match accuracy::wound_time_steps(levels, plan.scene_repeats) {
         Ok(rows) => {
-            let _ = writeln!(
+            Table::new(
                 s,
-                "| θ | m | Δt | max \\|Δr_A\\| | wall time (s) | Pareto |"
+                &["θ", "m", "Δt", "max \\|Δr_A\\|", "wall time (s)", "Pareto"],
+                "rrrrrc",
             );
-            let _ = writeln!(s, "|---:|---:|---:|---:|---:|:---:|");
             let front = accuracy::pareto(
                 &rows
                     .iter()
@@ -290,14 +329,24 @@ fn section_tolerance(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path
         "{tag}\nS5 as `monolayer run s5` (81 cells, `k_D = 1, k_V = 0.1, λ_A = 5`, 30 % in {} steps); `residual_tol = step_tol = tol`; error: the final reaction against the 1e-12 run; best of {}.\n",
         plan.steps, plan.scene_repeats
     );
-    let _ = writeln!(
+    let table = Table::new(
         s,
-        "| tol | Newton iterations | wall time (ms) | final reaction | ΔR (absolute) vs 1e-12 | time / time(1e-12) |"
+        &[
+            "tol",
+            "Newton iterations",
+            "wall time (ms)",
+            "final reaction",
+            "ΔR (absolute) vs 1e-12",
+            "time / time(1e-12)",
+        ],
+        "rrrrrr",
     );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|");
     let rows: Vec<_> = scenes::tolerances(plan.steps, &tols, plan.scene_repeats)
         .into_iter()
-        .filter_map(|r| r.map_err(|e| writeln!(s, "| error: {e} | | | | | |")).ok())
+        .filter_map(|r| {
+            r.map_err(|e| table.error(s, format_args!("error: {e}")))
+                .ok()
+        })
         .collect();
     let Some(reference) = rows.last().cloned() else {
         return;
@@ -358,11 +407,21 @@ fn section_wound_tolerance(
         reference.tol,
         plan.scene_repeats
     );
-    let _ = writeln!(
+    let table = Table::new(
         s,
-        "| tol | Newton iterations | wall time (s) | max r_A | final r_A | \\|Δ max r_A\\| | \\|Δ final r_A\\| | max over steps \\|Δr_A\\| | time / time(ref) |"
+        &[
+            "tol",
+            "Newton iterations",
+            "wall time (s)",
+            "max r_A",
+            "final r_A",
+            "\\|Δ max r_A\\|",
+            "\\|Δ final r_A\\|",
+            "max over steps \\|Δr_A\\|",
+            "time / time(ref)",
+        ],
+        "rrrrrrrrr",
     );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &rows {
         let _ = match r {
             Ok(r) => writeln!(
@@ -378,7 +437,7 @@ fn section_wound_tolerance(
                 r.max_deviation(reference),
                 r.seconds / reference.seconds
             ),
-            Err(e) => writeln!(s, "| error: {e} | | | | | | | | |"),
+            Err(e) => table.error(s, format_args!("error: {e}")),
         };
     }
     let failed: Vec<String> = tols
@@ -447,11 +506,19 @@ fn section_tangent_path(s: &mut String, plan: &Plan, tag: &str) {
         "{tag}\nBest of {} sweeps over {n} random local states per element (`ns` per energy + residual + tangent evaluation, written to a local buffer).\n",
         plan.repeats
     );
-    let _ = writeln!(
+    Table::new(
         s,
-        "| element | local DOFs | hand (ns) | AD (ns) | full AD (ns) | AD / hand | full AD / hand |"
+        &[
+            "element",
+            "local DOFs",
+            "hand (ns)",
+            "AD (ns)",
+            "full AD (ns)",
+            "AD / hand",
+            "full AD / hand",
+        ],
+        "lrrrrrr",
     );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|");
     let timings = element_timings(n, plan.repeats);
     for t in &timings {
         let _ = writeln!(
@@ -475,8 +542,11 @@ fn section_tangent_path(s: &mut String, plan: &Plan, tag: &str) {
         s,
         "Cell area by ring size (fixed ξ; stack buffers, no allocation):\n"
     );
-    let _ = writeln!(s, "| ring | local DOFs | hand (ns) | AD (ns) | AD / hand |");
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|");
+    Table::new(
+        s,
+        &["ring", "local DOFs", "hand (ns)", "AD (ns)", "AD / hand"],
+        "rrrrr",
+    );
     for (m, d, hand, ad) in cell_area_by_ring(n / 4, plan.repeats) {
         let _ = writeln!(s, "| {m} | {d} | {hand:.0} | {ad:.0} | {:.2} |", ad / hand);
     }
@@ -486,11 +556,21 @@ fn section_tangent_path(s: &mut String, plan: &Plan, tag: &str) {
         "{tag}\nS5 as `monolayer run s5` ({} steps) through the instrumented driver: the assembler's `EvalPath` chooses each element's derivation (`Fast`: hand-derived where the element has it); the FD rows assemble only residuals and build the tangent by central differences `(g(x + h e_j) − g(x − h e_j)) / 2h`, `h = ε^(1/3) max(1, ‖x‖∞)` — column by column (2 residuals per free DOF) or with columns grouped by a distance-2 colouring of the pattern (2 residuals per colour). Element paths best of {}, FD rows one run.\n",
         plan.steps, plan.scene_repeats
     );
-    let _ = writeln!(
+    let table = Table::new(
         s,
-        "| tangent | wall time (ms) | assembly (ms) | assembly share | factor + solve (ms) | Newton iterations | factorisations | final reaction | time / hand |"
+        &[
+            "tangent",
+            "wall time (ms)",
+            "assembly (ms)",
+            "assembly share",
+            "factor + solve (ms)",
+            "Newton iterations",
+            "factorisations",
+            "final reaction",
+            "time / hand",
+        ],
+        "lrrrrrrrr",
     );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     let rows = scenes::tangent_paths(plan.steps, plan.scene_repeats, true);
     let hand = rows
         .first()
@@ -518,7 +598,7 @@ fn section_tangent_path(s: &mut String, plan: &Plan, tag: &str) {
                     t.seconds / hand
                 )
             }
-            Err(e) => writeln!(s, "| error: {e} | | | | | | | | |"),
+            Err(e) => table.error(s, format_args!("error: {e}")),
         };
     }
 }
@@ -539,11 +619,20 @@ fn section_xi(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>) {
         "{tag}\nS6: S5's geometry, 30 % in one step, `k_D = k_V = {kv}`, tissue-boundary vertices relaxed with penalty `λ_ξ`; best of {}.\n",
         plan.scene_repeats
     );
-    let _ = writeln!(
+    let table = Table::new(
         s,
-        "| λ_ξ | unknowns | E_V (all) | E_V (boundary) | reaction | Newton iterations | wall time (ms) | time / fixed |"
+        &[
+            "λ_ξ",
+            "unknowns",
+            "E_V (all)",
+            "E_V (boundary)",
+            "reaction",
+            "Newton iterations",
+            "wall time (ms)",
+            "time / fixed",
+        ],
+        "rrrrrrrr",
     );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|");
     let rows = scenes::xi_relaxation(kv, &lambdas, plan.scene_repeats);
     let fixed = rows
         .first()
@@ -569,7 +658,7 @@ fn section_xi(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>) {
                     r.seconds / fixed
                 )
             }
-            Err(e) => writeln!(s, "| error: {e} | | | | | | | |"),
+            Err(e) => table.error(s, format_args!("error: {e}")),
         };
     }
     plot(
@@ -594,11 +683,23 @@ fn section_epm(s: &mut String, plan: &Plan, tag: &str) {
     );
     for (kd, kv) in [(1.0, 0.1), (0.1, 1.0)] {
         let _ = writeln!(s, "`k_D = {kd}, k_V = {kv}`:\n");
-        let _ = writeln!(
+        let table = Table::new(
             s,
-            "| map | remodelling steps | remodelling per step (ms) | map only per step (ms) | error before (mean) | error after (mean) | error after (max) | inexact steps | Newton iterations | final reaction | final energy |"
+            &[
+                "map",
+                "remodelling steps",
+                "remodelling per step (ms)",
+                "map only per step (ms)",
+                "error before (mean)",
+                "error after (mean)",
+                "error after (max)",
+                "inexact steps",
+                "Newton iterations",
+                "final reaction",
+                "final energy",
+            ],
+            "lrrrrrrrrrr",
         );
-        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
         let rows = scenes::epm(kd, kv, plan.steps, plan.scene_repeats);
         let base = rows
             .first()
@@ -638,7 +739,7 @@ fn section_epm(s: &mut String, plan: &Plan, tag: &str) {
                         r.energy
                     )
                 }
-                Err(e) => writeln!(s, "| error: {e} | | | | | | | | | | |"),
+                Err(e) => table.error(s, format_args!("error: {e}")),
             };
         }
         let _ = writeln!(s);
@@ -666,13 +767,28 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
         scaling::STRAIN * 100.0,
         scaling::REMODEL_JITTER
     );
-    let _ = writeln!(
+    let table = Table::new(
         s,
-        "| cells | DOFs | nnz(K) | nnz(L) | ordering | pattern (s) | ordering + symbolic (s) | iterations | per iteration (s) | assembly | numeric factor | solve | other | re-triangulation per step (s) | full remodelling per step (s) | bars changed | peak memory (MB) |"
-    );
-    let _ = writeln!(
-        s,
-        "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        &[
+            "cells",
+            "DOFs",
+            "nnz(K)",
+            "nnz(L)",
+            "ordering",
+            "pattern (s)",
+            "ordering + symbolic (s)",
+            "iterations",
+            "per iteration (s)",
+            "assembly",
+            "numeric factor",
+            "solve",
+            "other",
+            "re-triangulation per step (s)",
+            "full remodelling per step (s)",
+            "bars changed",
+            "peak memory (MB)",
+        ],
+        "rrrrlrrrrrrrrrrrr",
     );
     let mut rows: Vec<ScalingRow> = Vec::new();
     let fmt_row = |s: &mut String, r: &ScalingRow, label: &str| {
@@ -709,7 +825,7 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
                 rows.push(r);
             }
             Err(e) => {
-                let _ = writeln!(s, "| m = {m}: {e} | | | | | | | | | | | | | | | | |");
+                let _ = table.error(s, format_args!("m = {m}: {e}"));
             }
         }
     }
@@ -752,7 +868,7 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
                     variant_rows.push((label, r));
                 }
                 Err(e) => {
-                    let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | | | | |");
+                    let _ = table.error(s, format_args!("{label}: {e}"));
                 }
             }
             continue;
@@ -763,7 +879,7 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
                 variant_rows.push((label, r));
             }
             Err(e) => {
-                let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | | | | |");
+                let _ = table.error(s, format_args!("{label}: {e}"));
             }
         }
     }
@@ -777,7 +893,7 @@ fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Option<&Path>)
                 variant_rows.push((label, r));
             }
             Err(e) => {
-                let _ = writeln!(s, "| {label}: {e} | | | | | | | | | | | | | | | | |");
+                let _ = table.error(s, format_args!("{label}: {e}"));
             }
         }
     }
@@ -985,11 +1101,22 @@ fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
         scenes::KEPT_REFERENCE,
         plan.scene_repeats.max(2)
     );
-    let _ = writeln!(
+    let table = Table::new(
         s,
-        "| networks | remodelling | λ_A | ours (ms) | of which remodelling (ms) | Newton iterations (most in a step) | ms per iteration | final energy | source (s) | source / ours |"
+        &[
+            "networks",
+            "remodelling",
+            "λ_A",
+            "ours (ms)",
+            "of which remodelling (ms)",
+            "Newton iterations (most in a step)",
+            "ms per iteration",
+            "final energy",
+            "source (s)",
+            "source / ours",
+        ],
+        "lllrrrrrrr",
     );
-    let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|");
     let mut ratios = Vec::new();
     let mut slow = Vec::new();
     let mut failed = 0;
@@ -1034,7 +1161,7 @@ fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
                 if !e.starts_with(scenes::KEPT_REFERENCE) {
                     failed += 1;
                 }
-                writeln!(s, "| error: {e} | | | | | | | | | |")
+                table.error(s, format_args!("error: {e}"))
             }
         };
     }
@@ -1076,11 +1203,18 @@ fn section_effects(s: &mut String, plan: &Plan, tag: &str) {
         "{tag}\n30 % stretch in {} steps; best of {repeats} runs. Absent effects build no elements and no DOFs.\n",
         plan.steps
     );
-    let _ = writeln!(
+    let table = Table::new(
         s,
-        "| scene | DOFs | elements | wall time (ms) | Newton iterations | final reaction |"
+        &[
+            "scene",
+            "DOFs",
+            "elements",
+            "wall time (ms)",
+            "Newton iterations",
+            "final reaction",
+        ],
+        "lrrrrr",
     );
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
     for row in effect_timings(plan.steps, repeats) {
         let _ = match row {
             Ok(e) => writeln!(
@@ -1093,7 +1227,7 @@ fn section_effects(s: &mut String, plan: &Plan, tag: &str) {
                 e.iterations,
                 e.reaction
             ),
-            Err(e) => writeln!(s, "| {e} | | | | | |"),
+            Err(e) => table.error(s, format_args!("{e}")),
         };
     }
 }
@@ -1109,11 +1243,21 @@ fn section_assembly(s: &mut String, plan: &Plan, tag: &str) {
         "{tag}\nRegular triangulated grid at rest: a nodal bar per edge, a vertex bar per interior edge, an area penalty per interior node. Best of {} (pattern: once).\n",
         plan.repeats
     );
-    let _ = writeln!(
+    Table::new(
         s,
-        "| cells | free DOFs | elements | nnz (lower) | model build (s) | pattern + scatter map (s) | values, 1 thread (s) | values, {threads} threads (s) | energy only (s) |"
+        &[
+            "cells",
+            "free DOFs",
+            "elements",
+            "nnz (lower)",
+            "model build (s)",
+            "pattern + scatter map (s)",
+            "values, 1 thread (s)",
+            &format!("values, {threads} threads (s)"),
+            "energy only (s)",
+        ],
+        "rrrrrrrrr",
     );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let sizes: &[usize] = if plan.quick {
         &[33, 101]
     } else {
