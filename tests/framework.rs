@@ -131,48 +131,56 @@ fn modified_newton_reaches_the_full_newton_state_with_fewer_factorisations() {
 /// load beyond the snap-through limit passes through an indefinite tangent.
 #[test]
 fn indefinite_tangent_snap_through_is_handled_by_the_shift() {
-    let (h, k, p) = (0.5, 1.0, 0.5);
-    let mut net = BarNetwork::default();
-    net.node(-1.0, 0.0);
-    net.node(1.0, 0.0);
-    let apex = net.node(0.0, h);
-    let rest = (1.0f64 + h * h).sqrt();
-    net.bars.push(Bar {
-        i: 0,
-        j: apex,
-        k,
-        rest: Some(rest),
-    });
-    net.bars.push(Bar {
-        i: 1,
-        j: apex,
-        k,
-        rest: Some(rest),
-    });
-    net.supports
-        .extend([(0, 0), (0, 1), (1, 0), (1, 1), (apex, 0)]);
-    net.loads.push((apex, [0.0, -p]));
-    let mut sys = net.system().unwrap();
-    // start flat: both bars compressed, the apex's vertical stiffness
-    // 2 t/l < 0 — the tangent is negative definite there
-    let mut u = net.state();
-    u[5] = 0.0;
-    let mut log: Vec<Iteration> = Vec::new();
-    let report = sys
-        .solve(&mut u, &NewtonOptions::default(), &mut log)
-        .unwrap();
-    assert!(
-        report.shifted_iterations >= 1,
-        "expected the fallback: {log:?}"
-    );
-    // the equilibrium reached: 2 k (l/L − 1)/L · (y/l) = −p with l = √(1+y²)
-    let y = u[5];
-    let l = (1.0 + y * y).sqrt();
-    let f = 2.0 * k * (l / rest - 1.0) / rest * (y / l) + p;
-    assert!(f.abs() < 1e-10, "not in equilibrium: {f}");
-    assert!(y < -h, "expected the inverted (snapped) state, y = {y}");
-    // and it is a stable one: the final tangent is positive definite
-    assert_eq!(log.last().unwrap().shift, 0.0);
+    // full Newton, and modified Newton through the same indefinite start
+    for keep in [None, Some(0.25)] {
+        let (h, k, p) = (0.5, 1.0, 0.5);
+        let mut net = BarNetwork::default();
+        net.node(-1.0, 0.0);
+        net.node(1.0, 0.0);
+        let apex = net.node(0.0, h);
+        let rest = (1.0f64 + h * h).sqrt();
+        net.bars.push(Bar {
+            i: 0,
+            j: apex,
+            k,
+            rest: Some(rest),
+        });
+        net.bars.push(Bar {
+            i: 1,
+            j: apex,
+            k,
+            rest: Some(rest),
+        });
+        net.supports
+            .extend([(0, 0), (0, 1), (1, 0), (1, 1), (apex, 0)]);
+        net.loads.push((apex, [0.0, -p]));
+        let mut sys = net.system().unwrap();
+        // start flat: both bars compressed, the apex's vertical stiffness
+        // 2 t/l < 0 — the tangent is negative definite there
+        let mut u = net.state();
+        u[5] = 0.0;
+        let mut log: Vec<Iteration> = Vec::new();
+        let options = NewtonOptions {
+            keep_factorization: keep,
+            ..Default::default()
+        };
+        let report = sys.solve(&mut u, &options, &mut log).unwrap();
+        assert!(
+            report.shifted_iterations >= 1,
+            "expected the fallback: {log:?}"
+        );
+        // the equilibrium reached: 2 k (l/L − 1)/L · (y/l) = −p with l = √(1+y²)
+        let y = u[5];
+        let l = (1.0 + y * y).sqrt();
+        let f = 2.0 * k * (l / rest - 1.0) / rest * (y / l) + p;
+        assert!(f.abs() < 1e-10, "not in equilibrium: {f}");
+        assert!(y < -h, "expected the inverted (snapped) state, y = {y}");
+        // and it is a stable one: the final tangent is positive definite
+        // (modified Newton may end on a kept, older factorisation)
+        if keep.is_none() {
+            assert_eq!(log.last().unwrap().shift, 0.0);
+        }
+    }
 }
 
 #[test]

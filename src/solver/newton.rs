@@ -29,8 +29,8 @@ pub struct NewtonOptions {
     /// Modified Newton: `Some(c)` keeps the last tangent's factorisation
     /// while every iteration shrinks `‖g‖₂` to at most `c` times its last
     /// value (`0 < c < 1`), and assembles and factorises a fresh tangent at
-    /// the first iteration that does not (an iteration on a kept factor
-    /// evaluates only the residual). Worth it where a factorisation costs
+    /// the first iteration that does not, or after a step the line search
+    /// cut (an iteration on a kept factor evaluates only the residual). Worth it where a factorisation costs
     /// far more than a residual (large models); the rate drops from
     /// quadratic to linear. `None` (default): full Newton.
     pub keep_factorization: Option<f64>,
@@ -138,8 +138,9 @@ pub struct NewtonReport {
     pub shifted_iterations: usize,
     /// Iterations whose line search cut the step.
     pub cut_iterations: usize,
-    /// Tangents factorised (the iterations, for full Newton; fewer when
-    /// [`NewtonOptions::keep_factorization`] reused them).
+    /// Iterations that assembled and factorised a fresh tangent (all of
+    /// them for full Newton; fewer when
+    /// [`NewtonOptions::keep_factorization`] kept one).
     pub factorizations: usize,
 }
 
@@ -336,7 +337,6 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
                 let factor = linear
                     .factor(&values, problem.diagonal(), force_shift)
                     .ok_or(SolveError::SingularTangent { iteration })?;
-                factorizations += 1;
                 it.shift = factor.shift;
                 delta.iter_mut().zip(&g).for_each(|(d, gi)| *d = -gi);
                 factor.solve_in_place(&mut delta);
@@ -347,6 +347,7 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
                     break;
                 }
             }
+            factorizations += 1;
             kept = options.keep_factorization.and(fresh);
         }
         if !step_norm.is_finite() {
@@ -409,6 +410,10 @@ pub fn newton<P: Problem, O: Observer + ?Sized>(
             }
         }
         cut_iterations += usize::from(alpha < 1.0);
+        if alpha < 1.0 {
+            // a cut step: the kept tangent no longer describes the energy
+            kept = None;
+        }
         it.step_length = alpha;
         observer.iteration(&it);
         x.copy_from_slice(&trial);
