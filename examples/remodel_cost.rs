@@ -6,8 +6,8 @@
 //! of the remodelling by stage, timed in a loop that repeats the scene's
 //! stages by hand (same grips, same calls): the check for a changed
 //! topology (its cheap recognition that nothing changed, else the repaired
-//! or rebuilt triangulation and its filtering), transfer of the state (with
-//! its own topology update), recording the map's targets, the map (one
+//! or rebuilt triangulation and its filtering), transfer of the state onto
+//! it (the new tissue, diff, laws, model), recording the map's targets, the map (one
 //! [`EquilibriumMap`] kept over the run, as the scene keeps it),
 //! and the rebuild of the system (assembler, sparsity pattern, symbolic
 //! factorisation).
@@ -20,7 +20,9 @@
 //!
 //!     cargo run --release --example remodel_cost [repeats]
 
-use monolayer::remodel::{EquilibriumMap, MapNetworks, MapTargets, MapVariant, RestPolicy};
+use monolayer::remodel::{
+    EquilibriumMap, MapNetworks, MapTargets, MapVariant, RestPolicy, remesh_onto,
+};
 use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, grips, run_stretch};
 use monolayer::system::System;
 use monolayer::tissue::points::perturbed_grid;
@@ -85,16 +87,11 @@ fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
         let positions: Vec<[f64; 2]> = (0..n).map(|i| [u[2 * i], u[2 * i + 1]]).collect();
         let changed = Topology::updated(&tissue.topology, &positions, tissue.spec.tol_r, 0.0)?;
         s.triangulate += t.elapsed().as_secs_f64();
-        if changed.is_none() {
-            continue;
-        }
-        let t = Instant::now();
-        // (remesh updates the topology again: the transfer column includes
-        // one more topology update per rebuild)
-        let Some(mut r) = monolayer::remodel::remesh(&tissue, &system.model, &u, remodel.policy)?
-        else {
+        let Some(topology) = changed else {
             continue;
         };
+        let t = Instant::now();
+        let mut r = remesh_onto(&tissue, &system.model, &u, topology, remodel.policy)?;
         s.transfer += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let targets = MapTargets::record(&tissue, &system.model, &u);

@@ -424,7 +424,10 @@ mod tests {
         let t = remodel_timing(10, 1).unwrap();
         assert_eq!(t.cells, 81);
         assert!(t.nodal_events > 0 && t.vertex_events > 0);
-        assert!(t.retriangulate > 0.0 && t.retriangulate <= t.full());
+        // times only measured, not compared: one run on a noisy machine
+        // (and `remesh` repairs the old triangulation where the column
+        // re-triangulates from scratch)
+        assert!(t.retriangulate > 0.0 && t.full().is_finite() && t.full() > 0.0);
     }
 
     #[test]

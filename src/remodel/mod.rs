@@ -8,4 +8,4 @@ pub mod ltensor;
 mod transfer;
 
 pub use epm::{EquilibriumMap, MapNetworks, MapReport, MapTargets, MapVariant, map_rest_lengths};
-pub use transfer::{Remeshed, RestPolicy, rebuild, remesh};
+pub use transfer::{Remeshed, RestPolicy, rebuild, remesh, remesh_onto};

@@ -85,6 +85,19 @@ pub fn remesh(
     else {
         return Ok(None);
     };
+    remesh_onto(old, old_model, u, topology, policy).map(Some)
+}
+
+/// [`remesh`] onto a changed `topology` already computed from the nodes'
+/// positions in `u` (by [`Topology::updated`] with `old`'s spec): the new
+/// tissue (its relaxed set carried over by triangle) and the state.
+pub fn remesh_onto(
+    old: &Tissue,
+    old_model: &Model,
+    u: &[f64],
+    topology: Topology,
+    policy: RestPolicy,
+) -> Result<Remeshed, TissueError> {
     // the relaxed set on the new topology
     let mut spec = old.spec.clone();
     if let Relaxed::Triangles(list) = &spec.relaxed {
@@ -100,7 +113,7 @@ pub fn remesh(
         spec.relaxed = Relaxed::Triangles(kept);
     }
     let tissue = Tissue::with_topology(old.nodes.clone(), topology, spec, old.area0.clone())?;
-    rebuild(old, old_model, u, tissue, policy).map(Some)
+    rebuild(old, old_model, u, tissue, policy)
 }
 
 /// Carries the state of `old` (model `old_model`, converged state `u`) over
