@@ -12,6 +12,10 @@
 //! and the rebuild of the system (assembler, sparsity pattern, symbolic
 //! factorisation).
 //!
+//! The last row re-triangulates with S7's flip hysteresis (0.3 rad, see
+//! [`monolayer::tissue::TissueSpec::flip_hysteresis`]) instead of plain
+//! Delaunay: not S5, but what fewer rebuilds would buy.
+//!
 //! *Per rebuild*: the remodelling time per remodelled step, in load steps
 //! of the rest of the run (its Newton solves and measures); *bound*: what
 //! it must stay below for the 20 % share at this run's rebuild frequency
@@ -30,7 +34,7 @@ use monolayer::tissue::{AreaTransfer, Tissue};
 use monolayer::topology::Topology;
 use std::time::Instant;
 
-fn scene(k_nodal: f64, areas: f64, networks: MapNetworks) -> Stretch {
+fn scene(k_nodal: f64, areas: f64, networks: MapNetworks, hysteresis: f64) -> Stretch {
     let mut scene = Stretch {
         remodel: Some(Remodel {
             policy: RestPolicy::Refresh,
@@ -38,6 +42,7 @@ fn scene(k_nodal: f64, areas: f64, networks: MapNetworks) -> Stretch {
         }),
         ..Stretch::s5(k_nodal, 0.1 / k_nodal, areas)
     };
+    scene.spec.flip_hysteresis = hysteresis;
     // cells keep their pressure across a neighbour change: with their
     // reference area kept, the ring's jump in area starts Newton far from
     // equilibrium and the tissue crumples (see `AreaTransfer`)
@@ -85,7 +90,12 @@ fn split(scene: &Stretch) -> Result<Split, Box<dyn std::error::Error>> {
         let t = Instant::now();
         let n = tissue.nodes.len();
         let positions: Vec<[f64; 2]> = (0..n).map(|i| [u[2 * i], u[2 * i + 1]]).collect();
-        let changed = Topology::updated(&tissue.topology, &positions, tissue.spec.tol_r, 0.0)?;
+        let changed = Topology::updated(
+            &tissue.topology,
+            &positions,
+            tissue.spec.tol_r,
+            tissue.spec.flip_hysteresis,
+        )?;
         s.triangulate += t.elapsed().as_secs_f64();
         let Some(topology) = changed else {
             continue;
@@ -126,12 +136,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(3);
+    // the last row is not S5 (spec §10 re-triangulates by plain Delaunay):
+    // S7's flip hysteresis, for the decision the bound asks for
     let configs = [
-        ("10, full, λ_A = 0", 1.0, 0.0, MapNetworks::Full),
-        ("10, split, λ_A = 0", 1.0, 0.0, MapNetworks::SplitBalanced),
-        ("10, full, λ_A = 5", 1.0, 5.0, MapNetworks::Full),
-        ("0.1, full, λ_A = 0", 0.1, 0.0, MapNetworks::Full),
-        ("0.1, split, λ_A = 0", 0.1, 0.0, MapNetworks::SplitBalanced),
+        ("10, full, λ_A = 0", 1.0, 0.0, MapNetworks::Full, 0.0),
+        (
+            "10, split, λ_A = 0",
+            1.0,
+            0.0,
+            MapNetworks::SplitBalanced,
+            0.0,
+        ),
+        ("10, full, λ_A = 5", 1.0, 5.0, MapNetworks::Full, 0.0),
+        ("0.1, full, λ_A = 0", 0.1, 0.0, MapNetworks::Full, 0.0),
+        (
+            "0.1, split, λ_A = 0",
+            0.1,
+            0.0,
+            MapNetworks::SplitBalanced,
+            0.0,
+        ),
+        ("0.1, full, hyst. 0.3", 0.1, 0.0, MapNetworks::Full, 0.3),
     ];
     println!("S5 on a Delaunay-updated topology, fastest of {repeats} runs");
     println!("(k_D / k_V, map (balanced split), area penalty)");
@@ -139,8 +164,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{:<20} {:>8} {:>9} {:>7} {:>7} {:>9} {:>12} {:>9}",
         "", "run (s)", "remodel", "share", "events", "rebuilds", "per rebuild", "bound"
     );
-    for &(label, kd, areas, networks) in &configs {
-        let run = fastest(&scene(kd, areas, networks), repeats)?;
+    for &(label, kd, areas, networks, hysteresis) in &configs {
+        let run = fastest(&scene(kd, areas, networks, hysteresis), repeats)?;
         let events: usize = run
             .steps
             .iter()
@@ -164,10 +189,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{:<20} {:>8} {:>11} {:>9} {:>8} {:>7} {:>8}",
         "", "solve", "triangulate", "transfer", "targets", "map", "system"
     );
-    for &(label, kd, areas, networks) in &configs {
+    for &(label, kd, areas, networks, hysteresis) in &configs {
         let mut best: Option<Split> = None;
         for _ in 0..repeats {
-            let s = split(&scene(kd, areas, networks))?;
+            let s = split(&scene(kd, areas, networks, hysteresis))?;
             let total = |s: &Split| s.triangulate + s.transfer + s.targets + s.map + s.system;
             if best.as_ref().is_none_or(|b| total(&s) < total(b)) {
                 best = Some(s);

@@ -839,47 +839,6 @@ fn unchanged_topology_is_recognised_exactly() {
     assert!(fast > 3 * rebuilt, "{fast} fast vs {rebuilt} rebuilt");
 }
 
-/// When the filtered topology stays but the triangulation before filtering
-/// changed (a sliver the filter removes came or went), `Topology::updated`
-/// answers "unchanged" and the kept topology checks against the new
-/// triangulation from then on: the next cheap check at the same points
-/// succeeds instead of rebuilding on every later step.
-#[test]
-fn an_unchanged_topology_adopts_the_new_unfiltered_triangulation() {
-    let mut adopted = 0;
-    for seed in 0..12u64 {
-        let mut pts = grid(9, 7, JITTER, seed);
-        let mut topo = Topology::build(&pts, DEFAULT_TOL_R).unwrap();
-        let mut rng = Rng(300 + seed);
-        for _ in 0..60 {
-            for q in pts.iter_mut() {
-                q[0] += rng.range(-3e-3, 3e-3);
-                q[1] += rng.range(-3e-3, 3e-3);
-            }
-            let stale =
-                matches!(topo.rebuilt_for(&pts, DEFAULT_TOL_R).unwrap(), Some(t) if t == topo);
-            match Topology::updated(&topo, &pts, DEFAULT_TOL_R, 0.0).unwrap() {
-                Some(t) => {
-                    assert_eq!(t, Topology::build(&pts, DEFAULT_TOL_R).unwrap());
-                    topo = t;
-                }
-                None => {
-                    assert_eq!(topo, Topology::build(&pts, DEFAULT_TOL_R).unwrap());
-                    if stale {
-                        adopted += 1;
-                        assert!(topo.rebuilt_for(&pts, DEFAULT_TOL_R).unwrap().is_none());
-                    }
-                }
-            }
-        }
-    }
-    eprintln!("{adopted} unfiltered triangulations adopted");
-    assert!(
-        adopted >= 5,
-        "the walks must change what the filter removes: {adopted}"
-    );
-}
-
 /// Moved points out of the triangulator's range are the error
 /// `Topology::build` gives, even when the cheap check would find the same
 /// triangulation (a uniform scaling keeps every predicate's sign).

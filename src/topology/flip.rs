@@ -69,9 +69,11 @@ impl Topology {
     }
 
     /// [`Topology::build_with_hysteresis`], or `None` when the result is
-    /// `previous` again — the remodelling step that changes nothing. With
-    /// `excess = 0` and `previous` from [`Topology::build`] that is most
-    /// often known without re-triangulating ([`Topology::rebuilt_for`]).
+    /// `previous` again — the remodelling step that changes nothing. The
+    /// Delaunay triangulation it starts from comes from `previous`'s
+    /// triangulation before filtering whenever that still holds or repairs
+    /// exactly ([`Topology::rebuilt_for`]), so a small motion costs no
+    /// re-triangulation, with or without hysteresis.
     ///
     /// Errors: those of [`Topology::build_with_hysteresis`].
     pub fn updated(
@@ -92,22 +94,14 @@ impl Topology {
                 "flip hysteresis {excess} is not a finite angle ≥ 0"
             )));
         }
-        let changed = |t: Topology| (t != *previous).then_some(t);
+        // the filtered Delaunay triangulation, from `previous`'s
+        // triangulation before filtering where it holds or repairs exactly
+        let (delaunay, unfiltered) = previous.filtered_delaunay(points, tol_r)?;
         if excess == 0.0 {
-            return Ok(match previous.rebuilt_for(points, tol_r)? {
-                // the same topology from another unfiltered triangulation:
-                // `previous` checks against the new one from now on
-                Some(t) if t == *previous => {
-                    previous.unfiltered.adopt(&t.unfiltered);
-                    None
-                }
-                other => other,
-            });
+            return previous.with_triangles(delaunay, unfiltered);
         }
-        let delaunay = Topology::build(points, tol_r)?;
         let p = |i: u32| points[i as usize];
-        let mut triangles = delaunay.triangles.clone();
-        let mut restored_any = false;
+        let mut triangles = delaunay;
         for _ in 0..MAX_ROUNDS {
             let (edges, _) = cells::connectivity(&triangles)?;
             let mut candidates: Vec<(f64, usize)> = edges
@@ -146,11 +140,9 @@ impl Topology {
                 triangles[j] = canonical([d, c, b], points);
             }
             triangles.sort_unstable();
-            restored_any = true;
         }
-        if !restored_any {
-            return Ok(changed(delaunay));
-        }
-        Self::from_triangles(delaunay.n_nodes, triangles).map(changed)
+        // the result keeps the Delaunay triangulation it started from: the
+        // next update starts from it too
+        previous.with_triangles(triangles, unfiltered)
     }
 }

@@ -218,6 +218,16 @@ fn relink(neighbours: &mut [[u32; 3]], t: u32, old: u32, new: u32) -> Option<()>
 }
 
 impl Unfiltered {
+    /// The triangles the filter kept (canonical, sorted).
+    pub fn kept(&self) -> Vec<[u32; 3]> {
+        self.triangles
+            .iter()
+            .zip(&self.keep)
+            .filter(|&(_, &k)| k)
+            .map(|(t, _)| *t)
+            .collect()
+    }
+
     /// Whether `points` (as many as the triangulation's nodes) have exactly
     /// this triangulation as their Delaunay triangulation and the filter
     /// with `tol_r` keeps the same triangles.
@@ -384,6 +394,62 @@ mod tests {
             z ^= z >> 31;
             h * (2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0)
         }
+    }
+
+    /// After every update (with or without hysteresis) a topology keeps the
+    /// Delaunay triangulation of the current points as its triangulation
+    /// before filtering, equal to spade's: in particular an unchanged
+    /// topology takes over a new one when a sliver the filter removes came
+    /// or went (without that, every later check would miss against the
+    /// stale triangulation and rebuild).
+    #[test]
+    fn every_update_keeps_the_current_delaunay_triangulation() {
+        let (mut adopted, mut kept_by_hysteresis) = (0, 0);
+        for seed in 0..12u64 {
+            for excess in [0.0, 0.3] {
+                let mut rng = Rng(300 + seed);
+                let mut pts: Vec<[f64; 2]> = (0..80)
+                    .map(|k| {
+                        [
+                            (k % 10) as f64 + rng.symmetric(0.07),
+                            (k / 10) as f64 + rng.symmetric(0.07),
+                        ]
+                    })
+                    .collect();
+                let mut topo = Topology::build(&pts, DEFAULT_TOL_R).unwrap();
+                for _ in 0..60 {
+                    for q in pts.iter_mut() {
+                        q[0] += rng.symmetric(3e-3);
+                        q[1] += rng.symmetric(3e-3);
+                    }
+                    let before = topo.unfiltered.get().unwrap();
+                    let exact = triangulate::delaunay_triangles(&pts).unwrap();
+                    let unchanged =
+                        match Topology::updated(&topo, &pts, DEFAULT_TOL_R, excess).unwrap() {
+                            Some(t) => {
+                                topo = t;
+                                false
+                            }
+                            None => true,
+                        };
+                    let after = topo.unfiltered.get().unwrap();
+                    assert_eq!(after.triangles, exact, "seed {seed}, excess {excess}");
+                    if unchanged && before.triangles != exact {
+                        if excess == 0.0 {
+                            adopted += 1;
+                        } else {
+                            kept_by_hysteresis += 1;
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!("{adopted} triangulations adopted, {kept_by_hysteresis} kept by the hysteresis");
+        assert!(
+            adopted >= 5,
+            "the walks must change what the filter removes: {adopted}"
+        );
+        assert!(kept_by_hysteresis >= 20, "{kept_by_hysteresis}");
     }
 
     /// Walks of jittered grids (nearly cocircular everywhere, hull points

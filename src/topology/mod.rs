@@ -217,55 +217,56 @@ impl Topology {
         if !(tol_r > 0.0 && tol_r < 1.0) {
             return Err(TopologyError::InvalidTolerance { tol_r });
         }
-        let triangles = triangulate::delaunay_triangles(points)?;
-        let (_, neighbours) = cells::connectivity(&triangles)?;
-        Self::from_delaunay(points, triangles, neighbours, tol_r)
+        let (kept, unfiltered) = Self::filtered_by_spade(points, tol_r)?;
+        let mut topology = Self::from_triangles(points.len(), kept)?;
+        topology.unfiltered = unfiltered;
+        Ok(topology)
     }
 
-    /// The filtered topology of the Delaunay triangulation `triangles`
-    /// (canonical, sorted, with their `neighbours`) of `points`, which it
-    /// keeps for [`Topology::rebuilt_for`].
-    fn from_delaunay(
+    /// The triangles the filter keeps of the Delaunay triangulation of
+    /// `points` (spade), with that triangulation for [`Self::rebuilt_for`].
+    fn filtered_by_spade(
+        points: &[[f64; 2]],
+        tol_r: f64,
+    ) -> Result<(Vec<[u32; 3]>, kinetic::Cache), TopologyError> {
+        let triangles = triangulate::delaunay_triangles(points)?;
+        let (_, neighbours) = cells::connectivity(&triangles)?;
+        Ok(Self::filtered(points, triangles, neighbours, tol_r))
+    }
+
+    /// The triangles the filter keeps of the Delaunay triangulation
+    /// `triangles` (canonical, sorted, with their `neighbours`) of `points`,
+    /// with that triangulation kept.
+    fn filtered(
         points: &[[f64; 2]],
         triangles: Vec<[u32; 3]>,
         neighbours: Vec<[u32; 3]>,
         tol_r: f64,
-    ) -> Result<Self, TopologyError> {
+    ) -> (Vec<[u32; 3]>, kinetic::Cache) {
         let keep = filter::peel(points, &triangles, &neighbours, tol_r);
-        let kept = triangles
-            .iter()
-            .zip(&keep)
-            .filter(|&(_, &k)| k)
-            .map(|(t, _)| *t)
-            .collect();
-        let mut topology = Self::from_triangles(points.len(), kept)?;
-        topology.unfiltered = kinetic::Cache::new(kinetic::Unfiltered {
+        let unfiltered = kinetic::Unfiltered {
             triangles,
             neighbours,
             keep,
             tol_r,
-        });
-        Ok(topology)
+        };
+        (unfiltered.kept(), kinetic::Cache::new(unfiltered))
     }
 
-    /// [`Topology::build`] of moved `points`, or `None` when it is known
-    /// without re-triangulating to equal `self` (built by
-    /// [`Topology::build`] with the same `tol_r`): every triangle before
-    /// filtering still strictly counter-clockwise, the hull strictly
-    /// convex, every interior edge strictly Delaunay — so the Delaunay
-    /// triangulation is the same — and the filter keeps the same
-    /// triangles. Otherwise the triangulation before filtering is first
-    /// repaired by local operations (hull ears, Lawson flips) and used if
-    /// the result passes the same check; only then does it triangulate from
-    /// scratch. A `None` is exact, and so is a repaired topology; any doubt
-    /// re-triangulates.
+    /// The triangles the filter keeps of the Delaunay triangulation of
+    /// moved `points` ([`Topology::build`]'s), with that triangulation:
+    /// the one `self` keeps if it still holds, else its repair if the
+    /// repair is exactly Delaunay, else spade's.
     ///
     /// Errors: those of [`Topology::build`].
-    pub fn rebuilt_for(
+    fn filtered_delaunay(
         &self,
         points: &[[f64; 2]],
         tol_r: f64,
-    ) -> Result<Option<Self>, TopologyError> {
+    ) -> Result<(Vec<[u32; 3]>, kinetic::Cache), TopologyError> {
+        if !(tol_r > 0.0 && tol_r < 1.0) {
+            return Err(TopologyError::InvalidTolerance { tol_r });
+        }
         let cached = self
             .unfiltered
             .get()
@@ -275,16 +276,56 @@ impl Topology {
             // check has no coincident points: it covers each once)
             triangulate::check_range(points)?;
             if unfiltered.holds_for(points, tol_r) {
-                return Ok(None);
+                return Ok((unfiltered.kept(), self.unfiltered.clone()));
             }
             if let Some(triangles) = unfiltered.repaired(points)
                 && let Ok((_, neighbours)) = cells::connectivity(&triangles)
                 && kinetic::is_delaunay(&triangles, &neighbours, points)
             {
-                return Self::from_delaunay(points, triangles, neighbours, tol_r).map(Some);
+                return Ok(Self::filtered(points, triangles, neighbours, tol_r));
             }
         }
-        Self::build(points, tol_r).map(Some)
+        Self::filtered_by_spade(points, tol_r)
+    }
+
+    /// [`Topology::build`] of moved `points`, or `None` when that equals
+    /// `self`. The triangulation before filtering that `self` keeps (from
+    /// [`Topology::build`] or an update) is checked first: every triangle
+    /// still strictly counter-clockwise, the hull strictly convex, every
+    /// interior edge strictly Delaunay — so the Delaunay triangulation is
+    /// the same — and the filter keeps the same triangles. Otherwise it is
+    /// repaired by local operations (hull ears, Lawson flips) and used if
+    /// the result passes the same check; only then does it triangulate from
+    /// scratch. The result is exact either way; any doubt re-triangulates.
+    /// An unchanged `self` takes over the new triangulation before
+    /// filtering (a sliver the filter removes may have come or gone), so
+    /// that the next check starts from it.
+    ///
+    /// Errors: those of [`Topology::build`].
+    pub fn rebuilt_for(
+        &self,
+        points: &[[f64; 2]],
+        tol_r: f64,
+    ) -> Result<Option<Self>, TopologyError> {
+        let (kept, unfiltered) = self.filtered_delaunay(points, tol_r)?;
+        self.with_triangles(kept, unfiltered)
+    }
+
+    /// `None` if `triangles` are `self`'s (which then takes over
+    /// `unfiltered`), else the topology of `triangles` (canonical, sorted)
+    /// keeping `unfiltered`.
+    fn with_triangles(
+        &self,
+        triangles: Vec<[u32; 3]>,
+        unfiltered: kinetic::Cache,
+    ) -> Result<Option<Self>, TopologyError> {
+        if triangles == self.triangles {
+            self.unfiltered.adopt(&unfiltered);
+            return Ok(None);
+        }
+        let mut topology = Self::from_triangles(self.n_nodes, triangles)?;
+        topology.unfiltered = unfiltered;
+        Ok(Some(topology))
     }
 
     /// Everything else from a canonical, sorted, counter-clockwise,
