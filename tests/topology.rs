@@ -853,8 +853,10 @@ fn an_update_to_points_out_of_range_is_the_build_error() {
         topo.rebuilt_for(&huge, DEFAULT_TOL_R).unwrap_err(),
         expected
     );
-    assert_eq!(
-        Topology::updated(&topo, &huge, DEFAULT_TOL_R, 0.0).unwrap_err(),
-        expected
-    );
+    for excess in [0.0, 0.3] {
+        assert_eq!(
+            Topology::updated(&topo, &huge, DEFAULT_TOL_R, excess).unwrap_err(),
+            expected
+        );
+    }
 }
