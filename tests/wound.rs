@@ -135,7 +135,10 @@ fn s7_remodelled_with_full_and_split_maps() {
         ring.push(mean);
     }
     // the split map keeps the wound ring's tension, the full map smears it
-    // into the nodal network (source: S7); measured 1.20
+    // into the nodal network (source: S7); measured 1.20. The ratio follows
+    // the map's damping of the vertex network's near-mechanisms (0.67 to
+    // 1.54 over the damping and refinement settings in docs/STABILITY.md):
+    // this guards the shipped map, it does not establish the claim
     let ratio = ring[1] / ring[0];
     eprintln!("ring tension split / full = {ratio:.3}");
     assert!(ratio > 1.05, "split / full ring tension {ratio}");
