@@ -135,6 +135,38 @@ impl Jacobian {
         }
     }
 
+    /// `h += selfᵀ B other + otherᵀ Bᵀ self` for a 2×2 block `B`
+    /// (row-major), `h` is `n × n`: each product once, written to both
+    /// places.
+    #[inline]
+    pub fn add_block_and_transpose(
+        &self,
+        b: [[f64; 2]; 2],
+        other: &Jacobian,
+        h: &mut [f64],
+        n: usize,
+    ) {
+        for k in 0..self.len {
+            let c = self.col[k];
+            // r = cᵀ B
+            let r = [
+                c[0] * b[0][0] + c[1] * b[1][0],
+                c[0] * b[0][1] + c[1] * b[1][1],
+            ];
+            if r == [0.0, 0.0] {
+                continue;
+            }
+            let ik = self.idx[k];
+            for l in 0..other.len {
+                let d = other.col[l];
+                let v = r[0] * d[0] + r[1] * d[1];
+                let il = other.idx[l];
+                h[ik * n + il] += v;
+                h[il * n + ik] += v;
+            }
+        }
+    }
+
     /// `h += selfᵀ B other` for a 2×2 block `B` (row-major), `h` is `n × n`.
     #[inline]
     pub fn add_block(&self, b: [[f64; 2]; 2], other: &Jacobian, h: &mut [f64], n: usize) {
@@ -152,6 +184,68 @@ impl Jacobian {
             for l in 0..other.len {
                 let d = other.col[l];
                 row[other.idx[l]] += r[0] * d[0] + r[1] * d[1];
+            }
+        }
+    }
+}
+
+/// The Jacobian of `y_i − y_j` for two vertices: their columns merged
+/// by local DOF (a node both triangles share appears once).
+struct Difference {
+    idx: [usize; 16],
+    col: [[f64; 2]; 16],
+    len: usize,
+}
+
+impl Difference {
+    fn new(ji: &Jacobian, jj: &Jacobian) -> Self {
+        let mut d = Difference {
+            idx: [0; 16],
+            col: [[0.0; 2]; 16],
+            len: ji.len,
+        };
+        d.idx[..ji.len].copy_from_slice(&ji.idx[..ji.len]);
+        d.col[..ji.len].copy_from_slice(&ji.col[..ji.len]);
+        for k in 0..jj.len {
+            let c = jj.col[k];
+            // a vertex's own DOFs are distinct: only `ji`'s can repeat
+            match ji.idx[..ji.len].iter().position(|&i| i == jj.idx[k]) {
+                Some(p) => d.col[p] = [d.col[p][0] - c[0], d.col[p][1] - c[1]],
+                None => {
+                    d.idx[d.len] = jj.idx[k];
+                    d.col[d.len] = [-c[0], -c[1]];
+                    d.len += 1;
+                }
+            }
+        }
+        d
+    }
+
+    /// `out += Dᵀ v`.
+    fn add_transpose_times(&self, v: [f64; 2], out: &mut [f64]) {
+        for k in 0..self.len {
+            let c = self.col[k];
+            out[self.idx[k]] += c[0] * v[0] + c[1] * v[1];
+        }
+    }
+
+    /// `h += Dᵀ P D` for a symmetric 2×2 `P` (`h` is `n × n`): each pair
+    /// once, mirrored.
+    fn add_congruence(&self, p: [[f64; 2]; 2], h: &mut [f64], n: usize) {
+        for a in 0..self.len {
+            let c = self.col[a];
+            let r = [
+                c[0] * p[0][0] + c[1] * p[1][0],
+                c[0] * p[0][1] + c[1] * p[1][1],
+            ];
+            let ia = self.idx[a];
+            h[ia * n + ia] += r[0] * c[0] + r[1] * c[1];
+            for b in a + 1..self.len {
+                let d = self.col[b];
+                let v = r[0] * d[0] + r[1] * d[1];
+                let ib = self.idx[b];
+                h[ia * n + ib] += v;
+                h[ib * n + ia] += v;
             }
         }
     }
@@ -203,19 +297,15 @@ pub fn segment_length(vi: &Vertex, vj: &Vertex, u: &[f64], ds: &mut [f64], d2s: 
     let d = [yi[0] - yj[0], yi[1] - yj[1]];
     let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
     let e = [d[0] / l, d[1] / l];
-    let (ji, jj) = (vi.jacobian(u), vj.jacobian(u));
-    ji.add_transpose_times(e, ds);
-    jj.add_transpose_times([-e[0], -e[1]], ds);
-    // ∂²l/∂d∂d = (I − e eᵀ)/l
+    // d = y_i − y_j, with Jacobian D = J_i − J_j over both vertices' DOFs
+    let jd = Difference::new(&vi.jacobian(u), &vj.jacobian(u));
+    jd.add_transpose_times(e, ds);
+    // ∂²l/∂d∂d = (I − e eᵀ)/l, so the first-order part is Dᵀ (I − e eᵀ) D / l
     let p = [
         [(1.0 - e[0] * e[0]) / l, -e[0] * e[1] / l],
         [-e[0] * e[1] / l, (1.0 - e[1] * e[1]) / l],
     ];
-    let m = [[-p[0][0], -p[0][1]], [-p[1][0], -p[1][1]]];
-    ji.add_block(p, &ji, d2s, n);
-    ji.add_block(m, &jj, d2s, n);
-    jj.add_block(m, &ji, d2s, n);
-    jj.add_block(p, &jj, d2s, n);
+    jd.add_congruence(p, d2s, n);
     vi.add_second_order(e, d2s, n);
     vj.add_second_order([-e[0], -e[1]], d2s, n);
     l
@@ -257,7 +347,6 @@ pub fn ring_area_derivatives(ring: &[Vertex], u: &[f64], ds: &mut [f64], d2s: &m
     let mut twice = 0.0;
     // ∂²A/∂y_k∂y_(k+1) = ½ [[0, 1], [−1, 0]]
     let b = [[0.0, 0.5], [-0.5, 0.0]];
-    let bt = [[0.0, -0.5], [0.5, 0.0]];
     // Jacobians are computed as the loop reaches them (two alive at a time).
     let first = ring[0].jacobian(u);
     let mut jac_k = first;
@@ -274,8 +363,7 @@ pub fn ring_area_derivatives(ring: &[Vertex], u: &[f64], ds: &mut [f64], d2s: &m
             0.5 * (y[prev][0] - y[next][0]),
         ];
         jac_k.add_transpose_times(gy, ds);
-        jac_k.add_block(b, &jac_next, d2s, n);
-        jac_next.add_block(bt, &jac_k, d2s, n);
+        jac_k.add_block_and_transpose(b, &jac_next, d2s, n);
         ring[k].add_second_order(gy, d2s, n);
         jac_k = jac_next;
     }
