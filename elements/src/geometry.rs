@@ -117,21 +117,72 @@ impl Vertex {
     }
 }
 
-/// The Jacobian `∂y/∂u` of one vertex: column `col[k]` is `∂y/∂u[idx[k]]`.
+/// The Jacobian `∂y/∂u` of a point `y` (a vertex, or a difference of two)
+/// as at most `N` columns: column `col[k]` is `∂y/∂u[idx[k]]`, no index
+/// twice.
 #[derive(Clone, Copy, Debug)]
-pub struct Jacobian {
-    idx: [usize; 8],
-    col: [[f64; 2]; 8],
+pub struct Jacobian<const N: usize = 8> {
+    idx: [usize; N],
+    col: [[f64; 2]; N],
     len: usize,
 }
 
 impl Jacobian {
+    /// The Jacobian of `y_self − y_other`: the columns merged by local DOF
+    /// (a node both vertices' triangles share appears once).
+    pub fn difference(&self, other: &Jacobian) -> Jacobian<16> {
+        let mut d = Jacobian {
+            idx: [0; 16],
+            col: [[0.0; 2]; 16],
+            len: self.len,
+        };
+        d.idx[..self.len].copy_from_slice(&self.idx[..self.len]);
+        d.col[..self.len].copy_from_slice(&self.col[..self.len]);
+        for k in 0..other.len {
+            let c = other.col[k];
+            // each Jacobian's own indices are distinct: only `self`'s repeat
+            match self.idx[..self.len].iter().position(|&i| i == other.idx[k]) {
+                Some(p) => d.col[p] = [d.col[p][0] - c[0], d.col[p][1] - c[1]],
+                None => {
+                    d.idx[d.len] = other.idx[k];
+                    d.col[d.len] = [-c[0], -c[1]];
+                    d.len += 1;
+                }
+            }
+        }
+        d
+    }
+}
+
+impl<const N: usize> Jacobian<N> {
     /// `out += Jᵀ v`.
     #[inline]
     pub fn add_transpose_times(&self, v: [f64; 2], out: &mut [f64]) {
         for k in 0..self.len {
             let c = self.col[k];
             out[self.idx[k]] += c[0] * v[0] + c[1] * v[1];
+        }
+    }
+
+    /// `h += selfᵀ P self` for a symmetric 2×2 `P` (`h` is `n × n`): each
+    /// pair of columns once, mirrored.
+    #[inline]
+    pub fn add_congruence(&self, p: [[f64; 2]; 2], h: &mut [f64], n: usize) {
+        for a in 0..self.len {
+            let c = self.col[a];
+            let r = [
+                c[0] * p[0][0] + c[1] * p[1][0],
+                c[0] * p[0][1] + c[1] * p[1][1],
+            ];
+            let ia = self.idx[a];
+            h[ia * n + ia] += r[0] * c[0] + r[1] * c[1];
+            for b in a + 1..self.len {
+                let d = self.col[b];
+                let v = r[0] * d[0] + r[1] * d[1];
+                let ib = self.idx[b];
+                h[ia * n + ib] += v;
+                h[ib * n + ia] += v;
+            }
         }
     }
 
@@ -142,7 +193,7 @@ impl Jacobian {
     pub fn add_block_and_transpose(
         &self,
         b: [[f64; 2]; 2],
-        other: &Jacobian,
+        other: &Jacobian<N>,
         h: &mut [f64],
         n: usize,
     ) {
@@ -169,7 +220,7 @@ impl Jacobian {
 
     /// `h += selfᵀ B other` for a 2×2 block `B` (row-major), `h` is `n × n`.
     #[inline]
-    pub fn add_block(&self, b: [[f64; 2]; 2], other: &Jacobian, h: &mut [f64], n: usize) {
+    pub fn add_block(&self, b: [[f64; 2]; 2], other: &Jacobian<N>, h: &mut [f64], n: usize) {
         for k in 0..self.len {
             let c = self.col[k];
             // r = cᵀ B
@@ -184,68 +235,6 @@ impl Jacobian {
             for l in 0..other.len {
                 let d = other.col[l];
                 row[other.idx[l]] += r[0] * d[0] + r[1] * d[1];
-            }
-        }
-    }
-}
-
-/// The Jacobian of `y_i − y_j` for two vertices: their columns merged
-/// by local DOF (a node both triangles share appears once).
-struct Difference {
-    idx: [usize; 16],
-    col: [[f64; 2]; 16],
-    len: usize,
-}
-
-impl Difference {
-    fn new(ji: &Jacobian, jj: &Jacobian) -> Self {
-        let mut d = Difference {
-            idx: [0; 16],
-            col: [[0.0; 2]; 16],
-            len: ji.len,
-        };
-        d.idx[..ji.len].copy_from_slice(&ji.idx[..ji.len]);
-        d.col[..ji.len].copy_from_slice(&ji.col[..ji.len]);
-        for k in 0..jj.len {
-            let c = jj.col[k];
-            // a vertex's own DOFs are distinct: only `ji`'s can repeat
-            match ji.idx[..ji.len].iter().position(|&i| i == jj.idx[k]) {
-                Some(p) => d.col[p] = [d.col[p][0] - c[0], d.col[p][1] - c[1]],
-                None => {
-                    d.idx[d.len] = jj.idx[k];
-                    d.col[d.len] = [-c[0], -c[1]];
-                    d.len += 1;
-                }
-            }
-        }
-        d
-    }
-
-    /// `out += Dᵀ v`.
-    fn add_transpose_times(&self, v: [f64; 2], out: &mut [f64]) {
-        for k in 0..self.len {
-            let c = self.col[k];
-            out[self.idx[k]] += c[0] * v[0] + c[1] * v[1];
-        }
-    }
-
-    /// `h += Dᵀ P D` for a symmetric 2×2 `P` (`h` is `n × n`): each pair
-    /// once, mirrored.
-    fn add_congruence(&self, p: [[f64; 2]; 2], h: &mut [f64], n: usize) {
-        for a in 0..self.len {
-            let c = self.col[a];
-            let r = [
-                c[0] * p[0][0] + c[1] * p[1][0],
-                c[0] * p[0][1] + c[1] * p[1][1],
-            ];
-            let ia = self.idx[a];
-            h[ia * n + ia] += r[0] * c[0] + r[1] * c[1];
-            for b in a + 1..self.len {
-                let d = self.col[b];
-                let v = r[0] * d[0] + r[1] * d[1];
-                let ib = self.idx[b];
-                h[ia * n + ib] += v;
-                h[ib * n + ia] += v;
             }
         }
     }
@@ -298,7 +287,7 @@ pub fn segment_length(vi: &Vertex, vj: &Vertex, u: &[f64], ds: &mut [f64], d2s: 
     let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
     let e = [d[0] / l, d[1] / l];
     // d = y_i − y_j, with Jacobian D = J_i − J_j over both vertices' DOFs
-    let jd = Difference::new(&vi.jacobian(u), &vj.jacobian(u));
+    let jd = vi.jacobian(u).difference(&vj.jacobian(u));
     jd.add_transpose_times(e, ds);
     // ∂²l/∂d∂d = (I − e eᵀ)/l, so the first-order part is Dᵀ (I − e eᵀ) D / l
     let p = [
