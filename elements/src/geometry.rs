@@ -117,6 +117,15 @@ impl Vertex {
     }
 }
 
+/// `cᵀ B` for a 2-vector `c` and a 2×2 `B` (row-major).
+#[inline]
+fn row_times(c: [f64; 2], b: [[f64; 2]; 2]) -> [f64; 2] {
+    [
+        c[0] * b[0][0] + c[1] * b[1][0],
+        c[0] * b[0][1] + c[1] * b[1][1],
+    ]
+}
+
 /// The Jacobian `∂y/∂u` of a point `y` (a vertex, or a difference of two)
 /// as at most `N` columns: column `col[k]` is `∂y/∂u[idx[k]]`, no index
 /// twice.
@@ -170,10 +179,7 @@ impl<const N: usize> Jacobian<N> {
     pub fn add_congruence(&self, p: [[f64; 2]; 2], h: &mut [f64], n: usize) {
         for a in 0..self.len {
             let c = self.col[a];
-            let r = [
-                c[0] * p[0][0] + c[1] * p[1][0],
-                c[0] * p[0][1] + c[1] * p[1][1],
-            ];
+            let r = row_times(c, p);
             let ia = self.idx[a];
             h[ia * n + ia] += r[0] * c[0] + r[1] * c[1];
             for b in a + 1..self.len {
@@ -198,12 +204,7 @@ impl<const N: usize> Jacobian<N> {
         n: usize,
     ) {
         for k in 0..self.len {
-            let c = self.col[k];
-            // r = cᵀ B
-            let r = [
-                c[0] * b[0][0] + c[1] * b[1][0],
-                c[0] * b[0][1] + c[1] * b[1][1],
-            ];
+            let r = row_times(self.col[k], b);
             if r == [0.0, 0.0] {
                 continue;
             }
@@ -222,12 +223,7 @@ impl<const N: usize> Jacobian<N> {
     #[inline]
     pub fn add_block(&self, b: [[f64; 2]; 2], other: &Jacobian<N>, h: &mut [f64], n: usize) {
         for k in 0..self.len {
-            let c = self.col[k];
-            // r = cᵀ B
-            let r = [
-                c[0] * b[0][0] + c[1] * b[1][0],
-                c[0] * b[0][1] + c[1] * b[1][1],
-            ];
+            let r = row_times(self.col[k], b);
             if r == [0.0, 0.0] {
                 continue;
             }
