@@ -608,12 +608,20 @@ fn errors_name_the_cause() {
         TopologyError::Collinear { count: 7 },
         &["collinear"],
     );
+    let built = Topology::build(&sq, 0.5).unwrap();
     for tol_r in [0.0, 1.0, 1.5, -0.2, f64::INFINITY] {
         check(
             Topology::build(&sq, tol_r),
             TopologyError::InvalidTolerance { tol_r },
             &["tolerance", "(0, 1)"],
         );
+        // an update checks it too, with or without hysteresis
+        for excess in [0.0, 0.3] {
+            assert_eq!(
+                Topology::updated(&built, &sq, tol_r, excess).unwrap_err(),
+                TopologyError::InvalidTolerance { tol_r }
+            );
+        }
     }
     // NaN != NaN: match the variant instead.
     let e = Topology::build(&sq, f64::NAN).unwrap_err();

@@ -214,9 +214,6 @@ impl Topology {
     /// Errors: those of [`Topology::delaunay`], and `tol_r` not a finite
     /// number in (0, 1).
     pub fn build(points: &[[f64; 2]], tol_r: f64) -> Result<Self, TopologyError> {
-        if !(tol_r > 0.0 && tol_r < 1.0) {
-            return Err(TopologyError::InvalidTolerance { tol_r });
-        }
         let (kept, unfiltered) = Self::filtered_by_spade(points, tol_r)?;
         let mut topology = Self::from_triangles(points.len(), kept)?;
         topology.unfiltered = unfiltered;
@@ -225,10 +222,15 @@ impl Topology {
 
     /// The triangles the filter keeps of the Delaunay triangulation of
     /// `points` (spade), with that triangulation for [`Self::rebuilt_for`].
+    ///
+    /// Errors: those of [`Topology::build`].
     fn filtered_by_spade(
         points: &[[f64; 2]],
         tol_r: f64,
     ) -> Result<(Vec<[u32; 3]>, kinetic::Cache), TopologyError> {
+        if !(tol_r > 0.0 && tol_r < 1.0) {
+            return Err(TopologyError::InvalidTolerance { tol_r });
+        }
         let triangles = triangulate::delaunay_triangles(points)?;
         let (_, neighbours) = cells::connectivity(&triangles)?;
         Ok(Self::filtered(points, triangles, neighbours, tol_r))
@@ -264,9 +266,8 @@ impl Topology {
         points: &[[f64; 2]],
         tol_r: f64,
     ) -> Result<(Vec<[u32; 3]>, kinetic::Cache), TopologyError> {
-        if !(tol_r > 0.0 && tol_r < 1.0) {
-            return Err(TopologyError::InvalidTolerance { tol_r });
-        }
+        // (a cache only matches a valid tolerance: an invalid one falls
+        // through to the triangulator's error)
         let cached = self
             .unfiltered
             .get()
