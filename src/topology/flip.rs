@@ -11,7 +11,7 @@
 //! the opposite angles satisfy `α + β ≤ π`; here it flips only when
 //! `α + β > π + excess`.
 
-use super::{Topology, TopologyError, cells};
+use super::{Topology, TopologyError, cells, triangulate};
 use std::f64::consts::PI;
 
 /// Most flip rounds (each restores every independent candidate, and each
@@ -37,9 +37,7 @@ fn canonical(mut t: [u32; 3], points: &[[f64; 2]]) -> [u32; 3] {
     if orient(p(t[0]), p(t[1]), p(t[2])) < 0.0 {
         t.swap(1, 2);
     }
-    let k = (0..3).min_by_key(|&k| t[k]).unwrap_or(0);
-    t.rotate_left(k);
-    t
+    triangulate::canonical(t)
 }
 
 fn opposite(t: [u32; 3], a: u32, b: u32) -> u32 {
