@@ -706,12 +706,10 @@ impl EquilibriumMap {
             (nodal, vertex, all)
         };
         let error_before = relative(&networks_residual(model).2, &total);
+        // both networks together carry the total less what is not mapped
+        let full_target: Vec<f64> = total.iter().zip(&fixed).map(|(a, b)| a - b).collect();
         let problems: Vec<(bool, bool, Vec<f64>)> = match networks {
-            MapNetworks::Full => vec![(
-                true,
-                true,
-                total.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
-            )],
+            MapNetworks::Full => vec![(true, true, full_target.clone())],
             // the vertex network first: what it cannot carry goes to the nodal
             // network's target below
             MapNetworks::Split | MapNetworks::SplitBalanced => {
@@ -791,11 +789,7 @@ impl EquilibriumMap {
                 if relative(&all, &total) > CORRECTION_TOL {
                     report.corrected = true;
                     correction = true;
-                    problems.push_back((
-                        true,
-                        true,
-                        total.iter().zip(&fixed).map(|(a, b)| a - b).collect(),
-                    ));
+                    problems.push_back((true, true, full_target.clone()));
                 }
             }
         }
