@@ -40,6 +40,8 @@ pub mod synthetic;
 pub mod system;
 
 #[cfg(feature = "simulator")]
+pub mod aggregate;
+#[cfg(feature = "simulator")]
 pub mod output;
 #[cfg(feature = "simulator")]
 pub mod pipeline;

@@ -52,6 +52,7 @@ fn synthetic() -> Frame {
         ],
         vertex_bars: vec![[0, 1], [1, 2], [2, 5], [5, 4], [4, 3], [3, 0], [1, 4]],
         cells: vec![vec![0, 1, 4, 3], vec![1, 2, 5, 4]],
+        tetrahedra: Vec::new(),
         nodal_bar_fields: vec![
             Field::new("strain", AWKWARD[..5].to_vec()),
             Field::new("tension", vec![1.0, 2.0, 3.0, 4.0, 5.0]),

@@ -41,6 +41,9 @@ pub struct Frame {
     /// Each cell's polygon as vertex indices, counter-clockwise, at least
     /// three.
     pub cells: Vec<Vec<u32>>,
+    /// Tetrahedra of nodes (a 3D aggregate's connectivity), as node
+    /// indices.
+    pub tetrahedra: Vec<[u32; 4]>,
     /// Fields on the nodal bars, e.g. rest length, strain, tension.
     pub nodal_bar_fields: Vec<Field>,
     /// Fields on the vertex bars.
@@ -154,6 +157,9 @@ impl Frame {
                 });
             }
             in_range("cell", c, "vertex", cell, self.vertices.len())?;
+        }
+        for (t, tet) in self.tetrahedra.iter().enumerate() {
+            in_range("tetrahedron", t, "node", tet, self.nodes.len())?;
         }
         for (elements, fields, count) in self.field_lists() {
             fields_ok(elements, fields, count)?;

@@ -16,14 +16,18 @@ const KIND_NODAL_BAR: i32 = 0;
 const KIND_VERTEX_BAR: i32 = 1;
 /// `kind` of a cell polygon (cell data).
 const KIND_CELL: i32 = 2;
+/// `kind` of a tetrahedron (cell data).
+const KIND_TETRAHEDRON: i32 = 3;
 
 /// Writes `frame` as one VTK XML unstructured grid (`.vtu`) at `path`.
 ///
 /// * Points: the nodes, then the vertices (vertex `v` is point
 ///   `nodes.len() + v`), in space (`z = 0` for a planar tissue).
 /// * VTK cells: the nodal bars (`VTK_LINE`), then the vertex bars
-///   (`VTK_LINE`), then the cell polygons (`VTK_POLYGON`).
-/// * Cell data: `kind` (`0` nodal bar, `1` vertex bar, `2` cell polygon),
+///   (`VTK_LINE`), then the cell polygons (`VTK_POLYGON`), then the
+///   tetrahedra of an aggregate (`VTK_TETRA`, of nodes).
+/// * Cell data: `kind` (`0` nodal bar, `1` vertex bar, `2` cell polygon,
+///   `3` tetrahedron),
 ///   then each nodal-bar, vertex-bar and cell field as a `Float64` array
 ///   over *every* VTK cell, holding **0 where the field does not apply**
 ///   (a nodal-bar field is 0 on the vertex bars and the polygons; filter
@@ -86,6 +90,14 @@ fn to_vtk(frame: &Frame) -> Vtk {
         types.push(CellType::Polygon);
         kind.push(KIND_CELL);
     }
+    for tet in &frame.tetrahedra {
+        connectivity.extend(tet.iter().map(|&i| u64::from(i)));
+        offsets.push(connectivity.len() as u64);
+        types.push(CellType::Tetra);
+        kind.push(KIND_TETRAHEDRON);
+    }
+    let nt = frame.tetrahedra.len();
+    let no_fields = Vec::new();
 
     let mut cell_data = vec![Attribute::generic("kind", 1).with_data(kind)];
     cell_data.extend(
@@ -93,6 +105,7 @@ fn to_vtk(frame: &Frame) -> Vtk {
             (0, nb, &frame.nodal_bar_fields),
             (nb, vb, &frame.vertex_bar_fields),
             (nb + vb, nc, &frame.cell_fields),
+            (nb + vb + nc, nt, &no_fields),
         ])
         .into_iter()
         .map(|(name, values)| Attribute::generic(name, 1).with_data(values)),

@@ -5,8 +5,10 @@
 
 use super::ltensor::LTensors;
 use crate::model::Model;
+use crate::tissue::planar_points;
 use crate::tissue::{AreaTransfer, Relaxed, Tissue, TissueError};
 use crate::topology::{Topology, TopologyDiff};
+use monolayer_elements::nalgebra::SVector;
 use std::collections::HashMap;
 
 /// Rest lengths of bars born in a topology change (spec §8, table 4.1).
@@ -23,9 +25,9 @@ pub enum RestPolicy {
 }
 
 /// The tissue on its new topology, with the state carried over.
-pub struct Remeshed {
+pub struct Remeshed<const D: usize = 2> {
     /// The new tissue.
-    pub tissue: Tissue,
+    pub tissue: Tissue<D>,
     /// Its model: surviving bars with their old laws and histories.
     pub model: Model,
     /// The state in the new DOF layout.
@@ -60,43 +62,52 @@ fn vertex_keys(topo: &Topology) -> Vec<VertexKey> {
         .collect()
 }
 
-fn distance(p: [f64; 2], q: [f64; 2]) -> f64 {
-    (p[0] - q[0]).hypot(p[1] - q[1])
+fn direction<const D: usize>(p: [f64; D], q: [f64; D]) -> SVector<f64, D> {
+    SVector::from(q) - SVector::from(p)
+}
+
+fn distance<const D: usize>(p: [f64; D], q: [f64; D]) -> f64 {
+    direction(p, q).norm()
 }
 
 /// Re-triangulates the nodes at their positions in `u` (the converged state
 /// of `old` with its model `old_model`, history committed) and carries the
-/// state over. Returns `None` when the topology did not change.
-pub fn remesh(
-    old: &Tissue,
+/// state over. Returns `None` when the topology did not change. On a
+/// surface in space the triangulation is that of the current positions'
+/// embedding (re-embedded at every remodelling, oriented like the last).
+pub fn remesh<const D: usize>(
+    old: &Tissue<D>,
     old_model: &Model,
     u: &[f64],
     policy: RestPolicy,
-) -> Result<Option<Remeshed>, TissueError> {
+) -> Result<Option<Remeshed<D>>, TissueError> {
     let n = old.nodes.len();
-    let positions: Vec<[f64; 2]> = (0..n).map(|i| old.node_position(u, i)).collect();
+    let positions: Vec<[f64; D]> = (0..n).map(|i| old.node_position(u, i)).collect();
+    let planar = planar_points(&positions, &old.spec, Some(&old.planar))?;
     let Some(topology) = Topology::updated(
         &old.topology,
-        &positions,
+        &planar,
         old.spec.tol_r,
         old.spec.flip_hysteresis,
     )?
     else {
         return Ok(None);
     };
-    remesh_onto(old, old_model, u, topology, policy).map(Some)
+    let mut r = remesh_onto(old, old_model, u, topology, policy)?;
+    r.tissue.planar = planar;
+    Ok(Some(r))
 }
 
 /// [`remesh`] onto a changed `topology` already computed from the nodes'
 /// positions in `u` (by [`Topology::updated`] with `old`'s spec): the new
 /// tissue (its relaxed set carried over by triangle) and the state.
-pub fn remesh_onto(
-    old: &Tissue,
+pub fn remesh_onto<const D: usize>(
+    old: &Tissue<D>,
     old_model: &Model,
     u: &[f64],
     topology: Topology,
     policy: RestPolicy,
-) -> Result<Remeshed, TissueError> {
+) -> Result<Remeshed<D>, TissueError> {
     // the relaxed set on the new topology
     let mut spec = old.spec.clone();
     if let Relaxed::Triangles(list) = &spec.relaxed {
@@ -111,7 +122,8 @@ pub fn remesh_onto(
             .collect();
         spec.relaxed = Relaxed::Triangles(kept);
     }
-    let tissue = Tissue::with_topology(old.nodes.clone(), topology, spec, old.area0.clone())?;
+    let mut tissue = Tissue::with_topology(old.nodes.clone(), topology, spec, old.area0.clone())?;
+    tissue.planar = old.planar.clone();
     rebuild(old, old_model, u, tissue, policy)
 }
 
@@ -121,13 +133,13 @@ pub fn remesh_onto(
 /// relaxed vertices (barycentre for new ones), every surviving bar's law
 /// and history (new bars by `policy`), ξ-penalties braking from the
 /// carried-over ξ, cells' reference areas by node.
-pub fn rebuild(
-    old: &Tissue,
+pub fn rebuild<const D: usize>(
+    old: &Tissue<D>,
     old_model: &Model,
     u: &[f64],
-    tissue: Tissue,
+    tissue: Tissue<D>,
     policy: RestPolicy,
-) -> Result<Remeshed, TissueError> {
+) -> Result<Remeshed<D>, TissueError> {
     let n = old.nodes.len();
     let diff = old.topology.diff(&tissue.topology);
     // state: node positions; ξ of surviving relaxed vertices, barycentres otherwise
@@ -172,7 +184,12 @@ pub fn rebuild(
 /// remodelling; a cell whose ring changed would otherwise jump in pressure
 /// with its new vertices. A reference area that would not be positive is
 /// left as it was.
-fn keep_area_pressure(old: &Tissue, u: &[f64], tissue: &mut Tissue, state: &[f64]) {
+fn keep_area_pressure<const D: usize>(
+    old: &Tissue<D>,
+    u: &[f64],
+    tissue: &mut Tissue<D>,
+    state: &[f64],
+) {
     let old_areas = old.cell_areas(u);
     let new_areas = tissue.cell_areas(state);
     // cells are sorted by node
@@ -191,15 +208,32 @@ fn keep_area_pressure(old: &Tissue, u: &[f64], tissue: &mut Tissue, state: &[f64
     }
 }
 
-fn transfer_nodal(
-    old: &Tissue,
+/// The L-tensors of `old`'s nodes from its first nodal branch at state `u`.
+fn fit_ltensors<const D: usize>(old: &Tissue<D>, old_model: &Model, u: &[f64]) -> LTensors<D> {
+    let bars = old.sets.nodal.first().into_iter().flat_map(|&h| {
+        old_model[h]
+            .elements()
+            .iter()
+            .zip(old.topology.edges())
+            .filter_map(|(bar, e)| {
+                let rest = bar.law.committed_rest()?;
+                let [i, j] = e.nodes.map(|k| k as usize);
+                let d = direction(old.node_position(u, i), old.node_position(u, j));
+                Some(([i, j], d, rest))
+            })
+    });
+    LTensors::fit_bars(old.nodes.len(), bars)
+}
+
+fn transfer_nodal<const D: usize>(
+    old: &Tissue<D>,
     old_model: &Model,
-    new: &Tissue,
+    new: &Tissue<D>,
     model: &mut Model,
     u: &[f64],
     policy: RestPolicy,
 ) {
-    let tensors = (policy == RestPolicy::LTensor).then(|| LTensors::fit(old, old_model, u));
+    let tensors = (policy == RestPolicy::LTensor).then(|| fit_ltensors(old, old_model, u));
     let edges: Vec<[u32; 2]> = new.topology.edges().iter().map(|e| e.nodes).collect();
     for (&old_set, &set) in old.sets.nodal.iter().zip(&new.sets.nodal) {
         let old_bars = old_model[old_set].elements();
@@ -213,21 +247,22 @@ fn transfer_nodal(
                 continue;
             }
             let [a, c] = nodes.map(|i| i as usize);
-            let l = distance(new.node_position(u, a), new.node_position(u, c));
+            let d = direction(new.node_position(u, a), new.node_position(u, c));
+            let l = d.norm();
             let rest = match policy {
                 RestPolicy::Refresh => l,
                 RestPolicy::Keep => distance(old.nodes[a], old.nodes[c]),
-                RestPolicy::LTensor => tensors.as_ref().map_or(l, |t| t.rest_length(new, a, c, u)),
+                RestPolicy::LTensor => tensors.as_ref().map_or(l, |t| t.rest_length(a, c, d)),
             };
             bar.law.reset_rest(rest, l);
         }
     }
 }
 
-fn transfer_vertex(
-    old: &Tissue,
+fn transfer_vertex<const D: usize>(
+    old: &Tissue<D>,
     old_model: &Model,
-    new: &Tissue,
+    new: &Tissue<D>,
     model: &mut Model,
     u: &[f64],
     policy: RestPolicy,

@@ -99,6 +99,7 @@ impl<'a> ExtensionProtocol<'a> {
 
 impl Protocol for ExtensionProtocol<'_> {
     type Record = ExtensionStep;
+    type Body = Tissue;
 
     fn tissue(&mut self) -> Result<Tissue, SceneError> {
         let scene = self.scene;

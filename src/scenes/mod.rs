@@ -1,5 +1,6 @@
 //! The scenes of the source study as library builders (spec §10).
 
+pub mod aggregate;
 pub mod extension;
 pub mod pull;
 pub mod single_bar;

@@ -43,6 +43,12 @@ pub enum SceneError {
     /// A user's hook failed.
     #[error("a hook failed: {0}")]
     Hook(crate::pipeline::HookError),
+    /// The aggregate could not be built.
+    #[error(transparent)]
+    Aggregate(#[from] crate::aggregate::AggregateError),
+    /// What the scene asks for is not available.
+    #[error("not supported: {0}")]
+    Unsupported(&'static str),
     /// A scene parameter is out of range.
     #[error("scene parameter {name} = {value} is invalid: {why}")]
     Parameter {
@@ -280,20 +286,7 @@ pub struct Remodel {
 }
 
 /// A remodelled tissue: what [`Remodel::after_step`] hands back.
-pub struct Remodelled {
-    /// The tissue on its new topology.
-    pub tissue: Tissue,
-    /// Its model, state carried over and mapped.
-    pub model: Model,
-    /// The state in the new DOF layout.
-    pub state: Vec<f64>,
-    /// Nodal bars born + died.
-    pub nodal_events: usize,
-    /// Vertex bars born + died.
-    pub vertex_events: usize,
-    /// The map, if one ran.
-    pub map: Option<MapReport>,
-}
+pub type Remodelled = pipeline::Remodelled<Tissue>;
 
 impl Remodel {
     /// The stages after a converged, committed step: re-triangulate the
@@ -416,6 +409,7 @@ impl<'a> StretchProtocol<'a> {
 
 impl Protocol for StretchProtocol<'_> {
     type Record = StretchStep;
+    type Body = Tissue;
 
     fn tissue(&mut self) -> Result<Tissue, SceneError> {
         let scene = self.scene;

@@ -319,6 +319,7 @@ impl<'a> WoundProtocol<'a> {
 
 impl Protocol for WoundProtocol<'_> {
     type Record = WoundStep;
+    type Body = Tissue;
 
     fn tissue(&mut self) -> Result<Tissue, SceneError> {
         let scene = self.scene;

@@ -333,6 +333,9 @@ pub struct Tissue<const D: usize = 2> {
     /// The handles of the sets of the model last built
     /// ([`Tissue::build_model_at`]).
     pub sets: TissueSets<D>,
+    /// The points the topology was computed from: the nodes in the plane,
+    /// their 2D embedding on a surface (kept to orient the next one).
+    pub planar: Vec<[f64; 2]>,
 }
 
 /// The distance of two points.
@@ -450,8 +453,10 @@ impl<const D: usize> Tissue<D> {
                 why: "a node of the tissue",
             });
         }
-        let topology = Topology::build(&planar_points(&nodes, &spec, None)?, spec.tol_r)?;
+        let planar = planar_points(&nodes, &spec, None)?;
+        let topology = Topology::build(&planar, spec.tol_r)?;
         let mut tissue = Self::with_topology(nodes, topology, spec, vec![])?;
+        tissue.planar = planar;
         let u = tissue.initial_state();
         for (c, a) in tissue.topology.cells().iter().zip(tissue.cell_areas(&u)) {
             tissue.area0[c.node as usize] = a;
@@ -521,6 +526,7 @@ impl<const D: usize> Tissue<D> {
             area0,
             spec,
             sets: TissueSets::default(),
+            planar: Vec::new(),
         })
     }
 

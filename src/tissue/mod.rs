@@ -7,6 +7,7 @@ pub mod measures;
 pub mod points;
 mod snapshot;
 
+pub(crate) use builder::planar_points;
 pub use builder::{
     AreaTransfer, Branch, Network, Relaxed, Tissue, TissueError, TissueLaw, TissueSets, TissueSpec,
     Wound, WoundPart, sets,

@@ -31,18 +31,89 @@
 
 use crate::dofs::Constraints;
 use crate::model::Model;
+use crate::output::Frame;
 use crate::remodel::{EquilibriumMap, MapReport};
-use crate::scenes::stretch::{Remodel, SceneError};
-use crate::solver::{NewtonOptions, SolveError};
+use crate::scenes::stretch::SceneError;
+use crate::solver::{NewtonOptions, NewtonReport, SolveError};
 use crate::system::System;
 use crate::tissue::Tissue;
 use std::ops::ControlFlow;
 use std::time::Instant;
 
+mod bodies;
+
+/// What a scene simulates: a planar tissue ([`Tissue`]), a monolayer on a
+/// surface in space (`Tissue<3>`), a 3D aggregate
+/// ([`crate::aggregate::Aggregate`]). The pipeline needs of it its state,
+/// its model, its picture and its remodelling.
+pub trait Body: Sized {
+    /// How it remodels after a step (a policy for new bars, a map).
+    type Remodel: Clone;
+
+    /// The initial state: positions (and any extra DOFs).
+    fn initial_state(&self) -> Vec<f64>;
+
+    /// Its own element sets, stress-free at the state `u` where they have
+    /// a rest length to take (the body remembers the handles).
+    fn build_model_at(&mut self, u: &[f64]) -> Result<Model, SceneError>;
+
+    /// The time step `Δt` of its laws.
+    fn time_step(&self) -> f64;
+
+    /// Its picture at the state `u` (for the VTK frames and figures).
+    fn frame(&self, model: &Model, u: &[f64], time: f64) -> Frame;
+
+    /// The remodel stage after the converged, committed step `step` at
+    /// state `u` with model `model`: a new topology from the current
+    /// positions, the state carried over, `add` adding the hooks' and the
+    /// protocol's sets to the new model, then any map. `None` when the
+    /// topology did not change.
+    fn remodel(
+        &self,
+        how: &Self::Remodel,
+        model: &Model,
+        u: &[f64],
+        step: usize,
+        mapper: &mut EquilibriumMap,
+        add: &mut AddSets<'_, Self>,
+    ) -> Result<Option<Remodelled<Self>>, SceneError>;
+
+    /// The solve stage: Newton on `system` from `state` (a body whose
+    /// networks have zero-energy modes penalises them here).
+    fn solve(
+        &self,
+        system: &mut System,
+        state: &mut [f64],
+        newton: &NewtonOptions,
+    ) -> Result<NewtonReport, SolveError> {
+        system.solve(state, newton, &mut ())
+    }
+}
+
+/// What adds the hooks' and the protocol's sets to a body's new model.
+pub type AddSets<'a, B> = dyn FnMut(&B, &[f64], &mut Model) -> Result<(), SceneError> + 'a;
+
+/// A remodelled body: what [`Body::remodel`] hands back.
+pub struct Remodelled<B = Tissue> {
+    /// The body on its new topology.
+    pub tissue: B,
+    /// Its model, state carried over and mapped.
+    pub model: Model,
+    /// The state in the new DOF layout.
+    pub state: Vec<f64>,
+    /// Nodal bars born + died.
+    pub nodal_events: usize,
+    /// Vertex bars born + died.
+    pub vertex_events: usize,
+    /// The map, if one ran.
+    pub map: Option<MapReport>,
+}
+
 /// The state a scene carries from step to step.
-pub struct Simulation {
-    /// The tissue: topology, DOF layout, the handles of its sets.
-    pub tissue: Tissue,
+pub struct Simulation<B = Tissue> {
+    /// The tissue (the body): topology, DOF layout, the handles of its
+    /// sets.
+    pub tissue: B,
     /// Its model, constraints, assembler and linear solver.
     pub system: System,
     /// The state (the last converged one between steps).
@@ -51,9 +122,9 @@ pub struct Simulation {
 }
 
 /// A tissue with a new model, to replace the simulation's (an ablation).
-pub struct Replacement {
+pub struct Replacement<B = Tissue> {
     /// The new tissue.
-    pub tissue: Tissue,
+    pub tissue: B,
     /// Its model (the tissue's own sets only: the hooks add theirs).
     pub model: Model,
     /// The state in its DOF layout.
@@ -84,15 +155,15 @@ pub struct Remodelling {
 /// Why a hook failed (its own message).
 pub type HookError = Box<dyn std::error::Error + Send + Sync>;
 
-/// A user's extension of a scene.
-pub trait Hooks {
+/// A user's extension of a scene whose body is `B`.
+pub trait Hooks<B = Tissue> {
     /// Adds the user's element sets to `model`, the model the scene just
     /// built for `tissue` at the state `state` (at the start, after an
     /// ablation, after every remodelling): the sets follow every topology
     /// change. Keep the handles `Model::add` returns to reach them later.
     fn add_elements(
         &mut self,
-        tissue: &Tissue,
+        tissue: &B,
         state: &[f64],
         model: &mut Model,
     ) -> Result<(), HookError> {
@@ -106,7 +177,7 @@ pub trait Hooks {
     fn after_step(
         &mut self,
         step: usize,
-        tissue: &Tissue,
+        tissue: &B,
         system: &System,
         state: &[f64],
     ) -> ControlFlow<()> {
@@ -116,13 +187,26 @@ pub trait Hooks {
 }
 
 /// No hooks.
-impl Hooks for () {}
+impl<B> Hooks<B> for () {}
+
+/// Hooks for every scene [`crate::run::run_scene_with_hooks`] runs: on
+/// planar tissues, on surfaces and on aggregates (implement [`Hooks`] for
+/// the bodies you extend; an empty `impl` leaves a body alone).
+pub trait SceneHooks:
+    Hooks<Tissue> + Hooks<Tissue<3>> + Hooks<crate::aggregate::Aggregate>
+{
+}
+
+impl<T: Hooks<Tissue> + Hooks<Tissue<3>> + Hooks<crate::aggregate::Aggregate> + ?Sized> SceneHooks
+    for T
+{
+}
 
 /// Sees the steps of a run (for output while running).
-pub trait StepObserver<R> {
+pub trait StepObserver<R, B = Tissue> {
     /// A converged step, before commit and remodelling: its state and
     /// its row (without the remodelling events yet).
-    fn converged(&mut self, tissue: &Tissue, model: &Model, state: &[f64], record: &R) {
+    fn converged(&mut self, tissue: &B, model: &Model, state: &[f64], record: &R) {
         let _ = (tissue, model, state, record);
     }
 
@@ -132,10 +216,10 @@ pub trait StepObserver<R> {
     }
 }
 
-impl<R> StepObserver<R> for () {}
+impl<R, B> StepObserver<R, B> for () {}
 
-impl<R, F: FnMut(&Tissue, &Model, &[f64], &R) + ?Sized> StepObserver<R> for F {
-    fn converged(&mut self, tissue: &Tissue, model: &Model, state: &[f64], record: &R) {
+impl<R, B, F: FnMut(&B, &Model, &[f64], &R) + ?Sized> StepObserver<R, B> for F {
+    fn converged(&mut self, tissue: &B, model: &Model, state: &[f64], record: &R) {
         self(tissue, model, state, record)
     }
 }
@@ -144,9 +228,11 @@ impl<R, F: FnMut(&Tissue, &Model, &[f64], &R) + ?Sized> StepObserver<R> for F {
 pub trait Protocol {
     /// One row of the scene's series.
     type Record;
+    /// What it simulates.
+    type Body: Body;
 
     /// The tissue it starts from.
-    fn tissue(&mut self) -> Result<Tissue, SceneError>;
+    fn tissue(&mut self) -> Result<Self::Body, SceneError>;
 
     /// Steps in all.
     fn steps(&self) -> usize;
@@ -160,19 +246,19 @@ pub trait Protocol {
     }
 
     /// Remodelling after every step, if any.
-    fn remodel(&self) -> Option<Remodel> {
+    fn remodel(&self) -> Option<<Self::Body as Body>::Remodel> {
         None
     }
 
     /// The constraints on a tissue's DOF layout (called for every new
     /// system).
-    fn constraints(&self, tissue: &Tissue) -> Constraints;
+    fn constraints(&self, tissue: &Self::Body) -> Constraints;
 
     /// The protocol's own element sets (loads), added to every model the
     /// pipeline builds, after the user's.
     fn add_elements(
         &mut self,
-        tissue: &Tissue,
+        tissue: &Self::Body,
         state: &[f64],
         model: &mut Model,
     ) -> Result<(), SceneError> {
@@ -185,8 +271,8 @@ pub trait Protocol {
     fn begin(
         &mut self,
         step: usize,
-        sim: &mut Simulation,
-    ) -> Result<Option<Replacement>, SceneError> {
+        sim: &mut Simulation<Self::Body>,
+    ) -> Result<Option<Replacement<Self::Body>>, SceneError> {
         let _ = (step, sim);
         Ok(None)
     }
@@ -200,10 +286,15 @@ pub trait Protocol {
     /// Puts the loading at the load parameter `at` (within
     /// [`Protocol::span`] of `step`) into the simulation: grip positions in
     /// the state, forces in the protocol's sets.
-    fn load(&mut self, step: usize, at: f64, sim: &mut Simulation);
+    fn load(&mut self, step: usize, at: f64, sim: &mut Simulation<Self::Body>);
 
     /// The row of a converged step.
-    fn record(&mut self, step: usize, sim: &Simulation, solved: &Solved) -> Self::Record;
+    fn record(
+        &mut self,
+        step: usize,
+        sim: &Simulation<Self::Body>,
+        solved: &Solved,
+    ) -> Self::Record;
 
     /// Adds the remodel stage's events to the row.
     fn remodelled(&self, record: &mut Self::Record, remodelling: &Remodelling) {
@@ -212,9 +303,9 @@ pub trait Protocol {
 }
 
 /// A finished run.
-pub struct Run<R> {
+pub struct Run<R, B = Tissue> {
     /// The final tissue.
-    pub tissue: Tissue,
+    pub tissue: B,
     /// Its system.
     pub system: System,
     /// The final state.
@@ -229,10 +320,10 @@ pub struct Run<R> {
 
 /// Adds the hooks' and the protocol's sets to `model` and builds the
 /// system (inheriting `previous`'s ordering when given).
-fn install<P: Protocol + ?Sized, H: Hooks + ?Sized>(
+fn install<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     protocol: &mut P,
     hooks: &mut H,
-    tissue: &Tissue,
+    tissue: &P::Body,
     state: &[f64],
     mut model: Model,
     previous: Option<&System>,
@@ -253,11 +344,11 @@ pub fn run<P, H, O>(
     protocol: &mut P,
     hooks: &mut H,
     observer: &mut O,
-) -> Result<Run<P::Record>, SceneError>
+) -> Result<Run<P::Record, P::Body>, SceneError>
 where
     P: Protocol + ?Sized,
-    H: Hooks + ?Sized,
-    O: StepObserver<P::Record> + ?Sized,
+    H: Hooks<P::Body> + ?Sized,
+    O: StepObserver<P::Record, P::Body> + ?Sized,
 {
     let started = Instant::now();
     let mut remodel_seconds = 0.0;
@@ -280,7 +371,7 @@ where
             (sim.tissue, sim.state) = (r.tissue, r.state);
         }
         // 2. load and solve
-        let dt = sim.tissue.spec.dt;
+        let dt = sim.tissue.time_step();
         let solved = solve_step(protocol, &mut sim, step, dt)
             .map_err(|source| SceneError::Solve { step, source })?;
         // 3. record
@@ -324,26 +415,26 @@ where
 /// state over, add the hooks' and protocol's sets, map the rest lengths
 /// ([`Remodel::after_step_with`]), rebuild the system. `None` when the
 /// topology did not change.
-fn remodel_stage<P: Protocol + ?Sized, H: Hooks + ?Sized>(
+fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     protocol: &mut P,
     hooks: &mut H,
-    sim: &mut Simulation,
-    remodel: &Remodel,
+    sim: &mut Simulation<P::Body>,
+    remodel: &<P::Body as Body>::Remodel,
     step: usize,
 ) -> Result<Option<Remodelling>, SceneError> {
-    let add = |tissue: &Tissue, state: &[f64], model: &mut Model| {
+    let mut add = |tissue: &P::Body, state: &[f64], model: &mut Model| {
         hooks
             .add_elements(tissue, state, model)
             .map_err(SceneError::Hook)?;
         protocol.add_elements(tissue, state, model)
     };
-    let Some(r) = remodel.after_step_with(
-        &sim.tissue,
+    let Some(r) = sim.tissue.remodel(
+        remodel,
         sim.system.model(),
         &sim.state,
         step,
         &mut sim.mapper,
-        add,
+        &mut add,
     )?
     else {
         return Ok(None);
@@ -366,7 +457,7 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks + ?Sized>(
 /// is: the pipeline records, then commits.
 pub fn solve_step<P: Protocol + ?Sized>(
     protocol: &mut P,
-    sim: &mut Simulation,
+    sim: &mut Simulation<P::Body>,
     step: usize,
     dt: f64,
 ) -> Result<Solved, SolveError> {
@@ -378,7 +469,7 @@ pub fn solve_step<P: Protocol + ?Sized>(
 
 fn advance<P: Protocol + ?Sized>(
     protocol: &mut P,
-    sim: &mut Simulation,
+    sim: &mut Simulation<P::Body>,
     step: usize,
     span: (f64, f64),
     dt: f64,
@@ -388,7 +479,7 @@ fn advance<P: Protocol + ?Sized>(
     let start = (depth < protocol.max_cuts()).then(|| sim.state.clone());
     protocol.load(step, span.1, sim);
     let newton = protocol.newton().clone();
-    let error = match sim.system.solve(&mut sim.state, &newton, &mut ()) {
+    let error = match sim.tissue.solve(&mut sim.system, &mut sim.state, &newton) {
         Ok(report) => {
             solved.iterations += report.iterations;
             return Ok(());

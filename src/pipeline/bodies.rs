@@ -1,0 +1,148 @@
+//! The bodies the scenes simulate: tissues in the plane and on a surface
+//! in space (the 3D aggregate implements [`Body`] in its own module).
+
+use super::{AddSets, Body, Remodelled};
+use crate::model::Model;
+use crate::output::Frame;
+use crate::remodel::{EquilibriumMap, remesh};
+use crate::scenes::stretch::{Remodel, SceneError};
+use crate::solver::{NewtonOptions, NewtonReport, SolveError};
+use crate::system::System;
+use crate::tissue::Tissue;
+
+impl Body for Tissue<2> {
+    type Remodel = Remodel;
+
+    fn initial_state(&self) -> Vec<f64> {
+        Tissue::initial_state(self)
+    }
+
+    fn build_model_at(&mut self, u: &[f64]) -> Result<Model, SceneError> {
+        Ok(Tissue::build_model_at(self, u)?)
+    }
+
+    fn time_step(&self) -> f64 {
+        self.spec.dt
+    }
+
+    fn frame(&self, model: &Model, u: &[f64], time: f64) -> Frame {
+        Tissue::frame(self, model, u, time)
+    }
+
+    fn remodel(
+        &self,
+        how: &Remodel,
+        model: &Model,
+        u: &[f64],
+        step: usize,
+        mapper: &mut EquilibriumMap,
+        add: &mut AddSets<'_, Self>,
+    ) -> Result<Option<Remodelled<Self>>, SceneError> {
+        how.after_step_with(self, model, u, step, mapper, add)
+    }
+}
+
+/// A monolayer on a surface in space: re-embedded and re-triangulated at
+/// every remodelling; its networks' zero-energy modes (no bending
+/// stiffness) penalised in the solve when its spec asks for it.
+impl Body for Tissue<3> {
+    type Remodel = Remodel;
+
+    fn initial_state(&self) -> Vec<f64> {
+        Tissue::initial_state(self)
+    }
+
+    fn build_model_at(&mut self, u: &[f64]) -> Result<Model, SceneError> {
+        Ok(Tissue::build_model_at(self, u)?)
+    }
+
+    fn time_step(&self) -> f64 {
+        self.spec.dt
+    }
+
+    fn frame(&self, model: &Model, u: &[f64], time: f64) -> Frame {
+        Tissue::frame(self, model, u, time)
+    }
+
+    fn remodel(
+        &self,
+        how: &Remodel,
+        model: &Model,
+        u: &[f64],
+        _step: usize,
+        _mapper: &mut EquilibriumMap,
+        add: &mut AddSets<'_, Self>,
+    ) -> Result<Option<Remodelled<Self>>, SceneError> {
+        if how.map.is_some() {
+            return Err(SceneError::Unsupported(
+                "the Equilibrium-Preserving Map on a surface in space (it is planar: remodel without a map)",
+            ));
+        }
+        let Some(mut r) = remesh(self, model, u, how.policy)? else {
+            return Ok(None);
+        };
+        add(&r.tissue, &r.state, &mut r.model)?;
+        Ok(Some(Remodelled {
+            tissue: r.tissue,
+            model: r.model,
+            state: r.state,
+            nodal_events: r.nodal_events,
+            vertex_events: r.vertex_events,
+            map: None,
+        }))
+    }
+
+    fn solve(
+        &self,
+        system: &mut System,
+        state: &mut [f64],
+        newton: &NewtonOptions,
+    ) -> Result<NewtonReport, SolveError> {
+        system.solve(state, newton, &mut ())
+    }
+}
+
+/// A 3D aggregate remodels by re-tetrahedralisation; new bars follow the
+/// policy (no map: the EPM is the planar hybrid model's).
+impl Body for crate::aggregate::Aggregate {
+    type Remodel = crate::remodel::RestPolicy;
+
+    fn initial_state(&self) -> Vec<f64> {
+        crate::aggregate::Aggregate::initial_state(self)
+    }
+
+    fn build_model_at(&mut self, u: &[f64]) -> Result<Model, SceneError> {
+        Ok(crate::aggregate::Aggregate::build_model_at(self, u)?)
+    }
+
+    fn time_step(&self) -> f64 {
+        self.spec.dt
+    }
+
+    fn frame(&self, model: &Model, u: &[f64], time: f64) -> Frame {
+        crate::aggregate::Aggregate::frame(self, model, u, time)
+    }
+
+    fn remodel(
+        &self,
+        how: &crate::remodel::RestPolicy,
+        model: &Model,
+        u: &[f64],
+        _step: usize,
+        _mapper: &mut EquilibriumMap,
+        add: &mut AddSets<'_, Self>,
+    ) -> Result<Option<Remodelled<Self>>, SceneError> {
+        let Some((body, mut model, diff)) = self.remesh(model, u, *how)? else {
+            return Ok(None);
+        };
+        add(&body, u, &mut model)?;
+        Ok(Some(Remodelled {
+            tissue: body,
+            model,
+            state: u.to_vec(),
+            nodal_events: diff.events(),
+            vertex_events: 0,
+            map: None,
+        }))
+    }
+}
