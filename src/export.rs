@@ -94,11 +94,11 @@ pub struct ExportAt {
 }
 
 #[cfg(feature = "simulator")]
-impl crate::pipeline::Hooks for ExportAt {
+impl<B> crate::pipeline::Hooks<B> for ExportAt {
     fn after_step(
         &mut self,
         step: usize,
-        _tissue: &crate::tissue::Tissue,
+        _tissue: &B,
         system: &System,
         state: &[f64],
     ) -> std::ops::ControlFlow<()> {

@@ -179,6 +179,14 @@ fn main() -> ExitCode {
                         format!("wound healing ({} ablated cells)", w.ablated_cells),
                     ),
                     Scene::Extension(e) => (e.remodel, format!("end force ramped to {}", e.force)),
+                    Scene::Aggregate(a) => (
+                        a.remodel.is_some(),
+                        format!(
+                            "3D aggregate of {} nodes, end force ramped to {}",
+                            a.lattice.iter().product::<usize>(),
+                            a.force
+                        ),
+                    ),
                 };
                 println!(
                     "{}: ok — {} steps, {what}, remodelling {}",
@@ -234,8 +242,16 @@ fn export_tangent(
         written: None,
     };
     match &scene {
+        Scene::Stretch(s) if !s.surface.is_plane() => {
+            monolayer::scenes::stretch::run_surface_stretch_with_hooks(s, &mut hook, &mut ())
+                .map(|_| ())
+        }
         Scene::Stretch(s) => {
             monolayer::scenes::stretch::run_stretch_with_hooks(s, &mut hook, &mut ()).map(|_| ())
+        }
+        Scene::Aggregate(a) => {
+            monolayer::scenes::aggregate::run_aggregate_with_hooks(a, &mut hook, &mut ())
+                .map(|_| ())
         }
         Scene::Wound(w) => {
             monolayer::scenes::wound::run_wound_with_hooks(w, &mut hook, &mut ()).map(|_| ())

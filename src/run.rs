@@ -3,14 +3,18 @@
 
 use crate::model::Model;
 use crate::output::{self, Column, Frame, PvdWriter, SeriesWriter, write_summary_json};
-use crate::pipeline::{Hooks, StepObserver};
+use crate::pipeline::{Body, SceneHooks, StepObserver};
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
 use crate::scenes::Scene;
+use crate::scenes::aggregate::{AggregateExtension, AggregateStep, run_aggregate_with_hooks};
 use crate::scenes::extension::{Extension, ExtensionStep, run_extension_with_hooks};
 use crate::scenes::pull::S3Material;
-use crate::scenes::stretch::{Remodel, SceneError, Stretch, StretchStep, run_stretch_with_hooks};
+use crate::scenes::stretch::{
+    Remodel, SceneError, Stretch, StretchStep, Surface, run_stretch_with_hooks,
+    run_surface_stretch_with_hooks,
+};
 use crate::scenes::wound::{WoundHealing, WoundStep, run_wound_with_hooks};
-use crate::tissue::{Energies, Tissue};
+use crate::tissue::Energies;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -73,6 +77,31 @@ pub const SCENES: &[(&str, &str)] = &[
         "s3-active",
         "S3 with M2 (active, γ = 0.01), refresh, then held 300 steps: the reaction relaxes towards zero",
     ),
+    (
+        "s2",
+        "S2 3D cell aggregate: 225 nodes (9×5×5 lattice), end force ramped over 80 steps, frozen tetrahedralisation",
+    ),
+    (
+        "s2-remodel",
+        "S2 on a Delaunay-updated tetrahedralisation (new bars stress-free)",
+    ),
+    (
+        "s4",
+        "S4 curved monolayer: S3 on a half-cylinder (MLLE triangulation, soft modes penalised), M1, remodelled with relaxation (refresh)",
+    ),
+    (
+        "s4-keep",
+        "S4 with M1, remodelled without relaxation (new bars keep L = L_0)",
+    ),
+    ("s4-frozen", "S4 with M1 on a frozen topology"),
+    (
+        "s4-active",
+        "S4 with M2 (active, γ = 0.01), refresh, then held 300 steps",
+    ),
+    (
+        "s5-cylinder",
+        "S5's hybrid stretch on a half-cylinder (vertex bars and cell areas in 3D; beyond the source)",
+    ),
 ];
 
 /// The scene `monolayer run` runs when none is named.
@@ -97,6 +126,8 @@ pub fn builtin(name: &str) -> Option<Scene> {
         (Some(w), _) => Some(Scene::Wound(w)),
         (None, "s1") => Some(Scene::Extension(Extension::s1(false))),
         (None, "s1-remodel") => Some(Scene::Extension(Extension::s1(true))),
+        (None, "s2") => Some(Scene::Aggregate(AggregateExtension::s2(false))),
+        (None, "s2-remodel") => Some(Scene::Aggregate(AggregateExtension::s2(true))),
         _ => scene(name).map(Scene::Stretch),
     }
 }
@@ -125,6 +156,11 @@ pub fn scene(name: &str) -> Option<Stretch> {
         "s3" => Stretch::s3(S3Material::Elastic, Some(RestPolicy::Refresh)),
         "s3-keep" => Stretch::s3(S3Material::Elastic, Some(RestPolicy::Keep)),
         "s3-active" => Stretch::s3(S3Material::Active, Some(RestPolicy::Refresh)),
+        "s4" => Stretch::s4(S3Material::Elastic, Some(RestPolicy::Refresh)),
+        "s4-keep" => Stretch::s4(S3Material::Elastic, Some(RestPolicy::Keep)),
+        "s4-frozen" => Stretch::s4(S3Material::Elastic, None),
+        "s4-active" => Stretch::s4(S3Material::Active, Some(RestPolicy::Refresh)),
+        "s5-cylinder" => Stretch::s5_cylinder(),
         _ => return None,
     })
 }
@@ -219,6 +255,8 @@ impl SeriesRow for StretchStep {
         "mean_area_change",
         "nodal_events",
         "vertex_events",
+        "nodal_born_axial",
+        "nodal_born_transversal",
         "cuts",
     ];
     const OPTIONAL: &'static [&'static str] = &["map_error_before", "map_error_after"];
@@ -241,6 +279,8 @@ impl SeriesRow for StretchStep {
             self.mean_area_change,
             self.nodal_events as f64,
             self.vertex_events as f64,
+            self.born_axial as f64,
+            self.born_transversal as f64,
             f64::from(self.cuts),
         ]
         .into_iter()
@@ -457,13 +497,13 @@ impl<'a> Recorder<'a> {
     }
 }
 
-impl<R: SeriesRow> StepObserver<R> for Recorder<'_> {
-    fn converged(&mut self, tissue: &Tissue, model: &Model, state: &[f64], record: &R) {
+impl<R: SeriesRow, B: Body> StepObserver<R, B> for Recorder<'_> {
+    fn converged(&mut self, tissue: &B, model: &Model, state: &[f64], record: &R) {
         (self.progress)(record.step(), self.total);
         if self.failure.is_some() {
             return;
         }
-        let frame = tissue.frame(model, state, record.time());
+        let frame = B::frame(tissue, model, state, record.time());
         let written = self
             .pvd
             .write_frame(PvdWriter::frame_name("frame", record.step()), &frame);
@@ -515,13 +555,14 @@ pub fn run_scene_with_hooks(
     name: &str,
     scene: &Scene,
     out: &Path,
-    hooks: &mut dyn Hooks,
+    hooks: &mut dyn SceneHooks,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
     match scene {
         Scene::Stretch(s) => run_stretch_scene(name, s, out, hooks, &mut progress),
         Scene::Wound(w) => run_wound_scene(name, w, out, hooks, &mut progress),
         Scene::Extension(e) => run_extension_scene(name, e, out, hooks, &mut progress),
+        Scene::Aggregate(a) => run_aggregate_scene(name, a, out, hooks, &mut progress),
     }
 }
 
@@ -532,15 +573,25 @@ fn run_stretch_scene(
     name: &str,
     scene: &Stretch,
     out: &Path,
-    hooks: &mut dyn Hooks,
+    hooks: &mut dyn SceneHooks,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
     let mut recorder = Recorder::create(out, scene.steps + scene.hold_steps, progress)?;
-    let run = run_stretch_with_hooks(scene, hooks, &mut recorder)?;
+    let (steps, remodel_seconds) = if scene.surface.is_plane() {
+        let run = run_stretch_with_hooks(scene, hooks, &mut recorder)?;
+        (run.steps, run.remodel_seconds)
+    } else {
+        let run = run_surface_stretch_with_hooks(scene, hooks, &mut recorder)?;
+        (run.steps, run.remodel_seconds)
+    };
     let last_frame = recorder.finish()?;
-    let points: Vec<(f64, f64)> = run
-        .steps
+    let surface = match scene.surface {
+        Surface::Plane => "",
+        Surface::HalfCylinder => " (half-cylinder, projected on the x–y plane)",
+        Surface::TiltedPlane { .. } => " (tilted plane, projected on the x–y plane)",
+    };
+    let points: Vec<(f64, f64)> = steps
         .iter()
         .map(|s| {
             (
@@ -567,23 +618,19 @@ fn run_stretch_scene(
             out.join("tissue_final.png"),
             frame,
             Some("area_change"),
-            &format!("Scene {name}: final state, cells coloured by area change A/A0 − 1"),
+            &format!("Scene {name}: final state{surface}, cells coloured by area change A/A0 − 1"),
             output::DEFAULT_PLOT_SIZE,
         )?;
     }
     let summary = RunSummary {
         scene: name.to_string(),
-        steps: run.steps.len(),
+        steps: steps.len(),
         seconds: started.elapsed().as_secs_f64(),
-        remodel_seconds: run.remodel_seconds,
-        newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
-        final_reaction: run.steps.last().map_or(0.0, |s| s.reaction),
+        remodel_seconds,
+        newton_iterations: steps.iter().map(|s| s.iterations).sum(),
+        final_reaction: steps.last().map_or(0.0, |s| s.reaction),
         final_wound_ratio: None,
-        remodelling_events: run
-            .steps
-            .iter()
-            .map(|s| s.nodal_events + s.vertex_events)
-            .sum(),
+        remodelling_events: steps.iter().map(|s| s.nodal_events + s.vertex_events).sum(),
         files: vec![
             output::SERIES_FILE.into(),
             output::SUMMARY_FILE.into(),
@@ -606,7 +653,7 @@ fn run_wound_scene(
     name: &str,
     scene: &WoundHealing,
     out: &Path,
-    hooks: &mut dyn Hooks,
+    hooks: &mut dyn SceneHooks,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
@@ -688,7 +735,7 @@ fn run_extension_scene(
     name: &str,
     scene: &Extension,
     out: &Path,
-    hooks: &mut dyn Hooks,
+    hooks: &mut dyn SceneHooks,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
@@ -732,4 +779,116 @@ fn run_extension_scene(
     };
     write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
     Ok(summary)
+}
+
+/// The aggregate scene `scene` (S2), labelled `name`: the series (step,
+/// force, mean displacement of the loaded face, reaction, bar events,
+/// bars, Newton iterations), summary, frames (bars, tetrahedra, Voronoi
+/// cells; timed by the force) and `displacement.png` — the mean
+/// displacement of the loaded face vs the force, with the 2D S1's of the
+/// same topology update beside it.
+fn run_aggregate_scene(
+    name: &str,
+    scene: &AggregateExtension,
+    out: &Path,
+    hooks: &mut dyn SceneHooks,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<RunSummary, RunError> {
+    let started = Instant::now();
+    let mut recorder = Recorder::create(out, scene.steps, progress)?;
+    let run = run_aggregate_with_hooks(scene, hooks, &mut recorder)?;
+    recorder.finish()?;
+    let s1 = crate::scenes::extension::run_extension(&Extension::s1(scene.remodel.is_some()))?;
+    let relative = |points: Vec<(f64, f64)>| {
+        let end = points.last().copied().unwrap_or((1.0, 1.0));
+        points
+            .into_iter()
+            .map(|(f, d)| (f / end.0, d))
+            .collect::<Vec<_>>()
+    };
+    output::plot_series(
+        out.join("displacement.png"),
+        &format!(
+            "Scene {name}: loaded-face displacement vs force ({} topology), beside S1 (2D)",
+            if scene.remodel.is_some() {
+                "Delaunay-updated"
+            } else {
+                "frozen"
+            }
+        ),
+        "force / final force",
+        "mean x displacement of the loaded side (cell spacings)",
+        &[
+            (
+                "S2 (3D)",
+                relative(
+                    run.steps
+                        .iter()
+                        .map(|s| (s.force, s.displacement))
+                        .collect(),
+                ),
+            ),
+            (
+                "S1 (2D)",
+                relative(s1.iter().map(|s| (s.force, s.displacement)).collect()),
+            ),
+        ],
+        output::DEFAULT_PLOT_SIZE,
+    )?;
+    let summary = RunSummary {
+        scene: name.to_string(),
+        steps: run.steps.len(),
+        seconds: started.elapsed().as_secs_f64(),
+        remodel_seconds: run.remodel_seconds,
+        newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
+        final_reaction: run.steps.last().map_or(0.0, |s| s.reaction),
+        final_wound_ratio: None,
+        remodelling_events: run.steps.iter().map(|s| s.events).sum(),
+        files: vec![
+            output::SERIES_FILE.into(),
+            output::SUMMARY_FILE.into(),
+            output::PVD_FILE.into(),
+            "frame_*.vtu".into(),
+            "displacement.png".into(),
+        ],
+    };
+    write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
+    Ok(summary)
+}
+
+impl SeriesRow for AggregateStep {
+    const REQUIRED: &'static [&'static str] = &[
+        "step",
+        "force",
+        "displacement",
+        "reaction",
+        "nodal_events",
+        "bars",
+        "newton_iterations",
+    ];
+    const OPTIONAL: &'static [&'static str] = &[];
+
+    fn values(&self) -> Vec<Option<f64>> {
+        [
+            self.step as f64,
+            self.force,
+            self.displacement,
+            self.reaction,
+            self.events as f64,
+            self.bars as f64,
+            self.iterations as f64,
+        ]
+        .into_iter()
+        .map(Some)
+        .collect()
+    }
+
+    fn step(&self) -> usize {
+        self.step
+    }
+
+    /// The frames of S2 are timed by the force.
+    fn time(&self) -> f64 {
+        self.force
+    }
 }

@@ -29,8 +29,9 @@ use crate::assembly::Assembler;
 use crate::dofs::{Constraints, DofMap};
 use crate::model::{ConnectivityError, ElementSet, Model, SetHandle};
 use crate::solver::{
-    ConvergenceTest, LineSearch, LinearSolver, Newton, NewtonOptions, NewtonReport, Observer,
-    Problem, SolveError, SparseCholesky, newton,
+    ConvergenceTest, LineSearch, LinearSolver, ModePenalty, Newton, NewtonOptions, NewtonReport,
+    Observer, Penalised, PenalisedSolver, Problem, SoftModes, SolveError, SparseCholesky, newton,
+    soft_modes,
 };
 use faer::sparse::SymbolicSparseColMatRef;
 use monolayer_elements::Element;
@@ -287,6 +288,65 @@ impl System {
         result
     }
 
+    /// [`System::solve`] with the soft modes of the tangent at `u` — its
+    /// eigenvectors with eigenvalue below `penalty.threshold` — penalised
+    /// from `u` (MODEL.md §13, [`crate::solver::modes`]): for networks
+    /// with zero-energy modes (bars on a curved surface, mechanisms). The
+    /// modes are found once, at the start; with none, this is
+    /// [`System::solve`]. Returns Newton's report and the modes (with the
+    /// penalty's force at the solution in [`PenalisedReport`]).
+    pub fn solve_penalised<O: Observer + ?Sized>(
+        &mut self,
+        u: &mut [f64],
+        options: &NewtonOptions,
+        penalty: &ModePenalty,
+        observer: &mut O,
+    ) -> Result<PenalisedReport, SolveError> {
+        self.check_state(u)?;
+        self.constraints.apply(u);
+        let free = self.assembler.free();
+        let mut x = vec![0.0; free.len()];
+        free.gather(u, &mut x);
+        let mut problem = ModelProblem::new(&self.model, &self.assembler, u);
+        let mut g = vec![0.0; x.len()];
+        let mut values = vec![0.0; self.assembler.nnz()];
+        problem.residual_tangent(&x, &mut g, &mut values);
+        let modes = soft_modes(
+            problem.pattern(),
+            &values,
+            problem.diagonal(),
+            penalty.threshold,
+            penalty.max_modes,
+        )
+        .map_err(|e| SolveError::Modes(e.to_string()))?;
+        if modes.is_empty() {
+            let newton = newton(&mut problem, &mut x, &mut self.linear, options, observer);
+            self.assembler.free().scatter(&x, u);
+            return newton.map(|newton| PenalisedReport {
+                newton,
+                modes,
+                force: 0.0,
+                cg_iterations: 0,
+                truncated: 0,
+            });
+        }
+        let pattern = self.assembler.pattern();
+        let mut linear = PenalisedSolver::new(&mut self.linear, pattern, &modes, penalty.penalty);
+        let x0 = x.clone();
+        let mut penalised = Penalised::new(&mut problem, &modes, penalty.penalty, &x0);
+        let result = newton(&mut penalised, &mut x, &mut linear, options, observer);
+        let force = penalised.force_at(&x);
+        let (cg_iterations, truncated) = (linear.cg_iterations, linear.truncated);
+        self.assembler.free().scatter(&x, u);
+        result.map(|newton| PenalisedReport {
+            newton,
+            modes,
+            force,
+            cg_iterations,
+            truncated,
+        })
+    }
+
     /// The global residual at `u`: zero (to tolerance) at free DOFs after a
     /// solve, the reaction force at prescribed ones.
     ///
@@ -342,6 +402,23 @@ impl System {
         let residual = free.global().iter().map(|&d| g[d as usize]).collect();
         (t.to_csc(), residual)
     }
+}
+
+/// What [`System::solve_penalised`] did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PenalisedReport {
+    /// Newton's report.
+    pub newton: NewtonReport,
+    /// The soft modes penalised (none: a plain solve).
+    pub modes: SoftModes,
+    /// The penalty's force `‖p_r V Vᵀ (x − x₀)‖` at the solution: what
+    /// the solution departs from an equilibrium of the unpenalised energy.
+    pub force: f64,
+    /// Conjugate-gradient iterations over all Newton steps.
+    pub cg_iterations: usize,
+    /// Newton steps whose CG stopped at negative curvature (an indefinite
+    /// `K + p_r VVᵀ`: a descent direction, not the Newton step).
+    pub truncated: usize,
 }
 
 /// The model restricted to its free DOFs, as Newton sees it: a

@@ -104,6 +104,11 @@ impl Hooks for PerimeterHook {
     }
 }
 
+/// The perimeter hook extends planar tissues only: surfaces and
+/// aggregates are left alone.
+impl Hooks<monolayer::tissue::Tissue<3>> for PerimeterHook {}
+impl Hooks<monolayer::aggregate::Aggregate> for PerimeterHook {}
+
 /// S5 (`k_D = 10 k_V`, `λ_A = 5`) Delaunay-updated after every step with the
 /// full map, cells keeping their pressure across neighbour changes.
 fn remodelled_s5() -> Stretch {

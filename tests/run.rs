@@ -22,6 +22,10 @@ fn every_builtin_scene_writes_outputs_that_parse() {
                 &["force", "displacement"][..],
                 &["force_displacement.png"][..],
             ),
+            Scene::Aggregate(_) => (
+                &["displacement", "force", "reaction", "bars"][..],
+                &["displacement.png"][..],
+            ),
             Scene::Wound(_) => (
                 &[
                     "wound_ratio",
@@ -42,7 +46,7 @@ fn every_builtin_scene_writes_outputs_that_parse() {
         let mut lines = csv.lines();
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
         let common: &[&str] = match s {
-            Scene::Extension(_) => &["step"],
+            Scene::Extension(_) | Scene::Aggregate(_) => &["step"],
             _ => &[
                 "step",
                 "time",

@@ -33,7 +33,7 @@ fn examples_equal_the_built_in_scenes() {
     assert_eq!(example("s6.toml"), Stretch::s6(0.5, Some(1e-4)));
     assert_eq!(example("s8.toml"), Stretch::s8_hybrid(240));
     assert_eq!(example("relax.toml"), Stretch::held_active(0.5, 0.0, 30));
-    for name in ["s7", "s7-fixed", "s1"] {
+    for name in ["s7", "s7-fixed", "s1", "s2", "s4", "s5-cylinder"] {
         let path = root().join(format!("examples/scenes/{name}.toml"));
         let file = load(&path).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(Some(file), monolayer::run::builtin(name), "{name}");
@@ -59,7 +59,24 @@ fn every_example_runs_a_short_version() {
     assert!(files.len() >= 5, "{files:?}");
     for path in files {
         let mut scene = match load(&path).unwrap_or_else(|e| panic!("{e}")) {
+            Scene::Stretch(s) if !s.surface.is_plane() => {
+                let mut s = s;
+                s.steps = s.steps.min(3);
+                let run = monolayer::scenes::stretch::run_surface_stretch(&s)
+                    .unwrap_or_else(|err| panic!("{}: {err}", path.display()));
+                assert_eq!(run.steps.len(), s.steps, "{}", path.display());
+                assert!(run.steps.iter().all(|s| s.reaction > 0.0));
+                continue;
+            }
             Scene::Stretch(s) => s,
+            Scene::Aggregate(mut a) => {
+                a.steps = a.steps.min(3);
+                let run = monolayer::scenes::aggregate::run_aggregate(&a)
+                    .unwrap_or_else(|err| panic!("{}: {err}", path.display()));
+                assert_eq!(run.steps.len(), a.steps, "{}", path.display());
+                assert!(run.steps.iter().all(|s| s.displacement > 0.0));
+                continue;
+            }
             Scene::Extension(mut e) => {
                 e.steps = e.steps.min(3);
                 let run = monolayer::scenes::extension::run_extension(&e)

@@ -43,8 +43,13 @@ impl Body for Tissue<2> {
 }
 
 /// A monolayer on a surface in space: re-embedded and re-triangulated at
-/// every remodelling; its networks' zero-energy modes (no bending
-/// stiffness) penalised in the solve when its spec asks for it.
+/// every remodelling. Its networks have zero-energy modes (no bending
+/// stiffness); when its spec asks for the penalty (the default), a step is
+/// solved with the soft modes of the tangent at its start penalised
+/// ([`System::solve_penalised`]), then polished by plain Newton to the
+/// unpenalised equilibrium (kept penalised if polishing fails); a step
+/// the penalised solve cannot do is retried by plain, shifted Newton from
+/// its start.
 impl Body for Tissue<3> {
     type Remodel = Remodel;
 
@@ -83,6 +88,7 @@ impl Body for Tissue<3> {
         };
         add(&r.tissue, &r.state, &mut r.model)?;
         Ok(Some(Remodelled {
+            nodal_born: r.diff.edges_born.clone(),
             tissue: r.tissue,
             model: r.model,
             state: r.state,
@@ -98,7 +104,36 @@ impl Body for Tissue<3> {
         state: &mut [f64],
         newton: &NewtonOptions,
     ) -> Result<NewtonReport, SolveError> {
-        system.solve(state, newton, &mut ())
+        let Some(penalty) = &self.spec.mode_penalty else {
+            return system.solve(state, newton, &mut ());
+        };
+        let start = state.to_vec();
+        match system.solve_penalised(state, newton, penalty, &mut ()) {
+            Ok(penalised) => {
+                // polish: the unpenalised equilibrium from the penalised
+                // one (a step or two; the penalty's pull is gone)
+                let at = state.to_vec();
+                match system.solve(state, newton, &mut ()) {
+                    Ok(polished) => Ok(NewtonReport {
+                        iterations: penalised.newton.iterations + polished.iterations,
+                        shifted_iterations: penalised.newton.shifted_iterations
+                            + polished.shifted_iterations,
+                        cut_iterations: penalised.newton.cut_iterations + polished.cut_iterations,
+                        factorizations: penalised.newton.factorizations + polished.factorizations,
+                        ..polished
+                    }),
+                    Err(_) => {
+                        state.copy_from_slice(&at);
+                        Ok(penalised.newton)
+                    }
+                }
+            }
+            Err(error) => {
+                // a hard step: plain (shifted) Newton from the step's start
+                state.copy_from_slice(&start);
+                system.solve(state, newton, &mut ()).map_err(|_| error)
+            }
+        }
     }
 }
 
@@ -141,6 +176,7 @@ impl Body for crate::aggregate::Aggregate {
             model,
             state: u.to_vec(),
             nodal_events: diff.events(),
+            nodal_born: diff.born,
             vertex_events: 0,
             map: None,
         }))

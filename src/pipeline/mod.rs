@@ -103,6 +103,8 @@ pub struct Remodelled<B = Tissue> {
     pub state: Vec<f64>,
     /// Nodal bars born + died.
     pub nodal_events: usize,
+    /// The nodal bars born (their end nodes).
+    pub nodal_born: Vec<[u32; 2]>,
     /// Vertex bars born + died.
     pub vertex_events: usize,
     /// The map, if one ran.
@@ -146,6 +148,8 @@ pub struct Solved {
 pub struct Remodelling {
     /// Nodal bars born + died.
     pub nodal_events: usize,
+    /// The nodal bars born (their end nodes).
+    pub nodal_born: Vec<[u32; 2]>,
     /// Vertex bars born + died.
     pub vertex_events: usize,
     /// The map, if one ran.
@@ -444,6 +448,7 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     (sim.tissue, sim.state) = (r.tissue, r.state);
     Ok(Some(Remodelling {
         nodal_events: r.nodal_events,
+        nodal_born: r.nodal_born,
         vertex_events: r.vertex_events,
         map: r.map,
     }))

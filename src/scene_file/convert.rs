@@ -6,11 +6,13 @@ use super::raw::{BranchRaw, F, File, NewtonRaw, RemodelRaw};
 use super::{MAX_CUTS_LIMIT, SceneFileError};
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
 use crate::scenes::Scene;
+use crate::scenes::aggregate::AggregateExtension;
 use crate::scenes::extension::Extension;
-use crate::scenes::stretch::{DEFAULT_MAX_CUTS, MAX_GRID_NODES, Remodel, Stretch};
+use crate::scenes::stretch::{DEFAULT_MAX_CUTS, MAX_GRID_NODES, Remodel, Stretch, Surface};
 use crate::scenes::wound::WoundHealing;
 use crate::solver::{Armijo, ForceScale, NewtonOptions, Tolerances};
 use crate::tissue::{AreaTransfer, Branch, Network, Relaxed, TissueSpec};
+use crate::topology::tetra::DEFAULT_TOL_Q;
 use monolayer_elements::law::{LawError, Material};
 use toml::Spanned;
 
@@ -212,6 +214,43 @@ impl File {
                     ));
                 }
             };
+            if let Some(v) = &g.grid_z {
+                // a 3D aggregate: a lattice of (grid + 1) × (grid_y + 1) × (grid_z + 1) nodes
+                let nz = cx.count("geometry.grid_z", v, 1)?;
+                let policy = match (&self.remodel, &remodel) {
+                    (None, _) => None,
+                    (Some(_), Some(Remodel { policy, map: None })) => Some(*policy),
+                    (Some(r), _) => {
+                        return Err(cx.at(
+                            "remodel.map",
+                            &r.map,
+                            "an aggregate remodels without a map (map = \"none\")",
+                        ));
+                    }
+                };
+                let lattice = [grid, grid_y.unwrap_or(grid), nz].map(|n| n.saturating_add(1));
+                if lattice
+                    .iter()
+                    .try_fold(1usize, |a, &n| a.checked_mul(n))
+                    .is_none_or(|n| n > 1 << 22)
+                {
+                    return Err(cx.at(
+                        "geometry.grid_z",
+                        v,
+                        "the lattice has more than 2^22 nodes",
+                    ));
+                }
+                return Ok(Scene::Aggregate(AggregateExtension {
+                    lattice,
+                    amplitude,
+                    seed,
+                    k: spec.nodal.branches[0].k,
+                    force: cx.float("force.total", &f.total, |_| true, "a finite force")?,
+                    steps: cx.count("force.steps", &f.steps, 1)?,
+                    remodel: policy,
+                    tol_q: DEFAULT_TOL_Q,
+                }));
+            }
             return Ok(Scene::Extension(Extension {
                 nx: grid,
                 ny: grid_y.unwrap_or(grid),
@@ -295,7 +334,36 @@ impl File {
             None => DEFAULT_MAX_CUTS,
         };
 
+        let surface = match &g.surface {
+            None => Surface::Plane,
+            Some(v) => match cx.choice(
+                "geometry.surface",
+                v,
+                &[("plane", 0), ("half-cylinder", 1), ("tilted-plane", 2)],
+            )? {
+                0 => Surface::Plane,
+                1 => Surface::HalfCylinder,
+                _ => Surface::TiltedPlane {
+                    angle: match &g.tilt {
+                        Some(t) => cx.float(
+                            "geometry.tilt",
+                            t,
+                            |x| x.abs() <= 2.0 * std::f64::consts::PI,
+                            "an angle in radians, |a| ≤ 2π",
+                        )?,
+                        None => {
+                            return Err(cx.at(
+                                "geometry.surface",
+                                v,
+                                "a tilted plane needs geometry.tilt (radians)",
+                            ));
+                        }
+                    },
+                },
+            },
+        };
         Ok(Scene::Stretch(Stretch {
+            surface,
             grid,
             grid_y,
             amplitude,
@@ -306,6 +374,7 @@ impl File {
             hold_steps,
             remodel,
             clamped,
+            ends_held: l.ends_held.unwrap_or(false),
             newton,
             max_cuts,
         }))

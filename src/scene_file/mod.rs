@@ -22,6 +22,11 @@
 //! grid_y = 10           # ≥ 1, squares along y (default: grid)
 //! amplitude = 0.1       # perturbation, fraction of the spacing, in [0, 0.5)
 //! seed = 1              # ≥ 0
+//! surface = "plane"     # plane | half-cylinder | tilted-plane (a stretch on a
+//!                       # surface in space, MODEL.md §13; default plane)
+//! tilt = 0.7            # tilted-plane only: its angle about x (radians)
+//! grid_z = 4            # [force] only: a 3D aggregate (S2) of
+//!                       # (grid+1)(grid_y+1)(grid_z+1) nodes, ≥ 1
 //!
 //! [tissue]              # required; every key below is optional (defaults shown)
 //! area_penalty = 5.0    # λ_A ≥ 0; 0: no area elements (default 0)
@@ -49,12 +54,15 @@
 //! steps = 60            # load steps ≥ 1
 //! hold_steps = 0        # steps held at the final extension (default 0)
 //! clamped = false       # true: whole boundary clamped (default false: rollers)
+//! ends_held = false     # true: both ends held in x and y (the right one
+//!                       # moved in x) instead of rollers; always on a surface
 //! max_cuts = 6          # automatic load-step cutting, halvings per step, 0…30 (default 6)
 //!
 //! [force]               # an extension scene (S1): one elastic nodal branch only,
 //! total = 2.0           # the total end force on the right side at the last step
 //! steps = 80            # ≥ 1; the left side clamped; [remodel] may only be
-//!                       # policy = "refresh", map = "none" (re-triangulated)
+//!                       # policy = "refresh", map = "none" (re-triangulated);
+//!                       # with grid_z (an aggregate) any policy, map = "none"
 //!
 //! [wound]               # a wound-healing scene (S7): the whole boundary clamped
 //! contract_steps = 50   # steps of contraction before ablation, ≥ 0

@@ -25,6 +25,9 @@ pub(super) struct File {
 pub(super) struct Geometry {
     pub(super) grid: I,
     pub(super) grid_y: Option<I>,
+    pub(super) grid_z: Option<I>,
+    pub(super) surface: Option<S>,
+    pub(super) tilt: Option<F>,
     pub(super) amplitude: F,
     pub(super) seed: I,
 }
@@ -65,6 +68,7 @@ pub(super) struct Loading {
     pub(super) steps: I,
     pub(super) hold_steps: Option<I>,
     pub(super) clamped: Option<bool>,
+    pub(super) ends_held: Option<bool>,
     pub(super) max_cuts: Option<I>,
 }
 

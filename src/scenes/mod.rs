@@ -17,6 +17,8 @@ pub enum Scene {
     Wound(wound::WoundHealing),
     /// A cell-centred rectangle under a ramped end force (S1).
     Extension(extension::Extension),
+    /// A 3D cell aggregate under a ramped end force (S2).
+    Aggregate(aggregate::AggregateExtension),
 }
 
 impl Scene {
@@ -26,6 +28,7 @@ impl Scene {
             Scene::Stretch(s) => s.steps + s.hold_steps,
             Scene::Wound(w) => w.steps(),
             Scene::Extension(e) => e.steps,
+            Scene::Aggregate(a) => a.steps,
         }
     }
 }

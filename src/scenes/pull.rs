@@ -4,7 +4,7 @@
 //! as a [`Stretch`] on a rectangular grid, so it shares the stretch loop,
 //! the outputs and the scene files.
 
-use super::stretch::{Remodel, Stretch};
+use super::stretch::{Remodel, Stretch, Surface};
 use crate::remodel::RestPolicy;
 use crate::tissue::{Network, TissueSpec};
 use monolayer_elements::law::Material;
@@ -69,6 +69,33 @@ impl Stretch {
             hold_steps: hold,
             remodel: policy.map(|policy| Remodel { policy, map: None }),
             ..Self::s5(1.0, 0.0, 0.0)
+        }
+    }
+}
+
+impl Stretch {
+    /// S4: S3 on a half-cylinder of axis `x` whose projection is S3's
+    /// domain (MODEL.md §13; [`Surface::HalfCylinder`], radius 5, the same
+    /// 132 nodes): the triangulation from the nodes' MLLE embedding
+    /// (re-embedded at every remodelling), the networks' zero-energy modes
+    /// penalised, `X = 0` held and `X = 11` pulled to `u_x = 20` with
+    /// `u_y = u_z = 0`; M1 or M2, `policy` as in [`Stretch::s3`].
+    pub fn s4(material: S3Material, policy: Option<RestPolicy>) -> Self {
+        Stretch {
+            surface: Surface::HalfCylinder,
+            ..Self::s3(material, policy)
+        }
+    }
+
+    /// S5's hybrid stretch on a half-cylinder (ours, beyond the source):
+    /// the 10×10 grid on a half-cylinder of radius 5, vertices
+    /// ξ-interpolated in the 3D triangles, vertex bars in ℝ³, cell areas
+    /// as the norm of the rings' vector areas; both ends held, the right
+    /// one pulled by 30 % in 60 steps.
+    pub fn s5_cylinder() -> Self {
+        Stretch {
+            surface: Surface::HalfCylinder,
+            ..Self::s5(1.0, 0.1, 5.0)
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::dofs::Constraints;
 use crate::model::Model;
-use crate::pipeline::{self, Hooks, Protocol, Remodelling, Simulation, Solved, StepObserver};
+use crate::pipeline::{self, Body, Hooks, Protocol, Remodelling, Simulation, Solved, StepObserver};
 use crate::remodel::epm::MapError;
 use crate::remodel::{
     EquilibriumMap, MapNetworks, MapReport, MapTargets, MapVariant, RestPolicy, remesh,
@@ -93,8 +93,51 @@ impl Stretch {
     }
 }
 
+/// Where a stretch's grid lies.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Surface {
+    /// In the plane (a planar tissue, `Tissue<2>`).
+    #[default]
+    Plane,
+    /// On a half-cylinder of axis `x` whose projection on the plane is the
+    /// grid (MODEL.md §13, S4): the grid's `y ∈ [0, H]` becomes the angle
+    /// `θ = π y / H` on the radius `R = H/2`, at `(x, R − R cos θ, R sin θ)`
+    /// (spacing `π/2` along the arc of an 11 × 10 grid).
+    HalfCylinder,
+    /// In a plane through the `x` axis tilted by `angle` (radians) about
+    /// it: `(x, y cos a, y sin a)` — a planar tissue in space, the
+    /// curved-surface code's zero-curvature limit.
+    TiltedPlane {
+        /// The tilt (radians).
+        angle: f64,
+    },
+}
+
+impl Surface {
+    /// Whether the grid stays in the plane (`Tissue<2>`).
+    pub fn is_plane(&self) -> bool {
+        *self == Surface::Plane
+    }
+
+    /// The point in space of the grid point `p` on a grid of height
+    /// `height`.
+    pub fn place(&self, p: [f64; 2], height: f64) -> [f64; 3] {
+        match *self {
+            Surface::Plane => [p[0], p[1], 0.0],
+            Surface::HalfCylinder => {
+                let r = 0.5 * height;
+                let theta = std::f64::consts::PI * p[1] / height;
+                [p[0], r - r * theta.cos(), r * theta.sin()]
+            }
+            Surface::TiltedPlane { angle } => [p[0], p[1] * angle.cos(), p[1] * angle.sin()],
+        }
+    }
+}
+
 /// A stretch test on a perturbed grid: the left side held and the right side
-/// pulled in `x`, both free to slide in `y` (one node pinned in `y`).
+/// pulled in `x`, both free to slide in `y` (one node pinned in `y`) — or,
+/// on a surface in space, both sides held in every component, the right
+/// one moved in `x` (MODEL.md §13: S4's `u_y = u_z = 0` at both ends).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stretch {
     /// Grid of `grid × grid` unit squares (`grid` along `x`).
@@ -119,6 +162,10 @@ pub struct Stretch {
     /// in `x`, both free in `y`). `true`: every boundary node clamped and
     /// moved with the affine stretch `u_x = stretch · (x − x_min)`.
     pub clamped: bool,
+    /// In the plane, with `clamped` false: both ends held in every
+    /// component (the right one moved in `x`) instead of rollers — the
+    /// grips of a stretch on a surface in space, which always has them.
+    pub ends_held: bool,
     /// Newton's options.
     pub newton: NewtonOptions,
     /// Automatic load-step cutting: a step whose Newton solve fails is
@@ -127,6 +174,9 @@ pub struct Stretch {
     /// own commit), recursively, at most `max_cuts` halvings deep (the
     /// smallest sub-step is `2^-max_cuts` of a step). 0: no cutting.
     pub max_cuts: u32,
+    /// Where the grid lies: in the plane, or on a surface in space (run by
+    /// [`run_surface_stretch`]).
+    pub surface: Surface,
 }
 
 /// The default of [`Stretch::max_cuts`].
@@ -151,8 +201,10 @@ impl Stretch {
             hold_steps: 0,
             remodel: None,
             clamped: false,
+            ends_held: false,
             newton: NewtonOptions::source(),
             max_cuts: DEFAULT_MAX_CUTS,
+            surface: Surface::Plane,
         }
     }
 
@@ -269,6 +321,12 @@ pub struct StretchStep {
     pub nodal_events: usize,
     /// Vertex bars born + died in the remodelling after this step.
     pub vertex_events: usize,
+    /// Of the nodal bars born, those closer to the stretch axis `x` than
+    /// across it in the initial configuration (`|Δx| ≥ |Δ⊥|`).
+    pub born_axial: usize,
+    /// Of the nodal bars born, those across the stretch (on a cylinder:
+    /// circumferential).
+    pub born_transversal: usize,
     /// The Equilibrium-Preserving Map of that remodelling, if one ran.
     pub map: Option<MapReport>,
 }
@@ -339,6 +397,7 @@ impl Remodel {
             None => None,
         };
         Ok(Some(Remodelled {
+            nodal_born: r.diff.edges_born.clone(),
             tissue: r.tissue,
             model: r.model,
             state: r.state,
@@ -352,7 +411,10 @@ impl Remodel {
 /// Grip constraints of a stretch on `tissue`'s DOF layout, the nodes
 /// whose `x` the stretch moves, and the right side's nodes (whose reaction
 /// it reports).
-pub fn grips(scene: &Stretch, tissue: &Tissue) -> (Constraints, Vec<usize>, Vec<usize>) {
+pub fn grips<const D: usize>(
+    scene: &Stretch,
+    tissue: &Tissue<D>,
+) -> (Constraints, Vec<usize>, Vec<usize>) {
     let (left, right) = (tissue.left_side(0.5), tissue.right_side(0.5));
     let mut constraints = tissue.no_constraints();
     let moved = if scene.clamped {
@@ -362,6 +424,12 @@ pub fn grips(scene: &Stretch, tissue: &Tissue) -> (Constraints, Vec<usize>, Vec<
     };
     if scene.clamped {
         moved.iter().for_each(|&i| constraints.fix_node(i));
+    } else if scene.ends_held || D == 3 {
+        // in space: both ends held in every component (rollers would leave
+        // the tissue free to move out of the plane of the grips)
+        left.iter()
+            .chain(&right)
+            .for_each(|&i| constraints.fix_node(i));
     } else {
         // grips on rollers: both sides held in x only, free to contract
         // laterally; one node pinned in y removes the rigid translation.
@@ -378,8 +446,9 @@ pub fn grips(scene: &Stretch, tissue: &Tissue) -> (Constraints, Vec<usize>, Vec<
     (constraints, moved, right)
 }
 
-/// The stretch scene as the pipeline runs it: the grips and the rows.
-pub struct StretchProtocol<'a> {
+/// The stretch scene as the pipeline runs it: the grips and the rows; in
+/// the plane (`D = 2`) or on a surface in space (`D = 3`).
+pub struct StretchProtocol<'a, const D: usize = 2> {
     scene: &'a Stretch,
     /// The moved nodes, their initial `x` and their displacement at full
     /// stretch.
@@ -387,9 +456,11 @@ pub struct StretchProtocol<'a> {
     x0: Vec<f64>,
     full: Vec<f64>,
     right: Vec<usize>,
+    /// The initial node positions.
+    reference: Vec<[f64; D]>,
 }
 
-impl<'a> StretchProtocol<'a> {
+impl<'a, const D: usize> StretchProtocol<'a, D> {
     /// The protocol of `scene` (validated when it builds its tissue).
     pub fn new(scene: &'a Stretch) -> Self {
         Self {
@@ -398,6 +469,7 @@ impl<'a> StretchProtocol<'a> {
             x0: Vec::new(),
             full: Vec::new(),
             right: Vec::new(),
+            reference: Vec::new(),
         }
     }
 
@@ -407,22 +479,35 @@ impl<'a> StretchProtocol<'a> {
     }
 }
 
-impl Protocol for StretchProtocol<'_> {
+impl<const D: usize> Protocol for StretchProtocol<'_, D>
+where
+    Tissue<D>: Body<Remodel = Remodel>,
+{
     type Record = StretchStep;
-    type Body = Tissue;
+    type Body = Tissue<D>;
 
-    fn tissue(&mut self) -> Result<Tissue, SceneError> {
+    fn tissue(&mut self) -> Result<Tissue<D>, SceneError> {
         let scene = self.scene;
         scene.validate()?;
-        let tissue = Tissue::new(
-            rectangle_grid(
-                scene.grid,
-                scene.grid_y.unwrap_or(scene.grid),
-                scene.amplitude,
-                scene.seed,
-            ),
-            scene.spec.clone(),
-        )?;
+        if D == 2 && !scene.surface.is_plane() {
+            return Err(SceneError::Unsupported(
+                "a stretch on a surface in space in the plane (run it with run_surface_stretch)",
+            ));
+        }
+        let height = scene.grid_y.unwrap_or(scene.grid) as f64;
+        let points: Vec<[f64; D]> = rectangle_grid(
+            scene.grid,
+            scene.grid_y.unwrap_or(scene.grid),
+            scene.amplitude,
+            scene.seed,
+        )
+        .into_iter()
+        .map(|p| {
+            let q = scene.surface.place(p, height);
+            std::array::from_fn(|k| q[k])
+        })
+        .collect();
+        let tissue = Tissue::new(points, scene.spec.clone())?;
         let (_, moved, right) = grips(scene, &tissue);
         let x_min = tissue
             .nodes
@@ -444,6 +529,7 @@ impl Protocol for StretchProtocol<'_> {
             })
             .collect();
         (self.moved, self.right) = (moved, right);
+        self.reference = tissue.nodes.clone();
         Ok(tissue)
     }
 
@@ -463,7 +549,7 @@ impl Protocol for StretchProtocol<'_> {
         self.scene.remodel
     }
 
-    fn constraints(&self, tissue: &Tissue) -> Constraints {
+    fn constraints(&self, tissue: &Tissue<D>) -> Constraints {
         grips(self.scene, tissue).0
     }
 
@@ -472,13 +558,13 @@ impl Protocol for StretchProtocol<'_> {
     }
 
     /// Puts the moved nodes at `at` of the full stretch.
-    fn load(&mut self, _step: usize, at: f64, sim: &mut Simulation) {
+    fn load(&mut self, _step: usize, at: f64, sim: &mut Simulation<Tissue<D>>) {
         for ((&i, &x), &d) in self.moved.iter().zip(&self.x0).zip(&self.full) {
             sim.state[sim.tissue.dofs.node(i, 0)] = x + d * at;
         }
     }
 
-    fn record(&mut self, step: usize, sim: &Simulation, solved: &Solved) -> StretchStep {
+    fn record(&mut self, step: usize, sim: &Simulation<Tissue<D>>, solved: &Solved) -> StretchStep {
         let (tissue, model, u) = (&sim.tissue, sim.system.model(), &sim.state);
         let residual = sim.system.residual(u);
         let changes: Vec<f64> = tissue
@@ -509,6 +595,8 @@ impl Protocol for StretchProtocol<'_> {
             mean_area_change: changes.iter().sum::<f64>() / changes.len().max(1) as f64,
             nodal_events: 0,
             vertex_events: 0,
+            born_axial: 0,
+            born_transversal: 0,
             map: None,
         }
     }
@@ -516,6 +604,16 @@ impl Protocol for StretchProtocol<'_> {
     fn remodelled(&self, record: &mut StretchStep, r: &Remodelling) {
         (record.nodal_events, record.vertex_events, record.map) =
             (r.nodal_events, r.vertex_events, r.map.clone());
+        let axial = r
+            .nodal_born
+            .iter()
+            .filter(|&&[a, b]| {
+                let (p, q) = (&self.reference[a as usize], &self.reference[b as usize]);
+                let across = (1..D).map(|k| (q[k] - p[k]).powi(2)).sum::<f64>().sqrt();
+                (q[0] - p[0]).abs() >= across
+            })
+            .count();
+        (record.born_axial, record.born_transversal) = (axial, r.nodal_born.len() - axial);
     }
 }
 
@@ -539,5 +637,27 @@ pub fn run_stretch_with_hooks<H: Hooks + ?Sized, O: StepObserver<StretchStep> + 
     hooks: &mut H,
     observe: &mut O,
 ) -> Result<StretchRun, SceneError> {
-    pipeline::run(&mut StretchProtocol::new(scene), hooks, observe)
+    pipeline::run(&mut StretchProtocol::<2>::new(scene), hooks, observe)
+}
+
+/// A finished stretch on a surface in space.
+pub type SurfaceStretchRun = pipeline::Run<StretchStep, Tissue<3>>;
+
+/// Runs a stretch scene on its surface in space ([`Stretch::surface`]; a
+/// planar grid is then the plane `z = 0` of space).
+pub fn run_surface_stretch(scene: &Stretch) -> Result<SurfaceStretchRun, SceneError> {
+    run_surface_stretch_with_hooks(scene, &mut (), &mut ())
+}
+
+/// [`run_surface_stretch`] with the user's `hooks`; `observe` sees every
+/// step.
+pub fn run_surface_stretch_with_hooks<
+    H: Hooks<Tissue<3>> + ?Sized,
+    O: StepObserver<StretchStep, Tissue<3>> + ?Sized,
+>(
+    scene: &Stretch,
+    hooks: &mut H,
+    observe: &mut O,
+) -> Result<SurfaceStretchRun, SceneError> {
+    pipeline::run(&mut StretchProtocol::<3>::new(scene), hooks, observe)
 }

@@ -12,6 +12,7 @@
 mod convergence;
 mod line_search;
 mod linear;
+pub mod modes;
 mod newton;
 mod problem;
 
@@ -22,6 +23,7 @@ pub use linear::{
     NESTED_DISSECTION_MIN, Ordering, PARALLEL_MIN, Precision, SUPERNODAL_MIN, SparseCholesky,
     SparseLdlt, nested_dissection,
 };
+pub use modes::{ModeError, ModePenalty, Penalised, PenalisedSolver, SoftModes, soft_modes};
 pub use newton::{
     Iteration, Newton, NewtonOptions, NewtonReport, Observer, ROUND_OFF, SolveError, Stop, newton,
 };

@@ -243,6 +243,9 @@ pub enum SolveError {
         /// What it must be.
         why: &'static str,
     },
+    /// The soft modes of a penalised solve could not be found.
+    #[error("soft modes: {0}")]
+    Modes(String),
     /// The linear solver was analysed for another pattern.
     #[error("the linear solver was analysed for another sparsity pattern")]
     PatternMismatch,

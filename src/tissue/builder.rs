@@ -2,6 +2,7 @@
 
 use crate::dofs::{Constraints, DofMap};
 use crate::model::{ConnectivityError, ElementSet, Model, SetHandle};
+use crate::solver::ModePenalty;
 use crate::topology::mlle::{self, EmbeddingError, MlleOptions, Normalisation};
 use crate::topology::{Topology, TopologyError};
 use monolayer_elements::law::{AnyLaw, LawError, Material};
@@ -225,6 +226,14 @@ pub struct TissueSpec {
     /// On a surface in space: the neighbours of each node in its 2D
     /// embedding (MLLE's `k`, MODEL.md §13: 8).
     pub embedding_neighbours: usize,
+    /// On a surface in space: how the embedding's coordinates are scaled —
+    /// to match the neighbour distances (ours: close to isometric on a
+    /// developable surface) or to unit covariance (the source's).
+    pub embedding_normalisation: Normalisation,
+    /// On a surface in space: the penalty on the networks' zero-energy
+    /// modes (MODEL.md §13; `None`: none — the tangent is then singular).
+    /// Ignored in the plane.
+    pub mode_penalty: Option<ModePenalty>,
 }
 
 impl Default for TissueSpec {
@@ -243,6 +252,8 @@ impl Default for TissueSpec {
             wound: Wound::default(),
             theta: 0.5,
             embedding_neighbours: 8,
+            embedding_normalisation: Normalisation::NeighbourDistances,
+            mode_penalty: Some(ModePenalty::default()),
         }
     }
 }
@@ -346,7 +357,8 @@ fn distance<const D: usize>(p: [f64; D], q: [f64; D]) -> f64 {
 
 /// The points a tissue's topology is computed from: the nodes themselves
 /// in the plane; on a surface in space their 2D embedding (MLLE with
-/// `spec.embedding_neighbours` neighbours), oriented like `previous` if
+/// `spec.embedding_neighbours` neighbours; coordinates in their plane when
+/// they all lie in one), oriented like `previous` if
 /// given (an embedding is defined up to a reflection; a mirrored one would
 /// turn every triangle).
 pub(crate) fn planar_points<const D: usize>(
@@ -357,11 +369,16 @@ pub(crate) fn planar_points<const D: usize>(
     match D {
         2 => Ok(points.iter().map(|p| [p[0], p[1]]).collect()),
         3 => {
-            let options = MlleOptions {
-                normalisation: Normalisation::NeighbourDistances,
-                ..MlleOptions::default()
+            let mut planar = match plane_coordinates(points) {
+                Some(p) => p,
+                None => {
+                    let options = MlleOptions {
+                        normalisation: spec.embedding_normalisation,
+                        ..MlleOptions::default()
+                    };
+                    mlle::mlle(points, spec.embedding_neighbours, &options)?
+                }
             };
-            let mut planar = mlle::mlle(points, spec.embedding_neighbours, &options)?;
             if let Some(old) = previous.filter(|o| o.len() == planar.len()) {
                 // the sign of the 2×2 cross-covariance's determinant: a
                 // reflection between the embeddings when negative
@@ -390,6 +407,48 @@ pub(crate) fn planar_points<const D: usize>(
             why: "a tissue lies in the plane (2) or on a surface in space (3)",
         }),
     }
+}
+
+/// Points in space that lie in one plane (to `1e-12` of their extent) in
+/// orthonormal coordinates of that plane: the exact isometric embedding,
+/// whose Delaunay triangulation is the planar one (MLLE's is only nearly
+/// a similarity, which can flip a nearly cocircular quad). `None` for
+/// points off a plane.
+fn plane_coordinates<const D: usize>(points: &[[f64; D]]) -> Option<Vec<[f64; 2]>> {
+    use monolayer_elements::nalgebra::{Matrix3, Vector3};
+    if D != 3 || points.len() < 3 {
+        return None;
+    }
+    let v = |p: &[f64; D]| Vector3::new(p[0], p[1], p[2]);
+    let n = points.len() as f64;
+    let centre = points.iter().fold(Vector3::zeros(), |a, p| a + v(p)) / n;
+    let mut covariance = Matrix3::zeros();
+    for p in points {
+        let d = v(p) - centre;
+        covariance += d * d.transpose();
+    }
+    let eigen = covariance.symmetric_eigen();
+    let mut order = [0, 1, 2];
+    order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
+    let axis = |k: usize| eigen.eigenvectors.column(order[k]).into_owned();
+    let (e1, e2, normal) = (axis(0), axis(1), axis(2));
+    let extent = points
+        .iter()
+        .map(|p| (v(p) - centre).norm())
+        .fold(0.0, f64::max);
+    let off = points
+        .iter()
+        .map(|p| (v(p) - centre).dot(&normal).abs())
+        .fold(0.0, f64::max);
+    (extent > 0.0 && off <= 1e-12 * extent).then(|| {
+        points
+            .iter()
+            .map(|p| {
+                let d = v(p) - centre;
+                [d.dot(&e1), d.dot(&e2)]
+            })
+            .collect()
+    })
 }
 
 fn check(name: &'static str, value: f64, ok: bool, why: &'static str) -> Result<(), TissueError> {
