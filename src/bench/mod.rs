@@ -11,6 +11,8 @@
 //! * [`accuracy`] — error against time step (S8 single bar, closed form);
 //! * [`scenes`] — tangent path, Newton tolerance, ξ-relaxation, EPM and the
 //!   source's table 4.2 on S5/S6;
+//! * `three_d` — the 3D systems: tetrahedralisation, Newton on an
+//!   aggregate, MLLE, the soft-mode penalty;
 //! * [`scaling`] — the synthetic hybrid model to 10⁵ cells, one child
 //!   process per size (the binary re-launches itself: the benchmarks live
 //!   in the `monolayer` binary, not in the library).
@@ -28,11 +30,13 @@ mod scaling_report;
 pub mod scenes;
 mod solver_report;
 mod source_report;
+mod three_d;
 
 use accuracy_report::*;
 use scaling_report::*;
 use solver_report::*;
 use source_report::*;
+use three_d::section_3d;
 
 pub use elements::*;
 
@@ -170,7 +174,7 @@ pub fn report_with_plots(quick: bool, million: bool, plots: Option<&Path>) -> St
     );
     let _ = writeln!(
         s,
-        "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model.\n"
+        "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model · 9 three dimensions (tetrahedralisation, aggregates, MLLE, the mode penalty).\n"
     );
     section_time_step(&mut s, &plan, &tag, plots);
     section_wound_time_step(&mut s, &plan, &tag);
@@ -182,6 +186,7 @@ pub fn report_with_plots(quick: bool, million: bool, plots: Option<&Path>) -> St
     section_table_4_2(&mut s, &plan, &tag);
     section_effects(&mut s, &plan, &tag);
     section_assembly(&mut s, &plan, &tag);
+    section_3d(&mut s, &plan, &tag);
     scaling::remove_child_exe();
     let _ = writeln!(
         s,
