@@ -28,6 +28,10 @@ enum Command {
         /// Output folder (default: out/<scene>).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Run in a folder that holds files no monolayer run wrote (they
+        /// are left alone).
+        #[arg(long)]
+        force: bool,
     },
     /// List the built-in scenes.
     Scenes,
@@ -122,14 +126,24 @@ fn main() -> ExitCode {
     let result = match cli.command.unwrap_or(Command::Run {
         scene: None,
         out: None,
+        force: false,
     }) {
-        Command::Run { scene, out } => run(scene.as_deref().unwrap_or(DEFAULT_SCENE), out),
+        Command::Run { scene, out, force } => {
+            run(scene.as_deref().unwrap_or(DEFAULT_SCENE), out, force)
+        }
         Command::ExportTangent { scene, step, out } => export_tangent(&scene, step, out),
         Command::Scenes => {
-            for (name, what) in monolayer::run::SCENES.iter().chain(EXTRA_SCENES) {
-                println!("{name:12} {what}");
+            use std::io::Write;
+            let mut out = std::io::stdout().lock();
+            let listed = monolayer::run::SCENES
+                .iter()
+                .chain(EXTRA_SCENES)
+                .try_for_each(|(name, what)| writeln!(out, "{name:12} {what}"));
+            match listed {
+                // a closed pipe (`monolayer scenes | head -1`) ends quietly
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+                other => other.map_err(|e| e.into()),
             }
-            Ok(())
         }
         Command::CheckTangents {
             json,
@@ -271,7 +285,7 @@ fn export_tangent(
     Ok(())
 }
 
-fn run(scene: &str, out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Error>> {
+fn run(scene: &str, out: Option<PathBuf>, force: bool) -> Result<(), Box<dyn std::error::Error>> {
     if scene == "truss" {
         return truss();
     }
@@ -289,7 +303,7 @@ fn run(scene: &str, out: Option<PathBuf>) -> Result<(), Box<dyn std::error::Erro
         bar.set_length(n as u64);
         bar.set_position(k as u64);
     };
-    let summary = monolayer::run::run_scene_with_hooks(&label, &loaded, &out, &mut (), progress);
+    let summary = monolayer::run::run_scene_into(&label, &loaded, &out, &mut (), progress, force);
     bar.finish_and_clear();
     let summary = summary?;
     report(&label, &summary, &out);

@@ -2,7 +2,9 @@
 //! ParaView frames and the pictures a user looks at (spec §11).
 
 use crate::model::Model;
-use crate::output::{self, Column, Frame, PvdWriter, SeriesWriter, write_summary_json};
+use crate::output::{
+    self, Column, Frame, PvdWriter, RunDir, RunDirError, SeriesWriter, Status, write_summary_json,
+};
 use crate::pipeline::{Body, SceneHooks, StepObserver};
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
 use crate::scenes::Scene;
@@ -185,6 +187,21 @@ pub enum RunError {
     /// An output could not be written.
     #[error(transparent)]
     Output(#[from] output::OutputError),
+    /// The output folder cannot be taken for the run.
+    #[error(transparent)]
+    Dir(#[from] RunDirError),
+}
+
+impl RunError {
+    /// The step a failed run stopped at, when the error knows it.
+    pub fn step(&self) -> Option<usize> {
+        match self {
+            RunError::Scene(SceneError::Solve { step, .. } | SceneError::Map { step, .. }) => {
+                Some(*step)
+            }
+            _ => None,
+        }
+    }
 }
 
 /// What a run wrote and measured.
@@ -550,20 +567,48 @@ pub fn run_scene(
 /// Runs `scene` (a built-in or one read from a file), labelled `name` in
 /// titles and the summary, with the user's `hooks` (their own element sets
 /// in every model the scene builds, their energies as `energy_<set>`
-/// columns of `series.csv`), writing the outputs of [`run_scene`].
+/// columns of `series.csv`), writing the outputs of [`run_scene`] — into a
+/// folder that holds only monolayer runs' files ([`run_scene_into`] with
+/// `force` runs among others).
 pub fn run_scene_with_hooks(
     name: &str,
     scene: &Scene,
     out: &Path,
     hooks: &mut dyn SceneHooks,
-    mut progress: impl FnMut(usize, usize),
+    progress: impl FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
-    match scene {
+    run_scene_into(name, scene, out, hooks, progress, false)
+}
+
+/// [`run_scene_with_hooks`] with the folder taken as a transaction
+/// ([`RunDir`]): refused if another run holds it, or if it holds files no
+/// run wrote (unless `force`); the previous run's files removed first; a
+/// `manifest.json` written last saying `complete`, or `failed` with the
+/// step and the cause (the error is returned too).
+pub fn run_scene_into(
+    name: &str,
+    scene: &Scene,
+    out: &Path,
+    hooks: &mut dyn SceneHooks,
+    mut progress: impl FnMut(usize, usize),
+    force: bool,
+) -> Result<RunSummary, RunError> {
+    let dir = RunDir::open(out, name, &format!("{scene:?}"), force)?;
+    let result = match scene {
         Scene::Stretch(s) => run_stretch_scene(name, s, out, hooks, &mut progress),
         Scene::Wound(w) => run_wound_scene(name, w, out, hooks, &mut progress),
         Scene::Extension(e) => run_extension_scene(name, e, out, hooks, &mut progress),
         Scene::Aggregate(a) => run_aggregate_scene(name, a, out, hooks, &mut progress),
-    }
+    };
+    let status = match &result {
+        Ok(_) => Status::Complete,
+        Err(e) => Status::Failed {
+            step: e.step(),
+            cause: e.to_string(),
+        },
+    };
+    dir.finish(&status)?;
+    result
 }
 
 /// The stretch scene `scene`, labelled `name`: `reaction.png` and

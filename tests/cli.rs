@@ -139,3 +139,38 @@ fn scene_files_validate_and_run_from_the_command_line() {
     assert!(out.join("series.csv").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_closed_pipe_ends_the_scene_list_quietly() {
+    // the reading end closed before the list is written (as `| head -0`
+    // does; the process starts in milliseconds, the close is immediate):
+    // every write meets a closed pipe
+    for _ in 0..3 {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+            .arg("scenes")
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let output = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        assert!(output.status.success(), "{:?} {stderr}", output.status);
+    }
+}
+
+#[test]
+fn an_oversized_scene_file_is_refused_unread() {
+    let path = std::env::temp_dir().join(format!("monolayer-big-{}.toml", std::process::id()));
+    let mut text = String::from("[geometry]\n");
+    while text.len() <= 2 << 20 {
+        text.push_str("# padding padding padding padding padding padding padding\n");
+    }
+    std::fs::write(&path, &text).unwrap();
+    let out = monolayer(&["validate", path.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("larger than 1048576 bytes"), "{stderr}");
+    let _ = std::fs::remove_file(&path);
+}

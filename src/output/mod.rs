@@ -6,7 +6,10 @@
 //! * [`write_vtu`] — one snapshot ([`Frame`]) as a VTK XML unstructured grid
 //!   for ParaView, and [`PvdWriter`] — the `.pvd` time collection of them;
 //! * [`plot_series`] and [`plot_frame`] — PNG (or SVG) pictures: time series
-//!   as lines with a legend, and the tissue coloured by a cell field.
+//!   as lines with a legend, and the tissue coloured by a cell field;
+//! * [`RunDir`] — a run's folder as a transaction: owned and locked,
+//!   cleared of the run before it, every file renamed into place, a
+//!   manifest written last saying whether the run is complete.
 //!
 //! The layer knows nothing of tissues: it takes plain data ([`Frame`],
 //! `f64` rows, `(x, y)` points), so any scene can feed it.
@@ -17,6 +20,7 @@
 
 mod frame;
 mod plot;
+pub mod run_dir;
 mod series;
 mod vtk;
 
@@ -26,6 +30,7 @@ use std::path::{Path, PathBuf};
 
 pub use frame::{Field, Frame, FrameError};
 pub use plot::{DEFAULT_PLOT_SIZE, plot_frame, plot_series};
+pub use run_dir::{LOCK_FILE, MANIFEST_FILE, Manifest, RunDir, RunDirError, Status};
 pub use series::{Column, SeriesWriter, write_summary_json};
 pub use vtk::{PvdWriter, write_vtu};
 

@@ -191,23 +191,23 @@ fn render(path: &Path, size: (u32, u32), scene: &impl Scene) -> Result<(), Outpu
         path: path.to_path_buf(),
         message: message.clone(),
     })?;
-    // Create the file here, so that a missing folder or a permission is
-    // an I/O error naming the path; the backend then overwrites it.
-    std::fs::File::create(path).map_err(|e| io_error(path, e))?;
-    let drawn = if svg {
-        let root = SVGBackend::new(path, size).into_drawing_area();
-        scene.draw(&root).and_then(|()| Ok(root.present()?))
-    } else {
-        let root = BitMapBackend::new(path, size).into_drawing_area();
-        scene.draw(&root).and_then(|()| Ok(root.present()?))
-    };
-    drawn.map_err(|e| {
-        // The backend writes what it has when dropped; drop that.
-        let _ = std::fs::remove_file(path);
-        OutputError::Plot {
+    // drawn under a temporary name and renamed into place: a killed run
+    // never leaves half a picture
+    super::run_dir::write_atomically(path, |tmp| {
+        // Create the file here, so that a missing folder or a permission
+        // is an I/O error naming the path; the backend then overwrites it.
+        std::fs::File::create(tmp).map_err(|e| io_error(path, e))?;
+        let drawn = if svg {
+            let root = SVGBackend::new(tmp, size).into_drawing_area();
+            scene.draw(&root).and_then(|()| Ok(root.present()?))
+        } else {
+            let root = BitMapBackend::new(tmp, size).into_drawing_area();
+            scene.draw(&root).and_then(|()| Ok(root.present()?))
+        };
+        drawn.map_err(|e| OutputError::Plot {
             path: path.to_path_buf(),
             message: e.to_string(),
-        }
+        })
     })
 }
 

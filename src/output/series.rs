@@ -194,26 +194,31 @@ fn quote(s: &str) -> String {
 /// Writes `value` (e.g. a [`serde_json::Value`], or any serialisable
 /// summary) as pretty-printed JSON to `path`.
 ///
-/// JSON has no NaN: serde_json writes a non-finite `f64` as `null`.
+/// JSON has no NaN: serde_json writes a non-finite `f64` as `null`. The
+/// file is written under a temporary name and renamed into place.
 pub fn write_summary_json<T: serde::Serialize + ?Sized>(
     path: impl AsRef<Path>,
     value: &T,
 ) -> Result<(), OutputError> {
     let path = path.as_ref();
-    let mut out = create(path)?;
-    serde_json::to_writer_pretty(&mut out, value).map_err(|source| {
-        if source.is_io() {
-            io_error(path, std::io::Error::other(source.to_string()))
-        } else {
-            OutputError::Json {
-                path: path.to_path_buf(),
-                source,
+    super::run_dir::write_atomically(path, |tmp| {
+        let mut out = File::create(tmp)
+            .map(std::io::BufWriter::new)
+            .map_err(|e| io_error(path, e))?;
+        serde_json::to_writer_pretty(&mut out, value).map_err(|source| {
+            if source.is_io() {
+                io_error(path, std::io::Error::other(source.to_string()))
+            } else {
+                OutputError::Json {
+                    path: path.to_path_buf(),
+                    source,
+                }
             }
-        }
-    })?;
-    out.write_all(b"\n")
-        .and_then(|()| out.flush())
-        .map_err(|e| io_error(path, e))
+        })?;
+        out.write_all(b"\n")
+            .and_then(|()| out.flush())
+            .map_err(|e| io_error(path, e))
+    })
 }
 
 #[cfg(test)]

@@ -39,6 +39,7 @@ const KIND_TETRAHEDRON: i32 = 3;
 ///
 /// Arrays are base64-encoded binary, so values read back exactly. The frame
 /// is validated first ([`Frame::validate`]): nothing non-finite is written.
+/// The file is written under a temporary name and renamed into place.
 pub fn write_vtu(path: impl AsRef<Path>, frame: &Frame) -> Result<(), OutputError> {
     let path = path.as_ref();
     frame.validate().map_err(|source| OutputError::Frame {
@@ -46,12 +47,22 @@ pub fn write_vtu(path: impl AsRef<Path>, frame: &Frame) -> Result<(), OutputErro
         source,
     })?;
     let vtk = to_vtk(frame);
-    let mut out = create(path)?;
-    vtk.write_xml(&mut out).map_err(|e| OutputError::Vtk {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    out.flush().map_err(|e| io_error(path, e))
+    super::run_dir::write_atomically(path, |tmp| {
+        let mut out = create(tmp).map_err(|e| renamed(e, path))?;
+        vtk.write_xml(&mut out).map_err(|e| OutputError::Vtk {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        out.flush().map_err(|e| io_error(path, e))
+    })
+}
+
+/// An error about a temporary file, named by the file it stands for.
+fn renamed(e: OutputError, path: &Path) -> OutputError {
+    match e {
+        OutputError::Io { source, .. } => io_error(path, source),
+        other => other,
+    }
 }
 
 fn to_vtk(frame: &Frame) -> Vtk {
@@ -235,10 +246,13 @@ impl PvdWriter {
             ));
         }
         xml.push_str("  </Collection>\n</VTKFile>\n");
-        let mut out = create(&self.path)?;
-        out.write_all(xml.as_bytes())
-            .and_then(|()| out.flush())
-            .map_err(|e| io_error(&self.path, e))
+        // renamed into place: the collection on disk is always whole
+        super::run_dir::write_atomically(&self.path, |tmp| {
+            let mut out = create(tmp).map_err(|e| renamed(e, &self.path))?;
+            out.write_all(xml.as_bytes())
+                .and_then(|()| out.flush())
+                .map_err(|e| io_error(&self.path, e))
+        })
     }
 
     /// The `(time, file)` entries recorded so far.

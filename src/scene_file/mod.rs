@@ -139,6 +139,36 @@ use std::path::{Path, PathBuf};
 /// far below any meaningful increment).
 const MAX_CUTS_LIMIT: u32 = 30;
 
+/// The largest scene file read (bytes): a scene is a few dozen lines; a
+/// bigger file is not one (and is not read into memory whole).
+pub const MAX_SCENE_FILE_BYTES: u64 = 1 << 20;
+
+/// The text of the scene file at `path`, at most
+/// [`MAX_SCENE_FILE_BYTES`] long.
+fn read_scene_text(path: &Path) -> Result<String, SceneFileError> {
+    use std::io::Read;
+    let io = |source| SceneFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_SCENE_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_SCENE_FILE_BYTES {
+        return Err(io(std::io::Error::other(format!(
+            "larger than {MAX_SCENE_FILE_BYTES} bytes: not a scene file"
+        ))));
+    }
+    String::from_utf8(bytes).map_err(|_| {
+        io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "not UTF-8 text",
+        ))
+    })
+}
+
 /// Why a scene file could not be read.
 #[derive(Debug)]
 pub enum SceneFileError {
@@ -215,10 +245,7 @@ impl std::error::Error for SceneFileError {
 /// Reads the scene file at `path` (see the [module docs](self) for the
 /// format); errors name the file by its path.
 pub fn load(path: &Path) -> Result<Scene, SceneFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SceneFileError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = read_scene_text(path)?;
     parse(&text, &path.display().to_string())
 }
 
@@ -232,10 +259,7 @@ pub fn parse(text: &str, origin: &str) -> Result<Scene, SceneFileError> {
 
 /// [`load`] of a stretch scene; a wound scene is an error.
 pub fn load_scene(path: &Path) -> Result<Stretch, SceneFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SceneFileError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = read_scene_text(path)?;
     parse_scene(&text, &path.display().to_string())
 }
 

@@ -1,0 +1,280 @@
+//! A run's output folder as a transaction.
+//!
+//! * **Ownership.** A run takes its folder with [`RunDir::open`]: it
+//!   refuses a folder another live run holds (a lock file with that run's
+//!   process id) and one holding files no run of this program wrote
+//!   (unless forced); it removes the files of the run before it — those its
+//!   manifest lists, or, after a killed run (a lock left by a dead
+//!   process, no manifest), every file of this program's names. Taking the
+//!   lock proves the folder writable before step 1.
+//! * **Atomic files.** Every file but the streamed series is written to a
+//!   hidden temporary name and renamed into place ([`write_atomically`]):
+//!   a killed run leaves either the old file or the new one, never half of
+//!   one. `frames.pvd` lists a frame only once its `.vtu` is in place.
+//! * **The manifest** (`manifest.json`), written last and atomically by
+//!   [`RunDir::finish`], says whether the folder is complete: `complete`,
+//!   or `failed` with the step and the cause, the scene, a hash of its
+//!   parameters, the program's version and the files of this run. A folder
+//!   without a manifest holds a run that did not finish (killed): its
+//!   series has every step completed, each row whole.
+
+use super::{OutputError, io_error};
+use std::fs::OpenOptions;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The manifest's file name.
+pub const MANIFEST_FILE: &str = "manifest.json";
+/// The lock's file name.
+pub const LOCK_FILE: &str = ".monolayer.lock";
+
+/// Why a folder cannot be taken for a run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// Another run (alive) holds the folder.
+    #[error("{}: in use by another run (process {pid}); wait for it, or use another folder", .path.display())]
+    Locked {
+        /// The folder.
+        path: PathBuf,
+        /// The process holding it.
+        pid: u32,
+    },
+    /// The folder holds files this program did not write.
+    #[error("{}: holds files no monolayer run wrote ({}); use another folder, or --force to run there anyway", .path.display(), .files.join(", "))]
+    Foreign {
+        /// The folder.
+        path: PathBuf,
+        /// Some of those files.
+        files: Vec<String>,
+    },
+    /// The folder cannot be created, read or written.
+    #[error(transparent)]
+    Io(#[from] OutputError),
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    /// Every step ran and every output was written.
+    Complete,
+    /// The run stopped: at a step (if known), for a cause.
+    Failed {
+        /// The step it stopped at.
+        step: Option<usize>,
+        /// Why, in the CLI's words.
+        cause: String,
+    },
+}
+
+/// The manifest of a finished run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Manifest {
+    /// `complete` or `failed`.
+    pub status: String,
+    /// The step a failed run stopped at.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub failed_at_step: Option<usize>,
+    /// Why a run failed.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub cause: Option<String>,
+    /// The scene's label.
+    pub scene: String,
+    /// A hash of the scene's parameters (FNV-1a of their full listing).
+    pub scene_hash: String,
+    /// The program's version.
+    pub version: String,
+    /// The files of this run, sorted.
+    pub files: Vec<String>,
+}
+
+/// A folder taken for a run (see the module docs).
+pub struct RunDir {
+    path: PathBuf,
+    scene: String,
+    hash: String,
+}
+
+/// Whether `name` is a file this program writes into a run folder.
+pub fn is_run_file(name: &str) -> bool {
+    let frame = name.starts_with("frame_") && name.ends_with(".vtu");
+    let temporary = name.starts_with(".tmp-");
+    frame
+        || temporary
+        || name.ends_with(".png")
+        || name.ends_with(".svg")
+        || [
+            super::SERIES_FILE,
+            super::SUMMARY_FILE,
+            super::PVD_FILE,
+            MANIFEST_FILE,
+        ]
+        .contains(&name)
+}
+
+/// FNV-1a, 64 bits, as 16 hex digits.
+pub fn fnv1a(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+fn process_alive(pid: u32) -> bool {
+    pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// Writes a file at `path` through `write`, which is handed a hidden
+/// temporary path in the same folder (ending like `path`, so that a writer
+/// choosing the format by extension picks the same), then renames it into
+/// place. On error the temporary file is removed.
+pub fn write_atomically<T>(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<T, OutputError>,
+) -> Result<T, OutputError> {
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let temporary = path.with_file_name(format!(".tmp-{}-{name}", std::process::id()));
+    match write(&temporary) {
+        Ok(value) => {
+            std::fs::rename(&temporary, path).map_err(|e| io_error(path, e))?;
+            Ok(value)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&temporary);
+            Err(e)
+        }
+    }
+}
+
+impl RunDir {
+    /// Takes `path` for a run of scene `scene` whose parameters list as
+    /// `parameters` (see the module docs); `force` runs in a folder that
+    /// holds other files too (they are left alone).
+    pub fn open(
+        path: &Path,
+        scene: &str,
+        parameters: &str,
+        force: bool,
+    ) -> Result<Self, RunDirError> {
+        std::fs::create_dir_all(path).map_err(|e| io_error(path, e))?;
+        let lock = path.join(LOCK_FILE);
+        // a live run's lock refuses; a dead one's is taken over
+        if let Ok(text) = std::fs::read_to_string(&lock) {
+            let pid = text.trim().parse::<u32>().unwrap_or(0);
+            if pid != 0 && process_alive(pid) {
+                return Err(RunDirError::Locked {
+                    path: path.to_path_buf(),
+                    pid,
+                });
+            }
+            std::fs::remove_file(&lock).map_err(|e| io_error(&lock, e))?;
+        }
+        let mut file = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&lock)
+            .map_err(|e| match e.kind() {
+                std::io::ErrorKind::AlreadyExists => RunDirError::Locked {
+                    path: path.to_path_buf(),
+                    pid: 0,
+                },
+                _ => RunDirError::Io(io_error(&lock, e)),
+            })?;
+        writeln!(file, "{}", std::process::id()).map_err(|e| io_error(&lock, e))?;
+        let taken = Self {
+            path: path.to_path_buf(),
+            scene: scene.to_string(),
+            hash: fnv1a(parameters),
+        };
+        if let Err(e) = taken.clear(force) {
+            let _ = std::fs::remove_file(&lock);
+            return Err(e);
+        }
+        Ok(taken)
+    }
+
+    /// Removes the previous run's files; refuses foreign ones unless
+    /// `force`.
+    fn clear(&self, force: bool) -> Result<(), RunDirError> {
+        let entries = std::fs::read_dir(&self.path).map_err(|e| io_error(&self.path, e))?;
+        let mut ours = Vec::new();
+        let mut foreign = Vec::new();
+        for entry in entries {
+            let entry = entry.map_err(|e| io_error(&self.path, e))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if name == LOCK_FILE {
+                continue;
+            }
+            if is_run_file(&name) && entry.file_type().is_ok_and(|t| t.is_file()) {
+                ours.push(name);
+            } else {
+                foreign.push(name);
+            }
+        }
+        if !foreign.is_empty() && !force {
+            foreign.sort();
+            foreign.truncate(5);
+            return Err(RunDirError::Foreign {
+                path: self.path.clone(),
+                files: foreign,
+            });
+        }
+        for name in ours {
+            let file = self.path.join(&name);
+            std::fs::remove_file(&file).map_err(|e| io_error(&file, e))?;
+        }
+        Ok(())
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Writes the manifest (atomically) with `status` and this run's files
+    /// — every file of this program's names now in the folder — and
+    /// releases the folder.
+    pub fn finish(self, status: &Status) -> Result<Manifest, OutputError> {
+        let mut files: Vec<String> = std::fs::read_dir(&self.path)
+            .map_err(|e| io_error(&self.path, e))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| is_run_file(n) && !n.starts_with(".tmp-") && n != MANIFEST_FILE)
+            .collect();
+        files.sort();
+        let (status_text, failed_at_step, cause) = match status {
+            Status::Complete => ("complete", None, None),
+            Status::Failed { step, cause } => ("failed", *step, Some(cause.clone())),
+        };
+        let manifest = Manifest {
+            status: status_text.into(),
+            failed_at_step,
+            cause,
+            scene: self.scene.clone(),
+            scene_hash: self.hash.clone(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            files,
+        };
+        let path = self.path.join(MANIFEST_FILE);
+        write_atomically(&path, |tmp| super::write_summary_json(tmp, &manifest))?;
+        let _ = std::fs::remove_file(self.path.join(LOCK_FILE));
+        Ok(manifest)
+    }
+}
+
+impl Drop for RunDir {
+    /// A run dropped without [`RunDir::finish`] (a panic unwinding)
+    /// releases its lock; no manifest: the folder reads as unfinished.
+    fn drop(&mut self) {
+        let lock = self.path.join(LOCK_FILE);
+        if let Ok(text) = std::fs::read_to_string(&lock)
+            && text.trim() == std::process::id().to_string()
+            && !self.path.join(MANIFEST_FILE).exists()
+        {
+            let _ = std::fs::remove_file(&lock);
+        }
+    }
+}

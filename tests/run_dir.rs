@@ -1,0 +1,202 @@
+//! A run's folder never lies: re-runs leave no stale file, failures and
+//! unfinished runs are told apart from complete ones, a folder in use or
+//! holding other files is refused, and a run killed at any moment leaves
+//! whole files.
+
+use monolayer::output::{LOCK_FILE, MANIFEST_FILE, Manifest, RunDirError};
+use monolayer::run::{RunError, builtin, run_scene_into, run_scene_with_hooks};
+use monolayer::scenes::Scene;
+use monolayer::scenes::stretch::Stretch;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("monolayer-rundir-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn manifest(dir: &Path) -> Manifest {
+    let text = std::fs::read_to_string(dir.join(MANIFEST_FILE)).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn frames(dir: &Path) -> usize {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .filter(|e| {
+            let n = e
+                .as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .into_owned();
+            n.starts_with("frame_") && n.ends_with(".vtu")
+        })
+        .count()
+}
+
+fn s5_steps(steps: usize) -> Scene {
+    Scene::Stretch(Stretch {
+        steps,
+        ..Stretch::s5(1.0, 0.1, 5.0)
+    })
+}
+
+#[test]
+fn a_rerun_leaves_no_stale_file_and_a_failed_run_says_where() {
+    let dir = scratch("rerun");
+    run_scene_with_hooks("s5", &s5_steps(12), &dir, &mut (), |_, _| {}).unwrap();
+    let m = manifest(&dir);
+    assert_eq!(m.status, "complete");
+    assert_eq!(frames(&dir), 12);
+    assert!(m.files.contains(&"frame_000012.vtu".to_string()));
+    assert!(!dir.join(LOCK_FILE).exists(), "the lock is released");
+    // a shorter re-run: exactly its own frames
+    run_scene_with_hooks("s5", &s5_steps(4), &dir, &mut (), |_, _| {}).unwrap();
+    assert_eq!(frames(&dir), 4);
+    assert_eq!(manifest(&dir).status, "complete");
+    // a run that fails: Newton allowed 2 iterations, no cutting
+    let mut failing = Stretch::s5(1.0, 0.1, 5.0);
+    failing.newton.max_iterations = 2;
+    failing.max_cuts = 0;
+    let err = run_scene_with_hooks(
+        "failing",
+        &Scene::Stretch(failing),
+        &dir,
+        &mut (),
+        |_, _| {},
+    )
+    .unwrap_err();
+    let m = manifest(&dir);
+    eprintln!("failed run: {err}; manifest {m:?}");
+    assert_eq!(m.status, "failed");
+    assert_eq!(m.failed_at_step, Some(1));
+    assert!(
+        m.cause.as_deref().unwrap().contains("did not converge"),
+        "{m:?}"
+    );
+    assert_eq!(m.scene, "failing");
+    assert_eq!(frames(&dir), 0, "no frame of the earlier run is left");
+    assert!(
+        !dir.join("summary.json").exists(),
+        "no summary of the earlier run"
+    );
+    assert!(m.files.iter().all(|f| dir.join(f).is_file()));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_folder_in_use_or_holding_other_files_is_refused_before_step_1() {
+    let dir = scratch("refused");
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = s5_steps(2);
+    // another live run (this process) holds it
+    std::fs::write(dir.join(LOCK_FILE), format!("{}\n", std::process::id())).unwrap();
+    let mut started = false;
+    let err = run_scene_with_hooks("s5", &scene, &dir, &mut (), |_, _| started = true).unwrap_err();
+    assert!(
+        matches!(err, RunError::Dir(RunDirError::Locked { .. })),
+        "{err}"
+    );
+    assert!(err.to_string().contains("in use by another run"), "{err}");
+    assert!(!started);
+    std::fs::remove_file(dir.join(LOCK_FILE)).unwrap();
+    // a lock left by a dead process is taken over
+    std::fs::write(dir.join(LOCK_FILE), "4194304\n").unwrap();
+    run_scene_with_hooks("s5", &scene, &dir, &mut (), |_, _| {}).unwrap();
+    // a file no run wrote
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    let err = run_scene_with_hooks("s5", &scene, &dir, &mut (), |_, _| started = true).unwrap_err();
+    assert!(
+        err.to_string().contains("notes.txt") && err.to_string().contains("--force"),
+        "{err}"
+    );
+    assert!(!started);
+    assert_eq!(frames(&dir), 2, "a refused run removes nothing");
+    run_scene_into("s5", &scene, &dir, &mut (), |_, _| {}, true).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(dir.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    // a folder that cannot be made
+    let blocked = dir.join("notes.txt").join("out");
+    let err =
+        run_scene_with_hooks("s5", &scene, &blocked, &mut (), |_, _| started = true).unwrap_err();
+    assert!(!started, "{err}");
+    assert!(err.to_string().contains("notes.txt"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A `.vtu` or `.pvd` is whole: it ends with its closing tag.
+fn whole_xml(path: &Path) -> bool {
+    std::fs::read_to_string(path).is_ok_and(|t| t.trim_end().ends_with("</VTKFile>"))
+}
+
+#[test]
+fn a_run_killed_at_any_moment_leaves_whole_files() {
+    let dir = scratch("killed");
+    let run = || {
+        Command::new(env!("CARGO_BIN_EXE_monolayer"))
+            .args(["run", "s5", "--out"])
+            .arg(&dir)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    // how long a whole run takes here
+    let t = Instant::now();
+    assert!(run().wait().unwrap().success());
+    let whole = t.elapsed().as_secs_f64();
+    assert_eq!(manifest(&dir).status, "complete");
+    let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+    let (mut kills, mut unfinished) = (0, 0);
+    for _ in 0..24 {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1);
+        let delay = whole * 0.9 * ((state >> 11) as f64 / (1u64 << 53) as f64);
+        let mut child = run();
+        std::thread::sleep(Duration::from_secs_f64(delay));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+            kills += 1;
+        }
+        let status = child.wait().unwrap();
+        // the manifest: complete, or none (an unfinished run)
+        match std::fs::read_to_string(dir.join(MANIFEST_FILE)) {
+            Ok(text) => {
+                let m: Manifest = serde_json::from_str(&text).unwrap();
+                assert_eq!(m.status, "complete");
+                assert!(status.success());
+            }
+            Err(_) => unfinished += 1,
+        }
+        // frames.pvd whole, every frame it lists whole
+        let pvd = dir.join("frames.pvd");
+        if pvd.exists() {
+            assert!(whole_xml(&pvd), "frames.pvd is whole");
+            let text = std::fs::read_to_string(&pvd).unwrap();
+            for part in text.split("file=\"").skip(1) {
+                let file = &part[..part.find('"').unwrap()];
+                assert!(whole_xml(&dir.join(file)), "{file} is whole");
+            }
+        }
+        // series.csv: whole rows only
+        if let Ok(text) = std::fs::read_to_string(dir.join("series.csv")) {
+            assert!(text.is_empty() || text.ends_with('\n'), "no half row");
+            let mut lines = text.lines();
+            let width = lines.next().map_or(0, |h| h.split(',').count());
+            assert!(lines.all(|l| l.split(',').count() == width));
+        }
+    }
+    eprintln!("{kills} kills (a whole run: {whole:.2} s), {unfinished} folders left unfinished");
+    assert!(kills >= 20, "{kills} kills");
+    // the folder of a killed run is taken over by the next run
+    assert!(run().wait().unwrap().success());
+    assert_eq!(manifest(&dir).status, "complete");
+    assert!(builtin("s5").is_some());
+    let _ = std::fs::remove_dir_all(&dir);
+}
