@@ -32,6 +32,10 @@ enum Command {
         /// are left alone).
         #[arg(long)]
         force: bool,
+        /// Stop after the step that passes this many seconds (the folder
+        /// stays consistent; its manifest says failed).
+        #[arg(long, value_name = "SECONDS")]
+        time_limit: Option<f64>,
     },
     /// List the built-in scenes.
     Scenes,
@@ -127,10 +131,19 @@ fn main() -> ExitCode {
         scene: None,
         out: None,
         force: false,
+        time_limit: None,
     }) {
-        Command::Run { scene, out, force } => {
-            run(scene.as_deref().unwrap_or(DEFAULT_SCENE), out, force)
-        }
+        Command::Run {
+            scene,
+            out,
+            force,
+            time_limit,
+        } => run(
+            scene.as_deref().unwrap_or(DEFAULT_SCENE),
+            out,
+            force,
+            time_limit,
+        ),
         Command::ExportTangent { scene, step, out } => export_tangent(&scene, step, out),
         Command::Scenes => {
             use std::io::Write;
@@ -215,7 +228,15 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            // 130: interrupted by SIGINT, as shells report it
+            let interrupted = e
+                .downcast_ref::<monolayer::run::RunError>()
+                .is_some_and(|e| matches!(e, monolayer::run::RunError::Interrupted { .. }));
+            if interrupted {
+                ExitCode::from(130)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }
@@ -285,13 +306,33 @@ fn export_tangent(
     Ok(())
 }
 
-fn run(scene: &str, out: Option<PathBuf>, force: bool) -> Result<(), Box<dyn std::error::Error>> {
+fn run(
+    scene: &str,
+    out: Option<PathBuf>,
+    force: bool,
+    time_limit: Option<f64>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use std::io::IsTerminal;
     if scene == "truss" {
         return truss();
     }
+    if let Some(t) = time_limit.filter(|t| !(t.is_finite() && *t > 0.0)) {
+        return Err(format!("--time-limit {t}: expected a number of seconds > 0").into());
+    }
     let (label, loaded) = scene_of(scene)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&label));
-    // a progress bar on stderr, hidden when stderr is not a terminal
+    // SIGINT: finish the step in progress, write a consistent folder; a
+    // second one ends the process at once
+    let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = interrupt.clone();
+    ctrlc::set_handler(move || {
+        if flag.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            std::process::exit(130);
+        }
+    })?;
+    // a progress bar on a terminal; plain lines, at most one a second,
+    // when stderr is a file or a pipe
+    let terminal = std::io::stderr().is_terminal();
     let bar = indicatif::ProgressBar::new(0);
     if let Ok(style) =
         indicatif::ProgressStyle::with_template("{msg} [{bar:40}] step {pos}/{len} ({elapsed})")
@@ -299,11 +340,27 @@ fn run(scene: &str, out: Option<PathBuf>, force: bool) -> Result<(), Box<dyn std
         bar.set_style(style);
     }
     bar.set_message(label.clone());
+    let started = std::time::Instant::now();
+    let mut last_line: Option<std::time::Instant> = None;
     let progress = |k: usize, n: usize| {
-        bar.set_length(n as u64);
-        bar.set_position(k as u64);
+        if terminal {
+            bar.set_length(n as u64);
+            bar.set_position(k as u64);
+        } else if last_line.is_none_or(|t| t.elapsed().as_secs_f64() >= 1.0) || k == n {
+            eprintln!(
+                "{label}: step {k}/{n} ({:.1} s)",
+                started.elapsed().as_secs_f64()
+            );
+            last_line = Some(std::time::Instant::now());
+        }
     };
-    let summary = monolayer::run::run_scene_into(&label, &loaded, &out, &mut (), progress, force);
+    let options = monolayer::run::RunOptions {
+        force,
+        time_limit,
+        interrupt: Some(interrupt),
+    };
+    let summary =
+        monolayer::run::run_scene_into(&label, &loaded, &out, &mut (), progress, &options);
     bar.finish_and_clear();
     let summary = summary?;
     report(&label, &summary, &out);

@@ -5,7 +5,7 @@ use crate::model::Model;
 use crate::output::{
     self, Column, Frame, PvdWriter, RunDir, RunDirError, SeriesWriter, Status, write_summary_json,
 };
-use crate::pipeline::{Body, SceneHooks, StepObserver};
+use crate::pipeline::{Body, HookError, Hooks, SceneHooks, StepObserver};
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
 use crate::scenes::Scene;
 use crate::scenes::aggregate::{AggregateExtension, AggregateStep, run_aggregate_with_hooks};
@@ -17,7 +17,10 @@ use crate::scenes::stretch::{
 };
 use crate::scenes::wound::{WoundHealing, WoundStep, run_wound_with_hooks};
 use crate::tissue::Energies;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// The built-in scenes: name and what it is.
@@ -190,6 +193,24 @@ pub enum RunError {
     /// The output folder cannot be taken for the run.
     #[error(transparent)]
     Dir(#[from] RunDirError),
+    /// The run was interrupted (SIGINT) after a step.
+    #[error(
+        "interrupted after step {step}: the folder holds every step up to it (manifest: interrupted)"
+    )]
+    Interrupted {
+        /// The last step completed.
+        step: usize,
+    },
+    /// The run passed its time limit.
+    #[error(
+        "time limit of {seconds} s reached after step {step}: the folder holds every step up to it"
+    )]
+    TimeLimit {
+        /// The limit (s).
+        seconds: f64,
+        /// The last step completed.
+        step: usize,
+    },
 }
 
 impl RunError {
@@ -429,6 +450,8 @@ struct Recorder<'a> {
     last_frame: Option<Frame>,
     total: usize,
     progress: &'a mut dyn FnMut(usize, usize),
+    /// Told of the first write error: the run stops after that step.
+    stop: &'a Stop,
 }
 
 impl<'a> Recorder<'a> {
@@ -437,6 +460,7 @@ impl<'a> Recorder<'a> {
         out: &'a Path,
         total: usize,
         progress: &'a mut dyn FnMut(usize, usize),
+        stop: &'a Stop,
     ) -> Result<Self, RunError> {
         std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
             path: out.to_path_buf(),
@@ -451,13 +475,16 @@ impl<'a> Recorder<'a> {
             last_frame: None,
             total,
             progress,
+            stop,
         })
     }
 
-    /// Keeps the first error of an output written during the run.
+    /// Keeps the first error of an output written during the run (and
+    /// stops the run after this step: what follows could not be written).
     fn keep(&mut self, result: Result<(), output::OutputError>) {
         if let (Err(e), None) = (result, &self.failure) {
             self.failure = Some(e);
+            self.stop.output_failed.store(true, Ordering::Relaxed);
         }
     }
 
@@ -577,33 +604,160 @@ pub fn run_scene_with_hooks(
     hooks: &mut dyn SceneHooks,
     progress: impl FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
-    run_scene_into(name, scene, out, hooks, progress, false)
+    run_scene_into(name, scene, out, hooks, progress, &RunOptions::default())
 }
+
+/// How a run is run: its folder, its limits, its interruption.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Run in a folder that holds files no run wrote (left alone).
+    pub force: bool,
+    /// Stop after the step that passes this many seconds of wall time
+    /// (a failed run, its folder consistent).
+    pub time_limit: Option<f64>,
+    /// Set (by a SIGINT handler, or any thread) to stop after the step in
+    /// progress: the folder is written consistently, its manifest says
+    /// `interrupted`.
+    pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+/// What ends a run after its current step: an interruption, the time
+/// limit, an output that could not be written.
+struct Stop {
+    options: RunOptions,
+    started: Instant,
+    output_failed: AtomicBool,
+    /// Why the run stopped, and after which step.
+    stopped: std::sync::Mutex<Option<(StopReason, usize)>>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum StopReason {
+    Interrupted,
+    TimeLimit(f64),
+    OutputFailed,
+}
+
+impl Stop {
+    fn new(options: &RunOptions) -> Self {
+        Self {
+            options: options.clone(),
+            started: Instant::now(),
+            output_failed: AtomicBool::new(false),
+            stopped: std::sync::Mutex::new(None),
+        }
+    }
+
+    /// Whether the run stops after `step`.
+    fn check(&self, step: usize) -> ControlFlow<()> {
+        let interrupted = self
+            .options
+            .interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed));
+        let reason = if self.output_failed.load(Ordering::Relaxed) {
+            Some(StopReason::OutputFailed)
+        } else if interrupted {
+            Some(StopReason::Interrupted)
+        } else {
+            self.options
+                .time_limit
+                .filter(|&t| self.started.elapsed().as_secs_f64() >= t)
+                .map(StopReason::TimeLimit)
+        };
+        match reason {
+            Some(r) => {
+                if let Ok(mut s) = self.stopped.lock() {
+                    *s = Some((r, step));
+                }
+                ControlFlow::Break(())
+            }
+            None => ControlFlow::Continue(()),
+        }
+    }
+
+    fn stopped(&self) -> Option<(StopReason, usize)> {
+        self.stopped.lock().ok().and_then(|s| *s)
+    }
+}
+
+/// The user's hooks, and the stop checked after every step.
+struct Guarded<'a> {
+    hooks: &'a mut dyn SceneHooks,
+    stop: &'a Stop,
+}
+
+macro_rules! guarded_hooks {
+    ($body:ty) => {
+        impl Hooks<$body> for Guarded<'_> {
+            fn add_elements(
+                &mut self,
+                tissue: &$body,
+                state: &[f64],
+                model: &mut Model,
+            ) -> Result<(), HookError> {
+                Hooks::<$body>::add_elements(self.hooks, tissue, state, model)
+            }
+
+            fn after_step(
+                &mut self,
+                step: usize,
+                tissue: &$body,
+                system: &crate::system::System,
+                state: &[f64],
+            ) -> ControlFlow<()> {
+                Hooks::<$body>::after_step(self.hooks, step, tissue, system, state)?;
+                self.stop.check(step)
+            }
+        }
+    };
+}
+
+guarded_hooks!(crate::tissue::Tissue);
+guarded_hooks!(crate::tissue::Tissue<3>);
+guarded_hooks!(crate::aggregate::Aggregate);
 
 /// [`run_scene_with_hooks`] with the folder taken as a transaction
 /// ([`RunDir`]): refused if another run holds it, or if it holds files no
-/// run wrote (unless `force`); the previous run's files removed first; a
-/// `manifest.json` written last saying `complete`, or `failed` with the
-/// step and the cause (the error is returned too).
+/// run wrote (unless [`RunOptions::force`]); the previous run's files
+/// removed first; a `manifest.json` written last saying `complete`,
+/// `failed` with the step and the cause, or `interrupted` after a step
+/// (the error is returned too). The run stops after a step when
+/// interrupted, past its time limit, or when an output could not be
+/// written.
 pub fn run_scene_into(
     name: &str,
     scene: &Scene,
     out: &Path,
     hooks: &mut dyn SceneHooks,
     mut progress: impl FnMut(usize, usize),
-    force: bool,
+    options: &RunOptions,
 ) -> Result<RunSummary, RunError> {
-    let dir = RunDir::open(out, name, &format!("{scene:?}"), force)?;
-    let result = match scene {
-        Scene::Stretch(s) => run_stretch_scene(name, s, out, hooks, &mut progress),
-        Scene::Wound(w) => run_wound_scene(name, w, out, hooks, &mut progress),
-        Scene::Extension(e) => run_extension_scene(name, e, out, hooks, &mut progress),
-        Scene::Aggregate(a) => run_aggregate_scene(name, a, out, hooks, &mut progress),
+    let dir = RunDir::open(out, name, &format!("{scene:?}"), options.force)?;
+    let stop = Stop::new(options);
+    let mut guarded = Guarded { hooks, stop: &stop };
+    let hooks: &mut dyn SceneHooks = &mut guarded;
+    let p = &mut progress;
+    let mut result = match scene {
+        Scene::Stretch(s) => run_stretch_scene(&stop, name, s, out, hooks, p),
+        Scene::Wound(w) => run_wound_scene(&stop, name, w, out, hooks, p),
+        Scene::Extension(e) => run_extension_scene(&stop, name, e, out, hooks, p),
+        Scene::Aggregate(a) => run_aggregate_scene(&stop, name, a, out, hooks, p),
     };
+    match (stop.stopped(), &result) {
+        (Some((StopReason::Interrupted, step)), Ok(_)) => {
+            result = Err(RunError::Interrupted { step })
+        }
+        (Some((StopReason::TimeLimit(seconds), step)), Ok(_)) => {
+            result = Err(RunError::TimeLimit { seconds, step })
+        }
+        _ => {}
+    }
     let status = match &result {
         Ok(_) => Status::Complete,
+        Err(RunError::Interrupted { step }) => Status::Interrupted { step: *step },
         Err(e) => Status::Failed {
-            step: e.step(),
+            step: e.step().or(stop.stopped().map(|s| s.1)),
             cause: e.to_string(),
         },
     };
@@ -615,6 +769,7 @@ pub fn run_scene_into(
 /// `tissue_final.png` (cells coloured by area change) besides the series,
 /// summary and frames.
 fn run_stretch_scene(
+    stop: &Stop,
     name: &str,
     scene: &Stretch,
     out: &Path,
@@ -622,7 +777,7 @@ fn run_stretch_scene(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
-    let mut recorder = Recorder::create(out, scene.steps + scene.hold_steps, progress)?;
+    let mut recorder = Recorder::create(out, scene.steps + scene.hold_steps, progress, stop)?;
     let (steps, remodel_seconds) = if scene.surface.is_plane() {
         let run = run_stretch_with_hooks(scene, hooks, &mut recorder)?;
         (run.steps, run.remodel_seconds)
@@ -695,6 +850,7 @@ fn run_stretch_scene(
 /// series (with the wound-area ratio and the ring tension), summary and
 /// frames.
 fn run_wound_scene(
+    stop: &Stop,
     name: &str,
     scene: &WoundHealing,
     out: &Path,
@@ -702,7 +858,7 @@ fn run_wound_scene(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
-    let mut recorder = Recorder::create(out, scene.steps(), progress)?;
+    let mut recorder = Recorder::create(out, scene.steps(), progress, stop)?;
     let ablation = scene.contract_steps + 1;
     let ring = ablation + scene.ring_delay;
     let dt = scene.spec.dt;
@@ -777,6 +933,7 @@ fn run_wound_scene(
 /// Newton iterations), summary, frames (timed by the force) and
 /// `force_displacement.png`.
 fn run_extension_scene(
+    stop: &Stop,
     name: &str,
     scene: &Extension,
     out: &Path,
@@ -784,7 +941,7 @@ fn run_extension_scene(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
-    let mut recorder = Recorder::create(out, scene.steps, progress)?;
+    let mut recorder = Recorder::create(out, scene.steps, progress, stop)?;
     let steps = run_extension_with_hooks(scene, hooks, &mut recorder)?;
     recorder.finish()?;
     output::plot_series(
@@ -833,6 +990,7 @@ fn run_extension_scene(
 /// displacement of the loaded face vs the force, with the 2D S1's of the
 /// same topology update beside it.
 fn run_aggregate_scene(
+    stop: &Stop,
     name: &str,
     scene: &AggregateExtension,
     out: &Path,
@@ -840,7 +998,7 @@ fn run_aggregate_scene(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
-    let mut recorder = Recorder::create(out, scene.steps, progress)?;
+    let mut recorder = Recorder::create(out, scene.steps, progress, stop)?;
     let run = run_aggregate_with_hooks(scene, hooks, &mut recorder)?;
     recorder.finish()?;
     let s1 = crate::scenes::extension::run_extension(&Extension::s1(scene.remodel.is_some()))?;

@@ -4,7 +4,7 @@
 //! whole files.
 
 use monolayer::output::{LOCK_FILE, MANIFEST_FILE, Manifest, RunDirError};
-use monolayer::run::{RunError, builtin, run_scene_into, run_scene_with_hooks};
+use monolayer::run::{RunError, RunOptions, builtin, run_scene_into, run_scene_with_hooks};
 use monolayer::scenes::Scene;
 use monolayer::scenes::stretch::Stretch;
 use std::path::{Path, PathBuf};
@@ -115,7 +115,11 @@ fn a_folder_in_use_or_holding_other_files_is_refused_before_step_1() {
     );
     assert!(!started);
     assert_eq!(frames(&dir), 2, "a refused run removes nothing");
-    run_scene_into("s5", &scene, &dir, &mut (), |_, _| {}, true).unwrap();
+    let force = RunOptions {
+        force: true,
+        ..RunOptions::default()
+    };
+    run_scene_into("s5", &scene, &dir, &mut (), |_, _| {}, &force).unwrap();
     assert_eq!(
         std::fs::read_to_string(dir.join("notes.txt")).unwrap(),
         "mine"
@@ -198,5 +202,104 @@ fn a_run_killed_at_any_moment_leaves_whole_files() {
     assert!(run().wait().unwrap().success());
     assert_eq!(manifest(&dir).status, "complete");
     assert!(builtin("s5").is_some());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sigint_finishes_the_step_and_says_interrupted() {
+    let dir = scratch("sigint");
+    let child = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+        .args(["run", "s7-large", "--out"])
+        .arg(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait for a few steps, then Ctrl-C
+    let started = Instant::now();
+    while started.elapsed() < Duration::from_secs(20)
+        && std::fs::read_to_string(dir.join("series.csv")).map_or(0, |t| t.lines().count()) < 4
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted after step"), "{stderr}");
+    let m = manifest(&dir);
+    let step = m.interrupted_after_step.unwrap();
+    eprintln!("interrupted after step {step}: {stderr}");
+    assert_eq!(m.status, "interrupted");
+    let rows = std::fs::read_to_string(dir.join("series.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert_eq!(rows, step, "every completed step, nothing after");
+    assert_eq!(frames(&dir), step);
+    assert!(step < builtin("s7-large").unwrap().steps());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_time_limit_or_an_unwritable_output_stops_the_run_after_its_step() {
+    let dir = scratch("limits");
+    let limited = RunOptions {
+        time_limit: Some(1e-9),
+        ..RunOptions::default()
+    };
+    let err = run_scene_into("s5", &s5_steps(10), &dir, &mut (), |_, _| {}, &limited).unwrap_err();
+    assert!(matches!(err, RunError::TimeLimit { step: 1, .. }), "{err}");
+    let m = manifest(&dir);
+    assert_eq!((m.status.as_str(), m.failed_at_step), ("failed", Some(1)));
+    assert!(m.cause.unwrap().contains("time limit"));
+    assert_eq!(frames(&dir), 1);
+    // frame 3 cannot be written (a folder stands in its place): the run
+    // stops after step 3 and says why
+    std::fs::create_dir_all(dir.join("frame_000003.vtu")).unwrap();
+    let force = RunOptions {
+        force: true,
+        ..RunOptions::default()
+    };
+    let err = run_scene_into("s5", &s5_steps(10), &dir, &mut (), |_, _| {}, &force).unwrap_err();
+    assert!(matches!(err, RunError::Output(_)), "{err}");
+    assert!(err.to_string().contains("frame_000003.vtu"), "{err}");
+    let m = manifest(&dir);
+    assert_eq!(
+        (m.status.as_str(), m.failed_at_step),
+        ("failed", Some(3)),
+        "{m:?}"
+    );
+    let rows = std::fs::read_to_string(dir.join("series.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert!(rows <= 3, "{rows} rows");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn progress_is_printed_as_lines_when_stderr_is_not_a_terminal() {
+    let dir = scratch("progress");
+    let out = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+        .args(["run", "s5", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success());
+    assert!(
+        stderr.contains("s5: step 1/60") && stderr.contains("s5: step 60/60"),
+        "{stderr}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -13,7 +13,7 @@
 //!   one. `frames.pvd` lists a frame only once its `.vtu` is in place.
 //! * **The manifest** (`manifest.json`), written last and atomically by
 //!   [`RunDir::finish`], says whether the folder is complete: `complete`,
-//!   or `failed` with the step and the cause, the scene, a hash of its
+//!   `failed` with the step and the cause, or `interrupted` after a step, the scene, a hash of its
 //!   parameters, the program's version and the files of this run. A folder
 //!   without a manifest holds a run that did not finish (killed): its
 //!   series has every step completed, each row whole.
@@ -57,6 +57,12 @@ pub enum RunDirError {
 pub enum Status {
     /// Every step ran and every output was written.
     Complete,
+    /// The run was interrupted after a step: every step up to it is in
+    /// the folder.
+    Interrupted {
+        /// The last step completed.
+        step: usize,
+    },
     /// The run stopped: at a step (if known), for a cause.
     Failed {
         /// The step it stopped at.
@@ -69,8 +75,11 @@ pub enum Status {
 /// The manifest of a finished run.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Manifest {
-    /// `complete` or `failed`.
+    /// `complete`, `failed` or `interrupted`.
     pub status: String,
+    /// The last step an interrupted run completed.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub interrupted_after_step: Option<usize>,
     /// The step a failed run stopped at.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub failed_at_step: Option<usize>,
@@ -222,6 +231,16 @@ impl RunDir {
                 files: foreign,
             });
         }
+        // the indices first (manifest, collection, summary), then what they
+        // list: a run killed while clearing never leaves an index naming
+        // a file already gone
+        let rank = |n: &String| match n.as_str() {
+            MANIFEST_FILE => 0,
+            super::PVD_FILE => 1,
+            super::SUMMARY_FILE => 2,
+            _ => 3,
+        };
+        ours.sort_by_key(rank);
         for name in ours {
             let file = self.path.join(&name);
             std::fs::remove_file(&file).map_err(|e| io_error(&file, e))?;
@@ -245,12 +264,14 @@ impl RunDir {
             .filter(|n| is_run_file(n) && !n.starts_with(".tmp-") && n != MANIFEST_FILE)
             .collect();
         files.sort();
-        let (status_text, failed_at_step, cause) = match status {
-            Status::Complete => ("complete", None, None),
-            Status::Failed { step, cause } => ("failed", *step, Some(cause.clone())),
+        let (status_text, failed_at_step, cause, interrupted_after_step) = match status {
+            Status::Complete => ("complete", None, None, None),
+            Status::Failed { step, cause } => ("failed", *step, Some(cause.clone()), None),
+            Status::Interrupted { step } => ("interrupted", None, None, Some(*step)),
         };
         let manifest = Manifest {
             status: status_text.into(),
+            interrupted_after_step,
             failed_at_step,
             cause,
             scene: self.scene.clone(),
