@@ -36,6 +36,10 @@ enum Command {
         /// stays consistent; its manifest says failed).
         #[arg(long, value_name = "SECONDS")]
         time_limit: Option<f64>,
+        /// The memory (GB) the scene may be estimated to need (default:
+        /// what the machine has available).
+        #[arg(long, value_name = "GB")]
+        max_memory: Option<f64>,
     },
     /// List the built-in scenes.
     Scenes,
@@ -57,6 +61,10 @@ enum Command {
     Validate {
         /// The scene file (TOML).
         file: PathBuf,
+        /// The memory (GB) the scene may be estimated to need (default:
+        /// what the machine has available).
+        #[arg(long, value_name = "GB")]
+        max_memory: Option<f64>,
     },
     /// Verify every built-in element's residual and tangent: hand vs AD,
     /// AD vs full AD, AD vs finite differences, over random states.
@@ -132,17 +140,19 @@ fn main() -> ExitCode {
         out: None,
         force: false,
         time_limit: None,
+        max_memory: None,
     }) {
         Command::Run {
             scene,
             out,
             force,
             time_limit,
+            max_memory,
         } => run(
             scene.as_deref().unwrap_or(DEFAULT_SCENE),
             out,
             force,
-            time_limit,
+            (time_limit, max_memory),
         ),
         Command::ExportTangent { scene, step, out } => export_tangent(&scene, step, out),
         Command::Scenes => {
@@ -194,35 +204,7 @@ fn main() -> ExitCode {
             ),
             None => bench(quick, million, out),
         },
-        Command::Validate { file } => monolayer::scene_file::load(&file)
-            .map(|scene| {
-                let (remodel, what) = match &scene {
-                    Scene::Stretch(s) => (
-                        s.remodel.is_some(),
-                        format!("stretch {} ({} held)", s.stretch, s.hold_steps),
-                    ),
-                    Scene::Wound(w) => (
-                        w.remodel.is_some(),
-                        format!("wound healing ({} ablated cells)", w.ablated_cells),
-                    ),
-                    Scene::Extension(e) => (e.remodel, format!("end force ramped to {}", e.force)),
-                    Scene::Aggregate(a) => (
-                        a.remodel.is_some(),
-                        format!(
-                            "3D aggregate of {} nodes, end force ramped to {}",
-                            a.lattice.iter().product::<usize>(),
-                            a.force
-                        ),
-                    ),
-                };
-                println!(
-                    "{}: ok — {} steps, {what}, remodelling {}",
-                    file.display(),
-                    scene.steps(),
-                    if remodel { "on" } else { "off" }
-                )
-            })
-            .map_err(|e| e.into()),
+        Command::Validate { file, max_memory } => validate(&file, max_memory),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -306,11 +288,55 @@ fn export_tangent(
     Ok(())
 }
 
+/// `--max-memory GB` in bytes (a positive number of gigabytes).
+fn max_memory_bytes(gb: Option<f64>) -> Result<Option<f64>, Box<dyn std::error::Error>> {
+    match gb {
+        Some(g) if !(g.is_finite() && g > 0.0) => {
+            Err(format!("--max-memory {g}: expected a number of gigabytes > 0").into())
+        }
+        other => Ok(other.map(|g| g * 1e9)),
+    }
+}
+
+/// `validate`: a dry run — every check `run` makes before its first step,
+/// with the same messages, and the sizes the run would work on.
+fn validate(
+    file: &std::path::Path,
+    max_memory: Option<f64>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let scene = monolayer::scene_file::load(file)?;
+    let dry = monolayer::run::dry_run(&scene, max_memory_bytes(max_memory)?)?;
+    let remodel = match &scene {
+        Scene::Stretch(s) => s.remodel.is_some(),
+        Scene::Wound(w) => w.remodel.is_some(),
+        Scene::Extension(e) => e.remodel,
+        Scene::Aggregate(a) => a.remodel.is_some(),
+    };
+    let what = match &scene {
+        Scene::Stretch(s) => format!("stretch {} ({} held)", s.stretch, s.hold_steps),
+        Scene::Wound(w) => format!("wound healing ({} ablated cells)", w.ablated_cells),
+        Scene::Extension(e) => format!("end force ramped to {}", e.force),
+        Scene::Aggregate(a) => format!("3D aggregate, end force ramped to {}", a.force),
+    };
+    println!(
+        "{}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB",
+        file.display(),
+        dry.steps,
+        if remodel { "on" } else { "off" },
+        dry.nodes,
+        dry.unknowns,
+        dry.tangent_nnz,
+        dry.factor_nnz,
+        dry.memory / 1e9
+    );
+    Ok(())
+}
+
 fn run(
     scene: &str,
     out: Option<PathBuf>,
     force: bool,
-    time_limit: Option<f64>,
+    (time_limit, max_memory): (Option<f64>, Option<f64>),
 ) -> Result<(), Box<dyn std::error::Error>> {
     use std::io::IsTerminal;
     if scene == "truss" {
@@ -319,6 +345,7 @@ fn run(
     if let Some(t) = time_limit.filter(|t| !(t.is_finite() && *t > 0.0)) {
         return Err(format!("--time-limit {t}: expected a number of seconds > 0").into());
     }
+    let max_memory = max_memory_bytes(max_memory)?;
     let (label, loaded) = scene_of(scene)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&label));
     // SIGINT: finish the step in progress, write a consistent folder; a
@@ -358,6 +385,7 @@ fn run(
         force,
         time_limit,
         interrupt: Some(interrupt),
+        max_memory,
     };
     let summary =
         monolayer::run::run_scene_into(&label, &loaded, &out, &mut (), progress, &options);

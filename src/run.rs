@@ -193,6 +193,16 @@ pub enum RunError {
     /// The output folder cannot be taken for the run.
     #[error(transparent)]
     Dir(#[from] RunDirError),
+    /// The scene is estimated to need more memory than is available.
+    #[error("the scene ({nodes} nodes) is estimated to need {:.1} GB, more than the {:.1} GB available (--max-memory GB to run anyway)", .estimate / 1e9, .available / 1e9)]
+    TooLarge {
+        /// The estimate (bytes).
+        estimate: f64,
+        /// What is available (bytes).
+        available: f64,
+        /// The scene's nodes.
+        nodes: usize,
+    },
     /// The run was interrupted (SIGINT) after a step.
     #[error(
         "interrupted after step {step}: the folder holds every step up to it (manifest: interrupted)"
@@ -607,6 +617,120 @@ pub fn run_scene_with_hooks(
     run_scene_into(name, scene, out, hooks, progress, &RunOptions::default())
 }
 
+/// What a dry run found: the sizes a run would work on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DryRun {
+    /// Steps.
+    pub steps: usize,
+    /// Nodes (cells).
+    pub nodes: usize,
+    /// Unknowns (free DOFs).
+    pub unknowns: usize,
+    /// Stored entries of the tangent (lower triangle).
+    pub tangent_nnz: usize,
+    /// Stored entries of its Cholesky factor (from the symbolic analysis).
+    pub factor_nnz: usize,
+    /// The memory the run is estimated to need (bytes).
+    pub memory: f64,
+}
+
+/// Bytes per node a run needs at most, from docs/BENCHMARKS.md §6 and §9
+/// (the peak of a solve over the nodes, with a margin of 1.5): a tissue in
+/// the plane or on a surface (10⁵ cells: 1.0 GB), a 3D aggregate (10⁵
+/// nodes: 7.7 GB; its factor grows faster than its nodes, so large
+/// aggregates are estimated by their factor too).
+const BYTES_PER_TISSUE_NODE: f64 = 15e3;
+const BYTES_PER_AGGREGATE_NODE: f64 = 120e3;
+
+/// The nodes of `scene`, from its parameters alone (no allocation).
+fn scene_nodes(scene: &Scene) -> usize {
+    let grid = |nx: usize, ny: usize| nx.saturating_add(1).saturating_mul(ny.saturating_add(1));
+    match scene {
+        Scene::Stretch(s) => grid(s.grid, s.grid_y.unwrap_or(s.grid)),
+        Scene::Wound(w) => grid(w.grid, w.grid),
+        Scene::Extension(e) => grid(e.nx, e.ny),
+        Scene::Aggregate(a) => a.lattice.iter().fold(1usize, |n, &k| n.saturating_mul(k)),
+    }
+}
+
+/// The memory `scene` is estimated to need (bytes), from its size.
+pub fn memory_estimate(scene: &Scene) -> f64 {
+    let per_node = match scene {
+        Scene::Aggregate(_) => BYTES_PER_AGGREGATE_NODE,
+        _ => BYTES_PER_TISSUE_NODE,
+    };
+    scene_nodes(scene) as f64 * per_node
+}
+
+/// The memory available to a run (bytes): `MemAvailable` of
+/// `/proc/meminfo`, or `None` where there is none.
+pub fn memory_available() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// Refuses a scene estimated to need more memory than `limit` (default:
+/// what the machine has available), before anything is allocated.
+fn check_memory(scene: &Scene, limit: Option<f64>) -> Result<f64, RunError> {
+    let estimate = memory_estimate(scene);
+    match limit.or_else(memory_available) {
+        Some(available) if estimate > available => Err(RunError::TooLarge {
+            estimate,
+            available,
+            nodes: scene_nodes(scene),
+        }),
+        _ => Ok(estimate),
+    }
+}
+
+/// A dry run of `scene`: every check a run makes before its first step —
+/// its parameters, the memory it needs against what is available (or
+/// `max_memory` bytes), the tissue built and filtered (an empty one is an
+/// error), its model and the system (pattern, ordering, symbolic
+/// analysis) — with the same errors as [`run_scene`], and no step solved.
+pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunError> {
+    use crate::pipeline::prepare;
+    use crate::scenes::aggregate::AggregateProtocol;
+    use crate::scenes::extension::ExtensionProtocol;
+    use crate::scenes::stretch::StretchProtocol;
+    use crate::scenes::wound::WoundProtocol;
+    let memory = check_memory(scene, max_memory)?;
+    let (nodes, system) = match scene {
+        Scene::Stretch(s) if s.surface.is_plane() => {
+            let sim = prepare(&mut StretchProtocol::<2>::new(s), &mut ())?;
+            (sim.tissue.nodes.len(), sim.system)
+        }
+        Scene::Stretch(s) => {
+            let sim = prepare(&mut StretchProtocol::<3>::new(s), &mut ())?;
+            (sim.tissue.nodes.len(), sim.system)
+        }
+        Scene::Wound(w) => {
+            w.validate()?;
+            let sim = prepare(&mut WoundProtocol::new(w), &mut ())?;
+            (sim.tissue.nodes.len(), sim.system)
+        }
+        Scene::Extension(e) => {
+            let sim = prepare(&mut ExtensionProtocol::new(e), &mut ())?;
+            (sim.tissue.nodes.len(), sim.system)
+        }
+        Scene::Aggregate(a) => {
+            let sim = prepare(&mut AggregateProtocol::new(a), &mut ())?;
+            (sim.tissue.nodes.len(), sim.system)
+        }
+    };
+    let stats = system.linear().stats();
+    Ok(DryRun {
+        steps: scene.steps(),
+        nodes,
+        unknowns: stats.n,
+        tangent_nnz: stats.nnz,
+        factor_nnz: stats.factor_nnz,
+        memory,
+    })
+}
+
 /// How a run is run: its folder, its limits, its interruption.
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
@@ -619,6 +743,9 @@ pub struct RunOptions {
     /// progress: the folder is written consistently, its manifest says
     /// `interrupted`.
     pub interrupt: Option<Arc<AtomicBool>>,
+    /// The memory (bytes) a run may be estimated to need; `None`: what the
+    /// machine has available.
+    pub max_memory: Option<f64>,
 }
 
 /// What ends a run after its current step: an interruption, the time
@@ -733,6 +860,7 @@ pub fn run_scene_into(
     mut progress: impl FnMut(usize, usize),
     options: &RunOptions,
 ) -> Result<RunSummary, RunError> {
+    check_memory(scene, options.max_memory)?;
     let dir = RunDir::open(out, name, &format!("{scene:?}"), options.force)?;
     let stop = Stop::new(options);
     let mut guarded = Guarded { hooks, stop: &stop };

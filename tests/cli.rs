@@ -174,3 +174,78 @@ fn an_oversized_scene_file_is_refused_unread() {
     assert!(stderr.contains("larger than 1048576 bytes"), "{stderr}");
     let _ = std::fs::remove_file(&path);
 }
+
+/// The last line of a failed command's stderr (its error).
+fn error_line(out: &std::process::Output) -> String {
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    stderr.lines().last().unwrap_or("").to_string()
+}
+
+#[test]
+fn validate_rejects_what_run_rejects_with_the_same_message() {
+    let dir = std::env::temp_dir().join(format!("monolayer-dry-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let s5 = std::fs::read_to_string("examples/scenes/s5.toml").unwrap();
+    let s7 = std::fs::read_to_string("examples/scenes/s7.toml").unwrap();
+    let new_cases = [
+        // a filter that peels every triangle away
+        (
+            "empty",
+            s5.replace("tol_r = 0.54", "tol_r = 0.99"),
+            "removed every triangle",
+        ),
+        // a wound never ablated
+        (
+            "never-ablated",
+            s7.replace("ring_delay = 12", "ring_delay = 0")
+                .replace("heal_steps = 40", "heal_steps = 0"),
+            "ring_delay + heal_steps ≥ 1",
+        ),
+        // a count no run can make
+        (
+            "huge-steps",
+            s5.replace("steps = 60", "steps = 100000000000"),
+            "MAX_STEPS",
+        ),
+        // a grid the parser accepts but the machine cannot hold
+        (
+            "oversized",
+            s5.replace("grid = 10", "grid = 1999"),
+            "estimated to need",
+        ),
+    ];
+    let mut files: Vec<(std::path::PathBuf, Option<&str>)> = Vec::new();
+    for (name, text, expected) in &new_cases {
+        assert_ne!(text, &s5, "{name}: the case edits the file");
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        files.push((path, Some(expected)));
+    }
+    let mut malformed: Vec<_> = std::fs::read_dir("tests/malformed")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    malformed.sort();
+    assert!(malformed.len() >= 20);
+    files.extend(malformed.into_iter().map(|p| (p, None)));
+    for (path, expected) in &files {
+        let file = path.to_str().unwrap();
+        let validate = error_line(&monolayer(&["validate", file]));
+        let out = dir.join("out");
+        let run = error_line(&monolayer(&["run", file, "--out", out.to_str().unwrap()]));
+        assert_eq!(validate, run, "{file}");
+        if let Some(e) = expected {
+            assert!(validate.contains(e), "{file}: {validate}");
+        }
+    }
+    // a valid scene: the sizes of the dry run
+    let ok = monolayer(&["validate", "examples/scenes/s5.toml"]);
+    let stdout = String::from_utf8_lossy(&ok.stdout);
+    assert!(
+        stdout.contains("121 nodes") && stdout.contains("nnz(L)"),
+        "{stdout}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -343,6 +343,27 @@ fn install<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     })
 }
 
+/// Everything a run does before its first step: the protocol's tissue, its
+/// model with the hooks' and the protocol's sets, the system (pattern,
+/// ordering, symbolic analysis). What [`run`] starts from, and what a dry
+/// run ([`crate::run::dry_run`]) checks.
+pub fn prepare<P, H>(protocol: &mut P, hooks: &mut H) -> Result<Simulation<P::Body>, SceneError>
+where
+    P: Protocol + ?Sized,
+    H: Hooks<P::Body> + ?Sized,
+{
+    let mut tissue = protocol.tissue()?;
+    let state = tissue.initial_state();
+    let model = tissue.build_model_at(&state)?;
+    let system = install(protocol, hooks, &tissue, &state, model, None)?;
+    Ok(Simulation {
+        tissue,
+        system,
+        state,
+        mapper: EquilibriumMap::new(),
+    })
+}
+
 /// Runs `protocol` with the user's `hooks`, `observer` seeing every step.
 pub fn run<P, H, O>(
     protocol: &mut P,
@@ -356,16 +377,7 @@ where
 {
     let started = Instant::now();
     let mut remodel_seconds = 0.0;
-    let mut tissue = protocol.tissue()?;
-    let state = tissue.initial_state();
-    let model = tissue.build_model_at(&state)?;
-    let system = install(protocol, hooks, &tissue, &state, model, None)?;
-    let mut sim = Simulation {
-        tissue,
-        system,
-        state,
-        mapper: EquilibriumMap::new(),
-    };
+    let mut sim = prepare(protocol, hooks)?;
     let steps = protocol.steps();
     let mut rows = Vec::with_capacity(steps.min(1 << 16));
     for step in 1..=steps {

@@ -80,8 +80,8 @@ impl AggregateExtension {
         if !self.force.is_finite() {
             return bad("force", self.force, "finite");
         }
-        if self.steps == 0 {
-            return bad("steps", 0.0, "≥ 1");
+        if self.steps == 0 || self.steps > super::MAX_STEPS {
+            return bad("steps", self.steps as f64, "≥ 1, at most MAX_STEPS = 1e7");
         }
         Ok(())
     }

@@ -103,6 +103,13 @@ impl Protocol for ExtensionProtocol<'_> {
 
     fn tissue(&mut self) -> Result<Tissue, SceneError> {
         let scene = self.scene;
+        if scene.steps == 0 || scene.steps > super::MAX_STEPS {
+            return Err(SceneError::Parameter {
+                name: "steps",
+                value: scene.steps as f64,
+                why: "≥ 1, at most MAX_STEPS = 1e7",
+            });
+        }
         let spec = TissueSpec {
             nodal: Network::elastic(scene.k),
             vertex: Network::none(),

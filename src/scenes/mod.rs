@@ -7,6 +7,10 @@ pub mod single_bar;
 pub mod stretch;
 pub mod wound;
 
+/// The most steps a scene runs (a run of 10⁷ steps of the smallest scene
+/// already takes days): beyond it a count is a typo or an overflow.
+pub const MAX_STEPS: usize = 10_000_000;
+
 /// A scene of either protocol: what a scene file or a built-in name
 /// stands for.
 #[derive(Clone, Debug, PartialEq)]

@@ -86,6 +86,11 @@ impl Stretch {
         if !(self.stretch.is_finite() && self.stretch > -1.0) {
             return bad("stretch", self.stretch, "finite and > −1");
         }
+        let steps = self.steps.checked_add(self.hold_steps);
+        if self.steps == 0 || steps.is_none_or(|n| n > super::MAX_STEPS) {
+            let why = "steps ≥ 1, steps + hold_steps at most MAX_STEPS = 1e7";
+            return bad("steps", self.steps as f64, why);
+        }
         match self.newton.first_invalid() {
             Some((name, value, why)) => bad(name, value, why),
             None => Ok(()),

@@ -31,6 +31,7 @@
 //! error ≈ 0.6 → 0.4): the new topology's bars cannot carry every old
 //! nodal force with positive rest lengths.
 
+use super::MAX_STEPS;
 use super::stretch::{MAX_GRID_NODES, Remodel, SceneError};
 use crate::dofs::Constraints;
 use crate::model::Model;
@@ -164,15 +165,32 @@ impl WoundHealing {
         if !(self.ring_factor.is_finite() && self.ring_factor > 0.0) {
             return bad("wound.ring_factor", self.ring_factor, "finite and > 0");
         }
+        let total = self
+            .contract_steps
+            .checked_add(self.ring_delay)
+            .and_then(|n| n.checked_add(self.heal_steps));
+        if total.is_none_or(|n| n > MAX_STEPS) {
+            let why = "contract_steps + ring_delay + heal_steps at most MAX_STEPS = 1e7";
+            return bad("wound.heal_steps", self.heal_steps as f64, why);
+        }
+        if self.ring_delay + self.heal_steps == 0 {
+            // the ablation is at step contract_steps + 1
+            let why =
+                "ring_delay + heal_steps ≥ 1: the wound is ablated after the contraction steps";
+            return bad("wound.heal_steps", 0.0, why);
+        }
         match self.newton.first_invalid() {
             Some((name, value, why)) => bad(name, value, why),
             None => Ok(()),
         }
     }
 
-    /// Total number of steps.
+    /// Total number of steps (saturating: [`WoundHealing::validate`]
+    /// refuses a sum that overflows).
     pub fn steps(&self) -> usize {
-        self.contract_steps + self.ring_delay + self.heal_steps
+        self.contract_steps
+            .saturating_add(self.ring_delay)
+            .saturating_add(self.heal_steps)
     }
 }
 

@@ -498,3 +498,72 @@ impl<L: LinearSolver> LinearSolver for PenalisedSolver<'_, L> {
         b.copy_from_slice(x.as_slice());
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::sparse::SymbolicSparseColMat;
+
+    /// The free–free chain of `n` unit springs: `K` tridiagonal, singular
+    /// with the constant vector its null space; eigenvalues
+    /// `2 − 2 cos(kπ/n)`. Lower triangle, CSC.
+    fn chain(n: usize) -> (SymbolicSparseColMat<usize>, Vec<f64>, Vec<usize>) {
+        let (mut col_ptr, mut row_idx, mut values, mut diagonal) =
+            (vec![0], vec![], vec![], vec![]);
+        for c in 0..n {
+            diagonal.push(row_idx.len());
+            row_idx.push(c);
+            values.push(if c == 0 || c == n - 1 { 1.0 } else { 2.0 });
+            if c + 1 < n {
+                row_idx.push(c + 1);
+                values.push(-1.0);
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        (pattern, values, diagonal)
+    }
+
+    #[test]
+    fn the_null_space_of_a_free_chain_is_found_and_penalised_exactly() {
+        let n = 50;
+        let (pattern, values, diagonal) = chain(n);
+        // δ = 1e-3 × 2: below it only λ_0 = 0 (λ_1 = 3.9e-3)
+        let modes = soft_modes(pattern.as_ref(), &values, &diagonal, 1e-3, 16).unwrap();
+        assert_eq!(modes.len(), 1);
+        assert!(
+            modes.eigenvalues[0].abs() < 1e-12,
+            "{:?}",
+            modes.eigenvalues
+        );
+        let v = modes.vectors.column(0);
+        let constant = 1.0 / (n as f64).sqrt();
+        assert!(v.iter().all(|x| (x.abs() - constant).abs() < 1e-9), "{v}");
+        // (K + p vvᵀ) x = b solved without forming it, against a dense solve
+        let mut inner = SparseCholesky::new(pattern.as_ref()).unwrap();
+        let mut solver = PenalisedSolver::new(&mut inner, pattern.as_ref(), &modes, 0.5);
+        assert_eq!(solver.factorize(&values, &diagonal, false), Some(0.0));
+        let b: Vec<f64> = (0..n).map(|i| ((i * 7) % 5) as f64 - 1.5).collect();
+        let mut x = b.clone();
+        solver.solve_in_place(&mut x);
+        let p = 0.5 * modes.scale;
+        let dense = DMatrix::from_fn(n, n, |r, c| {
+            let k = if r == c {
+                if r == 0 || r == n - 1 { 1.0 } else { 2.0 }
+            } else if r.abs_diff(c) == 1 {
+                -1.0
+            } else {
+                0.0
+            };
+            k + p * v[r] * v[c]
+        });
+        let exact = dense.lu().solve(&DVector::from_vec(b)).unwrap();
+        let error = (DVector::from_vec(x) - &exact).norm() / exact.norm();
+        assert!(error < 1e-10, "relative error {error:e}");
+        assert!(
+            solver.cg_iterations <= 20,
+            "{} CG iterations",
+            solver.cg_iterations
+        );
+    }
+}

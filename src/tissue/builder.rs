@@ -514,6 +514,12 @@ impl<const D: usize> Tissue<D> {
         }
         let planar = planar_points(&nodes, &spec, None)?;
         let topology = Topology::build(&planar, spec.tol_r)?;
+        if topology.triangles().is_empty() {
+            return Err(TissueError::Degenerate(format!(
+                "the boundary filter (tol_r = {}) removed every triangle: the tissue is empty",
+                spec.tol_r
+            )));
+        }
         let mut tissue = Self::with_topology(nodes, topology, spec, vec![])?;
         tissue.planar = planar;
         let u = tissue.initial_state();
