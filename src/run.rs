@@ -1129,6 +1129,14 @@ fn run_aggregate_scene(
     let mut recorder = Recorder::create(out, scene.steps, progress, stop)?;
     let run = run_aggregate_with_hooks(scene, hooks, &mut recorder)?;
     recorder.finish()?;
+    output::plot_frame(
+        out.join("aggregate_final.png"),
+        &run.tissue
+            .top_view(run.system.model(), &run.state, run.steps.len() as f64),
+        Some("strain"),
+        &format!("Scene {name}: final state seen from +z, hull coloured by mean bar strain"),
+        output::DEFAULT_PLOT_SIZE,
+    )?;
     let s1 = crate::scenes::extension::run_extension(&Extension::s1(scene.remodel.is_some()))?;
     let relative = |points: Vec<(f64, f64)>| {
         let end = points.last().copied().unwrap_or((1.0, 1.0));
@@ -1181,6 +1189,7 @@ fn run_aggregate_scene(
             output::PVD_FILE.into(),
             "frame_*.vtu".into(),
             "displacement.png".into(),
+            "aggregate_final.png".into(),
         ],
     };
     write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;

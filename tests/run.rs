@@ -24,7 +24,7 @@ fn every_builtin_scene_writes_outputs_that_parse() {
             ),
             Scene::Aggregate(_) => (
                 &["displacement", "force", "reaction", "bars"][..],
-                &["displacement.png"][..],
+                &["displacement.png", "aggregate_final.png"][..],
             ),
             Scene::Wound(_) => (
                 &[

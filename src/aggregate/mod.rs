@@ -366,3 +366,46 @@ impl Aggregate {
         }
     }
 }
+
+impl Aggregate {
+    /// A picture frame of the aggregate seen from `+z`: its hull triangles
+    /// that face up (outward normal with `z > 0`) as cells over the nodes,
+    /// each with the mean `strain` of its three bars, and the bars — for
+    /// [`crate::output::plot_frame`], which draws the `x`–`y` projection.
+    pub fn top_view(&self, model: &Model, u: &[f64], time: f64) -> crate::output::Frame {
+        use crate::output::{Field, Frame};
+        let full = self.frame(model, u, time);
+        let strain = full
+            .nodal_bar_fields
+            .iter()
+            .find(|f| f.name == "strain")
+            .map(|f| f.values.clone())
+            .unwrap_or_default();
+        let nodes = full.nodes.clone();
+        let (mut cells, mut values) = (Vec::new(), Vec::new());
+        for t in self.tetrahedra.boundary_triangles() {
+            let [a, b, c] = t.map(|i| Vector3::from(nodes[i as usize]));
+            if (b - a).cross(&(c - a)).z <= 0.0 {
+                continue;
+            }
+            let edges = [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]];
+            let mean = edges
+                .iter()
+                .filter_map(|&[p, q]| self.tetrahedra.find_edge(p, q))
+                .filter_map(|k| strain.get(k))
+                .sum::<f64>()
+                / 3.0;
+            cells.push(t.to_vec());
+            values.push(mean);
+        }
+        Frame {
+            time,
+            vertices: nodes.clone(),
+            nodes,
+            nodal_bars: full.nodal_bars,
+            cells,
+            cell_fields: vec![Field::new("strain", values)],
+            ..Frame::default()
+        }
+    }
+}
