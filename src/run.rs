@@ -307,7 +307,12 @@ impl SeriesRow for StretchStep {
         "nodal_born_transversal",
         "cuts",
     ];
-    const OPTIONAL: &'static [&'static str] = &["map_error_before", "map_error_after"];
+    const OPTIONAL: &'static [&'static str] = &[
+        "map_error_before",
+        "map_error_after",
+        "min_barycentric",
+        "inverted_triangles",
+    ];
 
     fn values(&self) -> Vec<Option<f64>> {
         let e = &self.energies;
@@ -336,6 +341,8 @@ impl SeriesRow for StretchStep {
         .collect();
         v.push(self.map.as_ref().map(|m| m.error_before));
         v.push(self.map.as_ref().map(|m| m.error_after));
+        v.push(self.min_barycentric);
+        v.push(self.inverted_triangles.map(|n| n as f64));
         v
     }
 
@@ -367,9 +374,14 @@ impl SeriesRow for WoundStep {
         "e_nodal",
         "e_vertex",
         "remodelling_events",
+        "inverted_triangles",
     ];
-    const OPTIONAL: &'static [&'static str] =
-        &["wound_ratio", "map_error_before", "map_error_after"];
+    const OPTIONAL: &'static [&'static str] = &[
+        "wound_ratio",
+        "map_error_before",
+        "map_error_after",
+        "min_barycentric",
+    ];
 
     fn values(&self) -> Vec<Option<f64>> {
         let e = &self.energies;
@@ -387,6 +399,7 @@ impl SeriesRow for WoundStep {
             self.e_nodal,
             self.e_vertex,
             self.events as f64,
+            self.inverted_triangles as f64,
         ]
         .into_iter()
         .map(Some)
@@ -395,6 +408,7 @@ impl SeriesRow for WoundStep {
         v.push(self.wound_ratio.is_finite().then_some(self.wound_ratio));
         v.push(self.map.as_ref().map(|m| m.error_before));
         v.push(self.map.as_ref().map(|m| m.error_after));
+        v.push(self.min_barycentric);
         v
     }
 

@@ -326,6 +326,12 @@ pub struct StretchStep {
     pub nodal_events: usize,
     /// Vertex bars born + died in the remodelling after this step.
     pub vertex_events: usize,
+    /// The smallest barycentric coordinate of the relaxed vertices
+    /// (negative: one left its triangle); `None` without relaxed vertices.
+    pub min_barycentric: Option<f64>,
+    /// Nodal triangles inverted (or degenerate) in the plane; `None` on a
+    /// surface.
+    pub inverted_triangles: Option<usize>,
     /// Of the nodal bars born, those closer to the stretch axis `x` than
     /// across it in the initial configuration (`|Δx| ≥ |Δ⊥|`).
     pub born_axial: usize,
@@ -600,6 +606,8 @@ where
             mean_area_change: changes.iter().sum::<f64>() / changes.len().max(1) as f64,
             nodal_events: 0,
             vertex_events: 0,
+            min_barycentric: tissue.min_barycentric(u),
+            inverted_triangles: tissue.inverted_triangles(u),
             born_axial: 0,
             born_transversal: 0,
             map: None,

@@ -221,6 +221,11 @@ pub struct WoundStep {
     pub e_nodal: f64,
     /// `E_V`.
     pub e_vertex: f64,
+    /// The smallest barycentric coordinate of the relaxed vertices
+    /// (negative: one left its triangle); `None` without relaxed vertices.
+    pub min_barycentric: Option<f64>,
+    /// Nodal triangles inverted (or degenerate).
+    pub inverted_triangles: usize,
 }
 
 /// A finished wound run.
@@ -476,6 +481,8 @@ impl Protocol for WoundProtocol<'_> {
             map: None,
             e_nodal: tissue.e_nodal(model, u, sim.system.constraints()),
             e_vertex: tissue.e_vertex(model, u),
+            min_barycentric: tissue.min_barycentric(u),
+            inverted_triangles: tissue.inverted_triangles(u).unwrap_or(0),
         }
     }
 

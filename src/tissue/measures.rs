@@ -208,6 +208,39 @@ impl<const D: usize> Tissue<D> {
         t
     }
 
+    /// The smallest barycentric coordinate (`ξ1`, `ξ2`, `1 − ξ1 − ξ2`) of
+    /// the relaxed vertices in state `u` — negative when one has left its
+    /// triangle (MODEL.md §6 requires it inside); `None` without relaxed
+    /// vertices.
+    pub fn min_barycentric(&self, u: &[f64]) -> Option<f64> {
+        self.xi_dof
+            .iter()
+            .flatten()
+            .map(|&d| u[d].min(u[d + 1]).min(1.0 - u[d] - u[d + 1]))
+            .reduce(f64::min)
+    }
+
+    /// The nodal triangles whose orientation in state `u` is opposite to
+    /// the topology's (counter-clockwise) one, or degenerate — inverted
+    /// triangles, for a tissue in the plane; `None` on a surface in space
+    /// (no orientation of the plane to compare with).
+    pub fn inverted_triangles(&self, u: &[f64]) -> Option<usize> {
+        if D != 2 {
+            return None;
+        }
+        let count = self
+            .topology
+            .triangles()
+            .iter()
+            .filter(|t| {
+                let [a, b, c] = t.map(|i| self.node_position(u, i as usize));
+                let signed = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+                signed.is_nan() || signed <= 0.0
+            })
+            .count();
+        Some(count)
+    }
+
     /// Current area of every cell (in the order of `topology.cells()`).
     pub fn cell_areas(&self, u: &[f64]) -> Vec<f64> {
         self.topology
