@@ -280,6 +280,22 @@ trait SeriesRow {
     fn time(&self) -> f64;
 }
 
+/// The columns of `series.csv` that count (steps, iterations, events,
+/// codes): written as integers.
+const COUNT_COLUMNS: &[&str] = &[
+    "step",
+    "phase",
+    "newton_iterations",
+    "nodal_events",
+    "vertex_events",
+    "remodelling_events",
+    "nodal_born_axial",
+    "nodal_born_transversal",
+    "cuts",
+    "bars",
+    "inverted_triangles",
+];
+
 /// The column of a set's energy: `energy_` and its name, spaces as
 /// underscores.
 fn energy_column(set: &str) -> String {
@@ -517,15 +533,22 @@ impl<'a> Recorder<'a> {
     fn row<R: SeriesRow>(&mut self, record: &R) -> Result<(), output::OutputError> {
         let other = record.energies().map_or(&[][..], |e| &e.other[..]);
         if self.series.is_none() {
+            let typed = |c: Column| {
+                if COUNT_COLUMNS.contains(&c.name.as_str()) {
+                    c.counting()
+                } else {
+                    c
+                }
+            };
             let columns: Vec<Column> = R::REQUIRED
                 .iter()
-                .map(|&c| Column::required(c))
+                .map(|&c| typed(Column::required(c)))
                 .chain(
                     other
                         .iter()
                         .map(|(name, _)| Column::required(energy_column(name))),
                 )
-                .chain(R::OPTIONAL.iter().map(|&c| Column::optional(c)))
+                .chain(R::OPTIONAL.iter().map(|&c| typed(Column::optional(c))))
                 .collect();
             self.series = Some(SeriesWriter::create(
                 self.out.join(output::SERIES_FILE),

@@ -150,18 +150,24 @@ fn a_run_killed_at_any_moment_leaves_whole_files() {
             .spawn()
             .unwrap()
     };
-    // how long a whole run takes here
-    let t = Instant::now();
-    assert!(run().wait().unwrap().success());
-    let whole = t.elapsed().as_secs_f64();
+    // how long a whole run takes here (the faster of two)
+    let mut whole = f64::INFINITY;
+    for _ in 0..2 {
+        let t = Instant::now();
+        assert!(run().wait().unwrap().success());
+        whole = whole.min(t.elapsed().as_secs_f64());
+    }
     assert_eq!(manifest(&dir).status, "complete");
     let mut state: u64 = 0x2545_f491_4f6c_dd1d;
-    let (mut kills, mut unfinished) = (0, 0);
-    for _ in 0..24 {
+    let (mut kills, mut unfinished, mut tries) = (0, 0, 0);
+    // until 20 runs were killed (a busy machine may let a run finish
+    // before its kill; at most 80 tries)
+    while kills < 20 && tries < 80 {
+        tries += 1;
         state = state
             .wrapping_mul(6_364_136_223_846_793_005)
             .wrapping_add(1);
-        let delay = whole * 0.9 * ((state >> 11) as f64 / (1u64 << 53) as f64);
+        let delay = whole * 0.8 * ((state >> 11) as f64 / (1u64 << 53) as f64);
         let mut child = run();
         std::thread::sleep(Duration::from_secs_f64(delay));
         if child.try_wait().unwrap().is_none() {
@@ -196,7 +202,9 @@ fn a_run_killed_at_any_moment_leaves_whole_files() {
             assert!(lines.all(|l| l.split(',').count() == width));
         }
     }
-    eprintln!("{kills} kills (a whole run: {whole:.2} s), {unfinished} folders left unfinished");
+    eprintln!(
+        "{kills} kills in {tries} tries (a whole run: {whole:.2} s), {unfinished} folders left unfinished"
+    );
     assert!(kills >= 20, "{kills} kills");
     // the folder of a killed run is taken over by the next run
     assert!(run().wait().unwrap().success());

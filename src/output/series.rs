@@ -13,6 +13,10 @@ pub struct Column {
     /// `true`: a non-finite value (or `None`) is written as an empty cell
     /// ("not available"); `false`: it is an error.
     pub optional: bool,
+    /// `true`: a count — written as an integer (`12`, not `12.0`), so that
+    /// a reader types the column as one; a value that is not a whole number
+    /// is an error.
+    pub count: bool,
 }
 
 impl Column {
@@ -21,6 +25,7 @@ impl Column {
         Self {
             name: name.into(),
             optional: false,
+            count: false,
         }
     }
 
@@ -30,7 +35,14 @@ impl Column {
         Self {
             name: name.into(),
             optional: true,
+            count: false,
         }
+    }
+
+    /// This column as a count (whole numbers, written as integers).
+    pub fn counting(mut self) -> Self {
+        self.count = true;
+        self
     }
 }
 
@@ -138,6 +150,18 @@ impl SeriesWriter {
                 self.line.push(',');
             }
             match value(k) {
+                Some(x) if column.count && x.is_finite() => {
+                    if x.fract() != 0.0 || x.abs() > 9.007_199_254_740_992e15 {
+                        return Err(OutputError::Invalid {
+                            path: self.path.clone(),
+                            what: format!(
+                                "column `{}` counts, but data row {} holds {x}",
+                                column.name, self.rows
+                            ),
+                        });
+                    }
+                    self.line.push_str(&format!("{}", x as i64));
+                }
                 Some(x) if x.is_finite() => self.line.push_str(&format_f64(x)),
                 _ if column.optional => {}
                 v => {
@@ -230,6 +254,23 @@ mod tests {
         assert_eq!(quote("a"), "a");
         assert_eq!(quote("a,b"), "\"a,b\"");
         assert_eq!(quote("say \"x\""), "\"say \"\"x\"\"\"");
+    }
+
+    #[test]
+    fn counts_are_written_as_integers_and_fractions_refused() {
+        let dir = std::env::temp_dir().join(format!("monolayer-counts-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("s.csv");
+        let mut w = SeriesWriter::create(
+            &path,
+            [Column::required("step").counting(), Column::required("x")],
+        )
+        .unwrap();
+        w.row(&[3.0, 1.0]).unwrap();
+        assert!(w.row(&[2.5, 1.0]).is_err());
+        w.finish().unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "step,x\n3,1.0\n");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
