@@ -744,7 +744,6 @@ pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunErro
             (sim.tissue.nodes.len(), sim.system)
         }
         Scene::Wound(w) => {
-            w.validate()?;
             let sim = prepare(&mut WoundProtocol::new(w), &mut ())?;
             (sim.tissue.nodes.len(), sim.system)
         }

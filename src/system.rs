@@ -241,6 +241,17 @@ impl System {
         Ok(())
     }
 
+    /// The start of a solve from the global state `u`: checked, the
+    /// constraints applied to it, its free DOFs gathered.
+    fn free_start(&self, u: &mut [f64]) -> Result<Vec<f64>, SolveError> {
+        self.check_state(u)?;
+        self.constraints.apply(u);
+        let free = self.assembler.free();
+        let mut x = vec![0.0; free.len()];
+        free.gather(u, &mut x);
+        Ok(x)
+    }
+
     /// Solves for equilibrium from the global state `u`: prescribed DOFs
     /// take their values ([`Constraints::prescribe`]), held ones keep the
     /// values they have in `u`. On error `u` holds the last accepted
@@ -251,11 +262,7 @@ impl System {
         options: &NewtonOptions,
         observer: &mut O,
     ) -> Result<NewtonReport, SolveError> {
-        self.check_state(u)?;
-        self.constraints.apply(u);
-        let free = self.assembler.free();
-        let mut x = vec![0.0; free.len()];
-        free.gather(u, &mut x);
+        let mut x = self.free_start(u)?;
         let mut problem = ModelProblem::new(&self.model, &self.assembler, u);
         let result = newton(&mut problem, &mut x, &mut self.linear, options, observer);
         self.assembler.free().scatter(&x, u);
@@ -277,11 +284,7 @@ impl System {
         C: ConvergenceTest,
         O: Observer + ?Sized,
     {
-        self.check_state(u)?;
-        self.constraints.apply(u);
-        let free = self.assembler.free();
-        let mut x = vec![0.0; free.len()];
-        free.gather(u, &mut x);
+        let mut x = self.free_start(u)?;
         let mut problem = ModelProblem::new(&self.model, &self.assembler, u);
         let result = newton.solve(&mut problem, &mut x, observer);
         self.assembler.free().scatter(&x, u);
@@ -302,11 +305,7 @@ impl System {
         penalty: &ModePenalty,
         observer: &mut O,
     ) -> Result<PenalisedReport, SolveError> {
-        self.check_state(u)?;
-        self.constraints.apply(u);
-        let free = self.assembler.free();
-        let mut x = vec![0.0; free.len()];
-        free.gather(u, &mut x);
+        let mut x = self.free_start(u)?;
         let mut problem = ModelProblem::new(&self.model, &self.assembler, u);
         let mut g = vec![0.0; x.len()];
         let mut values = vec![0.0; self.assembler.nnz()];

@@ -1,20 +1,11 @@
 //! S2, the 3D cell aggregate: a frozen network responds linearly, a
 //! Delaunay-updated one does not, and smoothly where the 2D S1 jumps.
 
+mod common;
+use common::r_squared;
+
 use monolayer::scenes::aggregate::{AggregateExtension, AggregateStep, run_aggregate};
 use monolayer::scenes::extension::{Extension, run_extension};
-
-fn r_squared(p: &[(f64, f64)]) -> f64 {
-    let n = p.len() as f64;
-    let (mx, my) = (
-        p.iter().map(|q| q.0).sum::<f64>() / n,
-        p.iter().map(|q| q.1).sum::<f64>() / n,
-    );
-    let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
-    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
-    let syy: f64 = p.iter().map(|q| (q.1 - my).powi(2)).sum();
-    sxy * sxy / (sxx * syy)
-}
 
 /// The largest step-to-step change of the slope `Δd/ΔF` of a curve,
 /// relative to its mean slope.

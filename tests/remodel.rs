@@ -3,6 +3,9 @@
 //! forces after real neighbour changes whenever that is feasible, and keeps
 //! the stretch reaction near the fixed-topology curve.
 
+mod common;
+use common::r_squared;
+
 mod support;
 use support::max_abs_diff;
 
@@ -206,18 +209,6 @@ fn s5_stiff_vertex_network_full_epm_vs_refresh() {
     assert!(balanced < 0.05, "balanced split EPM deviates by {balanced}");
     assert!(split > balanced, "split {split} vs balanced {balanced}");
     assert!(refresh > 3.0 * full, "refresh {refresh} vs full {full}");
-}
-
-fn r_squared(p: &[(f64, f64)]) -> f64 {
-    let n = p.len() as f64;
-    let (mx, my) = (
-        p.iter().map(|q| q.0).sum::<f64>() / n,
-        p.iter().map(|q| q.1).sum::<f64>() / n,
-    );
-    let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
-    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
-    let syy: f64 = p.iter().map(|q| (q.1 - my).powi(2)).sum();
-    sxy * sxy / (sxx * syy)
 }
 
 /// S1: the frozen network responds linearly; re-triangulating makes the

@@ -310,6 +310,40 @@ pub fn perturbed_lattice(
     p
 }
 
+/// Per bar (edge order): current length, committed rest length, strain and
+/// tension of the first branch (0 where a law has no rest length or a
+/// tension is not finite).
+struct BarFields {
+    length: Vec<f64>,
+    rest: Vec<f64>,
+    strain: Vec<f64>,
+    tension: Vec<f64>,
+}
+
+impl Aggregate {
+    /// The bars' fields at the node positions `nodes`.
+    fn bar_fields(&self, model: &Model, nodes: &[[f64; 3]]) -> BarFields {
+        let laws = self.bars.first().map(|&h| model[h].elements());
+        let mut f = BarFields {
+            length: Vec::new(),
+            rest: Vec::new(),
+            strain: Vec::new(),
+            tension: Vec::new(),
+        };
+        for (k, &[a, b]) in self.tetrahedra.edges().iter().enumerate() {
+            let l = direction(nodes[a as usize], nodes[b as usize]).norm();
+            let law = laws.and_then(|b| b.get(k)).map(|b| &b.law);
+            let r = law.and_then(|w| w.committed_rest()).unwrap_or(0.0);
+            let t: f64 = law.map_or(0.0, |w| w.tension(l));
+            f.length.push(l);
+            f.rest.push(r);
+            f.strain.push(if r > 0.0 { l / r - 1.0 } else { 0.0 });
+            f.tension.push(if t.is_finite() { t } else { 0.0 });
+        }
+        f
+    }
+}
+
 /// The offset of the nodes closing the hull cells' Voronoi regions, in
 /// units of the mean bar length.
 pub const VORONOI_OFFSET: f64 = 0.5;
@@ -323,21 +357,8 @@ impl Aggregate {
         use crate::output::{Field, Frame};
         let nodes = self.positions(u);
         let edges = self.tetrahedra.edges();
-        let lengths: Vec<f64> = edges
-            .iter()
-            .map(|&[a, b]| direction(nodes[a as usize], nodes[b as usize]).norm())
-            .collect();
-        let laws = self.bars.first().map(|&h| model[h].elements());
-        let (mut rest, mut strain, mut tension) = (Vec::new(), Vec::new(), Vec::new());
-        for (k, &l) in lengths.iter().enumerate() {
-            let law = laws.and_then(|b| b.get(k)).map(|b| &b.law);
-            let r = law.and_then(|w| w.committed_rest()).unwrap_or(0.0);
-            let t: f64 = law.map_or(0.0, |w| w.tension(l));
-            rest.push(r);
-            strain.push(if r > 0.0 { l / r - 1.0 } else { 0.0 });
-            tension.push(if t.is_finite() { t } else { 0.0 });
-        }
-        let mean = lengths.iter().sum::<f64>() / lengths.len().max(1) as f64;
+        let bars = self.bar_fields(model, &nodes);
+        let mean = bars.length.iter().sum::<f64>() / bars.length.len().max(1) as f64;
         let cells = voronoi::voronoi_cells(
             &nodes,
             self.tetrahedra.boundary_triangles(),
@@ -354,9 +375,9 @@ impl Aggregate {
             nodal_bars: edges.to_vec(),
             tetrahedra: self.tetrahedra.tetrahedra().to_vec(),
             nodal_bar_fields: vec![
-                Field::new("rest_length", rest),
-                Field::new("strain", strain),
-                Field::new("tension", tension),
+                Field::new("rest_length", bars.rest),
+                Field::new("strain", bars.strain),
+                Field::new("tension", bars.tension),
             ],
             vertices: cells.vertices,
             cells: cells.faces,
@@ -374,14 +395,8 @@ impl Aggregate {
     /// [`crate::output::plot_frame`], which draws the `x`–`y` projection.
     pub fn top_view(&self, model: &Model, u: &[f64], time: f64) -> crate::output::Frame {
         use crate::output::{Field, Frame};
-        let full = self.frame(model, u, time);
-        let strain = full
-            .nodal_bar_fields
-            .iter()
-            .find(|f| f.name == "strain")
-            .map(|f| f.values.clone())
-            .unwrap_or_default();
-        let nodes = full.nodes.clone();
+        let nodes = self.positions(u);
+        let strain = self.bar_fields(model, &nodes).strain;
         let (mut cells, mut values) = (Vec::new(), Vec::new());
         for t in self.tetrahedra.boundary_triangles() {
             let [a, b, c] = t.map(|i| Vector3::from(nodes[i as usize]));
@@ -402,7 +417,7 @@ impl Aggregate {
             time,
             vertices: nodes.clone(),
             nodes,
-            nodal_bars: full.nodal_bars,
+            nodal_bars: self.tetrahedra.edges().to_vec(),
             cells,
             cell_fields: vec![Field::new("strain", values)],
             ..Frame::default()
