@@ -18,6 +18,31 @@ struct Cli {
     command: Option<Command>,
 }
 
+/// Keys of a scene overridden on the command line.
+#[derive(clap::Args, Clone, Default)]
+struct SceneKeys {
+    /// Override a key of the scene: `--set tissue.dt=0.05`,
+    /// `--set remodel.map=split`, `--set tissue.nodal[0].k=0.5`
+    /// (repeatable; `monolayer keys` lists every key).
+    #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
+    set: Vec<String>,
+    /// The perturbation's seed (`--set geometry.seed=N`).
+    #[arg(long, value_name = "N")]
+    seed: Option<u64>,
+}
+
+impl SceneKeys {
+    fn overrides(&self) -> Result<Vec<monolayer::scene_file::Override>, String> {
+        let mut all: Vec<_> = self
+            .set
+            .iter()
+            .map(|a| monolayer::scene_file::Override::parse(a))
+            .collect::<Result<_, _>>()?;
+        all.extend(self.seed.map(monolayer::scene_file::Override::seed));
+        Ok(all)
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a scene (the built-in default when none is named) and write its
@@ -40,9 +65,23 @@ enum Command {
         /// what the machine has available).
         #[arg(long, value_name = "GB")]
         max_memory: Option<f64>,
+        #[command(flatten)]
+        keys: SceneKeys,
     },
     /// List the built-in scenes.
     Scenes,
+    /// Print a built-in scene as a complete, commented scene file (every
+    /// key with its meaning, unit and range) to start your own from.
+    Template {
+        /// Scene name (`monolayer scenes` lists them).
+        scene: String,
+    },
+    /// Print every column a run's `series.csv` may have, with its unit and
+    /// meaning, as a Markdown table (the README's table).
+    Columns,
+    /// Print every key of the scene-file format as Markdown (type, values,
+    /// default, unit, meaning): the text of docs/SCENES.md.
+    Keys,
     /// Write a scene's assembled tangent and residual over the free DOFs
     /// at the converged state of a step as Matrix Market files
     /// (`tangent.mtx`, symmetric; `residual.mtx`; `unknowns.csv`: each
@@ -57,14 +96,17 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Check a scene file without running it.
+    /// Check a scene (a file, or a built-in scene with overrides) without
+    /// running it: a dry run, every check `run` makes before its first step.
     Validate {
-        /// The scene file (TOML).
-        file: PathBuf,
+        /// The scene file (TOML) or a built-in scene name.
+        file: String,
         /// The memory (GB) the scene may be estimated to need (default:
         /// what the machine has available).
         #[arg(long, value_name = "GB")]
         max_memory: Option<f64>,
+        #[command(flatten)]
+        keys: SceneKeys,
     },
     /// Verify every built-in element's residual and tangent: hand vs AD,
     /// AD vs full AD, AD vs finite differences, over random states.
@@ -141,6 +183,7 @@ fn main() -> ExitCode {
         force: false,
         time_limit: None,
         max_memory: None,
+        keys: SceneKeys::default(),
     }) {
         Command::Run {
             scene,
@@ -148,12 +191,17 @@ fn main() -> ExitCode {
             force,
             time_limit,
             max_memory,
+            keys,
         } => run(
             scene.as_deref().unwrap_or(DEFAULT_SCENE),
             out,
             force,
             (time_limit, max_memory),
+            &keys,
         ),
+        Command::Template { scene } => template(&scene),
+        Command::Keys => print_quietly(&monolayer::scene_file::keys::markdown()),
+        Command::Columns => print_quietly(&monolayer::run::columns_markdown()),
         Command::ExportTangent { scene, step, out } => export_tangent(&scene, step, out),
         Command::Scenes => {
             use std::io::Write;
@@ -204,7 +252,11 @@ fn main() -> ExitCode {
             ),
             None => bench(quick, million, out),
         },
-        Command::Validate { file, max_memory } => validate(&file, max_memory),
+        Command::Validate {
+            file,
+            max_memory,
+            keys,
+        } => validate(&file, max_memory, &keys),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -223,18 +275,34 @@ fn main() -> ExitCode {
     }
 }
 
+/// `text` on stdout; a closed pipe (`monolayer keys | head`) ends quietly.
+fn print_quietly(text: &str) -> Result<(), Box<dyn std::error::Error>> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
+    }
+}
+
+fn template(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
+    let text = monolayer::run::template(scene)
+        .ok_or_else(|| monolayer::run::RunError::UnknownScene(scene.to_string()))??;
+    print_quietly(&text)
+}
+
 /// The scene a command-line argument names: a built-in scene, or a scene
-/// file (a path ending in `.toml`, or an existing file), with its label.
-fn scene_of(arg: &str) -> Result<(String, Scene), Box<dyn std::error::Error>> {
+/// file (a path ending in `.toml`, or an existing file), with its label;
+/// `keys` overridden.
+fn scene_of(arg: &str, keys: &SceneKeys) -> Result<(String, Scene), Box<dyn std::error::Error>> {
+    let overrides = keys.overrides()?;
     let path = std::path::Path::new(arg);
     if arg.ends_with(".toml") || path.is_file() {
         let label = path
             .file_stem()
             .map_or(arg.into(), |s| s.to_string_lossy().into_owned());
-        Ok((label, monolayer::scene_file::load(path)?))
+        Ok((label, monolayer::scene_file::load_with(path, &overrides)?))
     } else {
-        let scene = monolayer::run::builtin(arg)
-            .ok_or_else(|| monolayer::run::RunError::UnknownScene(arg.to_string()))?;
+        let scene = monolayer::run::builtin_with(arg, &overrides).map_err(|e| e.to_string())?;
         Ok((arg.to_string(), scene))
     }
 }
@@ -245,7 +313,7 @@ fn export_tangent(
     out: PathBuf,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use monolayer::export::ExportAt;
-    let (label, scene) = scene_of(scene)?;
+    let (label, scene) = scene_of(scene, &SceneKeys::default())?;
     if step == 0 || step > scene.steps() {
         return Err(format!(
             "scene '{label}' has steps 1 to {}: no step {step}",
@@ -301,10 +369,11 @@ fn max_memory_bytes(gb: Option<f64>) -> Result<Option<f64>, Box<dyn std::error::
 /// `validate`: a dry run — every check `run` makes before its first step,
 /// with the same messages, and the sizes the run would work on.
 fn validate(
-    file: &std::path::Path,
+    file: &str,
     max_memory: Option<f64>,
+    keys: &SceneKeys,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let scene = monolayer::scene_file::load(file)?;
+    let (_, scene) = scene_of(file, keys)?;
     let dry = monolayer::run::dry_run(&scene, max_memory_bytes(max_memory)?)?;
     let remodel = match &scene {
         Scene::Stretch(s) => s.remodel.is_some(),
@@ -319,8 +388,7 @@ fn validate(
         Scene::Aggregate(a) => format!("3D aggregate, end force ramped to {}", a.force),
     };
     println!(
-        "{}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB",
-        file.display(),
+        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB",
         dry.steps,
         if remodel { "on" } else { "off" },
         dry.nodes,
@@ -337,16 +405,20 @@ fn run(
     out: Option<PathBuf>,
     force: bool,
     (time_limit, max_memory): (Option<f64>, Option<f64>),
+    keys: &SceneKeys,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use std::io::IsTerminal;
     if scene == "truss" {
+        if !keys.set.is_empty() || keys.seed.is_some() {
+            return Err("the truss has no scene file: --set and --seed do not apply".into());
+        }
         return truss();
     }
     if let Some(t) = time_limit.filter(|t| !(t.is_finite() && *t > 0.0)) {
         return Err(format!("--time-limit {t}: expected a number of seconds > 0").into());
     }
     let max_memory = max_memory_bytes(max_memory)?;
-    let (label, loaded) = scene_of(scene)?;
+    let (label, loaded) = scene_of(scene, keys)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&label));
     // SIGINT: finish the step in progress, write a consistent folder; a
     // second one ends the process at once

@@ -137,6 +137,36 @@ pub fn builtin(name: &str) -> Option<Scene> {
     }
 }
 
+/// The scene file of the built-in scene `name` (`None`: no such scene):
+/// what `monolayer template` prints, headed by the scene's description.
+pub fn template(name: &str) -> Option<Result<String, crate::scene_file::TemplateError>> {
+    let scene = builtin(name)?;
+    let what = SCENES.iter().find(|s| s.0 == name).map_or("", |s| s.1);
+    Some(crate::scene_file::template(
+        &scene,
+        &format!("{name}: {what}\nWritten by `monolayer template {name}`."),
+    ))
+}
+
+/// The built-in scene `name` with keys overridden (`--set`, `--seed`): its
+/// scene file edited and parsed back; errors name the override or the line
+/// of `monolayer template NAME`.
+pub fn builtin_with(
+    name: &str,
+    overrides: &[crate::scene_file::Override],
+) -> Result<Scene, Box<dyn std::error::Error + Send + Sync>> {
+    let unknown = || RunError::UnknownScene(name.to_string());
+    if overrides.is_empty() {
+        return Ok(builtin(name).ok_or_else(unknown)?);
+    }
+    let text = template(name).ok_or_else(unknown)??;
+    Ok(crate::scene_file::parse_with(
+        &text,
+        &format!("scene {name} (`monolayer template {name}`)"),
+        overrides,
+    )?)
+}
+
 /// The stretch scene a name stands for (`None` for other kinds).
 pub fn scene(name: &str) -> Option<Stretch> {
     let remodel = |networks| {
@@ -280,11 +310,157 @@ trait SeriesRow {
     fn time(&self) -> f64;
 }
 
-/// The columns of `series.csv` that count (steps, iterations, events,
-/// codes): written as integers.
+/// Every column a scene's `series.csv` may have: name, unit (see
+/// [`crate::scene_file::keys::UNITS`]; `—` for a pure number), meaning.
+/// `monolayer columns` prints it; the README's table is that text (a test
+/// checks both, and that every column a scene writes is here).
+pub const COLUMN_DOCS: &[(&str, &str, &str)] = &[
+    ("step", "—", "step number, 1-based (integer)"),
+    ("time", "T", "time at the end of the step, `step · Δt`"),
+    (
+        "phase",
+        "—",
+        "wound scenes: `contraction` (before the ablation), `wounded`, `ring` (the wound ring contracting)",
+    ),
+    (
+        "u_x",
+        "ℓ",
+        "stretch scenes: the prescribed extension of the right side",
+    ),
+    (
+        "reaction",
+        "E/ℓ",
+        "the total reaction `R_x` on the pulled side (extension scenes: on the clamped side)",
+    ),
+    (
+        "force",
+        "E/ℓ",
+        "extension scenes: the total applied end force",
+    ),
+    (
+        "displacement",
+        "ℓ",
+        "extension scenes: the mean `x` displacement of the loaded side (face)",
+    ),
+    (
+        "wound_area",
+        "ℓ²",
+        "wound scenes: the area of the ablated cells (0 before the ablation)",
+    ),
+    (
+        "wound_ratio",
+        "—",
+        "wound scenes: `r_A = A_wound / A_wound(t_ablation)` (empty before the ablation)",
+    ),
+    (
+        "ring_tension",
+        "E/ℓ",
+        "wound scenes: the mean tension of the wound-ring vertex bars (0 before the ablation)",
+    ),
+    (
+        "energy_nodal",
+        "E",
+        "energy of the nodal bars at the converged state",
+    ),
+    ("energy_vertex", "E", "energy of the vertex bars"),
+    ("energy_area", "E", "energy of the cell-area penalties"),
+    (
+        "energy_xi",
+        "E",
+        "energy of the ξ-penalties of relaxed vertices",
+    ),
+    (
+        "energy_*",
+        "E",
+        "the energy of an element set a user's hooks added (its name, spaces as `_`)",
+    ),
+    (
+        "newton_iterations",
+        "—",
+        "Newton iterations of the step (summed over its sub-steps if it was cut)",
+    ),
+    (
+        "e_nodal",
+        "—",
+        "`E_D`, the equilibrium measure of the nodal network: the mean over nodes of `‖Σ_j t_ij‖ / Σ_j ‖t_ij‖` (0: every node balanced by its nodal bars alone)",
+    ),
+    (
+        "e_vertex",
+        "—",
+        "`E_V`, the same over vertices and their vertex-bar tractions (0: a pure vertex-model equilibrium)",
+    ),
+    (
+        "max_area_change",
+        "—",
+        "the largest relative cell-area change `|A/A0 − 1|`",
+    ),
+    (
+        "mean_area_change",
+        "—",
+        "the mean relative cell-area change `|A/A0 − 1|`",
+    ),
+    (
+        "nodal_events",
+        "—",
+        "nodal bars born + died in the remodelling after the step",
+    ),
+    (
+        "vertex_events",
+        "—",
+        "vertex bars born + died in the remodelling after the step",
+    ),
+    (
+        "remodelling_events",
+        "—",
+        "wound scenes: bars born + died in the remodelling after the step",
+    ),
+    (
+        "nodal_born_axial",
+        "—",
+        "of the nodal bars born, those along the stretch axis `x` in the initial configuration (`|Δx| ≥ |Δ⊥|`)",
+    ),
+    (
+        "nodal_born_transversal",
+        "—",
+        "of the nodal bars born, those across it (on a cylinder: circumferential)",
+    ),
+    (
+        "cuts",
+        "—",
+        "how many times a failed (sub-)step was halved (0: it converged at once)",
+    ),
+    ("bars", "—", "3D aggregates: the bars after the step"),
+    (
+        "map_error_before",
+        "—",
+        "the Equilibrium-Preserving Map's relative force error `‖g − r‖ / max(‖r‖, 1)` on the new topology before mapping (empty: no map ran)",
+    ),
+    ("map_error_after", "—", "the same after mapping"),
+    (
+        "min_barycentric",
+        "—",
+        "the smallest barycentric coordinate of a relaxed vertex in its triangle (negative: one left it; empty: none relaxed)",
+    ),
+    (
+        "inverted_triangles",
+        "—",
+        "nodal triangles inverted (or degenerate) in the plane (empty on a surface)",
+    ),
+];
+
+/// [`COLUMN_DOCS`] as a Markdown table.
+pub fn columns_markdown() -> String {
+    let mut out = String::from("| column | unit | meaning |\n|---|---|---|\n");
+    for (name, unit, meaning) in COLUMN_DOCS {
+        out += &format!("| `{name}` | {unit} | {meaning} |\n");
+    }
+    out
+}
+
+/// The columns of `series.csv` that count (steps, iterations, events):
+/// written as integers.
 const COUNT_COLUMNS: &[&str] = &[
     "step",
-    "phase",
     "newton_iterations",
     "nodal_events",
     "vertex_events",
@@ -536,6 +712,8 @@ impl<'a> Recorder<'a> {
             let typed = |c: Column| {
                 if COUNT_COLUMNS.contains(&c.name.as_str()) {
                     c.counting()
+                } else if c.name == "phase" {
+                    c.labelled(crate::scenes::wound::PHASES)
                 } else {
                     c
                 }
@@ -898,6 +1076,28 @@ pub fn run_scene_into(
 ) -> Result<RunSummary, RunError> {
     check_memory(scene, options.max_memory)?;
     let dir = RunDir::open(out, name, &format!("{scene:?}"), options.force)?;
+    // the scene as a file: `monolayer run out/…/scene.toml` runs it again
+    // (overrides included); a scene the format cannot express has none, and
+    // a user's scene.toml left in the folder (--force) is kept
+    let user_file = out.join(output::SCENE_FILE).exists();
+    let scene_file = crate::scene_file::template(
+        scene,
+        &format!(
+            "{}'{name}' in this folder (`monolayer run scene.toml` repeats it).",
+            output::SCENE_FILE_HEADER
+        ),
+    )
+    .ok()
+    .filter(|_| !user_file);
+    if let Some(text) = &scene_file {
+        let path = out.join(output::SCENE_FILE);
+        output::run_dir::write_atomically(&path, |tmp| {
+            std::fs::write(tmp, text).map_err(|source| output::OutputError::Io {
+                path: path.clone(),
+                source,
+            })
+        })?;
+    }
     let stop = Stop::new(options);
     let mut guarded = Guarded { hooks, stop: &stop };
     let hooks: &mut dyn SceneHooks = &mut guarded;
@@ -916,6 +1116,9 @@ pub fn run_scene_into(
             result = Err(RunError::TimeLimit { seconds, step })
         }
         _ => {}
+    }
+    if let (Ok(summary), Some(_)) = (&mut result, &scene_file) {
+        summary.files.insert(0, output::SCENE_FILE.to_string());
     }
     let status = match &result {
         Ok(_) => Status::Complete,

@@ -249,3 +249,114 @@ fn validate_rejects_what_run_rejects_with_the_same_message() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn templates_and_overrides_from_the_command_line() {
+    // a template is a scene file: written out, it validates as the scene
+    let template = monolayer(&["template", "s6"]);
+    assert!(template.status.success());
+    let path = std::env::temp_dir().join(format!("monolayer-template-{}.toml", std::process::id()));
+    std::fs::write(&path, &template.stdout).unwrap();
+    let file = monolayer(&["validate", path.to_str().unwrap()]);
+    let builtin = monolayer(&["validate", "s6"]);
+    let rest = |o: &std::process::Output| {
+        let s = String::from_utf8_lossy(&o.stdout).into_owned();
+        s[s.find(": ok").unwrap_or(0)..].to_string()
+    };
+    assert!(file.status.success() && builtin.status.success());
+    assert_eq!(rest(&file), rest(&builtin));
+    let _ = std::fs::remove_file(&path);
+
+    // --set and --seed on validate and run; a bad override names itself
+    let more = monolayer(&["validate", "s5", "--set", "loading.steps=7", "--seed", "3"]);
+    let out = String::from_utf8_lossy(&more.stdout);
+    assert!(
+        more.status.success() && out.contains("ok — 7 steps"),
+        "{out}"
+    );
+    let bad = monolayer(&["validate", "s5", "--set", "tissue.theta=2"]);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success(), "{err}");
+    assert!(
+        err.contains("--set tissue.theta=2") && err.contains("in (0, 1]"),
+        "{err}"
+    );
+    let bad = monolayer(&["validate", "s5", "--set", "theta"]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("expected table.key=value"));
+
+    let dir = std::env::temp_dir().join(format!("monolayer-set-{}", std::process::id()));
+    let run = |seed: &str| {
+        let out = monolayer(&[
+            "run",
+            "s5",
+            "--out",
+            &dir.to_string_lossy(),
+            "--set",
+            "loading.steps=2",
+            "--set",
+            "loading.stretch=0.01",
+            "--seed",
+            seed,
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(dir.join("series.csv")).unwrap()
+    };
+    let a = run("1");
+    // the folder's scene.toml is the scene run, overrides included: it
+    // repeats the run to the last digit
+    let again = dir.with_extension("again");
+    let scene = dir.join("scene.toml");
+    let out = monolayer(&[
+        "run",
+        &scene.to_string_lossy(),
+        "--out",
+        &again.to_string_lossy(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(again.join("series.csv")).unwrap(),
+        a
+    );
+    let b = run("2");
+    assert_eq!(a.lines().count(), 3, "{a}");
+    assert_ne!(a, b, "the seed changes the tissue");
+    let _ = std::fs::remove_dir_all(&dir);
+    // a user's scene.toml in the folder is not the run's: refused, and
+    // kept with --force
+    std::fs::write(again.join("scene.toml"), "# mine\n").unwrap();
+    let args = [
+        "run",
+        "s5",
+        "--out",
+        &again.to_string_lossy(),
+        "--set",
+        "loading.steps=1",
+    ];
+    let refused = monolayer(&args);
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("no monolayer run wrote (scene.toml)")
+    );
+    let forced = monolayer(&[&args[..], &["--force"]].concat());
+    assert!(
+        forced.status.success(),
+        "{}",
+        String::from_utf8_lossy(&forced.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(again.join("scene.toml")).unwrap(),
+        "# mine\n"
+    );
+    let _ = std::fs::remove_dir_all(&again);
+
+    // the key reference is the documentation
+    let keys = monolayer(&["keys"]);
+    assert!(String::from_utf8_lossy(&keys.stdout).contains("| `area_penalty` | float |"));
+}

@@ -61,10 +61,18 @@ fn every_example_runs_a_short_version() {
         let mut scene = match load(&path).unwrap_or_else(|e| panic!("{e}")) {
             Scene::Stretch(s) if !s.surface.is_plane() => {
                 let mut s = s;
+                // the first 3 steps of the ramp, 3 of the hold
+                s.stretch *= s.steps.min(3) as f64 / s.steps as f64;
                 s.steps = s.steps.min(3);
+                s.hold_steps = s.hold_steps.min(3);
                 let run = monolayer::scenes::stretch::run_surface_stretch(&s)
                     .unwrap_or_else(|err| panic!("{}: {err}", path.display()));
-                assert_eq!(run.steps.len(), s.steps, "{}", path.display());
+                assert_eq!(
+                    run.steps.len(),
+                    s.steps + s.hold_steps,
+                    "{}",
+                    path.display()
+                );
                 assert!(run.steps.iter().all(|s| s.reaction > 0.0));
                 continue;
             }
@@ -96,6 +104,7 @@ fn every_example_runs_a_short_version() {
                 continue;
             }
         };
+        scene.stretch *= scene.steps.min(3) as f64 / scene.steps as f64;
         scene.steps = scene.steps.min(3);
         scene.hold_steps = scene.hold_steps.min(3);
         let run = run_stretch(&scene)
@@ -226,4 +235,168 @@ fn no_input_panics() {
             Err(_) => panic!("parse_scene panicked on:\n{text}"),
         }
     }
+}
+
+/// Every built-in scene's `monolayer template` text parses back to the
+/// scene, and is its file in examples/scenes/ (regenerate with
+/// `for s in $(monolayer scenes | cut -d' ' -f1 | grep -v truss); do monolayer template $s > examples/scenes/$s.toml; done`).
+#[test]
+fn every_built_in_scene_is_its_template_and_its_example_file() {
+    for (name, _) in monolayer::run::SCENES {
+        let text = monolayer::run::template(name)
+            .unwrap()
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let parsed = monolayer::scene_file::parse(&text, name).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(Some(parsed), monolayer::run::builtin(name), "{name}");
+        let path = root().join(format!("examples/scenes/{name}.toml"));
+        let file = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(file == text, "{} is stale: regenerate it", path.display());
+    }
+    // no file in examples/scenes/ without its built-in scene
+    for path in toml_files(&root().join("examples/scenes")) {
+        let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
+        assert!(
+            monolayer::run::builtin(&stem).is_some(),
+            "{} is no built-in scene",
+            path.display()
+        );
+    }
+}
+
+/// docs/SCENES.md is the generated key reference (regenerate with
+/// `cargo run --release -- keys > docs/SCENES.md`).
+#[test]
+fn the_key_reference_is_current_and_complete() {
+    use monolayer::scene_file::keys::{TABLES, keys, markdown};
+    let doc = std::fs::read_to_string(root().join("docs/SCENES.md")).unwrap_or_default();
+    assert!(doc == markdown(), "docs/SCENES.md is stale: regenerate it");
+    // the documented keys are exactly those the parser reads: an unknown key
+    // in each table makes the parser list the ones it knows
+    let template = |name| monolayer::run::template(name).unwrap().unwrap();
+    let keys = keys();
+    for (table, _) in TABLES {
+        let (header, target) = match *table {
+            "tissue.nodal" | "tissue.vertex" => (format!("[[{table}]]"), format!("{table}[0]")),
+            _ => (format!("[{table}]"), table.to_string()),
+        };
+        // a scene with the table
+        let text = match *table {
+            "force" => template("s1"),
+            "wound" => template("s7"),
+            _ => template("s5"),
+        };
+        let text = if text.contains(&format!("\n{header}\n")) {
+            text.replacen(
+                &format!("\n{header}\n"),
+                &format!("\n{header}\nzzz = 1\n"),
+                1,
+            )
+        } else {
+            format!("{text}\n{header}\nzzz = 1\n")
+        };
+        let e = monolayer::scene_file::parse(&text, "t.toml").unwrap_err();
+        assert_eq!(e.key(), Some(format!("{target}.zzz").as_str()), "{e}");
+        let message = e.to_string();
+        // serde lists the known fields after "expected": `a`, `a` or `b`, one of `a`, `b`, …
+        let listed = message
+            .split_once("expected")
+            .unwrap_or_else(|| panic!("{message}"))
+            .1;
+        let parsed: Vec<&str> = listed.split('`').skip(1).step_by(2).collect();
+        // (the sub-tables of [tissue] are tables of their own)
+        let mut parsed: Vec<&str> = parsed
+            .into_iter()
+            .filter(|f| !(*table == "tissue" && ["nodal", "vertex"].contains(f)))
+            .collect();
+        parsed.sort();
+        let mut documented: Vec<&str> = keys
+            .iter()
+            .filter(|k| k.table == *table)
+            .map(|k| k.name)
+            .collect();
+        documented.sort();
+        assert_eq!(parsed, documented, "[{table}]");
+    }
+}
+
+#[test]
+fn overrides_are_checked_like_written_keys() {
+    use monolayer::scene_file::{Override, load_with};
+    let set = |a: &str| Override::parse(a).unwrap();
+    let path = root().join("examples/scenes/s5.toml");
+    let Scene::Stretch(s) = load_with(
+        &path,
+        &[
+            set("tissue.dt=0.5"),
+            set("remodel.map=split"),
+            set("remodel.policy=keep"),
+            Override::seed(7),
+        ],
+    )
+    .unwrap() else {
+        panic!("not a stretch")
+    };
+    assert_eq!((s.spec.dt, s.seed), (0.5, 7));
+    let r = s.remodel.unwrap();
+    assert_eq!(
+        (r.policy, r.map),
+        (
+            RestPolicy::Keep,
+            Some((MapNetworks::Split, MapVariant::Consistent))
+        )
+    );
+    // a second nodal branch added by index, then changed
+    let Scene::Stretch(s) = load_with(
+        &path,
+        &[
+            set("tissue.nodal[1].k=0.5"),
+            set("tissue.nodal[1].law=elastic"),
+        ],
+    )
+    .unwrap() else {
+        panic!("not a stretch")
+    };
+    assert_eq!(s.spec.nodal.branches.len(), 2);
+    assert_eq!(s.spec.nodal.branches[1].k, 0.5);
+    // a bad value names the override, not a line
+    let e = load_with(&path, &[set("tissue.dt=-1")]).unwrap_err();
+    assert_eq!((e.key(), e.line()), (Some("tissue.dt"), None), "{e}");
+    assert!(
+        e.to_string().contains("--set tissue.dt=-1") && e.to_string().contains("> 0"),
+        "{e}"
+    );
+    let e = load_with(&path, &[set("tissue.colour=1")]).unwrap_err();
+    assert!(
+        e.to_string().contains("--set tissue.colour=1") && e.to_string().contains("unknown field"),
+        "{e}"
+    );
+    // an error elsewhere still names the file's line
+    let text = std::fs::read_to_string(&path).unwrap();
+    let line = 1 + text.lines().position(|l| l.starts_with("dt =")).unwrap();
+    let bad = text.replacen("\ndt = ", "\ndt = -", 1);
+    let e = monolayer::scene_file::parse_with(
+        &bad,
+        "t.toml",
+        &[set("tissue.zeta=1"), set("geometry.grid=4")],
+    )
+    .unwrap_err();
+    assert!(
+        e.key() == Some("tissue.zeta") || e.key() == Some("tissue.dt"),
+        "{e}"
+    );
+    let e =
+        monolayer::scene_file::parse_with(&bad, "t.toml", &[set("geometry.grid=4")]).unwrap_err();
+    assert_eq!((e.key(), e.line()), (Some("tissue.dt"), Some(line)), "{e}");
+    // a built-in scene takes overrides through its template
+    let Scene::Wound(w) =
+        monolayer::run::builtin_with("s7", &[set("wound.ablated_cells=3")]).unwrap()
+    else {
+        panic!("not a wound")
+    };
+    assert_eq!(w.ablated_cells, 3);
+    let e = monolayer::run::builtin_with("s7", &[set("wound.ablated_cells=0")]).unwrap_err();
+    assert!(
+        e.to_string().contains("scene s7") && e.to_string().contains("--set wound.ablated_cells=0"),
+        "{e}"
+    );
 }

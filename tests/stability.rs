@@ -1391,22 +1391,19 @@ fn bad_scene_parameters_are_errors() {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes/s5.toml"),
     )
     .unwrap();
-    let cuts = text.replace("steps = 60", "steps = 60\nmax_cuts = 31");
-    let e = monolayer::scene_file::parse_scene(&cuts, "cuts.toml").unwrap_err();
+    let with = |arg: &str| {
+        let set = monolayer::scene_file::Override::parse(arg).unwrap();
+        monolayer::scene_file::parse_with(&text, "s5.toml", &[set])
+    };
+    let e = with("loading.max_cuts=31").unwrap_err();
     assert_eq!(e.key(), Some("loading.max_cuts"), "{e}");
-    let ok = text.replace("steps = 60", "steps = 60\nmax_cuts = 0");
-    assert_eq!(
-        monolayer::scene_file::parse_scene(&ok, "ok.toml")
-            .unwrap()
-            .max_cuts,
-        0
-    );
-    let kept = text.replace("[newton]", "[newton]\nkeep_factorization = 0.0");
-    let e = monolayer::scene_file::parse_scene(&kept, "kept.toml").unwrap_err();
+    let Ok(monolayer::scenes::Scene::Stretch(ok)) = with("loading.max_cuts=0") else {
+        panic!("max_cuts = 0 is a scene")
+    };
+    assert_eq!(ok.max_cuts, 0);
+    let e = with("newton.keep_factorization=0.0").unwrap_err();
     assert_eq!(e.key(), Some("newton.keep_factorization"), "{e}");
-    let huge = text.replace("grid = 10", "grid = 100000");
-    let e = monolayer::scene_file::parse_scene(&huge, "huge.toml").unwrap_err();
-    eprintln!("{e}");
+    let e = with("geometry.grid=100000").unwrap_err();
     assert_eq!(e.key(), Some("geometry.grid"), "{e}");
 }
 

@@ -38,6 +38,15 @@ pub use vtk::{PvdWriter, write_vtu};
 pub const SERIES_FILE: &str = "series.csv";
 /// The conventional name of a run's summary.
 pub const SUMMARY_FILE: &str = "summary.json";
+
+/// The scene a run ran, as a scene file (`monolayer run` of it repeats the
+/// run).
+pub const SCENE_FILE: &str = "scene.toml";
+
+/// The first words of a run's [`SCENE_FILE`] (after `# `): a `scene.toml`
+/// that does not start with them is a user's file, and a run leaves it
+/// alone.
+pub const SCENE_FILE_HEADER: &str = "The scene of the run ";
 /// The conventional name of a run's time collection of frames.
 pub const PVD_FILE: &str = "frames.pvd";
 

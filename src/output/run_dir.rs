@@ -120,6 +120,17 @@ pub fn is_run_file(name: &str) -> bool {
         .contains(&name)
 }
 
+/// Whether the `scene.toml` at `path` is one a run wrote (it starts with
+/// [`super::SCENE_FILE_HEADER`]); a user's scene file of that name is not.
+fn written_scene_file(path: &Path) -> bool {
+    use std::io::Read;
+    let expected = format!("# {}", super::SCENE_FILE_HEADER);
+    let mut head = vec![0; expected.len()];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok_and(|()| head == expected.as_bytes())
+}
+
 /// FNV-1a, 64 bits, as 16 hex digits.
 pub fn fnv1a(text: &str) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -217,7 +228,8 @@ impl RunDir {
             if name == LOCK_FILE {
                 continue;
             }
-            if is_run_file(&name) && entry.file_type().is_ok_and(|t| t.is_file()) {
+            let scene_file = name == super::SCENE_FILE && written_scene_file(&entry.path());
+            if (is_run_file(&name) || scene_file) && entry.file_type().is_ok_and(|t| t.is_file()) {
                 ours.push(name);
             } else {
                 foreign.push(name);

@@ -17,6 +17,9 @@ pub struct Column {
     /// a reader types the column as one; a value that is not a whole number
     /// is an error.
     pub count: bool,
+    /// A categorical column: the value is an index into these labels, and
+    /// the label is written (`contraction`, not `0`).
+    pub labels: Option<&'static [&'static str]>,
 }
 
 impl Column {
@@ -26,6 +29,7 @@ impl Column {
             name: name.into(),
             optional: false,
             count: false,
+            labels: None,
         }
     }
 
@@ -36,12 +40,20 @@ impl Column {
             name: name.into(),
             optional: true,
             count: false,
+            labels: None,
         }
     }
 
     /// This column as a count (whole numbers, written as integers).
     pub fn counting(mut self) -> Self {
         self.count = true;
+        self
+    }
+
+    /// This column as categorical: value `i` is written as `labels[i]`;
+    /// any other value is an error.
+    pub fn labelled(mut self, labels: &'static [&'static str]) -> Self {
+        self.labels = Some(labels);
         self
     }
 }
@@ -150,6 +162,22 @@ impl SeriesWriter {
                 self.line.push(',');
             }
             match value(k) {
+                Some(x) if column.labels.is_some() && x.is_finite() => {
+                    let labels = column.labels.unwrap_or_default();
+                    let label = (x >= 0.0 && x.fract() == 0.0)
+                        .then(|| labels.get(x as usize))
+                        .flatten()
+                        .ok_or_else(|| OutputError::Invalid {
+                            path: self.path.clone(),
+                            what: format!(
+                                "column `{}` holds one of {} labels, but data row {} holds {x}",
+                                column.name,
+                                labels.len(),
+                                self.rows
+                            ),
+                        })?;
+                    self.line.push_str(&quote(label));
+                }
                 Some(x) if column.count && x.is_finite() => {
                     if x.fract() != 0.0 || x.abs() > 9.007_199_254_740_992e15 {
                         return Err(OutputError::Invalid {

@@ -2,12 +2,16 @@
 //! and the line it is on.
 
 use super::SceneFileError;
+use super::overrides::{Override, Source};
 use super::raw::{F, I, S};
 use toml::Spanned;
 
 pub(super) struct Context<'a> {
     pub(super) text: &'a str,
     pub(super) origin: &'a str,
+    /// Where each line of `text` comes from, when overrides edited it.
+    pub(super) sources: &'a [Source],
+    pub(super) overrides: &'a [Override],
 }
 
 impl Context<'_> {
@@ -23,8 +27,14 @@ impl Context<'_> {
         line: usize,
         message: impl Into<String>,
     ) -> SceneFileError {
+        // a line of the edited text: the file's line, or the override's
+        let (origin, line) = match self.sources.get(line.wrapping_sub(1)) {
+            None => (self.origin.to_string(), line),
+            Some(Source::File(n)) => (self.origin.to_string(), *n),
+            Some(Source::Set(k)) => (format!("{} ({})", self.origin, self.overrides[*k]), 0),
+        };
         SceneFileError::Invalid {
-            origin: self.origin.to_string(),
+            origin,
             key: key.to_string(),
             line,
             message: message.into(),

@@ -16,7 +16,55 @@ use crate::topology::tetra::DEFAULT_TOL_Q;
 use monolayer_elements::law::{LawError, Material};
 use toml::Spanned;
 
-const LAWS: &[(&str, LawName)] = &[
+/// `tissue.relaxed`: the index into [`relaxed_of`].
+pub(super) const RELAXED: &[(&str, usize)] = &[("none", 0), ("boundary", 1), ("all", 2)];
+
+/// The relaxed vertices a `tissue.relaxed` index names.
+pub(super) fn relaxed_of(index: usize) -> Relaxed {
+    [Relaxed::None, Relaxed::TissueBoundary, Relaxed::All][index].clone()
+}
+
+pub(super) const AREA_TRANSFERS: &[(&str, AreaTransfer)] = &[
+    ("keep-reference", AreaTransfer::KeepReference),
+    ("keep-pressure", AreaTransfer::KeepPressure),
+];
+
+/// `geometry.surface`: plane, half-cylinder, tilted plane (its angle is
+/// `geometry.tilt`).
+pub(super) const SURFACES: &[(&str, usize)] =
+    &[("plane", 0), ("half-cylinder", 1), ("tilted-plane", 2)];
+
+pub(super) const POLICIES: &[(&str, RestPolicy)] = &[
+    ("refresh", RestPolicy::Refresh),
+    ("keep", RestPolicy::Keep),
+    ("ltensor", RestPolicy::LTensor),
+];
+
+pub(super) type Map = Option<(MapNetworks, MapVariant)>;
+
+pub(super) const MAPS: &[(&str, Map)] = &[
+    ("none", None),
+    ("full", Some((MapNetworks::Full, MapVariant::Consistent))),
+    ("split", Some((MapNetworks::Split, MapVariant::Consistent))),
+    (
+        "split-balanced",
+        Some((MapNetworks::SplitBalanced, MapVariant::Consistent)),
+    ),
+    ("source-full", Some((MapNetworks::Full, MapVariant::Source))),
+    (
+        "source-split",
+        Some((MapNetworks::Split, MapVariant::Source)),
+    ),
+];
+
+/// `newton.criterion`: (the residual test, the step test).
+pub(super) const CRITERIA: &[(&str, (bool, bool))] = &[
+    ("both", (true, true)),
+    ("residual", (true, false)),
+    ("step", (false, true)),
+];
+
+pub(super) const LAWS: &[(&str, LawName)] = &[
     ("elastic", LawName::Elastic),
     ("active", LawName::Active),
     ("power", LawName::Power),
@@ -25,7 +73,7 @@ const LAWS: &[(&str, LawName)] = &[
 ];
 
 #[derive(Clone, Copy, PartialEq)]
-enum LawName {
+pub(super) enum LawName {
     Elastic,
     Active,
     Power,
@@ -80,14 +128,10 @@ impl File {
             "≥ 0",
         )?;
         let relaxed = match &t.relaxed {
-            Some(v) => cx.choice(
-                "tissue.relaxed",
-                v,
-                &[("none", 0), ("boundary", 1), ("all", 2)],
-            )?,
+            Some(v) => cx.choice("tissue.relaxed", v, RELAXED)?,
             None => 0,
         };
-        let relaxed = [Relaxed::None, Relaxed::TissueBoundary, Relaxed::All][relaxed].clone();
+        let relaxed = relaxed_of(relaxed);
         let tol_r = cx.float_or(
             "tissue.tol_r",
             &t.tol_r,
@@ -126,14 +170,7 @@ impl File {
             "in [0, π)",
         )?;
         let area_transfer = match &t.area_transfer {
-            Some(v) => cx.choice(
-                "tissue.area_transfer",
-                v,
-                &[
-                    ("keep-reference", AreaTransfer::KeepReference),
-                    ("keep-pressure", AreaTransfer::KeepPressure),
-                ],
-            )?,
+            Some(v) => cx.choice("tissue.area_transfer", v, AREA_TRANSFERS)?,
             None => d.area_transfer,
         };
         let spec = TissueSpec {
@@ -336,11 +373,7 @@ impl File {
 
         let surface = match &g.surface {
             None => Surface::Plane,
-            Some(v) => match cx.choice(
-                "geometry.surface",
-                v,
-                &[("plane", 0), ("half-cylinder", 1), ("tilted-plane", 2)],
-            )? {
+            Some(v) => match cx.choice("geometry.surface", v, SURFACES)? {
                 0 => Surface::Plane,
                 1 => Surface::HalfCylinder,
                 _ => Surface::TiltedPlane {
@@ -384,33 +417,8 @@ impl File {
 impl RemodelRaw {
     pub(super) fn remodel(&self, cx: &Context<'_>) -> Result<Remodel, SceneFileError> {
         Ok(Remodel {
-            policy: cx.choice(
-                "remodel.policy",
-                &self.policy,
-                &[
-                    ("refresh", RestPolicy::Refresh),
-                    ("keep", RestPolicy::Keep),
-                    ("ltensor", RestPolicy::LTensor),
-                ],
-            )?,
-            map: cx.choice(
-                "remodel.map",
-                &self.map,
-                &[
-                    ("none", None),
-                    ("full", Some((MapNetworks::Full, MapVariant::Consistent))),
-                    ("split", Some((MapNetworks::Split, MapVariant::Consistent))),
-                    (
-                        "split-balanced",
-                        Some((MapNetworks::SplitBalanced, MapVariant::Consistent)),
-                    ),
-                    ("source-full", Some((MapNetworks::Full, MapVariant::Source))),
-                    (
-                        "source-split",
-                        Some((MapNetworks::Split, MapVariant::Source)),
-                    ),
-                ],
-            )?,
+            policy: cx.choice("remodel.policy", &self.policy, POLICIES)?,
+            map: cx.choice("remodel.map", &self.map, MAPS)?,
         })
     }
 }
@@ -538,15 +546,7 @@ impl NewtonRaw {
         )?;
         let (residual, step) = match &self.criterion {
             None => (true, true),
-            Some(c) => cx.choice(
-                "newton.criterion",
-                c,
-                &[
-                    ("both", (true, true)),
-                    ("residual", (true, false)),
-                    ("step", (false, true)),
-                ],
-            )?,
+            Some(c) => cx.choice("newton.criterion", c, CRITERIA)?,
         };
         let force_scale = match (self.relative, &self.force_scale) {
             (Some(true), Some(v)) => {

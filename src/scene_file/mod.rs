@@ -16,79 +16,11 @@
 //!
 //! # Format
 //!
-//! ```toml
-//! [geometry]            # required: a perturbed grid of grid × grid unit squares
-//! grid = 10             # ≥ 1 (squares along x)
-//! grid_y = 10           # ≥ 1, squares along y (default: grid)
-//! amplitude = 0.1       # perturbation, fraction of the spacing, in [0, 0.5)
-//! seed = 1              # ≥ 0
-//! surface = "plane"     # plane | half-cylinder | tilted-plane (a stretch on a
-//!                       # surface in space, MODEL.md §13; default plane)
-//! tilt = 0.7            # tilted-plane only: its angle about x (radians)
-//! grid_z = 4            # [force] only: a 3D aggregate (S2) of
-//!                       # (grid+1)(grid_y+1)(grid_z+1) nodes, ≥ 1
-//!
-//! [tissue]              # required; every key below is optional (defaults shown)
-//! area_penalty = 5.0    # λ_A ≥ 0; 0: no area elements (default 0)
-//! xi_penalty = 1.0      # λ_ξ ≥ 0 (default 1)
-//! relaxed = "none"      # none | boundary | all (default none)
-//! tol_r = 0.54          # boundary filter, in (0, 1) (default 0.54)
-//! dt = 1.0              # Δt > 0 (default 1)
-//! theta = 0.5           # θ in (0, 1] (default 0.5)
-//! vertex_prestrain = 0.0  # > −1 (default 0)
-//! flip_hysteresis = 0.0 # remodelling hysteresis (rad), in [0, π) (default 0)
-//! area_transfer = "keep-reference"  # keep-reference | keep-pressure (default keep-reference)
-//!
-//! [[tissue.nodal]]      # zero or more parallel branches; none: no nodal bars
-//! k = 1.0               # stiffness ≥ 0 (required, except for a dashpot, which takes none)
-//! law = "elastic"       # elastic | active | power | maxwell | dashpot
-//! # active: gamma, eps_c; power: gamma, eps_c, n; maxwell, dashpot: eta —
-//! # each required by its law and refused by the others.
-//!
-//! [[tissue.vertex]]     # zero or more parallel branches; none: no vertex bars
-//! k = 0.1
-//! law = "elastic"
-//!
-//! [loading]             # a stretch scene: this table, or [wound], is required
-//! stretch = 0.3         # final extension, fraction of the width (> −1)
-//! steps = 60            # load steps ≥ 1
-//! hold_steps = 0        # steps held at the final extension (default 0)
-//! clamped = false       # true: whole boundary clamped (default false: rollers)
-//! ends_held = false     # true: both ends held in x and y (the right one
-//!                       # moved in x) instead of rollers; always on a surface
-//! max_cuts = 6          # automatic load-step cutting, halvings per step, 0…30 (default 6)
-//!
-//! [force]               # an extension scene (S1): one elastic nodal branch only,
-//! total = 2.0           # the total end force on the right side at the last step
-//! steps = 80            # ≥ 1; the left side clamped; [remodel] may only be
-//!                       # policy = "refresh", map = "none" (re-triangulated);
-//!                       # with grid_z (an aggregate) any policy, map = "none"
-//!
-//! [wound]               # a wound-healing scene (S7): the whole boundary clamped
-//! contract_steps = 50   # steps of contraction before ablation, ≥ 0
-//! ablated_cells = 5     # cells nearest the centre ablated, ≥ 1
-//! interior_stiffness = 0.1  # stiffness factor of the wound interior, ≥ 0
-//! ring_delay = 12       # steps after ablation before the ring contracts, ≥ 0
-//! ring_factor = 5.0     # factor on the wound-ring vertex bars' ε_c, > 0
-//! heal_steps = 40       # steps after that, ≥ 0
-//!
-//! [remodel]             # optional; absent: a fixed topology
-//! policy = "refresh"    # refresh | keep | ltensor
-//! map = "full"          # none | full | split | split-balanced | source-full | source-split
-//!
-//! [newton]              # optional; every key optional, defaults of NewtonOptions::source()
-//! criterion = "both"    # both | residual | step: which tests must hold
-//! residual_tol = 1e-10  # > 0: ‖g‖ ≤ residual_tol · force scale
-//! step_tol = 1e-10      # > 0: last step ‖δ‖ ≤ step_tol · length_scale
-//! force_scale = 1.0     # > 0 (a fixed scale; absent with relative = true)
-//! relative = false      # true: the force scale is the gross force ‖Σ|g_e|‖
-//! length_scale = 1.0    # > 0
-//! max_iterations = 50   # ≥ 1
-//! line_search = true
-//! armijo = 1e-4         # in (0, 1)
-//! min_step = 1e-10      # in (0, 1]
-//! keep_factorization = 0.25 # in (0, 1): modified Newton (absent: full Newton)
-//! ```
+//! Every table and key — type, accepted values, default, unit, meaning —
+//! is in [`keys`], printed by `monolayer keys` as docs/SCENES.md;
+//! [`template`] writes any scene as a commented file (`monolayer template
+//! NAME`), and [`Override`]s (`--set table.key=value`) edit a file's keys
+//! before it is parsed, checked as written ones.
 //!
 //! The maps `full` and `split` are [`MapVariant::Consistent`],
 //! `source-full` and `source-split` the source's formulation
@@ -126,7 +58,13 @@
 
 mod context;
 mod convert;
+pub mod keys;
+mod overrides;
 mod raw;
+mod template;
+
+pub use overrides::Override;
+pub use template::{TemplateError, template};
 
 use crate::scenes::Scene;
 use crate::scenes::stretch::Stretch;
@@ -186,7 +124,8 @@ pub enum SceneFileError {
         /// The key at fault (`tissue.nodal[0].k`); empty for a syntax error
         /// outside any key.
         key: String,
-        /// 1-based line of the key (or of the syntax error).
+        /// 1-based line of the key (or of the syntax error); 0 when the
+        /// value at fault is an [`Override`] (`origin` then names it).
         line: usize,
         /// What is wrong.
         message: String,
@@ -205,8 +144,8 @@ impl SceneFileError {
     /// The 1-based line of the error, if it is in the file's text.
     pub fn line(&self) -> Option<usize> {
         match self {
-            SceneFileError::Invalid { line, .. } => Some(*line),
-            SceneFileError::Io { .. } => None,
+            SceneFileError::Invalid { line, .. } if *line > 0 => Some(*line),
+            _ => None,
         }
     }
 }
@@ -223,11 +162,14 @@ impl fmt::Display for SceneFileError {
                 line,
                 message,
             } => {
-                if key.is_empty() {
-                    write!(f, "{origin}, line {line}: {message}")
-                } else {
-                    write!(f, "{origin}, line {line}: `{key}`: {message}")
+                write!(f, "{origin}")?;
+                if *line > 0 {
+                    write!(f, ", line {line}")?;
                 }
+                if !key.is_empty() {
+                    write!(f, ": `{key}`")?;
+                }
+                write!(f, ": {message}")
             }
         }
     }
@@ -249,11 +191,38 @@ pub fn load(path: &Path) -> Result<Scene, SceneFileError> {
     parse(&text, &path.display().to_string())
 }
 
+/// [`load`] with keys overridden (`--set`, `--seed`).
+pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Scene, SceneFileError> {
+    let text = read_scene_text(path)?;
+    parse_with(&text, &path.display().to_string(), overrides)
+}
+
 /// Parses the TOML text of a scene (see the [module docs](self) for the
 /// format); `origin` names the text in errors (usually the file's path).
 pub fn parse(text: &str, origin: &str) -> Result<Scene, SceneFileError> {
-    let cx = Context { text, origin };
-    let file: File = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
+    parse_with(text, origin, &[])
+}
+
+/// [`parse`] of `text` with `overrides` applied first: an error on a line
+/// of the text names its line, an error on an overridden value names the
+/// override.
+pub fn parse_with(
+    text: &str,
+    origin: &str,
+    overrides: &[Override],
+) -> Result<Scene, SceneFileError> {
+    let (edited, sources) = if overrides.is_empty() {
+        (text.to_string(), Vec::new())
+    } else {
+        overrides::apply(text, overrides)?
+    };
+    let cx = Context {
+        text: &edited,
+        origin,
+        sources: &sources,
+        overrides,
+    };
+    let file: File = toml::from_str(&edited).map_err(|e| cx.toml_error(&e))?;
     file.into_scene(&cx)
 }
 

@@ -194,6 +194,10 @@ impl WoundHealing {
     }
 }
 
+/// The names of [`WoundStep::phase`]: before the ablation, after it, the
+/// wound ring contracting.
+pub const PHASES: &[&str] = &["contraction", "wounded", "ring"];
+
 /// One converged step of the wound protocol.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WoundStep {
@@ -201,7 +205,8 @@ pub struct WoundStep {
     pub step: usize,
     /// Time at its end.
     pub time: f64,
-    /// 0 contraction, 1 wounded, 2 ring contracting.
+    /// 0 contraction, 1 wounded, 2 ring contracting ([`PHASES`] names
+    /// them).
     pub phase: u8,
     /// Area of the ablated cells (0 before ablation).
     pub wound_area: f64,

@@ -1,0 +1,407 @@
+//! Every key of the scene-file format, documented once: what
+//! `monolayer keys` prints (docs/SCENES.md is its output, checked by a
+//! test), what `monolayer template` writes as comments, what the tests
+//! check the parser's tables against.
+//!
+//! Defaults are read from the library's own defaults (not copied), so the
+//! documentation cannot drift from what a file without the key gets.
+
+use crate::scenes::stretch::DEFAULT_MAX_CUTS;
+use crate::solver::{Armijo, NewtonOptions};
+use crate::tissue::TissueSpec;
+
+/// One key of a scene file.
+pub struct Key {
+    /// Its table (`tissue.nodal` for the entries of `[[tissue.nodal]]`).
+    pub table: &'static str,
+    /// Its name in the table.
+    pub name: &'static str,
+    /// TOML type: `integer`, `float`, `string`, `bool`.
+    pub kind: &'static str,
+    /// The values accepted.
+    pub range: &'static str,
+    /// Its value when absent (`None`: required).
+    pub default: Option<fn() -> String>,
+    /// Its unit (see [`UNITS`]); empty for a dimensionless value.
+    pub unit: &'static str,
+    /// What it means.
+    pub meaning: &'static str,
+}
+
+/// The units of the model, as [`Key::unit`] names them.
+pub const UNITS: &str = "The model is written in units of its own: lengths in `ℓ`, the side of \
+one grid square (the initial distance between neighbouring cell centres), energies in `E`, \
+times in `T` (the unit of `tissue.dt`; the source's wound scene reads it as minutes, its \
+stress relaxation as seconds). Forces are `E/ℓ`; a bar's stiffness `k` is an energy (its \
+energy is `½ k ε²` with the strain `ε = l/L − 1`).";
+
+/// The tables, in the order a file lists them, with what each is for.
+pub const TABLES: &[(&str, &str)] = &[
+    ("geometry", "required: the cells' initial centres"),
+    ("tissue", "required: the elements and their parameters"),
+    (
+        "tissue.nodal",
+        "`[[tissue.nodal]]`, zero or more parallel branches of every nodal bar; none: no nodal bars",
+    ),
+    (
+        "tissue.vertex",
+        "`[[tissue.vertex]]`, zero or more parallel branches of every vertex bar; none: no vertex bars",
+    ),
+    (
+        "loading",
+        "a stretch scene (S3–S6, S8): the right side pulled, the left side held",
+    ),
+    (
+        "force",
+        "an extension scene (S1; S2 with `geometry.grid_z`): an end force ramped, the left side clamped",
+    ),
+    (
+        "wound",
+        "a wound-healing scene (S7): the whole boundary clamped, central cells ablated",
+    ),
+    ("remodel", "optional; absent: a fixed topology"),
+    (
+        "newton",
+        "optional: the Newton solver of every step (defaults of `NewtonOptions::source()`)",
+    ),
+];
+
+fn spec() -> TissueSpec {
+    TissueSpec::default()
+}
+
+fn newton() -> NewtonOptions {
+    NewtonOptions::source()
+}
+
+const BRANCH_KEYS: [(&str, &str, &str, &str, &str); 6] = [
+    (
+        "k",
+        "float",
+        "≥ 0; a dashpot takes none",
+        "E",
+        "stiffness of the branch (required by every law but the dashpot)",
+    ),
+    (
+        "law",
+        "string",
+        "elastic, active, power, maxwell, dashpot",
+        "",
+        "the rest-length law (docs/MODEL.md §4)",
+    ),
+    (
+        "gamma",
+        "float",
+        "≥ 0; active and power only (required there)",
+        "1/T",
+        "rate of the rest length's evolution γ",
+    ),
+    (
+        "eps_c",
+        "float",
+        "> −1; active and power only (required there)",
+        "",
+        "the homeostatic (contractile) strain ε_c the law drives the bar to",
+    ),
+    (
+        "n",
+        "float",
+        "> 0; power only (required there)",
+        "",
+        "exponent of the power law",
+    ),
+    (
+        "eta",
+        "float",
+        "> 0; maxwell and dashpot only (required there)",
+        "E·T",
+        "viscosity η",
+    ),
+];
+
+macro_rules! key {
+    ($table:expr, $name:expr, $kind:expr, $range:expr, required, $unit:expr, $meaning:expr) => {
+        Key {
+            table: $table,
+            name: $name,
+            kind: $kind,
+            range: $range,
+            default: None,
+            unit: $unit,
+            meaning: $meaning,
+        }
+    };
+    ($table:expr, $name:expr, $kind:expr, $range:expr, $default:expr, $unit:expr, $meaning:expr) => {
+        Key {
+            table: $table,
+            name: $name,
+            kind: $kind,
+            range: $range,
+            default: Some($default),
+            unit: $unit,
+            meaning: $meaning,
+        }
+    };
+}
+
+/// Every key, table by table in the order of [`TABLES`].
+pub fn keys() -> Vec<Key> {
+    let mut keys = vec![
+        key!(
+            "geometry",
+            "grid",
+            "integer",
+            "≥ 1",
+            required,
+            "squares",
+            "squares of the perturbed grid along x ((grid + 1)(grid_y + 1) nodes)"
+        ),
+        key!(
+            "geometry",
+            "grid_y",
+            "integer",
+            "≥ 1; not in a wound scene",
+            || "grid".into(),
+            "squares",
+            "squares along y"
+        ),
+        key!(
+            "geometry",
+            "grid_z",
+            "integer",
+            "≥ 1; [force] scenes only",
+            || "absent: a planar scene".into(),
+            "squares",
+            "squares along z: a 3D aggregate (S2) of (grid+1)(grid_y+1)(grid_z+1) nodes"
+        ),
+        key!(
+            "geometry",
+            "amplitude",
+            "float",
+            "[0, 0.5)",
+            required,
+            "ℓ",
+            "each node moved by a uniform random offset of at most this, per component"
+        ),
+        key!(
+            "geometry",
+            "seed",
+            "integer",
+            "≥ 0",
+            required,
+            "",
+            "seed of the perturbation (`--seed N` sets it)"
+        ),
+        key!(
+            "geometry",
+            "surface",
+            "string",
+            "plane, half-cylinder, tilted-plane; [loading] scenes only",
+            || "plane".into(),
+            "",
+            "the surface the sheet lies on: a curved monolayer in space (docs/MODEL.md §13)"
+        ),
+        key!(
+            "geometry",
+            "tilt",
+            "float",
+            "|tilt| ≤ 2π; tilted-plane only (required there)",
+            || "absent".into(),
+            "rad",
+            "angle of the tilted plane about the x axis"
+        ),
+        key!(
+            "tissue",
+            "area_penalty",
+            "float",
+            "≥ 0",
+            || spec().area_penalty.to_string(),
+            "E/ℓ⁴",
+            "λ_A of the cell-area energy ½ λ_A (A − A0)²; 0: no area elements"
+        ),
+        key!(
+            "tissue",
+            "xi_penalty",
+            "float",
+            "≥ 0",
+            || spec().xi_penalty.to_string(),
+            "E",
+            "λ_ξ of the ξ-penalty ½ λ_ξ ‖ξ − ξ_prev‖² of relaxed vertices"
+        ),
+        key!(
+            "tissue",
+            "relaxed",
+            "string",
+            "none, boundary, all",
+            || "none".into(),
+            "",
+            "which vertices may slide inside their triangle (ξ-relaxation, docs/MODEL.md §6)"
+        ),
+        key!(
+            "tissue",
+            "tol_r",
+            "float",
+            "(0, 1)",
+            || spec().tol_r.to_string(),
+            "",
+            "boundary filter: a boundary triangle with normalised quality r/R below this is dropped (docs/MODEL.md §7)"
+        ),
+        key!(
+            "tissue",
+            "dt",
+            "float",
+            "> 0",
+            || spec().dt.to_string(),
+            "T",
+            "the time step Δt of the rest-length laws"
+        ),
+        key!(
+            "tissue",
+            "theta",
+            "float",
+            "(0, 1]",
+            || spec().theta.to_string(),
+            "",
+            "θ of the θ-scheme (½: second order)"
+        ),
+        key!(
+            "tissue",
+            "vertex_prestrain",
+            "float",
+            "> −1",
+            || spec().vertex_prestrain.to_string(),
+            "",
+            "initial strain of the vertex bars (their rest length is l/(1 + prestrain))"
+        ),
+        key!(
+            "tissue",
+            "flip_hysteresis",
+            "float",
+            "[0, π)",
+            || spec().flip_hysteresis.to_string(),
+            "rad",
+            "a remodelling flip needs the opposite angles' sum to exceed π by this"
+        ),
+        key!(
+            "tissue",
+            "area_transfer",
+            "string",
+            "keep-reference, keep-pressure",
+            || "keep-reference".into(),
+            "",
+            "what a cell whose ring changed keeps: its reference area, or its pressure"
+        ),
+    ];
+    for table in ["tissue.nodal", "tissue.vertex"] {
+        keys.extend(
+            BRANCH_KEYS
+                .iter()
+                .map(|&(name, kind, range, unit, meaning)| Key {
+                    table,
+                    name,
+                    kind,
+                    range,
+                    default: None,
+                    unit,
+                    meaning,
+                }),
+        );
+    }
+    keys.extend([
+        key!("loading", "stretch", "float", "> −1", required, "",
+            "final extension of the right side, a fraction of the width"),
+        key!("loading", "steps", "integer", "≥ 1", required, "steps",
+            "load steps to reach it (linear ramp)"),
+        key!("loading", "hold_steps", "integer", "≥ 0", || "0".into(), "steps",
+            "steps held at the final extension"),
+        key!("loading", "clamped", "bool", "true, false", || "false".into(), "",
+            "true: the whole boundary clamped; false: rollers on the ends"),
+        key!("loading", "ends_held", "bool", "true, false", || "false".into(), "",
+            "true: both ends held in x and y (the right one moved in x); always so on a surface"),
+        key!("loading", "max_cuts", "integer", "0…30", || DEFAULT_MAX_CUTS.to_string(), "",
+            "a step Newton cannot solve is halved, at most this many times"),
+        key!("force", "total", "float", "finite", required, "E/ℓ",
+            "total end force on the right side (S2: the end face) at the last step"),
+        key!("force", "steps", "integer", "≥ 1", required, "steps",
+            "steps of the linear force ramp"),
+        key!("wound", "contract_steps", "integer", "≥ 0", required, "steps",
+            "steps of contraction before the ablation"),
+        key!("wound", "ablated_cells", "integer", "≥ 1", required, "cells",
+            "cells nearest the centre ablated"),
+        key!("wound", "interior_stiffness", "float", "≥ 0", required, "",
+            "factor on the stiffness of the bars inside the wound"),
+        key!("wound", "ring_delay", "integer", "≥ 0", required, "steps",
+            "steps after the ablation before the wound ring contracts"),
+        key!("wound", "ring_factor", "float", "> 0", required, "",
+            "factor on the wound-ring vertex bars' ε_c"),
+        key!("wound", "heal_steps", "integer", "≥ 0", required, "steps",
+            "steps after the ring contracts"),
+        key!("remodel", "policy", "string", "refresh, keep, ltensor", required, "",
+            "rest lengths of new bars: stress-free (refresh), the old L_0 (keep), fitted to the cell's L-tensor (ltensor) (docs/MODEL.md §8)"),
+        key!("remodel", "map", "string", "none, full, split, split-balanced, source-full, source-split", required, "",
+            "the Equilibrium-Preserving Map after a topology change (docs/MODEL.md §8); extension scenes: none"),
+        key!("newton", "criterion", "string", "both, residual, step", || "both".into(), "",
+            "which tests must hold for convergence"),
+        key!("newton", "residual_tol", "float", "> 0",
+            || newton().tolerances.residual.map_or("1e-10".into(), |r| format!("{r:e}")), "",
+            "‖g‖ ≤ residual_tol · force scale"),
+        key!("newton", "step_tol", "float", "> 0",
+            || newton().tolerances.step.map_or("1e-10".into(), |r| format!("{r:e}")), "",
+            "the last step ‖δ‖ ≤ step_tol · length_scale"),
+        key!("newton", "force_scale", "float", "> 0; not with relative = true", || "1.0".into(), "E/ℓ",
+            "the fixed force scale of the residual test"),
+        key!("newton", "relative", "bool", "true, false", || "false".into(), "",
+            "true: the force scale is the gross force ‖Σ|g_e|‖ of the state"),
+        key!("newton", "length_scale", "float", "> 0", || newton().tolerances.length_scale.to_string(), "ℓ",
+            "the length scale of the step test"),
+        key!("newton", "max_iterations", "integer", "≥ 1", || newton().max_iterations.to_string(), "",
+            "iterations before a step is declared not converged (and cut)"),
+        key!("newton", "line_search", "bool", "true, false", || newton().line_search.is_some().to_string(), "",
+            "backtracking Armijo line search"),
+        key!("newton", "armijo", "float", "(0, 1)", || format!("{:e}", Armijo::default().c), "",
+            "Armijo's sufficient-decrease constant"),
+        key!("newton", "min_step", "float", "(0, 1]", || format!("{:e}", Armijo::default().min_step), "",
+            "the smallest step length the line search tries"),
+        key!("newton", "keep_factorization", "float", "(0, 1)", || "absent: full Newton".into(), "",
+            "modified Newton: the factorisation is kept while ‖g‖ contracts by this factor"),
+    ]);
+    keys
+}
+
+/// docs/SCENES.md: every table and key, generated from [`keys`].
+pub fn markdown() -> String {
+    let keys = keys();
+    let mut out = String::from(
+        "# Scene files\n\n\
+         Generated by `monolayer keys` from the code (`src/scene_file/keys.rs`); a test fails \
+         when this file is stale. `monolayer template SCENE` prints a built-in scene as a \
+         commented file to start from; `--set table.key=value` (repeatable) and `--seed N` \
+         override keys on `run` and `validate` (`--set tissue.nodal[0].k=0.5` for a branch).\n\n\
+         A scene has one of the tables `[loading]`, `[force]`, `[wound]`; only what the file \
+         names is simulated (no `[[tissue.vertex]]`: no vertex bars; `area_penalty = 0`: no area \
+         elements).\n\n",
+    );
+    out += &format!("**Units.** {UNITS}\n");
+    for (table, what) in TABLES {
+        out += &format!("\n## [{table}]\n\n{what}.\n\n");
+        out += "| key | type | values | default | unit | meaning |\n|---|---|---|---|---|---|\n";
+        for k in keys.iter().filter(|k| k.table == *table) {
+            out += &format!(
+                "| `{}` | {} | {} | {} | {} | {} |\n",
+                k.name,
+                k.kind,
+                k.range,
+                k.default
+                    .map_or("required".into(), |d| format!("`{}`", d())),
+                if k.unit.is_empty() { "—" } else { k.unit },
+                k.meaning
+            );
+        }
+    }
+    out
+}
+
+/// The key `name` of `table`.
+pub(super) fn find(keys: &[Key], table: &str, name: &str) -> Option<usize> {
+    keys.iter().position(|k| k.table == table && k.name == name)
+}

@@ -1,0 +1,300 @@
+//! A scene as a scene file: what `monolayer template` prints, and how a
+//! built-in scene takes `--set` overrides (its file is edited and parsed
+//! back). Every key of the scene's kind is written, with its meaning, unit
+//! and range as comments from [`super::keys`]; [`super::parse`] of the text
+//! gives the scene back (a test checks it for every built-in scene).
+
+use super::convert::{AREA_TRANSFERS, CRITERIA, MAPS, POLICIES, RELAXED, relaxed_of};
+use super::keys::{Key, find, keys};
+use crate::scenes::Scene;
+use crate::scenes::stretch::{Remodel, Surface};
+use crate::solver::{Armijo, ForceScale, NewtonOptions};
+use crate::tissue::{Branch, Network, TissueSpec};
+use crate::topology::tetra::DEFAULT_TOL_Q;
+use monolayer_elements::law::Material;
+
+/// Why a scene has no scene file: a parameter the format does not have.
+#[derive(Debug, thiserror::Error)]
+#[error("the scene cannot be written as a scene file: {0}")]
+pub struct TemplateError(pub String);
+
+/// The scene file of `scene`, headed by the comment lines of `header`.
+pub fn template(scene: &Scene, header: &str) -> Result<String, TemplateError> {
+    let mut w = Writer {
+        keys: keys(),
+        text: String::new(),
+        current: String::new(),
+    };
+    for line in header.lines() {
+        w.text += &format!("# {line}\n");
+    }
+    w.text += "# Every key with its meaning, [unit] and accepted values; `monolayer keys` \
+               documents them all.\n";
+    match scene {
+        Scene::Stretch(s) => {
+            w.table("geometry");
+            w.int("grid", s.grid);
+            match s.grid_y {
+                Some(n) => w.int("grid_y", n),
+                None => w.line("grid_y", s.grid.to_string(), true),
+            }
+            w.float("amplitude", s.amplitude);
+            w.int("seed", s.seed as usize);
+            match s.surface {
+                Surface::Plane => w.string("surface", "plane"),
+                Surface::HalfCylinder => w.string("surface", "half-cylinder"),
+                Surface::TiltedPlane { angle } => {
+                    w.string("surface", "tilted-plane");
+                    w.float("tilt", angle);
+                }
+            }
+            w.tissue(&s.spec)?;
+            w.table("loading");
+            w.float("stretch", s.stretch);
+            w.int("steps", s.steps);
+            w.int("hold_steps", s.hold_steps);
+            w.bool("clamped", s.clamped);
+            w.bool("ends_held", s.ends_held);
+            w.int("max_cuts", s.max_cuts as usize);
+            w.remodel(s.remodel.as_ref());
+            w.newton(&s.newton);
+        }
+        Scene::Wound(s) => {
+            w.table("geometry");
+            w.int("grid", s.grid);
+            w.float("amplitude", s.amplitude);
+            w.int("seed", s.seed as usize);
+            w.tissue(&s.spec)?;
+            w.table("wound");
+            w.int("contract_steps", s.contract_steps);
+            w.int("ablated_cells", s.ablated_cells);
+            w.float("interior_stiffness", s.interior_stiffness);
+            w.int("ring_delay", s.ring_delay);
+            w.float("ring_factor", s.ring_factor);
+            w.int("heal_steps", s.heal_steps);
+            w.remodel(s.remodel.as_ref());
+            w.newton(&s.newton);
+        }
+        Scene::Extension(e) => {
+            w.table("geometry");
+            w.int("grid", e.nx);
+            w.int("grid_y", e.ny);
+            w.float("amplitude", e.amplitude);
+            w.int("seed", e.seed as usize);
+            w.cell_centred(e.k);
+            w.table("force");
+            w.float("total", e.force);
+            w.int("steps", e.steps);
+            if e.remodel {
+                w.table("remodel");
+                w.string("policy", "refresh");
+                w.string("map", "none");
+            }
+        }
+        Scene::Aggregate(a) => {
+            if a.tol_q != DEFAULT_TOL_Q {
+                return Err(TemplateError(format!(
+                    "a tetrahedron quality tolerance {} (a file has {DEFAULT_TOL_Q})",
+                    a.tol_q
+                )));
+            }
+            let [nx, ny, nz] = a.lattice.map(|n| n.saturating_sub(1));
+            w.table("geometry");
+            w.int("grid", nx);
+            w.int("grid_y", ny);
+            w.int("grid_z", nz);
+            w.float("amplitude", a.amplitude);
+            w.int("seed", a.seed as usize);
+            w.cell_centred(a.k);
+            w.table("force");
+            w.float("total", a.force);
+            w.int("steps", a.steps);
+            if let Some(policy) = a.remodel {
+                w.table("remodel");
+                w.string("policy", name_of(POLICIES, &policy));
+                w.string("map", "none");
+            }
+        }
+    }
+    Ok(w.text)
+}
+
+/// The name of `value` in a table of the parser.
+fn name_of<T: PartialEq>(names: &[(&'static str, T)], value: &T) -> &'static str {
+    names
+        .iter()
+        .find(|(_, v)| v == value)
+        .map_or("?", |(n, _)| n)
+}
+
+struct Writer {
+    keys: Vec<Key>,
+    text: String,
+    /// The table being written (`tissue.nodal` in a branch).
+    current: String,
+}
+
+impl Writer {
+    fn table(&mut self, table: &str) {
+        self.text += &format!("\n[{table}]\n");
+        self.current = table.to_string();
+    }
+
+    fn branch(&mut self, network: &str, branch: &Branch) {
+        self.text += &format!("\n[[tissue.{network}]]\n");
+        self.current = format!("tissue.{network}");
+        let law = |w: &mut Self, name| w.string("law", name);
+        match branch.material {
+            Material::Dashpot { eta } => {
+                law(self, "dashpot");
+                self.float("eta", eta);
+                return;
+            }
+            _ => self.float("k", branch.k),
+        }
+        match branch.material {
+            Material::Elastic => law(self, "elastic"),
+            Material::Active { gamma, eps_c } => {
+                law(self, "active");
+                self.float("gamma", gamma);
+                self.float("eps_c", eps_c);
+            }
+            Material::PowerLaw { gamma, eps_c, n } => {
+                law(self, "power");
+                self.float("gamma", gamma);
+                self.float("eps_c", eps_c);
+                self.float("n", n);
+            }
+            Material::Maxwell { eta } => {
+                law(self, "maxwell");
+                self.float("eta", eta);
+            }
+            Material::Dashpot { .. } => {}
+        }
+    }
+
+    /// `name = value` with the key's documentation as a comment.
+    fn line(&mut self, name: &str, value: String, commented: bool) {
+        let table = self.current.clone();
+        let doc = find(&self.keys, &table, name).map(|i| &self.keys[i]);
+        let assignment = format!("{}{name} = {value}", if commented { "# " } else { "" });
+        match doc {
+            Some(k) => {
+                let unit = if k.unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" [{}]", k.unit)
+                };
+                self.text += &format!("{assignment:<28} # {}{unit}; {}\n", k.meaning, k.range);
+            }
+            None => self.text += &format!("{assignment}\n"),
+        }
+    }
+
+    fn float(&mut self, name: &str, x: f64) {
+        // `{:?}` is the shortest text that reads back as the same f64
+        self.line(name, format!("{x:?}"), false);
+    }
+
+    fn int(&mut self, name: &str, n: usize) {
+        self.line(name, n.to_string(), false);
+    }
+
+    fn bool(&mut self, name: &str, b: bool) {
+        self.line(name, b.to_string(), false);
+    }
+
+    fn string(&mut self, name: &str, s: &str) {
+        self.line(name, format!("\"{s}\""), false);
+    }
+
+    fn tissue(&mut self, spec: &TissueSpec) -> Result<(), TemplateError> {
+        let d = TissueSpec::default();
+        let differs = |what: &str| Err(TemplateError(format!("{what} is not a key of a file")));
+        if spec.embedding_neighbours != d.embedding_neighbours {
+            return differs("the embedding's neighbour count");
+        }
+        if spec.embedding_normalisation != d.embedding_normalisation {
+            return differs("the embedding's normalisation");
+        }
+        if spec.mode_penalty != d.mode_penalty {
+            return differs("the soft-mode penalty");
+        }
+        if spec.wound != d.wound {
+            return differs("a wound of the tissue");
+        }
+        let relaxed = RELAXED
+            .iter()
+            .find(|(_, i)| relaxed_of(*i) == spec.relaxed)
+            .map(|(n, _)| *n)
+            .ok_or_else(|| TemplateError("relaxed vertices named one by one".into()))?;
+        self.table("tissue");
+        self.float("area_penalty", spec.area_penalty);
+        self.float("xi_penalty", spec.xi_penalty);
+        self.string("relaxed", relaxed);
+        self.float("tol_r", spec.tol_r);
+        self.float("dt", spec.dt);
+        self.float("theta", spec.theta);
+        self.float("vertex_prestrain", spec.vertex_prestrain);
+        self.float("flip_hysteresis", spec.flip_hysteresis);
+        self.string(
+            "area_transfer",
+            name_of(AREA_TRANSFERS, &spec.area_transfer),
+        );
+        for (name, network) in [("nodal", &spec.nodal), ("vertex", &spec.vertex)] {
+            for b in &network.branches {
+                self.branch(name, b);
+            }
+        }
+        Ok(())
+    }
+
+    /// The tissue of a cell-centred scene: one elastic nodal branch.
+    fn cell_centred(&mut self, k: f64) {
+        self.table("tissue");
+        self.branch("nodal", &Network::elastic(k).branches[0]);
+    }
+
+    fn remodel(&mut self, remodel: Option<&Remodel>) {
+        let Some(r) = remodel else {
+            self.text += "\n# [remodel]: absent, a fixed topology\n";
+            return;
+        };
+        self.table("remodel");
+        self.string("policy", name_of(POLICIES, &r.policy));
+        self.string("map", name_of(MAPS, &r.map));
+    }
+
+    fn newton(&mut self, n: &NewtonOptions) {
+        let t = &n.tolerances;
+        self.table("newton");
+        let criterion = (t.residual.is_some(), t.step.is_some());
+        self.string("criterion", name_of(CRITERIA, &criterion));
+        self.float("residual_tol", t.residual.unwrap_or(1e-10));
+        self.float("step_tol", t.step.unwrap_or(1e-10));
+        match t.force_scale {
+            ForceScale::Fixed(f) => {
+                self.float("force_scale", f);
+                self.bool("relative", false);
+            }
+            ForceScale::Gross => {
+                self.line("force_scale", "1.0".into(), true);
+                self.bool("relative", true);
+            }
+        }
+        self.float("length_scale", t.length_scale);
+        self.int("max_iterations", n.max_iterations);
+        match n.line_search {
+            Some(Armijo { c, min_step }) => {
+                self.bool("line_search", true);
+                self.float("armijo", c);
+                self.float("min_step", min_step);
+            }
+            None => self.bool("line_search", false),
+        }
+        match n.keep_factorization {
+            Some(f) => self.float("keep_factorization", f),
+            None => self.line("keep_factorization", "0.25".into(), true),
+        }
+    }
+}
