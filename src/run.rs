@@ -861,8 +861,8 @@ const BYTES_PER_AGGREGATE_NODE: f64 = 120e3;
 fn scene_nodes(scene: &Scene) -> usize {
     let grid = |nx: usize, ny: usize| nx.saturating_add(1).saturating_mul(ny.saturating_add(1));
     match scene {
-        Scene::Stretch(s) => grid(s.grid, s.grid_y.unwrap_or(s.grid)),
-        Scene::Wound(w) => grid(w.grid, w.grid),
+        Scene::Stretch(s) => s.centres.count(s.grid, s.grid_y.unwrap_or(s.grid)),
+        Scene::Wound(w) => w.centres.count(w.grid, w.grid),
         Scene::Extension(e) => grid(e.nx, e.ny),
         Scene::Aggregate(a) => a.lattice.iter().fold(1usize, |n, &k| n.saturating_mul(k)),
     }

@@ -400,3 +400,130 @@ fn overrides_are_checked_like_written_keys() {
         "{e}"
     );
 }
+
+/// `geometry.nodes`: a scene from a CSV of cell centres runs; bad files are
+/// errors naming the file's line.
+#[test]
+fn a_scene_from_a_file_of_centres_runs_and_bad_files_name_the_line() {
+    let dir = std::env::temp_dir().join(format!("monolayer-centres-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let points = monolayer::tissue::points::hexagonal_grid(6, 5, 0.1, 4);
+    let mut csv = String::from("x,y\n");
+    for p in &points {
+        csv += &format!("{:?},{:?}\n", p[0], p[1]);
+    }
+    std::fs::write(dir.join("centres.csv"), &csv).unwrap();
+    let s5 = std::fs::read_to_string(root().join("examples/scenes/s5.toml")).unwrap();
+    // the grid's keys out, the file in
+    let text: String = s5
+        .lines()
+        .filter(|l| {
+            !["grid =", "amplitude =", "seed =", "lattice ="]
+                .iter()
+                .any(|k| l.starts_with(k))
+        })
+        .map(|l| {
+            if l == "[geometry]" {
+                "[geometry]\nnodes = \"centres.csv\"\n".to_string()
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    let scene_path = dir.join("scene.toml");
+    std::fs::write(&scene_path, &text).unwrap();
+    let Scene::Stretch(mut s) = load(&scene_path).unwrap_or_else(|e| panic!("{e}")) else {
+        panic!("a stretch")
+    };
+    (s.steps, s.stretch) = (3, 0.015);
+    let run = run_stretch(&s).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(run.steps.len(), 3);
+    // the pulled side moves by the stretch times the points' width
+    let width = points.iter().map(|p| p[0]).fold(f64::MIN, f64::max)
+        - points.iter().map(|p| p[0]).fold(f64::MAX, f64::min);
+    assert!(
+        (run.steps[2].u_x - 0.015 * width).abs() < 1e-12,
+        "{}",
+        run.steps[2].u_x
+    );
+    assert!(run.steps.iter().all(|r| r.reaction > 0.0));
+    // its template names the file, and reads back to the same scene
+    let again = monolayer::scene_file::template(&Scene::Stretch(s.clone()), "t").unwrap();
+    assert!(again.contains("nodes = \""), "{again}");
+    let Scene::Stretch(back) = monolayer::scene_file::parse(&again, "t").unwrap() else {
+        panic!()
+    };
+    assert_eq!(back.centres, s.centres);
+
+    let bad = |csv: &str| {
+        std::fs::write(dir.join("centres.csv"), csv).unwrap();
+        load(&scene_path).unwrap_err()
+    };
+    let line = 1 + text.lines().position(|l| l.starts_with("nodes =")).unwrap();
+    for (csv, expected) in [
+        (
+            "x,y\n0,0\n1,0\n0.5,x\n",
+            "centres.csv:4: expected two numbers",
+        ),
+        (
+            "0,0\n1,0\n0,1\n1,0\n",
+            "centres.csv:4: the point coincides with the one on line 2",
+        ),
+        ("0,0\n1,1\n2,2\n3,3\n", "all 4 points are on one line"),
+        ("0,0\n1,1\n", "2 points; a tissue needs at least 3"),
+        (
+            "0,0\n1,nan\n0,1\n",
+            "centres.csv:2: coordinate is not finite",
+        ),
+    ] {
+        let e = bad(csv);
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some("geometry.nodes"), Some(line)),
+            "{e}"
+        );
+        assert!(e.to_string().contains(expected), "{e}");
+    }
+    // a grid's keys do not apply to a file's centres
+    std::fs::write(dir.join("centres.csv"), &csv).unwrap();
+    let with_grid = text.replace("[geometry]\n", "[geometry]\ngrid = 3\n");
+    std::fs::write(&scene_path, with_grid).unwrap();
+    let e = load(&scene_path).unwrap_err();
+    assert_eq!(e.key(), Some("geometry.grid"), "{e}");
+    std::fs::write(&scene_path, &text).unwrap();
+    std::fs::remove_file(dir.join("centres.csv")).unwrap();
+    let e = load(&scene_path).unwrap_err();
+    assert!(e.to_string().contains("cannot read points file"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `geometry.lattice = "hexagonal"`: near-regular hexagonal cells.
+#[test]
+fn a_hexagonal_lattice_has_hexagonal_cells() {
+    use monolayer::scene_file::{Override, load_with};
+    let set = Override::parse("geometry.lattice=hexagonal").unwrap();
+    let Scene::Stretch(s) = load_with(&root().join("examples/scenes/s5.toml"), &[set]).unwrap()
+    else {
+        panic!()
+    };
+    let points = s.centres.points(s.grid, 10, 0.0, 1);
+    assert_eq!(points.len(), s.centres.count(s.grid, 10));
+    let tissue = monolayer::tissue::Tissue::new(points, s.spec.clone()).unwrap();
+    // every cell of an unperturbed hexagonal lattice has 6 neighbours
+    let sides: Vec<usize> = tissue
+        .topology
+        .cells()
+        .iter()
+        .map(|c| c.ring.len())
+        .collect();
+    let six = sides.iter().filter(|&&n| n == 6).count();
+    assert!(
+        six as f64 >= 0.8 * sides.len() as f64,
+        "{six} of {} cells are hexagons",
+        sides.len()
+    );
+    let mut short = s.clone();
+    (short.steps, short.stretch) = (2, 0.01);
+    let run = run_stretch(&short).unwrap();
+    assert!(run.steps.iter().all(|r| r.reaction > 0.0));
+}

@@ -12,6 +12,8 @@ pub(super) struct Context<'a> {
     /// Where each line of `text` comes from, when overrides edited it.
     pub(super) sources: &'a [Source],
     pub(super) overrides: &'a [Override],
+    /// The folder a relative path in the file is relative to (the file's).
+    pub(super) dir: &'a std::path::Path,
 }
 
 impl Context<'_> {
@@ -116,6 +118,14 @@ impl Context<'_> {
                     ),
                 )
             })
+    }
+
+    /// The line of table `[name]`'s header (1 if the file has none).
+    pub(super) fn table_line(&self, name: &str) -> usize {
+        self.text
+            .lines()
+            .position(|l| l.trim() == format!("[{name}]"))
+            .map_or(1, |k| k + 1)
     }
 
     /// A deserialisation or syntax error of the toml crate, with the key

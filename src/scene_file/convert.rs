@@ -11,6 +11,7 @@ use crate::scenes::extension::Extension;
 use crate::scenes::stretch::{DEFAULT_MAX_CUTS, MAX_GRID_NODES, Remodel, Stretch, Surface};
 use crate::scenes::wound::WoundHealing;
 use crate::solver::{Armijo, ForceScale, NewtonOptions, Tolerances};
+use crate::tissue::points::{Centres, centres_from_csv};
 use crate::tissue::{AreaTransfer, Branch, Network, Relaxed, TissueSpec};
 use crate::topology::tetra::DEFAULT_TOL_Q;
 use monolayer_elements::law::{LawError, Material};
@@ -23,6 +24,9 @@ pub(super) const RELAXED: &[(&str, usize)] = &[("none", 0), ("boundary", 1), ("a
 pub(super) fn relaxed_of(index: usize) -> Relaxed {
     [Relaxed::None, Relaxed::TissueBoundary, Relaxed::All][index].clone()
 }
+
+/// `geometry.lattice`: square (0) or hexagonal (1).
+pub(super) const LATTICES: &[(&str, bool)] = &[("square", false), ("hexagonal", true)];
 
 pub(super) const AREA_TRANSFERS: &[(&str, AreaTransfer)] = &[
     ("keep-reference", AreaTransfer::KeepReference),
@@ -96,18 +100,51 @@ impl LawName {
 impl File {
     pub(super) fn into_scene(self, cx: &Context<'_>) -> Result<Scene, SceneFileError> {
         let g = &self.geometry;
-        let grid = cx.count("geometry.grid", &g.grid, 1)?;
+        let centres = self.centres(cx)?;
+        let from_file = matches!(centres, Centres::File { .. });
+        // a grid's keys: required for a grid, refused with a file of centres
+        let grid_key = |key: &str, present: bool| -> Result<(), SceneFileError> {
+            match (present, from_file) {
+                (false, false) => Err(cx.error(
+                    &format!("geometry.{key}"),
+                    cx.table_line("geometry"),
+                    format!("missing key `{key}` (or geometry.nodes, a file of cell centres)"),
+                )),
+                (true, true) => Err(cx.error(
+                    &format!("geometry.{key}"),
+                    cx.table_line("geometry"),
+                    "does not apply to the cell centres of geometry.nodes",
+                )),
+                _ => Ok(()),
+            }
+        };
+        grid_key("grid", g.grid.is_some())?;
+        grid_key("amplitude", g.amplitude.is_some())?;
+        grid_key("seed", g.seed.is_some())?;
+        if from_file && g.grid_y.is_some() {
+            grid_key("grid_y", true)?;
+        }
+        let grid = match &g.grid {
+            Some(v) => cx.count("geometry.grid", v, 1)?,
+            None => 0,
+        };
         let grid_y = match &g.grid_y {
             Some(v) => Some(cx.count("geometry.grid_y", v, 1)?),
             None => None,
         };
-        let amplitude = cx.float(
-            "geometry.amplitude",
-            &g.amplitude,
-            |x| (0.0..0.5).contains(&x),
-            "in [0, 0.5)",
-        )?;
-        let seed = cx.count("geometry.seed", &g.seed, 0)? as u64;
+        let amplitude = match &g.amplitude {
+            Some(v) => cx.float(
+                "geometry.amplitude",
+                v,
+                |x| (0.0..0.5).contains(&x),
+                "in [0, 0.5)",
+            )?,
+            None => 0.0,
+        };
+        let seed = match &g.seed {
+            Some(v) => cx.count("geometry.seed", v, 0)? as u64,
+            None => 0,
+        };
 
         let t = &self.tissue;
         let d = TissueSpec::default();
@@ -200,10 +237,17 @@ impl File {
         let nodes = (grid.checked_add(1))
             .zip(grid_y.unwrap_or(grid).checked_add(1))
             .and_then(|(a, b)| a.checked_mul(b));
+        let nodes = nodes.map(|n| {
+            if from_file {
+                centres.count(0, 0)
+            } else {
+                n.max(centres.count(grid, grid_y.unwrap_or(grid)))
+            }
+        });
         if nodes.is_none_or(|n| n > MAX_GRID_NODES) {
-            return Err(cx.at(
+            return Err(cx.error(
                 "geometry.grid",
-                &g.grid,
+                cx.table_line("geometry"),
                 format!(
                     "a grid of {grid} × {} squares has more than {MAX_GRID_NODES} nodes",
                     grid_y.unwrap_or(grid)
@@ -212,6 +256,17 @@ impl File {
         }
 
         if let Some(f) = &self.force {
+            if let Some(v) = g.nodes.as_ref().or(g.lattice.as_ref()) {
+                return Err(cx.at(
+                    if g.nodes.is_some() {
+                        "geometry.nodes"
+                    } else {
+                        "geometry.lattice"
+                    },
+                    v,
+                    "an extension scene takes a grid of squares",
+                ));
+            }
             if self.loading.is_some() || self.wound.is_some() {
                 return Err(cx.at(
                     "force",
@@ -340,6 +395,7 @@ impl File {
                     )?,
                     heal_steps: cx.count("wound.heal_steps", &w.heal_steps, 0)?,
                     remodel,
+                    centres,
                     newton,
                 }));
             }
@@ -410,7 +466,48 @@ impl File {
             ends_held: l.ends_held.unwrap_or(false),
             newton,
             max_cuts,
+            centres,
         }))
+    }
+}
+
+impl File {
+    /// Where the cell centres come from: `geometry.nodes` (a CSV file,
+    /// relative to the scene file's folder) or `geometry.lattice`.
+    fn centres(&self, cx: &Context<'_>) -> Result<Centres, SceneFileError> {
+        let g = &self.geometry;
+        match (&g.nodes, &g.lattice) {
+            (Some(_), Some(l)) => Err(cx.at(
+                "geometry.lattice",
+                l,
+                "a lattice and a file of cell centres (geometry.nodes) exclude each other",
+            )),
+            (Some(v), None) => {
+                if let Some(s) = &g.surface
+                    && s.get_ref() != "plane"
+                {
+                    return Err(cx.at(
+                        "geometry.surface",
+                        s,
+                        "a file of cell centres is planar (a surface takes a grid)",
+                    ));
+                }
+                let path = cx.dir.join(v.get_ref());
+                let points = centres_from_csv(&path)
+                    .map_err(|e| cx.at("geometry.nodes", v, e.to_string()))?;
+                let path = std::fs::canonicalize(&path).unwrap_or(path);
+                Ok(Centres::File {
+                    path,
+                    points: std::sync::Arc::new(points),
+                })
+            }
+            (None, Some(l)) => Ok(if cx.choice("geometry.lattice", l, LATTICES)? {
+                Centres::Hexagonal
+            } else {
+                Centres::Square
+            }),
+            (None, None) => Ok(Centres::Square),
+        }
     }
 }
 

@@ -151,10 +151,10 @@ pub fn keys() -> Vec<Key> {
             "geometry",
             "grid",
             "integer",
-            "≥ 1",
+            "≥ 1; not with nodes",
             required,
             "squares",
-            "squares of the perturbed grid along x ((grid + 1)(grid_y + 1) nodes)"
+            "squares of the perturbed grid along x ((grid + 1)(grid_y + 1) nodes); required unless `nodes` is given"
         ),
         key!(
             "geometry",
@@ -178,19 +178,37 @@ pub fn keys() -> Vec<Key> {
             "geometry",
             "amplitude",
             "float",
-            "[0, 0.5)",
+            "[0, 0.5); not with nodes",
             required,
             "ℓ",
-            "each node moved by a uniform random offset of at most this, per component"
+            "each node moved by a uniform random offset of at most this, per component; required unless `nodes` is given"
         ),
         key!(
             "geometry",
             "seed",
             "integer",
-            "≥ 0",
+            "≥ 0; not with nodes",
             required,
             "",
-            "seed of the perturbation (`--seed N` sets it)"
+            "seed of the perturbation (`--seed N` sets it); required unless `nodes` is given"
+        ),
+        key!(
+            "geometry",
+            "lattice",
+            "string",
+            "square, hexagonal; [loading] and [wound] scenes",
+            || "square".into(),
+            "",
+            "the unperturbed layout filling grid × grid_y: unit squares, or a hexagonal lattice of unit spacing (rows √3/2 apart: near-regular hexagonal cells)"
+        ),
+        key!(
+            "geometry",
+            "nodes",
+            "string",
+            "a path; [loading] and [wound] scenes in the plane",
+            || "absent: a grid".into(),
+            "",
+            "a CSV file of cell centres, one `x,y` per line (a header line and `#` comments allowed), relative to the scene file; no two equal, not all on one line"
         ),
         key!(
             "geometry",

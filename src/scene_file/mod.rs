@@ -187,14 +187,14 @@ impl std::error::Error for SceneFileError {
 /// Reads the scene file at `path` (see the [module docs](self) for the
 /// format); errors name the file by its path.
 pub fn load(path: &Path) -> Result<Scene, SceneFileError> {
-    let text = read_scene_text(path)?;
-    parse(&text, &path.display().to_string())
+    load_with(path, &[])
 }
 
 /// [`load`] with keys overridden (`--set`, `--seed`).
 pub fn load_with(path: &Path, overrides: &[Override]) -> Result<Scene, SceneFileError> {
     let text = read_scene_text(path)?;
-    parse_with(&text, &path.display().to_string(), overrides)
+    let dir = path.parent().unwrap_or(Path::new("."));
+    parse_in(&text, &path.display().to_string(), overrides, dir)
 }
 
 /// Parses the TOML text of a scene (see the [module docs](self) for the
@@ -211,6 +211,17 @@ pub fn parse_with(
     origin: &str,
     overrides: &[Override],
 ) -> Result<Scene, SceneFileError> {
+    parse_in(text, origin, overrides, Path::new("."))
+}
+
+/// [`parse_with`] of a file in folder `dir` (a relative `geometry.nodes`
+/// is relative to it).
+fn parse_in(
+    text: &str,
+    origin: &str,
+    overrides: &[Override],
+    dir: &Path,
+) -> Result<Scene, SceneFileError> {
     let (edited, sources) = if overrides.is_empty() {
         (text.to_string(), Vec::new())
     } else {
@@ -221,6 +232,7 @@ pub fn parse_with(
         origin,
         sources: &sources,
         overrides,
+        dir,
     };
     let file: File = toml::from_str(&edited).map_err(|e| cx.toml_error(&e))?;
     file.into_scene(&cx)
@@ -228,8 +240,13 @@ pub fn parse_with(
 
 /// [`load`] of a stretch scene; a wound scene is an error.
 pub fn load_scene(path: &Path) -> Result<Stretch, SceneFileError> {
-    let text = read_scene_text(path)?;
-    parse_scene(&text, &path.display().to_string())
+    match load(path)? {
+        Scene::Stretch(s) => Ok(s),
+        _ => {
+            let text = read_scene_text(path)?;
+            parse_scene(&text, &path.display().to_string())
+        }
+    }
 }
 
 /// [`parse`] of a stretch scene; a wound scene is an error naming its

@@ -23,13 +23,15 @@ pub(super) struct File {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct Geometry {
-    pub(super) grid: I,
+    pub(super) grid: Option<I>,
     pub(super) grid_y: Option<I>,
     pub(super) grid_z: Option<I>,
     pub(super) surface: Option<S>,
     pub(super) tilt: Option<F>,
-    pub(super) amplitude: F,
-    pub(super) seed: I,
+    pub(super) amplitude: Option<F>,
+    pub(super) seed: Option<I>,
+    pub(super) lattice: Option<S>,
+    pub(super) nodes: Option<S>,
 }
 
 #[derive(Deserialize)]

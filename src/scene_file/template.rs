@@ -9,6 +9,7 @@ use super::keys::{Key, find, keys};
 use crate::scenes::Scene;
 use crate::scenes::stretch::{Remodel, Surface};
 use crate::solver::{Armijo, ForceScale, NewtonOptions};
+use crate::tissue::points::Centres;
 use crate::tissue::{Branch, Network, TissueSpec};
 use crate::topology::tetra::DEFAULT_TOL_Q;
 use monolayer_elements::law::Material;
@@ -33,13 +34,7 @@ pub fn template(scene: &Scene, header: &str) -> Result<String, TemplateError> {
     match scene {
         Scene::Stretch(s) => {
             w.table("geometry");
-            w.int("grid", s.grid);
-            match s.grid_y {
-                Some(n) => w.int("grid_y", n),
-                None => w.line("grid_y", s.grid.to_string(), true),
-            }
-            w.float("amplitude", s.amplitude);
-            w.int("seed", s.seed as usize);
+            w.centres(&s.centres, s.grid, Some(s.grid_y), s.amplitude, s.seed)?;
             match s.surface {
                 Surface::Plane => w.string("surface", "plane"),
                 Surface::HalfCylinder => w.string("surface", "half-cylinder"),
@@ -61,9 +56,8 @@ pub fn template(scene: &Scene, header: &str) -> Result<String, TemplateError> {
         }
         Scene::Wound(s) => {
             w.table("geometry");
-            w.int("grid", s.grid);
-            w.float("amplitude", s.amplitude);
-            w.int("seed", s.seed as usize);
+            // (a wound scene's grid is square: no grid_y)
+            w.centres(&s.centres, s.grid, None, s.amplitude, s.seed)?;
             w.tissue(&s.spec)?;
             w.table("wound");
             w.int("contract_steps", s.contract_steps);
@@ -206,6 +200,37 @@ impl Writer {
 
     fn string(&mut self, name: &str, s: &str) {
         self.line(name, format!("\"{s}\""), false);
+    }
+
+    /// The keys of the cell centres: a file's path, or the grid's size,
+    /// lattice and perturbation.
+    fn centres(
+        &mut self,
+        centres: &Centres,
+        grid: usize,
+        grid_y: Option<Option<usize>>,
+        amplitude: f64,
+        seed: u64,
+    ) -> Result<(), TemplateError> {
+        if let Centres::File { path, .. } = centres {
+            let path = path.to_str().ok_or_else(|| {
+                TemplateError(format!("the path {} is not UTF-8", path.display()))
+            })?;
+            let quoted = toml::Value::String(path.to_string()).to_string();
+            self.line("nodes", quoted, false);
+            return Ok(());
+        }
+        self.int("grid", grid);
+        match grid_y {
+            Some(Some(n)) => self.int("grid_y", n),
+            Some(None) => self.line("grid_y", grid.to_string(), true),
+            None => {}
+        }
+        self.float("amplitude", amplitude);
+        self.int("seed", seed as usize);
+        let hexagonal = matches!(centres, Centres::Hexagonal);
+        self.string("lattice", if hexagonal { "hexagonal" } else { "square" });
+        Ok(())
     }
 
     fn tissue(&mut self, spec: &TissueSpec) -> Result<(), TemplateError> {

@@ -11,7 +11,7 @@ use crate::remodel::{
 };
 use crate::solver::{NewtonOptions, SolveError};
 use crate::system::SetupError;
-use crate::tissue::points::rectangle_grid;
+use crate::tissue::points::Centres;
 use crate::tissue::{Energies, Network, Relaxed, Tissue, TissueError, TissueSpec};
 use monolayer_elements::law::Material;
 
@@ -71,12 +71,9 @@ impl Stretch {
     pub fn validate(&self) -> Result<(), SceneError> {
         let bad = |name, value: f64, why| Err(SceneError::Parameter { name, value, why });
         let ny = self.grid_y.unwrap_or(self.grid);
-        let nodes = self
-            .grid
-            .checked_add(1)
-            .zip(ny.checked_add(1))
-            .and_then(|(a, b)| a.checked_mul(b));
-        if self.grid == 0 || ny == 0 || nodes.is_none_or(|n| n > MAX_GRID_NODES) {
+        let nodes = Some(self.centres.count(self.grid, ny)).filter(|&n| n < usize::MAX);
+        let file = matches!(self.centres, Centres::File { .. });
+        if (!file && (self.grid == 0 || ny == 0)) || nodes.is_none_or(|n| n > MAX_GRID_NODES) {
             let why = "≥ 1 square per side, at most MAX_GRID_NODES = 4e6 nodes";
             return bad("grid", self.grid.max(ny) as f64, why);
         }
@@ -182,6 +179,9 @@ pub struct Stretch {
     /// Where the grid lies: in the plane, or on a surface in space (run by
     /// [`run_surface_stretch`]).
     pub surface: Surface,
+    /// Where the cell centres come from: the perturbed grid of `grid ×
+    /// grid_y` squares (default), a hexagonal lattice, or a file.
+    pub centres: Centres,
 }
 
 /// The default of [`Stretch::max_cuts`].
@@ -210,6 +210,7 @@ impl Stretch {
             newton: NewtonOptions::source(),
             max_cuts: DEFAULT_MAX_CUTS,
             surface: Surface::Plane,
+            centres: Centres::Square,
         }
     }
 
@@ -506,18 +507,20 @@ where
             ));
         }
         let height = scene.grid_y.unwrap_or(scene.grid) as f64;
-        let points: Vec<[f64; D]> = rectangle_grid(
-            scene.grid,
-            scene.grid_y.unwrap_or(scene.grid),
-            scene.amplitude,
-            scene.seed,
-        )
-        .into_iter()
-        .map(|p| {
-            let q = scene.surface.place(p, height);
-            std::array::from_fn(|k| q[k])
-        })
-        .collect();
+        let points: Vec<[f64; D]> = scene
+            .centres
+            .points(
+                scene.grid,
+                scene.grid_y.unwrap_or(scene.grid),
+                scene.amplitude,
+                scene.seed,
+            )
+            .into_iter()
+            .map(|p| {
+                let q = scene.surface.place(p, height);
+                std::array::from_fn(|k| q[k])
+            })
+            .collect();
         let tissue = Tissue::new(points, scene.spec.clone())?;
         let (_, moved, right) = grips(scene, &tissue);
         let x_min = tissue
@@ -526,7 +529,7 @@ where
             .map(|p| p[0])
             .fold(f64::INFINITY, f64::min);
         self.x0 = moved.iter().map(|&i| tissue.nodes[i][0]).collect();
-        let width = scene.grid as f64;
+        let width = scene.centres.width(scene.grid);
         // displacement of a moved node at full stretch
         self.full = self
             .x0
@@ -594,7 +597,7 @@ where
         StretchStep {
             step,
             time: step as f64 * scene.spec.dt,
-            u_x: scene.stretch * scene.grid as f64 * self.fraction(step),
+            u_x: scene.stretch * scene.centres.width(scene.grid) * self.fraction(step),
             reaction: tissue.reaction_x(&residual, &self.right),
             energies: tissue.energies(model, u),
             iterations: solved.iterations,

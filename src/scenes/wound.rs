@@ -40,7 +40,7 @@ use crate::pipeline::{
 };
 use crate::remodel::{MapReport, RestPolicy, rebuild};
 use crate::solver::NewtonOptions;
-use crate::tissue::points::perturbed_grid;
+use crate::tissue::points::Centres;
 use crate::tissue::{
     AreaTransfer, Energies, Network, Relaxed, Tissue, TissueLaw, TissueSpec, Wound, WoundPart,
 };
@@ -71,6 +71,9 @@ pub struct WoundHealing {
     pub heal_steps: usize,
     /// Remodelling after every step (`None`: fixed topology).
     pub remodel: Option<Remodel>,
+    /// Where the cell centres come from: the perturbed `grid × grid` grid
+    /// (default), a hexagonal lattice, or a file.
+    pub centres: Centres,
     /// Newton's options.
     pub newton: NewtonOptions,
 }
@@ -106,6 +109,7 @@ impl WoundHealing {
             ring_factor: 5.0,
             heal_steps: 40,
             remodel,
+            centres: Centres::Square,
             // bar tensions and area forces reach ~10 here: the residual
             // tolerance is 1e-10 relative to that force scale
             newton: NewtonOptions {
@@ -136,8 +140,9 @@ impl WoundHealing {
     /// perturbation, the wound's factors and cell count, Newton's options.
     pub fn validate(&self) -> Result<(), SceneError> {
         let bad = |name, value: f64, why| Err(SceneError::Parameter { name, value, why });
-        let nodes = self.grid.checked_add(1).and_then(|a| a.checked_mul(a));
-        if self.grid < 2 || nodes.is_none_or(|n| n > MAX_GRID_NODES) {
+        let nodes = Some(self.centres.count(self.grid, self.grid)).filter(|&n| n < usize::MAX);
+        let file = matches!(self.centres, Centres::File { .. });
+        if (!file && self.grid < 2) || nodes.is_none_or(|n| n > MAX_GRID_NODES) {
             return bad(
                 "grid",
                 self.grid as f64,
@@ -147,7 +152,11 @@ impl WoundHealing {
         if !(self.amplitude.is_finite() && (0.0..0.5).contains(&self.amplitude)) {
             return bad("amplitude", self.amplitude, "in [0, 0.5)");
         }
-        let cells = (self.grid - 1) * (self.grid - 1);
+        // an upper bound on the cells (the interior nodes)
+        let cells = match self.centres {
+            Centres::Square => (self.grid - 1) * (self.grid - 1),
+            _ => self.centres.count(self.grid, self.grid),
+        };
         if self.ablated_cells == 0 || self.ablated_cells >= cells {
             return bad(
                 "wound.ablated_cells",
@@ -353,7 +362,9 @@ impl Protocol for WoundProtocol<'_> {
         let scene = self.scene;
         scene.validate()?;
         let tissue = Tissue::new(
-            perturbed_grid(scene.grid, scene.amplitude, scene.seed),
+            scene
+                .centres
+                .points(scene.grid, scene.grid, scene.amplitude, scene.seed),
             scene.spec.clone(),
         )?;
         self.ablated = central_cells(&tissue, scene.ablated_cells);

@@ -17,16 +17,57 @@ pub fn perturbed_grid(n: usize, amplitude: f64, seed: u64) -> Vec<[f64; 2]> {
 
 /// A grid of `nx × ny` unit squares, perturbed as [`perturbed_grid`].
 pub fn rectangle_grid(nx: usize, ny: usize, amplitude: f64, seed: u64) -> Vec<[f64; 2]> {
+    perturbed(square_rows(nx, ny), amplitude, seed)
+}
+
+/// The rows of an `nx × ny` grid of unit squares.
+fn square_rows(nx: usize, ny: usize) -> impl Iterator<Item = [f64; 2]> {
+    (0..=ny).flat_map(move |j| (0..=nx).map(move |i| [i as f64, j as f64]))
+}
+
+/// A hexagonal (triangular) lattice of unit spacing filling the rectangle
+/// `[0, nx] × [0, ≈ny]`: rows `√3/2` apart (`round(ny / (√3/2))` of them
+/// above the first), every other row shifted by ½ and closed by a node at
+/// each end so that both sides stay straight; perturbed as
+/// [`perturbed_grid`]. Its Delaunay cells are near-regular hexagons, the
+/// Voronoi-like tissue of a relaxed epithelium.
+pub fn hexagonal_grid(nx: usize, ny: usize, amplitude: f64, seed: u64) -> Vec<[f64; 2]> {
+    let h = 3f64.sqrt() / 2.0;
+    let rows = ((ny as f64 / h).round() as usize).max(1);
+    let row = move |j: usize| {
+        let y = j as f64 * h;
+        let xs: Vec<f64> = if j.is_multiple_of(2) {
+            (0..=nx).map(|i| i as f64).collect()
+        } else {
+            std::iter::once(0.0)
+                .chain((0..nx).map(|i| i as f64 + 0.5))
+                .chain(std::iter::once(nx as f64))
+                .collect()
+        };
+        xs.into_iter().map(move |x| [x, y])
+    };
+    perturbed((0..=rows).flat_map(row), amplitude, seed)
+}
+
+/// The nodes of a hexagonal grid (as [`hexagonal_grid`] builds it).
+pub fn hexagonal_grid_nodes(nx: usize, ny: usize) -> usize {
+    let rows = ((ny as f64 / (3f64.sqrt() / 2.0)).round() as usize).max(1);
+    let (even, odd) = (rows / 2 + 1, rows.div_ceil(2));
+    even.saturating_mul(nx.saturating_add(1))
+        .saturating_add(odd.saturating_mul(nx.saturating_add(2)))
+}
+
+/// `nodes` each moved by a uniform random offset in
+/// `[−amplitude, amplitude]²` (seeded).
+fn perturbed(nodes: impl Iterator<Item = [f64; 2]>, amplitude: f64, seed: u64) -> Vec<[f64; 2]> {
     let mut rng = StdRng::seed_from_u64(seed);
-    // no capacity overflow for absurd sizes (callers that take sizes from
-    // input bound them first; see `scenes::stretch::MAX_GRID_NODES`)
-    let nodes = nx.saturating_add(1).saturating_mul(ny.saturating_add(1));
-    let mut p = Vec::with_capacity(nodes.min(1 << 22));
     // an amplitude that is NaN or whose range overflows (the sampler would
     // panic) gives NaN coordinates, which the triangulation refuses by name
     let unusable = amplitude.is_nan() || (amplitude > 0.0 && !(2.0 * amplitude).is_finite());
-    for j in 0..=ny {
-        for i in 0..=nx {
+    // (no capacity reserved from the sizes: callers that take sizes from
+    // input bound them first; see `scenes::stretch::MAX_GRID_NODES`)
+    nodes
+        .map(|[x, y]| {
             let (dx, dy) = if unusable {
                 (f64::NAN, f64::NAN)
             } else if amplitude > 0.0 {
@@ -37,10 +78,64 @@ pub fn rectangle_grid(nx: usize, ny: usize, amplitude: f64, seed: u64) -> Vec<[f
             } else {
                 (0.0, 0.0)
             };
-            p.push([i as f64 + dx, j as f64 + dy]);
+            [x + dx, y + dy]
+        })
+        .collect()
+}
+
+/// Where a planar scene's cell centres come from.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Centres {
+    /// The perturbed grid of unit squares ([`rectangle_grid`]).
+    #[default]
+    Square,
+    /// The perturbed hexagonal lattice ([`hexagonal_grid`]).
+    Hexagonal,
+    /// The points of a CSV file ([`centres_from_csv`]); the grid, the
+    /// amplitude and the seed do not apply.
+    File {
+        /// The file (as the scene names it, resolved).
+        path: std::path::PathBuf,
+        /// Its points.
+        points: std::sync::Arc<Vec<[f64; 2]>>,
+    },
+}
+
+impl Centres {
+    /// The centres of a scene of `nx × ny` squares perturbed by
+    /// `amplitude` (`seed`).
+    pub fn points(&self, nx: usize, ny: usize, amplitude: f64, seed: u64) -> Vec<[f64; 2]> {
+        match self {
+            Centres::Square => rectangle_grid(nx, ny, amplitude, seed),
+            Centres::Hexagonal => hexagonal_grid(nx, ny, amplitude, seed),
+            Centres::File { points, .. } => points.to_vec(),
         }
     }
-    p
+
+    /// How many there are (without building them).
+    pub fn count(&self, nx: usize, ny: usize) -> usize {
+        match self {
+            Centres::Square => nx.saturating_add(1).saturating_mul(ny.saturating_add(1)),
+            Centres::Hexagonal => hexagonal_grid_nodes(nx, ny),
+            Centres::File { points, .. } => points.len(),
+        }
+    }
+
+    /// The width `x_max − x_min` of the unperturbed layout (`nx` for the
+    /// grids; the points' extent for a file).
+    pub fn width(&self, nx: usize) -> f64 {
+        match self {
+            Centres::File { points, .. } => {
+                let (lo, hi) = points
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+                        (l.min(p[0]), h.max(p[0]))
+                    });
+                hi - lo
+            }
+            _ => nx as f64,
+        }
+    }
 }
 
 /// A hexagonal patch of unit spacing: the centre and `rings` rings of
@@ -86,12 +181,91 @@ pub enum PointsError {
         /// 1-based line number.
         line: usize,
     },
+    /// Fewer points than a tissue needs.
+    #[error("{path}: {count} points; a tissue needs at least 3")]
+    TooFew {
+        /// The file.
+        path: String,
+        /// The points read.
+        count: usize,
+    },
+    /// Two points coincide.
+    #[error("{path}:{line}: the point coincides with the one on line {first}")]
+    Duplicate {
+        /// The file.
+        path: String,
+        /// 1-based line of the second point.
+        line: usize,
+        /// 1-based line of the first.
+        first: usize,
+    },
+    /// Every point is on one line: no triangle.
+    #[error("{path}: all {count} points are on one line (no triangle)")]
+    Collinear {
+        /// The file.
+        path: String,
+        /// The points read.
+        count: usize,
+    },
 }
 
 /// Points from a CSV file: one `x,y` pair per line (comma, semicolon or
 /// white space between them); blank lines, `#` comments and a first line
 /// that is not numeric (a header) are skipped.
 pub fn points_from_csv(path: &Path) -> Result<Vec<[f64; 2]>, PointsError> {
+    Ok(read_points(path)?.into_iter().map(|(p, _)| p).collect())
+}
+
+/// The cell centres of a tissue from a CSV file (as [`points_from_csv`]
+/// reads it), checked: at least 3 points, no two equal, not all on one
+/// line — each an error naming the file (and the lines).
+pub fn centres_from_csv(path: &Path) -> Result<Vec<[f64; 2]>, PointsError> {
+    let name = path.display().to_string();
+    let points = read_points(path)?;
+    if points.len() < 3 {
+        return Err(PointsError::TooFew {
+            path: name,
+            count: points.len(),
+        });
+    }
+    let mut sorted: Vec<&([f64; 2], usize)> = points.iter().collect();
+    sorted.sort_by(|a, b| {
+        (a.0[0], a.0[1], a.1)
+            .partial_cmp(&(b.0[0], b.0[1], b.1))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    if let Some(w) = sorted.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(PointsError::Duplicate {
+            path: name,
+            line: w[1].1,
+            first: w[0].1,
+        });
+    }
+    // collinear: every point within round-off of the line through the
+    // first point and the one farthest from it
+    let p0 = points[0].0;
+    let d = |p: [f64; 2]| [p[0] - p0[0], p[1] - p0[1]];
+    let far = points
+        .iter()
+        .map(|(p, _)| d(*p))
+        .max_by(|a, b| (a[0].hypot(a[1])).total_cmp(&b[0].hypot(b[1])))
+        .unwrap_or([0.0; 2]);
+    let scale = far[0] * far[0] + far[1] * far[1];
+    let off_line = points.iter().any(|(p, _)| {
+        let q = d(*p);
+        (far[0] * q[1] - far[1] * q[0]).abs() > 1e-12 * scale
+    });
+    if !off_line {
+        return Err(PointsError::Collinear {
+            path: name,
+            count: points.len(),
+        });
+    }
+    Ok(points.into_iter().map(|(p, _)| p).collect())
+}
+
+/// The points of a CSV file with their 1-based lines.
+fn read_points(path: &Path) -> Result<Vec<([f64; 2], usize)>, PointsError> {
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| PointsError::Io {
         path: name.clone(),
@@ -116,7 +290,7 @@ pub fn points_from_csv(path: &Path) -> Result<Vec<[f64; 2]>, PointsError> {
                         line: k + 1,
                     });
                 }
-                points.push([x, y]);
+                points.push(([x, y], k + 1));
             }
             _ if points.is_empty() && k == 0 => {} // a header
             _ => {
