@@ -68,6 +68,28 @@ enum Command {
         #[command(flatten)]
         keys: SceneKeys,
     },
+    /// Run a parameter sweep: a base scene and keys with lists of values
+    /// (a sweep file; see `monolayer::sweep`), a folder per point, points in
+    /// parallel, `sweep.csv` and `sweep.png` combining them.
+    Sweep {
+        /// The sweep file (TOML); with --collect, the sweep's folder.
+        file: PathBuf,
+        /// Output folder (default: out/<sweep file name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run only shard K of N (0 ≤ K < N: the points whose number is K
+        /// modulo N), e.g. `--shard $SLURM_ARRAY_TASK_ID/3`; then
+        /// `--collect` the folder.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Points run at once (default: the cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Combine the points' folders of the sweep folder FILE into
+        /// sweep.csv and sweep.png (after the shards ran).
+        #[arg(long)]
+        collect: bool,
+    },
     /// List the built-in scenes.
     Scenes,
     /// Print a built-in scene as a complete, commented scene file (every
@@ -200,6 +222,13 @@ fn main() -> ExitCode {
             &keys,
         ),
         Command::Template { scene } => template(&scene),
+        Command::Sweep {
+            file,
+            out,
+            shard,
+            jobs,
+            collect,
+        } => sweep(&file, out, shard.as_deref(), jobs, collect),
         Command::Keys => print_quietly(&monolayer::scene_file::keys::markdown()),
         Command::Columns => print_quietly(&monolayer::run::columns_markdown()),
         Command::ExportTangent { scene, step, out } => export_tangent(&scene, step, out),
@@ -282,6 +311,57 @@ fn print_quietly(text: &str) -> Result<(), Box<dyn std::error::Error>> {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         other => Ok(other?),
     }
+}
+
+fn sweep(
+    file: &std::path::Path,
+    out: Option<PathBuf>,
+    shard: Option<&str>,
+    jobs: Option<usize>,
+    collect: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use monolayer::sweep;
+    if collect {
+        let table = sweep::collect(file)?;
+        println!("wrote {}", table.display());
+        return Ok(());
+    }
+    let shard = match shard {
+        None => (0, 1),
+        Some(s) => s
+            .split_once('/')
+            .and_then(|(k, n)| Some((k.trim().parse().ok()?, n.trim().parse().ok()?)))
+            .ok_or_else(|| format!("--shard {s}: expected K/N, e.g. 0/3"))?,
+    };
+    let definition = sweep::Sweep::load(file)?;
+    let out = out
+        .unwrap_or_else(|| PathBuf::from("out").join(file.file_stem().unwrap_or(file.as_os_str())));
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let report = |o: &sweep::Outcome| match &o.result {
+        Ok(s) => eprintln!(
+            "point {} ({}): {} steps, {:.2} s",
+            o.point.index, o.point.name, s.steps, s.seconds
+        ),
+        Err(e) => eprintln!("point {} ({}): failed: {e}", o.point.index, o.point.name),
+    };
+    let outcomes = sweep::run(&definition, &out, shard, jobs, &report)?;
+    let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
+    println!(
+        "sweep {}: {} of {} points run in {} ({failed} failed){}",
+        file.display(),
+        outcomes.len(),
+        definition.count(),
+        out.display(),
+        if shard.1 == 1 {
+            format!("; wrote {}", out.join(sweep::TABLE_FILE).display())
+        } else {
+            format!(
+                "; when every shard has run: monolayer sweep --collect {}",
+                out.display()
+            )
+        }
+    );
+    Ok(())
 }
 
 fn template(scene: &str) -> Result<(), Box<dyn std::error::Error>> {

@@ -360,3 +360,91 @@ fn templates_and_overrides_from_the_command_line() {
     let keys = monolayer(&["keys"]);
     assert!(String::from_utf8_lossy(&keys.stdout).contains("| `area_penalty` | float |"));
 }
+
+#[test]
+fn a_sweep_runs_its_points_and_shards_collect_to_the_same_table() {
+    let dir = std::env::temp_dir().join(format!("monolayer-sweep-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("s.toml");
+    std::fs::write(
+        &file,
+        "base = \"s5\"\n[keys]\n\"loading.steps\" = 2\n\"loading.stretch\" = [0.004, 0.008]\n\
+         \"geometry.seed\" = { from = 1, to = 3 }\n",
+    )
+    .unwrap();
+    let (whole, sharded) = (dir.join("whole"), dir.join("sharded"));
+    let out = monolayer(&[
+        "sweep",
+        &file.to_string_lossy(),
+        "--out",
+        &whole.to_string_lossy(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = std::fs::read_to_string(whole.join("sweep.csv")).unwrap();
+    let rows: Vec<&str> = table.lines().collect();
+    assert_eq!(rows.len(), 1 + 6, "{table}");
+    assert!(
+        rows[0].starts_with("point,geometry.seed,loading.steps,loading.stretch,status"),
+        "{}",
+        rows[0]
+    );
+    assert!(
+        rows[1..].iter().all(|r| r.contains(",complete,2,")),
+        "{table}"
+    );
+    // the reaction grows with the stretch: each seed's two points differ
+    assert_ne!(
+        rows[1].rsplit(',').nth(1),
+        rows[2].rsplit(',').nth(1),
+        "{table}"
+    );
+    assert!(whole.join("sweep.png").exists());
+    assert!(
+        whole
+            .join("geometry.seed=2,loading.steps=2,loading.stretch=0.008/series.csv")
+            .exists()
+    );
+    // three shards, then --collect: the same table; collecting early names
+    // what is missing
+    for k in 0..3 {
+        let shard = format!("{k}/3");
+        let out = monolayer(&[
+            "sweep",
+            &file.to_string_lossy(),
+            "--out",
+            &sharded.to_string_lossy(),
+            "--shard",
+            &shard,
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        if k == 0 {
+            let early = monolayer(&["sweep", "--collect", &sharded.to_string_lossy()]);
+            let err = String::from_utf8_lossy(&early.stderr);
+            assert!(
+                !early.status.success() && err.contains("4 of 6 points not run yet"),
+                "{err}"
+            );
+        }
+    }
+    let collected = monolayer(&["sweep", "--collect", &sharded.to_string_lossy()]);
+    assert!(
+        collected.status.success(),
+        "{}",
+        String::from_utf8_lossy(&collected.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(sharded.join("sweep.csv")).unwrap(),
+        table
+    );
+    let bad = monolayer(&["sweep", &file.to_string_lossy(), "--shard", "3/3"]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("0 ≤ K < N"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
