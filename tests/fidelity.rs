@@ -1,18 +1,44 @@
-//! What the model does physically in the hard cases, reported per step
-//! (MODEL.md §6: a relaxed vertex stays inside its triangle; nodal
-//! triangles keep their orientation): the diagnostics find what an
-//! independent audit found — they report, they do not yet enforce.
+//! What the model does physically in the hard cases, per step (MODEL.md
+//! §6: a relaxed vertex stays inside its triangle — enforced by the ξ
+//! bound; nodal triangles keep their orientation — reported, not yet
+//! enforced).
 
-use monolayer::scenes::stretch::{Stretch, run_stretch};
+use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
+use monolayer::scenes::stretch::{Remodel, Stretch, run_stretch};
 use monolayer::scenes::wound::{WoundHealing, run_wound};
+use monolayer::tissue::XI_MARGIN;
+
+/// The smallest barycentric coordinate of a relaxed vertex over every
+/// converged step of a wound run.
+fn smallest(w: &WoundHealing) -> (f64, monolayer::scenes::wound::WoundRun) {
+    let run = run_wound(w, &mut |_, _, _, _| {}).unwrap();
+    let b = run
+        .steps
+        .iter()
+        .filter_map(|s| s.min_barycentric)
+        .fold(f64::INFINITY, f64::min);
+    (b, run)
+}
 
 #[test]
-fn relaxed_vertices_leaving_their_triangle_and_inverted_triangles_are_reported() {
-    // S6 (k_V = 0.5, λ_ξ = 1e-4): one boundary vertex slightly outside
+fn relaxed_vertices_stay_inside_their_triangles() {
+    let unbound = |mut s: Stretch| {
+        s.spec.xi_bound = false;
+        s
+    };
+    // S6 (k_V = 0.5, λ_ξ = 1e-4): without the bound one boundary vertex
+    // ends slightly outside (the audit's −0.012); with it, inside, within
+    // the bound's margin by round-off of its stiffness
     let s6 = run_stretch(&Stretch::s6(0.5, Some(1e-4))).unwrap();
     let b = s6.steps[0].min_barycentric.unwrap();
-    eprintln!("S6: smallest barycentric coordinate {b:.4}");
-    assert!((b + 0.0120).abs() < 5e-4, "{b}");
+    let free = run_stretch(&unbound(Stretch::s6(0.5, Some(1e-4)))).unwrap();
+    let b_free = free.steps[0].min_barycentric.unwrap();
+    eprintln!("S6: smallest barycentric coordinate {b:.5} (unbound {b_free:.4})");
+    assert!((b_free + 0.0120).abs() < 5e-4, "{b_free}");
+    assert!(b >= 0.99 * XI_MARGIN, "{b}");
+    // the bound barely moves the result: the reaction within 1e-4
+    let (r, r_free) = (s6.steps[0].reaction, free.steps[0].reaction);
+    assert!((r - r_free).abs() < 1e-4 * r_free, "{r} vs {r_free}");
     assert_eq!(s6.steps[0].inverted_triangles, Some(0));
     // a plain S5 has no relaxed vertex: nothing to report
     let s5 = run_stretch(&Stretch {
@@ -21,20 +47,43 @@ fn relaxed_vertices_leaving_their_triangle_and_inverted_triangles_are_reported()
     })
     .unwrap();
     assert_eq!(s5.steps[1].min_barycentric, None);
-    // S7 on a fixed topology: triangles invert before the ablation
-    let s7 = run_wound(&WoundHealing::s7(10, 5, None), &mut |_, _, _, _| {}).unwrap();
+
+    // S7 fixed, remodelled, and on 361 cells: every step's relaxed vertices
+    // inside (unbound, S7 fixed ends at −0.263)
+    let remodel = Some(Remodel {
+        policy: RestPolicy::Refresh,
+        map: Some((MapNetworks::Split, MapVariant::Consistent)),
+    });
+    for (label, w) in [
+        ("S7 fixed", WoundHealing::s7(10, 5, None)),
+        ("S7 remodelled", WoundHealing::s7(10, 5, remodel)),
+        ("S7 361 cells", WoundHealing::s7(20, 7, None)),
+    ] {
+        let (b, _) = smallest(&w);
+        eprintln!("{label}: smallest barycentric coordinate over every step {b:.5}");
+        assert!(b >= 0.99 * XI_MARGIN, "{label}: {b}");
+    }
+    let mut free = WoundHealing::s7(10, 5, None);
+    free.spec.xi_bound = false;
+    let (b, s7) = smallest(&free);
+    assert!(
+        (s7.steps.last().unwrap().min_barycentric.unwrap() + 0.263).abs() < 5e-3,
+        "{b}"
+    );
+
+    // nodal triangles still invert in S7 fixed, before the ablation
+    // (reported, not yet resolved)
+    let (_, s7) = smallest(&WoundHealing::s7(10, 5, None));
     let first = s7
         .steps
         .iter()
         .find(|s| s.inverted_triangles > 0)
         .map(|s| s.step);
     let last = s7.steps.last().unwrap();
-    let b = last.min_barycentric.unwrap();
     eprintln!(
-        "S7 fixed: first inverted nodal triangle at step {first:?}, {} of 200 at step {}; smallest barycentric coordinate {b:.3}",
+        "S7 fixed: first inverted nodal triangle at step {first:?}, {} of 200 at step {}",
         last.inverted_triangles, last.step
     );
     assert_eq!(first, Some(42));
     assert_eq!(last.inverted_triangles, 11);
-    assert!((b + 0.263).abs() < 5e-3, "{b}");
 }

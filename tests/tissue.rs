@@ -177,6 +177,9 @@ fn pure_vertex_limit_emerges_with_every_vertex_relaxed() {
             relaxed: Relaxed::All,
             xi_penalty: lambda_xi,
             vertex_prestrain: 0.1,
+            // the limit needs vertices free to slide past their triangles'
+            // edges (the nodes are only a fixed gauge here): no ξ bound
+            xi_bound: false,
             ..Default::default()
         };
         let mut tissue = Tissue::new(perturbed_grid(10, 0.1, 1), spec).unwrap();

@@ -106,47 +106,54 @@ fn s7_vertex_stiffness_closes_the_wound_nodal_barely_matters() {
 }
 
 /// S7 on a remodelled topology (flip hysteresis 1 rad, cells keep their
-/// pressure across ring changes) with the full and the split map: the
-/// protocol runs through, neighbours change, the wound recoils and closes,
-/// and the split map keeps the mean wound-ring tension above the full
-/// map's (the source's claim).
+/// pressure across ring changes) with the full and the split map, over
+/// three seeds: the protocol runs through, neighbours change, the wound
+/// recoils and closes. The source's claim — the split map keeps the
+/// wound-ring tension, the full map smears it — does not hold robustly in
+/// this model (docs/STABILITY.md: split / full over 5 seeds 0.81–1.31,
+/// mean 1.02, with the ξ bound; 0.80–1.41 without): what holds, and is
+/// asserted, is that neither map changes the healing ring's tension by
+/// more than about half.
 #[test]
 fn s7_remodelled_with_full_and_split_maps() {
     use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
     use monolayer::scenes::stretch::Remodel;
-    let mut ring = Vec::new();
-    for networks in [MapNetworks::Full, MapNetworks::Split] {
-        let remodel = Remodel {
-            policy: RestPolicy::Refresh,
-            map: Some((networks, MapVariant::Consistent)),
-        };
-        let run = run(&WoundHealing::s7(10, 5, Some(remodel)));
-        let label = format!("S7 {networks:?} map");
-        assert_recoil_then_closure(&run, &label);
-        let events: usize = run.steps.iter().map(|s| s.events).sum();
-        let maps: Vec<_> = run.steps.iter().filter_map(|s| s.map.as_ref()).collect();
-        assert!(events > 0 && !maps.is_empty(), "{label}: no remodelling");
-        for m in &maps {
-            assert!(m.error_before.is_finite() && m.error_after.is_finite());
+    let mut ratios = Vec::new();
+    for seed in 1..=3 {
+        let mut ring = Vec::new();
+        for networks in [MapNetworks::Full, MapNetworks::Split] {
+            let remodel = Remodel {
+                policy: RestPolicy::Refresh,
+                map: Some((networks, MapVariant::Consistent)),
+            };
+            let mut scene = WoundHealing::s7(10, 5, Some(remodel));
+            scene.seed = seed;
+            let run = run(&scene);
+            let label = format!("S7 {networks:?} map, seed {seed}");
+            assert_recoil_then_closure(&run, &label);
+            let events: usize = run.steps.iter().map(|s| s.events).sum();
+            let maps: Vec<_> = run.steps.iter().filter_map(|s| s.map.as_ref()).collect();
+            assert!(events > 0 && !maps.is_empty(), "{label}: no remodelling");
+            for m in &maps {
+                assert!(m.error_before.is_finite() && m.error_after.is_finite());
+            }
+            let mean = mean_ring_tension(&run, 2);
+            eprintln!(
+                "{label}: {events} events in {} remodelling steps, mean map error {:.3} → {:.3}, \
+                 mean ring tension while healing {mean:.3}",
+                maps.len(),
+                maps.iter().map(|m| m.error_before).sum::<f64>() / maps.len() as f64,
+                maps.iter().map(|m| m.error_after).sum::<f64>() / maps.len() as f64,
+            );
+            ring.push(mean);
         }
-        let mean = mean_ring_tension(&run, 2);
-        eprintln!(
-            "{label}: {events} events in {} remodelling steps, mean map error {:.3} → {:.3}, \
-             mean ring tension while healing {mean:.3}",
-            maps.len(),
-            maps.iter().map(|m| m.error_before).sum::<f64>() / maps.len() as f64,
-            maps.iter().map(|m| m.error_after).sum::<f64>() / maps.len() as f64,
-        );
-        ring.push(mean);
+        ratios.push(ring[1] / ring[0]);
     }
-    // the split map keeps the wound ring's tension, the full map smears it
-    // into the nodal network (source: S7); measured 1.20. The ratio follows
-    // the map's damping of the vertex network's near-mechanisms (0.67 to
-    // 1.54 over the damping and refinement settings in docs/STABILITY.md):
-    // this guards the shipped map, it does not establish the claim
-    let ratio = ring[1] / ring[0];
-    eprintln!("ring tension split / full = {ratio:.3}");
-    assert!(ratio > 1.05, "split / full ring tension {ratio}");
+    eprintln!("ring tension split / full per seed: {ratios:.3?}");
+    // measured 0.807, 0.989, 0.866
+    for r in &ratios {
+        assert!((0.6..1.6).contains(r), "split / full ring tension {r}");
+    }
 }
 
 /// Impossible wound parameters are errors naming them, before any step.

@@ -222,6 +222,7 @@ impl File {
             theta,
             flip_hysteresis,
             area_transfer,
+            xi_bound: t.xi_bound.unwrap_or(d.xi_bound),
             ..TissueSpec::default()
         };
 

@@ -309,6 +309,15 @@ pub fn keys() -> Vec<Key> {
             "",
             "what a cell whose ring changed keeps: its reference area, or its pressure"
         ),
+        key!(
+            "tissue",
+            "xi_bound",
+            "bool",
+            "true, false",
+            || spec().xi_bound.to_string(),
+            "",
+            "relaxed vertices kept inside their triangles by a stiff one-sided penalty on their barycentric coordinates (docs/MODEL.md §6); false: the source, whose vertices may leave them"
+        ),
     ];
     for table in ["tissue.nodal", "tissue.vertex"] {
         keys.extend(

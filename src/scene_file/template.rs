@@ -266,6 +266,7 @@ impl Writer {
             "area_transfer",
             name_of(AREA_TRANSFERS, &spec.area_transfer),
         );
+        self.bool("xi_bound", spec.xi_bound);
         for (name, network) in [("nodal", &spec.nodal), ("vertex", &spec.vertex)] {
             for b in &network.branches {
                 self.branch(name, b);

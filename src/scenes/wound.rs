@@ -23,13 +23,13 @@
 //! with `A_0` kept, the area force jumps at every flip near the wound and
 //! the run degenerates into a storm of flips).
 //!
-//! **Remodelled variants.** They run through and recoil like the fixed
-//! topology; with the bounded consistent map the split map keeps the mean
-//! wound-ring tension while healing ≈ 1.2× the full map's, and the full
-//! map's wound closes more slowly (r_A ends ≈ 47 % against ≈ 8 %), as a
-//! smeared ring tension would. Most maps are still not exact (mean relative equilibrium
-//! error ≈ 0.6 → 0.4): the new topology's bars cannot carry every old
-//! nodal force with positive rest lengths.
+//! **Remodelled variants.** They run through, recoil and close like the
+//! fixed topology. The source's claim that the split map keeps the
+//! wound-ring tension and the full map smears it does not hold robustly
+//! here: over 5 seeds the split / full ratio of the mean ring tension while
+//! healing is 0.81–1.31 (mean 1.02; docs/STABILITY.md). Most maps are not
+//! exact (mean relative equilibrium error ≈ 0.6 → 0.4): the new topology's
+//! bars cannot carry every old nodal force with positive rest lengths.
 
 use super::MAX_STEPS;
 use super::stretch::{MAX_GRID_NODES, Remodel, SceneError};

@@ -234,7 +234,24 @@ pub struct TissueSpec {
     /// modes (MODEL.md §13; `None`: none — the tangent is then singular).
     /// Ignored in the plane.
     pub mode_penalty: Option<ModePenalty>,
+    /// Relaxed vertices stay inside their triangles (MODEL.md §6): each
+    /// ξ-penalty gets the bound `½ κ Σ max(0, δ − b_i)²` on the vertex's
+    /// barycentric coordinates, `δ` = [`XI_MARGIN`], `κ` =
+    /// [`XI_BOUND_FACTOR`] × the largest stiffness of the tissue
+    /// (`k` of any branch, `λ_A`, `λ_ξ`). `false`: no bound (the source,
+    /// whose vertices may leave their triangles).
+    pub xi_bound: bool,
 }
+
+/// The margin `δ` of the ξ bound ([`TissueSpec::xi_bound`]): the bound acts
+/// on a barycentric coordinate below it.
+pub const XI_MARGIN: f64 = 0.01;
+
+/// `κ` of the ξ bound over the tissue's largest stiffness: the forces that
+/// push a vertex out are of the order of that stiffness, so the bound is
+/// crossed by about `δ / XI_BOUND_FACTOR`-ths of it — well inside the
+/// margin.
+pub const XI_BOUND_FACTOR: f64 = 1e4;
 
 impl Default for TissueSpec {
     fn default() -> Self {
@@ -254,6 +271,7 @@ impl Default for TissueSpec {
             embedding_neighbours: 8,
             embedding_normalisation: Normalisation::NeighbourDistances,
             mode_penalty: Some(ModePenalty::default()),
+            xi_bound: true,
         }
     }
 }
@@ -819,11 +837,25 @@ impl<const D: usize> Tissue<D> {
             }
             handles.area = Some(model.add(set)?);
         }
-        if spec.xi_penalty > 0.0 && self.xi_dof.iter().any(Option::is_some) {
+        if (spec.xi_penalty > 0.0 || spec.xi_bound) && self.xi_dof.iter().any(Option::is_some) {
             let mut xi = ElementSet::on(sets::XI, dofs);
+            let stiffness = spec
+                .nodal
+                .branches
+                .iter()
+                .chain(&spec.vertex.branches)
+                .map(|b| b.k)
+                .chain([spec.area_penalty, spec.xi_penalty])
+                .fold(0.0, f64::max);
+            let kappa = if spec.xi_bound {
+                XI_BOUND_FACTOR * stiffness
+            } else {
+                0.0
+            };
             for &d in self.xi_dof.iter().flatten() {
                 xi.push_nodes(
-                    XiPenalty::new(spec.xi_penalty, [1.0 / 3.0, 1.0 / 3.0]),
+                    XiPenalty::new(spec.xi_penalty, [1.0 / 3.0, 1.0 / 3.0])
+                        .with_bound(kappa, XI_MARGIN),
                     dofs,
                     &[],
                     &[d, d + 1],

@@ -10,6 +10,6 @@ mod snapshot;
 pub(crate) use builder::planar_points;
 pub use builder::{
     AreaTransfer, Branch, Network, Relaxed, Tissue, TissueError, TissueLaw, TissueSets, TissueSpec,
-    Wound, WoundPart, sets,
+    Wound, WoundPart, XI_BOUND_FACTOR, XI_MARGIN, sets,
 };
 pub use measures::Energies;

@@ -214,13 +214,19 @@ pub fn cell_area(r: &mut Rng, p: f64) -> (CellArea, Vec<f64>) {
     (cell, u)
 }
 
-/// A ξ-penalty with `λ_ξ` over 1e-4–1e2.
+/// A ξ-penalty with `λ_ξ` over 1e-4–1e2, with a bound (κ over 1–1e4,
+/// margin 0.05) at a state inside or outside its triangle, so that the
+/// bound is active at some samples and not at others.
 pub fn xi_penalty(r: &mut Rng) -> (XiPenalty, Vec<f64>) {
     let prev = inner_xi(r);
-    (
-        XiPenalty::new(log_uniform(r, 1e-4, 1e2), prev),
-        inner_xi(r).to_vec(),
-    )
+    let penalty = XiPenalty::new(log_uniform(r, 1e-4, 1e2), prev);
+    let penalty = if r.random_bool(0.75) {
+        penalty.with_bound(log_uniform(r, 1.0, 1e4), 0.05)
+    } else {
+        penalty
+    };
+    let u = vec![r.random_range(-0.3..1.0), r.random_range(-0.3..1.0)];
+    (penalty, u)
 }
 
 /// A spring to a point in space.
