@@ -232,19 +232,13 @@ fn main() -> ExitCode {
         Command::Keys => print_quietly(&monolayer::scene_file::keys::markdown()),
         Command::Columns => print_quietly(&monolayer::run::columns_markdown()),
         Command::ExportTangent { scene, step, out } => export_tangent(&scene, step, out),
-        Command::Scenes => {
-            use std::io::Write;
-            let mut out = std::io::stdout().lock();
-            let listed = monolayer::run::SCENES
+        Command::Scenes => print_quietly(
+            &monolayer::run::SCENES
                 .iter()
                 .chain(EXTRA_SCENES)
-                .try_for_each(|(name, what)| writeln!(out, "{name:12} {what}"));
-            match listed {
-                // a closed pipe (`monolayer scenes | head -1`) ends quietly
-                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-                other => other.map_err(|e| e.into()),
-            }
-        }
+                .map(|(name, what)| format!("{name:12} {what}\n"))
+                .collect::<String>(),
+        ),
         Command::CheckTangents {
             json,
             samples,
@@ -555,7 +549,10 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
         summary.remodelling_events,
         match summary.final_wound_ratio {
             Some(r) => format!("final wound-area ratio r_A = {:.2} %", 100.0 * r),
-            None => format!("final reaction {:.6}", summary.final_reaction),
+            None => format!(
+                "final reaction {:.6}",
+                summary.final_reaction.unwrap_or(f64::NAN)
+            ),
         }
     );
     println!(

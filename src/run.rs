@@ -278,8 +278,10 @@ pub struct RunSummary {
     pub remodel_seconds: f64,
     /// Newton iterations in all.
     pub newton_iterations: usize,
-    /// The final reaction (0 for a clamped wound scene).
-    pub final_reaction: f64,
+    /// The final reaction `R_x` on the pulled (an extension's: clamped)
+    /// side; none for a wound scene, whose boundary is clamped all round.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_reaction: Option<f64>,
     /// The final wound-area ratio `r_A` (wound scenes only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub final_wound_ratio: Option<f64>,
@@ -1195,7 +1197,7 @@ fn run_stretch_scene(
         seconds: started.elapsed().as_secs_f64(),
         remodel_seconds,
         newton_iterations: steps.iter().map(|s| s.iterations).sum(),
-        final_reaction: steps.last().map_or(0.0, |s| s.reaction),
+        final_reaction: steps.last().map(|s| s.reaction),
         final_wound_ratio: None,
         remodelling_events: steps.iter().map(|s| s.nodal_events + s.vertex_events).sum(),
         files: vec![
@@ -1277,7 +1279,7 @@ fn run_wound_scene(
         seconds: started.elapsed().as_secs_f64(),
         remodel_seconds: run.remodel_seconds,
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
-        final_reaction: 0.0,
+        final_reaction: None,
         final_wound_ratio: run.steps.last().map(|s| s.wound_ratio),
         remodelling_events: run.steps.iter().map(|s| s.events).sum(),
         files: vec![
@@ -1335,7 +1337,7 @@ fn run_extension_scene(
         seconds: started.elapsed().as_secs_f64(),
         remodel_seconds: 0.0,
         newton_iterations: steps.iter().map(|s| s.iterations).sum(),
-        final_reaction: steps.last().map_or(0.0, |s| s.force),
+        final_reaction: steps.last().map(|s| s.force),
         final_wound_ratio: None,
         remodelling_events: steps.iter().map(|s| s.events).sum(),
         files: vec![
@@ -1419,7 +1421,7 @@ fn run_aggregate_scene(
         seconds: started.elapsed().as_secs_f64(),
         remodel_seconds: run.remodel_seconds,
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
-        final_reaction: run.steps.last().map_or(0.0, |s| s.reaction),
+        final_reaction: run.steps.last().map(|s| s.reaction),
         final_wound_ratio: None,
         remodelling_events: run.steps.iter().map(|s| s.events).sum(),
         files: vec![

@@ -405,6 +405,7 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
     csv += ",status,steps,newton_iterations,remodelling_events,final_reaction,final_wound_ratio\n";
     let mut missing = Vec::new();
     let mut plotted: Vec<(String, f64, f64)> = Vec::new();
+    let mut wound = false;
     for p in &points {
         let folder = dir.join(&p.name);
         let manifest: Option<serde_json::Value> =
@@ -438,6 +439,7 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
             field("final_wound_ratio")
         );
         // the plot: the headline value against the first key
+        wound |= summary["final_wound_ratio"].is_number();
         let headline = summary["final_wound_ratio"]
             .as_f64()
             .or(summary["final_reaction"].as_f64());
@@ -464,14 +466,6 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
                 None => series.push((label, vec![(x, y)])),
             }
         }
-        let wound = csv.lines().nth(1).is_some_and(|_| {
-            points.iter().any(|p| {
-                std::fs::read_to_string(dir.join(&p.name).join(output::SUMMARY_FILE))
-                    .ok()
-                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                    .is_some_and(|s| s["final_wound_ratio"].is_number())
-            })
-        });
         let y_label = if wound {
             "final wound-area ratio r_A"
         } else {

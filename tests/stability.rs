@@ -641,8 +641,9 @@ fn nearly_degenerate_triangles_converge() {
 /// it back to the stress-free state. (b) A 60 % compression in one step:
 /// converges (cutting if needed) with every value finite; folded triangles
 /// are counted. (c) Every vertex relaxed with a weak ξ-penalty under a 50 %
-/// stretch: vertices leave their triangles (ξ outside the simplex), the
-/// state stays finite and Newton converges.
+/// stretch: without the ξ bound vertices leave their triangles (ξ outside
+/// the simplex), with it they stay inside; the state stays finite and
+/// Newton converges either way.
 #[test]
 fn inverted_triangles_stay_finite() {
     let spec = TissueSpec {
@@ -705,31 +706,35 @@ fn inverted_triangles_stay_finite() {
         }
     }
 
-    // (c)
-    let mut s = Stretch::s5(1.0, 0.1, 1.0);
-    s.grid = 4;
-    s.steps = 1;
-    s.stretch = 0.5;
-    s.spec.relaxed = Relaxed::All;
-    s.spec.xi_penalty = 1e-3;
-    s.newton.max_iterations = 100;
-    match run_stretch(&s) {
-        Ok(run) => {
-            let outside = (0..run.tissue.topology.triangles().len())
-                .map(|t| {
-                    let [a, b] = run.tissue.xi(&run.state, t);
-                    (-a).max(-b).max(a + b - 1.0)
-                })
-                .fold(f64::NEG_INFINITY, f64::max);
-            let st = &run.steps[0];
-            eprintln!(
-                "ξ relaxed, λ_ξ = 1e-3, 50 %: {} iterations, {} cuts, R = {:.6}, furthest vertex outside its triangle by {outside:.3e} in ξ",
-                st.iterations, st.cuts, st.reaction
-            );
-            assert!(finite(&run.state));
-            assert!(st.reaction > 0.0);
+    // (c), without and with the ξ bound (the default)
+    for bound in [false, true] {
+        let mut s = Stretch::s5(1.0, 0.1, 1.0);
+        s.grid = 4;
+        s.steps = 1;
+        s.stretch = 0.5;
+        s.spec.relaxed = Relaxed::All;
+        s.spec.xi_penalty = 1e-3;
+        s.spec.xi_bound = bound;
+        s.newton.max_iterations = 100;
+        let run = run_stretch(&s).unwrap_or_else(|e| panic!("ξ relaxed: {e}"));
+        let outside = (0..run.tissue.topology.triangles().len())
+            .map(|t| {
+                let [a, b] = run.tissue.xi(&run.state, t);
+                (-a).max(-b).max(a + b - 1.0)
+            })
+            .fold(f64::NEG_INFINITY, f64::max);
+        let st = &run.steps[0];
+        eprintln!(
+            "ξ relaxed, λ_ξ = 1e-3, 50 %, bound {bound}: {} iterations, {} cuts, R = {:.6}, furthest vertex outside its triangle by {outside:.3e} in ξ",
+            st.iterations, st.cuts, st.reaction
+        );
+        assert!(finite(&run.state));
+        assert!(st.reaction > 0.0);
+        if bound {
+            assert!(outside < -0.99 * monolayer::tissue::XI_MARGIN, "{outside}");
+        } else {
+            assert!(outside > 0.1, "{outside}");
         }
-        Err(e) => panic!("ξ relaxed: {e}"),
     }
 }
 

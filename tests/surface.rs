@@ -336,6 +336,10 @@ fn the_hybrid_model_on_a_cylinder_converges_and_writes_every_output() {
     let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
     assert_eq!(series.lines().count(), 61);
     assert!(!series.contains("NaN") && !series.contains("inf"));
-    assert!(summary.final_reaction.is_finite() && summary.final_reaction > 0.0);
+    assert!(
+        summary
+            .final_reaction
+            .is_some_and(|r| r.is_finite() && r > 0.0)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

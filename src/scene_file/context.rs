@@ -218,7 +218,7 @@ fn key_at(text: &str, offset: usize) -> String {
 }
 
 /// A key as written, without quotes and spaces around dots.
-fn clean(key: &str) -> String {
+pub(super) fn clean(key: &str) -> String {
     key.split('.')
         .map(|part| part.trim().trim_matches('"').trim_matches('\''))
         .collect::<Vec<_>>()

@@ -9,6 +9,7 @@
 //! names the file's line, an error on an overridden key names the `--set`.
 
 use super::SceneFileError;
+use super::context::clean;
 use std::fmt;
 
 /// One `--set table.key=value`.
@@ -135,13 +136,6 @@ fn scan(lines: &[(String, Source)]) -> Vec<(String, Option<String>)> {
             }
         })
         .collect()
-}
-
-fn clean(key: &str) -> String {
-    key.split('.')
-        .map(|p| p.trim().trim_matches('"').trim_matches('\''))
-        .collect::<Vec<_>>()
-        .join(".")
 }
 
 /// `text` with `overrides` applied, and the source of each of its lines.
