@@ -364,21 +364,11 @@ fn template(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
     print_quietly(&text)
 }
 
-/// The scene a command-line argument names: a built-in scene, or a scene
-/// file (a path ending in `.toml`, or an existing file), with its label;
-/// `keys` overridden.
+/// The scene a command-line argument names ([`monolayer::run::scene_of`]),
+/// with `keys` overridden.
 fn scene_of(arg: &str, keys: &SceneKeys) -> Result<(String, Scene), Box<dyn std::error::Error>> {
-    let overrides = keys.overrides()?;
-    let path = std::path::Path::new(arg);
-    if arg.ends_with(".toml") || path.is_file() {
-        let label = path
-            .file_stem()
-            .map_or(arg.into(), |s| s.to_string_lossy().into_owned());
-        Ok((label, monolayer::scene_file::load_with(path, &overrides)?))
-    } else {
-        let scene = monolayer::run::builtin_with(arg, &overrides).map_err(|e| e.to_string())?;
-        Ok((arg.to_string(), scene))
-    }
+    monolayer::run::scene_of(arg, &keys.overrides()?)
+        .map_err(|e| -> Box<dyn std::error::Error> { e })
 }
 
 fn export_tangent(

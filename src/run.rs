@@ -167,6 +167,24 @@ pub fn builtin_with(
     )?)
 }
 
+/// The scene `arg` names, with its label, `overrides` applied: a scene
+/// file (a path ending in `.toml`, or an existing file; labelled by its
+/// stem), else a built-in scene — as `monolayer run ARG` reads it.
+pub fn scene_of(
+    arg: &str,
+    overrides: &[crate::scene_file::Override],
+) -> Result<(String, Scene), Box<dyn std::error::Error + Send + Sync>> {
+    let path = Path::new(arg);
+    if arg.ends_with(".toml") || path.is_file() {
+        let label = path
+            .file_stem()
+            .map_or(arg.into(), |s| s.to_string_lossy().into_owned());
+        Ok((label, crate::scene_file::load_with(path, overrides)?))
+    } else {
+        Ok((arg.to_string(), builtin_with(arg, overrides)?))
+    }
+}
+
 /// The stretch scene a name stands for (`None` for other kinds).
 pub fn scene(name: &str) -> Option<Stretch> {
     let remodel = |networks| {

@@ -24,8 +24,8 @@
 //! same however the points were spread.
 
 use crate::output::{self, OutputError};
-use crate::run::{RunOptions, RunSummary, builtin_with, run_scene_into};
-use crate::scene_file::{self, Override};
+use crate::run::{RunOptions, RunSummary, run_scene_into};
+use crate::scene_file::Override;
 use crate::scenes::Scene;
 use std::path::{Path, PathBuf};
 
@@ -129,17 +129,21 @@ impl Sweep {
                 ));
             }
         };
-        let base = if crate::run::builtin(&base).is_some() {
-            base
-        } else {
-            let path = dir.join(&base);
+        // as `monolayer run` reads its argument (`run::scene_of`): a file
+        // first, else a built-in scene
+        let path = dir.join(&base);
+        let base = if base.ends_with(".toml") || path.is_file() {
             if !path.is_file() {
-                return Err(bad(format!(
-                    "base `{base}` is neither a built-in scene nor a file ({})",
-                    path.display()
-                )));
+                return Err(bad(format!("base `{base}`: no file {}", path.display())));
             }
             path.display().to_string()
+        } else if crate::run::builtin(&base).is_some() {
+            base
+        } else {
+            return Err(bad(format!(
+                "base `{base}` is neither a built-in scene nor a file ({})",
+                path.display()
+            )));
         };
         let grid = match table.get("mode").map(|v| v.as_str()) {
             None | Some(Some("grid")) => true,
@@ -236,11 +240,9 @@ impl Sweep {
             .iter()
             .map(|(k, v)| Override::parse(&format!("{k}={v}")))
             .collect::<Result<_, _>>()?;
-        if crate::run::builtin(&self.base).is_some() {
-            builtin_with(&self.base, &overrides).map_err(|e| e.to_string())
-        } else {
-            scene_file::load_with(Path::new(&self.base), &overrides).map_err(|e| e.to_string())
-        }
+        crate::run::scene_of(&self.base, &overrides)
+            .map(|(_, scene)| scene)
+            .map_err(|e| e.to_string())
     }
 }
 
@@ -424,7 +426,7 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
             .unwrap_or(serde_json::Value::Null);
         csv += &p.index.to_string();
         for (_, v) in &p.values {
-            csv += &format!(",{}", csv_cell(v.trim_matches('"')));
+            csv += &format!(",{}", output::quote(v.trim_matches('"')));
         }
         let field = |name: &str| match &summary[name] {
             serde_json::Value::Null => String::new(),
@@ -489,15 +491,6 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
         });
     }
     Ok(table)
-}
-
-/// A CSV cell, quoted if it must be.
-fn csv_cell(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
 }
 
 #[cfg(test)]

@@ -31,6 +31,7 @@ use std::path::{Path, PathBuf};
 pub use frame::{Field, Frame, FrameError};
 pub use plot::{DEFAULT_PLOT_SIZE, plot_frame, plot_series};
 pub use run_dir::{LOCK_FILE, MANIFEST_FILE, Manifest, RunDir, RunDirError, Status};
+pub(crate) use series::quote;
 pub use series::{Column, SeriesWriter, write_summary_json};
 pub use vtk::{PvdWriter, write_vtu};
 

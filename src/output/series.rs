@@ -235,7 +235,7 @@ impl SeriesWriter {
 }
 
 /// A CSV cell: quoted if it holds a comma, a quote or a line break.
-fn quote(s: &str) -> String {
+pub(crate) fn quote(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {

@@ -179,46 +179,76 @@ fn backticked<'m>(message: &'m str, prefix: &str) -> Option<&'m str> {
 /// (array tables indexed, `tissue.nodal[1]`) and the key of the line, if the
 /// offset is on a `key = value` line.
 fn key_at(text: &str, offset: usize) -> String {
-    let mut table = String::new();
-    let mut arrays: Vec<(String, usize)> = Vec::new();
+    let mut tables = Tables::default();
     let mut line_start = 0;
     for line in text.split_inclusive('\n') {
         if line_start > offset {
             break;
         }
         let on_line = offset < line_start + line.len() || line_start + line.len() == text.len();
-        let trimmed = line.trim();
-        if let Some(inner) = trimmed.strip_prefix("[[") {
-            let name = clean(inner.split("]]").next().unwrap_or(""));
-            let index = match arrays.iter_mut().find(|(n, _)| *n == name) {
-                Some((_, count)) => {
-                    *count += 1;
-                    *count - 1
-                }
-                None => {
-                    arrays.push((name.clone(), 1));
-                    0
-                }
-            };
-            table = format!("{name}[{index}]");
-        } else if let Some(inner) = trimmed.strip_prefix('[') {
-            table = clean(inner.split(']').next().unwrap_or(""));
-        } else if on_line
-            && !trimmed.starts_with('#')
-            && let Some(eq) = line.find('=')
+        if !tables.header(line)
+            && on_line
+            && let Some(key) = line_key(line)
         {
-            return join(&table, &clean(&line[..eq]));
+            return join(&tables.table, &key);
         }
         if on_line {
             break;
         }
         line_start += line.len();
     }
-    table
+    tables.table
+}
+
+/// The table in force, read line by line: `[a]` is `a`, the `[[b.c]]`
+/// tables are `b.c[0]`, `b.c[1]`, … in order.
+#[derive(Default)]
+pub(super) struct Tables {
+    /// The table of the last line read (empty before the first header).
+    pub(super) table: String,
+    arrays: Vec<(String, usize)>,
+}
+
+impl Tables {
+    /// Reads `line`: whether it is a table header (its table is then in
+    /// force).
+    pub(super) fn header(&mut self, line: &str) -> bool {
+        let trimmed = line.trim();
+        if let Some(inner) = trimmed.strip_prefix("[[") {
+            let name = clean(inner.split("]]").next().unwrap_or(""));
+            let index = match self.arrays.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, count)) => {
+                    *count += 1;
+                    *count - 1
+                }
+                None => {
+                    self.arrays.push((name.clone(), 1));
+                    0
+                }
+            };
+            self.table = format!("{name}[{index}]");
+            true
+        } else if let Some(inner) = trimmed.strip_prefix('[') {
+            self.table = clean(inner.split(']').next().unwrap_or(""));
+            true
+        } else {
+            false
+        }
+    }
+}
+
+/// The key of a `key = value` line (`None` for a comment or a line
+/// without one).
+pub(super) fn line_key(line: &str) -> Option<String> {
+    let trimmed = line.trim();
+    if trimmed.starts_with('#') {
+        return None;
+    }
+    trimmed.find('=').map(|eq| clean(&trimmed[..eq]))
 }
 
 /// A key as written, without quotes and spaces around dots.
-pub(super) fn clean(key: &str) -> String {
+fn clean(key: &str) -> String {
     key.split('.')
         .map(|part| part.trim().trim_matches('"').trim_matches('\''))
         .collect::<Vec<_>>()

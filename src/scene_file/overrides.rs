@@ -9,7 +9,7 @@
 //! names the file's line, an error on an overridden key names the `--set`.
 
 use super::SceneFileError;
-use super::context::clean;
+use super::context::{Tables, line_key};
 use std::fmt;
 
 /// One `--set table.key=value`.
@@ -104,36 +104,16 @@ pub(super) enum Source {
 /// The lines of a text with the table each is in and its key, if it is a
 /// `key = value` line: `(table, key)`; headers have no key.
 fn scan(lines: &[(String, Source)]) -> Vec<(String, Option<String>)> {
-    let mut table = String::new();
-    let mut counts: Vec<(String, usize)> = Vec::new();
+    let mut tables = Tables::default();
     lines
         .iter()
         .map(|(line, _)| {
-            let t = line.trim();
-            if let Some(inner) = t.strip_prefix("[[") {
-                let name = clean(inner.split("]]").next().unwrap_or(""));
-                let i = match counts.iter_mut().find(|(n, _)| *n == name) {
-                    Some((_, c)) => {
-                        *c += 1;
-                        *c - 1
-                    }
-                    None => {
-                        counts.push((name.clone(), 1));
-                        0
-                    }
-                };
-                table = format!("{name}[{i}]");
-                (table.clone(), None)
-            } else if let Some(inner) = t.strip_prefix('[') {
-                table = clean(inner.split(']').next().unwrap_or(""));
-                (table.clone(), None)
-            } else if !t.starts_with('#')
-                && let Some(eq) = t.find('=')
-            {
-                (table.clone(), Some(clean(&t[..eq])))
+            let key = if tables.header(line) {
+                None
             } else {
-                (table.clone(), None)
-            }
+                line_key(line)
+            };
+            (tables.table.clone(), key)
         })
         .collect()
 }
