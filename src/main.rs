@@ -65,6 +65,9 @@ enum Command {
         /// what the machine has available).
         #[arg(long, value_name = "GB")]
         max_memory: Option<f64>,
+        /// The pictures' formats: png, svg, or png,svg.
+        #[arg(long, value_name = "FORMATS", default_value = "png")]
+        format: String,
         #[command(flatten)]
         keys: SceneKeys,
     },
@@ -205,6 +208,7 @@ fn main() -> ExitCode {
         force: false,
         time_limit: None,
         max_memory: None,
+        format: "png".into(),
         keys: SceneKeys::default(),
     }) {
         Command::Run {
@@ -213,12 +217,13 @@ fn main() -> ExitCode {
             force,
             time_limit,
             max_memory,
+            format,
             keys,
         } => run(
             scene.as_deref().unwrap_or(DEFAULT_SCENE),
             out,
             force,
-            (time_limit, max_memory),
+            (time_limit, max_memory, &format),
             &keys,
         ),
         Command::Template { scene } => template(&scene),
@@ -468,7 +473,7 @@ fn run(
     scene: &str,
     out: Option<PathBuf>,
     force: bool,
-    (time_limit, max_memory): (Option<f64>, Option<f64>),
+    (time_limit, max_memory, format): (Option<f64>, Option<f64>, &str),
     keys: &SceneKeys,
 ) -> Result<(), Box<dyn std::error::Error>> {
     use std::io::IsTerminal;
@@ -482,6 +487,8 @@ fn run(
         return Err(format!("--time-limit {t}: expected a number of seconds > 0").into());
     }
     let max_memory = max_memory_bytes(max_memory)?;
+    let formats =
+        monolayer::output::ImageFormats::parse(format).map_err(|e| format!("--format: {e}"))?;
     let (label, loaded) = scene_of(scene, keys)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&label));
     // SIGINT: finish the step in progress, write a consistent folder; a
@@ -522,6 +529,7 @@ fn run(
         time_limit,
         interrupt: Some(interrupt),
         max_memory,
+        formats,
     };
     let summary =
         monolayer::run::run_scene_into(&label, &loaded, &out, &mut (), progress, &options);

@@ -3,7 +3,8 @@
 
 use crate::model::Model;
 use crate::output::{
-    self, Column, Frame, PvdWriter, RunDir, RunDirError, SeriesWriter, Status, write_summary_json,
+    self, Colouring, Column, Frame, ImageFormats, Mark, PvdWriter, RunDir, RunDirError,
+    SeriesWriter, Status, TissueFigure, write_summary_json,
 };
 use crate::pipeline::{Body, HookError, Hooks, SceneHooks, StepObserver};
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
@@ -16,6 +17,7 @@ use crate::scenes::stretch::{
     run_surface_stretch_with_hooks,
 };
 use crate::scenes::wound::{WoundHealing, WoundStep, run_wound_with_hooks};
+use crate::system::System;
 use crate::tissue::Energies;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -670,7 +672,7 @@ impl SeriesRow for ExtensionStep {
     }
 }
 
-/// The outputs of a run as it goes: a `.vtu` frame per converged step in
+/// The outputs of a run as it goes: a `.vtm` frame per converged step in
 /// `frames.pvd`, a picture at the steps asked for, and `series.csv` a row
 /// per completed step (after its remodelling), flushed as written — a run
 /// that stops early keeps every finished step. The first write error is
@@ -681,7 +683,7 @@ struct Recorder<'a> {
     pvd: PvdWriter,
     series: Option<SeriesWriter>,
     failure: Option<output::OutputError>,
-    /// Pictures: (step, file, title) of the tissue at that step.
+    /// Pictures: (step, file stem, title) of the tissue at that step.
     pictures: Vec<(usize, &'static str, String)>,
     last_frame: Option<Frame>,
     total: usize,
@@ -787,12 +789,13 @@ impl<'a> Recorder<'a> {
 }
 
 impl<R: SeriesRow, B: Body> StepObserver<R, B> for Recorder<'_> {
-    fn converged(&mut self, tissue: &B, model: &Model, state: &[f64], record: &R) {
+    fn converged(&mut self, tissue: &B, system: &System, state: &[f64], record: &R) {
         (self.progress)(record.step(), self.total);
         if self.failure.is_some() {
             return;
         }
-        let frame = B::frame(tissue, model, state, record.time());
+        let mut frame = B::frame(tissue, system.model(), state, record.time());
+        with_supports(&mut frame, system, state);
         let written = self
             .pvd
             .write_frame(PvdWriter::frame_name("frame", record.step()), &frame);
@@ -804,14 +807,11 @@ impl<R: SeriesRow, B: Body> StepObserver<R, B> for Recorder<'_> {
             .filter(|p| p.0 == step)
             .map(|p| (p.1, p.2.clone()))
             .collect();
-        for (file, title) in pictures {
-            let drawn = output::plot_frame(
-                self.out.join(file),
-                &frame,
-                Some("area_change"),
-                &title,
-                output::DEFAULT_PLOT_SIZE,
-            );
+        for (stem, title) in pictures {
+            let drawn = draw_pictures(self.out, stem, self.stop.options.formats, |path| {
+                let figure = tissue_figure(&frame, &title);
+                output::plot_tissue(path, &frame, &figure, output::DEFAULT_PLOT_SIZE).map(|_| ())
+            });
             self.keep(drawn);
         }
         self.last_frame = Some(frame);
@@ -825,8 +825,91 @@ impl<R: SeriesRow, B: Body> StepObserver<R, B> for Recorder<'_> {
     }
 }
 
+/// The frame files of a run, as the summary lists them: a multiblock per
+/// step and its pieces (`frame_000012.vtm`, `frame_000012_cells.vtu`, …).
+const FRAME_FILES: &str = "frame_*.vtm, frame_*_*.vtu";
+
+/// The picture of a tissue frame — of what the frame has: cells by area
+/// change on a diverging map (white: unchanged), each network's bars by
+/// tension with its own colour bar, ablated cells hatched, the wound ring
+/// outlined.
+fn tissue_figure<'a>(frame: &Frame, title: &'a str) -> TissueFigure<'a> {
+    let has = |fields: &[output::Field], name: &str| fields.iter().any(|f| f.name == name);
+    TissueFigure {
+        title,
+        cells: has(&frame.cell_fields, "area_change")
+            .then(|| Colouring::centred("area_change", "cells: area change A/A0 − 1")),
+        nodal_bars: has(&frame.nodal_bar_fields, "tension")
+            .then(|| Colouring::new("tension", "nodal-bar tension (E/ℓ)")),
+        vertex_bars: has(&frame.vertex_bar_fields, "tension")
+            .then(|| Colouring::new("tension", "vertex-bar tension (E/ℓ)")),
+        hatched: has(&frame.cell_fields, "ablated").then_some(Mark {
+            field: "ablated",
+            legend: "ablated cells",
+        }),
+        outlined: has(&frame.vertex_bar_fields, "wound_ring").then_some(Mark {
+            field: "wound_ring",
+            legend: "wound ring",
+        }),
+    }
+}
+
+/// Draws picture `stem` into `out` in every format of `formats`
+/// (`draw` once per file).
+fn draw_pictures(
+    out: &Path,
+    stem: &str,
+    formats: ImageFormats,
+    mut draw: impl FnMut(&Path) -> Result<(), output::OutputError>,
+) -> Result<(), output::OutputError> {
+    formats
+        .files(stem)
+        .iter()
+        .try_for_each(|file| draw(&out.join(file)))
+}
+
+/// The energy of each network over `x`, for a picture: the networks whose
+/// energy is not 0 throughout, the hooks' sets after the tissue's.
+fn energy_series<'s>(
+    steps: impl Iterator<Item = (f64, &'s crate::tissue::Energies)>,
+) -> Vec<(String, Vec<(f64, f64)>)> {
+    let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for (x, e) in steps {
+        let tissue = [
+            ("nodal bars", e.nodal),
+            ("vertex bars", e.vertex),
+            ("cell areas", e.area),
+            ("ξ-penalties", e.xi),
+        ];
+        let other = e.other.iter().map(|(name, v)| (name.as_str(), *v));
+        for (name, v) in tissue.into_iter().chain(other) {
+            match series.iter_mut().find(|s| s.0 == name) {
+                Some(s) => s.1.push((x, v)),
+                None => series.push((name.to_string(), vec![(x, v)])),
+            }
+        }
+    }
+    series.retain(|(_, points)| points.iter().any(|p| p.1 != 0.0));
+    series
+}
+
+/// Adds to `frame` the supports of `system` at state `u`: the nodes with a
+/// constrained component and their reaction vectors (`reaction`, the
+/// residual there: the force the tissue exerts on the support).
+fn with_supports(frame: &mut Frame, system: &System, u: &[f64]) {
+    let supports = system.reactions(u).by_node();
+    let lift = |r: &[f64]| std::array::from_fn(|k| r.get(k).copied().unwrap_or(0.0));
+    let reactions: Vec<[f64; 3]> = supports.iter().map(|(_, r)| lift(r)).collect();
+    frame.supports = supports.iter().map(|&(i, _)| i as u32).collect();
+    frame.support_fields = vec![
+        output::Field::integer("node", frame.supports.iter().map(|&i| i as i32)),
+        output::Field::vectors("reaction", &reactions),
+    ];
+}
+
 /// Runs scene `name`, writing into `out`: `series.csv`, `summary.json`,
-/// `frames.pvd` with one `.vtu` per step, and the scene's pictures.
+/// `frames.pvd` with one `.vtm` multiblock per step, and the scene's
+/// pictures.
 pub fn run_scene(
     name: &str,
     out: &Path,
@@ -980,6 +1063,8 @@ pub struct RunOptions {
     /// The memory (bytes) a run may be estimated to need; `None`: what the
     /// machine has available.
     pub max_memory: Option<f64>,
+    /// The formats of the pictures (PNG by default).
+    pub formats: ImageFormats,
 }
 
 /// What ends a run after its current step: an interruption, the time
@@ -1187,27 +1272,57 @@ fn run_stretch_scene(
             )
         })
         .collect();
-    let x_label = if scene.hold_steps > 0 {
-        "time"
+    let held = scene.hold_steps > 0;
+    let x_label = if held {
+        format!("time t (T; Δt = {})", scene.spec.dt)
     } else {
-        "extension u_x (cell spacings)"
+        "extension u_x (ℓ)".to_string()
     };
-    output::plot_series(
-        out.join("reaction.png"),
-        &format!("Scene {name}: total reaction on the pulled side"),
-        x_label,
-        "reaction R_x (force units)",
-        &[("R_x", points)],
-        output::DEFAULT_PLOT_SIZE,
-    )?;
-    if let Some(frame) = &last_frame {
-        output::plot_frame(
-            out.join("tissue_final.png"),
-            frame,
-            Some("area_change"),
-            &format!("Scene {name}: final state{surface}, cells coloured by area change A/A0 − 1"),
+    // a held scene: the end of the ramp is an event
+    let ramp_end = steps
+        .get(scene.steps.wrapping_sub(1))
+        .filter(|_| held)
+        .map(|s| (s.time, "stretch held"));
+    let events: Vec<(f64, &str)> = ramp_end.into_iter().collect();
+    let formats = stop.options.formats;
+    draw_pictures(out, "reaction", formats, |path| {
+        output::plot_series_with_events(
+            path,
+            &format!("Scene {name}: total reaction on the pulled side"),
+            &x_label,
+            "reaction R_x (E/ℓ)",
+            &[("R_x", points.clone())],
+            &events,
             output::DEFAULT_PLOT_SIZE,
-        )?;
+        )
+    })?;
+    let energies = energy_series(
+        steps
+            .iter()
+            .map(|s| (if held { s.time } else { s.u_x }, &s.energies)),
+    );
+    draw_pictures(out, "energies", formats, |path| {
+        output::plot_series_with_events(
+            path,
+            &format!("Scene {name}: energy of each network"),
+            &x_label,
+            "energy (E)",
+            &energies,
+            &events,
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })?;
+    if let Some(frame) = &last_frame {
+        let title = format!("Scene {name}: final state{surface}");
+        draw_pictures(out, "tissue_final", formats, |path| {
+            output::plot_tissue(
+                path,
+                frame,
+                &tissue_figure(frame, &title),
+                output::DEFAULT_PLOT_SIZE,
+            )
+            .map(|_| ())
+        })?;
     }
     let summary = RunSummary {
         scene: name.to_string(),
@@ -1222,10 +1337,15 @@ fn run_stretch_scene(
             output::SERIES_FILE.into(),
             output::SUMMARY_FILE.into(),
             output::PVD_FILE.into(),
-            "frame_*.vtu".into(),
-            "reaction.png".into(),
-            "tissue_final.png".into(),
-        ],
+            FRAME_FILES.into(),
+        ]
+        .into_iter()
+        .chain(
+            ["reaction", "energies", "tissue_final"]
+                .iter()
+                .flat_map(|s| formats.files(s)),
+        )
+        .collect(),
     };
     write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
     Ok(summary)
@@ -1250,13 +1370,13 @@ fn run_wound_scene(
     let ring = ablation + scene.ring_delay;
     let dt = scene.spec.dt;
     for (at, file, what) in [
-        (ablation, "tissue_ablation.png", "ablated"),
-        (ring, "tissue_ring.png", "ring contractility up"),
-        (scene.steps(), "tissue_final.png", "end"),
+        (ablation, "tissue_ablation", "ablated"),
+        (ring, "tissue_ring", "ring contractility up"),
+        (scene.steps(), "tissue_final", "end"),
     ] {
         let title = format!(
-            "{name}, step {at} (t = {:.2}, {what}): cells coloured by A/A0 − 1",
-            at as f64 * dt
+            "{name}, step {at} (t = {}, {what})",
+            output::step_time(at, dt)
         );
         recorder.pictures.push((at, file, title));
     }
@@ -1280,17 +1400,41 @@ fn run_wound_scene(
         .find(|s| s.phase == 2)
         .map(|s| s.time)
         .unwrap_or(f64::NAN);
-    output::plot_series(
-        out.join("wound_ratio.png"),
-        &format!(
-            "Scene {name}: wound area after ablation (ring contractility ×{} from t = {ring_start:.2})",
-            scene.ring_factor
-        ),
-        &format!("time t (time units; Δt = {})", scene.spec.dt),
-        "wound-area ratio r_A = A_wound / A_wound(ablation) (%)",
-        &[("r_A", ratio)],
-        output::DEFAULT_PLOT_SIZE,
-    )?;
+    let ring_label = format!("ring contractility ×{}", scene.ring_factor);
+    let events: Vec<(f64, &str)> = [
+        ablated_at.map(|t| (t, "ablation")),
+        ring_start
+            .is_finite()
+            .then_some((ring_start, ring_label.as_str())),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let x_label = format!("time t (T; Δt = {})", scene.spec.dt);
+    let formats = stop.options.formats;
+    draw_pictures(out, "wound_ratio", formats, |path| {
+        output::plot_series_with_events(
+            path,
+            &format!("Scene {name}: wound area after ablation"),
+            &x_label,
+            "wound-area ratio r_A = A_wound / A_wound(ablation) (%)",
+            &[("r_A", ratio.clone())],
+            &events,
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })?;
+    let energies = energy_series(run.steps.iter().map(|s| (s.time, &s.energies)));
+    draw_pictures(out, "energies", formats, |path| {
+        output::plot_series_with_events(
+            path,
+            &format!("Scene {name}: energy of each network"),
+            &x_label,
+            "energy (E)",
+            &energies,
+            &events,
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })?;
     let summary = RunSummary {
         scene: name.to_string(),
         steps: run.steps.len(),
@@ -1304,12 +1448,21 @@ fn run_wound_scene(
             output::SERIES_FILE.into(),
             output::SUMMARY_FILE.into(),
             output::PVD_FILE.into(),
-            "frame_*.vtu".into(),
-            "wound_ratio.png".into(),
-            "tissue_ablation.png".into(),
-            "tissue_ring.png".into(),
-            "tissue_final.png".into(),
-        ],
+            FRAME_FILES.into(),
+        ]
+        .into_iter()
+        .chain(
+            [
+                "wound_ratio",
+                "energies",
+                "tissue_ablation",
+                "tissue_ring",
+                "tissue_final",
+            ]
+            .iter()
+            .flat_map(|s| formats.files(s)),
+        )
+        .collect(),
     };
     write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
     Ok(summary)
@@ -1331,24 +1484,24 @@ fn run_extension_scene(
     let mut recorder = Recorder::create(out, scene.steps, progress, stop)?;
     let steps = run_extension_with_hooks(scene, hooks, &mut recorder)?;
     recorder.finish()?;
-    output::plot_series(
-        out.join("force_displacement.png"),
-        &format!(
-            "Scene {name}: end force vs extension ({} topology)",
-            if scene.remodel {
-                "Delaunay-updated"
-            } else {
-                "frozen"
-            }
-        ),
-        "mean x displacement of the loaded side (cell spacings)",
-        "total end force (force units)",
-        &[(
-            "F",
-            steps.iter().map(|s| (s.displacement, s.force)).collect(),
-        )],
-        output::DEFAULT_PLOT_SIZE,
-    )?;
+    let points: Vec<(f64, f64)> = steps.iter().map(|s| (s.displacement, s.force)).collect();
+    draw_pictures(out, "force_displacement", stop.options.formats, |path| {
+        output::plot_series(
+            path,
+            &format!(
+                "Scene {name}: end force vs extension ({} topology)",
+                if scene.remodel {
+                    "Delaunay-updated"
+                } else {
+                    "frozen"
+                }
+            ),
+            "mean x displacement of the loaded side (ℓ)",
+            "total end force (E/ℓ)",
+            &[("F", points.clone())],
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })?;
     let summary = RunSummary {
         scene: name.to_string(),
         steps: steps.len(),
@@ -1362,9 +1515,11 @@ fn run_extension_scene(
             output::SERIES_FILE.into(),
             output::SUMMARY_FILE.into(),
             output::PVD_FILE.into(),
-            "frame_*.vtu".into(),
-            "force_displacement.png".into(),
-        ],
+            FRAME_FILES.into(),
+        ]
+        .into_iter()
+        .chain(stop.options.formats.files("force_displacement"))
+        .collect(),
     };
     write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
     Ok(summary)
@@ -1388,14 +1543,22 @@ fn run_aggregate_scene(
     let mut recorder = Recorder::create(out, scene.steps, progress, stop)?;
     let run = run_aggregate_with_hooks(scene, hooks, &mut recorder)?;
     recorder.finish()?;
-    output::plot_frame(
-        out.join("aggregate_final.png"),
-        &run.tissue
-            .top_view(run.system.model(), &run.state, run.steps.len() as f64),
-        Some("strain"),
-        &format!("Scene {name}: final state seen from +z, hull coloured by mean bar strain"),
-        output::DEFAULT_PLOT_SIZE,
-    )?;
+    let formats = stop.options.formats;
+    let top = run
+        .tissue
+        .top_view(run.system.model(), &run.state, run.steps.len() as f64);
+    let title = format!("Scene {name}: final state seen from +z");
+    let figure = TissueFigure {
+        title: &title,
+        cells: Some(Colouring::centred(
+            "strain",
+            "hull triangles: mean bar strain",
+        )),
+        ..TissueFigure::default()
+    };
+    draw_pictures(out, "aggregate_final", formats, |path| {
+        output::plot_tissue(path, &top, &figure, output::DEFAULT_PLOT_SIZE).map(|_| ())
+    })?;
     let s1 = crate::scenes::extension::run_extension(&Extension::s1(scene.remodel.is_some()))?;
     let relative = |points: Vec<(f64, f64)>| {
         let end = points.last().copied().unwrap_or((1.0, 1.0));
@@ -1404,35 +1567,30 @@ fn run_aggregate_scene(
             .map(|(f, d)| (f / end.0, d))
             .collect::<Vec<_>>()
     };
-    output::plot_series(
-        out.join("displacement.png"),
-        &format!(
-            "Scene {name}: loaded-face displacement vs force ({} topology), beside S1 (2D)",
-            if scene.remodel.is_some() {
-                "Delaunay-updated"
-            } else {
-                "frozen"
-            }
-        ),
-        "force / final force",
-        "mean x displacement of the loaded side (cell spacings)",
-        &[
-            (
-                "S2 (3D)",
-                relative(
-                    run.steps
-                        .iter()
-                        .map(|s| (s.force, s.displacement))
-                        .collect(),
-                ),
+    let s2: Vec<(f64, f64)> = relative(
+        run.steps
+            .iter()
+            .map(|s| (s.force, s.displacement))
+            .collect(),
+    );
+    let s1: Vec<(f64, f64)> = relative(s1.iter().map(|s| (s.force, s.displacement)).collect());
+    draw_pictures(out, "displacement", formats, |path| {
+        output::plot_series(
+            path,
+            &format!(
+                "Scene {name}: loaded-face displacement vs force ({} topology), beside S1 (2D)",
+                if scene.remodel.is_some() {
+                    "Delaunay-updated"
+                } else {
+                    "frozen"
+                }
             ),
-            (
-                "S1 (2D)",
-                relative(s1.iter().map(|s| (s.force, s.displacement)).collect()),
-            ),
-        ],
-        output::DEFAULT_PLOT_SIZE,
-    )?;
+            "force / final force",
+            "mean x displacement of the loaded side (ℓ)",
+            &[("S2 (3D)", s2.clone()), ("S1 (2D)", s1.clone())],
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })?;
     let summary = RunSummary {
         scene: name.to_string(),
         steps: run.steps.len(),
@@ -1446,10 +1604,15 @@ fn run_aggregate_scene(
             output::SERIES_FILE.into(),
             output::SUMMARY_FILE.into(),
             output::PVD_FILE.into(),
-            "frame_*.vtu".into(),
-            "displacement.png".into(),
-            "aggregate_final.png".into(),
-        ],
+            FRAME_FILES.into(),
+        ]
+        .into_iter()
+        .chain(
+            ["displacement", "aggregate_final"]
+                .iter()
+                .flat_map(|s| formats.files(s)),
+        )
+        .collect(),
     };
     write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
     Ok(summary)

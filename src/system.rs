@@ -102,6 +102,18 @@ impl Reactions {
             .collect()
     }
 
+    /// The nodes with a constrained component, ascending, each with its
+    /// reaction (0 for a free component).
+    pub fn by_node(&self) -> Vec<(usize, Vec<f64>)> {
+        let mut nodes: Vec<usize> = self
+            .at
+            .iter()
+            .filter_map(|&(d, _)| self.dofs.node_of(d).map(|(i, _)| i))
+            .collect();
+        nodes.dedup();
+        nodes.into_iter().map(|i| (i, self.node(i))).collect()
+    }
+
     /// Σ of component `c` over `nodes` (the total reaction on a side).
     pub fn sum(&self, nodes: &[usize], c: usize) -> f64 {
         nodes

@@ -93,7 +93,8 @@ fn default_run_writes_the_outputs_and_unknown_scene_is_a_clear_error() {
         "tissue_ablation.png",
         "tissue_ring.png",
         "tissue_final.png",
-        "frame_000102.vtu",
+        "frame_000102.vtm",
+        "frame_000102_cells.vtu",
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }

@@ -3,8 +3,9 @@
 //! checked for the errors they must give.
 
 use monolayer::output::{
-    Column, DEFAULT_PLOT_SIZE, Field, Frame, FrameError, OutputError, PvdWriter, SeriesWriter,
-    plot_frame, plot_series, write_summary_json, write_vtu,
+    Colouring, Column, DEFAULT_PLOT_SIZE, Field, Frame, FrameError, Mark, OutputError, PvdWriter,
+    SeriesWriter, TissueFigure, piece_file, plot_frame, plot_series, plot_series_with_events,
+    plot_tissue, write_summary_json, write_vtm,
 };
 use std::path::{Path, PathBuf};
 use vtkio::model::{Attribute, CellType, DataSet, IOBuffer, Piece, VertexNumbers, Vtk};
@@ -63,10 +64,24 @@ fn synthetic() -> Frame {
         )],
         cell_fields: vec![
             Field::new("area change", vec![AWKWARD[5], AWKWARD[6]]),
-            Field::new("cell id", vec![0.0, 1.0]),
+            Field::integer("cell id", [0, 1]),
         ],
-        vertex_fields: vec![Field::new("relaxed", vec![1.0, 0.0, 1.0, 0.0, 0.0, 1.0])],
-        node_fields: vec![Field::new("boundary", vec![1.0, 1.0, 0.0, 1.0])],
+        vertex_fields: vec![Field::flag(
+            "relaxed",
+            [true, false, true, false, false, true],
+        )],
+        node_fields: vec![
+            Field::flag("boundary", [true, true, false, true]),
+            Field::vectors(
+                "displacement",
+                &[[0.0; 3], [AWKWARD[0], 0.0, 0.0], [0.0; 3], [0.0, -1.0, 2.0]],
+            ),
+        ],
+        supports: vec![0, 2],
+        support_fields: vec![Field::vectors(
+            "reaction",
+            &[[-1.5, 0.0, 0.0], [AWKWARD[1], 2.0, 0.0]],
+        )],
     }
 }
 
@@ -183,106 +198,151 @@ fn f64s(buf: IOBuffer) -> Vec<f64> {
     }
 }
 
-#[test]
-fn vtu_reads_back_with_every_point_cell_and_field() {
-    let dir = scratch("vtu");
-    let frame = synthetic();
-    let path = dir.join("frame.vtu");
-    write_vtu(&path, &frame).unwrap();
-    let p = piece(&path);
+fn i32s(buf: IOBuffer) -> Vec<i32> {
+    match buf {
+        IOBuffer::I32(v) => v,
+        other => panic!("not Int32: {other:?}"),
+    }
+}
 
-    // Points: 4 nodes then 6 vertices, exactly, z = 0.
-    let points = f64s(p.points.clone());
-    assert_eq!(points.len(), 3 * (4 + 6));
-    let expected: Vec<f64> = frame
-        .nodes
+/// Every array of `attributes` with its number of components and values.
+fn shapes(attributes: &[Attribute]) -> Vec<(String, u32, usize)> {
+    attributes
         .iter()
-        .chain(&frame.vertices)
-        .flat_map(|q| [q[0], q[1], 0.0])
-        .collect();
-    assert_eq!(points, expected);
+        .map(|a| match a {
+            Attribute::DataArray(d) => {
+                let n = d.data.clone().cast_into::<f64>().unwrap();
+                assert!(n.iter().all(|x| x.is_finite()), "{}", d.name);
+                let components = match d.elem {
+                    vtkio::model::ElementType::Generic(c) => c,
+                    ref other => panic!("{}: {other:?}", d.name),
+                };
+                (d.name.clone(), components, n.len())
+            }
+            other => panic!("not a data array: {other:?}"),
+        })
+        .collect()
+}
 
-    // Cells: 5 nodal bars, 7 vertex bars, 2 polygons, in that order.
-    assert_eq!(p.cells.num_cells(), 5 + 7 + 2);
-    let mut types = vec![CellType::Line; 12];
-    types.extend([CellType::Polygon; 2]);
-    assert_eq!(p.cells.types, types);
-    let (connectivity, offsets) = match p.cells.cell_verts.clone() {
-        VertexNumbers::XML {
-            connectivity,
-            offsets,
-        } => (connectivity, offsets),
-        legacy => legacy.into_xml(),
-    };
-    assert_eq!(&connectivity[..2], &[0, 1], "nodal bar 0 joins nodes 0, 1");
-    assert_eq!(&connectivity[10..12], &[4, 5], "vertex bar 0 = points 4, 5");
-    assert_eq!(&connectivity[24..], &[4, 5, 8, 7, 5, 6, 9, 8]);
-    assert_eq!(offsets.last(), Some(&32));
-
-    // Cell data: kind, and each field padded with 0 where it does not apply.
-    let kind = array(&p.data.cell, "kind").cast_into::<i64>().unwrap();
-    let mut expected = vec![0; 5];
-    expected.extend([1; 7]);
-    expected.extend([2; 2]);
-    assert_eq!(kind, expected);
-    let strain = f64s(array(&p.data.cell, "strain"));
-    assert_eq!(&strain[..5], &AWKWARD[..5], "bit-exact round trip");
-    assert!(strain[5..].iter().all(|&v| v == 0.0));
-    let tension = f64s(array(&p.data.cell, "tension"));
-    assert_eq!(
-        tension,
-        [
-            1.0, 2.0, 3.0, 4.0, 5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 0.0, 0.0
-        ],
-        "same-named fields of both networks share one array"
-    );
-    let area = f64s(array(&p.data.cell, "area change"));
-    assert_eq!(&area[12..], &AWKWARD[5..7]);
-    assert!(area[..12].iter().all(|&v| v == 0.0));
-    assert_eq!(
-        p.data.cell.len(),
-        1 + 4,
-        "kind, strain, tension, 2 cell fields"
-    );
-
-    // Point data: kind (0 node, 1 vertex), vertex and node fields padded.
-    let point_kind = array(&p.data.point, "kind").cast_into::<i64>().unwrap();
-    assert_eq!(point_kind, [0, 0, 0, 0, 1, 1, 1, 1, 1, 1]);
-    let relaxed = f64s(array(&p.data.point, "relaxed"));
-    assert_eq!(relaxed, [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0]);
-    let boundary = f64s(array(&p.data.point, "boundary"));
-    assert_eq!(boundary, [1.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
-
-    // No NaN anywhere in the file's arrays.
-    for a in p.data.cell.iter().chain(&p.data.point) {
-        if let Attribute::DataArray(d) = a {
-            let v = d.data.clone().cast_into::<f64>().unwrap();
-            assert!(v.iter().all(|x| x.is_finite()), "{}", d.name);
-        }
+fn connectivity(p: &vtkio::model::UnstructuredGridPiece) -> Vec<u64> {
+    match p.cells.cell_verts.clone() {
+        VertexNumbers::XML { connectivity, .. } => connectivity,
+        legacy => legacy.into_xml().0,
     }
 }
 
 #[test]
-fn an_empty_frame_and_a_bars_only_frame_are_valid_vtu() {
-    let dir = scratch("vtu-empty");
-    write_vtu(dir.join("empty.vtu"), &Frame::default()).unwrap();
-    let p = piece(&dir.join("empty.vtu"));
-    assert_eq!(p.cells.num_cells(), 0);
+fn a_multiblock_holds_one_piece_per_kind_each_field_on_its_own_elements() {
+    let dir = scratch("vtm");
+    let frame = synthetic();
+    let path = dir.join("frame.vtm");
+    let written = write_vtm(&path, &frame).unwrap();
+    assert_eq!(
+        written,
+        ["nodes", "nodal_bars", "vertex_bars", "cells", "supports"],
+        "no tetrahedra, so no such piece"
+    );
+    let xml = std::fs::read_to_string(&path).unwrap();
+    assert!(xml.contains("type=\"vtkMultiBlockDataSet\""), "{xml}");
+    let blocks = parse_datasets(&xml);
+    for (k, (attrs, name)) in blocks.iter().zip(&written).enumerate() {
+        let get = |key: &str| attrs.iter().find(|(a, _)| a == key).unwrap().1.clone();
+        assert_eq!(get("index"), k.to_string());
+        assert_eq!(get("name"), *name);
+        assert_eq!(dir.join(get("file")), piece_file(&path, name));
+    }
+    let read = |name: &str| piece(&piece_file(&path, name));
+    let flat = |p: &[[f64; 3]]| p.iter().flatten().copied().collect::<Vec<f64>>();
+
+    // nodes: a VTK_VERTEX per node; the node fields as point data, the
+    // flag as Int32, the displacement a 3-vector read back exactly
+    let nodes = read("nodes");
+    assert_eq!(f64s(nodes.points.clone()), flat(&frame.nodes));
+    assert_eq!(nodes.cells.types, [CellType::Vertex; 4]);
+    assert_eq!(i32s(array(&nodes.data.point, "boundary")), [1, 1, 0, 1]);
+    assert_eq!(
+        f64s(array(&nodes.data.point, "displacement")),
+        frame.node_fields[1].values
+    );
+    assert_eq!(
+        shapes(&nodes.data.point),
+        [("boundary".into(), 1, 4), ("displacement".into(), 3, 12)]
+    );
+    assert!(nodes.data.cell.is_empty());
+
+    // nodal bars: lines over the nodes, only their own fields
+    let bars = read("nodal_bars");
+    assert_eq!(f64s(bars.points.clone()), flat(&frame.nodes));
+    assert_eq!(bars.cells.types, [CellType::Line; 5]);
+    assert_eq!(&connectivity(&bars)[..4], &[0, 1, 1, 3]);
+    assert_eq!(
+        f64s(array(&bars.data.cell, "strain")),
+        &AWKWARD[..5],
+        "bit-exact round trip"
+    );
+    assert_eq!(
+        shapes(&bars.data.cell),
+        [("strain".into(), 1, 5), ("tension".into(), 1, 5)]
+    );
+
+    // vertex bars: lines over the vertices (indices from 0), their tension
+    let vbars = read("vertex_bars");
+    assert_eq!(f64s(vbars.points.clone()), flat(&frame.vertices));
+    assert_eq!(&connectivity(&vbars)[..2], &[0, 1]);
+    assert_eq!(
+        f64s(array(&vbars.data.cell, "tension")),
+        [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0]
+    );
+    assert_eq!(
+        i32s(array(&vbars.data.point, "relaxed")),
+        [1, 0, 1, 0, 0, 1]
+    );
+
+    // cells: polygons over the vertices, the integer id as Int32
+    let cells = read("cells");
+    assert_eq!(cells.cells.types, [CellType::Polygon; 2]);
+    assert_eq!(connectivity(&cells), [0, 1, 4, 3, 1, 2, 5, 4]);
+    assert_eq!(f64s(array(&cells.data.cell, "area change")), &AWKWARD[5..7]);
+    assert_eq!(i32s(array(&cells.data.cell, "cell id")), [0, 1]);
+    assert_eq!(cells.data.cell.len(), 2);
+
+    // supports: the supported nodes' positions and their reactions
+    let supports = read("supports");
+    assert_eq!(
+        f64s(supports.points.clone()),
+        flat(&[frame.nodes[0], frame.nodes[2]])
+    );
+    assert_eq!(
+        f64s(array(&supports.data.point, "reaction")),
+        frame.support_fields[0].values
+    );
+}
+
+#[test]
+fn an_empty_frame_and_a_bars_only_frame_are_valid_multiblocks() {
+    let dir = scratch("vtm-empty");
+    assert!(
+        write_vtm(dir.join("empty.vtm"), &Frame::default())
+            .unwrap()
+            .is_empty()
+    );
+    assert!(parse_datasets(&std::fs::read_to_string(dir.join("empty.vtm")).unwrap()).is_empty());
 
     let bars = Frame {
         nodes: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
         nodal_bars: vec![[0, 1]],
         ..Frame::default()
     };
-    write_vtu(dir.join("bars.vtu"), &bars).unwrap();
-    let p = piece(&dir.join("bars.vtu"));
+    let path = dir.join("bars.vtm");
+    assert_eq!(write_vtm(&path, &bars).unwrap(), ["nodes", "nodal_bars"]);
+    let p = piece(&piece_file(&path, "nodal_bars"));
     assert_eq!(p.num_points(), 2);
     assert_eq!(p.cells.types, [CellType::Line]);
 }
 
 /// A minimal XML check: tags nest and close; returns the attributes of
-/// every `DataSet` tag.
-fn parse_pvd(xml: &str) -> Vec<Vec<(String, String)>> {
+/// every `DataSet` tag (of a `.pvd` or a `.vtm`).
+fn parse_datasets(xml: &str) -> Vec<Vec<(String, String)>> {
     let mut stack: Vec<String> = Vec::new();
     let mut datasets = Vec::new();
     let mut rest = xml;
@@ -336,13 +396,13 @@ fn pvd_lists_every_frame_with_its_time() {
             ..synthetic()
         };
         let name = PvdWriter::frame_name("frame", k);
-        let vtu = pvd.write_frame(&name, &frame).unwrap();
-        assert_eq!(vtu, dir.join(&name));
-        assert_eq!(piece(&vtu).num_points(), 10);
+        let vtm = pvd.write_frame(&name, &frame).unwrap();
+        assert_eq!(vtm, dir.join(&name));
+        assert_eq!(piece(&piece_file(&vtm, "cells")).num_points(), 6);
     }
     let xml = std::fs::read_to_string(dir.join("frames.pvd")).unwrap();
     assert!(xml.contains("type=\"Collection\""), "{xml}");
-    let datasets = parse_pvd(&xml);
+    let datasets = parse_datasets(&xml);
     assert_eq!(datasets.len(), times.len());
     for (k, (attrs, &t)) in datasets.iter().zip(&times).enumerate() {
         let get = |key: &str| {
@@ -352,18 +412,18 @@ fn pvd_lists_every_frame_with_its_time() {
                 .map(|(_, v)| v.clone())
                 .unwrap_or_else(|| panic!("no {key} in {attrs:?}"))
         };
-        assert_eq!(get("file"), format!("frame_{k:06}.vtu"));
+        assert_eq!(get("file"), format!("frame_{k:06}.vtm"));
         assert!(dir.join(get("file")).is_file());
         assert_eq!(get("timestep").parse::<f64>().unwrap(), t, "exact time");
     }
 
     // A non-finite time is refused, and a name is escaped.
-    assert!(pvd.add(f64::NAN, "x.vtu").is_err());
-    pvd.add(2.0, "a&b.vtu").unwrap();
+    assert!(pvd.add(f64::NAN, "x.vtm").is_err());
+    pvd.add(2.0, "a&b.vtm").unwrap();
     pvd.write().unwrap();
     let xml = std::fs::read_to_string(dir.join("frames.pvd")).unwrap();
-    assert!(xml.contains("file=\"a&amp;b.vtu\""));
-    assert_eq!(parse_pvd(&xml).len(), 5);
+    assert!(xml.contains("file=\"a&amp;b.vtm\""));
+    assert_eq!(parse_datasets(&xml).len(), 5);
 }
 
 #[test]
@@ -597,6 +657,238 @@ fn plot_frame_draws_the_tissue() {
     );
 }
 
+/// The RGB pixels of a PNG, row by row, and its width.
+fn pixels(path: &Path) -> (Vec<[u8; 3]>, usize) {
+    let decoder = png::Decoder::new(std::fs::File::open(path).unwrap());
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = info.color_type.samples();
+    let px = buf[..info.buffer_size()]
+        .chunks(channels)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    (px, info.width as usize)
+}
+
+/// [`tissue`] wounded: its central cell ablated, the vertex bars around it
+/// the wound ring, every bar with a tension, cells with signed area
+/// changes (one exactly 0).
+fn wounded(m: usize) -> (Frame, usize) {
+    let mut f = tissue(m);
+    let centre = f.cells.len() / 2;
+    f.cell_fields[0].values = (0..f.cells.len())
+        .map(|c| {
+            if c == 0 {
+                0.0
+            } else {
+                0.4 * ((c as f64) * 1.3).sin()
+            }
+        })
+        .collect();
+    f.cell_fields.push(Field::flag(
+        "ablated",
+        (0..f.cells.len()).map(|c| c == centre),
+    ));
+    let ring = f.cells[centre].clone();
+    f.vertex_bar_fields.push(Field::flag(
+        "wound_ring",
+        f.vertex_bars
+            .iter()
+            .map(|b| ring.contains(&b[0]) && ring.contains(&b[1])),
+    ));
+    let vb = f.vertex_bars.len();
+    f.vertex_bar_fields.push(Field::new(
+        "tension",
+        (0..vb).map(|k| 1.0 + (k % 7) as f64).collect(),
+    ));
+    f.nodal_bar_fields
+        .push(Field::new("tension", vec![0.5; f.nodal_bars.len()]));
+    (f, centre)
+}
+
+/// The figure of the wound: hatching inside the ablated cell and nowhere
+/// else, the magenta ring around it and only there, white at zero area
+/// change, red for growth and blue for shrinkage; SVG too.
+#[test]
+fn a_tissue_figure_marks_the_wound_and_colours_each_network() {
+    let dir = scratch("figure");
+    let (frame, centre) = wounded(9);
+    let figure = TissueFigure {
+        title: "wounded",
+        cells: Some(Colouring::centred("area change", "cells: A/A0 − 1")),
+        nodal_bars: Some(Colouring::new("tension", "nodal-bar tension (E/ℓ)")),
+        vertex_bars: Some(Colouring::new("tension", "vertex-bar tension (E/ℓ)")),
+        hatched: Some(Mark {
+            field: "ablated",
+            legend: "ablated cells",
+        }),
+        outlined: Some(Mark {
+            field: "wound_ring",
+            legend: "wound ring",
+        }),
+    };
+    let path = dir.join("wound.png");
+    let view = plot_tissue(&path, &frame, &figure, (1000, 700)).unwrap();
+    let (px, width) = pixels(&path);
+    let at = |(x, y): (i32, i32)| px[y as usize * width + x as usize];
+    const HATCH: [u8; 3] = [60, 60, 60];
+    const OUTLINE: [u8; 3] = [255, 0, 255];
+    // a cell's centroid, and a window of 0.3 cell sizes about it
+    let centroid = |c: usize| {
+        let corners = &frame.cells[c];
+        let n = corners.len() as f64;
+        let (x, y) = corners.iter().fold((0.0, 0.0), |(x, y), &v| {
+            let p = frame.vertices[v as usize];
+            (x + p[0] / n, y + p[1] / n)
+        });
+        (x, y)
+    };
+    let half = (0.3 * view.scale()) as i32;
+    assert!(half >= 10, "cells on screen: {half}");
+    let window = |c: usize| {
+        let (x, y) = centroid(c);
+        let (cx, cy) = view.pixel(x, y);
+        let mut colours = Vec::new();
+        for dy in -half..=half {
+            for dx in -half..=half {
+                colours.push(at((cx + dx, cy + dy)));
+            }
+        }
+        colours
+    };
+    let count = |colours: &[[u8; 3]], c: [u8; 3]| colours.iter().filter(|&&p| p == c).count();
+    let inside = window(centre);
+    assert!(
+        count(&inside, HATCH) > 20,
+        "hatched: {}",
+        count(&inside, HATCH)
+    );
+    for c in (0..frame.cells.len()).filter(|&c| c != centre) {
+        assert_eq!(count(&window(c), HATCH), 0, "cell {c} is not ablated");
+    }
+    // the ring: magenta only along the wound's edges
+    let ring: Vec<(i32, i32)> = frame.cells[centre]
+        .iter()
+        .map(|&v| {
+            let p = frame.vertices[v as usize];
+            view.pixel(p[0], p[1])
+        })
+        .collect();
+    let (x0, x1) = (
+        ring.iter().map(|p| p.0).min().unwrap(),
+        ring.iter().map(|p| p.0).max().unwrap(),
+    );
+    let (y0, y1) = (
+        ring.iter().map(|p| p.1).min().unwrap(),
+        ring.iter().map(|p| p.1).max().unwrap(),
+    );
+    // below the legend (its swatch is magenta too)
+    let top = frame
+        .nodes
+        .iter()
+        .map(|p| view.pixel(p[0], p[1]).1)
+        .min()
+        .unwrap()
+        - 10;
+    let mut near = 0;
+    for (k, p) in px.iter().enumerate() {
+        if *p == OUTLINE {
+            let (x, y) = ((k % width) as i32, (k / width) as i32);
+            if y > top {
+                assert!(
+                    (x0 - 6..=x1 + 6).contains(&x) && (y0 - 6..=y1 + 6).contains(&y),
+                    "magenta at ({x}, {y}), away from the wound [{x0}, {x1}] × [{y0}, {y1}]"
+                );
+                near += 1;
+            }
+        }
+    }
+    assert!(near > 100, "the ring is drawn: {near} pixels");
+    // diverging: white at 0, red above, blue below (sampled off the bars)
+    let sample = |c: usize| {
+        let (x, y) = centroid(c);
+        at(view.pixel(x + 0.2, y + 0.2))
+    };
+    assert_eq!(sample(0), [247, 247, 247], "zero area change is white");
+    let values = &frame.cell_fields[0].values;
+    let (up, down) = (
+        (1..values.len())
+            .find(|&c| values[c] > 0.3 && c != centre)
+            .unwrap(),
+        (1..values.len())
+            .find(|&c| values[c] < -0.3 && c != centre)
+            .unwrap(),
+    );
+    let (r, b) = (sample(up), sample(down));
+    assert!(r[0] > r[2] + 40, "growth is red: {r:?}");
+    assert!(b[2] > b[0] + 40, "shrinkage is blue: {b:?}");
+    // not a blank picture: many colours (three colour bars, two networks)
+    let mut distinct = px.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert!(distinct.len() > 200, "{} colours", distinct.len());
+
+    // SVG: the same figure as vector graphics
+    let svg = dir.join("wound.svg");
+    plot_tissue(&svg, &frame, &figure, (1000, 700)).unwrap();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.trim_end().ends_with("</svg>"));
+    assert!(text.to_ascii_uppercase().contains("#FF00FF"), "the ring");
+    assert!(text.matches("<polygon").count() >= frame.cells.len());
+
+    // a mark or colouring of a field the frame lacks is named
+    let bad = TissueFigure {
+        outlined: Some(Mark {
+            field: "ring",
+            legend: "",
+        }),
+        ..figure
+    };
+    let e = plot_tissue(dir.join("bad.png"), &frame, &bad, (400, 400))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`ring`") && e.contains("vertex bars") && e.contains("`wound_ring`"),
+        "{e}"
+    );
+}
+
+/// Events are dashed lines in the plot's range, and a non-finite one is
+/// an error.
+#[test]
+fn a_series_plot_marks_its_events() {
+    let dir = scratch("events");
+    let line = [("r", vec![(0.0, 1.0), (1.0, 2.0), (2.0, 0.5)])];
+    let plain = dir.join("plain.png");
+    let marked = dir.join("marked.png");
+    plot_series(&plain, "t", "x", "y", &line, (600, 400)).unwrap();
+    plot_series_with_events(&marked, "t", "x", "y", &line, &[(1.5, "ring")], (600, 400)).unwrap();
+    let (a, _) = pixels(&plain);
+    let (b, _) = pixels(&marked);
+    let grey = |p: &[u8; 3]| *p == [110, 110, 110];
+    let (a, b) = (
+        a.iter().filter(|p| grey(p)).count(),
+        b.iter().filter(|p| grey(p)).count(),
+    );
+    assert!(
+        a < 20 && b > a + 100,
+        "the dashed line and its label: {a} → {b}"
+    );
+    let e = plot_series_with_events(
+        dir.join("x.png"),
+        "t",
+        "x",
+        "y",
+        &line,
+        &[(f64::NAN, "ring")],
+        (600, 400),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("`ring`"), "{e}");
+}
+
 #[test]
 fn writing_into_a_missing_folder_names_the_path() {
     let dir = scratch("missing").join("no such folder");
@@ -607,8 +899,8 @@ fn writing_into_a_missing_folder_names_the_path() {
         assert!(e.to_string().contains(&path.display().to_string()), "{e}");
     };
     check(
-        write_vtu(dir.join("f.vtu"), &synthetic()).unwrap_err(),
-        "f.vtu",
+        write_vtm(dir.join("f.vtm"), &synthetic()).unwrap_err(),
+        "f_nodes.vtu",
     );
     check(
         SeriesWriter::create(dir.join("s.csv"), ["a"]).unwrap_err(),
@@ -638,7 +930,7 @@ fn a_field_of_the_wrong_length_is_named() {
     let dir = scratch("length");
     let mut frame = synthetic();
     frame.nodal_bar_fields[0].values.pop();
-    let e = write_vtu(dir.join("f.vtu"), &frame).unwrap_err();
+    let e = write_vtm(dir.join("f.vtm"), &frame).unwrap_err();
     match &e {
         OutputError::Frame {
             source:
@@ -657,9 +949,10 @@ fn a_field_of_the_wrong_length_is_named() {
         other => panic!("{other:?}"),
     }
     let msg = e.to_string();
-    assert!(msg.contains("`strain`") && msg.contains("f.vtu"), "{msg}");
-    assert!(
-        !dir.join("f.vtu").exists(),
+    assert!(msg.contains("`strain`") && msg.contains("f.vtm"), "{msg}");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
         "nothing written for a bad frame"
     );
 
@@ -673,7 +966,7 @@ fn a_field_of_the_wrong_length_is_named() {
     // A NaN in a field is refused too, naming it.
     let mut frame = synthetic();
     frame.vertex_fields[0].values[3] = f64::NAN;
-    let e = write_vtu(dir.join("g.vtu"), &frame)
+    let e = write_vtm(dir.join("g.vtm"), &frame)
         .unwrap_err()
         .to_string();
     assert!(e.contains("`relaxed`") && e.contains("index 3"), "{e}");
@@ -733,7 +1026,7 @@ fn samples() {
         DEFAULT_PLOT_SIZE,
     )
     .unwrap();
-    write_vtu(dir.join("hybrid.vtu"), &hybrid).unwrap();
+    write_vtm(dir.join("hybrid.vtm"), &hybrid).unwrap();
     let flat = [("flat", vec![(0.0, 2.0), (1.0, 2.0), (2.0, 2.0)])];
     plot_series(dir.join("flat.png"), "flat", "t", "y", &flat, (500, 350)).unwrap();
     let none: [(&str, Vec<(f64, f64)>); 0] = [];

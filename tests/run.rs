@@ -116,7 +116,7 @@ fn every_builtin_scene_writes_outputs_that_parse() {
             "{name}"
         );
         // the last frame reads back with vtkio and holds the tissue
-        let last = out.join(format!("frame_{:06}.vtu", summary.steps));
+        let last = out.join(format!("frame_{:06}_nodes.vtu", summary.steps));
         let vtk = vtkio::Vtk::import(&last).unwrap_or_else(|e| panic!("{name}: {e:?}"));
         let vtkio::model::DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
             panic!("{name}: not a grid")
@@ -139,4 +139,162 @@ fn every_builtin_scene_writes_outputs_that_parse() {
         "{err}"
     );
     let _ = std::fs::remove_dir_all(&root);
+}
+
+/// The arrays of a piece: name, components, values (any numeric type, as
+/// `f64`), and whether the file declares them as integers.
+fn arrays(attributes: &[vtkio::model::Attribute]) -> Vec<(String, u32, Vec<f64>, bool)> {
+    use vtkio::model::{Attribute, ElementType, IOBuffer};
+    attributes
+        .iter()
+        .map(|a| match a {
+            Attribute::DataArray(d) => {
+                let ElementType::Generic(c) = d.elem else {
+                    panic!("{}: {:?}", d.name, d.elem)
+                };
+                let integer = matches!(d.data, IOBuffer::I32(_));
+                let values = d.data.clone().cast_into::<f64>().unwrap();
+                (d.name.clone(), c, values, integer)
+            }
+            other => panic!("{other:?}"),
+        })
+        .collect()
+}
+
+/// A wound frame as ParaView gets it: one piece per kind, each array on
+/// the elements it is defined on (one value per element, nothing padded),
+/// categorical fields as integers, displacements = position − initial
+/// position, reactions on the clamped boundary only.
+#[test]
+fn a_wound_frame_reads_back_piece_by_piece() {
+    use monolayer::scenes::wound::WoundHealing;
+    use vtkio::model::{DataSet, Piece};
+    let out = std::env::temp_dir().join(format!("monolayer-run-pieces-{}", std::process::id()));
+    let scene = WoundHealing {
+        contract_steps: 4,
+        ring_delay: 2,
+        heal_steps: 2,
+        ..WoundHealing::s7(10, 5, None)
+    };
+    let steps = 8;
+    let options = monolayer::run::RunOptions {
+        formats: monolayer::output::ImageFormats::parse("png,svg").unwrap(),
+        ..Default::default()
+    };
+    let summary = monolayer::run::run_scene_into(
+        "s7",
+        &Scene::Wound(scene),
+        &out,
+        &mut (),
+        |_, _| {},
+        &options,
+    )
+    .unwrap();
+    // the pictures at ablation, ring-up and end, in both formats: the
+    // wound hatched and ringed in magenta
+    for stem in ["tissue_ablation", "tissue_ring", "tissue_final"] {
+        for ext in ["png", "svg"] {
+            let file = format!("{stem}.{ext}");
+            assert!(summary.files.contains(&file), "{file}");
+            assert!(out.join(&file).is_file(), "{file}");
+        }
+        let png = std::fs::File::open(out.join(format!("{stem}.png"))).unwrap();
+        let mut reader = png::Decoder::new(png).read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        let channels = info.color_type.samples();
+        let count = |rgb: [u8; 3]| {
+            buf[..info.buffer_size()]
+                .chunks(channels)
+                .filter(|p| p[..3] == rgb)
+                .count()
+        };
+        let (hatch, ring) = (count([60, 60, 60]), count([255, 0, 255]));
+        assert!(
+            hatch > 100 && ring > 300,
+            "{stem}: hatch {hatch}, ring {ring}"
+        );
+    }
+    let vtm = std::fs::read_to_string(out.join(format!("frame_{steps:06}.vtm"))).unwrap();
+    let names = ["nodes", "nodal_bars", "vertex_bars", "cells", "supports"];
+    for name in names {
+        assert!(vtm.contains(&format!("name=\"{name}\"")), "{vtm}");
+    }
+    let read = |name: &str| {
+        let path = out.join(format!("frame_{steps:06}_{name}.vtu"));
+        let DataSet::UnstructuredGrid { mut pieces, .. } = vtkio::Vtk::import(&path).unwrap().data
+        else {
+            panic!("{name}: not a grid")
+        };
+        let Piece::Inline(p) = pieces.remove(0) else {
+            panic!("{name}")
+        };
+        *p
+    };
+    let field = |fields: &[(String, u32, Vec<f64>, bool)], name: &str| {
+        fields
+            .iter()
+            .find(|f| f.0 == name)
+            .unwrap_or_else(|| panic!("no `{name}`"))
+            .clone()
+    };
+    for name in names {
+        let p = read(name);
+        let (points, cells) = (p.num_points(), p.cells.num_cells());
+        for (elements, list) in [(points, &p.data.point), (cells, &p.data.cell)] {
+            for (array, c, values, _) in arrays(list) {
+                assert_eq!(
+                    values.len(),
+                    elements * c as usize,
+                    "{name}.{array}: padded"
+                );
+                assert!(values.iter().all(|v| v.is_finite()), "{name}.{array}");
+                assert!(
+                    values.iter().any(|&v| v != 0.0) || array == "relaxed",
+                    "{name}.{array}: all zero, a placeholder"
+                );
+            }
+        }
+    }
+    for bars in ["nodal_bars", "vertex_bars"] {
+        let cells = arrays(&read(bars).data.cell);
+        for name in ["rest_length", "strain", "tension"] {
+            assert!(!field(&cells, name).3, "{bars}.{name} is real");
+        }
+    }
+    // the wound: 5 ablated cells, its outline the ring vertex bars
+    let cells = arrays(&read("cells").data.cell);
+    field(&cells, "area_change");
+    let ablated = field(&cells, "ablated");
+    assert!(ablated.3 && field(&cells, "cell").3, "integers");
+    assert_eq!(ablated.2.iter().sum::<f64>(), 5.0);
+    let ring = field(&arrays(&read("vertex_bars").data.cell), "wound_ring");
+    let ring_bars = ring.2.iter().sum::<f64>();
+    assert!(ring.3 && (10.0..=30.0).contains(&ring_bars), "{ring_bars}");
+    // displacement = position − initial position
+    let nodes = read("nodes");
+    let positions = nodes.points.cast_into::<f64>().unwrap();
+    let displacement = field(&arrays(&nodes.data.point), "displacement").2;
+    let initial = monolayer::tissue::points::perturbed_grid(10, 0.1, 1);
+    for (i, x) in initial.iter().enumerate() {
+        for k in 0..2 {
+            assert_eq!(
+                positions[3 * i + k] - x[k],
+                displacement[3 * i + k],
+                "node {i}"
+            );
+        }
+        assert_eq!(displacement[3 * i + 2], 0.0);
+    }
+    // the supports: the clamped boundary (40 nodes of the 10 × 10 grid's
+    // rim), each with its reaction
+    let supports = read("supports");
+    assert_eq!(supports.num_points(), 40);
+    let reaction = field(&arrays(&supports.data.point), "reaction").2;
+    assert!(
+        reaction
+            .chunks(3)
+            .all(|r| r[0].hypot(r[1]) > 0.0 && r[2] == 0.0)
+    );
+    let _ = std::fs::remove_dir_all(&out);
 }

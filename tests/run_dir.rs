@@ -32,7 +32,7 @@ fn frames(dir: &Path) -> usize {
                 .file_name()
                 .to_string_lossy()
                 .into_owned();
-            n.starts_with("frame_") && n.ends_with(".vtu")
+            n.starts_with("frame_") && n.ends_with(".vtm")
         })
         .count()
 }
@@ -51,7 +51,11 @@ fn a_rerun_leaves_no_stale_file_and_a_failed_run_says_where() {
     let m = manifest(&dir);
     assert_eq!(m.status, "complete");
     assert_eq!(frames(&dir), 12);
-    assert!(m.files.contains(&"frame_000012.vtu".to_string()));
+    assert!(m.files.contains(&"frame_000012.vtm".to_string()));
+    assert!(
+        m.files
+            .contains(&"frame_000012_vertex_bars.vtu".to_string())
+    );
     assert!(!dir.join(LOCK_FILE).exists(), "the lock is released");
     // a shorter re-run: exactly its own frames
     run_scene_with_hooks("s5", &s5_steps(4), &dir, &mut (), |_, _| {}).unwrap();
@@ -133,7 +137,7 @@ fn a_folder_in_use_or_holding_other_files_is_refused_before_step_1() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A `.vtu` or `.pvd` is whole: it ends with its closing tag.
+/// A `.vtu`, `.vtm` or `.pvd` is whole: it ends with its closing tag.
 fn whole_xml(path: &Path) -> bool {
     std::fs::read_to_string(path).is_ok_and(|t| t.trim_end().ends_with("</VTKFile>"))
 }
@@ -192,6 +196,12 @@ fn a_run_killed_at_any_moment_leaves_whole_files() {
             for part in text.split("file=\"").skip(1) {
                 let file = &part[..part.find('"').unwrap()];
                 assert!(whole_xml(&dir.join(file)), "{file} is whole");
+                // and every piece the multiblock names
+                let vtm = std::fs::read_to_string(dir.join(file)).unwrap();
+                for piece in vtm.split("file=\"").skip(1) {
+                    let piece = &piece[..piece.find('"').unwrap()];
+                    assert!(whole_xml(&dir.join(piece)), "{piece} is whole");
+                }
             }
         }
         // series.csv: whole rows only
@@ -272,14 +282,14 @@ fn a_time_limit_or_an_unwritable_output_stops_the_run_after_its_step() {
     assert_eq!(frames(&dir), 1);
     // frame 3 cannot be written (a folder stands in its place): the run
     // stops after step 3 and says why
-    std::fs::create_dir_all(dir.join("frame_000003.vtu")).unwrap();
+    std::fs::create_dir_all(dir.join("frame_000003_cells.vtu")).unwrap();
     let force = RunOptions {
         force: true,
         ..RunOptions::default()
     };
     let err = run_scene_into("s5", &s5_steps(10), &dir, &mut (), |_, _| {}, &force).unwrap_err();
     assert!(matches!(err, RunError::Output(_)), "{err}");
-    assert!(err.to_string().contains("frame_000003.vtu"), "{err}");
+    assert!(err.to_string().contains("frame_000003_cells.vtu"), "{err}");
     let m = manifest(&dir);
     assert_eq!(
         (m.status.as_str(), m.failed_at_step),

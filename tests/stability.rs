@@ -1048,8 +1048,8 @@ fn power_law_below_homeostatic_strain_with_fractional_n() {
     s.spec.vertex = Network::elastic(0.1);
     s.spec.dt = 0.1;
     let mut strains = Vec::new();
-    let run = run_stretch_with(&s, &mut |tissue, model, u, step| {
-        let frame = tissue.frame(model, u, step.time);
+    let run = run_stretch_with(&s, &mut |tissue, system, u, step| {
+        let frame = tissue.frame(system.model(), u, step.time);
         let e = &frame
             .nodal_bar_fields
             .iter()

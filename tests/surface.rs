@@ -331,7 +331,7 @@ fn the_hybrid_model_on_a_cylinder_converges_and_writes_every_output() {
     ] {
         assert!(dir.join(file).is_file(), "{file}");
     }
-    let frame = std::fs::read_to_string(dir.join("frame_000060.vtu")).unwrap();
+    let frame = std::fs::read_to_string(dir.join("frame_000060_cells.vtu")).unwrap();
     assert!(frame.contains("NumberOfPoints"));
     let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
     assert_eq!(series.lines().count(), 61);

@@ -365,10 +365,13 @@ impl Aggregate {
             VORONOI_OFFSET * mean,
         )
         .unwrap_or_default();
-        let boundary = (0..nodes.len())
-            .map(|i| f64::from(u8::from(self.tetrahedra.is_boundary_node(i))))
+        let boundary = (0..nodes.len()).map(|i| self.tetrahedra.is_boundary_node(i));
+        let ids = cells.cell.iter().map(|&c| c as i32);
+        let displacement: Vec<[f64; 3]> = nodes
+            .iter()
+            .zip(&self.nodes)
+            .map(|(p, x)| std::array::from_fn(|k| p[k] - x[k]))
             .collect();
-        let ids = cells.cell.iter().map(|&c| f64::from(c)).collect();
         Frame {
             time,
             nodes,
@@ -381,8 +384,12 @@ impl Aggregate {
             ],
             vertices: cells.vertices,
             cells: cells.faces,
-            cell_fields: vec![Field::new("cell", ids)],
-            node_fields: vec![Field::new("boundary", boundary)],
+            cell_fields: vec![Field::integer("cell", ids)],
+            node_fields: vec![
+                Field::integer("node", 0..displacement.len() as i32),
+                Field::flag("boundary", boundary),
+                Field::vectors("displacement", &displacement),
+            ],
             ..Frame::default()
         }
     }

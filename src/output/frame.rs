@@ -1,21 +1,72 @@
 //! A snapshot of a tissue as plain data.
 
+/// What a [`Field`]'s values are: it decides the VTK array's type and
+/// shape.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FieldKind {
+    /// A real number per element (`Float64`).
+    #[default]
+    Real,
+    /// An integer per element: an id, a count, a 0/1 flag (`Int32`, so
+    /// that ParaView colours it by category).
+    Integer,
+    /// A vector in space per element, three values each (`Float64`, three
+    /// components: Warp By Vector, Glyph).
+    Vector,
+}
+
 /// A named value per element (per nodal bar, per vertex bar, per cell, per
-/// vertex or per node, depending on the list of the [`Frame`] it is in).
+/// vertex, per node or per support, depending on the list of the
+/// [`Frame`] it is in).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Field {
     /// The name (shown in ParaView and on plots), e.g. `"strain"`.
     pub name: String,
-    /// One value per element, in the elements' order.
+    /// One value per element in the elements' order (three per element,
+    /// `x, y, z`, for a [`FieldKind::Vector`]).
     pub values: Vec<f64>,
+    /// What the values are.
+    pub kind: FieldKind,
 }
 
 impl Field {
-    /// A field named `name` with `values`.
+    /// A real field named `name` with `values`.
     pub fn new(name: impl Into<String>, values: Vec<f64>) -> Self {
         Self {
             name: name.into(),
             values,
+            kind: FieldKind::Real,
+        }
+    }
+
+    /// An integer field (an id, a count, a flag).
+    pub fn integer(name: impl Into<String>, values: impl IntoIterator<Item = i32>) -> Self {
+        Self {
+            name: name.into(),
+            values: values.into_iter().map(f64::from).collect(),
+            kind: FieldKind::Integer,
+        }
+    }
+
+    /// A 0/1 flag per element.
+    pub fn flag(name: impl Into<String>, values: impl IntoIterator<Item = bool>) -> Self {
+        Self::integer(name, values.into_iter().map(i32::from))
+    }
+
+    /// A vector field: one vector in space per element.
+    pub fn vectors(name: impl Into<String>, values: &[[f64; 3]]) -> Self {
+        Self {
+            name: name.into(),
+            values: values.iter().flatten().copied().collect(),
+            kind: FieldKind::Vector,
+        }
+    }
+
+    /// Values per element: 3 for a vector field, else 1.
+    pub fn components(&self) -> usize {
+        match self.kind {
+            FieldKind::Vector => 3,
+            FieldKind::Real | FieldKind::Integer => 1,
         }
     }
 }
@@ -52,8 +103,13 @@ pub struct Frame {
     pub cell_fields: Vec<Field>,
     /// Fields on the vertices, e.g. the relaxed flag (0/1).
     pub vertex_fields: Vec<Field>,
-    /// Fields on the nodes, e.g. the boundary flag (0/1).
+    /// Fields on the nodes, e.g. the displacement.
     pub node_fields: Vec<Field>,
+    /// The nodes with a prescribed (fixed or moved) component, as node
+    /// indices: where the constraints act.
+    pub supports: Vec<u32>,
+    /// Fields on the supports, e.g. the reaction vector.
+    pub support_fields: Vec<Field>,
 }
 
 /// What is inconsistent in a [`Frame`].
@@ -70,19 +126,33 @@ pub enum FrameError {
         /// The value.
         value: f64,
     },
-    /// A field does not have one value per element.
+    /// A field does not have one value per element (three for a vector).
     #[error(
-        "field `{field}` of the {elements} has {found} values, but there are {expected} {elements}"
+        "field `{field}` of the {elements} has {found} values, but {expected} are needed (one per element, three per element for a vector)"
     )]
     FieldLength {
         /// The field.
         field: String,
         /// The elements it is on (`"nodal bars"`, `"cells"`, …).
         elements: &'static str,
-        /// The number of elements.
+        /// The number of values needed.
         expected: usize,
         /// The number of values.
         found: usize,
+    },
+    /// An integer field holds a value that is not an integer of 32 bits.
+    #[error(
+        "field `{field}` of the {elements} is an integer field, but holds {value} at index {index}"
+    )]
+    NotInteger {
+        /// The field.
+        field: String,
+        /// The list it is in.
+        elements: &'static str,
+        /// The element's index.
+        index: usize,
+        /// The value.
+        value: f64,
     },
     /// Two fields of the same list share a name.
     #[error("two fields of the {elements} are named `{field}`")]
@@ -90,14 +160,6 @@ pub enum FrameError {
         /// The name.
         field: String,
         /// The list (`"nodal bars"`, `"cells"`, …).
-        elements: &'static str,
-    },
-    /// A field is named like an array the VTK writer adds itself.
-    #[error("field `{field}` of the {elements}: the name is reserved")]
-    ReservedName {
-        /// The name.
-        field: String,
-        /// The list it is in.
         elements: &'static str,
     },
     /// A bar or a cell refers to a node or vertex that does not exist.
@@ -124,14 +186,11 @@ pub enum FrameError {
     },
 }
 
-/// The names the VTK writer uses for its own arrays.
-pub(crate) const RESERVED: &[&str] = &["kind"];
-
 impl Frame {
     /// Checks that the frame can be written: finite time, coordinates and
     /// field values; indices in range; polygons of at least three vertices;
-    /// one value per element in every field; distinct field names within
-    /// each list, none of them reserved (`"kind"`).
+    /// one value per element in every field (three for a vector), integral
+    /// values in integer fields; distinct field names within each list.
     pub fn validate(&self) -> Result<(), FrameError> {
         if !self.time.is_finite() {
             return Err(FrameError::NonFinite {
@@ -161,6 +220,9 @@ impl Frame {
         for (t, tet) in self.tetrahedra.iter().enumerate() {
             in_range("tetrahedron", t, "node", tet, self.nodes.len())?;
         }
+        for (s, &node) in self.supports.iter().enumerate() {
+            in_range("support", s, "node", &[node], self.nodes.len())?;
+        }
         for (elements, fields, count) in self.field_lists() {
             fields_ok(elements, fields, count)?;
         }
@@ -168,7 +230,7 @@ impl Frame {
     }
 
     /// Every field list with the name of its elements and their number.
-    pub(crate) fn field_lists(&self) -> [(&'static str, &[Field], usize); 5] {
+    pub(crate) fn field_lists(&self) -> [(&'static str, &[Field], usize); 6] {
         [
             ("nodal bars", &self.nodal_bar_fields, self.nodal_bars.len()),
             (
@@ -179,6 +241,7 @@ impl Frame {
             ("cells", &self.cell_fields, self.cells.len()),
             ("vertices", &self.vertex_fields, self.vertices.len()),
             ("nodes", &self.node_fields, self.nodes.len()),
+            ("supports", &self.support_fields, self.supports.len()),
         ]
     }
 
@@ -234,23 +297,17 @@ fn in_range(
 
 fn fields_ok(elements: &'static str, fields: &[Field], count: usize) -> Result<(), FrameError> {
     for (k, field) in fields.iter().enumerate() {
-        if RESERVED.contains(&field.name.as_str()) {
-            return Err(FrameError::ReservedName {
-                field: field.name.clone(),
-                elements,
-            });
-        }
         if fields[..k].iter().any(|f| f.name == field.name) {
             return Err(FrameError::DuplicateField {
                 field: field.name.clone(),
                 elements,
             });
         }
-        if field.values.len() != count {
+        if field.values.len() != count * field.components() {
             return Err(FrameError::FieldLength {
                 field: field.name.clone(),
                 elements,
-                expected: count,
+                expected: count * field.components(),
                 found: field.values.len(),
             });
         }
@@ -265,6 +322,22 @@ fn fields_ok(elements: &'static str, fields: &[Field], count: usize) -> Result<(
                 index,
                 value,
             });
+        }
+        if field.kind == FieldKind::Integer {
+            let integral = |v: f64| v.fract() == 0.0 && v.abs() <= f64::from(i32::MAX);
+            if let Some((index, &value)) = field
+                .values
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !integral(**v))
+            {
+                return Err(FrameError::NotInteger {
+                    field: field.name.clone(),
+                    elements,
+                    index,
+                    value,
+                });
+            }
         }
     }
     Ok(())
@@ -329,8 +402,26 @@ mod tests {
         ));
 
         let mut f = square();
-        f.vertex_fields.push(Field::new("kind", vec![0.0; 4]));
-        assert!(matches!(f.validate(), Err(FrameError::ReservedName { .. })));
+        f.vertex_fields
+            .push(Field::integer("relaxed", [0, 1, 0, 0]));
+        f.vertex_fields[0].values[2] = 0.5;
+        let e = f.validate().unwrap_err().to_string();
+        assert!(e.contains("`relaxed`") && e.contains("0.5"), "{e}");
+
+        let mut f = square();
+        f.node_fields
+            .push(Field::vectors("displacement", &[[0.0; 3]]));
+        f.validate().unwrap();
+        f.node_fields[0].values.pop();
+        let e = f.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("`displacement`") && e.contains("2 values"),
+            "{e}"
+        );
+
+        let mut f = square();
+        f.supports.push(1);
+        assert!(matches!(f.validate(), Err(FrameError::BadIndex { .. })));
 
         let mut f = square();
         f.vertex_bar_fields

@@ -3,10 +3,14 @@
 //! * [`SeriesWriter`] — the time series as CSV (`series.csv`), one row per
 //!   step, numbers written so that they read back exactly;
 //!   [`write_summary_json`] — a run's summary as JSON;
-//! * [`write_vtu`] — one snapshot ([`Frame`]) as a VTK XML unstructured grid
-//!   for ParaView, and [`PvdWriter`] — the `.pvd` time collection of them;
-//! * [`plot_series`] and [`plot_frame`] — PNG (or SVG) pictures: time series
-//!   as lines with a legend, and the tissue coloured by a cell field;
+//! * [`write_vtm`] — one snapshot ([`Frame`]) for ParaView as a VTK XML
+//!   multiblock of one unstructured grid per kind of element ([`PIECES`]),
+//!   and [`PvdWriter`] — the `.pvd` time collection of them;
+//! * [`plot_series_with_events`] and [`plot_tissue`] — PNG or SVG pictures
+//!   ([`ImageFormats`]): time series as lines with a legend and their
+//!   events marked, and the tissue with its cells and bars coloured by
+//!   fields of their own, each with its colour bar, marked cells hatched
+//!   and marked bars outlined;
 //! * [`RunDir`] — a run's folder as a transaction: owned and locked,
 //!   cleared of the run before it, every file renamed into place, a
 //!   manifest written last saying whether the run is complete.
@@ -28,12 +32,71 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-pub use frame::{Field, Frame, FrameError};
-pub use plot::{DEFAULT_PLOT_SIZE, plot_frame, plot_series};
+pub use frame::{Field, FieldKind, Frame, FrameError};
+pub use plot::{
+    Colouring, DEFAULT_PLOT_SIZE, Mark, TissueFigure, TissueView, plot_frame, plot_series,
+    plot_series_with_events, plot_tissue,
+};
 pub use run_dir::{LOCK_FILE, MANIFEST_FILE, Manifest, RunDir, RunDirError, Status};
 pub(crate) use series::quote;
 pub use series::{Column, SeriesWriter, write_summary_json};
-pub use vtk::{PvdWriter, write_vtu};
+pub use vtk::{PIECES, PvdWriter, piece_file, write_vtm};
+
+/// The formats a run writes its pictures in (PNG by default).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ImageFormats {
+    /// PNG (raster).
+    pub png: bool,
+    /// SVG (vector: for papers, editable).
+    pub svg: bool,
+}
+
+impl Default for ImageFormats {
+    fn default() -> Self {
+        Self {
+            png: true,
+            svg: false,
+        }
+    }
+}
+
+impl ImageFormats {
+    /// Reads a comma-separated list of formats: `png`, `svg`, `png,svg`.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut formats = Self {
+            png: false,
+            svg: false,
+        };
+        for name in text.split(',').map(str::trim) {
+            match name.to_ascii_lowercase().as_str() {
+                "png" => formats.png = true,
+                "svg" => formats.svg = true,
+                _ => {
+                    return Err(format!(
+                        "unknown picture format `{name}`: expected png, svg or png,svg"
+                    ));
+                }
+            }
+        }
+        Ok(formats)
+    }
+
+    /// The file extensions, PNG first.
+    pub fn extensions(&self) -> Vec<&'static str> {
+        [(self.png, "png"), (self.svg, "svg")]
+            .into_iter()
+            .filter_map(|(on, ext)| on.then_some(ext))
+            .collect()
+    }
+
+    /// The files of picture `stem` (`reaction` → `reaction.png`, …).
+    pub fn files(&self, stem: &str) -> Vec<String> {
+        self.extensions()
+            .into_iter()
+            .map(|ext| format!("{stem}.{ext}"))
+            .collect()
+    }
+}
 
 /// The conventional name of a run's time series.
 pub const SERIES_FILE: &str = "series.csv";
@@ -92,13 +155,15 @@ pub enum OutputError {
         source: FrameError,
     },
     /// A plot asks for a field the frame does not have.
-    #[error("{}: the frame has no cell field `{field}` (it has: {})", .path.display(), list(.available))]
+    #[error("{}: the frame has no field `{field}` on its {elements} (it has: {})", .path.display(), list(.available))]
     UnknownField {
         /// The file.
         path: PathBuf,
         /// The field asked for.
         field: String,
-        /// The cell fields the frame has.
+        /// The elements it was asked on (`"cells"`, `"vertex bars"`, …).
+        elements: &'static str,
+        /// The fields the frame has on them.
         available: Vec<String>,
     },
     /// The VTK writer failed.
@@ -168,6 +233,16 @@ fn create(path: &Path) -> Result<BufWriter<File>, OutputError> {
     File::create(path)
         .map(BufWriter::new)
         .map_err(|e| io_error(path, e))
+}
+
+/// The time of step `step` of length `dt`, `step · dt` rounded to 12
+/// significant digits: the product's round-off (`3 × 0.05 =
+/// 0.15000000000000002`) is gone, so a decimal `Δt` gives decimal times in
+/// the series and the collection, while any two distinct step times of a
+/// run (at most 10⁷ steps) stay distinct.
+pub fn step_time(step: usize, dt: f64) -> f64 {
+    let t = step as f64 * dt;
+    format!("{t:.11e}").parse().unwrap_or(t)
 }
 
 /// `x` written so that it parses back to the same `f64` (Rust's shortest

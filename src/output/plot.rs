@@ -1,10 +1,11 @@
-//! Pictures: time series as lines, a frame as a coloured tissue.
+//! Pictures: time series as lines with their events marked, a frame as a
+//! tissue whose cells and bars are coloured by fields of their own.
 //!
 //! Rendering uses plotters' bitmap (PNG) or SVG backend — chosen by the
 //! file's extension — with the DejaVu Sans font embedded in the binary, so
 //! no system font library is needed.
 
-use super::frame::Frame;
+use super::frame::{Field, Frame};
 use super::{OutputError, io_error};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -56,6 +57,21 @@ pub fn plot_series<S: AsRef<str>>(
     series: &[(S, Vec<(f64, f64)>)],
     size: (u32, u32),
 ) -> Result<(), OutputError> {
+    plot_series_with_events(path, title, x_label, y_label, series, &[], size)
+}
+
+/// [`plot_series`] with events: `(x, label)` pairs drawn as dashed
+/// vertical lines, each labelled at its top (the x-axis spans them too).
+/// A non-finite event is an error naming it.
+pub fn plot_series_with_events<S: AsRef<str>>(
+    path: impl AsRef<Path>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(S, Vec<(f64, f64)>)],
+    events: &[(f64, &str)],
+    size: (u32, u32),
+) -> Result<(), OutputError> {
     let path = path.as_ref();
     let invalid = |what: String| OutputError::Invalid {
         path: path.to_path_buf(),
@@ -75,8 +91,13 @@ pub fn plot_series<S: AsRef<str>>(
             )));
         }
     }
+    if let Some((x, label)) = events.iter().find(|e| !e.0.is_finite()) {
+        return Err(invalid(format!(
+            "event `{label}` is at x = {x}, not finite"
+        )));
+    }
     let all = || series.iter().flat_map(|(_, p)| p.iter());
-    let x = span(all().map(|p| p.0)).map_err(invalid)?;
+    let x = span(all().map(|p| p.0).chain(events.iter().map(|e| e.0))).map_err(invalid)?;
     let y = span(all().map(|p| p.1)).map_err(invalid)?;
     let empty = x.is_none();
     let (x0, x1) = x.map_or((0.0, 1.0), |(a, b)| widen(a, b, 0.0));
@@ -89,6 +110,7 @@ pub fn plot_series<S: AsRef<str>>(
             .iter()
             .map(|(l, p)| (l.as_ref(), p.as_slice()))
             .collect(),
+        events,
         x: (x0, x1),
         y: (y0, y1),
         empty,
@@ -97,13 +119,10 @@ pub fn plot_series<S: AsRef<str>>(
 }
 
 /// Draws `frame` as a tissue at `path` (`.png` or `.svg`) of `size`
-/// pixels, with equal scales on both axes: cell polygons filled by the
-/// viridis colour map of the cell field `field` with a colour bar giving its
-/// range (`None`: a plain fill), nodal bars as thin light-grey lines,
-/// vertex bars as dark lines, nodes as small dots.
-///
-/// The frame is validated first ([`Frame::validate`]); a field the frame
-/// does not have is an error listing those it has.
+/// pixels, titled `title`, its cells filled by the cell field `field` on
+/// a sequential map with its colour bar (`None`: a plain fill), nodal bars
+/// light grey, vertex bars dark — [`plot_tissue`] with only the cells
+/// coloured.
 pub fn plot_frame(
     path: impl AsRef<Path>,
     frame: &Frame,
@@ -111,46 +130,155 @@ pub fn plot_frame(
     title: &str,
     size: (u32, u32),
 ) -> Result<(), OutputError> {
+    let figure = TissueFigure {
+        title,
+        cells: field.map(|f| Colouring::new(f, f)),
+        ..TissueFigure::default()
+    };
+    plot_tissue(path, frame, &figure, size).map(|_| ())
+}
+
+/// How a field colours the elements of a tissue picture.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Colouring<'a> {
+    /// The field (of the cells, the nodal bars or the vertex bars).
+    pub field: &'a str,
+    /// The colour bar's title, with its unit (e.g. `"tension (E/ℓ)"`).
+    pub label: &'a str,
+    /// A signed quantity: a diverging map, white at 0, over a range
+    /// symmetric about 0 (else a sequential map over the values' range).
+    pub centred: bool,
+}
+
+impl<'a> Colouring<'a> {
+    /// `field` on a sequential map, its colour bar titled `label`.
+    pub fn new(field: &'a str, label: &'a str) -> Self {
+        Self {
+            field,
+            label,
+            centred: false,
+        }
+    }
+
+    /// `field` on a diverging map centred on 0.
+    pub fn centred(field: &'a str, label: &'a str) -> Self {
+        Self {
+            centred: true,
+            ..Self::new(field, label)
+        }
+    }
+}
+
+/// What a tissue picture shows ([`plot_tissue`]): each network coloured
+/// by a field of its own with its own colour bar, or plain; cells of a
+/// flag hatched, vertex bars of a flag outlined.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TissueFigure<'a> {
+    /// The title above the picture.
+    pub title: &'a str,
+    /// The cells' fill (`None`: a plain fill).
+    pub cells: Option<Colouring<'a>>,
+    /// The nodal bars' colour (`None`: light grey).
+    pub nodal_bars: Option<Colouring<'a>>,
+    /// The vertex bars' colour (`None`: near black).
+    pub vertex_bars: Option<Colouring<'a>>,
+    /// A cell flag: the cells where it is 1 are hatched (e.g. `ablated`).
+    pub hatched: Option<Mark<'a>>,
+    /// A vertex-bar flag: the bars where it is 1 are outlined in magenta
+    /// under their own colour (e.g. `wound_ring`).
+    pub outlined: Option<Mark<'a>>,
+}
+
+/// Where a tissue picture put the tissue: data coordinates to pixels of
+/// the picture (for annotations, and for tests that look at pixels).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TissueView {
+    /// Pixel of the data point `(0, 0)`.
+    origin: (f64, f64),
+    /// Pixels per data unit (the same in `x` and `y`; `y` points down on
+    /// the picture).
+    scale: f64,
+}
+
+impl TissueView {
+    /// The pixel `(column, row)` of the data point `(x, y)`.
+    pub fn pixel(&self, x: f64, y: f64) -> (i32, i32) {
+        (
+            (self.origin.0 + self.scale * x).round() as i32,
+            (self.origin.1 - self.scale * y).round() as i32,
+        )
+    }
+
+    /// Pixels per data unit.
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+}
+
+/// A flag field of a tissue picture and what its legend says.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mark<'a> {
+    /// The flag (0/1) field.
+    pub field: &'a str,
+    /// Its legend entry (e.g. `"ablated cells"`).
+    pub legend: &'a str,
+}
+
+/// Draws `frame` as a tissue at `path` (`.png` or `.svg`) of `size`
+/// pixels as `figure` says: the tissue at equal scales with a scale bar
+/// (no axes), the colour bar of each coloured network beside it, the
+/// legend of the marks under the title. Returns where the tissue is on the
+/// picture.
+///
+/// The frame is validated first ([`Frame::validate`]); a field the frame
+/// does not have is an error naming those it has.
+pub fn plot_tissue<'a>(
+    path: impl AsRef<Path>,
+    frame: &'a Frame,
+    figure: &TissueFigure<'a>,
+    size: (u32, u32),
+) -> Result<TissueView, OutputError> {
     let path = path.as_ref();
     frame.validate().map_err(|source| OutputError::Frame {
         path: path.to_path_buf(),
         source,
     })?;
-    let field = match field {
-        None => None,
-        Some(name) => Some(
-            frame
-                .cell_field(name)
-                .ok_or_else(|| OutputError::UnknownField {
-                    path: path.to_path_buf(),
-                    field: name.to_string(),
-                    available: frame.cell_fields.iter().map(|f| f.name.clone()).collect(),
-                })?,
-        ),
+    let cells = colour_scale(path, &frame.cell_fields, figure.cells, "cells", &VIRIDIS)?;
+    let nodal = colour_scale(
+        path,
+        &frame.nodal_bar_fields,
+        figure.nodal_bars,
+        "nodal bars",
+        &GREYS,
+    )?;
+    let vertex = colour_scale(
+        path,
+        &frame.vertex_bar_fields,
+        figure.vertex_bars,
+        "vertex bars",
+        &VIRIDIS,
+    )?;
+    let flags = |fields: &'a [Field], mark: Option<Mark<'a>>, elements| {
+        mark.map(|m| find_field(path, fields, m.field, elements).map(|f| (m, f.values.as_slice())))
+            .transpose()
     };
-    let colours = match field {
-        None => None,
-        Some(f) => {
-            let (lo, hi) = span(f.values.iter().copied())
-                .map_err(|what| OutputError::Invalid {
-                    path: path.to_path_buf(),
-                    what: format!("field `{}`: {what}", f.name),
-                })?
-                .unwrap_or((0.0, 0.0));
-            Some(ColourScale {
-                name: &f.name,
-                values: &f.values,
-                lo,
-                hi,
-            })
-        }
-    };
+    let hatched = flags(&frame.cell_fields, figure.hatched, "cells")?;
+    let outlined = flags(&frame.vertex_bar_fields, figure.outlined, "vertex bars")?;
     let scene = FrameScene {
         frame,
-        title,
-        colours,
+        title: figure.title,
+        cells,
+        nodal,
+        vertex,
+        hatched,
+        outlined,
+        view: std::cell::Cell::new(None),
     };
-    render(path, size, &scene)
+    render(path, size, &scene)?;
+    Ok(scene.view.get().unwrap_or(TissueView {
+        origin: (0.0, 0.0),
+        scale: 1.0,
+    }))
 }
 
 /// Something drawn on a drawing area of any backend.
@@ -297,6 +425,7 @@ struct SeriesScene<'a> {
     x_label: &'a str,
     y_label: &'a str,
     series: Vec<(&'a str, &'a [(f64, f64)])>,
+    events: &'a [(f64, &'a str)],
     x: (f64, f64),
     y: (f64, f64),
     empty: bool,
@@ -334,6 +463,23 @@ impl Scene for SeriesScene<'_> {
             .axis_style(BLACK.stroke_width(1))
             .draw()?;
         let width = (l.label / 7.0).clamp(1.0, 4.0) as u32;
+        let event = RGBColor(110, 110, 110);
+        for &(x, label) in self.events {
+            chart.draw_series(DashedLineSeries::new(
+                [(x, self.y.0), (x, self.y.1)],
+                (l.label * 0.6) as i32,
+                (l.label * 0.4) as i32,
+                event.stroke_width(width.max(2) - 1),
+            ))?;
+            let (px, py) = chart.backend_coord(&(x, self.y.1));
+            root.draw(&Text::new(
+                label,
+                (px + (l.label * 0.3) as i32, py + (l.label * 0.9) as i32),
+                TextStyle::from((FONT, l.label).into_font())
+                    .color(&event)
+                    .pos(Pos::new(HPos::Left, VPos::Center)),
+            ))?;
+        }
         let mut labelled = false;
         for (k, &(label, points)) in self.series.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
@@ -382,68 +528,176 @@ impl Scene for SeriesScene<'_> {
     }
 }
 
-/// A cell field mapped to colours.
+/// The field `name` of `fields` (on `elements`), or the error naming those
+/// there are.
+fn find_field<'a>(
+    path: &Path,
+    fields: &'a [Field],
+    name: &str,
+    elements: &'static str,
+) -> Result<&'a Field, OutputError> {
+    fields
+        .iter()
+        .find(|f| f.name == name)
+        .ok_or_else(|| OutputError::UnknownField {
+            path: path.to_path_buf(),
+            field: name.to_string(),
+            elements,
+            available: fields.iter().map(|f| f.name.clone()).collect(),
+        })
+}
+
+/// The colour scale of `how` over `fields` (`None` when not coloured).
+fn colour_scale<'a>(
+    path: &Path,
+    fields: &'a [Field],
+    how: Option<Colouring<'a>>,
+    elements: &'static str,
+    sequential: &'static ColourMap,
+) -> Result<Option<ColourScale<'a>>, OutputError> {
+    let Some(how) = how else {
+        return Ok(None);
+    };
+    let field = find_field(path, fields, how.field, elements)?;
+    ColourScale::new(field, how, sequential)
+        .map(Some)
+        .map_err(|what| OutputError::Invalid {
+            path: path.to_path_buf(),
+            what: format!("field `{}`: {what}", how.field),
+        })
+}
+
+/// A colour map: colours sampled evenly over `[0, 1]`, linearly
+/// interpolated.
+struct ColourMap(&'static [(u8, u8, u8)]);
+
+impl ColourMap {
+    /// The colour at `t` (clamped to `[0, 1]`; NaN: the middle).
+    fn at(&self, t: f64) -> RGBColor {
+        let samples = self.0;
+        let t = if t.is_finite() {
+            t.clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
+        let s = t * (samples.len() - 1) as f64;
+        let k = (s.floor() as usize).min(samples.len() - 2);
+        let f = s - k as f64;
+        let (a, b) = (samples[k], samples[k + 1]);
+        let mix = |p: u8, q: u8| (f64::from(p) + f * (f64::from(q) - f64::from(p))).round() as u8;
+        RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+    }
+}
+
+/// Viridis (matplotlib's perceptually uniform map), nine samples.
+const VIRIDIS: ColourMap = ColourMap(&[
+    (68, 1, 84),
+    (71, 44, 122),
+    (59, 81, 139),
+    (44, 113, 142),
+    (33, 144, 141),
+    (39, 173, 129),
+    (92, 200, 99),
+    (170, 220, 50),
+    (253, 231, 37),
+]);
+
+/// Light grey to black (ColorBrewer Greys, its light end cut).
+const GREYS: ColourMap = ColourMap(&[
+    (200, 200, 200),
+    (150, 150, 150),
+    (99, 99, 99),
+    (37, 37, 37),
+    (0, 0, 0),
+]);
+
+/// Blue – white – red (ColorBrewer RdBu reversed, its darkest ends cut):
+/// negative blue, zero white, positive red.
+const DIVERGING: ColourMap = ColourMap(&[
+    (33, 102, 172),
+    (67, 147, 195),
+    (146, 197, 222),
+    (209, 229, 240),
+    (247, 247, 247),
+    (253, 219, 199),
+    (244, 165, 130),
+    (214, 96, 77),
+    (178, 24, 43),
+]);
+
+/// A field mapped to colours.
 struct ColourScale<'a> {
-    name: &'a str,
+    label: &'a str,
     values: &'a [f64],
     lo: f64,
     hi: f64,
+    map: &'static ColourMap,
 }
 
-impl ColourScale<'_> {
+impl<'a> ColourScale<'a> {
+    /// The scale of `field` as `how` says (`sequential` when not centred).
+    fn new(
+        field: &'a Field,
+        how: Colouring<'a>,
+        sequential: &'static ColourMap,
+    ) -> Result<Self, String> {
+        let (lo, hi) = span(field.values.iter().copied())?.unwrap_or((0.0, 0.0));
+        let (lo, hi, map) = if how.centred {
+            let m = lo.abs().max(hi.abs());
+            (-m, m, &DIVERGING)
+        } else {
+            (lo, hi, sequential)
+        };
+        Ok(Self {
+            label: how.label,
+            values: &field.values,
+            lo,
+            hi,
+            map,
+        })
+    }
+
     /// The colour of `v`: its place in `[lo, hi]` (the middle for a zero
-    /// range) on viridis.
+    /// range).
     fn colour(&self, v: f64) -> RGBColor {
         let t = if self.hi > self.lo {
             (v - self.lo) / (self.hi - self.lo)
         } else {
             0.5
         };
-        viridis(t)
+        self.map.at(t)
     }
-}
 
-/// Viridis (matplotlib's perceptually uniform map) at `t ∈ [0, 1]`, by
-/// linear interpolation between nine samples.
-fn viridis(t: f64) -> RGBColor {
-    const SAMPLES: [(u8, u8, u8); 9] = [
-        (68, 1, 84),
-        (71, 44, 122),
-        (59, 81, 139),
-        (44, 113, 142),
-        (33, 144, 141),
-        (39, 173, 129),
-        (92, 200, 99),
-        (170, 220, 50),
-        (253, 231, 37),
-    ];
-    let t = if t.is_finite() {
-        t.clamp(0.0, 1.0)
-    } else {
-        0.5
-    };
-    let s = t * (SAMPLES.len() - 1) as f64;
-    let k = (s.floor() as usize).min(SAMPLES.len() - 2);
-    let f = s - k as f64;
-    let (a, b) = (SAMPLES[k], SAMPLES[k + 1]);
-    let mix = |p: u8, q: u8| (f64::from(p) + f * (f64::from(q) - f64::from(p))).round() as u8;
-    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+    /// The colour of element `k`.
+    fn of(&self, k: usize) -> RGBColor {
+        self.colour(self.values[k])
+    }
 }
 
 struct FrameScene<'a> {
     frame: &'a Frame,
     title: &'a str,
-    colours: Option<ColourScale<'a>>,
+    cells: Option<ColourScale<'a>>,
+    nodal: Option<ColourScale<'a>>,
+    vertex: Option<ColourScale<'a>>,
+    hatched: Option<(Mark<'a>, &'a [f64])>,
+    outlined: Option<(Mark<'a>, &'a [f64])>,
+    /// Where the tissue was drawn (set by `draw`).
+    view: std::cell::Cell<Option<TissueView>>,
 }
 
 /// The fill of cells when no field is plotted.
 const PLAIN_FILL: RGBColor = RGBColor(222, 226, 206);
-/// Vertex bars.
+/// Vertex bars, uncoloured.
 const VERTEX_BAR: RGBColor = RGBColor(25, 25, 25);
-/// Nodal bars.
+/// Nodal bars, uncoloured.
 const NODAL_BAR: RGBColor = RGBColor(175, 175, 175);
 /// Nodes.
 const NODE: RGBColor = RGBColor(200, 30, 30);
+/// The hatching of marked cells.
+const HATCH: RGBColor = RGBColor(60, 60, 60);
+/// The outline of marked vertex bars.
+const OUTLINE: RGBColor = RGBColor(255, 0, 255);
 
 impl Scene for FrameScene<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
@@ -452,30 +706,141 @@ impl Scene for FrameScene<'_> {
     {
         let l = Layout::of(root.dim_in_pixel());
         root.fill(&WHITE)?;
-        let band = (l.title * 2.0) as u32;
+        let marks: Vec<(bool, &str)> = [
+            self.hatched.map(|(m, _)| (true, m.legend)),
+            self.outlined.map(|(m, _)| (false, m.legend)),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        let band = (l.title * if marks.is_empty() { 2.0 } else { 3.1 }) as u32;
         let (top, body) = root.split_vertically(band);
         let (w, _) = top.dim_in_pixel();
+        let title_y = (l.title * 1.0) as i32;
         top.draw(&Text::new(
             self.title,
-            ((w / 2) as i32, (band / 2) as i32),
+            ((w / 2) as i32, title_y),
             TextStyle::from((FONT, l.title).into_font().style(FontStyle::Bold))
                 .pos(Pos::new(HPos::Center, VPos::Center)),
         ))?;
+        if !marks.is_empty() {
+            draw_legend(&top, &marks, (l.title * 2.3) as i32, l)?;
+        }
+        let scales: Vec<&ColourScale<'_>> = [&self.cells, &self.nodal, &self.vertex]
+            .into_iter()
+            .flatten()
+            .collect();
         let (w, _) = body.dim_in_pixel();
-        let (tissue, bar) = match &self.colours {
-            Some(_) => {
-                let bar_w = ((l.label * 9.0) as u32).clamp(40, w / 3);
-                let (a, b) = body.split_horizontally(w - bar_w);
-                (a, Some(b))
-            }
-            None => (body, None),
-        };
+        let bar_w = ((l.label * 8.5) as u32).clamp(40, w / 6);
+        let bars_w = bar_w * scales.len() as u32;
+        let (tissue, mut bars) = body.split_horizontally(w - bars_w);
         self.draw_tissue(&tissue, l)?;
-        if let (Some(area), Some(scale)) = (bar, &self.colours) {
-            draw_colour_bar(&area, scale, l)?;
+        for scale in scales {
+            let (bar, rest) = bars.split_horizontally(bar_w);
+            draw_colour_bar(&bar, scale, l)?;
+            bars = rest;
         }
         Ok(())
     }
+}
+
+/// The legend of the marks, centred on row `y` of `area`: a hatched
+/// square or a magenta line, then its text.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    marks: &[(bool, &str)],
+    y: i32,
+    l: Layout,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let font = (FONT, l.label).into_font();
+    let swatch = (l.label * 1.2) as i32;
+    let gap = (l.label * 1.5) as i32;
+    let widths: Vec<i32> = marks
+        .iter()
+        .map(|(_, text)| {
+            area.estimate_text_size(text, &TextStyle::from(font.clone()))
+                .map(|(w, _)| w as i32)
+                .unwrap_or(0)
+        })
+        .collect();
+    let total: i32 =
+        widths.iter().map(|w| swatch + gap / 3 + w).sum::<i32>() + gap * (marks.len() as i32 - 1);
+    let (w, _) = area.dim_in_pixel();
+    let mut x = (w as i32 - total) / 2;
+    for (&(hatch, text), width) in marks.iter().zip(widths) {
+        let (x0, y0, x1, y1) = (x, y - swatch / 2, x + swatch, y + swatch / 2);
+        if hatch {
+            area.draw(&Rectangle::new([(x0, y0), (x1, y1)], WHITE.filled()))?;
+            let square = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)];
+            for segment in hatching(&square.map(|(a, b)| (f64::from(a), f64::from(b))), 5.0) {
+                area.draw(&PathElement::new(segment.to_vec(), HATCH.stroke_width(1)))?;
+            }
+            area.draw(&Rectangle::new([(x0, y0), (x1, y1)], HATCH.stroke_width(1)))?;
+        } else {
+            area.draw(&PathElement::new(
+                vec![(x0, y), (x1, y)],
+                OUTLINE.stroke_width((l.label / 4.0).max(3.0) as u32),
+            ))?;
+        }
+        area.draw(&Text::new(
+            text,
+            (x1 + gap / 3, y),
+            TextStyle::from(font.clone()).pos(Pos::new(HPos::Left, VPos::Center)),
+        ))?;
+        x = x1 + gap / 3 + width + gap;
+    }
+    Ok(())
+}
+
+/// Segments of 45° lines `spacing` apart (in pixels) covering the polygon
+/// `poly` (any simple polygon, in pixel coordinates): each line cut at the
+/// polygon's edges, inside stretches kept.
+fn hatching(poly: &[(f64, f64)], spacing: f64) -> Vec<[(i32, i32); 2]> {
+    // lines x + y = c (pixel y points down: they rise to the right)
+    let w: Vec<f64> = poly.iter().map(|p| p.0 + p.1).collect();
+    let (lo, hi) = w
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let mut segments = Vec::new();
+    if !(hi - lo).is_finite() || spacing <= 0.0 {
+        return segments;
+    }
+    let mut c = (lo / spacing).floor() * spacing + 0.5 * spacing;
+    while c < hi {
+        let mut xs: Vec<f64> = Vec::new();
+        for k in 0..poly.len() {
+            let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
+            let (wp, wq) = (w[k], w[(k + 1) % poly.len()]);
+            if (wp - c) * (wq - c) < 0.0 {
+                let t = (c - wp) / (wq - wp);
+                xs.push(p.0 + t * (q.0 - p.0));
+            }
+        }
+        xs.sort_by(f64::total_cmp);
+        for pair in xs.chunks_exact(2) {
+            let at = |x: f64| (x.round() as i32, (c - x).round() as i32);
+            segments.push([at(pair[0]), at(pair[1])]);
+        }
+        c += spacing;
+    }
+    segments
+}
+
+/// A round length for a scale bar about a fifth of `extent`: 1, 2 or 5
+/// times a power of ten.
+fn scale_bar_length(extent: f64) -> f64 {
+    let target = (extent / 5.0).max(f64::MIN_POSITIVE);
+    let p = 10f64.powf(target.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|&v| v <= target)
+        .unwrap_or(p)
 }
 
 impl FrameScene<'_> {
@@ -489,62 +854,31 @@ impl FrameScene<'_> {
     {
         let f = self.frame;
         let points = || f.nodes.iter().chain(&f.vertices);
-        let xs = span(points().map(|p| p[0]))?;
-        let ys = span(points().map(|p| p[1]))?;
-        let ((x0, x1), (y0, y1)) = match (xs, ys) {
-            (Some(x), Some(y)) => {
-                // Equal margins in data units, from the larger extent.
-                let ext = (x.1 - x.0).max(y.1 - y.0);
-                let ext = if ext > 0.0 { ext } else { 1.0 };
-                let pad = 0.03 * ext;
-                let grow = |(a, b): (f64, f64)| {
-                    if b - a > 0.0 {
-                        (a - pad, b + pad)
-                    } else {
-                        (a - 0.5 * ext, b + 0.5 * ext)
-                    }
-                };
-                (grow(x), grow(y))
-            }
-            _ => ((0.0, 1.0), (0.0, 1.0)),
-        };
-        let x_area = (l.label * 2.0 + l.desc * 1.6) as u32;
-        let y_area = (l.label * 4.2 + l.desc * 1.4) as u32;
-        let builder = || {
-            let mut b = ChartBuilder::on(area);
-            b.margin(l.margin)
-                .x_label_area_size(x_area)
-                .y_label_area_size(y_area);
-            b
-        };
-        // Equal aspect: widen one range so that a data unit spans as many
-        // pixels in x as in y (the probe only measures the plotting area).
-        let (pw, ph) = builder()
-            .build_cartesian_2d(x0..x1, y0..y1)?
-            .plotting_area()
-            .dim_in_pixel();
-        let (pw, ph) = (f64::from(pw.max(1)), f64::from(ph.max(1)));
-        let scale = (pw / (x1 - x0)).min(ph / (y1 - y0));
-        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-        let (hx, hy) = (0.5 * pw / scale, 0.5 * ph / scale);
-        let (x0, x1, y0, y1) = (cx - hx, cx + hx, cy - hy, cy + hy);
+        let xs = span(points().map(|p| p[0]))?.unwrap_or((0.0, 1.0));
+        let ys = span(points().map(|p| p[1]))?.unwrap_or((0.0, 1.0));
+        let extent = (xs.1 - xs.0).max(ys.1 - ys.0);
+        let extent = if extent > 0.0 { extent } else { 1.0 };
+        // the tissue fills the area at equal scales, centred, a scale bar
+        // under it
+        let (w, h) = area.dim_in_pixel();
+        let m = f64::from(l.margin);
+        let below = 2.4 * l.label;
+        let (aw, ah) = (f64::from(w) - 2.0 * m, f64::from(h) - 2.0 * m - below);
+        let scale = (aw / (xs.1 - xs.0).max(extent * 1e-3))
+            .min(ah / (ys.1 - ys.0).max(extent * 1e-3))
+            .max(1e-12);
+        let (cx, cy) = (0.5 * (xs.0 + xs.1), 0.5 * (ys.0 + ys.1));
+        let origin = (m + 0.5 * aw - scale * cx, m + 0.5 * ah + scale * cy);
+        let local = TissueView { origin, scale };
+        let (bx, by) = area.get_base_pixel();
+        self.view.set(Some(TissueView {
+            origin: (origin.0 + f64::from(bx), origin.1 + f64::from(by)),
+            scale,
+        }));
+        let px = |p: [f64; 3]| local.pixel(p[0], p[1]);
+        let pxf = |p: [f64; 3]| (origin.0 + scale * p[0], origin.1 - scale * p[1]);
 
-        let mut chart = builder().build_cartesian_2d(x0..x1, y0..y1)?;
-        let fx = tick_format(x0, x1);
-        let fy = tick_format(y0, y1);
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("x")
-            .y_desc("y")
-            .label_style((FONT, l.label))
-            .axis_desc_style((FONT, l.desc))
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .axis_style(BLACK.stroke_width(1))
-            .draw()?;
-
-        // Line widths and dot sizes from the typical bar length on screen.
+        // line widths and dot sizes from the typical bar length on screen
         let lengths = |bars: &[[u32; 2]], pts: &[[f64; 3]]| -> Vec<f64> {
             bars.iter()
                 .map(|b| {
@@ -559,49 +893,77 @@ impl FrameScene<'_> {
         }
         typical.sort_by(f64::total_cmp);
         let typical = typical.get(typical.len() / 2).copied().unwrap_or(40.0);
-        let vertex_w = (typical / 18.0).clamp(1.0, 3.0).round() as u32;
-        let node_r = (typical / 14.0).clamp(1.0, 4.0).round() as i32;
+        let vertex_w = (typical / 14.0).clamp(1.0, 4.0).round() as u32;
+        let nodal_w = if self.nodal.is_some() {
+            (vertex_w / 2).max(1)
+        } else {
+            1
+        };
+        let node_r = (typical / 22.0).clamp(1.0, 3.0).round() as i32;
 
-        let vertex = |v: u32| {
-            let p = f.vertices[v as usize];
-            (p[0], p[1])
-        };
-        let node = |n: u32| {
-            let p = f.nodes[n as usize];
-            (p[0], p[1])
-        };
-        chart.draw_series(f.cells.iter().enumerate().map(|(c, cell)| {
-            let fill = self
-                .colours
-                .as_ref()
-                .map_or(PLAIN_FILL, |s| s.colour(s.values[c]));
-            Polygon::new(
-                cell.iter().map(|&v| vertex(v)).collect::<Vec<_>>(),
-                fill.filled(),
-            )
-        }))?;
-        chart.draw_series(
-            f.nodal_bars
-                .iter()
-                .map(|b| PathElement::new(vec![node(b[0]), node(b[1])], NODAL_BAR.stroke_width(1))),
-        )?;
-        chart.draw_series(f.vertex_bars.iter().map(|b| {
-            PathElement::new(
-                vec![vertex(b[0]), vertex(b[1])],
-                VERTEX_BAR.stroke_width(vertex_w),
-            )
-        }))?;
-        chart.draw_series(
-            f.nodes
-                .iter()
-                .map(|p| Circle::new((p[0], p[1]), node_r, NODE.filled())),
-        )?;
+        for (c, cell) in f.cells.iter().enumerate() {
+            let fill = self.cells.as_ref().map_or(PLAIN_FILL, |s| s.of(c));
+            let corners: Vec<(i32, i32)> =
+                cell.iter().map(|&v| px(f.vertices[v as usize])).collect();
+            area.draw(&Polygon::new(corners, fill.filled()))?;
+        }
+        if let Some((_, flags)) = self.hatched {
+            let spacing = (typical / 6.0).clamp(4.0, 10.0);
+            for (cell, _) in f.cells.iter().zip(flags).filter(|(_, v)| **v != 0.0) {
+                let poly: Vec<(f64, f64)> =
+                    cell.iter().map(|&v| pxf(f.vertices[v as usize])).collect();
+                for segment in hatching(&poly, spacing) {
+                    area.draw(&PathElement::new(segment.to_vec(), HATCH.stroke_width(1)))?;
+                }
+            }
+        }
+        for (k, b) in f.nodal_bars.iter().enumerate() {
+            let colour = self.nodal.as_ref().map_or(NODAL_BAR, |s| s.of(k));
+            let ends = vec![px(f.nodes[b[0] as usize]), px(f.nodes[b[1] as usize])];
+            area.draw(&PathElement::new(ends, colour.stroke_width(nodal_w)))?;
+        }
+        let vertex_bar =
+            |b: &[u32; 2]| vec![px(f.vertices[b[0] as usize]), px(f.vertices[b[1] as usize])];
+        if let Some((_, flags)) = self.outlined {
+            for (b, _) in f.vertex_bars.iter().zip(flags).filter(|(_, v)| **v != 0.0) {
+                area.draw(&PathElement::new(
+                    vertex_bar(b),
+                    OUTLINE.stroke_width(vertex_w + 4),
+                ))?;
+            }
+        }
+        for (k, b) in f.vertex_bars.iter().enumerate() {
+            let colour = self.vertex.as_ref().map_or(VERTEX_BAR, |s| s.of(k));
+            area.draw(&PathElement::new(
+                vertex_bar(b),
+                colour.stroke_width(vertex_w),
+            ))?;
+        }
+        for p in &f.nodes {
+            area.draw(&Circle::new(px(*p), node_r, NODE.filled()))?;
+        }
+
+        // the scale bar, under the tissue's left end
+        let length = scale_bar_length(extent);
+        let (x0, y_bottom) = (origin.0 + scale * xs.0, origin.1 - scale * ys.0);
+        let y = (y_bottom + 1.0 * l.label) as i32;
+        let x0 = x0 as i32;
+        let x1 = x0 + (length * scale).round() as i32;
+        area.draw(&PathElement::new(
+            vec![(x0, y), (x1, y)],
+            BLACK.stroke_width(3),
+        ))?;
+        area.draw(&Text::new(
+            format!("{} ℓ", short(length)),
+            (x1 + (0.5 * l.label) as i32, y),
+            TextStyle::from((FONT, l.label).into_font()).pos(Pos::new(HPos::Left, VPos::Center)),
+        ))?;
         Ok(())
     }
 }
 
-/// A vertical colour bar of `scale` with its ticks, its name above and its
-/// min/max below.
+/// A vertical colour bar of `scale`: its label above (wrapped to the
+/// area), its ticks on the right, its min and max below.
 fn draw_colour_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     scale: &ColourScale<'_>,
@@ -610,19 +972,32 @@ fn draw_colour_bar<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
+    let (w, _) = area.dim_in_pixel();
+    let font = (FONT, l.label).into_font();
+    let lines = wrap(area, scale.label, &font, w.saturating_sub(l.margin))?;
+    let line_h = (l.label * 1.3) as u32;
+    let caption_h = l.margin + line_h * lines.len() as u32;
+    let (caption, body) = area.split_vertically(caption_h);
+    for (k, line) in lines.iter().enumerate() {
+        caption.draw(&Text::new(
+            line.as_str(),
+            (
+                (w / 2) as i32,
+                (l.margin + line_h * k as u32 + line_h / 2) as i32,
+            ),
+            TextStyle::from(font.clone()).pos(Pos::new(HPos::Center, VPos::Center)),
+        ))?;
+    }
     let (lo, hi) = widen(scale.lo, scale.hi, 0.0);
     let uniform = scale.hi <= scale.lo;
-    let mut chart = ChartBuilder::on(area)
-        .caption(scale.name, (FONT, l.desc))
-        .margin_top(l.margin)
+    let mut chart = ChartBuilder::on(&body)
+        .margin_top(l.margin / 2)
         .margin_bottom(l.margin)
         .margin_right(l.margin / 2)
         .x_label_area_size((l.label * 3.6) as u32)
-        .right_y_label_area_size((l.label * 5.5) as u32)
+        .right_y_label_area_size((l.label * 5.0) as u32)
         .build_cartesian_2d(0.0..1.0, lo..hi)?;
     let fy = tick_format(lo, hi);
-    let fmin = format!("min {}", short(scale.lo));
-    let fmax = format!("max {}", short(scale.hi));
     chart
         .configure_mesh()
         .disable_mesh()
@@ -638,7 +1013,7 @@ where
         let a = lo + (hi - lo) * k as f64 / bands as f64;
         let b = lo + (hi - lo) * (k + 1) as f64 / bands as f64;
         let colour = if uniform {
-            viridis(0.5)
+            scale.map.at(0.5)
         } else {
             scale.colour(0.5 * (a + b))
         };
@@ -648,16 +1023,51 @@ where
         [(0.0, lo), (1.0, hi)],
         BLACK.stroke_width(1),
     )))?;
-    let (_, h) = area.dim_in_pixel();
-    let text = TextStyle::from((FONT, l.label).into_font()).color(&BLACK);
+    // the values' own range (a centred scale spans more than they do)
+    let (vlo, vhi) = span(scale.values.iter().copied())?.unwrap_or((0.0, 0.0));
+    let (_, h) = body.dim_in_pixel();
+    let text = TextStyle::from(font).color(&BLACK);
     let y_min = h as i32 - (l.label * 3.2) as i32;
-    area.draw(&Text::new(fmin, (l.margin as i32, y_min), text.clone()))?;
-    area.draw(&Text::new(
-        fmax,
+    body.draw(&Text::new(
+        format!("min {}", short(vlo)),
+        (l.margin as i32, y_min),
+        text.clone(),
+    ))?;
+    body.draw(&Text::new(
+        format!("max {}", short(vhi)),
         (l.margin as i32, y_min + (l.label * 1.4) as i32),
         text,
     ))?;
     Ok(())
+}
+
+/// `text` broken at spaces into lines at most `width` pixels wide (a
+/// word wider than that gets a line of its own).
+fn wrap<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    font: &FontDesc<'_>,
+    width: u32,
+) -> Result<Vec<String>, Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let mut lines: Vec<String> = Vec::new();
+    for word in text.split_whitespace() {
+        match lines.last_mut() {
+            Some(line)
+                if area
+                    .estimate_text_size(&format!("{line} {word}"), &TextStyle::from(font.clone()))?
+                    .0
+                    <= width =>
+            {
+                line.push(' ');
+                line.push_str(word);
+            }
+            _ => lines.push(word.to_string()),
+        }
+    }
+    Ok(lines)
 }
 
 /// A number in at most four significant digits.
@@ -688,11 +1098,55 @@ mod tests {
     }
 
     #[test]
-    fn viridis_ends_and_clamps() {
-        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
-        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
-        assert_eq!(viridis(-3.0), viridis(0.0));
-        assert_eq!(viridis(f64::NAN), viridis(0.5));
+    fn colour_maps_end_and_clamp() {
+        assert_eq!(VIRIDIS.at(0.0), RGBColor(68, 1, 84));
+        assert_eq!(VIRIDIS.at(1.0), RGBColor(253, 231, 37));
+        assert_eq!(VIRIDIS.at(-3.0), VIRIDIS.at(0.0));
+        assert_eq!(VIRIDIS.at(f64::NAN), VIRIDIS.at(0.5));
+        assert_eq!(DIVERGING.at(0.5), RGBColor(247, 247, 247), "white at 0");
+    }
+
+    #[test]
+    fn a_centred_scale_is_white_at_zero_and_symmetric() {
+        let field = Field::new("a", vec![-0.2, 0.05, 0.6]);
+        let s = ColourScale::new(&field, Colouring::centred("a", "a"), &VIRIDIS).unwrap();
+        assert_eq!((s.lo, s.hi), (-0.6, 0.6));
+        assert_eq!(s.colour(0.0), RGBColor(247, 247, 247));
+        assert_eq!(s.colour(0.6), RGBColor(178, 24, 43));
+        assert_eq!(s.colour(-0.6), RGBColor(33, 102, 172));
+        let s = ColourScale::new(&field, Colouring::new("a", "a"), &VIRIDIS).unwrap();
+        assert_eq!((s.lo, s.hi), (-0.2, 0.6));
+    }
+
+    #[test]
+    fn hatching_covers_a_square_inside_it() {
+        let square = [(0.0, 0.0), (20.0, 0.0), (20.0, 20.0), (0.0, 20.0)];
+        let lines = hatching(&square, 4.0);
+        assert_eq!(lines.len(), 10, "x + y from 0 to 40, every 4");
+        for [a, b] in lines {
+            for p in [a, b] {
+                assert!((0..=20).contains(&p.0) && (0..=20).contains(&p.1), "{p:?}");
+            }
+        }
+        // a non-convex L: a line through both arms is cut twice
+        let l = [
+            (0.0, 0.0),
+            (30.0, 0.0),
+            (30.0, 10.0),
+            (10.0, 10.0),
+            (10.0, 30.0),
+            (0.0, 30.0),
+        ];
+        assert!(hatching(&l, 3.0).len() > hatching(&square, 3.0).len());
+        assert!(hatching(&[], 3.0).is_empty());
+    }
+
+    #[test]
+    fn scale_bars_are_round() {
+        assert_eq!(scale_bar_length(10.0), 2.0);
+        assert_eq!(scale_bar_length(30.0), 5.0);
+        assert_eq!(scale_bar_length(4.0), 0.5);
+        assert_eq!(scale_bar_length(100.0), 20.0);
     }
 
     #[test]

@@ -10,7 +10,7 @@
 //! * **Atomic files.** Every file but the streamed series is written to a
 //!   hidden temporary name and renamed into place ([`write_atomically`]):
 //!   a killed run leaves either the old file or the new one, never half of
-//!   one. `frames.pvd` lists a frame only once its `.vtu` is in place.
+//!   one. `frames.pvd` lists a frame only once its `.vtm` (written after its pieces) is in place.
 //! * **The manifest** (`manifest.json`), written last and atomically by
 //!   [`RunDir::finish`], says whether the folder is complete: `complete`,
 //!   `failed` with the step and the cause, or `interrupted` after a step, the scene, a hash of its
@@ -105,7 +105,7 @@ pub struct RunDir {
 
 /// Whether `name` is a file this program writes into a run folder.
 pub fn is_run_file(name: &str) -> bool {
-    let frame = name.starts_with("frame_") && name.ends_with(".vtu");
+    let frame = name.starts_with("frame_") && (name.ends_with(".vtu") || name.ends_with(".vtm"));
     let temporary = name.starts_with(".tmp-");
     frame
         || temporary

@@ -1,7 +1,12 @@
-//! Frames as VTK XML unstructured grids (`.vtu`) and their time collection
-//! (`.pvd`) for ParaView.
+//! Frames for ParaView: each frame a VTK XML multiblock (`.vtm`) of one
+//! unstructured grid (`.vtu`) per kind of element, and the time collection
+//! of the frames (`.pvd`).
+//!
+//! One dataset per kind, so that every array of a piece applies to every
+//! element of it: colouring the nodal bars by `tension` colours bars only,
+//! with no placeholder values for what a field is not defined on.
 
-use super::frame::{Field, Frame};
+use super::frame::{Field, FieldKind, Frame};
 use super::{OutputError, create, format_f64, io_error};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -10,50 +15,173 @@ use vtkio::model::{
     VertexNumbers, Vtk,
 };
 
-/// `kind` of a nodal bar (cell data).
-const KIND_NODAL_BAR: i32 = 0;
-/// `kind` of a vertex bar (cell data).
-const KIND_VERTEX_BAR: i32 = 1;
-/// `kind` of a cell polygon (cell data).
-const KIND_CELL: i32 = 2;
-/// `kind` of a tetrahedron (cell data).
-const KIND_TETRAHEDRON: i32 = 3;
+/// The pieces of a frame's multiblock, in its order: what each holds.
+///
+/// | piece | points | VTK cells | point data | cell data |
+/// |---|---|---|---|---|
+/// | `nodes` | nodes | `VTK_VERTEX` per node | node fields | — |
+/// | `nodal_bars` | nodes | `VTK_LINE` per nodal bar | node fields | nodal-bar fields |
+/// | `vertex_bars` | vertices | `VTK_LINE` per vertex bar | vertex fields | vertex-bar fields |
+/// | `cells` | vertices | `VTK_POLYGON` per cell | vertex fields | cell fields |
+/// | `tetrahedra` | nodes | `VTK_TETRA` per tetrahedron | node fields | — |
+/// | `supports` | the supported nodes | `VTK_VERTEX` per support | support fields | — |
+///
+/// A piece with no elements is not written.
+pub const PIECES: [&str; 6] = [
+    "nodes",
+    "nodal_bars",
+    "vertex_bars",
+    "cells",
+    "tetrahedra",
+    "supports",
+];
 
-/// Writes `frame` as one VTK XML unstructured grid (`.vtu`) at `path`.
+/// One piece: its points, its VTK cells (connectivity into the points)
+/// and its arrays.
+struct Piece<'a> {
+    points: Vec<[f64; 3]>,
+    cells: Vec<Vec<u32>>,
+    kind: CellType,
+    point_fields: &'a [Field],
+    cell_fields: &'a [Field],
+}
+
+/// The non-empty pieces of `frame`, named as in [`PIECES`].
+fn pieces(frame: &Frame) -> Vec<(&'static str, Piece<'_>)> {
+    let singles = |n: usize| (0..n as u32).map(|i| vec![i]).collect::<Vec<_>>();
+    let lists = |cells: &[[u32; 2]]| cells.iter().map(|c| c.to_vec()).collect::<Vec<_>>();
+    let all = [
+        Piece {
+            points: frame.nodes.clone(),
+            cells: singles(frame.nodes.len()),
+            kind: CellType::Vertex,
+            point_fields: &frame.node_fields,
+            cell_fields: &[],
+        },
+        Piece {
+            points: frame.nodes.clone(),
+            cells: lists(&frame.nodal_bars),
+            kind: CellType::Line,
+            point_fields: &frame.node_fields,
+            cell_fields: &frame.nodal_bar_fields,
+        },
+        Piece {
+            points: frame.vertices.clone(),
+            cells: lists(&frame.vertex_bars),
+            kind: CellType::Line,
+            point_fields: &frame.vertex_fields,
+            cell_fields: &frame.vertex_bar_fields,
+        },
+        Piece {
+            points: frame.vertices.clone(),
+            cells: frame.cells.clone(),
+            kind: CellType::Polygon,
+            point_fields: &frame.vertex_fields,
+            cell_fields: &frame.cell_fields,
+        },
+        Piece {
+            points: frame.nodes.clone(),
+            cells: frame.tetrahedra.iter().map(|t| t.to_vec()).collect(),
+            kind: CellType::Tetra,
+            point_fields: &frame.node_fields,
+            cell_fields: &[],
+        },
+        Piece {
+            points: frame
+                .supports
+                .iter()
+                .map(|&i| frame.nodes[i as usize])
+                .collect(),
+            cells: singles(frame.supports.len()),
+            kind: CellType::Vertex,
+            point_fields: &frame.support_fields,
+            cell_fields: &[],
+        },
+    ];
+    PIECES
+        .into_iter()
+        .zip(all)
+        .filter(|(_, p)| !p.cells.is_empty())
+        .collect()
+}
+
+/// The file of piece `piece` of the multiblock `vtm`:
+/// `{stem}_{piece}.vtu` beside it (`frame_000012.vtm` →
+/// `frame_000012_cells.vtu`).
+pub fn piece_file(vtm: &Path, piece: &str) -> PathBuf {
+    let stem = vtm.file_stem().unwrap_or_default().to_string_lossy();
+    vtm.with_file_name(format!("{stem}_{piece}.vtu"))
+}
+
+/// Writes `frame` as a VTK XML multiblock at `path` (a `.vtm`): one
+/// unstructured grid per non-empty piece of [`PIECES`], each at
+/// [`piece_file`], then the `.vtm` naming them. Returns the pieces
+/// written, by name.
 ///
-/// * Points: the nodes, then the vertices (vertex `v` is point
-///   `nodes.len() + v`), in space (`z = 0` for a planar tissue).
-/// * VTK cells: the nodal bars (`VTK_LINE`), then the vertex bars
-///   (`VTK_LINE`), then the cell polygons (`VTK_POLYGON`), then the
-///   tetrahedra of an aggregate (`VTK_TETRA`, of nodes).
-/// * Cell data: `kind` (`0` nodal bar, `1` vertex bar, `2` cell polygon,
-///   `3` tetrahedron),
-///   then each nodal-bar, vertex-bar and cell field as a `Float64` array
-///   over *every* VTK cell, holding **0 where the field does not apply**
-///   (a nodal-bar field is 0 on the vertex bars and the polygons; filter
-///   on `kind` in ParaView). Fields of the same name on different element
-///   kinds share one array (e.g. `tension` of both networks).
-/// * Point data: `kind` (`0` node, `1` vertex), then each node and vertex
-///   field over every point, 0 where it does not apply (a vertex field is
-///   0 on the nodes), merged by name in the same way.
-///
-/// Arrays are base64-encoded binary, so values read back exactly. The frame
-/// is validated first ([`Frame::validate`]): nothing non-finite is written.
-/// The file is written under a temporary name and renamed into place.
-pub fn write_vtu(path: impl AsRef<Path>, frame: &Frame) -> Result<(), OutputError> {
+/// Integer fields are `Int32` arrays, real fields `Float64`, vectors
+/// `Float64` with three components; arrays are base64-encoded binary, so
+/// values read back exactly. The frame is validated first
+/// ([`Frame::validate`]): nothing non-finite is written. Every file is
+/// written under a temporary name and renamed into place, the `.vtm`
+/// last: a `.vtm` on disk has all its pieces.
+pub fn write_vtm(path: impl AsRef<Path>, frame: &Frame) -> Result<Vec<&'static str>, OutputError> {
     let path = path.as_ref();
     frame.validate().map_err(|source| OutputError::Frame {
         path: path.to_path_buf(),
         source,
     })?;
-    let vtk = to_vtk(frame);
+    let mut xml = String::from(
+        "<?xml version=\"1.0\"?>\n\
+         <VTKFile type=\"vtkMultiBlockDataSet\" version=\"1.0\" byte_order=\"LittleEndian\">\n\
+         \x20 <vtkMultiBlockDataSet>\n",
+    );
+    let mut written = Vec::new();
+    for (index, (name, piece)) in pieces(frame).into_iter().enumerate() {
+        let file = piece_file(path, name);
+        write_grid(&file, to_vtk(&piece))?;
+        let relative = file.file_name().unwrap_or_default().to_string_lossy();
+        xml.push_str(&format!(
+            "    <DataSet index=\"{index}\" name=\"{name}\" file=\"{}\"/>\n",
+            escape(&relative)
+        ));
+        written.push(name);
+    }
+    xml.push_str("  </vtkMultiBlockDataSet>\n</VTKFile>\n");
+    write_text(path, &xml)?;
+    Ok(written)
+}
+
+/// Writes one grid at `path`, renamed into place.
+///
+/// The topology arrays are declared `Int64`, as VTK itself writes them
+/// (`vtkIdType`), not vtkio's `UInt64`: the same bytes (every index is far
+/// below 2⁶³), but readers that compute with them in signed arithmetic
+/// (meshio's polygon reader) fail on unsigned ones.
+fn write_grid(path: &Path, vtk: Vtk) -> Result<(), OutputError> {
+    let mut xml = Vec::new();
+    vtk.write_xml(&mut xml).map_err(|e| OutputError::Vtk {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let xml = String::from_utf8_lossy(&xml)
+        .replace(
+            r#"type="UInt64" Name="connectivity""#,
+            r#"type="Int64" Name="connectivity""#,
+        )
+        .replace(
+            r#"type="UInt64" Name="offsets""#,
+            r#"type="Int64" Name="offsets""#,
+        );
+    write_text(path, &xml)
+}
+
+/// Writes `text` at `path`, renamed into place.
+fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
     super::run_dir::write_atomically(path, |tmp| {
         let mut out = create(tmp).map_err(|e| renamed(e, path))?;
-        vtk.write_xml(&mut out).map_err(|e| OutputError::Vtk {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        out.flush().map_err(|e| io_error(path, e))
+        out.write_all(text.as_bytes())
+            .and_then(|()| out.flush())
+            .map_err(|e| io_error(path, e))
     })
 }
 
@@ -65,116 +193,55 @@ fn renamed(e: OutputError, path: &Path) -> OutputError {
     }
 }
 
-fn to_vtk(frame: &Frame) -> Vtk {
-    let n = frame.nodes.len() as u64;
-    let points: Vec<f64> = frame
-        .nodes
-        .iter()
-        .chain(&frame.vertices)
-        .flat_map(|p| *p)
-        .collect();
-
-    let (nb, vb, nc) = (
-        frame.nodal_bars.len(),
-        frame.vertex_bars.len(),
-        frame.cells.len(),
-    );
-    let mut connectivity = Vec::with_capacity(2 * (nb + vb) + 6 * nc);
-    let mut offsets = Vec::with_capacity(nb + vb + nc);
-    let mut types = Vec::with_capacity(nb + vb + nc);
-    let mut kind = Vec::with_capacity(nb + vb + nc);
-    for bar in &frame.nodal_bars {
-        connectivity.extend(bar.iter().map(|&i| u64::from(i)));
+fn to_vtk(piece: &Piece<'_>) -> Vtk {
+    let mut connectivity = Vec::new();
+    let mut offsets = Vec::with_capacity(piece.cells.len());
+    for cell in &piece.cells {
+        connectivity.extend(cell.iter().map(|&i| u64::from(i)));
         offsets.push(connectivity.len() as u64);
-        types.push(CellType::Line);
-        kind.push(KIND_NODAL_BAR);
     }
-    for bar in &frame.vertex_bars {
-        connectivity.extend(bar.iter().map(|&i| n + u64::from(i)));
-        offsets.push(connectivity.len() as u64);
-        types.push(CellType::Line);
-        kind.push(KIND_VERTEX_BAR);
-    }
-    for cell in &frame.cells {
-        connectivity.extend(cell.iter().map(|&i| n + u64::from(i)));
-        offsets.push(connectivity.len() as u64);
-        types.push(CellType::Polygon);
-        kind.push(KIND_CELL);
-    }
-    for tet in &frame.tetrahedra {
-        connectivity.extend(tet.iter().map(|&i| u64::from(i)));
-        offsets.push(connectivity.len() as u64);
-        types.push(CellType::Tetra);
-        kind.push(KIND_TETRAHEDRON);
-    }
-    let nt = frame.tetrahedra.len();
-    let no_fields = Vec::new();
-
-    let mut cell_data = vec![Attribute::generic("kind", 1).with_data(kind)];
-    cell_data.extend(
-        merged(&[
-            (0, nb, &frame.nodal_bar_fields),
-            (nb, vb, &frame.vertex_bar_fields),
-            (nb + vb, nc, &frame.cell_fields),
-            (nb + vb + nc, nt, &no_fields),
-        ])
-        .into_iter()
-        .map(|(name, values)| Attribute::generic(name, 1).with_data(values)),
-    );
-
-    let nv = frame.vertices.len();
-    let n = frame.nodes.len();
-    let point_kind: Vec<i32> = std::iter::repeat_n(0, n)
-        .chain(std::iter::repeat_n(1, nv))
-        .collect();
-    let mut point_data = vec![Attribute::generic("kind", 1).with_data(point_kind)];
-    point_data.extend(
-        merged(&[(0, n, &frame.node_fields), (n, nv, &frame.vertex_fields)])
-            .into_iter()
-            .map(|(name, values)| Attribute::generic(name, 1).with_data(values)),
-    );
-
+    let attributes = |fields: &[Field]| fields.iter().map(attribute).collect::<Vec<_>>();
     Vtk {
         version: Version::new((1, 0)),
         title: String::from("monolayer frame"),
         byte_order: ByteOrder::LittleEndian,
         file_path: None,
         data: DataSet::inline(UnstructuredGridPiece {
-            points: points.into(),
+            points: piece
+                .points
+                .iter()
+                .flatten()
+                .copied()
+                .collect::<Vec<f64>>()
+                .into(),
             cells: Cells {
                 cell_verts: VertexNumbers::XML {
                     connectivity,
                     offsets,
                 },
-                types,
+                types: vec![piece.kind; piece.cells.len()],
             },
             data: Attributes {
-                point: point_data,
-                cell: cell_data,
+                point: attributes(piece.point_fields),
+                cell: attributes(piece.cell_fields),
             },
         }),
     }
 }
 
-/// Fields of consecutive blocks `(start, len, fields)` merged by name into
-/// arrays over all blocks, 0 outside the blocks a field is given on; in
-/// order of first appearance.
-fn merged(blocks: &[(usize, usize, &Vec<Field>)]) -> Vec<(String, Vec<f64>)> {
-    let total: usize = blocks.iter().map(|b| b.1).sum();
-    let mut arrays: Vec<(String, Vec<f64>)> = Vec::new();
-    for &(start, len, fields) in blocks {
-        for field in fields {
-            let k = match arrays.iter().position(|(name, _)| *name == field.name) {
-                Some(k) => k,
-                None => {
-                    arrays.push((field.name.clone(), vec![0.0; total]));
-                    arrays.len() - 1
-                }
-            };
-            arrays[k].1[start..start + len].copy_from_slice(&field.values);
+/// A field as a VTK array of its kind.
+fn attribute(field: &Field) -> Attribute {
+    match field.kind {
+        FieldKind::Real => {
+            Attribute::generic(field.name.as_str(), 1).with_data(field.values.clone())
+        }
+        // validated integral and within i32
+        FieldKind::Integer => Attribute::generic(field.name.as_str(), 1)
+            .with_data(field.values.iter().map(|&v| v as i32).collect::<Vec<i32>>()),
+        FieldKind::Vector => {
+            Attribute::generic(field.name.as_str(), 3).with_data(field.values.clone())
         }
     }
-    arrays
 }
 
 /// The `.pvd` time collection of a run's frames: `(time, file)` entries,
@@ -194,9 +261,9 @@ impl PvdWriter {
         }
     }
 
-    /// The conventional file name of frame `index`: `{stem}_{index:06}.vtu`.
+    /// The conventional file name of frame `index`: `{stem}_{index:06}.vtm`.
     pub fn frame_name(stem: &str, index: usize) -> String {
-        format!("{stem}_{index:06}.vtu")
+        format!("{stem}_{index:06}.vtm")
     }
 
     /// Records a frame already written at `file` (relative to the `.pvd`'s
@@ -214,21 +281,21 @@ impl PvdWriter {
         Ok(())
     }
 
-    /// Writes `frame` as `file` (relative to the `.pvd`'s folder, see
-    /// [`write_vtu`]), records it at `frame.time` and rewrites the `.pvd`,
-    /// so that the collection on disk always lists every frame written.
-    /// Returns the path of the `.vtu`.
+    /// Writes `frame` as the multiblock `file` (relative to the `.pvd`'s
+    /// folder, see [`write_vtm`]), records it at `frame.time` and rewrites
+    /// the `.pvd`, so that the collection on disk always lists every frame
+    /// written. Returns the path of the `.vtm`.
     pub fn write_frame(
         &mut self,
         file: impl Into<String>,
         frame: &Frame,
     ) -> Result<PathBuf, OutputError> {
         let file = file.into();
-        let vtu = self.folder().join(&file);
-        write_vtu(&vtu, frame)?;
+        let vtm = self.folder().join(&file);
+        write_vtm(&vtm, frame)?;
         self.add(frame.time, file)?;
         self.write()?;
-        Ok(vtu)
+        Ok(vtm)
     }
 
     /// Writes (overwrites) the `.pvd` with every entry recorded so far.
@@ -247,12 +314,7 @@ impl PvdWriter {
         }
         xml.push_str("  </Collection>\n</VTKFile>\n");
         // renamed into place: the collection on disk is always whole
-        super::run_dir::write_atomically(&self.path, |tmp| {
-            let mut out = create(tmp).map_err(|e| renamed(e, &self.path))?;
-            out.write_all(xml.as_bytes())
-                .and_then(|()| out.flush())
-                .map_err(|e| io_error(&self.path, e))
-        })
+        write_text(&self.path, &xml)
     }
 
     /// The `(time, file)` entries recorded so far.
@@ -299,36 +361,20 @@ mod tests {
     use super::*;
 
     #[test]
-    fn fields_merge_by_name_and_pad_with_zero() {
-        let a = vec![
-            Field::new("t", vec![1.0, 2.0]),
-            Field::new("l0", vec![3.0, 4.0]),
-        ];
-        let b = vec![Field::new("t", vec![5.0])];
-        let m = merged(&[(0, 2, &a), (2, 1, &b), (3, 2, &Vec::new())]);
-        assert_eq!(
-            m,
-            vec![
-                ("t".to_string(), vec![1.0, 2.0, 5.0, 0.0, 0.0]),
-                ("l0".to_string(), vec![3.0, 4.0, 0.0, 0.0, 0.0]),
-            ]
-        );
-    }
-
-    #[test]
     fn xml_attribute_values_are_escaped() {
         assert_eq!(escape("a&b<\"c\">.vtu"), "a&amp;b&lt;&quot;c&quot;&gt;.vtu");
     }
 
     #[test]
-    fn an_empty_frame_converts() {
-        let vtk = to_vtk(&Frame::default());
-        let mut bytes = Vec::new();
-        vtk.write_xml(&mut bytes).unwrap();
-        assert!(
-            String::from_utf8(bytes)
-                .unwrap()
-                .contains("UnstructuredGrid")
+    fn an_empty_frame_has_no_pieces() {
+        assert!(pieces(&Frame::default()).is_empty());
+    }
+
+    #[test]
+    fn pieces_are_named_beside_their_multiblock() {
+        assert_eq!(
+            piece_file(Path::new("out/frame_000012.vtm"), "cells"),
+            Path::new("out/frame_000012_cells.vtu")
         );
     }
 }

@@ -208,10 +208,11 @@ impl<T: Hooks<Tissue> + Hooks<Tissue<3>> + Hooks<crate::aggregate::Aggregate> + 
 
 /// Sees the steps of a run (for output while running).
 pub trait StepObserver<R, B = Tissue> {
-    /// A converged step, before commit and remodelling: its state and
-    /// its row (without the remodelling events yet).
-    fn converged(&mut self, tissue: &B, model: &Model, state: &[f64], record: &R) {
-        let _ = (tissue, model, state, record);
+    /// A converged step, before commit and remodelling: its system (model
+    /// and constraints), its state and its row (without the remodelling
+    /// events yet).
+    fn converged(&mut self, tissue: &B, system: &System, state: &[f64], record: &R) {
+        let _ = (tissue, system, state, record);
     }
 
     /// The step's complete row, after the remodel stage.
@@ -222,9 +223,9 @@ pub trait StepObserver<R, B = Tissue> {
 
 impl<R, B> StepObserver<R, B> for () {}
 
-impl<R, B, F: FnMut(&B, &Model, &[f64], &R) + ?Sized> StepObserver<R, B> for F {
-    fn converged(&mut self, tissue: &B, model: &Model, state: &[f64], record: &R) {
-        self(tissue, model, state, record)
+impl<R, B, F: FnMut(&B, &System, &[f64], &R) + ?Sized> StepObserver<R, B> for F {
+    fn converged(&mut self, tissue: &B, system: &System, state: &[f64], record: &R) {
+        self(tissue, system, state, record)
     }
 }
 
@@ -392,7 +393,7 @@ where
             .map_err(|source| SceneError::Solve { step, source })?;
         // 3. record
         let mut record = protocol.record(step, &sim, &solved);
-        observer.converged(&sim.tissue, sim.system.model(), &sim.state, &record);
+        observer.converged(&sim.tissue, &sim.system, &sim.state, &record);
         let flow = hooks.after_step(step, &sim.tissue, &sim.system, &sim.state);
         // 4. commit
         sim.system.commit(&sim.state);

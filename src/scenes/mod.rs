@@ -38,6 +38,7 @@ impl Scene {
 }
 
 /// What a scene's `run_*_with` shows a closure after every converged step:
-/// the tissue, its model, the state and the step's record (for output
-/// while running; [`crate::pipeline::StepObserver`] sees more).
-pub type OnStep<'a, S> = dyn FnMut(&crate::tissue::Tissue, &crate::model::Model, &[f64], &S) + 'a;
+/// the tissue, its system (model and constraints), the state and the
+/// step's record (for output while running;
+/// [`crate::pipeline::StepObserver`] sees more).
+pub type OnStep<'a, S> = dyn FnMut(&crate::tissue::Tissue, &crate::system::System, &[f64], &S) + 'a;

@@ -596,7 +596,7 @@ where
         let scene = self.scene;
         StretchStep {
             step,
-            time: step as f64 * scene.spec.dt,
+            time: crate::output::step_time(step, scene.spec.dt),
             u_x: scene.stretch * scene.centres.width(scene.grid) * self.fraction(step),
             reaction: tissue.reaction_x(&residual, &self.right),
             energies: tissue.energies(model, u),

@@ -476,7 +476,7 @@ impl Protocol for WoundProtocol<'_> {
         };
         WoundStep {
             step,
-            time: step as f64 * tissue.spec.dt,
+            time: crate::output::step_time(step, tissue.spec.dt),
             phase: if step >= ring_at {
                 2
             } else if step >= ablate_at {

@@ -1,7 +1,7 @@
 //! A tissue state as an output frame: geometry and per-element fields for
 //! ParaView and pictures.
 
-use super::builder::{Tissue, TissueLaw};
+use super::builder::{Tissue, TissueLaw, WoundPart};
 use crate::model::Model;
 use crate::output::{Field, Frame};
 use monolayer_elements::law::BarLaw;
@@ -16,7 +16,11 @@ impl<const D: usize> Tissue<D> {
     /// triangle), vertex bars, cell polygons; fields `rest_length`,
     /// `strain` and `tension` per bar (first branch; 0 for a law without a
     /// rest length), `area_change` (`A/A0 − 1`) and `cell` (node id) per
-    /// cell, `relaxed` (0/1) per vertex.
+    /// cell, `relaxed` (0/1) per vertex, `node` (id) and `displacement`
+    /// (position − initial position) per node. A wounded tissue adds the
+    /// flags `ablated` per cell and per nodal bar (an end ablated) and
+    /// `wound_ring` per vertex bar (between an ablated and an intact cell:
+    /// the wound's outline).
     pub fn frame(&self, model: &Model, u: &[f64], time: f64) -> Frame {
         let n = self.nodes.len();
         let nodes: Vec<[f64; D]> = (0..n).map(|i| self.node_position(u, i)).collect();
@@ -85,31 +89,60 @@ impl<const D: usize> Tissue<D> {
                 }
             })
             .collect();
-        let ids = self
-            .topology
-            .cells()
+        let ids = self.topology.cells().iter().map(|c| c.node as i32);
+        let relaxed = self.xi_dof.iter().map(Option::is_some);
+        let mut nodal_bar_fields = Vec::new();
+        let mut vertex_bar_fields = Vec::new();
+        let mut cell_fields = vec![
+            Field::new("area_change", change),
+            Field::integer("cell", ids),
+        ];
+        if nodal_laws.is_some() {
+            nodal_bar_fields = bar_fields(nodal_laws, nodal_lengths);
+        }
+        if vertex_laws.is_some() {
+            vertex_bar_fields = bar_fields(vertex_laws, vertex_lengths);
+        }
+        if !self.spec.wound.ablated.is_empty() {
+            let cells = self.topology.cells().iter();
+            cell_fields.push(Field::flag(
+                "ablated",
+                cells.map(|c| self.is_ablated(c.node)),
+            ));
+            let edges = self.topology.edges().iter();
+            nodal_bar_fields.push(Field::flag(
+                "ablated",
+                edges.map(|e| self.nodal_part(e.nodes) == WoundPart::Interior),
+            ));
+            let edges = self.topology.interior_edges();
+            vertex_bar_fields.push(Field::flag(
+                "wound_ring",
+                edges.map(|e| self.vertex_part(e.nodes) == WoundPart::Ring),
+            ));
+        }
+        let displacement: Vec<[f64; 3]> = nodes
             .iter()
-            .map(|c| c.node as f64)
-            .collect();
-        let relaxed = self
-            .xi_dof
-            .iter()
-            .map(|d| if d.is_some() { 1.0 } else { 0.0 })
+            .zip(&self.nodes)
+            .map(|(p, x)| lift::<D>(std::array::from_fn(|k| p[k] - x[k])))
             .collect();
         Frame {
             time,
-            nodal_bar_fields: if nodal_laws.is_some() {
-                bar_fields(nodal_laws, nodal_lengths)
-            } else {
+            nodal_bar_fields: if self.sets.nodal.is_empty() {
                 Vec::new()
-            },
-            vertex_bar_fields: if vertex_laws.is_some() {
-                bar_fields(vertex_laws, vertex_lengths)
             } else {
-                Vec::new()
+                nodal_bar_fields
             },
-            cell_fields: vec![Field::new("area_change", change), Field::new("cell", ids)],
-            vertex_fields: vec![Field::new("relaxed", relaxed)],
+            vertex_bar_fields: if self.sets.vertex.is_empty() {
+                Vec::new()
+            } else {
+                vertex_bar_fields
+            },
+            cell_fields,
+            vertex_fields: vec![Field::flag("relaxed", relaxed)],
+            node_fields: vec![
+                Field::integer("node", 0..n as i32),
+                Field::vectors("displacement", &displacement),
+            ],
             nodes: nodes.into_iter().map(lift).collect(),
             nodal_bars: if self.sets.nodal.is_empty() {
                 Vec::new()
