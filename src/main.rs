@@ -560,6 +560,18 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
         summary.files.join(", "),
         out.display()
     );
+    if let Some(inv) = &summary.inversions {
+        eprintln!(
+            "warning: {} of {} steps left the tissue inverted (first at step {}; at most {} nodal triangles inverted and {} cells with area ≤ 0 at a step; {} and {} at the end): see inverted_triangles and nonpositive_cells in series.csv; tissue.fail_on_inversion = true makes it an error",
+            inv.steps,
+            summary.steps,
+            inv.first_step,
+            inv.max_inverted_triangles,
+            inv.max_nonpositive_cells,
+            inv.final_inverted_triangles,
+            inv.final_nonpositive_cells,
+        );
+    }
 }
 
 fn truss() -> Result<(), Box<dyn std::error::Error>> {

@@ -307,8 +307,48 @@ pub struct RunSummary {
     pub final_wound_ratio: Option<f64>,
     /// Remodelling events in all.
     pub remodelling_events: usize,
+    /// The steps that left nodal triangles inverted or cells with area
+    /// ≤ 0 (tissues in the plane); absent when none did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inversions: Option<Inversions>,
     /// The files written.
     pub files: Vec<String>,
+}
+
+/// The steps of a run that left the tissue inverted somewhere.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Inversions {
+    /// How many steps.
+    pub steps: usize,
+    /// The first of them.
+    pub first_step: usize,
+    /// The most nodal triangles inverted at a step.
+    pub max_inverted_triangles: usize,
+    /// The most cells with area ≤ 0 at a step.
+    pub max_nonpositive_cells: usize,
+    /// At the last step: inverted triangles.
+    pub final_inverted_triangles: usize,
+    /// At the last step: cells with area ≤ 0.
+    pub final_nonpositive_cells: usize,
+}
+
+impl Inversions {
+    /// Of `(step, inverted triangles, non-positive cells)` per step; `None`
+    /// when no step has any.
+    pub fn of(steps: impl Iterator<Item = (usize, usize, usize)>) -> Option<Self> {
+        let all: Vec<(usize, usize, usize)> = steps.collect();
+        let bad: Vec<&(usize, usize, usize)> = all.iter().filter(|s| s.1 + s.2 > 0).collect();
+        let first = bad.first()?;
+        let last = all.last().copied().unwrap_or_default();
+        Some(Self {
+            steps: bad.len(),
+            first_step: first.0,
+            max_inverted_triangles: bad.iter().map(|s| s.1).max().unwrap_or(0),
+            max_nonpositive_cells: bad.iter().map(|s| s.2).max().unwrap_or(0),
+            final_inverted_triangles: last.1,
+            final_nonpositive_cells: last.2,
+        })
+    }
 }
 
 /// A scene's row as a line of `series.csv`: its columns (required, then
@@ -468,6 +508,11 @@ pub const COLUMN_DOCS: &[(&str, &str, &str)] = &[
         "—",
         "nodal triangles inverted (or degenerate) in the plane (empty on a surface)",
     ),
+    (
+        "nonpositive_cells",
+        "—",
+        "cells with area ≤ 0 (turned inside out) in the plane (empty on a surface)",
+    ),
 ];
 
 /// [`COLUMN_DOCS`] as a Markdown table.
@@ -492,6 +537,7 @@ const COUNT_COLUMNS: &[&str] = &[
     "cuts",
     "bars",
     "inverted_triangles",
+    "nonpositive_cells",
 ];
 
 /// The column of a set's energy: `energy_` and its name, spaces as
@@ -526,6 +572,7 @@ impl SeriesRow for StretchStep {
         "map_error_after",
         "min_barycentric",
         "inverted_triangles",
+        "nonpositive_cells",
     ];
 
     fn values(&self) -> Vec<Option<f64>> {
@@ -557,6 +604,7 @@ impl SeriesRow for StretchStep {
         v.push(self.map.as_ref().map(|m| m.error_after));
         v.push(self.min_barycentric);
         v.push(self.inverted_triangles.map(|n| n as f64));
+        v.push(self.nonpositive_cells.map(|n| n as f64));
         v
     }
 
@@ -589,6 +637,7 @@ impl SeriesRow for WoundStep {
         "e_vertex",
         "remodelling_events",
         "inverted_triangles",
+        "nonpositive_cells",
     ];
     const OPTIONAL: &'static [&'static str] = &[
         "wound_ratio",
@@ -614,6 +663,7 @@ impl SeriesRow for WoundStep {
             self.e_vertex,
             self.events as f64,
             self.inverted_triangles as f64,
+            self.nonpositive_cells as f64,
         ]
         .into_iter()
         .map(Some)
@@ -1333,6 +1383,14 @@ fn run_stretch_scene(
         final_reaction: steps.last().map(|s| s.reaction),
         final_wound_ratio: None,
         remodelling_events: steps.iter().map(|s| s.nodal_events + s.vertex_events).sum(),
+        inversions: Inversions::of(steps.iter().map(|s| {
+            let count = |n: Option<usize>| n.unwrap_or(0);
+            (
+                s.step,
+                count(s.inverted_triangles),
+                count(s.nonpositive_cells),
+            )
+        })),
         files: vec![
             output::SERIES_FILE.into(),
             output::SUMMARY_FILE.into(),
@@ -1444,6 +1502,11 @@ fn run_wound_scene(
         final_reaction: None,
         final_wound_ratio: run.steps.last().map(|s| s.wound_ratio),
         remodelling_events: run.steps.iter().map(|s| s.events).sum(),
+        inversions: Inversions::of(
+            run.steps
+                .iter()
+                .map(|s| (s.step, s.inverted_triangles, s.nonpositive_cells)),
+        ),
         files: vec![
             output::SERIES_FILE.into(),
             output::SUMMARY_FILE.into(),
@@ -1511,6 +1574,7 @@ fn run_extension_scene(
         final_reaction: steps.last().map(|s| s.force),
         final_wound_ratio: None,
         remodelling_events: steps.iter().map(|s| s.events).sum(),
+        inversions: None,
         files: vec![
             output::SERIES_FILE.into(),
             output::SUMMARY_FILE.into(),
@@ -1600,6 +1664,7 @@ fn run_aggregate_scene(
         final_reaction: run.steps.last().map(|s| s.reaction),
         final_wound_ratio: None,
         remodelling_events: run.steps.iter().map(|s| s.events).sum(),
+        inversions: None,
         files: vec![
             output::SERIES_FILE.into(),
             output::SUMMARY_FILE.into(),

@@ -1,7 +1,7 @@
 //! What the model does physically in the hard cases, per step (MODEL.md
 //! §6: a relaxed vertex stays inside its triangle — enforced by the ξ
-//! bound; nodal triangles keep their orientation — reported, not yet
-//! enforced).
+//! bound; nodal triangles keep their orientation — counted per step and
+//! in the summary, a warning or, when the scene asks, an error).
 
 use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
 use monolayer::scenes::stretch::{Remodel, Stretch, run_stretch};
@@ -86,4 +86,52 @@ fn relaxed_vertices_stay_inside_their_triangles() {
     );
     assert_eq!(first, Some(42));
     assert_eq!(last.inverted_triangles, 11);
+}
+
+/// Inversions are counted in the summary and, when the scene asks, fail
+/// the run at the first step that has one (its frame written).
+#[test]
+fn inversions_are_reported_and_can_fail_the_run() {
+    use monolayer::run::{RunOptions, run_scene_into};
+    use monolayer::scenes::Scene;
+    let out = std::env::temp_dir().join(format!("monolayer-inversions-{}", std::process::id()));
+    let s7 = WoundHealing::s7(10, 5, None);
+    let summary = run_scene_into(
+        "s7-fixed",
+        &Scene::Wound(s7.clone()),
+        &out,
+        &mut (),
+        |_, _| {},
+        &RunOptions::default(),
+    )
+    .unwrap();
+    let inv = summary.inversions.expect("S7 fixed inverts");
+    assert_eq!((inv.first_step, inv.final_inverted_triangles), (42, 11));
+    assert_eq!(inv.steps, 102 - 41, "every step from 42 on");
+    let series = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let header: Vec<&str> = series.lines().next().unwrap().split(',').collect();
+    assert!(header.contains(&"nonpositive_cells"), "{header:?}");
+
+    let mut strict = s7;
+    strict.spec.fail_on_inversion = true;
+    let err = run_scene_into(
+        "s7-fixed",
+        &Scene::Wound(strict),
+        &out,
+        &mut (),
+        |_, _| {},
+        &RunOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("step 42") && err.contains("inverted") && err.contains("fail_on_inversion"),
+        "{err}"
+    );
+    assert!(
+        out.join("frame_000042.vtm").is_file(),
+        "the offending frame"
+    );
+    assert!(!out.join("frame_000043.vtm").exists());
+    let _ = std::fs::remove_dir_all(&out);
 }

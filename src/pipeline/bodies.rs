@@ -29,6 +29,16 @@ impl Body for Tissue<2> {
         Tissue::frame(self, model, u, time)
     }
 
+    fn inadmissible(&self, u: &[f64]) -> Option<String> {
+        if !self.spec.fail_on_inversion {
+            return None;
+        }
+        let triangles = self.inverted_triangles(u).unwrap_or(0);
+        let cells = self.nonpositive_cells(u).unwrap_or(0);
+        (triangles + cells > 0)
+            .then(|| format!("{triangles} nodal triangles inverted, {cells} cells with area ≤ 0"))
+    }
+
     fn remodel(
         &self,
         how: &Remodel,

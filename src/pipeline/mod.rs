@@ -78,6 +78,14 @@ pub trait Body: Sized {
         add: &mut AddSets<'_, Self>,
     ) -> Result<Option<Remodelled<Self>>, SceneError>;
 
+    /// What makes the converged state `u` inadmissible, if the body's
+    /// spec asks that it fail the run (a tissue's inverted triangles or
+    /// cells); `None`: admissible, or not checked.
+    fn inadmissible(&self, u: &[f64]) -> Option<String> {
+        let _ = u;
+        None
+    }
+
     /// The solve stage: Newton on `system` from `state` (a body whose
     /// networks have zero-energy modes penalises them here).
     fn solve(
@@ -394,6 +402,9 @@ where
         // 3. record
         let mut record = protocol.record(step, &sim, &solved);
         observer.converged(&sim.tissue, &sim.system, &sim.state, &record);
+        if let Some(what) = sim.tissue.inadmissible(&sim.state) {
+            return Err(SceneError::Inverted { step, what });
+        }
         let flow = hooks.after_step(step, &sim.tissue, &sim.system, &sim.state);
         // 4. commit
         sim.system.commit(&sim.state);

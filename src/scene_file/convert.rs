@@ -223,6 +223,7 @@ impl File {
             flip_hysteresis,
             area_transfer,
             xi_bound: t.xi_bound.unwrap_or(d.xi_bound),
+            fail_on_inversion: t.fail_on_inversion.unwrap_or(d.fail_on_inversion),
             ..TissueSpec::default()
         };
 

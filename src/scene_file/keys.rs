@@ -318,6 +318,15 @@ pub fn keys() -> Vec<Key> {
             "",
             "relaxed vertices kept inside their triangles by a stiff one-sided penalty on their barycentric coordinates (docs/MODEL.md §6); false: the source, whose vertices may leave them"
         ),
+        key!(
+            "tissue",
+            "fail_on_inversion",
+            "bool",
+            "true, false",
+            || spec().fail_on_inversion.to_string(),
+            "",
+            "a step that leaves a nodal triangle inverted or a cell with area ≤ 0 fails the run (its frame written); false: counted in the series and summary, and a warning"
+        ),
     ];
     for table in ["tissue.nodal", "tissue.vertex"] {
         keys.extend(

@@ -47,6 +47,7 @@ pub(super) struct TissueRaw {
     pub(super) flip_hysteresis: Option<F>,
     pub(super) area_transfer: Option<S>,
     pub(super) xi_bound: Option<bool>,
+    pub(super) fail_on_inversion: Option<bool>,
     #[serde(default)]
     pub(super) nodal: Vec<BranchRaw>,
     #[serde(default)]

@@ -267,6 +267,7 @@ impl Writer {
             name_of(AREA_TRANSFERS, &spec.area_transfer),
         );
         self.bool("xi_bound", spec.xi_bound);
+        self.bool("fail_on_inversion", spec.fail_on_inversion);
         for (name, network) in [("nodal", &spec.nodal), ("vertex", &spec.vertex)] {
             for b in &network.branches {
                 self.branch(name, b);

@@ -46,6 +46,15 @@ pub enum SceneError {
     /// The aggregate could not be built.
     #[error(transparent)]
     Aggregate(#[from] crate::aggregate::AggregateError),
+    /// A converged step left the tissue inverted and the scene asks that
+    /// this fail the run (`tissue.fail_on_inversion`).
+    #[error("step {step}: {what} (tissue.fail_on_inversion = true)")]
+    Inverted {
+        /// The step.
+        step: usize,
+        /// What is inverted.
+        what: String,
+    },
     /// What the scene asks for is not available.
     #[error("not supported: {0}")]
     Unsupported(&'static str),
@@ -333,6 +342,8 @@ pub struct StretchStep {
     /// Nodal triangles inverted (or degenerate) in the plane; `None` on a
     /// surface.
     pub inverted_triangles: Option<usize>,
+    /// Cells with area ≤ 0 in the plane; `None` on a surface.
+    pub nonpositive_cells: Option<usize>,
     /// Of the nodal bars born, those closer to the stretch axis `x` than
     /// across it in the initial configuration (`|Δx| ≥ |Δ⊥|`).
     pub born_axial: usize,
@@ -611,6 +622,7 @@ where
             vertex_events: 0,
             min_barycentric: tissue.min_barycentric(u),
             inverted_triangles: tissue.inverted_triangles(u),
+            nonpositive_cells: tissue.nonpositive_cells(u),
             born_axial: 0,
             born_transversal: 0,
             map: None,

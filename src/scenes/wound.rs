@@ -240,6 +240,8 @@ pub struct WoundStep {
     pub min_barycentric: Option<f64>,
     /// Nodal triangles inverted (or degenerate).
     pub inverted_triangles: usize,
+    /// Cells with area ≤ 0.
+    pub nonpositive_cells: usize,
 }
 
 /// A finished wound run.
@@ -499,6 +501,7 @@ impl Protocol for WoundProtocol<'_> {
             e_vertex: tissue.e_vertex(model, u),
             min_barycentric: tissue.min_barycentric(u),
             inverted_triangles: tissue.inverted_triangles(u).unwrap_or(0),
+            nonpositive_cells: tissue.nonpositive_cells(u).unwrap_or(0),
         }
     }
 

@@ -241,6 +241,11 @@ pub struct TissueSpec {
     /// (`k` of any branch, `λ_A`, `λ_ξ`). `false`: no bound (the source,
     /// whose vertices may leave their triangles).
     pub xi_bound: bool,
+    /// A converged step that leaves a nodal triangle inverted or a cell
+    /// with area ≤ 0 fails the run (its frame written first); `false`
+    /// (the default): such steps are counted in the series and the
+    /// summary and reported as a warning.
+    pub fail_on_inversion: bool,
 }
 
 /// The margin `δ` of the ξ bound ([`TissueSpec::xi_bound`]): the bound acts
@@ -272,6 +277,7 @@ impl Default for TissueSpec {
             embedding_normalisation: Normalisation::NeighbourDistances,
             mode_penalty: Some(ModePenalty::default()),
             xi_bound: true,
+            fail_on_inversion: false,
         }
     }
 }

@@ -241,6 +241,16 @@ impl<const D: usize> Tissue<D> {
         Some(count)
     }
 
+    /// The cells whose area in state `u` is ≤ 0 (or not a number): cells
+    /// turned inside out, for a tissue in the plane; `None` on a surface
+    /// (an area in space has no sign).
+    pub fn nonpositive_cells(&self, u: &[f64]) -> Option<usize> {
+        if D != 2 {
+            return None;
+        }
+        Some(self.cell_areas(u).iter().filter(|a| !(**a > 0.0)).count())
+    }
+
     /// Current area of every cell (in the order of `topology.cells()`).
     pub fn cell_areas(&self, u: &[f64]) -> Vec<f64> {
         self.topology
