@@ -222,3 +222,48 @@ fn bad_wound_parameters_are_errors() {
         .to_string();
     assert!(e.contains("newton.min_step"), "{e}");
 }
+
+/// On the fixed topology `r_A` is converged in the time step (docs/
+/// STABILITY.md, "The jumps of the wound-area ratio"): halving `Δt` (the
+/// step counts doubled, the physical times the same) moves it by less
+/// than 0.5 % of the unwounded area at t = 3.0, 3.5 and 4.0, and never
+/// jumps by 10 % in a step.
+#[test]
+fn s7_fixed_wound_ratio_is_converged_in_the_time_step() {
+    let at = |f: usize| {
+        let mut s = WoundHealing::s7(10, 5, None);
+        s.spec.dt /= f as f64;
+        s.contract_steps *= f;
+        s.ring_delay *= f;
+        s.heal_steps *= f;
+        let r = run(&s);
+        let ratio = |t: f64| {
+            r.steps
+                .iter()
+                .min_by(|a, b| (a.time - t).abs().total_cmp(&(b.time - t).abs()))
+                .unwrap()
+                .wound_ratio
+        };
+        let wounded: Vec<f64> = r
+            .steps
+            .iter()
+            .map(|s| s.wound_ratio)
+            .filter(|v| v.is_finite())
+            .collect();
+        let jump = wounded
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max);
+        ([ratio(3.0), ratio(3.5), ratio(4.0)], jump)
+    };
+    let (coarse, jump_coarse) = at(1);
+    let (fine, jump_fine) = at(2);
+    eprintln!("r_A at t = 3, 3.5, 4: Δt = 0.05 {coarse:?}, Δt = 0.025 {fine:?}");
+    for (c, f) in coarse.iter().zip(&fine) {
+        assert!((c - f).abs() < 5e-3, "{c} vs {f}");
+    }
+    assert!(
+        jump_coarse < 0.1 && jump_fine < 0.1,
+        "{jump_coarse}, {jump_fine}"
+    );
+}

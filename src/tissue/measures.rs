@@ -248,7 +248,12 @@ impl<const D: usize> Tissue<D> {
         if D != 2 {
             return None;
         }
-        Some(self.cell_areas(u).iter().filter(|a| a.is_nan() || **a <= 0.0).count())
+        Some(
+            self.cell_areas(u)
+                .iter()
+                .filter(|a| a.is_nan() || **a <= 0.0)
+                .count(),
+        )
     }
 
     /// Current area of every cell (in the order of `topology.cells()`).
