@@ -457,14 +457,15 @@ fn validate(
         Scene::Aggregate(a) => format!("3D aggregate, end force ramped to {}", a.force),
     };
     println!(
-        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB",
+        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB",
         dry.steps,
         if remodel { "on" } else { "off" },
         dry.nodes,
         dry.unknowns,
         dry.tangent_nnz,
         dry.factor_nnz,
-        dry.memory / 1e9
+        dry.memory / 1e9,
+        dry.disk / 1e9
     );
     Ok(())
 }
@@ -530,6 +531,7 @@ fn run(
         interrupt: Some(interrupt),
         max_memory,
         formats,
+        max_disk: None,
     };
     let summary =
         monolayer::run::run_scene_into(&label, &loaded, &out, &mut (), progress, &options);

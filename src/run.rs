@@ -253,6 +253,21 @@ pub enum RunError {
         /// The scene's nodes.
         nodes: usize,
     },
+    /// The run's outputs are estimated to need more disk space than the
+    /// output folder's file system has.
+    #[error("{}: the run ({steps} steps of {nodes} nodes) is estimated to write {:.2} GB, more than the {:.2} GB free there (free some space, or choose another --out)", .path.display(), .estimate / 1e9, .available / 1e9)]
+    DiskFull {
+        /// The output folder.
+        path: PathBuf,
+        /// The estimate (bytes).
+        estimate: f64,
+        /// What is free (bytes).
+        available: f64,
+        /// The scene's steps.
+        steps: usize,
+        /// The scene's nodes.
+        nodes: usize,
+    },
     /// The run was interrupted (SIGINT) after a step.
     #[error(
         "interrupted after step {step}: the folder holds every step up to it (manifest: interrupted)"
@@ -1000,6 +1015,8 @@ pub struct DryRun {
     pub factor_nnz: usize,
     /// The memory the run is estimated to need (bytes).
     pub memory: f64,
+    /// The disk space its outputs are estimated to take (bytes).
+    pub disk: f64,
 }
 
 /// Bytes per node a run needs at most, from docs/BENCHMARKS.md §6 and §9
@@ -1037,6 +1054,44 @@ pub fn memory_available() -> Option<f64> {
     let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024.0)
+}
+
+/// Bytes a run writes per node and step: a frame's pieces, ~0.8 kB per
+/// node measured on S5 and S7 (81 cells: 89 and 94 kB a frame), with a
+/// margin.
+const FRAME_BYTES_PER_NODE: f64 = 1e3;
+/// Bytes of a run's other files (pictures, series, summary), at most.
+const OTHER_BYTES: f64 = 10e6;
+
+/// The disk space the outputs of `scene` are estimated to take (bytes).
+pub fn disk_estimate(scene: &Scene) -> f64 {
+    scene.steps() as f64 * scene_nodes(scene) as f64 * FRAME_BYTES_PER_NODE + OTHER_BYTES
+}
+
+/// The space free to this user on the file system of `path` (its nearest
+/// existing ancestor, for a folder still to be made), or `None` where it
+/// cannot be found.
+pub fn disk_available(path: &Path) -> Option<f64> {
+    let absolute = std::path::absolute(path).ok()?;
+    let existing = absolute.ancestors().find(|p| p.exists())?;
+    let stat = rustix::fs::statvfs(existing).ok()?;
+    Some(stat.f_bavail as f64 * stat.f_frsize as f64)
+}
+
+/// Refuses a run into `out` whose outputs are estimated not to fit the
+/// space free there (`limit` instead, if given), before step 1.
+fn check_disk(scene: &Scene, out: &Path, limit: Option<f64>) -> Result<f64, RunError> {
+    let estimate = disk_estimate(scene);
+    match limit.or_else(|| disk_available(out)) {
+        Some(available) if estimate > available => Err(RunError::DiskFull {
+            path: out.to_path_buf(),
+            estimate,
+            available,
+            steps: scene.steps(),
+            nodes: scene_nodes(scene),
+        }),
+        _ => Ok(estimate),
+    }
 }
 
 /// Refuses a scene estimated to need more memory than `limit` (default:
@@ -1095,6 +1150,7 @@ pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunErro
         tangent_nnz: stats.nnz,
         factor_nnz: stats.factor_nnz,
         memory,
+        disk: disk_estimate(scene),
     })
 }
 
@@ -1115,6 +1171,9 @@ pub struct RunOptions {
     pub max_memory: Option<f64>,
     /// The formats of the pictures (PNG by default).
     pub formats: ImageFormats,
+    /// The disk space (bytes) the outputs may be estimated to take;
+    /// `None`: what the output folder's file system has free.
+    pub max_disk: Option<f64>,
 }
 
 /// What ends a run after its current step: an interruption, the time
@@ -1230,6 +1289,7 @@ pub fn run_scene_into(
     options: &RunOptions,
 ) -> Result<RunSummary, RunError> {
     check_memory(scene, options.max_memory)?;
+    check_disk(scene, out, options.max_disk)?;
     let dir = RunDir::open(out, name, &format!("{scene:?}"), options.force)?;
     // the scene as a file: `monolayer run out/…/scene.toml` runs it again
     // (overrides included); a scene the format cannot express has none, and

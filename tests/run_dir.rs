@@ -321,3 +321,42 @@ fn progress_is_printed_as_lines_when_stderr_is_not_a_terminal() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A run whose outputs would not fit the disk is refused before step 1,
+/// naming the estimate; the free space is found for a folder still to be
+/// made too.
+#[test]
+fn a_run_that_would_fill_the_disk_is_refused_before_step_one() {
+    let dir = scratch("disk");
+    let missing = dir.join("not").join("yet");
+    let free = monolayer::run::disk_available(&missing).expect("the scratch file system");
+    assert!(free > 0.0);
+    let scene = s5_steps(10);
+    let estimate = monolayer::run::disk_estimate(&scene);
+    assert!((10e6..20e6).contains(&estimate), "{estimate}");
+    let tight = RunOptions {
+        max_disk: Some(1e6),
+        ..RunOptions::default()
+    };
+    let mut started = false;
+    let err = run_scene_into(
+        "s5",
+        &scene,
+        &missing,
+        &mut (),
+        |_, _| started = true,
+        &tight,
+    )
+    .unwrap_err();
+    assert!(matches!(err, RunError::DiskFull { .. }), "{err}");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("GB") && msg.contains("10 steps of 121 nodes"),
+        "{msg}"
+    );
+    assert!(
+        !started && !missing.exists(),
+        "nothing ran, nothing written"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
