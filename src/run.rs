@@ -1289,6 +1289,8 @@ pub fn run_scene_into(
     options: &RunOptions,
 ) -> Result<RunSummary, RunError> {
     check_memory(scene, options.max_memory)?;
+    // the disk estimate multiplies steps: only of a valid scene
+    scene.validate()?;
     check_disk(scene, out, options.max_disk)?;
     let dir = RunDir::open(out, name, &format!("{scene:?}"), options.force)?;
     // the scene as a file: `monolayer run out/…/scene.toml` runs it again

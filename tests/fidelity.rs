@@ -135,3 +135,47 @@ fn inversions_are_reported_and_can_fail_the_run() {
     assert!(!out.join("frame_000043.vtm").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Why S7 fixed inverts (docs/STABILITY.md, "Inverted nodal triangles in
+/// S7"): the contractile vertex network pulls the row of cells next to the
+/// clamped boundary inward with nothing on the boundary side to hold it
+/// (the first inversion, step 42 of the contraction, at a node next to
+/// the boundary); with the outermost cells clamped too that is gone, and
+/// what still inverts is at the wound (a corner an ablated cell), once it
+/// has closed below 10 % of its area.
+#[test]
+fn s7_inversions_come_from_the_unanchored_boundary_and_the_crushed_wound() {
+    let mut s7 = WoundHealing::s7(10, 5, None);
+    s7.clamped_rows = 2;
+    let (mut inside, mut outside) = (0usize, 0usize);
+    let run = run_wound(&s7, &mut |t, _, u, _| {
+        for tri in t.topology.triangles() {
+            let [a, b, c] = tri.map(|n| t.node_position(u, n as usize));
+            let signed = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            if signed <= 0.0 {
+                if tri.iter().any(|&n| t.is_ablated(n)) {
+                    inside += 1;
+                } else {
+                    outside += 1;
+                }
+            }
+        }
+    })
+    .unwrap();
+    eprintln!(
+        "S7 fixed, outermost cells clamped: {inside} inverted (triangle, step) pairs at the wound, {outside} elsewhere; final r_A {:.4}",
+        run.steps.last().unwrap().wound_ratio
+    );
+    assert_eq!(outside, 0);
+    assert!(inside > 0, "the closed wound is crushed");
+    for s in &run.steps {
+        if s.inverted_triangles > 0 {
+            assert!(
+                s.phase == 2 && s.wound_ratio < 0.1,
+                "step {}: r_A {}",
+                s.step,
+                s.wound_ratio
+            );
+        }
+    }
+}

@@ -176,6 +176,20 @@ fn bad_wound_parameters_are_errors() {
             },
         ),
         (
+            "wound.clamped_rows",
+            WoundHealing {
+                clamped_rows: 0,
+                ..base.clone()
+            },
+        ),
+        (
+            "wound.clamped_rows",
+            WoundHealing {
+                clamped_rows: 4,
+                ..base.clone()
+            },
+        ),
+        (
             "wound.ablated_cells",
             WoundHealing {
                 ablated_cells: 0,

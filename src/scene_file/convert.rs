@@ -396,6 +396,10 @@ impl File {
                         "> 0",
                     )?,
                     heal_steps: cx.count("wound.heal_steps", &w.heal_steps, 0)?,
+                    clamped_rows: match &w.clamped_rows {
+                        Some(rows) => cx.count("wound.clamped_rows", rows, 1)?,
+                        None => 1,
+                    },
                     remodel,
                     centres,
                     newton,

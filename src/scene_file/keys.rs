@@ -372,6 +372,8 @@ pub fn keys() -> Vec<Key> {
             "factor on the wound-ring vertex bars' ε_c"),
         key!("wound", "heal_steps", "integer", "≥ 0", required, "steps",
             "steps after the ring contracts"),
+        key!("wound", "clamped_rows", "integer", "1, 2, 3", || "1".into(), "rows",
+            "rows of nodes clamped from the outer boundary: 1, the boundary nodes (the source); 2, also the outermost cells, which anchors the vertex network (docs/STABILITY.md, inverted triangles)"),
         key!("remodel", "policy", "string", "refresh, keep, ltensor", required, "",
             "rest lengths of new bars: stress-free (refresh), the old L_0 (keep), fitted to the cell's L-tensor (ltensor) (docs/MODEL.md §8)"),
         key!("remodel", "map", "string", "none, full, split, split-balanced, source-full, source-split", required, "",

@@ -92,6 +92,7 @@ pub(super) struct WoundRaw {
     pub(super) ring_delay: I,
     pub(super) ring_factor: F,
     pub(super) heal_steps: I,
+    pub(super) clamped_rows: Option<I>,
 }
 
 #[derive(Deserialize)]

@@ -66,6 +66,7 @@ pub fn template(scene: &Scene, header: &str) -> Result<String, TemplateError> {
             w.int("ring_delay", s.ring_delay);
             w.float("ring_factor", s.ring_factor);
             w.int("heal_steps", s.heal_steps);
+            w.int("clamped_rows", s.clamped_rows);
             w.remodel(s.remodel.as_ref());
             w.newton(&s.newton);
         }

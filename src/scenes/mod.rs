@@ -26,6 +26,17 @@ pub enum Scene {
 }
 
 impl Scene {
+    /// Checks the scene's parameters (the checks its protocol makes
+    /// before it builds anything).
+    pub fn validate(&self) -> Result<(), stretch::SceneError> {
+        match self {
+            Scene::Stretch(s) => s.validate(),
+            Scene::Wound(w) => w.validate(),
+            Scene::Extension(_) => Ok(()),
+            Scene::Aggregate(a) => a.validate(),
+        }
+    }
+
     /// Steps the scene runs.
     pub fn steps(&self) -> usize {
         match self {

@@ -14,6 +14,15 @@
 //! (the rest lengths 88–92 % of the way to homeostasis) and the protocol
 //! runs through. The scene states `Δt = 0.05` explicitly.
 //!
+//! **Inversions.** With the source's clamp of the boundary nodes, the
+//! contractile vertex network folds the row of cells next to the boundary
+//! (a vertex bar lies across every interior edge, none on the boundary
+//! side: those cells are pulled inward with nothing to hold them), so
+//! nodal triangles invert from step 42; and the fixed topology crushes the
+//! wound once `r_A` falls below ≈ 7 %. [`WoundHealing::clamped_rows`] = 2
+//! clamps the outermost cells too and removes the first kind
+//! (docs/STABILITY.md, "Inverted nodal triangles in S7").
+//!
 //! **Remodelling hysteresis.** A perturbed square grid is nearly cocircular
 //! everywhere; re-triangulating from scratch flips dozens of diagonals per
 //! step on deformations far below the cell size. The remodelled variants
@@ -69,6 +78,11 @@ pub struct WoundHealing {
     pub ring_factor: f64,
     /// Steps after the ring contractility rises.
     pub heal_steps: usize,
+    /// Rows of nodes clamped from the outer boundary: 1, the boundary
+    /// nodes (the source's "outer boundary clamped"); 2, also the nodes
+    /// next to them (the outermost cells clamped: the vertex network
+    /// anchored, see the module notes on inversions).
+    pub clamped_rows: usize,
     /// Remodelling after every step (`None`: fixed topology).
     pub remodel: Option<Remodel>,
     /// Where the cell centres come from: the perturbed `grid × grid` grid
@@ -108,6 +122,7 @@ impl WoundHealing {
             ring_delay: 12,
             ring_factor: 5.0,
             heal_steps: 40,
+            clamped_rows: 1,
             remodel,
             centres: Centres::Square,
             // bar tensions and area forces reach ~10 here: the residual
@@ -169,6 +184,13 @@ impl WoundHealing {
                 "wound.interior_stiffness",
                 self.interior_stiffness,
                 "finite and ≥ 0",
+            );
+        }
+        if !(1..=3).contains(&self.clamped_rows) {
+            return bad(
+                "wound.clamped_rows",
+                self.clamped_rows as f64,
+                "1 (the boundary nodes), 2 or 3",
             );
         }
         if !(self.ring_factor.is_finite() && self.ring_factor > 0.0) {
@@ -262,9 +284,34 @@ pub struct WoundRun {
     pub remodel_seconds: f64,
 }
 
-fn clamp_boundary(t: &Tissue) -> Constraints {
+/// Every node within `rows` rows of the boundary clamped: the boundary
+/// nodes, then (each further row) the nodes joined to a clamped one by an
+/// edge.
+fn clamp_boundary(t: &Tissue, rows: usize) -> Constraints {
+    let mut clamped = vec![false; t.nodes.len()];
+    t.boundary_nodes()
+        .into_iter()
+        .for_each(|i| clamped[i] = true);
+    for _ in 1..rows {
+        let next: Vec<usize> = t
+            .topology
+            .edges()
+            .iter()
+            .filter_map(|e| {
+                let [a, b] = e.nodes.map(|n| n as usize);
+                match (clamped[a], clamped[b]) {
+                    (true, false) => Some(b),
+                    (false, true) => Some(a),
+                    _ => None,
+                }
+            })
+            .collect();
+        next.into_iter().for_each(|i| clamped[i] = true);
+    }
     let mut c = t.no_constraints();
-    t.boundary_nodes().into_iter().for_each(|i| c.fix_node(i));
+    (0..clamped.len())
+        .filter(|&i| clamped[i])
+        .for_each(|i| c.fix_node(i));
     c
 }
 
@@ -386,7 +433,7 @@ impl Protocol for WoundProtocol<'_> {
     }
 
     fn constraints(&self, tissue: &Tissue) -> Constraints {
-        clamp_boundary(tissue)
+        clamp_boundary(tissue, self.scene.clamped_rows)
     }
 
     fn begin(
