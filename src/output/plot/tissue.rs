@@ -1,122 +1,16 @@
-//! Pictures: time series as lines with their events marked, a frame as a
-//! tissue whose cells and bars are coloured by fields of their own.
-//!
-//! Rendering uses plotters' bitmap (PNG) or SVG backend — chosen by the
-//! file's extension — with the DejaVu Sans font embedded in the binary, so
-//! no system font library is needed.
+//! A frame as a tissue: cells and each network's bars coloured by fields
+//! of their own with their colour bars, flagged cells hatched, flagged bars
+//! outlined, a scale bar.
 
-use super::frame::{Field, Frame};
-use super::{OutputError, io_error};
+use super::colour::{ColourMap, ColourScale, GREYS, VIRIDIS};
+use super::{DrawResult, FONT, Layout, Scene, render, short, span, tick_format, widen};
+use crate::output::OutputError;
+use crate::output::frame::{Field, Frame};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::register_font;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::error::Error;
 use std::path::Path;
-use std::sync::OnceLock;
-
-/// The default picture size in pixels (width, height).
-pub const DEFAULT_PLOT_SIZE: (u32, u32) = (1200, 800);
-
-/// Smallest and largest accepted width or height, in pixels.
-const SIZE_LIMITS: (u32, u32) = (64, 16384);
-
-/// The font family every text uses (registered from the embedded font).
-const FONT: &str = "sans-serif";
-
-type DrawResult = Result<(), Box<dyn Error>>;
-
-/// Line colours of the series (Tableau 10).
-const PALETTE: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
-
-/// Plots `series` — `(label, points)` pairs — as lines over one pair of
-/// axes, with a legend (series with an empty label get no entry), at `path`
-/// (`.png` or `.svg`) of `size` pixels.
-///
-/// Axes span the data (the y-axis with a 5 % margin); a zero range is
-/// widened around its value, and a plot with no point at all is drawn with
-/// unit axes and the note "no data". Series of at most 40 points also get
-/// a marker per point, so a single point shows. A non-finite coordinate is
-/// an error naming the series and the point.
-pub fn plot_series<S: AsRef<str>>(
-    path: impl AsRef<Path>,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[(S, Vec<(f64, f64)>)],
-    size: (u32, u32),
-) -> Result<(), OutputError> {
-    plot_series_with_events(path, title, x_label, y_label, series, &[], size)
-}
-
-/// [`plot_series`] with events: `(x, label)` pairs drawn as dashed
-/// vertical lines, each labelled at its top (the x-axis spans them too).
-/// A non-finite event is an error naming it.
-pub fn plot_series_with_events<S: AsRef<str>>(
-    path: impl AsRef<Path>,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[(S, Vec<(f64, f64)>)],
-    events: &[(f64, &str)],
-    size: (u32, u32),
-) -> Result<(), OutputError> {
-    let path = path.as_ref();
-    let invalid = |what: String| OutputError::Invalid {
-        path: path.to_path_buf(),
-        what,
-    };
-    for (label, points) in series {
-        if let Some((k, p)) = points
-            .iter()
-            .enumerate()
-            .find(|(_, p)| !(p.0.is_finite() && p.1.is_finite()))
-        {
-            return Err(invalid(format!(
-                "series `{}`: point {k} is ({}, {}), not finite",
-                label.as_ref(),
-                p.0,
-                p.1
-            )));
-        }
-    }
-    if let Some((x, label)) = events.iter().find(|e| !e.0.is_finite()) {
-        return Err(invalid(format!(
-            "event `{label}` is at x = {x}, not finite"
-        )));
-    }
-    let all = || series.iter().flat_map(|(_, p)| p.iter());
-    let x = span(all().map(|p| p.0).chain(events.iter().map(|e| e.0))).map_err(invalid)?;
-    let y = span(all().map(|p| p.1)).map_err(invalid)?;
-    let empty = x.is_none();
-    let (x0, x1) = x.map_or((0.0, 1.0), |(a, b)| widen(a, b, 0.0));
-    let (y0, y1) = y.map_or((0.0, 1.0), |(a, b)| widen(a, b, 0.05));
-    let scene = SeriesScene {
-        title,
-        x_label,
-        y_label,
-        series: series
-            .iter()
-            .map(|(l, p)| (l.as_ref(), p.as_slice()))
-            .collect(),
-        events,
-        x: (x0, x1),
-        y: (y0, y1),
-        empty,
-    };
-    render(path, size, &scene)
-}
 
 /// Draws `frame` as a tissue at `path` (`.png` or `.svg`) of `size`
 /// pixels, titled `title`, its cells filled by the cell field `field` on
@@ -281,253 +175,6 @@ pub fn plot_tissue<'a>(
     }))
 }
 
-/// Something drawn on a drawing area of any backend.
-trait Scene {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
-    where
-        DB::ErrorType: 'static;
-}
-
-/// Creates the file at `path`, draws `scene` on the backend its extension
-/// names, and writes it; a file left half-written by an error is removed.
-fn render(path: &Path, size: (u32, u32), scene: &impl Scene) -> Result<(), OutputError> {
-    let invalid = |what: String| OutputError::Invalid {
-        path: path.to_path_buf(),
-        what,
-    };
-    let (lo, hi) = SIZE_LIMITS;
-    if !(lo..=hi).contains(&size.0) || !(lo..=hi).contains(&size.1) {
-        return Err(invalid(format!(
-            "picture size {}×{} is outside {lo}..={hi} pixels",
-            size.0, size.1
-        )));
-    }
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    let svg = match ext.as_deref() {
-        Some("png") => false,
-        Some("svg") => true,
-        _ => {
-            return Err(invalid(
-                "a picture's file name must end in .png or .svg".into(),
-            ));
-        }
-    };
-    fonts().as_ref().map_err(|message| OutputError::Plot {
-        path: path.to_path_buf(),
-        message: message.clone(),
-    })?;
-    // drawn under a temporary name and renamed into place: a killed run
-    // never leaves half a picture
-    super::run_dir::write_atomically(path, |tmp| {
-        // Create the file here, so that a missing folder or a permission
-        // is an I/O error naming the path; the backend then overwrites it.
-        std::fs::File::create(tmp).map_err(|e| io_error(path, e))?;
-        let drawn = if svg {
-            let root = SVGBackend::new(tmp, size).into_drawing_area();
-            scene.draw(&root).and_then(|()| Ok(root.present()?))
-        } else {
-            let root = BitMapBackend::new(tmp, size).into_drawing_area();
-            scene.draw(&root).and_then(|()| Ok(root.present()?))
-        };
-        drawn.map_err(|e| OutputError::Plot {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })
-    })
-}
-
-/// Registers the embedded fonts once.
-fn fonts() -> &'static Result<(), String> {
-    static FONTS: OnceLock<Result<(), String>> = OnceLock::new();
-    FONTS.get_or_init(|| {
-        let bad = |_| "the embedded DejaVu font could not be loaded".to_string();
-        register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).map_err(bad)?;
-        register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).map_err(bad)
-    })
-}
-
-/// Sizes of texts and margins, from the picture's size.
-#[derive(Clone, Copy)]
-struct Layout {
-    title: f64,
-    label: f64,
-    desc: f64,
-    margin: u32,
-}
-
-impl Layout {
-    fn of(dim: (u32, u32)) -> Self {
-        let s = f64::from(dim.0.min(dim.1));
-        Layout {
-            title: (s / 24.0).clamp(14.0, 56.0),
-            label: (s / 42.0).clamp(11.0, 32.0),
-            desc: (s / 34.0).clamp(12.0, 40.0),
-            margin: (s / 40.0).clamp(4.0, 40.0) as u32,
-        }
-    }
-}
-
-/// `(min, max)` of finite values, `None` if there are none; an error if
-/// the range itself overflows.
-fn span(values: impl Iterator<Item = f64>) -> Result<Option<(f64, f64)>, String> {
-    let mut r: Option<(f64, f64)> = None;
-    for v in values {
-        r = Some(r.map_or((v, v), |(a, b)| (a.min(v), b.max(v))));
-    }
-    match r {
-        Some((a, b)) if !(b - a).is_finite() => {
-            Err(format!("the data range {a}..{b} is too wide to draw"))
-        }
-        r => Ok(r),
-    }
-}
-
-/// `[a, b]` with a margin of `fraction` of its width on each side; a zero
-/// width is widened around the value (by 5 % of it, or by 1 at 0).
-fn widen(a: f64, b: f64, fraction: f64) -> (f64, f64) {
-    let w = b - a;
-    let tiny = f64::EPSILON * 64.0 * a.abs().max(b.abs());
-    if w <= tiny {
-        let m = 0.5 * (a + b);
-        let pad = if m == 0.0 { 1.0 } else { 0.05 * m.abs() };
-        (m - pad, m + pad)
-    } else {
-        (a - fraction * w, b + fraction * w)
-    }
-}
-
-/// Tick labels for an axis over `[lo, hi]`: as many decimals as the tick
-/// spacing needs, scientific notation for very large or small numbers.
-fn tick_format(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
-    let step = (hi - lo) / 8.0;
-    let big = lo.abs().max(hi.abs());
-    let scientific = !(1e-3..1e5).contains(&big);
-    let step_exp = step.log10().floor();
-    let decimals = (-step_exp).clamp(0.0, 12.0) as usize;
-    move |v: &f64| {
-        let v = if v.abs() < step * 1e-6 { 0.0 } else { *v };
-        if v == 0.0 {
-            "0".to_string()
-        } else if scientific {
-            let digits = (v.abs().log10().floor() - step_exp).clamp(0.0, 6.0) as usize;
-            format!("{v:.digits$e}")
-        } else {
-            format!("{v:.decimals$}")
-        }
-    }
-}
-
-struct SeriesScene<'a> {
-    title: &'a str,
-    x_label: &'a str,
-    y_label: &'a str,
-    series: Vec<(&'a str, &'a [(f64, f64)])>,
-    events: &'a [(f64, &'a str)],
-    x: (f64, f64),
-    y: (f64, f64),
-    empty: bool,
-}
-
-impl Scene for SeriesScene<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
-        let l = Layout::of(root.dim_in_pixel());
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(
-                self.title,
-                (FONT, l.title).into_font().style(FontStyle::Bold),
-            )
-            .margin(l.margin)
-            .margin_right(2 * l.margin)
-            .x_label_area_size((l.label * 2.0 + l.desc * 1.6) as u32)
-            .y_label_area_size((l.label * 4.2 + l.desc * 1.4) as u32)
-            .build_cartesian_2d(self.x.0..self.x.1, self.y.0..self.y.1)?;
-        let fx = tick_format(self.x.0, self.x.1);
-        let fy = tick_format(self.y.0, self.y.1);
-        chart
-            .configure_mesh()
-            .x_desc(self.x_label)
-            .y_desc(self.y_label)
-            .label_style((FONT, l.label))
-            .axis_desc_style((FONT, l.desc))
-            .x_label_formatter(&fx)
-            .y_label_formatter(&fy)
-            .bold_line_style(RGBColor(200, 200, 200).stroke_width(1))
-            .light_line_style(RGBColor(238, 238, 238).stroke_width(1))
-            .axis_style(BLACK.stroke_width(1))
-            .draw()?;
-        let width = (l.label / 7.0).clamp(1.0, 4.0) as u32;
-        let event = RGBColor(110, 110, 110);
-        for &(x, label) in self.events {
-            chart.draw_series(DashedLineSeries::new(
-                [(x, self.y.0), (x, self.y.1)],
-                (l.label * 0.6) as i32,
-                (l.label * 0.4) as i32,
-                event.stroke_width(width.max(2) - 1),
-            ))?;
-            let (px, py) = chart.backend_coord(&(x, self.y.1));
-            root.draw(&Text::new(
-                label,
-                (px + (l.label * 0.3) as i32, py + (l.label * 0.9) as i32),
-                TextStyle::from((FONT, l.label).into_font())
-                    .color(&event)
-                    .pos(Pos::new(HPos::Left, VPos::Center)),
-            ))?;
-        }
-        let mut labelled = false;
-        for (k, &(label, points)) in self.series.iter().enumerate() {
-            let colour = PALETTE[k % PALETTE.len()];
-            let style = colour.stroke_width(width);
-            let drawn = chart.draw_series(LineSeries::new(points.iter().copied(), style))?;
-            if !label.is_empty() {
-                labelled = true;
-                let len = (l.label * 2.0) as i32;
-                drawn
-                    .label(label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + len, y)], style));
-            }
-            if points.len() <= 40 {
-                let r = 1.5 * f64::from(width) + 1.0;
-                chart.draw_series(
-                    points
-                        .iter()
-                        .map(|&p| Circle::new(p, r as i32, colour.filled())),
-                )?;
-            }
-        }
-        if labelled {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .margin(l.margin / 2)
-                .legend_area_size((l.label * 2.0) as u32 + l.margin / 2)
-                .label_font((FONT, l.label))
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(120, 120, 120))
-                .draw()?;
-        }
-        if self.empty {
-            let area = chart.plotting_area();
-            let (w, h) = area.dim_in_pixel();
-            let style = TextStyle::from((FONT, l.desc).into_font())
-                .color(&RGBColor(120, 120, 120))
-                .pos(Pos::new(HPos::Center, VPos::Center));
-            area.strip_coord_spec().draw(&Text::new(
-                "no data",
-                ((w / 2) as i32, (h / 2) as i32),
-                style,
-            ))?;
-        }
-        Ok(())
-    }
-}
-
 /// The field `name` of `fields` (on `elements`), or the error naming those
 /// there are.
 fn find_field<'a>(
@@ -567,113 +214,6 @@ fn colour_scale<'a>(
         })
 }
 
-/// A colour map: colours sampled evenly over `[0, 1]`, linearly
-/// interpolated.
-struct ColourMap(&'static [(u8, u8, u8)]);
-
-impl ColourMap {
-    /// The colour at `t` (clamped to `[0, 1]`; NaN: the middle).
-    fn at(&self, t: f64) -> RGBColor {
-        let samples = self.0;
-        let t = if t.is_finite() {
-            t.clamp(0.0, 1.0)
-        } else {
-            0.5
-        };
-        let s = t * (samples.len() - 1) as f64;
-        let k = (s.floor() as usize).min(samples.len() - 2);
-        let f = s - k as f64;
-        let (a, b) = (samples[k], samples[k + 1]);
-        let mix = |p: u8, q: u8| (f64::from(p) + f * (f64::from(q) - f64::from(p))).round() as u8;
-        RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
-    }
-}
-
-/// Viridis (matplotlib's perceptually uniform map), nine samples.
-const VIRIDIS: ColourMap = ColourMap(&[
-    (68, 1, 84),
-    (71, 44, 122),
-    (59, 81, 139),
-    (44, 113, 142),
-    (33, 144, 141),
-    (39, 173, 129),
-    (92, 200, 99),
-    (170, 220, 50),
-    (253, 231, 37),
-]);
-
-/// Light grey to black (ColorBrewer Greys, its light end cut).
-const GREYS: ColourMap = ColourMap(&[
-    (200, 200, 200),
-    (150, 150, 150),
-    (99, 99, 99),
-    (37, 37, 37),
-    (0, 0, 0),
-]);
-
-/// Blue – white – red (ColorBrewer RdBu reversed, its darkest ends cut):
-/// negative blue, zero white, positive red.
-const DIVERGING: ColourMap = ColourMap(&[
-    (33, 102, 172),
-    (67, 147, 195),
-    (146, 197, 222),
-    (209, 229, 240),
-    (247, 247, 247),
-    (253, 219, 199),
-    (244, 165, 130),
-    (214, 96, 77),
-    (178, 24, 43),
-]);
-
-/// A field mapped to colours.
-struct ColourScale<'a> {
-    label: &'a str,
-    values: &'a [f64],
-    lo: f64,
-    hi: f64,
-    map: &'static ColourMap,
-}
-
-impl<'a> ColourScale<'a> {
-    /// The scale of `field` as `how` says (`sequential` when not centred).
-    fn new(
-        field: &'a Field,
-        how: Colouring<'a>,
-        sequential: &'static ColourMap,
-    ) -> Result<Self, String> {
-        let (lo, hi) = span(field.values.iter().copied())?.unwrap_or((0.0, 0.0));
-        let (lo, hi, map) = if how.centred {
-            let m = lo.abs().max(hi.abs());
-            (-m, m, &DIVERGING)
-        } else {
-            (lo, hi, sequential)
-        };
-        Ok(Self {
-            label: how.label,
-            values: &field.values,
-            lo,
-            hi,
-            map,
-        })
-    }
-
-    /// The colour of `v`: its place in `[lo, hi]` (the middle for a zero
-    /// range).
-    fn colour(&self, v: f64) -> RGBColor {
-        let t = if self.hi > self.lo {
-            (v - self.lo) / (self.hi - self.lo)
-        } else {
-            0.5
-        };
-        self.map.at(t)
-    }
-
-    /// The colour of element `k`.
-    fn of(&self, k: usize) -> RGBColor {
-        self.colour(self.values[k])
-    }
-}
-
 struct FrameScene<'a> {
     frame: &'a Frame,
     title: &'a str,
@@ -688,14 +228,19 @@ struct FrameScene<'a> {
 
 /// The fill of cells when no field is plotted.
 const PLAIN_FILL: RGBColor = RGBColor(222, 226, 206);
+
 /// Vertex bars, uncoloured.
 const VERTEX_BAR: RGBColor = RGBColor(25, 25, 25);
+
 /// Nodal bars, uncoloured.
 const NODAL_BAR: RGBColor = RGBColor(175, 175, 175);
+
 /// Nodes.
 const NODE: RGBColor = RGBColor(200, 30, 30);
+
 /// The hatching of marked cells.
 const HATCH: RGBColor = RGBColor(60, 60, 60);
+
 /// The outline of marked vertex bars.
 const OUTLINE: RGBColor = RGBColor(255, 0, 255);
 
@@ -1070,53 +615,9 @@ where
     Ok(lines)
 }
 
-/// A number in at most four significant digits.
-fn short(v: f64) -> String {
-    if v == 0.0 {
-        "0".into()
-    } else if !(1e-3..1e5).contains(&v.abs()) {
-        format!("{v:.3e}")
-    } else {
-        let s = format!("{v:.4}");
-        let s = s.trim_end_matches('0').trim_end_matches('.');
-        s.to_string()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use approx::assert_abs_diff_eq;
-
-    #[test]
-    fn zero_ranges_are_widened() {
-        assert_eq!(widen(2.0, 2.0, 0.05), (1.9, 2.1));
-        assert_eq!(widen(0.0, 0.0, 0.05), (-1.0, 1.0));
-        let (a, b) = widen(0.0, 10.0, 0.05);
-        assert_abs_diff_eq!(a, -0.5, epsilon = 1e-12);
-        assert_abs_diff_eq!(b, 10.5, epsilon = 1e-12);
-    }
-
-    #[test]
-    fn colour_maps_end_and_clamp() {
-        assert_eq!(VIRIDIS.at(0.0), RGBColor(68, 1, 84));
-        assert_eq!(VIRIDIS.at(1.0), RGBColor(253, 231, 37));
-        assert_eq!(VIRIDIS.at(-3.0), VIRIDIS.at(0.0));
-        assert_eq!(VIRIDIS.at(f64::NAN), VIRIDIS.at(0.5));
-        assert_eq!(DIVERGING.at(0.5), RGBColor(247, 247, 247), "white at 0");
-    }
-
-    #[test]
-    fn a_centred_scale_is_white_at_zero_and_symmetric() {
-        let field = Field::new("a", vec![-0.2, 0.05, 0.6]);
-        let s = ColourScale::new(&field, Colouring::centred("a", "a"), &VIRIDIS).unwrap();
-        assert_eq!((s.lo, s.hi), (-0.6, 0.6));
-        assert_eq!(s.colour(0.0), RGBColor(247, 247, 247));
-        assert_eq!(s.colour(0.6), RGBColor(178, 24, 43));
-        assert_eq!(s.colour(-0.6), RGBColor(33, 102, 172));
-        let s = ColourScale::new(&field, Colouring::new("a", "a"), &VIRIDIS).unwrap();
-        assert_eq!((s.lo, s.hi), (-0.2, 0.6));
-    }
 
     #[test]
     fn hatching_covers_a_square_inside_it() {
@@ -1147,17 +648,5 @@ mod tests {
         assert_eq!(scale_bar_length(30.0), 5.0);
         assert_eq!(scale_bar_length(4.0), 0.5);
         assert_eq!(scale_bar_length(100.0), 20.0);
-    }
-
-    #[test]
-    fn ticks_are_short_and_distinct() {
-        let f = tick_format(0.0, 1.0);
-        assert_eq!(f(&0.5), "0.5");
-        let f = tick_format(1.0, 1.000001);
-        assert_ne!(f(&1.0000002), f(&1.0000004));
-        let f = tick_format(0.0, 3e6);
-        assert_eq!(f(&1e6), "1.0e6");
-        assert_eq!(short(0.123456), "0.1235");
-        assert_eq!(short(2.0), "2");
     }
 }
