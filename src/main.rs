@@ -457,7 +457,7 @@ fn validate(
         Scene::Aggregate(a) => format!("3D aggregate, end force ramped to {}", a.force),
     };
     println!(
-        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB",
+        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; at most {:.0} Newton iterations a step (its cuts included)",
         dry.steps,
         if remodel { "on" } else { "off" },
         dry.nodes,
@@ -465,7 +465,8 @@ fn validate(
         dry.tangent_nnz,
         dry.factor_nnz,
         dry.memory / 1e9,
-        dry.disk / 1e9
+        dry.disk / 1e9,
+        dry.step_iterations
     );
     Ok(())
 }

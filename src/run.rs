@@ -1017,6 +1017,10 @@ pub struct DryRun {
     pub memory: f64,
     /// The disk space its outputs are estimated to take (bytes).
     pub disk: f64,
+    /// The most Newton iterations a step may take: the iteration limit
+    /// times the solves of a step cut to the deepest level
+    /// (`2^(max_cuts + 1) − 1`).
+    pub step_iterations: f64,
 }
 
 /// Bytes per node a run needs at most, from docs/BENCHMARKS.md §6 and §9
@@ -1114,33 +1118,30 @@ fn check_memory(scene: &Scene, limit: Option<f64>) -> Result<f64, RunError> {
 /// error), its model and the system (pattern, ordering, symbolic
 /// analysis) — with the same errors as [`run_scene`], and no step solved.
 pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunError> {
+    use crate::pipeline::Protocol;
     use crate::pipeline::prepare;
     use crate::scenes::aggregate::AggregateProtocol;
     use crate::scenes::extension::ExtensionProtocol;
     use crate::scenes::stretch::StretchProtocol;
     use crate::scenes::wound::WoundProtocol;
     let memory = check_memory(scene, max_memory)?;
-    let (nodes, system) = match scene {
-        Scene::Stretch(s) if s.surface.is_plane() => {
-            let sim = prepare(&mut StretchProtocol::<2>::new(s), &mut ())?;
-            (sim.tissue.nodes.len(), sim.system)
-        }
-        Scene::Stretch(s) => {
-            let sim = prepare(&mut StretchProtocol::<3>::new(s), &mut ())?;
-            (sim.tissue.nodes.len(), sim.system)
-        }
-        Scene::Wound(w) => {
-            let sim = prepare(&mut WoundProtocol::new(w), &mut ())?;
-            (sim.tissue.nodes.len(), sim.system)
-        }
-        Scene::Extension(e) => {
-            let sim = prepare(&mut ExtensionProtocol::new(e), &mut ())?;
-            (sim.tissue.nodes.len(), sim.system)
-        }
-        Scene::Aggregate(a) => {
-            let sim = prepare(&mut AggregateProtocol::new(a), &mut ())?;
-            (sim.tissue.nodes.len(), sim.system)
-        }
+    // the most Newton iterations a step may take: every (sub-)step of a
+    // cut to the deepest level failing but the last
+    macro_rules! prepared {
+        ($protocol:expr) => {{
+            let mut protocol = $protocol;
+            let sim = prepare(&mut protocol, &mut ())?;
+            let solves = 2f64.powi(protocol.max_cuts() as i32 + 1) - 1.0;
+            let budget = protocol.newton().max_iterations as f64 * solves;
+            (sim.tissue.nodes.len(), sim.system, budget)
+        }};
+    }
+    let (nodes, system, step_iterations) = match scene {
+        Scene::Stretch(s) if s.surface.is_plane() => prepared!(StretchProtocol::<2>::new(s)),
+        Scene::Stretch(s) => prepared!(StretchProtocol::<3>::new(s)),
+        Scene::Wound(w) => prepared!(WoundProtocol::new(w)),
+        Scene::Extension(e) => prepared!(ExtensionProtocol::new(e)),
+        Scene::Aggregate(a) => prepared!(AggregateProtocol::new(a)),
     };
     let stats = system.linear().stats();
     Ok(DryRun {
@@ -1151,6 +1152,7 @@ pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunErro
         factor_nnz: stats.factor_nnz,
         memory,
         disk: disk_estimate(scene),
+        step_iterations,
     })
 }
 

@@ -116,7 +116,23 @@ fn scene_files_validate_and_run_from_the_command_line() {
         "{}",
         String::from_utf8_lossy(&ok.stderr)
     );
-    assert!(String::from_utf8_lossy(&ok.stdout).contains("ok — 60 steps"));
+    let said = String::from_utf8_lossy(&ok.stdout);
+    assert!(said.contains("ok — 60 steps"), "{said}");
+    // the work a step may take, bounded and said: 50 iterations × the 127
+    // solves of a step cut 6 deep
+    assert!(
+        said.contains("at most 6350 Newton iterations a step"),
+        "{said}"
+    );
+    // halving the depth shrinks it: 50 × 7
+    let shallow = monolayer(&[
+        "validate",
+        "examples/scenes/s5.toml",
+        "--set",
+        "loading.max_cuts=2",
+    ]);
+    let said = String::from_utf8_lossy(&shallow.stdout);
+    assert!(said.contains("at most 350 Newton iterations a step"), "{said}");
     let bad = monolayer(&["validate", "tests/malformed/negative-k.toml"]);
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
