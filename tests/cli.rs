@@ -132,7 +132,10 @@ fn scene_files_validate_and_run_from_the_command_line() {
         "loading.max_cuts=2",
     ]);
     let said = String::from_utf8_lossy(&shallow.stdout);
-    assert!(said.contains("at most 350 Newton iterations a step"), "{said}");
+    assert!(
+        said.contains("at most 350 Newton iterations a step"),
+        "{said}"
+    );
     let bad = monolayer(&["validate", "tests/malformed/negative-k.toml"]);
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
