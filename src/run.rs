@@ -873,10 +873,7 @@ impl<R: SeriesRow, B: Body> StepObserver<R, B> for Recorder<'_> {
             .map(|p| (p.1, p.2.clone()))
             .collect();
         for (stem, title) in pictures {
-            let drawn = draw_pictures(self.out, stem, self.stop.options.formats, |path| {
-                let figure = tissue_figure(&frame, &title);
-                output::plot_tissue(path, &frame, &figure, output::DEFAULT_PLOT_SIZE).map(|_| ())
-            });
+            let drawn = draw_tissue(self.out, stem, self.stop.options.formats, &frame, &title);
             self.keep(drawn);
         }
         self.last_frame = Some(frame);
@@ -931,6 +928,45 @@ fn draw_pictures(
         .files(stem)
         .iter()
         .try_for_each(|file| draw(&out.join(file)))
+}
+
+/// Draws picture `stem` of the tissue `frame` ([`tissue_figure`]) in
+/// every format of `formats`.
+fn draw_tissue(
+    out: &Path,
+    stem: &str,
+    formats: ImageFormats,
+    frame: &Frame,
+    title: &str,
+) -> Result<(), output::OutputError> {
+    let figure = tissue_figure(frame, title);
+    draw_pictures(out, stem, formats, |path| {
+        output::plot_tissue(path, frame, &figure, output::DEFAULT_PLOT_SIZE).map(|_| ())
+    })
+}
+
+/// Draws `energies.png` (and the other formats): the energy of each
+/// network of `steps` (`(x, energies)`) over `x`, the events marked.
+fn draw_energies<'s>(
+    out: &Path,
+    name: &str,
+    formats: ImageFormats,
+    x_label: &str,
+    steps: impl Iterator<Item = (f64, &'s crate::tissue::Energies)>,
+    events: &[(f64, &str)],
+) -> Result<(), output::OutputError> {
+    let energies = energy_series(steps);
+    draw_pictures(out, "energies", formats, |path| {
+        output::plot_series_with_events(
+            path,
+            &format!("Scene {name}: energy of each network"),
+            x_label,
+            "energy (E)",
+            &energies,
+            events,
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })
 }
 
 /// The energy of each network over `x`, for a picture: the networks whose
@@ -1410,33 +1446,12 @@ fn run_stretch_scene(
             output::DEFAULT_PLOT_SIZE,
         )
     })?;
-    let energies = energy_series(
-        steps
-            .iter()
-            .map(|s| (if held { s.time } else { s.u_x }, &s.energies)),
-    );
-    draw_pictures(out, "energies", formats, |path| {
-        output::plot_series_with_events(
-            path,
-            &format!("Scene {name}: energy of each network"),
-            &x_label,
-            "energy (E)",
-            &energies,
-            &events,
-            output::DEFAULT_PLOT_SIZE,
-        )
-    })?;
+    let x = |s: &StretchStep| if held { s.time } else { s.u_x };
+    let energies = steps.iter().map(|s| (x(s), &s.energies));
+    draw_energies(out, name, formats, &x_label, energies, &events)?;
     if let Some(frame) = &last_frame {
         let title = format!("Scene {name}: final state{surface}");
-        draw_pictures(out, "tissue_final", formats, |path| {
-            output::plot_tissue(
-                path,
-                frame,
-                &tissue_figure(frame, &title),
-                output::DEFAULT_PLOT_SIZE,
-            )
-            .map(|_| ())
-        })?;
+        draw_tissue(out, "tissue_final", formats, frame, &title)?;
     }
     let summary = RunSummary {
         scene: name.to_string(),
@@ -1545,18 +1560,8 @@ fn run_wound_scene(
             output::DEFAULT_PLOT_SIZE,
         )
     })?;
-    let energies = energy_series(run.steps.iter().map(|s| (s.time, &s.energies)));
-    draw_pictures(out, "energies", formats, |path| {
-        output::plot_series_with_events(
-            path,
-            &format!("Scene {name}: energy of each network"),
-            &x_label,
-            "energy (E)",
-            &energies,
-            &events,
-            output::DEFAULT_PLOT_SIZE,
-        )
-    })?;
+    let energies = run.steps.iter().map(|s| (s.time, &s.energies));
+    draw_energies(out, name, formats, &x_label, energies, &events)?;
     let summary = RunSummary {
         scene: name.to_string(),
         steps: run.steps.len(),

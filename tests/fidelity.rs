@@ -149,15 +149,11 @@ fn s7_inversions_come_from_the_unanchored_boundary_and_the_crushed_wound() {
     s7.clamped_rows = 2;
     let (mut inside, mut outside) = (0usize, 0usize);
     let run = run_wound(&s7, &mut |t, _, u, _| {
-        for tri in t.topology.triangles() {
-            let [a, b, c] = tri.map(|n| t.node_position(u, n as usize));
-            let signed = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-            if signed <= 0.0 {
-                if tri.iter().any(|&n| t.is_ablated(n)) {
-                    inside += 1;
-                } else {
-                    outside += 1;
-                }
+        for k in t.inverted_triangle_list(u).unwrap() {
+            if t.topology.triangles()[k].iter().any(|&n| t.is_ablated(n)) {
+                inside += 1;
+            } else {
+                outside += 1;
             }
         }
     })

@@ -8,6 +8,7 @@
 
 use super::frame::{Field, FieldKind, Frame};
 use super::{OutputError, create, format_f64, io_error};
+use std::borrow::Cow;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use vtkio::model::{
@@ -39,7 +40,7 @@ pub const PIECES: [&str; 6] = [
 /// One piece: its points, its VTK cells (connectivity into the points)
 /// and its arrays.
 struct Piece<'a> {
-    points: Vec<[f64; 3]>,
+    points: Cow<'a, [[f64; 3]]>,
     cells: Vec<Vec<u32>>,
     kind: CellType,
     point_fields: &'a [Field],
@@ -52,35 +53,35 @@ fn pieces(frame: &Frame) -> Vec<(&'static str, Piece<'_>)> {
     let lists = |cells: &[[u32; 2]]| cells.iter().map(|c| c.to_vec()).collect::<Vec<_>>();
     let all = [
         Piece {
-            points: frame.nodes.clone(),
+            points: Cow::Borrowed(&frame.nodes),
             cells: singles(frame.nodes.len()),
             kind: CellType::Vertex,
             point_fields: &frame.node_fields,
             cell_fields: &[],
         },
         Piece {
-            points: frame.nodes.clone(),
+            points: Cow::Borrowed(&frame.nodes),
             cells: lists(&frame.nodal_bars),
             kind: CellType::Line,
             point_fields: &frame.node_fields,
             cell_fields: &frame.nodal_bar_fields,
         },
         Piece {
-            points: frame.vertices.clone(),
+            points: Cow::Borrowed(&frame.vertices),
             cells: lists(&frame.vertex_bars),
             kind: CellType::Line,
             point_fields: &frame.vertex_fields,
             cell_fields: &frame.vertex_bar_fields,
         },
         Piece {
-            points: frame.vertices.clone(),
+            points: Cow::Borrowed(&frame.vertices),
             cells: frame.cells.clone(),
             kind: CellType::Polygon,
             point_fields: &frame.vertex_fields,
             cell_fields: &frame.cell_fields,
         },
         Piece {
-            points: frame.nodes.clone(),
+            points: Cow::Borrowed(&frame.nodes),
             cells: frame.tetrahedra.iter().map(|t| t.to_vec()).collect(),
             kind: CellType::Tetra,
             point_fields: &frame.node_fields,

@@ -225,20 +225,24 @@ impl<const D: usize> Tissue<D> {
     /// triangles, for a tissue in the plane; `None` on a surface in space
     /// (no orientation of the plane to compare with).
     pub fn inverted_triangles(&self, u: &[f64]) -> Option<usize> {
+        self.inverted_triangle_list(u).map(|list| list.len())
+    }
+
+    /// The inverted (or degenerate) nodal triangles of
+    /// [`Tissue::inverted_triangles`], as triangle indices.
+    pub fn inverted_triangle_list(&self, u: &[f64]) -> Option<Vec<usize>> {
         if D != 2 {
             return None;
         }
-        let count = self
-            .topology
-            .triangles()
-            .iter()
-            .filter(|t| {
-                let [a, b, c] = t.map(|i| self.node_position(u, i as usize));
+        let list = (0..self.topology.triangles().len())
+            .filter(|&t| {
+                let [a, b, c] =
+                    self.topology.triangles()[t].map(|i| self.node_position(u, i as usize));
                 let signed = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
                 signed.is_nan() || signed <= 0.0
             })
-            .count();
-        Some(count)
+            .collect();
+        Some(list)
     }
 
     /// The cells whose area in state `u` is ≤ 0 (or not a number): cells
