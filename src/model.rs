@@ -11,7 +11,7 @@
 //! downcasts that could fail at run time.
 
 use crate::dofs::DofMap;
-use monolayer_elements::{Element, EvalPath, MAX_DOFS};
+use monolayer_elements::{Element, EvalPath, MAX_DOFS, StateError, StateReader};
 use std::any::Any;
 use std::marker::PhantomData;
 use std::ops::Range;
@@ -26,6 +26,49 @@ pub struct ElementSet<E> {
     dofs: Vec<u32>,
     dof_offsets: Vec<u32>,
     pair_offsets: Vec<u32>,
+}
+
+/// One element set's saved parameters and history ([`Model::save_state`]).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "simulator", derive(serde::Serialize, serde::Deserialize))]
+pub struct SetState {
+    /// The set's name.
+    pub name: String,
+    /// Its element count.
+    pub elements: usize,
+    /// Every element's numbers, in order.
+    pub values: Vec<f64>,
+}
+
+/// A saved state that does not fit the model it is restored into.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StateMismatch {
+    /// Another number of sets.
+    #[error("the saved state has {saved} element sets, the model {model}")]
+    Sets {
+        /// Sets saved.
+        saved: usize,
+        /// Sets of the model.
+        model: usize,
+    },
+    /// A set of another name or size.
+    #[error("saved set {saved} where the model has {model}")]
+    Set {
+        /// The saved set.
+        saved: String,
+        /// The model's.
+        model: String,
+    },
+    /// An element's numbers do not fit it.
+    #[error("set {set}, element {element}: {source}")]
+    Element {
+        /// The set.
+        set: String,
+        /// The element (its count: numbers left over at the end).
+        element: usize,
+        /// What did not fit.
+        source: StateError,
+    },
 }
 
 /// A malformed element set or model: the connectivity does not fit.
@@ -293,6 +336,14 @@ pub trait ElementGroup: Send + Sync {
     /// Sets the time step of every element.
     fn set_time_step(&mut self, dt: f64);
 
+    /// Every element's parameters and history, one after the other (see
+    /// [`Element::save_state`]).
+    fn save_state(&self) -> Vec<f64>;
+
+    /// Puts back what [`ElementGroup::save_state`] wrote: element `k`
+    /// fails with its error.
+    fn restore_state(&mut self, saved: &[f64]) -> Result<(), (usize, StateError)>;
+
     /// Assembles the elements in `range`: returns their energy, adds their
     /// residuals into the global `g` and, if `gross` is given, the
     /// magnitudes `|g_e|` of their contributions into it (the scale
@@ -350,6 +401,23 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
 
     fn set_time_step(&mut self, dt: f64) {
         self.elements.iter_mut().for_each(|e| e.set_time_step(dt));
+    }
+
+    fn save_state(&self) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.elements.iter().for_each(|e| e.save_state(&mut out));
+        out
+    }
+
+    fn restore_state(&mut self, saved: &[f64]) -> Result<(), (usize, StateError)> {
+        let mut from = StateReader::new(saved);
+        for (k, e) in self.elements.iter_mut().enumerate() {
+            e.restore_state(&mut from).map_err(|err| (k, err))?;
+        }
+        match from.remaining() {
+            0 => Ok(()),
+            _ => Err((self.elements.len(), StateError::Short { what: "end" })),
+        }
     }
 
     fn energy(&self, u: &[f64], range: Range<usize>) -> f64 {
@@ -571,6 +639,48 @@ impl Model {
     /// Sets the time step of every element.
     pub fn set_time_step(&mut self, dt: f64) {
         self.groups.iter_mut().for_each(|g| g.set_time_step(dt));
+    }
+
+    /// The parameters and history of every element, set by set — what a
+    /// checkpoint saves ([`monolayer_elements::state`]); connectivity is
+    /// not in it.
+    pub fn save_state(&self) -> Vec<SetState> {
+        self.groups
+            .iter()
+            .map(|g| SetState {
+                name: g.name().to_string(),
+                elements: g.len(),
+                values: g.save_state(),
+            })
+            .collect()
+    }
+
+    /// Puts back a [`Model::save_state`] into this model, which must have
+    /// the same sets (names, element counts, in order), as a model rebuilt
+    /// on the same topology has. Errors name the first set that differs;
+    /// the model is left partly restored then (rebuild it).
+    pub fn restore_state(&mut self, saved: &[SetState]) -> Result<(), StateMismatch> {
+        if saved.len() != self.groups.len() {
+            return Err(StateMismatch::Sets {
+                saved: saved.len(),
+                model: self.groups.len(),
+            });
+        }
+        for (g, s) in self.groups.iter_mut().zip(saved) {
+            if g.name() != s.name || g.len() != s.elements {
+                return Err(StateMismatch::Set {
+                    saved: format!("{} ({} elements)", s.name, s.elements),
+                    model: format!("{} ({} elements)", g.name(), g.len()),
+                });
+            }
+            g.restore_state(&s.values)
+                .map_err(|(element, source)| StateMismatch::Element {
+                    set: s.name.clone(),
+                    element,
+                    source,
+                })?;
+        }
+        Ok(())
     }
 
     /// Energy of every group, by name, in the order they were added.

@@ -69,6 +69,17 @@ impl<L: BarLaw, const D: usize> NodalBarN<L, D> {
 }
 
 impl<L: BarLaw, const D: usize> Element for NodalBarN<L, D> {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        self.law.save_state(out);
+    }
+
+    fn restore_state(
+        &mut self,
+        from: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        self.law.restore_state(from)
+    }
+
     fn name(&self) -> &'static str {
         "nodal_bar"
     }

@@ -127,6 +127,18 @@ impl<const D: usize> CellAreaN<D> {
 }
 
 impl<const D: usize> Element for CellAreaN<D> {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        out.extend([self.lambda, self.area0]);
+    }
+
+    fn restore_state(
+        &mut self,
+        from: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        [self.lambda, self.area0] = from.take_array("cell area: λ_A, A0")?;
+        Ok(())
+    }
+
     fn name(&self) -> &'static str {
         "cell_area"
     }

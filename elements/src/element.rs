@@ -77,6 +77,21 @@ pub trait Element: Send + Sync {
     /// read it). Default: time-independent.
     fn set_time_step(&mut self, _dt: f64) {}
 
+    /// Appends the element's parameters and history — everything
+    /// [`Element::commit`], [`Element::set_time_step`] or an edit may
+    /// change, connectivity aside — for a checkpoint ([`crate::state`]).
+    /// Default: nothing (an element whose parameters never change).
+    fn save_state(&self, _out: &mut Vec<f64>) {}
+
+    /// Puts back what [`Element::save_state`] wrote, reading it in the same
+    /// order. Default: nothing.
+    fn restore_state(
+        &mut self,
+        _from: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        Ok(())
+    }
+
     /// Energy, residual and tangent along the chosen path. `g` and `h` are
     /// overwritten (not accumulated).
     #[inline]

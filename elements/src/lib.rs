@@ -29,6 +29,7 @@ mod element;
 pub mod geometry;
 pub mod law;
 mod load;
+pub mod state;
 mod vertex_bar;
 mod xi_penalty;
 
@@ -39,5 +40,6 @@ pub use element::{Element, EvalPath, MAX_DOFS};
 pub use geometry::{Vertex, Xi};
 pub use load::{NodalLoad, NodalLoad3, NodalLoadN, PointSpring, PointSpring3, PointSpringN};
 pub use nalgebra;
+pub use state::{StateError, StateReader};
 pub use vertex_bar::{VertexBar, VertexBar3, VertexBarN};
 pub use xi_penalty::XiPenalty;

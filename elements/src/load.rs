@@ -42,6 +42,18 @@ impl<const D: usize> NodalLoadN<D> {
 }
 
 impl<const D: usize> Element for NodalLoadN<D> {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        out.extend(self.force.iter());
+    }
+
+    fn restore_state(
+        &mut self,
+        from: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        self.force = from.take_array::<D>("nodal load")?.into();
+        Ok(())
+    }
+
     fn name(&self) -> &'static str {
         "nodal_load"
     }
@@ -116,6 +128,20 @@ impl<const D: usize> PointSpringN<D> {
 }
 
 impl<const D: usize> Element for PointSpringN<D> {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        out.push(self.k);
+        out.extend(self.anchor.iter());
+    }
+
+    fn restore_state(
+        &mut self,
+        from: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        self.k = from.take("point spring: k")?;
+        self.anchor = from.take_array::<D>("point spring: anchor")?.into();
+        Ok(())
+    }
+
     fn name(&self) -> &'static str {
         "point_spring"
     }

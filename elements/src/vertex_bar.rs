@@ -87,6 +87,17 @@ impl<L: BarLaw, const D: usize> VertexBarN<L, D> {
 }
 
 impl<L: BarLaw, const D: usize> Element for VertexBarN<L, D> {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        self.law.save_state(out);
+    }
+
+    fn restore_state(
+        &mut self,
+        from: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        self.law.restore_state(from)
+    }
+
     fn name(&self) -> &'static str {
         "vertex_bar"
     }

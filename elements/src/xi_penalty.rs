@@ -94,6 +94,30 @@ impl XiPenalty {
 }
 
 impl Element for XiPenalty {
+    fn save_state(&self, out: &mut Vec<f64>) {
+        let XiPenalty {
+            lambda,
+            prev,
+            bound,
+            margin,
+        } = *self;
+        out.extend([lambda, prev[0], prev[1], bound, margin]);
+    }
+
+    fn restore_state(
+        &mut self,
+        from: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        let [lambda, p0, p1, bound, margin] = from.take_array("ξ-penalty")?;
+        *self = XiPenalty {
+            lambda,
+            prev: [p0, p1],
+            bound,
+            margin,
+        };
+        Ok(())
+    }
+
     fn name(&self) -> &'static str {
         "xi_penalty"
     }

@@ -115,6 +115,19 @@ impl Active {
 }
 
 impl BarLaw for Active {
+    crate::state::fields_state!(
+        Active {
+            k,
+            gamma,
+            eps_c,
+            theta,
+            dt,
+            rest,
+            length
+        },
+        flags { consistent }
+    );
+
     fn name(&self) -> &'static str {
         "active"
     }

@@ -196,6 +196,34 @@ impl BarLaw for AnyLaw {
     fn set_time_step(&mut self, dt: f64) {
         dispatch!(self, law => law.set_time_step(dt))
     }
+
+    /// The variant's code, then its fields.
+    fn save_state(&self, out: &mut Vec<f64>) {
+        out.push(self.code());
+        dispatch!(self, law => law.save_state(out))
+    }
+
+    /// Into the same variant only (a law's kind is not history).
+    fn restore_state(
+        &mut self,
+        from: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError> {
+        from.expect("law kind", self.code())?;
+        dispatch!(self, law => law.restore_state(from))
+    }
+}
+
+impl AnyLaw {
+    /// The variant as a number, for a saved state.
+    fn code(&self) -> f64 {
+        match self {
+            AnyLaw::Elastic(_) => 0.0,
+            AnyLaw::Active(_) => 1.0,
+            AnyLaw::PowerLaw(_) => 2.0,
+            AnyLaw::Maxwell(_) => 3.0,
+            AnyLaw::Dashpot(_) => 4.0,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -65,6 +65,13 @@ impl Dashpot {
 }
 
 impl BarLaw for Dashpot {
+    crate::state::fields_state!(Dashpot {
+        eta,
+        dt,
+        rest,
+        length
+    });
+
     fn name(&self) -> &'static str {
         "dashpot"
     }

@@ -100,6 +100,16 @@ impl Maxwell {
 }
 
 impl BarLaw for Maxwell {
+    crate::state::fields_state!(Maxwell {
+        k,
+        eta,
+        theta,
+        dt,
+        rest,
+        strain,
+        stress
+    });
+
     fn name(&self) -> &'static str {
         "maxwell"
     }

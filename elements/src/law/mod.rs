@@ -97,6 +97,15 @@ pub trait BarLaw: Send + Sync {
     /// Sets the time step of the next step.
     fn set_time_step(&mut self, _dt: f64) {}
 
+    /// Appends the law's parameters and history (see [`crate::state`]).
+    fn save_state(&self, out: &mut Vec<f64>);
+
+    /// Puts back what [`BarLaw::save_state`] wrote.
+    fn restore_state(
+        &mut self,
+        from: &mut crate::state::StateReader<'_>,
+    ) -> Result<(), crate::state::StateError>;
+
     /// The bar force (tension) `t = dW/dl` at current length `l` — positive
     /// in tension — for output. By the hand derivatives where the law has
     /// them, by AD of [`BarLaw::energy`] otherwise.
@@ -154,6 +163,8 @@ impl Elastic {
 }
 
 impl BarLaw for Elastic {
+    crate::state::fields_state!(Elastic { k, rest });
+
     fn name(&self) -> &'static str {
         "elastic"
     }

@@ -226,6 +226,17 @@ impl PowerLaw {
 }
 
 impl BarLaw for PowerLaw {
+    crate::state::fields_state!(PowerLaw {
+        k,
+        gamma,
+        eps_c,
+        n,
+        theta,
+        dt,
+        rest,
+        length
+    });
+
     fn name(&self) -> &'static str {
         "power"
     }
