@@ -68,8 +68,35 @@ enum Command {
         /// The pictures' formats: png, svg, or png,svg.
         #[arg(long, value_name = "FORMATS", default_value = "png")]
         format: String,
+        /// Write a checkpoint (checkpoint.cbor) after every N completed
+        /// steps: `monolayer resume` continues the run from it.
+        #[arg(long, value_name = "N")]
+        checkpoint_every: Option<usize>,
         #[command(flatten)]
         keys: SceneKeys,
+    },
+    /// Continue the run in a folder from its checkpoint (written with `run
+    /// --checkpoint-every N`): a failed, killed or finished run, optionally
+    /// extended. The result is bitwise that of the uninterrupted run.
+    Resume {
+        /// The run's folder.
+        dir: PathBuf,
+        /// Add this many steps to the last phase (a stretch's hold, a
+        /// wound's healing).
+        #[arg(long, default_value_t = 0)]
+        extend: usize,
+        /// Stop after the step that passes this many seconds.
+        #[arg(long, value_name = "SECONDS")]
+        time_limit: Option<f64>,
+        /// The memory (GB) the scene may be estimated to need.
+        #[arg(long, value_name = "GB")]
+        max_memory: Option<f64>,
+        /// The pictures' formats: png, svg, or png,svg.
+        #[arg(long, value_name = "FORMATS", default_value = "png")]
+        format: String,
+        /// Go on writing checkpoints after every N completed steps.
+        #[arg(long, value_name = "N")]
+        checkpoint_every: Option<usize>,
     },
     /// Run a parameter sweep: a base scene and keys with lists of values
     /// (a sweep file; see `monolayer::sweep`), a folder per point, points in
@@ -209,6 +236,7 @@ fn main() -> ExitCode {
         time_limit: None,
         max_memory: None,
         format: "png".into(),
+        checkpoint_every: None,
         keys: SceneKeys::default(),
     }) {
         Command::Run {
@@ -218,13 +246,36 @@ fn main() -> ExitCode {
             time_limit,
             max_memory,
             format,
+            checkpoint_every,
             keys,
         } => run(
             scene.as_deref().unwrap_or(DEFAULT_SCENE),
             out,
             force,
-            (time_limit, max_memory, &format),
+            &RunFlags {
+                time_limit,
+                max_memory,
+                format,
+                checkpoint_every,
+            },
             &keys,
+        ),
+        Command::Resume {
+            dir,
+            extend,
+            time_limit,
+            max_memory,
+            format,
+            checkpoint_every,
+        } => resume(
+            &dir,
+            extend,
+            &RunFlags {
+                time_limit,
+                max_memory,
+                format,
+                checkpoint_every,
+            },
         ),
         Command::Template { scene } => template(&scene),
         Command::Sweep {
@@ -471,28 +522,66 @@ fn validate(
     Ok(())
 }
 
+/// The options `run` and `resume` share.
+struct RunFlags {
+    time_limit: Option<f64>,
+    max_memory: Option<f64>,
+    format: String,
+    checkpoint_every: Option<usize>,
+}
+
 fn run(
     scene: &str,
     out: Option<PathBuf>,
     force: bool,
-    (time_limit, max_memory, format): (Option<f64>, Option<f64>, &str),
+    flags: &RunFlags,
     keys: &SceneKeys,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    use std::io::IsTerminal;
     if scene == "truss" {
         if !keys.set.is_empty() || keys.seed.is_some() {
             return Err("the truss has no scene file: --set and --seed do not apply".into());
         }
         return truss();
     }
-    if let Some(t) = time_limit.filter(|t| !(t.is_finite() && *t > 0.0)) {
-        return Err(format!("--time-limit {t}: expected a number of seconds > 0").into());
-    }
-    let max_memory = max_memory_bytes(max_memory)?;
-    let formats =
-        monolayer::output::ImageFormats::parse(format).map_err(|e| format!("--format: {e}"))?;
     let (label, loaded) = scene_of(scene, keys)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(&label));
+    execute(&label, &out, force, flags, |progress, options| {
+        monolayer::run::run_scene_into(&label, &loaded, &out, &mut (), progress, options)
+    })
+}
+
+fn resume(
+    dir: &std::path::Path,
+    extend: usize,
+    flags: &RunFlags,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let label = dir.file_name().map_or_else(
+        || dir.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    execute(&label, dir, false, flags, |progress, options| {
+        monolayer::run::resume_run(dir, extend, &mut (), progress, options)
+    })
+}
+
+/// Runs `go` with the flags' options, SIGINT handled, progress shown.
+fn execute(
+    label: &str,
+    out: &std::path::Path,
+    force: bool,
+    flags: &RunFlags,
+    go: impl FnOnce(
+        &mut dyn FnMut(usize, usize),
+        &monolayer::run::RunOptions,
+    ) -> Result<monolayer::run::RunSummary, monolayer::run::RunError>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use std::io::IsTerminal;
+    if let Some(t) = flags.time_limit.filter(|t| !(t.is_finite() && *t > 0.0)) {
+        return Err(format!("--time-limit {t}: expected a number of seconds > 0").into());
+    }
+    let max_memory = max_memory_bytes(flags.max_memory)?;
+    let formats = monolayer::output::ImageFormats::parse(&flags.format)
+        .map_err(|e| format!("--format: {e}"))?;
     // SIGINT: finish the step in progress, write a consistent folder; a
     // second one ends the process at once
     let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -511,10 +600,10 @@ fn run(
     {
         bar.set_style(style);
     }
-    bar.set_message(label.clone());
+    bar.set_message(label.to_string());
     let started = std::time::Instant::now();
     let mut last_line: Option<std::time::Instant> = None;
-    let progress = |k: usize, n: usize| {
+    let mut progress = |k: usize, n: usize| {
         if terminal {
             bar.set_length(n as u64);
             bar.set_position(k as u64);
@@ -528,17 +617,17 @@ fn run(
     };
     let options = monolayer::run::RunOptions {
         force,
-        time_limit,
+        time_limit: flags.time_limit,
         interrupt: Some(interrupt),
         max_memory,
         formats,
         max_disk: None,
+        checkpoint_every: flags.checkpoint_every,
     };
-    let summary =
-        monolayer::run::run_scene_into(&label, &loaded, &out, &mut (), progress, &options);
+    let summary = go(&mut progress, &options);
     bar.finish_and_clear();
     let summary = summary?;
-    report(&label, &summary, &out);
+    report(&summary.scene, &summary, out);
     Ok(())
 }
 

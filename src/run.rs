@@ -2,21 +2,19 @@
 //! ParaView frames and the pictures a user looks at (spec §11).
 
 use crate::model::Model;
+use crate::output::Checkpoint;
 use crate::output::{
     self, Colouring, Column, Frame, ImageFormats, Mark, PvdWriter, RunDir, RunDirError,
     SeriesWriter, Status, TissueFigure, write_summary_json,
 };
-use crate::pipeline::{Body, HookError, Hooks, SceneHooks, StepObserver};
+use crate::pipeline::{self, Body, HookError, Hooks, SavedSimulation, SceneHooks, StepObserver};
 use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
 use crate::scenes::Scene;
 use crate::scenes::aggregate::{AggregateExtension, AggregateStep, run_aggregate_with_hooks};
-use crate::scenes::extension::{Extension, ExtensionStep, run_extension_with_hooks};
+use crate::scenes::extension::{Extension, ExtensionProtocol, ExtensionStep};
 use crate::scenes::pull::S3Material;
-use crate::scenes::stretch::{
-    Remodel, SceneError, Stretch, StretchStep, Surface, run_stretch_with_hooks,
-    run_surface_stretch_with_hooks,
-};
-use crate::scenes::wound::{WoundHealing, WoundStep, run_wound_with_hooks};
+use crate::scenes::stretch::{Remodel, SceneError, Stretch, StretchProtocol, StretchStep, Surface};
+use crate::scenes::wound::{WoundHealing, WoundProtocol, WoundStep};
 use crate::system::System;
 use crate::tissue::Energies;
 use std::ops::ControlFlow;
@@ -276,6 +274,12 @@ pub enum RunError {
         /// The last step completed.
         step: usize,
     },
+    /// A checkpoint cannot be read.
+    #[error(transparent)]
+    Checkpoint(#[from] output::CheckpointError),
+    /// What a checkpoint or a resume asks for cannot be done.
+    #[error("{0}")]
+    Resume(String),
     /// The run passed its time limit.
     #[error(
         "time limit of {seconds} s reached after step {step}: the folder holds every step up to it"
@@ -755,6 +759,17 @@ struct Recorder<'a> {
     progress: &'a mut dyn FnMut(usize, usize),
     /// Told of the first write error: the run stops after that step.
     stop: &'a Stop,
+    /// Checkpoints, if the run writes them.
+    checkpoints: Option<Checkpoints>,
+}
+
+/// What a recorder keeps to write checkpoints.
+struct Checkpoints {
+    every: usize,
+    scene: String,
+    scene_file: String,
+    /// The series' rows so far.
+    rows: Vec<ciborium::Value>,
 }
 
 impl<'a> Recorder<'a> {
@@ -778,8 +793,57 @@ impl<'a> Recorder<'a> {
             last_frame: None,
             total,
             progress,
+            checkpoints: stop
+                .checkpoints
+                .as_ref()
+                .map(|(every, scene, file)| Checkpoints {
+                    every: *every,
+                    scene: scene.clone(),
+                    scene_file: file.clone(),
+                    rows: Vec::new(),
+                }),
             stop,
         })
+    }
+
+    /// Continues the outputs of the run `resume` is a checkpoint of: its
+    /// rows back in the series (the same bytes), its frames back in the
+    /// collection. Returns the rows and the simulation to continue from.
+    fn resume<R: SeriesRow + serde::Serialize + serde::de::DeserializeOwned, S>(
+        &mut self,
+        resume: Option<Checkpoint>,
+    ) -> Result<(Vec<R>, Option<SavedSimulation<S>>), RunError>
+    where
+        S: serde::de::DeserializeOwned,
+    {
+        let Some(c) = resume else {
+            return Ok((Vec::new(), None));
+        };
+        let bad = |what: String| {
+            RunError::Resume(format!(
+                "the checkpoint does not fit the scene '{}': {what}",
+                c.scene
+            ))
+        };
+        let rows: Vec<R> = c
+            .rows
+            .iter()
+            .map(output::checkpoint::from_value)
+            .collect::<Result<_, _>>()
+            .map_err(bad)?;
+        let saved: SavedSimulation<S> =
+            output::checkpoint::from_value(&c.simulation).map_err(bad)?;
+        for row in &rows {
+            self.row(row)?;
+            if let Some(k) = &mut self.checkpoints {
+                k.rows.push(output::checkpoint::to_value(row).map_err(bad)?);
+            }
+        }
+        for (time, file) in &c.frames {
+            self.pvd.add(*time, file.clone())?;
+        }
+        self.pvd.write()?;
+        Ok((rows, Some(saved)))
     }
 
     /// Keeps the first error of an output written during the run (and
@@ -853,7 +917,7 @@ impl<'a> Recorder<'a> {
     }
 }
 
-impl<R: SeriesRow, B: Body> StepObserver<R, B> for Recorder<'_> {
+impl<R: SeriesRow + serde::Serialize, B: Body> StepObserver<R, B> for Recorder<'_> {
     fn converged(&mut self, tissue: &B, system: &System, state: &[f64], record: &R) {
         (self.progress)(record.step(), self.total);
         if self.failure.is_some() {
@@ -884,6 +948,47 @@ impl<R: SeriesRow, B: Body> StepObserver<R, B> for Recorder<'_> {
             let written = self.row(record);
             self.keep(written);
         }
+        if let Some(k) = &mut self.checkpoints {
+            match output::checkpoint::to_value(record) {
+                Ok(v) => k.rows.push(v),
+                Err(what) => {
+                    let path = self.out.join(output::CHECKPOINT_FILE);
+                    self.keep(Err(output::OutputError::Invalid { path, what }));
+                }
+            }
+        }
+    }
+
+    fn checkpoint_wanted(&self, step: usize) -> bool {
+        self.failure.is_none()
+            && self
+                .checkpoints
+                .as_ref()
+                .is_some_and(|k| step.is_multiple_of(k.every))
+    }
+
+    fn checkpoint(&mut self, saved: SavedSimulation<B::Saved>) {
+        let Some(k) = &self.checkpoints else {
+            return;
+        };
+        let path = self.out.join(output::CHECKPOINT_FILE);
+        let written = output::checkpoint::to_value(&saved)
+            .map_err(|what| output::OutputError::Invalid {
+                path: path.clone(),
+                what,
+            })
+            .and_then(|simulation| {
+                Checkpoint::new(
+                    &k.scene,
+                    &k.scene_file,
+                    saved.step,
+                    k.rows.clone(),
+                    self.pvd.entries().to_vec(),
+                    simulation,
+                )
+                .write(&path)
+            });
+        self.keep(written);
     }
 }
 
@@ -1212,12 +1317,17 @@ pub struct RunOptions {
     /// The disk space (bytes) the outputs may be estimated to take;
     /// `None`: what the output folder's file system has free.
     pub max_disk: Option<f64>,
+    /// Write a checkpoint (`checkpoint.cbor`) after every this many
+    /// completed steps, to continue the run from ([`resume_run`]).
+    pub checkpoint_every: Option<usize>,
 }
 
 /// What ends a run after its current step: an interruption, the time
 /// limit, an output that could not be written.
 struct Stop {
     options: RunOptions,
+    /// Checkpoints: every how many steps, the scene's label and file.
+    checkpoints: Option<(usize, String, String)>,
     started: Instant,
     output_failed: AtomicBool,
     /// Why the run stopped, and after which step.
@@ -1235,6 +1345,7 @@ impl Stop {
     fn new(options: &RunOptions) -> Self {
         Self {
             options: options.clone(),
+            checkpoints: None,
             started: Instant::now(),
             output_failed: AtomicBool::new(false),
             stopped: std::sync::Mutex::new(None),
@@ -1330,20 +1441,116 @@ pub fn run_scene_into(
     // the disk estimate multiplies steps: only of a valid scene
     scene.validate()?;
     check_disk(scene, out, options.max_disk)?;
+    let template = scene_template(name, scene, options)?;
     let dir = RunDir::open(out, name, &format!("{scene:?}"), options.force)?;
-    // the scene as a file: `monolayer run out/…/scene.toml` runs it again
-    // (overrides included); a scene the format cannot express has none, and
-    // a user's scene.toml left in the folder (--force) is kept
-    let user_file = out.join(output::SCENE_FILE).exists();
-    let scene_file = crate::scene_file::template(
+    run_in(
+        name,
+        scene,
+        template,
+        dir,
+        hooks,
+        &mut progress,
+        options,
+        None,
+    )
+}
+
+/// The scene as a scene file, checked to be one a checkpoint can keep when
+/// the run writes checkpoints.
+fn scene_template(
+    name: &str,
+    scene: &Scene,
+    options: &RunOptions,
+) -> Result<Option<String>, RunError> {
+    let template = crate::scene_file::template(
         scene,
         &format!(
             "{}'{name}' in this folder (`monolayer run scene.toml` repeats it).",
             output::SCENE_FILE_HEADER
         ),
     )
-    .ok()
-    .filter(|_| !user_file);
+    .ok();
+    if let Some(every) = options.checkpoint_every {
+        checkpointable(scene, every, &template)?;
+    }
+    Ok(template)
+}
+
+/// Continues the run in folder `out` from its checkpoint
+/// (`checkpoint.cbor`, written with [`RunOptions::checkpoint_every`]),
+/// `extend` steps longer (added to the last phase: a stretch's hold, a
+/// wound's healing) — a failed, killed or finished run. The folder is
+/// taken back ([`RunDir::resume`]): the frames after the checkpoint's step
+/// go, the series and the collection are rewritten from the checkpoint,
+/// and the steps after it run as the uninterrupted run would have run
+/// them: its series, summary (wall times aside) and frames are bitwise
+/// those of a run of the extended scene from the start.
+pub fn resume_run(
+    out: &Path,
+    extend: usize,
+    hooks: &mut dyn SceneHooks,
+    mut progress: impl FnMut(usize, usize),
+    options: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    let checkpoint = Checkpoint::read(&out.join(output::CHECKPOINT_FILE))?;
+    let mut scene = crate::scene_file::parse(&checkpoint.scene_file, "the checkpoint's scene")
+        .map_err(|e| RunError::Resume(format!("the checkpoint's scene: {e}")))?;
+    let added = match &mut scene {
+        Scene::Stretch(s) => Some(&mut s.hold_steps),
+        Scene::Wound(w) => Some(&mut w.heal_steps),
+        _ => None,
+    };
+    match added {
+        Some(steps) => *steps = steps.saturating_add(extend),
+        None if extend > 0 => {
+            return Err(RunError::Resume(
+                "--extend: only a stretch (its hold) or a wound (its healing) can be extended"
+                    .into(),
+            ));
+        }
+        None => {}
+    }
+    check_memory(&scene, options.max_memory)?;
+    scene.validate()?;
+    check_disk(&scene, out, options.max_disk)?;
+    let name = checkpoint.scene.clone();
+    let template = scene_template(&name, &scene, options)?;
+    let dir = RunDir::resume(out, &name, &format!("{scene:?}"), checkpoint.step)?;
+    run_in(
+        &name,
+        &scene,
+        template,
+        dir,
+        hooks,
+        &mut progress,
+        options,
+        Some(checkpoint),
+    )
+}
+
+/// [`run_scene_into`] in the folder taken, from the start or from
+/// `resume`.
+#[allow(clippy::too_many_arguments)]
+fn run_in(
+    name: &str,
+    scene: &Scene,
+    template: Option<String>,
+    dir: RunDir,
+    hooks: &mut dyn SceneHooks,
+    progress: &mut dyn FnMut(usize, usize),
+    options: &RunOptions,
+    resume: Option<Checkpoint>,
+) -> Result<RunSummary, RunError> {
+    let out = &dir.path().to_path_buf();
+    // the scene as a file: `monolayer run out/…/scene.toml` runs it again
+    // (overrides included); a scene the format cannot express has none, and
+    // a user's scene.toml left in the folder (--force) is kept
+    let user_file = output::run_dir::is_user_scene_file(&out.join(output::SCENE_FILE));
+    let mut stop = Stop::new(options);
+    if let (Some(every), Some(text)) = (options.checkpoint_every, &template) {
+        stop.checkpoints = Some((every, name.to_string(), text.clone()));
+    }
+    let scene_file = template.filter(|_| !user_file);
     if let Some(text) = &scene_file {
         let path = out.join(output::SCENE_FILE);
         output::run_dir::write_atomically(&path, |tmp| {
@@ -1353,15 +1560,18 @@ pub fn run_scene_into(
             })
         })?;
     }
-    let stop = Stop::new(options);
     let mut guarded = Guarded { hooks, stop: &stop };
     let hooks: &mut dyn SceneHooks = &mut guarded;
-    let p = &mut progress;
+    let p = progress;
+    let r = resume;
     let mut result = match scene {
-        Scene::Stretch(s) => run_stretch_scene(&stop, name, s, out, hooks, p),
-        Scene::Wound(w) => run_wound_scene(&stop, name, w, out, hooks, p),
-        Scene::Extension(e) => run_extension_scene(&stop, name, e, out, hooks, p),
-        Scene::Aggregate(a) => run_aggregate_scene(&stop, name, a, out, hooks, p),
+        Scene::Stretch(s) => run_stretch_scene(&stop, name, s, out, hooks, p, r),
+        Scene::Wound(w) => run_wound_scene(&stop, name, w, out, hooks, p, r),
+        Scene::Extension(e) => run_extension_scene(&stop, name, e, out, hooks, p, r),
+        Scene::Aggregate(a) => match r {
+            None => run_aggregate_scene(&stop, name, a, out, hooks, p),
+            Some(_) => Err(RunError::Resume(AGGREGATE_CHECKPOINTS.into())),
+        },
     };
     match (stop.stopped(), &result) {
         (Some((StopReason::Interrupted, step)), Ok(_)) => {
@@ -1387,6 +1597,34 @@ pub fn run_scene_into(
     result
 }
 
+/// What a 3D aggregate cannot do yet.
+const AGGREGATE_CHECKPOINTS: &str =
+    "checkpoints of a 3D aggregate are not supported yet (its tetrahedralisation is not saved)";
+
+/// Whether a checkpoint of `scene` can keep it as its scene file
+/// `template` (which must give the scene back exactly): an error for a
+/// scene that cannot be checkpointed.
+fn checkpointable(scene: &Scene, every: usize, template: &Option<String>) -> Result<(), RunError> {
+    let refuse = |why: String| Err(RunError::Resume(format!("--checkpoint-every: {why}")));
+    if every == 0 {
+        return refuse("the interval must be ≥ 1 step".into());
+    }
+    if matches!(scene, Scene::Aggregate(_)) {
+        return refuse(AGGREGATE_CHECKPOINTS.into());
+    }
+    let Some(text) = template else {
+        return refuse(
+            "the scene cannot be written as a scene file, which a checkpoint keeps".into(),
+        );
+    };
+    let back = crate::scene_file::parse(text, "the scene file")
+        .map_err(|e| RunError::Resume(e.to_string()))?;
+    if format!("{back:?}") != format!("{scene:?}") {
+        return refuse("the scene's file does not give the scene back exactly".into());
+    }
+    Ok(())
+}
+
 /// The stretch scene `scene`, labelled `name`: `reaction.png` and
 /// `tissue_final.png` (cells coloured by area change) besides the series,
 /// summary and frames.
@@ -1397,16 +1635,21 @@ fn run_stretch_scene(
     out: &Path,
     hooks: &mut dyn SceneHooks,
     progress: &mut dyn FnMut(usize, usize),
+    resume: Option<Checkpoint>,
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
     let mut recorder = Recorder::create(out, scene.steps + scene.hold_steps, progress, stop)?;
-    let (steps, remodel_seconds) = if scene.surface.is_plane() {
-        let run = run_stretch_with_hooks(scene, hooks, &mut recorder)?;
-        (run.steps, run.remodel_seconds)
+    let r = &mut recorder;
+    let (mut steps, (done, remodel_seconds)) = if scene.surface.is_plane() {
+        let (rows, saved) = r.resume(resume)?;
+        let run = pipeline::run_from(&mut StretchProtocol::<2>::new(scene), hooks, r, saved)?;
+        (rows, (run.steps, run.remodel_seconds))
     } else {
-        let run = run_surface_stretch_with_hooks(scene, hooks, &mut recorder)?;
-        (run.steps, run.remodel_seconds)
+        let (rows, saved) = r.resume(resume)?;
+        let run = pipeline::run_from(&mut StretchProtocol::<3>::new(scene), hooks, r, saved)?;
+        (rows, (run.steps, run.remodel_seconds))
     };
+    steps.extend(done);
     let last_frame = recorder.finish()?;
     let surface = match scene.surface {
         Surface::Plane => "",
@@ -1500,6 +1743,7 @@ fn run_wound_scene(
     out: &Path,
     hooks: &mut dyn SceneHooks,
     progress: &mut dyn FnMut(usize, usize),
+    resume: Option<Checkpoint>,
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
     let mut recorder = Recorder::create(out, scene.steps(), progress, stop)?;
@@ -1517,7 +1761,10 @@ fn run_wound_scene(
         );
         recorder.pictures.push((at, file, title));
     }
-    let run = run_wound_with_hooks(scene, hooks, &mut recorder)?;
+    let (mut rows, saved) = recorder.resume(resume)?;
+    let mut run = pipeline::run_from(&mut WoundProtocol::new(scene), hooks, &mut recorder, saved)?;
+    rows.append(&mut run.steps);
+    run.steps = rows;
     recorder.finish()?;
     // r_A = 100 % at the ablation itself (the end of the contraction phase)
     let ablated_at = run.steps.iter().rfind(|s| s.phase == 0).map(|s| s.time);
@@ -1611,10 +1858,13 @@ fn run_extension_scene(
     out: &Path,
     hooks: &mut dyn SceneHooks,
     progress: &mut dyn FnMut(usize, usize),
+    resume: Option<Checkpoint>,
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
     let mut recorder = Recorder::create(out, scene.steps, progress, stop)?;
-    let steps = run_extension_with_hooks(scene, hooks, &mut recorder)?;
+    let (mut steps, saved) = recorder.resume(resume)?;
+    let protocol = &mut ExtensionProtocol::new(scene);
+    steps.extend(pipeline::run_from(protocol, hooks, &mut recorder, saved)?.steps);
     recorder.finish()?;
     let points: Vec<(f64, f64)> = steps.iter().map(|s| (s.displacement, s.force)).collect();
     draw_pictures(out, "force_displacement", stop.options.formats, |path| {

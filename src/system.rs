@@ -27,11 +27,11 @@
 
 use crate::assembly::Assembler;
 use crate::dofs::{Constraints, DofMap};
-use crate::model::{ConnectivityError, ElementSet, Model, SetHandle};
+use crate::model::{ConnectivityError, ElementSet, Model, SetHandle, SetState, StateMismatch};
 use crate::solver::{
     ConvergenceTest, LineSearch, LinearSolver, ModePenalty, Newton, NewtonOptions, NewtonReport,
-    Observer, Penalised, PenalisedSolver, Problem, SoftModes, SolveError, SparseCholesky, newton,
-    soft_modes,
+    Observer, OrderingState, Penalised, PenalisedSolver, Problem, SoftModes, SolveError,
+    SparseCholesky, newton, soft_modes,
 };
 use faer::sparse::SymbolicSparseColMatRef;
 use monolayer_elements::Element;
@@ -177,6 +177,28 @@ impl System {
             assembler,
             linear,
         })
+    }
+
+    /// The fill-reducing ordering of its linear solver, as a checkpoint
+    /// saves it (see [`SparseCholesky::ordering_state`]).
+    pub fn ordering_state(&self) -> Option<OrderingState> {
+        self.linear.ordering_state()
+    }
+
+    /// Re-analyses its linear solver exactly as the system `state` was
+    /// saved from (same model and constraints), so that a restarted run
+    /// factorises bit for bit as the run did ([`SparseCholesky::restored`]).
+    pub fn restore_ordering(&mut self, state: &OrderingState) -> Result<(), SetupError> {
+        self.linear =
+            SparseCholesky::restored(self.assembler.pattern(), self.linear.options(), state)
+                .map_err(SetupError::Symbolic)?;
+        Ok(())
+    }
+
+    /// Puts back every element's parameters and history
+    /// ([`Model::restore_state`]); connectivity is untouched.
+    pub fn restore_elements(&mut self, saved: &[SetState]) -> Result<(), StateMismatch> {
+        self.model.restore_state(saved)
     }
 
     /// The model (read-only: its connectivity made the pattern).

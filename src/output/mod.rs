@@ -22,6 +22,7 @@
 //! [`OutputError`] that names the file and the problem (the column and row
 //! of a non-finite value, the field whose length is wrong, …).
 
+pub mod checkpoint;
 mod frame;
 mod plot;
 pub mod run_dir;
@@ -32,6 +33,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
+pub use checkpoint::{CHECKPOINT_FILE, Checkpoint, CheckpointError};
 pub use frame::{Field, FieldKind, Frame, FrameError};
 pub use plot::{
     Colouring, DEFAULT_PLOT_SIZE, Mark, TissueFigure, TissueView, plot_frame, plot_series,

@@ -116,8 +116,15 @@ pub fn is_run_file(name: &str) -> bool {
             super::SUMMARY_FILE,
             super::PVD_FILE,
             MANIFEST_FILE,
+            super::CHECKPOINT_FILE,
         ]
         .contains(&name)
+}
+
+/// Whether a `scene.toml` at `path` is a user's (there, and not written by
+/// a run).
+pub fn is_user_scene_file(path: &Path) -> bool {
+    path.exists() && !written_scene_file(path)
 }
 
 /// Whether the `scene.toml` at `path` is one a run wrote (it starts with
@@ -179,6 +186,62 @@ impl RunDir {
         parameters: &str,
         force: bool,
     ) -> Result<Self, RunDirError> {
+        let taken = Self::lock(path, scene, parameters)?;
+        if let Err(e) = taken.clear(force) {
+            let _ = std::fs::remove_file(path.join(LOCK_FILE));
+            return Err(e);
+        }
+        Ok(taken)
+    }
+
+    /// Takes `path` back to continue its run after step `step` (`monolayer
+    /// resume`): the manifest goes first (the folder is a run in progress
+    /// again), then the indices the continued run rewrites (`frames.pvd`,
+    /// `series.csv`, `summary.json`) and the frames after `step`; the
+    /// frames up to it, the pictures, the scene file and the checkpoint
+    /// stay.
+    pub fn resume(
+        path: &Path,
+        scene: &str,
+        parameters: &str,
+        step: usize,
+    ) -> Result<Self, RunDirError> {
+        let taken = Self::lock(path, scene, parameters)?;
+        let later_frame = |name: &str| {
+            name.strip_prefix("frame_")
+                .and_then(|n| n.get(..6))
+                .and_then(|n| n.parse::<usize>().ok())
+                .is_some_and(|k| k > step)
+        };
+        let mut doomed: Vec<String> = std::fs::read_dir(path)
+            .map_err(|e| io_error(path, e))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| {
+                [
+                    MANIFEST_FILE,
+                    super::PVD_FILE,
+                    super::SUMMARY_FILE,
+                    super::SERIES_FILE,
+                ]
+                .contains(&n.as_str())
+                    || later_frame(n)
+                    || n.starts_with(".tmp-")
+            })
+            .collect();
+        doomed.sort_by_key(|n| n != MANIFEST_FILE);
+        for name in doomed {
+            let file = path.join(&name);
+            if let Err(e) = std::fs::remove_file(&file) {
+                let _ = std::fs::remove_file(path.join(LOCK_FILE));
+                return Err(io_error(&file, e).into());
+            }
+        }
+        Ok(taken)
+    }
+
+    /// Creates `path` if need be and takes its lock.
+    fn lock(path: &Path, scene: &str, parameters: &str) -> Result<Self, RunDirError> {
         std::fs::create_dir_all(path).map_err(|e| io_error(path, e))?;
         let lock = path.join(LOCK_FILE);
         // a live run's lock refuses; a dead one's is taken over
@@ -204,16 +267,11 @@ impl RunDir {
                 _ => RunDirError::Io(io_error(&lock, e)),
             })?;
         writeln!(file, "{}", std::process::id()).map_err(|e| io_error(&lock, e))?;
-        let taken = Self {
+        Ok(Self {
             path: path.to_path_buf(),
             scene: scene.to_string(),
             hash: fnv1a(parameters),
-        };
-        if let Err(e) = taken.clear(force) {
-            let _ = std::fs::remove_file(&lock);
-            return Err(e);
-        }
-        Ok(taken)
+        })
     }
 
     /// Removes the previous run's files; refuses foreign ones unless

@@ -9,9 +9,22 @@ use crate::scenes::stretch::{Remodel, SceneError};
 use crate::solver::{NewtonOptions, NewtonReport, SolveError};
 use crate::system::System;
 use crate::tissue::Tissue;
+use crate::tissue::saved::SavedTissue;
+
+/// What a 3D aggregate cannot do yet.
+const CHECKPOINTS: &str = "checkpoints of a 3D aggregate (its tetrahedralisation is not saved yet)";
 
 impl Body for Tissue<2> {
     type Remodel = Remodel;
+    type Saved = SavedTissue;
+
+    fn save(&self) -> Result<SavedTissue, SceneError> {
+        Ok(self.saved())
+    }
+
+    fn restored(&self, saved: SavedTissue) -> Result<Self, SceneError> {
+        Ok(Tissue::restored(self, saved)?)
+    }
 
     fn initial_state(&self) -> Vec<f64> {
         Tissue::initial_state(self)
@@ -62,6 +75,15 @@ impl Body for Tissue<2> {
 /// its start.
 impl Body for Tissue<3> {
     type Remodel = Remodel;
+    type Saved = SavedTissue;
+
+    fn save(&self) -> Result<SavedTissue, SceneError> {
+        Ok(self.saved())
+    }
+
+    fn restored(&self, saved: SavedTissue) -> Result<Self, SceneError> {
+        Ok(Tissue::restored(self, saved)?)
+    }
 
     fn initial_state(&self) -> Vec<f64> {
         Tissue::initial_state(self)
@@ -151,6 +173,15 @@ impl Body for Tissue<3> {
 /// policy (no map: the EPM is the planar hybrid model's).
 impl Body for crate::aggregate::Aggregate {
     type Remodel = crate::remodel::RestPolicy;
+    type Saved = ();
+
+    fn save(&self) -> Result<(), SceneError> {
+        Err(SceneError::Unsupported(CHECKPOINTS))
+    }
+
+    fn restored(&self, _saved: ()) -> Result<Self, SceneError> {
+        Err(SceneError::Unsupported(CHECKPOINTS))
+    }
 
     fn initial_state(&self) -> Vec<f64> {
         crate::aggregate::Aggregate::initial_state(self)

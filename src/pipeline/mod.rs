@@ -30,11 +30,11 @@
 //! every row's [`crate::tissue::Energies::other`], by set name.
 
 use crate::dofs::Constraints;
-use crate::model::Model;
+use crate::model::{Model, SetState};
 use crate::output::Frame;
 use crate::remodel::{EquilibriumMap, MapReport};
 use crate::scenes::stretch::SceneError;
-use crate::solver::{NewtonOptions, NewtonReport, SolveError};
+use crate::solver::{NewtonOptions, NewtonReport, OrderingState, SolveError};
 use crate::system::System;
 use crate::tissue::Tissue;
 use std::ops::ControlFlow;
@@ -62,6 +62,18 @@ pub trait Body: Sized {
 
     /// Its picture at the state `u` (for the VTK frames and figures).
     fn frame(&self, model: &Model, u: &[f64], time: f64) -> Frame;
+
+    /// What a checkpoint keeps of the body beyond the scene it was built
+    /// from (its topology, what the protocol changed).
+    type Saved: serde::Serialize + serde::de::DeserializeOwned;
+
+    /// The body as a checkpoint keeps it.
+    fn save(&self) -> Result<Self::Saved, SceneError>;
+
+    /// The body `saved` was saved from, `self` being the one the same
+    /// scene builds at its start (its DOF layout; the pipeline then builds
+    /// its model and puts back the elements' state).
+    fn restored(&self, saved: Self::Saved) -> Result<Self, SceneError>;
 
     /// The remodel stage after the converged, committed step `step` at
     /// state `u` with model `model`: a new topology from the current
@@ -227,6 +239,45 @@ pub trait StepObserver<R, B = Tissue> {
     fn completed(&mut self, record: &R) {
         let _ = record;
     }
+
+    /// Whether it wants the simulation saved after completed step `step`
+    /// (a checkpoint; see [`StepObserver::checkpoint`]).
+    fn checkpoint_wanted(&self, step: usize) -> bool {
+        let _ = step;
+        false
+    }
+
+    /// The simulation after a completed step it asked for
+    /// ([`StepObserver::checkpoint_wanted`]), remodelling done: what
+    /// [`run_from`] continues from, bit for bit.
+    fn checkpoint(&mut self, saved: SavedSimulation<B::Saved>)
+    where
+        B: Body,
+    {
+        let _ = saved;
+    }
+}
+
+/// A simulation after a completed step, as a checkpoint keeps it:
+/// everything the next steps depend on, and nothing a rebuild from the
+/// scene gives back (connectivity, DOF layout, factorisations).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct SavedSimulation<S> {
+    /// The last step completed.
+    pub step: usize,
+    /// The body (topology, what the protocol changed).
+    pub body: S,
+    /// The state.
+    pub state: Vec<f64>,
+    /// Every element's parameters and history, set by set.
+    pub elements: Vec<SetState>,
+    /// The linear solver's fill-reducing ordering (inherited orderings
+    /// make round-off depend on the run's history).
+    pub ordering: Option<OrderingState>,
+    /// The orderings the Equilibrium-Preserving Map passes on.
+    pub map: [Option<OrderingState>; 3],
+    /// The protocol's own state ([`Protocol::save`]).
+    pub protocol: Vec<f64>,
 }
 
 impl<R, B> StepObserver<R, B> for () {}
@@ -300,6 +351,24 @@ pub trait Protocol {
     /// [`Protocol::span`] of `step`) into the simulation: grip positions in
     /// the state, forces in the protocol's sets.
     fn load(&mut self, step: usize, at: f64, sim: &mut Simulation<Self::Body>);
+
+    /// What a checkpoint keeps of the protocol's own state (what its
+    /// steps change beyond the tissue: a reference measured at ablation,
+    /// a load level); restored after [`Protocol::tissue`] on a restart.
+    fn save(&self) -> Vec<f64> {
+        Vec::new()
+    }
+
+    /// Puts back what [`Protocol::save`] wrote.
+    fn restore(&mut self, saved: &[f64]) -> Result<(), SceneError> {
+        match saved {
+            [] => Ok(()),
+            _ => Err(SceneError::Checkpoint(format!(
+                "the saved protocol has {} numbers, this protocol none",
+                saved.len()
+            ))),
+        }
+    }
 
     /// The row of a converged step.
     fn record(
@@ -384,12 +453,43 @@ where
     H: Hooks<P::Body> + ?Sized,
     O: StepObserver<P::Record, P::Body> + ?Sized,
 {
+    run_from(protocol, hooks, observer, None)
+}
+
+/// [`run`], continuing from `saved` (a checkpoint of a run of the same
+/// protocol) when given: the steps after `saved.step`, bit for bit those
+/// the run would have done. [`Run::steps`] holds the rows of those steps
+/// only.
+pub fn run_from<P, H, O>(
+    protocol: &mut P,
+    hooks: &mut H,
+    observer: &mut O,
+    saved: Option<SavedSimulation<<P::Body as Body>::Saved>>,
+) -> Result<Run<P::Record, P::Body>, SceneError>
+where
+    P: Protocol + ?Sized,
+    H: Hooks<P::Body> + ?Sized,
+    O: StepObserver<P::Record, P::Body> + ?Sized,
+{
     let started = Instant::now();
     let mut remodel_seconds = 0.0;
     let mut sim = prepare(protocol, hooks)?;
     let steps = protocol.steps();
+    let first = match saved {
+        Some(saved) => {
+            let step = saved.step;
+            if step >= steps {
+                return Err(SceneError::Checkpoint(format!(
+                    "the checkpoint is of step {step}, the scene has {steps} steps: nothing to continue"
+                )));
+            }
+            sim = restore(protocol, hooks, &sim.tissue, saved)?;
+            step + 1
+        }
+        None => 1,
+    };
     let mut rows = Vec::with_capacity(steps.min(1 << 16));
-    for step in 1..=steps {
+    for step in first..=steps {
         // 1. begin
         if let Some(r) = protocol.begin(step, &mut sim)? {
             sim.system = install(protocol, hooks, &r.tissue, &r.state, r.model, None)?;
@@ -428,6 +528,9 @@ where
         }
         observer.completed(&record);
         rows.push(record);
+        if observer.checkpoint_wanted(step) {
+            observer.checkpoint(save(protocol, &sim, step)?);
+        }
     }
     Ok(Run {
         tissue: sim.tissue,
@@ -436,6 +539,60 @@ where
         steps: rows,
         seconds: started.elapsed().as_secs_f64(),
         remodel_seconds,
+    })
+}
+
+/// The simulation after completed step `step`, as a checkpoint keeps it.
+fn save<P: Protocol + ?Sized>(
+    protocol: &P,
+    sim: &Simulation<P::Body>,
+    step: usize,
+) -> Result<SavedSimulation<<P::Body as Body>::Saved>, SceneError> {
+    Ok(SavedSimulation {
+        step,
+        body: sim.tissue.save()?,
+        state: sim.state.clone(),
+        elements: sim.system.model().save_state(),
+        ordering: sim.system.ordering_state(),
+        map: sim.mapper.orderings().clone(),
+        protocol: protocol.save(),
+    })
+}
+
+/// The simulation `saved` was saved from, `initial` being the body the
+/// protocol builds at its start: the protocol's state put back, the body
+/// restored, its model built with the hooks' and protocol's sets, every
+/// element's state and the solvers' orderings put back.
+fn restore<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
+    protocol: &mut P,
+    hooks: &mut H,
+    initial: &P::Body,
+    saved: SavedSimulation<<P::Body as Body>::Saved>,
+) -> Result<Simulation<P::Body>, SceneError> {
+    let mismatch = |what: String| SceneError::Checkpoint(what);
+    protocol.restore(&saved.protocol)?;
+    let mut tissue = initial.restored(saved.body)?;
+    let state = saved.state;
+    if state.len() != tissue.initial_state().len() {
+        return Err(mismatch(format!(
+            "the saved state has {} DOFs, the restored body {}",
+            state.len(),
+            tissue.initial_state().len()
+        )));
+    }
+    let model = tissue.build_model_at(&state)?;
+    let mut system = install(protocol, hooks, &tissue, &state, model, None)?;
+    system
+        .restore_elements(&saved.elements)
+        .map_err(|e| mismatch(e.to_string()))?;
+    if let Some(ordering) = &saved.ordering {
+        system.restore_ordering(ordering)?;
+    }
+    Ok(Simulation {
+        tissue,
+        system,
+        state,
+        mapper: EquilibriumMap::with_orderings(saved.map),
     })
 }
 

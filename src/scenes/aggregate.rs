@@ -88,7 +88,7 @@ impl AggregateExtension {
 }
 
 /// One load step of S2.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AggregateStep {
     /// Step, 1-based.
     pub step: usize,

@@ -54,7 +54,7 @@ impl Extension {
 }
 
 /// One load step of S1.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ExtensionStep {
     /// Step, 1-based.
     pub step: usize,
@@ -174,6 +174,24 @@ impl Protocol for ExtensionProtocol<'_> {
             loads
                 .iter_mut()
                 .for_each(|l| l.force = [self.per_node, 0.0].into());
+        }
+    }
+
+    /// The force per loaded node (the loads of a rebuilt model).
+    fn save(&self) -> Vec<f64> {
+        vec![self.per_node]
+    }
+
+    fn restore(&mut self, saved: &[f64]) -> Result<(), SceneError> {
+        match saved {
+            &[per_node] => {
+                self.per_node = per_node;
+                Ok(())
+            }
+            _ => Err(SceneError::Checkpoint(format!(
+                "an extension protocol saves 1 number, the checkpoint has {}",
+                saved.len()
+            ))),
         }
     }
 

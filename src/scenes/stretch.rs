@@ -58,6 +58,9 @@ pub enum SceneError {
     /// What the scene asks for is not available.
     #[error("not supported: {0}")]
     Unsupported(&'static str),
+    /// A checkpoint does not fit the scene it is resumed with.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
     /// A scene parameter is out of range.
     #[error("scene parameter {name} = {value} is invalid: {why}")]
     Parameter {
@@ -304,7 +307,7 @@ impl Stretch {
 }
 
 /// One converged load step.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StretchStep {
     /// Step number, 1-based.
     pub step: usize,

@@ -230,7 +230,7 @@ impl WoundHealing {
 pub const PHASES: &[&str] = &["contraction", "wounded", "ring"];
 
 /// One converged step of the wound protocol.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WoundStep {
     /// Step, 1-based.
     pub step: usize,
@@ -514,6 +514,24 @@ impl Protocol for WoundProtocol<'_> {
     }
 
     fn load(&mut self, _step: usize, _at: f64, _sim: &mut Simulation) {}
+
+    /// The wound area at ablation (the reference of `r_A`).
+    fn save(&self) -> Vec<f64> {
+        vec![self.area_at_ablation]
+    }
+
+    fn restore(&mut self, saved: &[f64]) -> Result<(), SceneError> {
+        match saved {
+            &[area] => {
+                self.area_at_ablation = area;
+                Ok(())
+            }
+            _ => Err(SceneError::Checkpoint(format!(
+                "a wound protocol saves 1 number, the checkpoint has {}",
+                saved.len()
+            ))),
+        }
+    }
 
     fn record(&mut self, step: usize, sim: &Simulation, solved: &Solved) -> WoundStep {
         let (tissue, model, u) = (&sim.tissue, sim.system.model(), &sim.state);

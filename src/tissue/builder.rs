@@ -105,7 +105,7 @@ impl Network {
 }
 
 /// Which vertices carry ξ as unknowns.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Relaxed {
     /// None: every vertex at the barycentre of its triangle.
     #[default]
@@ -136,7 +136,7 @@ pub enum AreaTransfer {
 
 /// An ablation (spec §8b): the ablated cells (nodes), what happens to the
 /// wound interior, and the contractility of the wound ring.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wound {
     /// The ablated cells.
     pub ablated: Vec<u32>,

@@ -9,7 +9,7 @@ use monolayer_elements::{NodalBarN, VertexBarN};
 
 /// Energy of each network at a state, and of every other set of the
 /// model (a user's own elements) by name.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Energies {
     /// Nodal bars.
     pub nodal: f64,

@@ -5,6 +5,7 @@
 mod builder;
 pub mod measures;
 pub mod points;
+pub mod saved;
 mod snapshot;
 
 pub(crate) use builder::planar_points;

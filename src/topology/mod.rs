@@ -331,6 +331,27 @@ impl Topology {
         Ok(Some(topology))
     }
 
+    /// The topology of `triangles` over nodes `0..n_nodes` as
+    /// [`Topology::triangles`] lists them (canonical, sorted,
+    /// counter-clockwise) — a topology saved by a checkpoint.
+    ///
+    /// Errors: a node out of range, a triangle not rotated to its smallest
+    /// node, the list not strictly sorted, not edge-manifold.
+    pub fn from_triangle_list(
+        n_nodes: usize,
+        triangles: Vec<[u32; 3]>,
+    ) -> Result<Self, TopologyError> {
+        let canonical = triangles.iter().all(|t| {
+            t.iter().all(|&i| (i as usize) < n_nodes) && t[0] < t[1] && t[0] < t[2] && t[1] != t[2]
+        });
+        if !canonical || triangles.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(TopologyError::Internal(format!(
+                "a triangle list over {n_nodes} nodes that is not canonical and sorted"
+            )));
+        }
+        Self::from_triangles(n_nodes, triangles)
+    }
+
     /// Everything else from a canonical, sorted, counter-clockwise,
     /// edge-manifold triangle list over nodes `0..n_nodes`.
     fn from_triangles(n_nodes: usize, triangles: Vec<[u32; 3]>) -> Result<Self, TopologyError> {

@@ -5,7 +5,7 @@
 use super::columns::{Column, force_residual};
 use super::gram::{Gram, solve_normal_equations};
 use super::{MapError, MapVariant};
-use crate::solver::SparseCholesky;
+use crate::solver::OrderingState;
 
 /// Most rounds of the bounded map's active set (each pins at least one bar).
 const MAX_ACTIVE_SET_ROUNDS: usize = 50;
@@ -20,7 +20,7 @@ pub(super) fn solve_forces(
     cols: &[Column],
     target: &[f64],
     variant: MapVariant,
-    previous: &mut Option<SparseCholesky>,
+    previous: &mut Option<OrderingState>,
 ) -> Result<(Vec<(f64, bool)>, bool), MapError> {
     let ndofs = target.len();
     match variant {
@@ -67,7 +67,7 @@ pub(super) fn solve_forces(
                     break;
                 }
             }
-            *previous = Some(gram.chol);
+            *previous = gram.chol.ordering_state();
             let consistent = force_residual(cols, &f, target) <= 1e-9;
             // a pinned bar sits at the bound: reported like a clamped one
             let rests = cols

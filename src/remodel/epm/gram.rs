@@ -8,7 +8,7 @@
 use super::MapError;
 use super::columns::Column;
 use crate::assembly::BlockPattern;
-use crate::solver::{Factorization, SparseCholesky};
+use crate::solver::{Factorization, LinearOptions, OrderingState, SparseCholesky};
 use faer::sparse::SymbolicSparseColMat;
 
 fn norm(v: &[f64]) -> f64 {
@@ -43,7 +43,7 @@ impl Gram {
     pub fn new(
         cols: &[Column],
         ndofs: usize,
-        previous: Option<&SparseCholesky>,
+        previous: Option<&OrderingState>,
     ) -> Result<Self, MapError> {
         // the touched DOFs in ascending order: a local index means the same
         // DOF from one map to the next, so an inherited ordering fits
@@ -68,7 +68,7 @@ impl Gram {
         let values = vec![0.0; blocks.rows.len()];
         let pattern = SymbolicSparseColMat::new_checked(n, n, blocks.col_ptr, None, blocks.rows);
         let chol = match previous {
-            Some(p) => SparseCholesky::with_ordering_of(pattern.as_ref(), p),
+            Some(p) => SparseCholesky::with_ordering(pattern.as_ref(), LinearOptions::default(), p),
             None => SparseCholesky::new(pattern.as_ref()),
         }
         .map_err(|e| MapError::Singular(format!("{e:?}")))?;

@@ -51,7 +51,7 @@ mod gram;
 
 use crate::assembly::residual_of;
 use crate::model::Model;
-use crate::solver::SparseCholesky;
+use crate::solver::OrderingState;
 use crate::tissue::{Tissue, TissueLaw, TissueSets};
 use active_set::solve_forces;
 use columns::{Net, columns, set_law};
@@ -116,7 +116,7 @@ impl MapTargets {
 }
 
 /// How a mapping went.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MapReport {
     /// `‖g − r‖ / max(‖r‖, 1)` on the new topology before mapping.
     pub error_before: f64,
@@ -196,9 +196,9 @@ pub fn map_rest_lengths(
 }
 
 /// The map for a run that remodels again and again: each mapping problem
-/// (full, nodal network, vertex network) keeps its last Gram analysis, and
-/// the next map of that kind inherits its fill-reducing ordering
-/// ([`SparseCholesky::with_ordering_of`]) — a topology change alters `B Bᵀ`
+/// (full, nodal network, vertex network) keeps the ordering of its last
+/// Gram analysis, and the next map of that kind inherits it
+/// ([`crate::solver::SparseCholesky::with_ordering`]) — a topology change alters `B Bᵀ`
 /// only locally, and the ordering costs more than the rest of the analysis
 /// on small tissues. The result is the same as [`map_rest_lengths`]'s to
 /// round-off (which a network with near-mechanisms can amplify, see
@@ -206,13 +206,24 @@ pub fn map_rest_lengths(
 #[derive(Default)]
 pub struct EquilibriumMap {
     /// Per problem kind (both networks, vertex only, nodal only).
-    grams: [Option<SparseCholesky>; 3],
+    grams: [Option<OrderingState>; 3],
 }
 
 impl EquilibriumMap {
     /// A map with nothing to inherit yet.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The orderings it would pass on, per problem kind — what a
+    /// checkpoint saves.
+    pub fn orderings(&self) -> &[Option<OrderingState>; 3] {
+        &self.grams
+    }
+
+    /// A map that passes on `orderings` (those of [`EquilibriumMap::orderings`]).
+    pub fn with_orderings(orderings: [Option<OrderingState>; 3]) -> Self {
+        Self { grams: orderings }
     }
 
     /// [`map_rest_lengths`], inheriting the orderings of the previous map.
@@ -473,9 +484,9 @@ mod tests {
             }
             .unwrap();
             assert!(report.error_after < 1e-8, "{report:?}");
-            let stats = mapper.grams[0].as_ref().unwrap().stats();
+            let state = mapper.grams[0].as_ref().unwrap();
             if kept {
-                assert_eq!(stats.inherited, shear > 0.3);
+                assert_eq!(state.inherited, shear > 0.3);
             }
             let cols = columns(&r.model, &r.tissue.sets, &r.state, true, true).unwrap();
             rests.push(

@@ -55,6 +55,42 @@ pub struct SparseCholesky {
 pub const INHERITED_FILL_MAX: f64 = 1.2;
 
 /// An ordering handed from one analysis to the next.
+/// The fill-reducing ordering of an analysis: what a later analysis of a
+/// locally changed pattern inherits ([`SparseCholesky::with_ordering`]) and
+/// what a checkpoint saves ([`SparseCholesky::restored`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "simulator", derive(serde::Serialize, serde::Deserialize))]
+pub struct OrderingState {
+    /// The permutation (new index → old index).
+    pub fwd: Vec<usize>,
+    /// `nnz(L)` of the fresh ordering it descends from.
+    pub fresh_factor_nnz: usize,
+    /// Whether the analysis had inherited it.
+    pub inherited: bool,
+}
+
+impl OrderingState {
+    /// What an analysis of `n` unknowns inherits (`None`: another size, or
+    /// not a permutation of `0..n`).
+    fn inherited_by(&self, n: usize) -> Option<Inherited> {
+        if self.fwd.len() != n {
+            return None;
+        }
+        let mut inv = vec![usize::MAX; n];
+        for (new, &old) in self.fwd.iter().enumerate() {
+            if old >= n || inv[old] != usize::MAX {
+                return None;
+            }
+            inv[old] = new;
+        }
+        Some(Inherited {
+            fwd: self.fwd.clone(),
+            inv,
+            fresh_factor_nnz: self.fresh_factor_nnz,
+        })
+    }
+}
+
 struct Inherited {
     fwd: Vec<usize>,
     inv: Vec<usize>,
@@ -139,17 +175,21 @@ impl SparseCholesky {
         pattern: SymbolicSparseColMatRef<'_, usize>,
         previous: &SparseCholesky,
     ) -> Result<Self, faer::sparse::FaerError> {
-        let options = previous.options;
-        let inherited = match previous.symbolic.perm() {
-            Some(perm) if perm.len() == pattern.ncols() => {
-                let (fwd, inv) = perm.arrays();
-                Inherited {
-                    fwd: fwd.to_vec(),
-                    inv: inv.to_vec(),
-                    fresh_factor_nnz: previous.fresh_factor_nnz,
-                }
-            }
-            _ => return Self::analyse(pattern, options, None),
+        match previous.ordering_state() {
+            Some(state) => Self::with_ordering(pattern, previous.options, &state),
+            None => Self::analyse(pattern, previous.options, None),
+        }
+    }
+
+    /// [`SparseCholesky::with_ordering_of`] from a saved
+    /// [`OrderingState`] of the previous analysis, with `options`.
+    pub fn with_ordering(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        options: LinearOptions,
+        previous: &OrderingState,
+    ) -> Result<Self, faer::sparse::FaerError> {
+        let Some(inherited) = previous.inherited_by(pattern.ncols()) else {
+            return Self::analyse(pattern, options, None);
         };
         let fresh = inherited.fresh_factor_nnz;
         let reused = Self::analyse(pattern, options, Some(inherited))?;
@@ -157,6 +197,38 @@ impl SparseCholesky {
             return Self::analyse(pattern, options, None);
         }
         Ok(reused)
+    }
+
+    /// This analysis's ordering, as a later one would inherit it and as a
+    /// checkpoint saves it (`None`: faer kept no permutation).
+    pub fn ordering_state(&self) -> Option<OrderingState> {
+        let (fwd, _) = self.symbolic.perm()?.arrays();
+        Some(OrderingState {
+            fwd: fwd.to_vec(),
+            fresh_factor_nnz: self.fresh_factor_nnz,
+            inherited: self.stats.get().inherited,
+        })
+    }
+
+    /// The analysis of `pattern` exactly as the one `state` was saved from
+    /// (same pattern and `options`): its ordering again if it had inherited
+    /// one, a fresh analysis — the same, by determinism — if not. A
+    /// restarted run factorises bit for bit as the run did.
+    pub fn restored(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        options: LinearOptions,
+        state: &OrderingState,
+    ) -> Result<Self, faer::sparse::FaerError> {
+        let inherited = state
+            .inherited
+            .then(|| state.inherited_by(pattern.ncols()))
+            .flatten();
+        Self::analyse(pattern, options, inherited)
+    }
+
+    /// The options it was analysed with.
+    pub fn options(&self) -> LinearOptions {
+        self.options
     }
 
     /// The analysis, with an inherited ordering if given.

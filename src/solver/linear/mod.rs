@@ -22,7 +22,7 @@ mod ldlt;
 mod mixed;
 mod ordering;
 
-pub use cholesky::{Factorization, INHERITED_FILL_MAX, SparseCholesky};
+pub use cholesky::{Factorization, INHERITED_FILL_MAX, OrderingState, SparseCholesky};
 pub use ldlt::SparseLdlt;
 pub use ordering::nested_dissection;
 
