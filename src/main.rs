@@ -508,7 +508,7 @@ fn validate(
         Scene::Aggregate(a) => format!("3D aggregate, end force ramped to {}", a.force),
     };
     println!(
-        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; at most {:.0} Newton iterations a step (its cuts included)",
+        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; one Newton iteration {:.3} s here, so about {:.1} s at {} iterations a step, at most {:.0} Newton iterations a step (its cuts included)",
         dry.steps,
         if remodel { "on" } else { "off" },
         dry.nodes,
@@ -517,6 +517,9 @@ fn validate(
         dry.factor_nnz,
         dry.memory / 1e9,
         dry.disk / 1e9,
+        dry.iteration_seconds,
+        dry.seconds,
+        monolayer::run::TYPICAL_STEP_ITERATIONS,
         dry.step_iterations
     );
     Ok(())
@@ -571,7 +574,7 @@ fn execute(
     force: bool,
     flags: &RunFlags,
     go: impl FnOnce(
-        &mut dyn FnMut(usize, usize),
+        &mut dyn FnMut(&monolayer::run::StepProgress),
         &monolayer::run::RunOptions,
     ) -> Result<monolayer::run::RunSummary, monolayer::run::RunError>,
 ) -> Result<(), Box<dyn std::error::Error>> {
@@ -603,13 +606,19 @@ fn execute(
     bar.set_message(label.to_string());
     let started = std::time::Instant::now();
     let mut last_line: Option<std::time::Instant> = None;
-    let mut progress = |k: usize, n: usize| {
+    let mut progress = |p: &monolayer::run::StepProgress| {
+        let (k, n) = (p.step, p.total);
+        let newton = format!(
+            "{} Newton iterations, ‖g‖ = {:.1e}",
+            p.iterations, p.residual
+        );
         if terminal {
             bar.set_length(n as u64);
             bar.set_position(k as u64);
+            bar.set_message(format!("{label} ({newton})"));
         } else if last_line.is_none_or(|t| t.elapsed().as_secs_f64() >= 1.0) || k == n {
             eprintln!(
-                "{label}: step {k}/{n} ({:.1} s)",
+                "{label}: step {k}/{n}, {newton} ({:.1} s)",
                 started.elapsed().as_secs_f64()
             );
             last_line = Some(std::time::Instant::now());

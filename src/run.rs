@@ -218,6 +218,20 @@ pub fn scene(name: &str) -> Option<Stretch> {
     })
 }
 
+/// How far a run is: what its progress callback sees after every
+/// converged step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepProgress {
+    /// The step just converged.
+    pub step: usize,
+    /// Steps in all.
+    pub total: usize,
+    /// Its Newton iterations (sub-steps of a cut step summed).
+    pub iterations: usize,
+    /// The norm of its residual at the free DOFs, `‖g‖₂`.
+    pub residual: f64,
+}
+
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -387,6 +401,8 @@ trait SeriesRow {
     }
     /// Step number (1-based).
     fn step(&self) -> usize;
+    /// Its Newton iterations.
+    fn iterations(&self) -> usize;
     /// The frame's time (or load parameter).
     fn time(&self) -> f64;
 }
@@ -635,6 +651,10 @@ impl SeriesRow for StretchStep {
         self.step
     }
 
+    fn iterations(&self) -> usize {
+        self.iterations
+    }
+
     fn time(&self) -> f64 {
         self.time
     }
@@ -703,6 +723,10 @@ impl SeriesRow for WoundStep {
         self.step
     }
 
+    fn iterations(&self) -> usize {
+        self.iterations
+    }
+
     fn time(&self) -> f64 {
         self.time
     }
@@ -735,6 +759,10 @@ impl SeriesRow for ExtensionStep {
         self.step
     }
 
+    fn iterations(&self) -> usize {
+        self.iterations
+    }
+
     /// The frames of S1 are timed by the force.
     fn time(&self) -> f64 {
         self.force
@@ -756,7 +784,7 @@ struct Recorder<'a> {
     pictures: Vec<(usize, &'static str, String)>,
     last_frame: Option<Frame>,
     total: usize,
-    progress: &'a mut dyn FnMut(usize, usize),
+    progress: &'a mut dyn FnMut(&StepProgress),
     /// Told of the first write error: the run stops after that step.
     stop: &'a Stop,
     /// Checkpoints, if the run writes them.
@@ -777,7 +805,7 @@ impl<'a> Recorder<'a> {
     fn create(
         out: &'a Path,
         total: usize,
-        progress: &'a mut dyn FnMut(usize, usize),
+        progress: &'a mut dyn FnMut(&StepProgress),
         stop: &'a Stop,
     ) -> Result<Self, RunError> {
         std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
@@ -919,12 +947,23 @@ impl<'a> Recorder<'a> {
 
 impl<R: SeriesRow + serde::Serialize, B: Body> StepObserver<R, B> for Recorder<'_> {
     fn converged(&mut self, tissue: &B, system: &System, state: &[f64], record: &R) {
-        (self.progress)(record.step(), self.total);
+        // one residual: its free part's norm for the progress, its fixed
+        // part the supports' reactions
+        let g = system.residual(state);
+        let free = system.assembler().free();
+        let mut x = vec![0.0; free.len()];
+        free.gather(&g, &mut x);
+        (self.progress)(&StepProgress {
+            step: record.step(),
+            total: self.total,
+            iterations: record.iterations(),
+            residual: x.iter().map(|v| v * v).sum::<f64>().sqrt(),
+        });
         if self.failure.is_some() {
             return;
         }
         let mut frame = B::frame(tissue, system.model(), state, record.time());
-        with_supports(&mut frame, system, state);
+        with_supports(&mut frame, system.reactions_from(&g));
         let written = self
             .pvd
             .write_frame(PvdWriter::frame_name("frame", record.step()), &frame);
@@ -1102,8 +1141,8 @@ fn energy_series<'s>(
 /// Adds to `frame` the supports of `system` at state `u`: the nodes with a
 /// constrained component and their reaction vectors (`reaction`, the
 /// residual there: the force the tissue exerts on the support).
-fn with_supports(frame: &mut Frame, system: &System, u: &[f64]) {
-    let supports = system.reactions(u).by_node();
+fn with_supports(frame: &mut Frame, reactions: crate::system::Reactions) {
+    let supports = reactions.by_node();
     let lift = |r: &[f64]| std::array::from_fn(|k| r.get(k).copied().unwrap_or(0.0));
     let reactions: Vec<[f64; 3]> = supports.iter().map(|(_, r)| lift(r)).collect();
     frame.supports = supports.iter().map(|&(i, _)| i as u32).collect();
@@ -1119,7 +1158,7 @@ fn with_supports(frame: &mut Frame, system: &System, u: &[f64]) {
 pub fn run_scene(
     name: &str,
     out: &Path,
-    progress: impl FnMut(usize, usize),
+    progress: impl FnMut(&StepProgress),
 ) -> Result<RunSummary, RunError> {
     let scene = builtin(name).ok_or_else(|| RunError::UnknownScene(name.to_string()))?;
     run_scene_with_hooks(name, &scene, out, &mut (), progress)
@@ -1136,7 +1175,7 @@ pub fn run_scene_with_hooks(
     scene: &Scene,
     out: &Path,
     hooks: &mut dyn SceneHooks,
-    progress: impl FnMut(usize, usize),
+    progress: impl FnMut(&StepProgress),
 ) -> Result<RunSummary, RunError> {
     run_scene_into(name, scene, out, hooks, progress, &RunOptions::default())
 }
@@ -1162,6 +1201,12 @@ pub struct DryRun {
     /// times the solves of a step cut to the deepest level
     /// (`2^(max_cuts + 1) − 1`).
     pub step_iterations: f64,
+    /// One Newton iteration at the initial state, timed on this machine
+    /// (assembly, factorisation, solve; s).
+    pub iteration_seconds: f64,
+    /// The run's estimated wall time: steps × [`TYPICAL_STEP_ITERATIONS`]
+    /// × an iteration (s; outputs and remodelling not counted).
+    pub seconds: f64,
 }
 
 /// Bytes per node a run needs at most, from docs/BENCHMARKS.md §6 and §9
@@ -1274,10 +1319,11 @@ pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunErro
             let sim = prepare(&mut protocol, &mut ())?;
             let solves = 2f64.powi(protocol.max_cuts() as i32 + 1) - 1.0;
             let budget = protocol.newton().max_iterations as f64 * solves;
-            (sim.tissue.nodes.len(), sim.system, budget)
+            let iteration = iteration_seconds(&sim.system, &sim.state)?;
+            (sim.tissue.nodes.len(), sim.system, budget, iteration)
         }};
     }
-    let (nodes, system, step_iterations) = match scene {
+    let (nodes, system, step_iterations, iteration) = match scene {
         Scene::Stretch(s) if s.surface.is_plane() => prepared!(StretchProtocol::<2>::new(s)),
         Scene::Stretch(s) => prepared!(StretchProtocol::<3>::new(s)),
         Scene::Wound(w) => prepared!(WoundProtocol::new(w)),
@@ -1294,7 +1340,44 @@ pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunErro
         memory,
         disk: disk_estimate(scene),
         step_iterations,
+        iteration_seconds: iteration,
+        seconds: scene.steps() as f64 * TYPICAL_STEP_ITERATIONS * iteration,
     })
+}
+
+/// Newton iterations a step of the built-in scenes takes on average
+/// (docs/BENCHMARKS.md: S5 3.4, S7 2–3, S8 2; more with remodelling storms
+/// or cut steps) — the dry run's time estimate assumes this many.
+pub const TYPICAL_STEP_ITERATIONS: f64 = 4.0;
+
+/// The wall time of one Newton iteration of `system` at `u`, measured:
+/// the tangent assembled, factorised (shifted if not positive definite)
+/// and solved — what a run repeats at every iteration; the fastest of
+/// three (the first pays for cold caches).
+fn iteration_seconds(system: &System, u: &[f64]) -> Result<f64, RunError> {
+    use crate::solver::LinearSolver;
+    let assembler = system.assembler();
+    let mut linear =
+        crate::solver::SparseCholesky::with_ordering_of(assembler.pattern(), system.linear())
+            .map_err(|e| {
+                RunError::Scene(SceneError::Setup(crate::system::SetupError::Symbolic(e)))
+            })?;
+    let mut g = vec![0.0; u.len()];
+    let mut values = vec![0.0; assembler.nnz()];
+    let mut b = vec![1.0; assembler.free().len()];
+    let mut fastest = f64::INFINITY;
+    for _ in 0..3 {
+        let started = Instant::now();
+        assembler.assemble(system.model(), u, &mut g, None, Some(&mut values));
+        if linear
+            .factorize(&values, assembler.diagonal(), false)
+            .is_some()
+        {
+            linear.solve_in_place(&mut b);
+        }
+        fastest = fastest.min(started.elapsed().as_secs_f64());
+    }
+    Ok(fastest)
 }
 
 /// How a run is run: its folder, its limits, its interruption.
@@ -1434,7 +1517,7 @@ pub fn run_scene_into(
     scene: &Scene,
     out: &Path,
     hooks: &mut dyn SceneHooks,
-    mut progress: impl FnMut(usize, usize),
+    mut progress: impl FnMut(&StepProgress),
     options: &RunOptions,
 ) -> Result<RunSummary, RunError> {
     check_memory(scene, options.max_memory)?;
@@ -1489,7 +1572,7 @@ pub fn resume_run(
     out: &Path,
     extend: usize,
     hooks: &mut dyn SceneHooks,
-    mut progress: impl FnMut(usize, usize),
+    mut progress: impl FnMut(&StepProgress),
     options: &RunOptions,
 ) -> Result<RunSummary, RunError> {
     let checkpoint = Checkpoint::read(&out.join(output::CHECKPOINT_FILE))?;
@@ -1537,7 +1620,7 @@ fn run_in(
     template: Option<String>,
     dir: RunDir,
     hooks: &mut dyn SceneHooks,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: &mut dyn FnMut(&StepProgress),
     options: &RunOptions,
     resume: Option<Checkpoint>,
 ) -> Result<RunSummary, RunError> {
@@ -1634,7 +1717,7 @@ fn run_stretch_scene(
     scene: &Stretch,
     out: &Path,
     hooks: &mut dyn SceneHooks,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: &mut dyn FnMut(&StepProgress),
     resume: Option<Checkpoint>,
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
@@ -1742,7 +1825,7 @@ fn run_wound_scene(
     scene: &WoundHealing,
     out: &Path,
     hooks: &mut dyn SceneHooks,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: &mut dyn FnMut(&StepProgress),
     resume: Option<Checkpoint>,
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
@@ -1857,7 +1940,7 @@ fn run_extension_scene(
     scene: &Extension,
     out: &Path,
     hooks: &mut dyn SceneHooks,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: &mut dyn FnMut(&StepProgress),
     resume: Option<Checkpoint>,
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
@@ -1920,7 +2003,7 @@ fn run_aggregate_scene(
     scene: &AggregateExtension,
     out: &Path,
     hooks: &mut dyn SceneHooks,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: &mut dyn FnMut(&StepProgress),
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
     let mut recorder = Recorder::create(out, scene.steps, progress, stop)?;
@@ -2031,6 +2114,10 @@ impl SeriesRow for AggregateStep {
 
     fn step(&self) -> usize {
         self.step
+    }
+
+    fn iterations(&self) -> usize {
+        self.iterations
     }
 
     /// The frames of S2 are timed by the force.

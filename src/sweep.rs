@@ -355,7 +355,7 @@ pub fn run(
                         &scene,
                         &out.join(&point.name),
                         &mut (),
-                        |_, _| {},
+                        |_| {},
                         &RunOptions::default(),
                     )
                     .map_err(|e| e.to_string())

@@ -395,7 +395,11 @@ impl System {
     ///
     /// Panics as [`System::residual`] does.
     pub fn reactions(&self, u: &[f64]) -> Reactions {
-        let g = self.residual(u);
+        self.reactions_from(&self.residual(u))
+    }
+
+    /// [`System::reactions`] from the residual `g` already assembled.
+    pub fn reactions_from(&self, g: &[f64]) -> Reactions {
         Reactions {
             dofs: *self.model.dofs(),
             at: self.constraints.fixed_dofs().map(|d| (d, g[d])).collect(),

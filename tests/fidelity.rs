@@ -101,7 +101,7 @@ fn inversions_are_reported_and_can_fail_the_run() {
         &Scene::Wound(s7.clone()),
         &out,
         &mut (),
-        |_, _| {},
+        |_| {},
         &RunOptions::default(),
     )
     .unwrap();
@@ -119,7 +119,7 @@ fn inversions_are_reported_and_can_fail_the_run() {
         &Scene::Wound(strict),
         &out,
         &mut (),
-        |_, _| {},
+        |_| {},
         &RunOptions::default(),
     )
     .unwrap_err()

@@ -164,7 +164,7 @@ fn a_perimeter_contractility_survives_every_remesh_and_reaches_the_series() {
         &Scene::Stretch(scene),
         &out,
         &mut hook,
-        |_, _| {},
+        |_| {},
     )
     .unwrap();
     assert!(summary.remodelling_events >= 10, "{summary:?}");

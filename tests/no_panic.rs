@@ -105,7 +105,7 @@ fn run_once(text: &str, out: &std::path::Path) -> Result<bool, String> {
         max_memory: cap,
         ..RunOptions::default()
     };
-    run_scene_into("generated", &scene, out, &mut (), |_, _| {}, &options)
+    run_scene_into("generated", &scene, out, &mut (), |_| {}, &options)
         .map(|_| true)
         .map_err(|e| e.to_string())
 }

@@ -27,7 +27,7 @@ fn every_builtin_scene_writes_outputs_that_parse() {
     let root = std::env::temp_dir().join(format!("monolayer-run-{}", std::process::id()));
     for &(name, _) in SCENES {
         let out = root.join(name);
-        let summary = run_scene(name, &out, |_, _| {}).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let summary = run_scene(name, &out, |_| {}).unwrap_or_else(|e| panic!("{name}: {e}"));
         let s = builtin(name).unwrap();
         assert_eq!(summary.steps, s.steps(), "{name}");
         let (columns, pngs): (&[&str], &[&str]) = match s {
@@ -133,7 +133,7 @@ fn every_builtin_scene_writes_outputs_that_parse() {
                 .unwrap();
         assert_eq!(json["scene"], name);
     }
-    let err = run_scene("nope", &root, |_, _| {}).unwrap_err().to_string();
+    let err = run_scene("nope", &root, |_| {}).unwrap_err().to_string();
     assert!(
         err.contains("unknown scene 'nope'") && err.contains("s5"),
         "{err}"
@@ -181,15 +181,9 @@ fn a_wound_frame_reads_back_piece_by_piece() {
         formats: monolayer::output::ImageFormats::parse("png,svg").unwrap(),
         ..Default::default()
     };
-    let summary = monolayer::run::run_scene_into(
-        "s7",
-        &Scene::Wound(scene),
-        &out,
-        &mut (),
-        |_, _| {},
-        &options,
-    )
-    .unwrap();
+    let summary =
+        monolayer::run::run_scene_into("s7", &Scene::Wound(scene), &out, &mut (), |_| {}, &options)
+            .unwrap();
     // the pictures at ablation, ring-up and end, in both formats: the
     // wound hatched and ringed in magenta
     for stem in ["tissue_ablation", "tissue_ring", "tissue_final"] {
@@ -297,4 +291,30 @@ fn a_wound_frame_reads_back_piece_by_piece() {
             .all(|r| r[0].hypot(r[1]) > 0.0 && r[2] == 0.0)
     );
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The dry run's time estimate: one Newton iteration measured on the
+/// scene's own system, times the steps and the typical iterations a step;
+/// a tissue 50 times larger measures a longer iteration.
+#[test]
+fn the_dry_run_estimates_the_time_from_a_measured_iteration() {
+    use monolayer::run::{TYPICAL_STEP_ITERATIONS, dry_run};
+    let Some(Scene::Stretch(mut s5)) = builtin("s5") else {
+        panic!("s5 is a stretch")
+    };
+    let small = dry_run(&Scene::Stretch(s5.clone()), None).unwrap();
+    assert!(small.iteration_seconds > 0.0 && small.iteration_seconds < 1.0);
+    assert_eq!(
+        small.seconds,
+        60.0 * TYPICAL_STEP_ITERATIONS * small.iteration_seconds
+    );
+    s5.grid = 80;
+    let large = dry_run(&Scene::Stretch(s5), None).unwrap();
+    assert!(large.nodes > 50 * small.nodes);
+    assert!(
+        large.iteration_seconds > 2.0 * small.iteration_seconds,
+        "{} s vs {} s",
+        large.iteration_seconds,
+        small.iteration_seconds
+    );
 }

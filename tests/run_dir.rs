@@ -47,7 +47,7 @@ fn s5_steps(steps: usize) -> Scene {
 #[test]
 fn a_rerun_leaves_no_stale_file_and_a_failed_run_says_where() {
     let dir = scratch("rerun");
-    run_scene_with_hooks("s5", &s5_steps(12), &dir, &mut (), |_, _| {}).unwrap();
+    run_scene_with_hooks("s5", &s5_steps(12), &dir, &mut (), |_| {}).unwrap();
     let m = manifest(&dir);
     assert_eq!(m.status, "complete");
     assert_eq!(frames(&dir), 12);
@@ -58,21 +58,15 @@ fn a_rerun_leaves_no_stale_file_and_a_failed_run_says_where() {
     );
     assert!(!dir.join(LOCK_FILE).exists(), "the lock is released");
     // a shorter re-run: exactly its own frames
-    run_scene_with_hooks("s5", &s5_steps(4), &dir, &mut (), |_, _| {}).unwrap();
+    run_scene_with_hooks("s5", &s5_steps(4), &dir, &mut (), |_| {}).unwrap();
     assert_eq!(frames(&dir), 4);
     assert_eq!(manifest(&dir).status, "complete");
     // a run that fails: Newton allowed 2 iterations, no cutting
     let mut failing = Stretch::s5(1.0, 0.1, 5.0);
     failing.newton.max_iterations = 2;
     failing.max_cuts = 0;
-    let err = run_scene_with_hooks(
-        "failing",
-        &Scene::Stretch(failing),
-        &dir,
-        &mut (),
-        |_, _| {},
-    )
-    .unwrap_err();
+    let err = run_scene_with_hooks("failing", &Scene::Stretch(failing), &dir, &mut (), |_| {})
+        .unwrap_err();
     let m = manifest(&dir);
     eprintln!("failed run: {err}; manifest {m:?}");
     assert_eq!(m.status, "failed");
@@ -99,7 +93,7 @@ fn a_folder_in_use_or_holding_other_files_is_refused_before_step_1() {
     // another live run (this process) holds it
     std::fs::write(dir.join(LOCK_FILE), format!("{}\n", std::process::id())).unwrap();
     let mut started = false;
-    let err = run_scene_with_hooks("s5", &scene, &dir, &mut (), |_, _| started = true).unwrap_err();
+    let err = run_scene_with_hooks("s5", &scene, &dir, &mut (), |_| started = true).unwrap_err();
     assert!(
         matches!(err, RunError::Dir(RunDirError::Locked { .. })),
         "{err}"
@@ -109,10 +103,10 @@ fn a_folder_in_use_or_holding_other_files_is_refused_before_step_1() {
     std::fs::remove_file(dir.join(LOCK_FILE)).unwrap();
     // a lock left by a dead process is taken over
     std::fs::write(dir.join(LOCK_FILE), "4194304\n").unwrap();
-    run_scene_with_hooks("s5", &scene, &dir, &mut (), |_, _| {}).unwrap();
+    run_scene_with_hooks("s5", &scene, &dir, &mut (), |_| {}).unwrap();
     // a file no run wrote
     std::fs::write(dir.join("notes.txt"), "mine").unwrap();
-    let err = run_scene_with_hooks("s5", &scene, &dir, &mut (), |_, _| started = true).unwrap_err();
+    let err = run_scene_with_hooks("s5", &scene, &dir, &mut (), |_| started = true).unwrap_err();
     assert!(
         err.to_string().contains("notes.txt") && err.to_string().contains("--force"),
         "{err}"
@@ -123,7 +117,7 @@ fn a_folder_in_use_or_holding_other_files_is_refused_before_step_1() {
         force: true,
         ..RunOptions::default()
     };
-    run_scene_into("s5", &scene, &dir, &mut (), |_, _| {}, &force).unwrap();
+    run_scene_into("s5", &scene, &dir, &mut (), |_| {}, &force).unwrap();
     assert_eq!(
         std::fs::read_to_string(dir.join("notes.txt")).unwrap(),
         "mine"
@@ -131,7 +125,7 @@ fn a_folder_in_use_or_holding_other_files_is_refused_before_step_1() {
     // a folder that cannot be made
     let blocked = dir.join("notes.txt").join("out");
     let err =
-        run_scene_with_hooks("s5", &scene, &blocked, &mut (), |_, _| started = true).unwrap_err();
+        run_scene_with_hooks("s5", &scene, &blocked, &mut (), |_| started = true).unwrap_err();
     assert!(!started, "{err}");
     assert!(err.to_string().contains("notes.txt"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -274,7 +268,7 @@ fn a_time_limit_or_an_unwritable_output_stops_the_run_after_its_step() {
         time_limit: Some(1e-9),
         ..RunOptions::default()
     };
-    let err = run_scene_into("s5", &s5_steps(10), &dir, &mut (), |_, _| {}, &limited).unwrap_err();
+    let err = run_scene_into("s5", &s5_steps(10), &dir, &mut (), |_| {}, &limited).unwrap_err();
     assert!(matches!(err, RunError::TimeLimit { step: 1, .. }), "{err}");
     let m = manifest(&dir);
     assert_eq!((m.status.as_str(), m.failed_at_step), ("failed", Some(1)));
@@ -287,7 +281,7 @@ fn a_time_limit_or_an_unwritable_output_stops_the_run_after_its_step() {
         force: true,
         ..RunOptions::default()
     };
-    let err = run_scene_into("s5", &s5_steps(10), &dir, &mut (), |_, _| {}, &force).unwrap_err();
+    let err = run_scene_into("s5", &s5_steps(10), &dir, &mut (), |_| {}, &force).unwrap_err();
     assert!(matches!(err, RunError::Output(_)), "{err}");
     assert!(err.to_string().contains("frame_000003_cells.vtu"), "{err}");
     let m = manifest(&dir);
@@ -319,6 +313,33 @@ fn progress_is_printed_as_lines_when_stderr_is_not_a_terminal() {
         stderr.contains("s5: step 1/60") && stderr.contains("s5: step 60/60"),
         "{stderr}"
     );
+    // each line says the step's Newton iterations and its residual: those
+    // of the series' last row, a converged residual
+    let last = stderr.lines().find(|l| l.contains("step 60/60")).unwrap();
+    let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let header: Vec<&str> = series.lines().next().unwrap().split(',').collect();
+    let column = header.iter().position(|&c| c == "newton_iterations").unwrap();
+    let iterations = series
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(column)
+        .unwrap();
+    assert!(
+        last.contains(&format!(", {iterations} Newton iterations, ‖g‖ = ")),
+        "{last}"
+    );
+    let residual: f64 = last
+        .split("‖g‖ = ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(residual.is_finite() && residual < 1e-9, "{last}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -339,15 +360,8 @@ fn a_run_that_would_fill_the_disk_is_refused_before_step_one() {
         ..RunOptions::default()
     };
     let mut started = false;
-    let err = run_scene_into(
-        "s5",
-        &scene,
-        &missing,
-        &mut (),
-        |_, _| started = true,
-        &tight,
-    )
-    .unwrap_err();
+    let err =
+        run_scene_into("s5", &scene, &missing, &mut (), |_| started = true, &tight).unwrap_err();
     assert!(matches!(err, RunError::DiskFull { .. }), "{err}");
     let msg = err.to_string();
     assert!(

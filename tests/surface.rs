@@ -320,7 +320,7 @@ fn the_hybrid_model_on_a_tilted_plane_reproduces_planar_s5() {
 fn the_hybrid_model_on_a_cylinder_converges_and_writes_every_output() {
     let dir = std::env::temp_dir().join(format!("monolayer-s5-cylinder-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let summary = monolayer::run::run_scene("s5-cylinder", &dir, |_, _| {}).unwrap();
+    let summary = monolayer::run::run_scene("s5-cylinder", &dir, |_| {}).unwrap();
     assert_eq!(summary.steps, 60);
     for file in [
         "series.csv",

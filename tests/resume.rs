@@ -1,0 +1,246 @@
+//! Checkpoint and restart (issue 17, item 5): a run killed at a random step
+//! and resumed from its checkpoint is the uninterrupted run bit for bit —
+//! series, collection, summary (its wall times aside), last frame — for
+//! S5, S7 remodelled and S8; a finished run extended is the longer run; a
+//! checkpoint of another version, a scene that cannot be checkpointed and
+//! a folder without a checkpoint are refused with the cause.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn monolayer(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_monolayer"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("resume-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn read(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The summary without its wall times.
+fn summary(dir: &Path) -> serde_json::Value {
+    let mut s: serde_json::Value =
+        serde_json::from_slice(&read(&dir.join("summary.json"))).unwrap();
+    let map = s.as_object_mut().unwrap();
+    assert!(map.remove("seconds").is_some());
+    map.remove("remodel_seconds");
+    s
+}
+
+/// `b` holds the outputs of `a`, bit for bit, and is complete.
+fn same_outputs(a: &Path, b: &Path) {
+    assert_eq!(read(&a.join("series.csv")), read(&b.join("series.csv")));
+    assert_eq!(read(&a.join("frames.pvd")), read(&b.join("frames.pvd")));
+    assert_eq!(summary(a), summary(b));
+    let steps = summary(a)["steps"].as_u64().unwrap();
+    let last = format!("frame_{steps:06}");
+    let mut pieces = 0;
+    for entry in std::fs::read_dir(a).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        if name.starts_with(&last) {
+            assert_eq!(read(&a.join(&name)), read(&b.join(&name)), "{name}");
+            pieces += 1;
+        }
+    }
+    assert!(pieces >= 2, "the last frame and its pieces");
+    let manifest = String::from_utf8(read(&b.join("manifest.json"))).unwrap();
+    assert!(manifest.contains("\"complete\""), "{manifest}");
+    // no frame beyond the run's steps, none missing
+    let frames = std::fs::read_dir(b)
+        .unwrap()
+        .filter(|e| {
+            let n = e.as_ref().unwrap().file_name();
+            let n = n.to_string_lossy();
+            n.starts_with("frame_") && n.ends_with(".vtm")
+        })
+        .count();
+    assert_eq!(frames as u64, steps);
+}
+
+/// The number of whole rows `series.csv` has (0 if none yet).
+fn rows(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("series.csv"))
+        .map(|t| t.matches('\n').count().saturating_sub(1))
+        .unwrap_or(0)
+}
+
+/// Runs `scene` whole into `a`, then into `b` with checkpoints every 3
+/// steps killed (SIGKILL) once `kill_at` rows are written, resumes `b`
+/// and compares. Returns the step the checkpoint resumed from.
+fn killed_and_resumed(scene: &str, kill_at: usize, a: &Path, b: &Path) -> usize {
+    ok(&monolayer(&["run", scene, "--out", a.to_str().unwrap()]));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+        .args(["run", scene, "--checkpoint-every", "3", "--out"])
+        .arg(b)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while child.try_wait().unwrap().is_none() && rows(b) < kill_at {
+        assert!(started.elapsed() < Duration::from_secs(120));
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    let killed = child.try_wait().unwrap().is_none();
+    child.kill().ok();
+    child.wait().unwrap();
+    assert!(killed, "{scene} finished before row {kill_at}");
+    assert!(
+        !b.join("manifest.json").exists(),
+        "a killed run has no manifest"
+    );
+    let out = monolayer(&["resume", b.to_str().unwrap()]);
+    ok(&out);
+    same_outputs(a, b);
+    rows(b)
+}
+
+#[test]
+fn a_killed_run_resumed_from_its_checkpoint_is_the_uninterrupted_run() {
+    // random kill steps, seeded: S5 has 60 steps, S7 102, S8 241
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = |n: usize| {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        4 + (state >> 33) as usize % (n - 8)
+    };
+    for (scene, steps) in [("s5", 60), ("s7", 102), ("s8", 241)] {
+        let kill_at = next(steps);
+        let (a, b) = (
+            scratch(&format!("{scene}-a")),
+            scratch(&format!("{scene}-b")),
+        );
+        killed_and_resumed(scene, kill_at, &a, &b);
+        let _ = (std::fs::remove_dir_all(&a), std::fs::remove_dir_all(&b));
+    }
+}
+
+#[test]
+fn a_finished_run_extended_is_the_longer_run() {
+    let (a, b) = (scratch("extend-a"), scratch("extend-b"));
+    // S7 fixed, 10 more healing steps
+    ok(&monolayer(&[
+        "run",
+        "s7-fixed",
+        "--set",
+        "wound.heal_steps=50",
+        "--out",
+        a.to_str().unwrap(),
+    ]));
+    ok(&monolayer(&[
+        "run",
+        "s7-fixed",
+        "--checkpoint-every",
+        "51",
+        "--out",
+        b.to_str().unwrap(),
+    ]));
+    // a checkpoint of the end: resuming it as it is has nothing to do
+    let out = monolayer(&["resume", b.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("nothing to continue"), "{err}");
+    ok(&monolayer(&[
+        "resume",
+        b.to_str().unwrap(),
+        "--extend",
+        "10",
+    ]));
+    same_outputs(&a, &b);
+    let _ = (std::fs::remove_dir_all(&a), std::fs::remove_dir_all(&b));
+}
+
+#[test]
+fn what_cannot_be_resumed_says_why() {
+    let dir = scratch("refused");
+    let d = dir.to_str().unwrap();
+    // no checkpoint
+    ok(&monolayer(&["run", "s8", "--out", d]));
+    let out = monolayer(&["resume", d]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("checkpoint.cbor") && err.contains("--checkpoint-every"),
+        "{err}"
+    );
+    // a 3D aggregate cannot be checkpointed: refused before the folder is taken
+    let aggregate = scratch("refused-aggregate");
+    let out = monolayer(&[
+        "run",
+        "s2",
+        "--checkpoint-every",
+        "5",
+        "--out",
+        aggregate.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("3D aggregate"),
+        "{err}"
+    );
+    assert!(!aggregate.exists());
+    let out = monolayer(&["run", "s8", "--checkpoint-every", "0", "--out", d]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("≥ 1"));
+    // a checkpoint of another program version
+    ok(&monolayer(&[
+        "run",
+        "s8",
+        "--checkpoint-every",
+        "100",
+        "--out",
+        d,
+    ]));
+    let path = dir.join("checkpoint.cbor");
+    let bytes = read(&path);
+    let version = env!("CARGO_PKG_VERSION").as_bytes();
+    let at = bytes
+        .windows(version.len())
+        .position(|w| w == version)
+        .unwrap();
+    let mut other = bytes.clone();
+    other[at] = b'9';
+    std::fs::write(&path, &other).unwrap();
+    let out = monolayer(&["resume", d]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("written by monolayer 9") && err.contains("the version that wrote it"),
+        "{err}"
+    );
+    // damaged
+    std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+    let err = String::from_utf8_lossy(&monolayer(&["resume", d]).stderr).into_owned();
+    assert!(err.contains("damaged"), "{err}");
+    // --extend where there is no last phase to extend
+    let s1 = scratch("refused-s1");
+    ok(&monolayer(&[
+        "run",
+        "s1",
+        "--checkpoint-every",
+        "40",
+        "--out",
+        s1.to_str().unwrap(),
+    ]));
+    let out = monolayer(&["resume", s1.to_str().unwrap(), "--extend", "5"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--extend"), "{err}");
+    let _ = (std::fs::remove_dir_all(&dir), std::fs::remove_dir_all(&s1));
+}
