@@ -318,7 +318,10 @@ fn progress_is_printed_as_lines_when_stderr_is_not_a_terminal() {
     let last = stderr.lines().find(|l| l.contains("step 60/60")).unwrap();
     let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
     let header: Vec<&str> = series.lines().next().unwrap().split(',').collect();
-    let column = header.iter().position(|&c| c == "newton_iterations").unwrap();
+    let column = header
+        .iter()
+        .position(|&c| c == "newton_iterations")
+        .unwrap();
     let iterations = series
         .lines()
         .last()
