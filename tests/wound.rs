@@ -150,7 +150,7 @@ fn s7_remodelled_with_full_and_split_maps() {
         ratios.push(ring[1] / ring[0]);
     }
     eprintln!("ring tension split / full per seed: {ratios:.3?}");
-    // measured 0.807, 0.989, 0.866
+    // measured 0.856, 0.989, 0.859 (docs/STABILITY.md: seeds 1–5, mean 1.01)
     for r in &ratios {
         assert!((0.6..1.6).contains(r), "split / full ring tension {r}");
     }

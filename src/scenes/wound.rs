@@ -81,7 +81,9 @@ pub struct WoundHealing {
     /// Rows of nodes clamped from the outer boundary: 1, the boundary
     /// nodes (the source's "outer boundary clamped"); 2, also the nodes
     /// next to them (the outermost cells clamped: the vertex network
-    /// anchored, see the module notes on inversions).
+    /// anchored, see the module notes on inversions). The rows are those
+    /// of the initial tissue and stay clamped for the whole run: a
+    /// remodelled boundary does not move the clamp.
     pub clamped_rows: usize,
     /// Remodelling after every step (`None`: fixed topology).
     pub remodel: Option<Remodel>,
@@ -284,10 +286,10 @@ pub struct WoundRun {
     pub remodel_seconds: f64,
 }
 
-/// Every node within `rows` rows of the boundary clamped: the boundary
+/// The nodes within `rows` rows of the boundary: the boundary
 /// nodes, then (each further row) the nodes joined to a clamped one by an
 /// edge.
-fn clamp_boundary(t: &Tissue, rows: usize) -> Constraints {
+fn clamped_nodes(t: &Tissue, rows: usize) -> Vec<usize> {
     let mut clamped = vec![false; t.nodes.len()];
     t.boundary_nodes()
         .into_iter()
@@ -308,11 +310,7 @@ fn clamp_boundary(t: &Tissue, rows: usize) -> Constraints {
             .collect();
         next.into_iter().for_each(|i| clamped[i] = true);
     }
-    let mut c = t.no_constraints();
-    (0..clamped.len())
-        .filter(|&i| clamped[i])
-        .for_each(|i| c.fix_node(i));
-    c
+    (0..clamped.len()).filter(|&i| clamped[i]).collect()
 }
 
 /// The `k` cells nearest the centroid of the nodes.
@@ -375,6 +373,9 @@ fn for_parts<'a>(
 /// The wound protocol as the pipeline runs it.
 pub struct WoundProtocol<'a> {
     scene: &'a WoundHealing,
+    /// The nodes clamped: the outer rows of the initial tissue, for the
+    /// whole run (a remodelled boundary does not move the clamp).
+    clamped: Vec<usize>,
     ablated: Vec<u32>,
     area_at_ablation: f64,
 }
@@ -384,6 +385,7 @@ impl<'a> WoundProtocol<'a> {
     pub fn new(scene: &'a WoundHealing) -> Self {
         Self {
             scene,
+            clamped: Vec::new(),
             ablated: Vec::new(),
             area_at_ablation: f64::NAN,
         }
@@ -417,6 +419,7 @@ impl Protocol for WoundProtocol<'_> {
             scene.spec.clone(),
         )?;
         self.ablated = central_cells(&tissue, scene.ablated_cells);
+        self.clamped = clamped_nodes(&tissue, scene.clamped_rows);
         Ok(tissue)
     }
 
@@ -433,7 +436,9 @@ impl Protocol for WoundProtocol<'_> {
     }
 
     fn constraints(&self, tissue: &Tissue) -> Constraints {
-        clamp_boundary(tissue, self.scene.clamped_rows)
+        let mut c = tissue.no_constraints();
+        self.clamped.iter().for_each(|&i| c.fix_node(i));
+        c
     }
 
     fn begin(
