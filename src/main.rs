@@ -215,6 +215,15 @@ enum Command {
         /// check of the stretch scene's tissue at that size.
         #[arg(long, hide = true)]
         remodel_check: bool,
+        /// Only the time-to-equilibrium table (Newton against L-BFGS on
+        /// the pre-stressed vertex model; with --quick, the two smallest
+        /// sizes).
+        #[arg(long)]
+        equilibrium: bool,
+        /// Internal: solve one size of the time-to-equilibrium table in
+        /// this process and print it as JSON.
+        #[arg(long, hide = true)]
+        equilibrium_size: Option<usize>,
     },
 }
 
@@ -322,14 +331,21 @@ fn main() -> ExitCode {
             reuse_factorization,
             mixed_precision,
             remodel_check,
-        } => match scaling_size {
-            Some(m) => scaling_child(
+            equilibrium,
+            equilibrium_size,
+        } => match (scaling_size, equilibrium_size) {
+            (Some(m), _) => scaling_child(
                 m,
                 &ordering,
                 &factor,
                 (reuse_factorization, mixed_precision, remodel_check),
             ),
-            None => bench(quick, million, out),
+            (None, Some(side)) => equilibrium_child(side),
+            (None, None) if equilibrium => {
+                print!("{}", crate::bench::equilibrium_report(quick));
+                Ok(())
+            }
+            (None, None) => bench(quick, million, out),
         },
         Command::Validate {
             file,
@@ -772,6 +788,15 @@ fn scaling_child(
         },
     };
     let row = scaling::scaling_row_with(m, options, reuse, remodel)?;
+    println!("{}", serde_json::to_string(&row)?);
+    Ok(())
+}
+
+fn equilibrium_child(side: usize) -> Result<(), Box<dyn std::error::Error>> {
+    let row = crate::bench::equilibrium::equilibrium_row(
+        side,
+        &monolayer::solver::NewtonOptions::default(),
+    )?;
     println!("{}", serde_json::to_string(&row)?);
     Ok(())
 }

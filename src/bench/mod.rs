@@ -25,6 +25,7 @@ pub mod accuracy;
 mod accuracy_report;
 pub mod driver;
 pub mod elements;
+pub mod equilibrium;
 pub mod scaling;
 mod scaling_report;
 pub mod scenes;
@@ -139,6 +140,29 @@ fn lg(x: f64) -> f64 {
     x.max(1e-300).log10()
 }
 
+/// The time-to-equilibrium section alone (`monolayer bench
+/// --equilibrium`).
+pub fn equilibrium_report(quick: bool) -> String {
+    let _ = scaling::child_exe();
+    let plan = Plan {
+        quick,
+        million: false,
+        repeats: 1,
+        scene_repeats: 1,
+        steps: 0,
+    };
+    let cmd = if quick {
+        "cargo run --release -- bench --equilibrium --quick"
+    } else {
+        "cargo run --release -- bench --equilibrium"
+    };
+    let tag = format!("_Reproduce: `{cmd}` · machine: {}._\n", machine());
+    let mut s = String::new();
+    equilibrium::section_equilibrium(&mut s, &plan, &tag);
+    scaling::remove_child_exe();
+    s
+}
+
 /// Runs every benchmark and renders a Markdown report, with a 10⁶-cell row
 /// in the scaling table if `million` (the default solver: minutes and
 /// ≈ 12 GB), writing plots into `plots` (created if missing; the report
@@ -174,7 +198,7 @@ pub fn report_with_plots(quick: bool, million: bool, plots: Option<&Path>) -> St
     );
     let _ = writeln!(
         s,
-        "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model · 9 three dimensions (tetrahedralisation, aggregates, MLLE, the mode penalty).\n"
+        "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model · 9 three dimensions (tetrahedralisation, aggregates, MLLE, the mode penalty) · 10 time to equilibrium, Newton against L-BFGS.\n"
     );
     section_time_step(&mut s, &plan, &tag, plots);
     section_wound_time_step(&mut s, &plan, &tag);
@@ -187,6 +211,7 @@ pub fn report_with_plots(quick: bool, million: bool, plots: Option<&Path>) -> St
     section_effects(&mut s, &plan, &tag);
     section_assembly(&mut s, &plan, &tag);
     section_3d(&mut s, &plan, &tag);
+    equilibrium::section_equilibrium(&mut s, &plan, &tag);
     scaling::remove_child_exe();
     let _ = writeln!(
         s,

@@ -463,6 +463,10 @@ impl<L: LinearSolver> LinearSolver for PenalisedSolver<'_, L> {
         Some(shift)
     }
 
+    fn begin_solve(&mut self) {
+        self.inner.begin_solve()
+    }
+
     fn solve_in_place(&mut self, b: &mut [f64]) {
         self.solves += 1;
         let rhs = DVector::from_column_slice(b);

@@ -314,6 +314,10 @@ impl<L: LinearSolver + ?Sized> LinearSolver for &mut L {
         (**self).solve_in_place(b)
     }
 
+    fn begin_solve(&mut self) {
+        (**self).begin_solve()
+    }
+
     fn negative_eigenvalues(&self) -> Option<usize> {
         (**self).negative_eigenvalues()
     }
@@ -448,6 +452,7 @@ where
     C: ConvergenceTest,
     O: Observer + ?Sized,
 {
+    newton.linear.begin_solve();
     let n = problem.dim();
     let nnz = problem.pattern().row_idx().len();
     let (mut g, mut values, mut delta, mut trial) =

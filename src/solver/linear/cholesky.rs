@@ -20,6 +20,8 @@ use faer::{Conj, Par, Side};
 use std::cell::Cell;
 use std::time::Instant;
 
+/// The decades of diagonal shift tried, `10⁻⁸ … 10⁴ · max|K_ii|`.
+const SHIFT_DECADES: usize = 13;
 /// A sparse `LLᵀ` solver for one pattern: the fill-reducing ordering and
 /// symbolic factorisation are computed once in [`SparseCholesky::new`] and
 /// reused by every numeric factorisation, which also reuses the factor's
@@ -47,6 +49,9 @@ pub struct SparseCholesky {
     /// The shift of the last successful factorisation (`None`: none yet,
     /// or the last one failed).
     last_shift: Option<f64>,
+    /// The shift the last factorisation needed, if it needed one, until
+    /// [`LinearSolver::begin_solve`] forgets it.
+    remembered_shift: Option<f64>,
 }
 
 /// An ordering inherited by [`SparseCholesky::with_ordering_of`] is
@@ -323,6 +328,7 @@ impl SparseCholesky {
             options,
             fresh_factor_nnz: fresh.unwrap_or(stats.factor_nnz),
             last_shift: None,
+            remembered_shift: None,
         })
     }
 
@@ -343,17 +349,24 @@ impl SparseCholesky {
 
     /// Factorises `K` (its lower-triangle `values`). If `K` is not positive
     /// definite (or `force_shift`), factorises `K + μ I` instead with
-    /// `μ = 10⁻⁸ · 10^k · max|K_ii|`, `k = 0, 1, …` until it is (the
-    /// Levenberg–Marquardt fallback: a descent direction for the line
-    /// search, Newton's direction as `μ → 0`). Returns `None` — a singular
-    /// tangent — if the diagonal is zero or not finite, or no shift up to
-    /// `10⁴ max|K_ii|` works.
+    /// `μ = 10⁻⁸ · 10^k · max|K_ii|` for the smallest `k` in `0..=12` that
+    /// works (the Levenberg–Marquardt fallback: a descent direction for the
+    /// line search, Newton's direction as `μ → 0`), found by bisection over
+    /// `k` — about 4 attempts where climbing from `k = 0` took up to 13,
+    /// each costing up to a factorisation. When the previous factorisation
+    /// of the same solve ([`LinearSolver::begin_solve`]) needed a shift
+    /// `μ'`, `μ'/10` and `μ'` are tried first (consecutive Newton tangents
+    /// need shifts of one order). Returns `None` — a singular tangent — if
+    /// the diagonal is zero or not finite, or no shift up to `10⁴ max|K_ii|`
+    /// works.
     pub fn factor(
         &mut self,
         values: &[f64],
         diagonal: &[usize],
         force_shift: bool,
     ) -> Option<Factorization<'_>> {
+        // the shift the previous factorisation of this solve needed, if any
+        let remembered = self.remembered_shift.take();
         self.last_shift = None;
         if !force_shift && self.try_factor(values) {
             self.last_shift = Some(0.0);
@@ -366,24 +379,70 @@ impl SparseCholesky {
         if !(scale.is_finite() && scale > 0.0) {
             return None;
         }
+        // the shifts tried: μ_k = 10⁻⁸ · 10^k · max|K_ii|, k = 0..=12; the
+        // smallest that works is found by bisection (K + μI is positive
+        // definite for every μ above the smallest), from a decade below the
+        // remembered shift when there is one (consecutive Newton tangents
+        // need shifts of one order)
+        let floor = 1e-8 * scale;
+        let mu = |k: usize| floor * 10f64.powi(k as i32);
         let mut shifted = std::mem::take(&mut self.shifted);
-        let mut mu = 1e-8 * scale;
         let mut found = None;
-        while mu <= 1e4 * scale {
-            shifted.clear();
-            shifted.extend_from_slice(values);
-            for &p in diagonal {
-                shifted[p] += mu;
+        // every k below `lo` fails; `hi`: the smallest k known to work
+        let (mut lo, mut hi) = (0usize, SHIFT_DECADES);
+        if let Some(m) = remembered {
+            let h = ((m / floor).log10().round().max(0.0) as usize).min(SHIFT_DECADES - 1);
+            for k in [h.saturating_sub(1), h] {
+                if k >= lo && self.try_shift(values, diagonal, mu(k), &mut shifted) {
+                    found = Some(k);
+                    break;
+                }
+                lo = k + 1;
             }
-            if self.try_factor(&shifted) {
-                found = Some(mu);
-                break;
-            }
-            mu *= 10.0;
         }
+        if found.is_none() {
+            let mut last = None;
+            while lo < hi {
+                let mid = (lo + hi) / 2;
+                let ok = self.try_shift(values, diagonal, mu(mid), &mut shifted);
+                last = Some(ok);
+                if ok {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            if hi < SHIFT_DECADES {
+                // the factor held is the last attempt's: redo the smallest
+                // working shift if that attempt failed
+                if last == Some(false) {
+                    self.try_shift(values, diagonal, mu(hi), &mut shifted);
+                }
+                found = Some(hi);
+            }
+        }
+        let found = found.map(mu);
         self.shifted = shifted;
         self.last_shift = found;
+        self.remembered_shift = found;
         found.map(|mu| self.factorization(mu))
+    }
+
+    /// Factorises `K + μ I` (`shifted` the work space); whether it is
+    /// positive definite.
+    fn try_shift(
+        &mut self,
+        values: &[f64],
+        diagonal: &[usize],
+        mu: f64,
+        shifted: &mut Vec<f64>,
+    ) -> bool {
+        shifted.clear();
+        shifted.extend_from_slice(values);
+        for &p in diagonal {
+            shifted[p] += mu;
+        }
+        self.try_factor(shifted)
     }
 
     /// The last successful factorisation, if the last attempt succeeded.
@@ -472,6 +531,10 @@ impl LinearSolver for SparseCholesky {
 
     fn factorize(&mut self, values: &[f64], diagonal: &[usize], force_shift: bool) -> Option<f64> {
         self.factor(values, diagonal, force_shift).map(|f| f.shift)
+    }
+
+    fn begin_solve(&mut self) {
+        self.remembered_shift = None;
     }
 
     fn solve_in_place(&mut self, b: &mut [f64]) {

@@ -48,6 +48,11 @@ pub trait LinearSolver {
     /// If nothing was factorised yet.
     fn solve_in_place(&mut self, b: &mut [f64]);
 
+    /// A new solve (a Newton run) begins: forget what was learnt from the
+    /// last one's matrices (e.g. the shift they needed), so that each solve
+    /// factorises as it would on a fresh solver.
+    fn begin_solve(&mut self) {}
+
     /// The number of negative eigenvalues of the last factorised matrix,
     /// if the solver knows it (its inertia).
     fn negative_eigenvalues(&self) -> Option<usize> {
