@@ -185,7 +185,8 @@ enum Command {
         #[arg(long)]
         quick: bool,
         /// Add a 10⁶-cell row to the scaling table (the default solver;
-        /// ≈ 12 GB of memory, about a minute per factorisation).
+        /// ≈ 12 GB of memory, about a minute per factorisation), and a
+        /// 10⁵-cell row to the time-to-equilibrium table.
         #[arg(long)]
         million: bool,
         /// Also write the report to this file (plots go to `bench/` next
@@ -216,8 +217,8 @@ enum Command {
         #[arg(long, hide = true)]
         remodel_check: bool,
         /// Only the time-to-equilibrium table (Newton against L-BFGS on
-        /// the pre-stressed vertex model; with --quick, the two smallest
-        /// sizes).
+        /// the pre-stressed vertex model, 10² to 10⁴ cells; --quick: 10²
+        /// and 10³; --million: also 10⁵).
         #[arg(long)]
         equilibrium: bool,
         /// Internal: solve one size of the time-to-equilibrium table in
@@ -342,7 +343,7 @@ fn main() -> ExitCode {
             ),
             (None, Some(side)) => equilibrium_child(side),
             (None, None) if equilibrium => {
-                print!("{}", crate::bench::equilibrium_report(quick));
+                print!("{}", crate::bench::equilibrium_report(quick, million));
                 Ok(())
             }
             (None, None) => bench(quick, million, out),

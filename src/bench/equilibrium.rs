@@ -215,11 +215,14 @@ impl EquilibriumRow {
 /// for the cost and then the gradient at the same point).
 struct FirstOrder<'a> {
     inner: RefCell<ModelProblem<'a>>,
-    last: RefCell<Option<(Vec<f64>, f64, Vec<f64>)>>,
+    last: RefCell<Option<Evaluated>>,
     evaluations: &'a Cell<usize>,
     /// Evaluations stop (an error ends the run) once this is past.
     deadline: Instant,
 }
+
+/// A point, its energy and its gradient.
+type Evaluated = (Vec<f64>, f64, Vec<f64>);
 
 /// What the evaluation says when the time budget is spent.
 const OUT_OF_TIME: &str = "time budget spent";
@@ -398,46 +401,14 @@ pub fn equilibrium_row_isolated(side: usize) -> Result<EquilibriumRow, String> {
     serde_json::from_str(line).map_err(|e| e.to_string())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_sheet_is_a_hexagonal_vertex_model() {
-        let sheet = vertex_sheet(4, 1).unwrap();
-        let counts: Vec<usize> = sheet.model.groups().iter().map(|g| g.len()).collect();
-        // 4 × 4 hexagons: 16 cells; edges 3·16 + boundary corrections
-        assert_eq!(sheet.cells, 16);
-        assert_eq!(counts[1], 16);
-        // a hexagonal patch of n cells has V = 2n + (boundary) vertices and
-        // E = V + n − 1 edges (Euler, one outer face)
-        let vertices = sheet.model.dofs().n_nodes();
-        assert_eq!(counts[0], vertices + 16 - 1);
-        let fixed = (0..2 * vertices)
-            .filter(|&d| sheet.constraints.is_fixed(d))
-            .count();
-        assert_eq!(fixed, 3);
-    }
-
-    #[test]
-    fn newton_and_lbfgs_reach_the_same_equilibrium() {
-        let row = equilibrium_row(6, &NewtonOptions::default()).unwrap();
-        assert!(row.residual <= row.tolerance, "{row:?}");
-        assert_eq!(row.lbfgs_stop, "converged", "{row:?}");
-        assert!(row.energy_difference() < 1e-8, "{row:?}");
-        // pre-stressed: the sheet expands and stores energy
-        assert!(row.energy > 0.0 && row.iterations >= 3, "{row:?}");
-        assert!(row.lbfgs_iterations > row.iterations as u64, "{row:?}");
-    }
-}
-
 /// The report's section: the table, one child per size.
 pub(super) fn section_equilibrium(s: &mut String, plan: &super::Plan, tag: &str) {
     use std::fmt::Write as _;
-    let sides: &[usize] = if plan.quick {
-        &[10, 32]
-    } else {
-        &[10, 32, 100, 316]
+    let sides: &[usize] = match (plan.quick, plan.million) {
+        (true, _) => &[10, 32],
+        (false, false) => &[10, 32, 100],
+        // 10⁵ cells: minutes for Newton, the L-BFGS budget on top
+        (false, true) => &[10, 32, 100, 316],
     };
     let _ = writeln!(s, "\n## 10. Time to equilibrium: Newton against L-BFGS\n");
     let _ = writeln!(
@@ -508,4 +479,37 @@ pub(super) fn section_equilibrium(s: &mut String, plan: &super::Plan, tag: &str)
         s,
         "\nL-BFGS / Newton: L-BFGS's time over Newton's setup + solve (Newton pays the pattern, ordering and symbolic analysis; L-BFGS nothing)."
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_sheet_is_a_hexagonal_vertex_model() {
+        let sheet = vertex_sheet(4, 1).unwrap();
+        let counts: Vec<usize> = sheet.model.groups().iter().map(|g| g.len()).collect();
+        // 4 × 4 hexagons: 16 cells; edges 3·16 + boundary corrections
+        assert_eq!(sheet.cells, 16);
+        assert_eq!(counts[1], 16);
+        // a hexagonal patch of n cells has V = 2n + (boundary) vertices and
+        // E = V + n − 1 edges (Euler, one outer face)
+        let vertices = sheet.model.dofs().n_nodes();
+        assert_eq!(counts[0], vertices + 16 - 1);
+        let fixed = (0..2 * vertices)
+            .filter(|&d| sheet.constraints.is_fixed(d))
+            .count();
+        assert_eq!(fixed, 3);
+    }
+
+    #[test]
+    fn newton_and_lbfgs_reach_the_same_equilibrium() {
+        let row = equilibrium_row(6, &NewtonOptions::default()).unwrap();
+        assert!(row.residual <= row.tolerance, "{row:?}");
+        assert_eq!(row.lbfgs_stop, "converged", "{row:?}");
+        assert!(row.energy_difference() < 1e-8, "{row:?}");
+        // pre-stressed: the sheet expands and stores energy
+        assert!(row.energy > 0.0 && row.iterations >= 3, "{row:?}");
+        assert!(row.lbfgs_iterations > row.iterations as u64, "{row:?}");
+    }
 }

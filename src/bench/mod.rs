@@ -15,7 +15,9 @@
 //!   aggregate, MLLE, the soft-mode penalty;
 //! * [`scaling`] — the synthetic hybrid model to 10⁵ cells, one child
 //!   process per size (the binary re-launches itself: the benchmarks live
-//!   in the `monolayer` binary, not in the library).
+//!   in the `monolayer` binary, not in the library);
+//! * [`equilibrium`] — time to equilibrium of a pre-stressed vertex model,
+//!   Newton against argmin's L-BFGS in the same child process.
 //!
 //! The report's sections are rendered in `accuracy_report.rs`,
 //! `solver_report.rs`, `scaling_report.rs` and `source_report.rs`; this
@@ -142,19 +144,19 @@ fn lg(x: f64) -> f64 {
 
 /// The time-to-equilibrium section alone (`monolayer bench
 /// --equilibrium`).
-pub fn equilibrium_report(quick: bool) -> String {
+pub fn equilibrium_report(quick: bool, large: bool) -> String {
     let _ = scaling::child_exe();
     let plan = Plan {
         quick,
-        million: false,
+        million: large,
         repeats: 1,
         scene_repeats: 1,
         steps: 0,
     };
-    let cmd = if quick {
-        "cargo run --release -- bench --equilibrium --quick"
-    } else {
-        "cargo run --release -- bench --equilibrium"
+    let cmd = match (quick, large) {
+        (true, _) => "cargo run --release -- bench --equilibrium --quick",
+        (false, false) => "cargo run --release -- bench --equilibrium",
+        (false, true) => "cargo run --release -- bench --equilibrium --million",
     };
     let tag = format!("_Reproduce: `{cmd}` · machine: {}._\n", machine());
     let mut s = String::new();
