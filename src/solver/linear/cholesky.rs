@@ -578,6 +578,41 @@ mod tests {
         (values, p.col_ptr()[..p.ncols()].to_vec())
     }
 
+    /// An indefinite matrix gets the smallest working decade of shift in a
+    /// few attempts, fewer still when the previous factorisation of the
+    /// solve needed one; a new solve forgets it; the factor solves the
+    /// shifted system.
+    #[test]
+    fn the_shift_is_found_by_bisection_and_remembered_within_a_solve() {
+        let p = grid(12);
+        let (mut values, diagonal) = laplacian(&p);
+        // −1.5 I − adjacency: eigenvalues in (−5.5, 2.5), max|K_ii| = 1.5;
+        // 1.5e-8 · 10^k > 5.4 first at k = 9
+        diagonal.iter().for_each(|&d| values[d] = -1.5);
+        let mut c = SparseCholesky::new(p.as_ref()).unwrap();
+        let attempts = |c: &SparseCholesky| c.stats().factorizations;
+        let shift = c.factorize(&values, &diagonal, false).unwrap();
+        assert!((shift / 15.0 - 1.0).abs() < 1e-12, "{shift}");
+        // the unshifted try, at most 4 bisection steps and a redo (the
+        // climb from k = 0 took 11)
+        assert!(attempts(&c) <= 6, "{}", attempts(&c));
+        let mut x = vec![1.0; p.ncols()];
+        c.solve_in_place(&mut x);
+        let mut r = vec![1.0; p.ncols()];
+        crate::solver::linear::subtract_symmetric_product(p.as_ref(), &values, &x, &mut r);
+        x.iter().zip(&mut r).for_each(|(xi, ri)| *ri -= shift * xi);
+        assert!(r.iter().all(|ri| ri.abs() < 1e-12), "{r:?}");
+        // the next iteration of the same solve: unshifted, 10⁻¹ μ', μ'
+        let before = attempts(&c);
+        assert_eq!(c.factorize(&values, &diagonal, false), Some(shift));
+        assert_eq!(attempts(&c) - before, 3);
+        // a new solve starts afresh
+        c.begin_solve();
+        let before = attempts(&c);
+        assert_eq!(c.factorize(&values, &diagonal, false), Some(shift));
+        assert!(attempts(&c) - before > 3);
+    }
+
     /// A pattern that changed locally (one coupling added) inherits the
     /// ordering, fills about as much and solves as exactly; another size
     /// gets a fresh ordering.
