@@ -48,11 +48,17 @@ pub const NOISE: f64 = 0.05;
 /// where Newton, which solves on the gradient, goes on to 10⁻¹⁰ in one more
 /// iteration.
 pub const RELATIVE_TOLERANCE: f64 = 1e-8;
+/// The contraction of the modified-Newton row
+/// ([`NewtonOptions::keep_factorization`]).
+pub const MODIFIED_CONTRACTION: f64 = 0.5;
 /// L-BFGS gives up after this many iterations.
 pub const LBFGS_MAX_ITERATIONS: u64 = 200_000;
-/// … or after this many times Newton's time (setup included): the ratio is
-/// then a lower bound, and the table says so.
+/// … or after this many times the faster Newton's time (setup included),
+/// but not before [`LBFGS_MIN_SECONDS`]: the ratio is then a lower bound,
+/// and the table says so.
 pub const LBFGS_BUDGET: f64 = 12.0;
+/// The least time L-BFGS is given (s).
+pub const LBFGS_MIN_SECONDS: f64 = 2.0;
 
 /// The vertex model of a `side × side` hexagonal sheet.
 pub struct VertexSheet {
@@ -180,6 +186,16 @@ pub struct EquilibriumRow {
     pub residual: f64,
     /// Peak resident memory of the Newton solve (bytes; 0 if unknown).
     pub newton_peak: f64,
+    /// Modified Newton (a factorisation kept while `‖g‖` contracts by
+    /// [`MODIFIED_CONTRACTION`]) from the same start: wall time (s),
+    /// setup excluded.
+    pub modified: f64,
+    /// Its iterations.
+    pub modified_iterations: usize,
+    /// Its numeric factorisations attempted.
+    pub modified_attempts: usize,
+    /// The energy it reached.
+    pub modified_energy: f64,
     /// L-BFGS iterations.
     pub lbfgs_iterations: u64,
     /// L-BFGS energy + gradient evaluations.
@@ -204,9 +220,11 @@ impl EquilibriumRow {
         self.newton / (self.factor / self.attempts.max(1) as f64)
     }
 
-    /// `|W_Newton − W_L-BFGS| / |W_Newton|`.
+    /// The largest of `|W_Newton − W_L-BFGS|` and `|W_Newton −
+    /// W_modified|` over `|W_Newton|`.
     pub fn energy_difference(&self) -> f64 {
-        (self.energy - self.lbfgs_energy).abs() / self.energy.abs()
+        let d = |w: f64| (self.energy - w).abs() / self.energy.abs();
+        d(self.lbfgs_energy).max(d(self.modified_energy))
     }
 }
 
@@ -301,6 +319,18 @@ pub fn equilibrium_row(side: usize, newton: &NewtonOptions) -> Result<Equilibriu
         .solve(&mut u, &options, Tangent::Elements(EvalPath::Fast))
         .map_err(|e| format!("Newton: {e}"))?;
     let newton_peak = peak_memory().unwrap_or(0.0);
+    // modified Newton, from the same start on the same analysis
+    let mut u = start.clone();
+    let modified = timed
+        .solve(
+            &mut u,
+            &NewtonOptions {
+                keep_factorization: Some(MODIFIED_CONTRACTION),
+                ..options.clone()
+            },
+            Tangent::Elements(EvalPath::Fast),
+        )
+        .map_err(|e| format!("modified Newton: {e}"))?;
     let dofs = x0.len();
     drop(timed);
     // the same sheet again (a model is not cloned)
@@ -315,7 +345,10 @@ pub fn equilibrium_row(side: usize, newton: &NewtonOptions) -> Result<Equilibriu
         last: RefCell::new(None),
         evaluations: &evaluations,
         deadline: Instant::now()
-            + std::time::Duration::from_secs_f64(LBFGS_BUDGET * (setup + solved.seconds)),
+            + std::time::Duration::from_secs_f64(
+                (LBFGS_BUDGET * (setup + solved.seconds.min(modified.seconds)))
+                    .max(LBFGS_MIN_SECONDS),
+            ),
     };
     let t = Instant::now();
     macro_rules! lbfgs {
@@ -369,6 +402,10 @@ pub fn equilibrium_row(side: usize, newton: &NewtonOptions) -> Result<Equilibriu
         energy: solved.report.energy,
         residual: solved.report.residual_norm,
         newton_peak,
+        modified: modified.seconds,
+        modified_iterations: modified.report.iterations,
+        modified_attempts: modified.linear.factorizations,
+        modified_energy: modified.report.energy,
         lbfgs_iterations,
         lbfgs_evaluations: evaluations.get(),
         lbfgs,
@@ -413,7 +450,7 @@ pub(super) fn section_equilibrium(s: &mut String, plan: &super::Plan, tag: &str)
     let _ = writeln!(s, "\n## 10. Time to equilibrium: Newton against L-BFGS\n");
     let _ = writeln!(
         s,
-        "{tag}\nThe pre-stressed planar vertex model (`bench::equilibrium::vertex_sheet`: a side × side hexagonal sheet, vertex springs `½ k (ℓ − ℓ0)²`, `k = {SPRING}`, `ℓ0 = 1/√3`, areas `½ K_A (A − A0)²`, `K_A = {AREA_MODULUS}`, `A0 = {AREA_EXCESS} · √3/2`, vertices perturbed by N(0, {NOISE}²), one vertex and a second one's y fixed) solved from the same start by our Newton (the library's defaults) and by argmin's L-BFGS (memory 10, Moré–Thuente) on the same energy and exact gradient (one assembly of the residual per evaluation), in the same child process (`monolayer bench --equilibrium-size SIDE`), both to `‖g‖₂ ≤ {RELATIVE_TOLERANCE:e} ‖Σ_e |g_e|‖₂` (the gross force at the start). *Factorisations*: numeric factorisations attempted (a tangent that is not positive definite is retried with a diagonal shift) / Newton iterations / iterations that needed a shift; *× factorisation*: Newton's time over one numeric factorisation's (how far above the floor of one factorisation per iteration). The energies agree to the column *ΔW/W*.\n"
+        "{tag}\nThe pre-stressed planar vertex model (`bench::equilibrium::vertex_sheet`: a side × side hexagonal sheet, vertex springs `½ k (ℓ − ℓ0)²`, `k = {SPRING}`, `ℓ0 = 1/√3`, areas `½ K_A (A − A0)²`, `K_A = {AREA_MODULUS}`, `A0 = {AREA_EXCESS} · √3/2`, vertices perturbed by N(0, {NOISE}²), one vertex and a second one's y fixed) solved from the same start by our Newton (the library's defaults) and by argmin's L-BFGS (memory 10, Moré–Thuente) on the same energy and exact gradient (one assembly of the residual per evaluation), in the same child process (`monolayer bench --equilibrium-size SIDE`), both to `‖g‖₂ ≤ {RELATIVE_TOLERANCE:e} ‖Σ_e |g_e|‖₂` (the gross force at the start). *Factorisations*: numeric factorisations attempted (a tangent that is not positive definite is retried with a diagonal shift) / Newton iterations / iterations that needed a shift; *× factorisation*: Newton's time over one numeric factorisation's (how far above the floor of one factorisation per iteration). *Modified Newton*: the same, a factorisation kept while `‖g‖` contracts by {MODIFIED_CONTRACTION} per iteration (`NewtonOptions::keep_factorization`; the library's default is full Newton). The energies of the three agree to the column *ΔW/W*.\n"
     );
     let table = super::Table::new(
         s,
@@ -426,19 +463,21 @@ pub(super) fn section_equilibrium(s: &mut String, plan: &super::Plan, tag: &str)
             "factorisations / iterations / shifted",
             "× factorisation",
             "peak (MB)",
+            "modified Newton (s)",
+            "factorisations / iterations",
             "L-BFGS (s)",
             "L-BFGS iterations (evaluations)",
             "L-BFGS peak (MB)",
             "ΔW/W",
-            "L-BFGS / Newton",
+            "L-BFGS / Newton (full · modified)",
         ],
-        "rrrrrrrrrrrrr",
+        "rrrrrrrrrrrrrrr",
     );
     for &side in sides {
         let _ = match equilibrium_row_isolated(side) {
             Ok(r) => writeln!(
                 s,
-                "| {} | {} | {:.3} | {:.3} | {:.3} / {:.3} / {:.3} / {:.3} | {} / {} / {} | {:.1} | {:.0} | {:.3}{} | {} ({}) | {:.0} | {:.1e} | {}{:.1}× |",
+                "| {} | {} | {:.3} | {:.3} | {:.3} / {:.3} / {:.3} / {:.3} | {} / {} / {} | {:.1} | {:.0} | {:.3} | {} / {} | {:.3}{} | {} ({}) | {:.0} | {:.1e} | {}{:.1}× · {:.1}× |",
                 r.cells,
                 r.dofs,
                 r.setup,
@@ -452,6 +491,9 @@ pub(super) fn section_equilibrium(s: &mut String, plan: &super::Plan, tag: &str)
                 r.shifted,
                 r.factorisations_worth(),
                 r.newton_peak / 1e6,
+                r.modified,
+                r.modified_attempts,
+                r.modified_iterations,
                 r.lbfgs,
                 if r.lbfgs_stop == "converged" {
                     String::new()
@@ -471,13 +513,14 @@ pub(super) fn section_equilibrium(s: &mut String, plan: &super::Plan, tag: &str)
                     "> "
                 },
                 r.lbfgs / (r.setup + r.newton),
+                r.lbfgs / (r.setup + r.modified),
             ),
             Err(e) => table.error(s, format_args!("side {side}: {e}")),
         };
     }
     let _ = writeln!(
         s,
-        "\nL-BFGS / Newton: L-BFGS's time over Newton's setup + solve (Newton pays the pattern, ordering and symbolic analysis; L-BFGS nothing)."
+        "\nL-BFGS / Newton: L-BFGS's time over Newton's setup + solve (Newton pays the pattern, ordering and symbolic analysis; L-BFGS nothing); `>`: L-BFGS stopped after {LBFGS_BUDGET}× the faster Newton's time (at least {LBFGS_MIN_SECONDS} s) without meeting the criterion."
     );
 }
 
@@ -508,6 +551,7 @@ mod tests {
         assert!(row.residual <= row.tolerance, "{row:?}");
         assert_eq!(row.lbfgs_stop, "converged", "{row:?}");
         assert!(row.energy_difference() < 1e-8, "{row:?}");
+        assert!(row.modified_iterations >= row.iterations, "{row:?}");
         // pre-stressed: the sheet expands and stores energy
         assert!(row.energy > 0.0 && row.iterations >= 3, "{row:?}");
         assert!(row.lbfgs_iterations > row.iterations as u64, "{row:?}");
