@@ -351,31 +351,22 @@ pub fn equilibrium_row(side: usize, newton: &NewtonOptions) -> Result<Equilibriu
             ),
     };
     let t = Instant::now();
-    macro_rules! lbfgs {
-        ($ls:expr) => {{
-            let solver = LBFGS::new($ls, 10)
-                .with_tolerance_grad(tolerance)
-                .and_then(|s| s.with_tolerance_cost(0.0))
-                .map_err(|e| e.to_string())?;
-            let r = Executor::new(problem, solver)
-                .configure(|s| s.param(x0).max_iters(LBFGS_MAX_ITERATIONS))
-                .timer(false)
-                .run()
-                .map_err(|e| format!("L-BFGS: {e}"))?;
-            let st = r.state();
-            (
-                st.get_best_param().cloned(),
-                st.get_iter(),
-                format!("{}", st.get_termination_status()),
-            )
-        }};
-    }
-    let (best, lbfgs_iterations, status) = lbfgs!(MoreThuenteLineSearch::new());
+    let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
+        .with_tolerance_grad(tolerance)
+        .and_then(|s| s.with_tolerance_cost(0.0))
+        .map_err(|e| e.to_string())?;
+    let result = Executor::new(problem, solver)
+        .configure(|s| s.param(x0).max_iters(LBFGS_MAX_ITERATIONS))
+        .timer(false)
+        .run()
+        .map_err(|e| format!("L-BFGS: {e}"))?;
+    let state = result.state();
+    let (lbfgs_iterations, status) = (state.get_iter(), state.get_termination_status().to_string());
     let lbfgs = t.elapsed().as_secs_f64();
     let lbfgs_peak = peak_memory().unwrap_or(0.0);
-    let best = best.ok_or("L-BFGS: no iterate")?;
+    let best = state.get_best_param().ok_or("L-BFGS: no iterate")?;
     let mut g = vec![0.0; best.len()];
-    let lbfgs_energy = ModelProblem::new(&sheet.model, &assembler, &start).residual(&best, &mut g);
+    let lbfgs_energy = ModelProblem::new(&sheet.model, &assembler, &start).residual(best, &mut g);
     let lbfgs_residual = norm(&g);
     let lbfgs_stop = if lbfgs_residual <= tolerance {
         "converged".to_string()
