@@ -410,23 +410,9 @@ pub fn equilibrium_row(side: usize, newton: &NewtonOptions) -> Result<Equilibriu
 /// [`equilibrium_row`] in a child process of this binary (its own peak
 /// memory).
 pub fn equilibrium_row_isolated(side: usize) -> Result<EquilibriumRow, String> {
-    let out = std::process::Command::new(super::scaling::child_exe()?)
-        .args(["bench", "--equilibrium-size", &side.to_string()])
-        .output()
-        .map_err(|e| e.to_string())?;
-    if !out.status.success() {
-        return Err(format!(
-            "child for side {side} failed: {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        ));
-    }
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text
-        .lines()
-        .rev()
-        .find(|l| l.starts_with('{'))
-        .ok_or("no JSON from the child")?;
-    serde_json::from_str(line).map_err(|e| e.to_string())
+    let mut cmd = std::process::Command::new(super::scaling::child_exe()?);
+    cmd.args(["bench", "--equilibrium-size", &side.to_string()]);
+    super::scaling::child_json(cmd, &format!("side {side}"))
 }
 
 /// The report's section: the table, one child per size.

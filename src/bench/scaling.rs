@@ -338,10 +338,19 @@ pub fn scaling_row_isolated(
     if remodel {
         cmd.arg("--remodel-check");
     }
+    child_json(cmd, &format!("m = {m}"))
+}
+
+/// Runs `cmd` (a child of this binary) and reads the JSON line it prints
+/// last; an error names the child (`what`) and carries its stderr.
+pub fn child_json<T: serde::de::DeserializeOwned>(
+    mut cmd: std::process::Command,
+    what: &str,
+) -> Result<T, String> {
     let out = cmd.output().map_err(|e| e.to_string())?;
     if !out.status.success() {
         return Err(format!(
-            "child for m = {m} failed: {}",
+            "child for {what} failed: {}",
             String::from_utf8_lossy(&out.stderr).trim()
         ));
     }
