@@ -1,10 +1,11 @@
-//! Plain bar networks (trusses) in the plane or in space: nodes, bars,
-//! supports and loads — the framework used without any tissue.
+//! Plain bar networks (trusses) in the plane or in space: nodes, bars of
+//! any built-in law, supports and loads — the framework used without any
+//! tissue.
 
 use crate::dofs::DofMap;
 use crate::model::{ElementSet, Model, SetHandle};
 use crate::system::{SetupError, System};
-use monolayer_elements::law::{BarLaw, Elastic};
+use monolayer_elements::law::{AnyLaw, BarLaw, LawError, Material};
 use monolayer_elements::nalgebra::SVector;
 use monolayer_elements::{NodalBarN, NodalLoadN};
 
@@ -21,6 +22,9 @@ pub struct Bar {
     pub k: f64,
     /// Rest length; `None` takes the initial length (a stress-free start).
     pub rest: Option<f64>,
+    /// The law: elastic, or a rheological law whose rest length (or
+    /// stress) evolves over time steps of [`BarNetworkN::time_step`].
+    pub material: Material,
 }
 
 /// A support: component `component` of node `node` held at `value`
@@ -47,6 +51,11 @@ pub struct BarNetworkN<const D: usize> {
     pub supports: Vec<Support>,
     /// Nodal forces.
     pub loads: Vec<(usize, SVector<f64, D>)>,
+    /// The time step `Δt` of the rheological laws (an elastic network
+    /// ignores it; default 1).
+    pub time_step: f64,
+    /// `θ` of their θ-scheme, in (0, 1] (default 1: backward Euler).
+    pub theta: f64,
 }
 
 /// A plane truss.
@@ -61,6 +70,8 @@ impl<const D: usize> Default for BarNetworkN<D> {
             bars: Vec::new(),
             supports: Vec::new(),
             loads: Vec::new(),
+            time_step: 1.0,
+            theta: 1.0,
         }
     }
 }
@@ -70,7 +81,7 @@ pub struct NetworkSystem<const D: usize> {
     /// The system to solve.
     pub system: System,
     /// The bars, in the order of [`BarNetworkN::bars`].
-    pub bars: SetHandle<NodalBarN<Elastic, D>>,
+    pub bars: SetHandle<NodalBarN<AnyLaw, D>>,
     /// The loads, in the order of [`BarNetworkN::loads`].
     pub loads: SetHandle<NodalLoadN<D>>,
 }
@@ -85,8 +96,23 @@ impl<const D: usize> NetworkSystem<D> {
             .iter()
             .enumerate()
             .map(|(k, bar)| {
-                let (l, _) = NodalBarN::<Elastic, D>::length(set.gather(k, u, &mut local));
+                let (l, _) = NodalBarN::<AnyLaw, D>::length(set.gather(k, u, &mut local));
                 bar.law.tension(l)
+            })
+            .collect()
+    }
+
+    /// The strain `l/L − 1` of every bar at the state `u`, with `L` the
+    /// rest length its law gives at `l` for the step under way.
+    pub fn strains(&self, u: &[f64]) -> Vec<f64> {
+        let set = &self.system.model()[self.bars];
+        let mut local = [0.0; monolayer_elements::MAX_DOFS];
+        set.elements()
+            .iter()
+            .enumerate()
+            .map(|(k, bar)| {
+                let (l, _) = NodalBarN::<AnyLaw, D>::length(set.gather(k, u, &mut local));
+                l / bar.law.rest_length(l) - 1.0
             })
             .collect()
     }
@@ -100,13 +126,14 @@ impl<const D: usize> BarNetworkN<D> {
         self.nodes.len() - 1
     }
 
-    /// Adds a stress-free bar of stiffness `k` between `i` and `j`.
+    /// Adds a stress-free elastic bar of stiffness `k` between `i` and `j`.
     pub fn bar(&mut self, i: usize, j: usize, k: f64) -> &mut Self {
         self.bars.push(Bar {
             i,
             j,
             k,
             rest: None,
+            material: Material::Elastic,
         });
         self
     }
@@ -184,16 +211,23 @@ impl<const D: usize> BarNetworkN<D> {
         }
         let dofs = self.dofs();
         let mut bars = ElementSet::on("bars", &dofs);
-        for b in &self.bars {
-            let rest = b
-                .rest
-                .unwrap_or_else(|| (self.nodes[b.i] - self.nodes[b.j]).norm());
-            bars.push_nodes(
-                NodalBarN::of(Elastic::new(b.k, rest)),
-                &dofs,
-                &[b.i, b.j],
-                &[],
-            )?;
+        for (index, b) in self.bars.iter().enumerate() {
+            let length = (self.nodes[b.i] - self.nodes[b.j]).norm();
+            let rest = b.rest.unwrap_or(length);
+            // a rest-length law's history starts at the initial length; a
+            // Maxwell bar's committed state is unstrained at its rest length
+            let law = |b: &Bar| {
+                Ok::<_, LawError>(
+                    match b.material.law(b.k, rest, self.theta, self.time_step)? {
+                        AnyLaw::Active(law) => AnyLaw::Active(law.with_history(rest, length)?),
+                        AnyLaw::PowerLaw(law) => AnyLaw::PowerLaw(law.with_history(rest, length)?),
+                        AnyLaw::Dashpot(law) => AnyLaw::Dashpot(law.with_length(length)?),
+                        law => law,
+                    },
+                )
+            };
+            let law = law(b).map_err(|source| SetupError::Law { bar: index, source })?;
+            bars.push_nodes(NodalBarN::of(law), &dofs, &[b.i, b.j], &[])?;
         }
         let mut loads = ElementSet::on("loads", &dofs);
         for &(i, f) in &self.loads {

@@ -62,6 +62,14 @@ pub enum SetupError {
         /// The components a node has.
         dim: usize,
     },
+    /// A bar's law cannot be made from its parameters.
+    #[error("bar {bar}: {source}")]
+    Law {
+        /// The bar (its index in the network).
+        bar: usize,
+        /// Why.
+        source: monolayer_elements::law::LawError,
+    },
     /// A value was given for a DOF that is not constrained (the unknowns
     /// were fixed when the system was built).
     #[error("DOF {0} is not constrained: a value can be prescribed only to a constrained DOF")]

@@ -5,6 +5,7 @@ mod support;
 use support::max_abs_diff;
 
 use approx::{abs_diff_eq, relative_eq};
+use monolayer::elements::law::Material;
 use monolayer::network::{Bar, BarNetwork, BarNetworkN};
 use monolayer::prelude::*;
 use monolayer::solver::ForceScale;
@@ -19,6 +20,7 @@ fn single_bar(k: f64, rest: f64, force: f64) -> BarNetwork {
         j: 1,
         k,
         rest: Some(rest),
+        material: Material::Elastic,
     });
     net.pin(0).hold(1, 1).load(1, [force, 0.0]);
     net
@@ -150,12 +152,14 @@ fn indefinite_tangent_snap_through_is_handled_by_the_shift() {
             j: apex,
             k,
             rest: Some(rest),
+            material: Material::Elastic,
         });
         net.bars.push(Bar {
             i: 1,
             j: apex,
             k,
             rest: Some(rest),
+            material: Material::Elastic,
         });
         net.pin(0).pin(1).hold(apex, 0).load(apex, [0.0, -p]);
         let mut sys = net.system().unwrap();
@@ -219,6 +223,7 @@ fn a_zero_length_bar_is_a_typed_error() {
         j: 1,
         k: 1.0,
         rest: Some(1.0),
+        material: Material::Elastic,
     });
     net.pin(0);
     let mut sys = net.system().unwrap();
@@ -230,17 +235,18 @@ fn a_zero_length_bar_is_a_typed_error() {
     assert!(err.to_string().contains("non-finite"));
 }
 
+/// A bar law's parameters are checked when the system is built: a NaN
+/// stiffness is refused there, naming the bar, before any solve.
 #[test]
-fn a_nan_parameter_is_a_typed_error() {
+fn a_nan_parameter_is_refused_when_the_system_is_built() {
     let mut net = single_bar(f64::NAN, 1.0, 0.1);
     net.loads.clear();
-    let mut sys = net.system().unwrap();
-    let mut u = net.state();
-    u[2] = 1.1;
-    let err = sys
-        .solve(&mut u, &NewtonOptions::default(), &mut ())
-        .unwrap_err();
-    assert!(matches!(err, SolveError::NonFinite { .. }), "{err}");
+    let err = net.system().err().expect("a NaN stiffness is refused");
+    assert!(
+        matches!(err, monolayer::system::SetupError::Law { bar: 0, .. }),
+        "{err}"
+    );
+    assert!(err.to_string().starts_with("bar 0: "), "{err}");
 }
 
 #[test]
@@ -407,6 +413,7 @@ fn pulled_network<const D: usize>(
             j,
             k: 1.0,
             rest: Some(l * (1.0 - rng.random_range(0.01..0.05))),
+            material: Material::Elastic,
         });
     }
     for (i, p) in points.iter().enumerate() {

@@ -112,12 +112,14 @@ fn coincident_nodes_are_a_typed_error() {
         j: 1,
         k: 1.0,
         rest: Some(1.0),
+        material: Material::Elastic,
     });
     net.bars.push(Bar {
         i: 1,
         j: 2,
         k: 1.0,
         rest: Some(1.0),
+        material: Material::Elastic,
     });
     net.pin(0).hold(2, 1);
     let mut sys = net.system().unwrap();

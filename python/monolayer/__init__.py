@@ -1,0 +1,268 @@
+"""monolayer — the hybrid cell-centred/vertex model of cell monolayers and
+aggregates, and the energy-based element framework under it, from Python.
+
+Scenes::
+
+    import monolayer
+    monolayer.scenes()                       # {name: description}
+    r = monolayer.run("s5", overrides={"tissue.dt": 0.05}, seed=3)
+    r.series                                 # a pandas DataFrame
+    r.summary["final_reaction"]
+
+Bar networks::
+
+    net = monolayer.Network(nodes)           # (n, 2) or (n, 3)
+    net.add_bars(pairs, k=1.0)
+    net.fix(pinned)
+    net.add_loads(loaded, forces)
+    sol = net.solve()                        # positions, reactions, tensions
+
+Runs are the command line's ``monolayer run``: the same scene files, keys
+(``monolayer.keys()``), outputs and error messages; results equal the
+command line's bit for bit.
+"""
+
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from . import _native
+from ._errors import ConvergenceError, MonolayerError, NetworkError, RunError, SceneError
+from ._network import Network, Solution
+from ._results import Frame, RunResult, read_series
+
+__version__ = _native.__version__
+
+__all__ = [
+    "ConvergenceError",
+    "DEFAULT_SCENE",
+    "Frame",
+    "MonolayerError",
+    "Network",
+    "NetworkError",
+    "RunError",
+    "RunResult",
+    "SceneError",
+    "Solution",
+    "columns",
+    "keys",
+    "read_series",
+    "run",
+    "scene_file",
+    "scenes",
+    "template",
+    "validate",
+]
+
+#: The scene ``run()`` runs when none is named.
+DEFAULT_SCENE = _native.DEFAULT_SCENE
+
+
+def scenes():
+    """The built-in scenes, ``{name: description}`` in the order of
+    ``monolayer scenes``."""
+    return dict(_native.scenes())
+
+
+def template(name):
+    """The scene file (TOML text) of the built-in scene ``name``: every key
+    with its value, to edit and run (``monolayer template NAME``)."""
+    return _native.template(name)
+
+
+def keys():
+    """Every key a scene file may hold, with its type, range, default, unit
+    and meaning, as a Markdown table (``monolayer keys``)."""
+    return _native.keys_markdown()
+
+
+def columns():
+    """Every column a run's ``series`` may hold, with its unit and meaning,
+    as a Markdown table (``monolayer columns``)."""
+    return _native.columns_markdown()
+
+
+def _override_strings(overrides):
+    """``{"table.key": value}`` (nested dicts flattened) as ``--set``
+    strings, each value a TOML literal."""
+    if overrides is None:
+        return []
+    if not isinstance(overrides, dict):
+        raise SceneError("overrides: expected a dict {'table.key': value}")
+    flat = []
+
+    def walk(prefix, d):
+        for k, v in d.items():
+            key = f"{prefix}.{k}" if prefix else str(k)
+            if isinstance(v, dict):
+                walk(key, v)
+            else:
+                flat.append(f"{key}={_native.toml_literal(key, v)}")
+
+    walk("", overrides)
+    return flat
+
+
+def _scene_args(scene):
+    """``(scene name or path, scene-file text or None)`` of ``scene``."""
+    if scene is None:
+        return DEFAULT_SCENE, None
+    if isinstance(scene, dict):
+        return "from a dict", _native.toml_text(scene)
+    if isinstance(scene, os.PathLike):
+        return os.fspath(scene), None
+    if isinstance(scene, str):
+        return scene, None
+    raise SceneError(f"scene: expected a built-in name, a scene file's path or a dict, not {type(scene).__name__}")
+
+
+class _Progress:
+    """The default progress display: one line on stderr, rewritten."""
+
+    def __init__(self, label):
+        self.label = label
+        self.started = time.monotonic()
+        self.last = None
+
+    def __call__(self, step, total, iterations, residual):
+        now = time.monotonic()
+        if self.last is not None and now - self.last < 0.2 and step < total:
+            return
+        self.last = now
+        end = "\n" if step == total else ""
+        sys.stderr.write(
+            f"\r{self.label}: step {step}/{total}, {iterations} Newton iterations, "
+            f"‖g‖ = {residual:.1e} ({now - self.started:.1f} s){end}"
+        )
+        sys.stderr.flush()
+
+
+def run(
+    scene=None,
+    out=None,
+    overrides=None,
+    seed=None,
+    progress=True,
+    frames=None,
+    force=False,
+    time_limit=None,
+    max_memory=None,
+    formats="png",
+    as_frame=None,
+):
+    """Runs a scene, as ``monolayer run`` does, and returns a
+    :class:`RunResult` (``series``, ``summary``, ``frames``, ``out``).
+
+    scene
+        A built-in name (``monolayer.scenes()``; default ``"s7"``), the path
+        of a scene file (``.toml``), or a dict of the scene file's tables
+        (``{"tissue": {...}, "geometry": {...}, ...}``, as
+        ``monolayer.template(name)`` lays them out).
+    out
+        The output folder (``series.csv``, ``summary.json``,
+        ``manifest.json``, ParaView frames, pictures). ``None``: a temporary
+        folder, removed after the results are read.
+    overrides
+        Scene-file keys replaced before the scene is read, the command
+        line's ``--set table.key=value``:
+        ``{"tissue.dt": 0.05, "remodel.map": "split",
+        "tissue.nodal[0].k": 0.5}`` (a nested dict
+        ``{"tissue": {"dt": 0.05}}`` is the same). Values are Python bools,
+        numbers, strings or lists; each is checked exactly as a value
+        written in the file, and an error names the override.
+        ``monolayer.keys()`` lists every key.
+    seed
+        The perturbation's seed (``--seed``; ``geometry.seed``).
+    progress
+        ``True``: a progress line on stderr; ``False``: none; a callable
+        ``f(step, total, iterations, residual)`` is called after every
+        converged step (an exception it raises stops the run after that
+        step, and is raised).
+    frames
+        ``None``: no geometry kept; ``"all"`` or a list of step numbers:
+        those steps' :class:`Frame` (positions, bars with tension and
+        strain, cells with area change) as numpy arrays in
+        ``result.frames``.
+    force, time_limit, max_memory, formats
+        As ``--force`` (run in a folder holding other files), ``--time-limit
+        S`` (stop after the step that passes S seconds: a ``RunError``),
+        ``--max-memory`` (bytes; default: what the machine has) and
+        ``--format`` (``"png"``, ``"svg"`` or ``"png,svg"``).
+    as_frame
+        The series as a pandas DataFrame (``True``), a dict of numpy arrays
+        (``False``), or a DataFrame when pandas is installed (``None``).
+
+    The simulation runs with the GIL released. Ctrl-C stops it after the
+    step in progress — the folder consistent, its manifest ``interrupted``
+    — and raises ``KeyboardInterrupt``. Errors are :class:`SceneError`
+    (with ``key`` and ``line`` for a scene file) and :class:`RunError`
+    (with ``step`` and ``out``), carrying the command line's messages.
+    """
+    name, text = _scene_args(scene)
+    sets = _override_strings(overrides)
+    if seed is not None and not (isinstance(seed, int) and 0 <= seed < 2**64):
+        raise SceneError(f"seed {seed!r}: expected an integer in [0, 2^64)")
+    if isinstance(frames, (list, tuple, range)):
+        frames = [int(s) for s in frames]
+    elif frames is not None and frames != "all":
+        raise SceneError('frames: expected None, "all" or a list of step numbers')
+    if progress is True:
+        progress = _Progress(Path(name).stem if text is None else name)
+    elif progress is False:
+        progress = None
+    elif progress is not None and not callable(progress):
+        raise SceneError("progress: expected True, False or a callable f(step, total, iterations, residual)")
+    temporary = out is None
+    folder = Path(tempfile.mkdtemp(prefix="monolayer-")) if temporary else Path(out)
+    try:
+        summary_text, kept = _native.run_scene(
+            name,
+            str(folder),
+            text=text,
+            sets=sets,
+            seed=seed,
+            frames=frames,
+            progress=progress,
+            force=force,
+            time_limit=time_limit,
+            max_memory=max_memory,
+            formats=formats,
+        )
+        import json
+
+        summary = json.loads(summary_text)
+        series = read_series(folder / "series.csv", as_frame=as_frame)
+        times = dict(zip(_column(series, "step"), _column(series, "time")))
+        kept = [Frame(f, times.get(f["step"])) for f in kept]
+    finally:
+        if temporary:
+            shutil.rmtree(folder, ignore_errors=True)
+    return RunResult(series, summary, kept, None if temporary else folder)
+
+
+def _column(series, name):
+    """A column of a series (DataFrame or dict) as a list."""
+    values = series[name]
+    return [v.item() if hasattr(v, "item") else v for v in list(values)]
+
+
+def scene_file(scene=None, overrides=None, seed=None):
+    """The scene file (TOML text) a run of ``scene`` with ``overrides``
+    and ``seed`` would run (arguments as in :func:`run`)."""
+    name, text = _scene_args(scene)
+    return _native.scene_file(name, text=text, sets=_override_strings(overrides), seed=seed)
+
+
+def validate(scene=None, overrides=None, seed=None, max_memory=None):
+    """A dry run (``monolayer validate``): the scene read, its tissue and
+    system built, no step solved. Returns its sizes (``steps``, ``nodes``,
+    ``unknowns``, ``tangent_nnz``, ``factor_nnz``) and estimates
+    (``memory`` and ``disk`` in bytes, ``seconds``); raises what
+    :func:`run` would raise before its first step."""
+    name, text = _scene_args(scene)
+    return _native.validate(
+        name, text=text, sets=_override_strings(overrides), seed=seed, max_memory=max_memory
+    )
