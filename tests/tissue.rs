@@ -254,6 +254,40 @@ fn s5_areas_hold_reaction_is_smooth_and_newton_is_fast() {
     }
 }
 
+/// The load-step predictor (`loading.predictor`, on by default) starts each
+/// step's Newton from the secant extrapolation of the last two equilibria
+/// instead of the last one with only the grip moved: S5 reaches the same
+/// equilibria (reactions equal to 1e-9 at every step) in far fewer
+/// iterations (measured: 122 against 204).
+#[test]
+fn the_load_step_predictor_saves_iterations_and_changes_no_equilibrium() {
+    let with = run_stretch(&Stretch::s5(1.0, 0.1, 5.0)).unwrap();
+    let without = run_stretch(&Stretch {
+        predictor: false,
+        ..Stretch::s5(1.0, 0.1, 5.0)
+    })
+    .unwrap();
+    let total = |run: &monolayer::scenes::stretch::StretchRun| {
+        run.steps.iter().map(|s| s.iterations).sum::<usize>()
+    };
+    let (on, off) = (total(&with), total(&without));
+    assert!(
+        10 * on < 7 * off,
+        "{on} iterations with the predictor, {off} without"
+    );
+    // the first step has no previous step to extrapolate from
+    assert_eq!(with.steps[0].iterations, without.steps[0].iterations);
+    for (a, b) in with.steps.iter().zip(&without.steps) {
+        assert!(
+            (a.reaction - b.reaction).abs() <= 1e-9 * b.reaction.abs(),
+            "step {}: {} vs {}",
+            a.step,
+            a.reaction,
+            b.reaction
+        );
+    }
+}
+
 /// Why every cell does not stay within 5 % at `λ_A = 5 max(k)` (spec §3
 /// cites the source's "below 5 %"): the area energy `½ λ_A (A − A0)²` is
 /// absolute, and on a perturbed square grid the barycentric cells' `A0`

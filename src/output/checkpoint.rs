@@ -20,8 +20,9 @@ use std::path::{Path, PathBuf};
 /// The checkpoint's file name in a run folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.cbor";
 
-/// The checkpoint format this program writes and reads.
-pub const CHECKPOINT_FORMAT: u32 = 1;
+/// The checkpoint format this program writes and reads (2: the previous
+/// step's state, for the load-step predictor).
+pub const CHECKPOINT_FORMAT: u32 = 2;
 
 /// What a checkpoint file starts with.
 const MAGIC: &str = "monolayer checkpoint";

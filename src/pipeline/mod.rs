@@ -140,6 +140,10 @@ pub struct Simulation<B = Tissue> {
     pub system: System,
     /// The state (the last converged one between steps).
     pub state: Vec<f64>,
+    /// The converged state of the step before, in the same DOF layout
+    /// (`None` at the start and after any change of the model): what the
+    /// load-step predictor extrapolates from.
+    previous: Option<Vec<f64>>,
     mapper: EquilibriumMap,
 }
 
@@ -269,6 +273,9 @@ pub struct SavedSimulation<S> {
     pub body: S,
     /// The state.
     pub state: Vec<f64>,
+    /// The converged state of the step before, when the load-step
+    /// predictor extrapolates from it ([`predict`]).
+    pub previous: Option<Vec<f64>>,
     /// Every element's parameters and history, set by set.
     pub elements: Vec<SetState>,
     /// The linear solver's fill-reducing ordering (inherited orderings
@@ -307,6 +314,13 @@ pub trait Protocol {
     /// How many halvings deep a failed step may be cut (0: none).
     fn max_cuts(&self) -> u32 {
         0
+    }
+
+    /// Whether a step's Newton starts from the load-step predictor's state
+    /// (see [`predict`]) rather than from the last equilibrium with only
+    /// the grips moved.
+    fn predictor(&self) -> bool {
+        false
     }
 
     /// Remodelling after every step, if any.
@@ -438,6 +452,7 @@ where
         tissue,
         system,
         state,
+        previous: None,
         mapper: EquilibriumMap::new(),
     })
 }
@@ -493,9 +508,10 @@ where
         // 1. begin
         if let Some(r) = protocol.begin(step, &mut sim)? {
             sim.system = install(protocol, hooks, &r.tissue, &r.state, r.model, None)?;
-            (sim.tissue, sim.state) = (r.tissue, r.state);
+            (sim.tissue, sim.state, sim.previous) = (r.tissue, r.state, None);
         }
         // 2. load and solve
+        let before = protocol.predictor().then(|| sim.state.clone());
         let dt = sim.tissue.time_step();
         let solved = solve_step(protocol, &mut sim, step, dt)
             .map_err(|source| SceneError::Solve { step, source })?;
@@ -508,6 +524,7 @@ where
         let flow = hooks.after_step(step, &sim.tissue, &sim.system, &sim.state);
         // 4. commit
         sim.system.commit(&sim.state);
+        sim.previous = before;
         if solved.cuts > 0 {
             // the last sub-step ran (and was committed) with a fraction of
             // Δt; the next step has the full one
@@ -552,6 +569,7 @@ fn save<P: Protocol + ?Sized>(
         step,
         body: sim.tissue.save()?,
         state: sim.state.clone(),
+        previous: sim.previous.clone(),
         elements: sim.system.model().save_state(),
         ordering: sim.system.ordering_state(),
         map: sim.mapper.orderings().clone(),
@@ -580,6 +598,13 @@ fn restore<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
             tissue.initial_state().len()
         )));
     }
+    if let Some(previous) = saved.previous.as_ref().filter(|p| p.len() != state.len()) {
+        return Err(mismatch(format!(
+            "the saved previous state has {} DOFs, the state {}",
+            previous.len(),
+            state.len()
+        )));
+    }
     let model = tissue.build_model_at(&state)?;
     let mut system = install(protocol, hooks, &tissue, &state, model, None)?;
     system
@@ -592,6 +617,7 @@ fn restore<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
         tissue,
         system,
         state,
+        previous: saved.previous,
         mapper: EquilibriumMap::with_orderings(saved.map),
     })
 }
@@ -626,7 +652,7 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     };
     let constraints = protocol.constraints(&r.tissue);
     sim.system = System::rebuilt(r.model, constraints, &sim.system)?;
-    (sim.tissue, sim.state) = (r.tissue, r.state);
+    (sim.tissue, sim.state, sim.previous) = (r.tissue, r.state, None);
     Ok(Some(Remodelling {
         nodal_events: r.nodal_events,
         nodal_born: r.nodal_born,
@@ -653,6 +679,39 @@ pub fn solve_step<P: Protocol + ?Sized>(
     Ok(solved)
 }
 
+/// The load-step predictor: a step starts from the last equilibrium
+/// `start` with only the grips moved — a state whose boundary layer at the
+/// grips costs Newton iterations that grow with the tissue's size. When the
+/// grips moved this step along the direction they moved the step before
+/// (from `previous`, the equilibrium before `start`), the free DOFs are
+/// extrapolated along the same path by the same fraction (the secant
+/// predictor: the increment of the constrained DOFs projected on the last
+/// one): no factorisation, no assembly but two energies; kept only if it
+/// lowers the energy of the state with the grips moved. Returns whether it
+/// was kept.
+pub fn predict(system: &System, previous: &[f64], start: &[f64], u: &mut [f64]) -> bool {
+    let (mut along, mut last) = (0.0, 0.0);
+    for d in system.constraints().fixed_dofs() {
+        let (now, then) = (u[d] - start[d], start[d] - previous[d]);
+        along += now * then;
+        last += then * then;
+    }
+    let ratio = along / last;
+    if !(ratio.is_finite() && ratio > 0.0) {
+        return false;
+    }
+    let mut trial = u.to_vec();
+    for &d in system.assembler().free().global() {
+        let d = d as usize;
+        trial[d] = start[d] + ratio * (start[d] - previous[d]);
+    }
+    let kept = system.energy(&trial) < system.energy(u);
+    if kept {
+        u.copy_from_slice(&trial);
+    }
+    kept
+}
+
 fn advance<P: Protocol + ?Sized>(
     protocol: &mut P,
     sim: &mut Simulation<P::Body>,
@@ -662,8 +721,13 @@ fn advance<P: Protocol + ?Sized>(
     depth: u32,
     solved: &mut Solved,
 ) -> Result<(), SolveError> {
-    let start = (depth < protocol.max_cuts()).then(|| sim.state.clone());
+    let predicting = depth == 0 && protocol.predictor() && sim.previous.is_some();
+    let start = (predicting || depth < protocol.max_cuts()).then(|| sim.state.clone());
     protocol.load(step, span.1, sim);
+    if let (Some(start), Some(previous), true) = (&start, &sim.previous, predicting) {
+        predict(&sim.system, previous, start, &mut sim.state);
+    }
+    let start = start.filter(|_| depth < protocol.max_cuts());
     let newton = protocol.newton().clone();
     let error = match sim.tissue.solve(&mut sim.system, &mut sim.state, &newton) {
         Ok(report) => {

@@ -472,6 +472,7 @@ impl File {
             ends_held: l.ends_held.unwrap_or(false),
             newton,
             max_cuts,
+            predictor: l.predictor.unwrap_or(true),
             centres,
         }))
     }

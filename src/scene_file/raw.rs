@@ -74,6 +74,7 @@ pub(super) struct Loading {
     pub(super) clamped: Option<bool>,
     pub(super) ends_held: Option<bool>,
     pub(super) max_cuts: Option<I>,
+    pub(super) predictor: Option<bool>,
 }
 
 #[derive(Deserialize)]

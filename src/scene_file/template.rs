@@ -51,6 +51,7 @@ pub fn template(scene: &Scene, header: &str) -> Result<String, TemplateError> {
             w.bool("clamped", s.clamped);
             w.bool("ends_held", s.ends_held);
             w.int("max_cuts", s.max_cuts as usize);
+            w.bool("predictor", s.predictor);
             w.remodel(s.remodel.as_ref());
             w.newton(&s.newton);
         }

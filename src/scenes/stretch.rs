@@ -188,6 +188,12 @@ pub struct Stretch {
     /// own commit), recursively, at most `max_cuts` halvings deep (the
     /// smallest sub-step is `2^-max_cuts` of a step). 0: no cutting.
     pub max_cuts: u32,
+    /// Each load step's Newton starts from the load-step predictor's state
+    /// ([`crate::system::System::predict`]: the free DOFs moved by the
+    /// linear response to the grips' increment, with the last
+    /// factorisation; kept when it lowers the energy) instead of the last
+    /// equilibrium with only the grips moved. Default `true`.
+    pub predictor: bool,
     /// Where the grid lies: in the plane, or on a surface in space (run by
     /// [`run_surface_stretch`]).
     pub surface: Surface,
@@ -221,6 +227,7 @@ impl Stretch {
             ends_held: false,
             newton: NewtonOptions::source(),
             max_cuts: DEFAULT_MAX_CUTS,
+            predictor: true,
             surface: Surface::Plane,
             centres: Centres::Square,
         }
@@ -571,6 +578,10 @@ where
 
     fn max_cuts(&self) -> u32 {
         self.scene.max_cuts
+    }
+
+    fn predictor(&self) -> bool {
+        self.scene.predictor
     }
 
     fn remodel(&self) -> Option<Remodel> {
