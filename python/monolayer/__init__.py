@@ -22,6 +22,7 @@ Runs are the command line's ``monolayer run``: the same scene files, keys
 command line's bit for bit.
 """
 
+import json
 import os
 import shutil
 import sys
@@ -231,8 +232,6 @@ def run(
             max_memory=max_memory,
             formats=formats,
         )
-        import json
-
         summary = json.loads(summary_text)
         series = read_series(folder / "series.csv", as_frame=as_frame)
         times = dict(zip(_column(series, "step"), _column(series, "time")))

@@ -11,7 +11,7 @@
 
 use monolayer::aggregate::Aggregate;
 use monolayer::output::{FieldKind, Frame};
-use monolayer::pipeline::{HookError, Hooks};
+use monolayer::pipeline::Hooks;
 use monolayer::run::{self, RunError, RunOptions, StepProgress};
 use monolayer::scene_file::{Override, SceneFileError};
 use monolayer::system::System;
@@ -75,15 +75,7 @@ fn toml_value(py: Python<'_>, v: &Bound<'_, PyAny>, what: &str) -> PyResult<toml
     } else if v.is_instance_of::<PyString>() {
         toml::Value::String(v.extract()?)
     } else if let Ok(d) = v.cast::<PyDict>() {
-        let mut table = toml::Table::new();
-        for (k, item) in d.iter() {
-            let k: String = k
-                .extract()
-                .map_err(|_| bad("a table key that is not a string"))?;
-            let value = toml_value(py, &item, &format!("{what}.{k}"))?;
-            table.insert(k, value);
-        }
-        toml::Value::Table(table)
+        toml::Value::Table(toml_table(py, d, what)?)
     } else if let Ok(items) = v.try_iter() {
         let mut array = Vec::new();
         for (k, item) in items.enumerate() {
@@ -101,14 +93,25 @@ fn toml_value(py: Python<'_>, v: &Bound<'_, PyAny>, what: &str) -> PyResult<toml
     })
 }
 
+/// A Python dict as a TOML table; `what` names it in errors.
+fn toml_table(py: Python<'_>, d: &Bound<'_, PyDict>, what: &str) -> PyResult<toml::Table> {
+    let mut table = toml::Table::new();
+    for (k, item) in d.iter() {
+        let k: String = k.extract().map_err(|_| {
+            let why = format!("{what}: a table key that is not a string");
+            crate::error(py, "SceneError", why, &[])
+        })?;
+        let value = toml_value(py, &item, &format!("{what}.{k}"))?;
+        table.insert(k, value);
+    }
+    Ok(table)
+}
+
 /// A scene given as a dict, as scene-file text.
 #[pyfunction]
 fn toml_text(py: Python<'_>, scene: &Bound<'_, PyDict>) -> PyResult<String> {
-    match toml_value(py, scene.as_any(), "scene")? {
-        toml::Value::Table(t) => toml::to_string(&t)
-            .map_err(|e| crate::error(py, "SceneError", format!("scene: {e}"), &[])),
-        _ => unreachable!("a dict is a table"),
-    }
+    toml::to_string(&toml_table(py, scene, "scene")?)
+        .map_err(|e| crate::error(py, "SceneError", format!("scene: {e}"), &[]))
 }
 
 /// One override's value as a TOML literal (`0.05`, `"keep"`, `[1, 2]`).
@@ -266,15 +269,6 @@ impl Frames {
 macro_rules! keep_frames {
     ($body:ty) => {
         impl Hooks<$body> for Frames {
-            fn add_elements(
-                &mut self,
-                _tissue: &$body,
-                _state: &[f64],
-                _model: &mut monolayer::model::Model,
-            ) -> Result<(), HookError> {
-                Ok(())
-            }
-
             fn after_step(
                 &mut self,
                 step: usize,
