@@ -197,6 +197,28 @@ def test_an_exception_in_the_callback_stops_the_run_and_is_raised(tmp_path):
     assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
 
 
+def test_a_run_releases_the_gil():
+    # while a run goes on in a thread, this thread keeps running Python:
+    # between the progress calls of steps 10 and 50 (the Rust steps in
+    # between) it spins, which it could not if the run held the GIL
+    import threading
+
+    spins = [0]
+    seen = {}
+
+    def progress(step, total, iterations, residual):
+        if step in (10, 50):
+            seen[step] = spins[0]
+
+    worker = threading.Thread(target=lambda: monolayer.run("s5", progress=progress))
+    worker.start()
+    while worker.is_alive():
+        spins[0] += 1
+    worker.join()
+    assert seen.keys() == {10, 50}
+    assert seen[50] - seen[10] > 10_000, f"the main thread ran {seen[50] - seen[10]} loops during 40 steps"
+
+
 def test_validate_is_a_dry_run():
     d = monolayer.validate("s5")
     assert d["steps"] == 60 and d["nodes"] == 121 and d["unknowns"] > 0

@@ -690,6 +690,9 @@ pub fn solve_step<P: Protocol + ?Sized>(
 /// lowers the energy of the state with the grips moved. Returns whether it
 /// was kept.
 pub fn predict(system: &System, previous: &[f64], start: &[f64], u: &mut [f64]) -> bool {
+    if previous.len() != u.len() || start.len() != u.len() {
+        return false;
+    }
     let (mut along, mut last) = (0.0, 0.0);
     for d in system.constraints().fixed_dofs() {
         let (now, then) = (u[d] - start[d], start[d] - previous[d]);
