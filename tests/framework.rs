@@ -96,6 +96,40 @@ fn newton_converges_quadratically_on_a_truss() {
     assert!(log.iter().all(|it| it.shift == 0.0));
 }
 
+/// `keep_factorization_from` gates modified Newton by size: below that
+/// many unknowns the solve is full Newton's (every iteration factorises,
+/// the same iterates), from it a factorisation is kept.
+#[test]
+fn modified_newton_runs_only_from_its_size() {
+    let mut truss = BarNetwork::pratt_truss(6, 1.0, 100.0);
+    truss.load(3 + 7, [0.0, -2.0]);
+    let unknowns = truss.system().unwrap().assembler().free().len();
+    let solve = |keep: Option<f64>, from: usize| {
+        let mut sys = truss.system().unwrap();
+        let mut u = truss.state();
+        let options = NewtonOptions {
+            keep_factorization: keep,
+            keep_factorization_from: from,
+            max_iterations: 200,
+            ..Default::default()
+        };
+        let report = sys.solve(&mut u, &options, &mut ()).unwrap();
+        (u, report)
+    };
+    let (full, full_report) = solve(None, 0);
+    let (below, below_report) = solve(Some(0.25), unknowns + 1);
+    assert_eq!(
+        below, full,
+        "below its size, modified Newton is full Newton"
+    );
+    assert_eq!(below_report, full_report);
+    let (_, from_report) = solve(Some(0.25), unknowns);
+    assert!(
+        from_report.factorizations < from_report.iterations,
+        "{from_report:?}"
+    );
+}
+
 /// Modified Newton (a kept factorisation) reaches full Newton's state on
 /// the heavily loaded truss with fewer factorisations than iterations.
 #[test]

@@ -714,6 +714,10 @@ impl NewtonRaw {
                     )
                 })
                 .transpose()?,
+            keep_factorization_from: match &self.keep_factorization_from {
+                Some(v) => cx.count("newton.keep_factorization_from", v, 0)?,
+                None => 0,
+            },
         })
     }
 }

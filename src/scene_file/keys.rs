@@ -403,7 +403,9 @@ pub fn keys() -> Vec<Key> {
         key!("newton", "min_step", "float", "(0, 1]", || format!("{:e}", Armijo::default().min_step), "",
             "the smallest step length the line search tries"),
         key!("newton", "keep_factorization", "float", "(0, 1)", || "absent: full Newton".into(), "",
-            "modified Newton: the factorisation is kept while ‖g‖ contracts by this factor"),
+            "modified Newton: the factorisation is kept while ‖g‖ contracts by this factor (the built-in scenes: 0.5)"),
+        key!("newton", "keep_factorization_from", "integer", "≥ 0", || "0".into(), "unknowns",
+            "modified Newton only from this many unknowns, full Newton below (the built-in scenes: 5000, docs/BENCHMARKS.md §11); 0: at every size"),
     ]);
     keys
 }

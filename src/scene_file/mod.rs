@@ -49,7 +49,13 @@
 //! stretch = 0.3
 //! steps = 60
 //! "#;
-//! assert_eq!(parse_scene(text, "s5.toml").unwrap(), Stretch::s5(1.0, 0.1, 5.0));
+//! // without a [newton] table, the source's full Newton at every size (the
+//! // built-in S5 switches to modified Newton from 5 000 unknowns)
+//! let source = Stretch {
+//!     newton: monolayer::solver::NewtonOptions::source(),
+//!     ..Stretch::s5(1.0, 0.1, 5.0)
+//! };
+//! assert_eq!(parse_scene(text, "s5.toml").unwrap(), source);
 //!
 //! let err = parse_scene(&text.replace("k = 0.1", "k = -0.1"), "s5.toml").unwrap_err();
 //! assert!(err.to_string().contains("tissue.vertex[0].k"), "{err}");
@@ -301,10 +307,12 @@ steps = 60
 
     #[test]
     fn minimal_s5_parses() {
-        assert_eq!(
-            parse_scene(S5, "t.toml").unwrap(),
-            Stretch::s5(1.0, 0.1, 5.0)
-        );
+        // no [newton] table: the source's full Newton at every size
+        let source = Stretch {
+            newton: crate::solver::NewtonOptions::source(),
+            ..Stretch::s5(1.0, 0.1, 5.0)
+        };
+        assert_eq!(parse_scene(S5, "t.toml").unwrap(), source);
     }
 
     #[test]

@@ -115,6 +115,7 @@ pub(super) struct NewtonRaw {
     pub(super) armijo: Option<F>,
     pub(super) min_step: Option<F>,
     pub(super) keep_factorization: Option<F>,
+    pub(super) keep_factorization_from: Option<I>,
     pub(super) criterion: Option<S>,
     pub(super) relative: Option<bool>,
 }

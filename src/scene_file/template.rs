@@ -323,7 +323,11 @@ impl Writer {
         }
         match n.keep_factorization {
             Some(f) => self.float("keep_factorization", f),
-            None => self.line("keep_factorization", "0.25".into(), true),
+            None => self.line("keep_factorization", "0.5".into(), true),
+        }
+        match n.keep_factorization_from {
+            0 => self.line("keep_factorization_from", "5000".into(), true),
+            k => self.int("keep_factorization_from", k),
         }
     }
 }

@@ -128,7 +128,7 @@ impl<'a> AggregateProtocol<'a> {
             clamped: Vec::new(),
             loaded: Vec::new(),
             x0: Vec::new(),
-            newton: NewtonOptions::source(),
+            newton: NewtonOptions::scenes(),
             loads: None,
             per_node: 0.0,
         }

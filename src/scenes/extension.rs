@@ -90,7 +90,7 @@ impl<'a> ExtensionProtocol<'a> {
             left: Vec::new(),
             right: Vec::new(),
             x0: Vec::new(),
-            newton: NewtonOptions::source(),
+            newton: NewtonOptions::scenes(),
             loads: None,
             per_node: 0.0,
         }

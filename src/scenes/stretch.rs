@@ -225,7 +225,7 @@ impl Stretch {
             remodel: None,
             clamped: false,
             ends_held: false,
-            newton: NewtonOptions::source(),
+            newton: NewtonOptions::scenes(),
             max_cuts: DEFAULT_MAX_CUTS,
             predictor: true,
             surface: Surface::Plane,
@@ -248,7 +248,7 @@ impl Stretch {
             steps: 1,
             newton: NewtonOptions {
                 max_iterations: 200,
-                ..NewtonOptions::source()
+                ..NewtonOptions::scenes()
             },
             spec: TissueSpec {
                 nodal: Network::elastic(1.0 - k_vertex),

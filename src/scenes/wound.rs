@@ -135,7 +135,7 @@ impl WoundHealing {
                     force_scale: crate::solver::ForceScale::Fixed(10.0),
                     ..crate::solver::Tolerances::source()
                 },
-                ..NewtonOptions::source()
+                ..NewtonOptions::scenes()
             },
         }
     }

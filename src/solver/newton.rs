@@ -29,7 +29,23 @@ pub struct NewtonOptions {
     /// models); the rate drops from quadratic to linear. `None` (default):
     /// full Newton.
     pub keep_factorization: Option<f64>,
+    /// Modified Newton only for problems of at least this many unknowns:
+    /// below, full Newton whatever `keep_factorization` says (0, the
+    /// default: at every size). The built-in scenes keep a factorisation
+    /// from [`MODIFIED_FROM_UNKNOWNS`].
+    pub keep_factorization_from: usize,
 }
+
+/// The size from which the built-in scenes use modified Newton
+/// ([`NewtonOptions::keep_factorization_from`]): faster at every size
+/// measured (docs/BENCHMARKS.md §11: 1.7× at 4 096 cells, 1.6× at 10 000),
+/// and full Newton kept below, where the source's iteration counts are
+/// what the tests compare.
+pub const MODIFIED_FROM_UNKNOWNS: usize = 5_000;
+
+/// The contraction with which the built-in scenes keep a factorisation
+/// ([`NewtonOptions::keep_factorization`]).
+pub const MODIFIED_CONTRACTION: f64 = 0.5;
 
 impl Default for NewtonOptions {
     fn default() -> Self {
@@ -38,6 +54,7 @@ impl Default for NewtonOptions {
             max_iterations: 50,
             line_search: Some(Armijo::default()),
             keep_factorization: None,
+            keep_factorization_from: 0,
         }
     }
 }
@@ -50,6 +67,18 @@ impl NewtonOptions {
         Self {
             tolerances: Tolerances::source(),
             ..Self::default()
+        }
+    }
+
+    /// The built-in scenes' solver: the source's criterion
+    /// ([`NewtonOptions::source`]), full Newton below
+    /// [`MODIFIED_FROM_UNKNOWNS`] unknowns (the source's solver, on the
+    /// source's sizes) and modified Newton from there.
+    pub fn scenes() -> Self {
+        Self {
+            keep_factorization: Some(MODIFIED_CONTRACTION),
+            keep_factorization_from: MODIFIED_FROM_UNKNOWNS,
+            ..Self::source()
         }
     }
 
@@ -435,7 +464,11 @@ pub fn newton<P: Problem + ?Sized, L: LinearSolver, O: Observer + ?Sized>(
     if let Some((name, value, why)) = options.first_invalid() {
         return Err(SolveError::InvalidOption { name, value, why });
     }
-    Newton::from_options(linear, options).solve(problem, x, observer)
+    let mut newton = Newton::from_options(linear, options);
+    if problem.dim() < options.keep_factorization_from {
+        newton.keep_factorization = None;
+    }
+    newton.solve(problem, x, observer)
 }
 
 /// The loop itself.
