@@ -511,7 +511,6 @@ where
             (sim.tissue, sim.state, sim.previous) = (r.tissue, r.state, None);
         }
         // 2. load and solve
-        let before = protocol.predictor().then(|| sim.state.clone());
         let dt = sim.tissue.time_step();
         let solved = solve_step(protocol, &mut sim, step, dt)
             .map_err(|source| SceneError::Solve { step, source })?;
@@ -524,7 +523,6 @@ where
         let flow = hooks.after_step(step, &sim.tissue, &sim.system, &sim.state);
         // 4. commit
         sim.system.commit(&sim.state);
-        sim.previous = before;
         if solved.cuts > 0 {
             // the last sub-step ran (and was committed) with a fraction of
             // Δt; the next step has the full one
@@ -675,7 +673,23 @@ pub fn solve_step<P: Protocol + ?Sized>(
 ) -> Result<Solved, SolveError> {
     let mut solved = Solved::default();
     let span = protocol.span(step);
-    advance(protocol, sim, step, span, dt, 0, &mut solved)?;
+    // the step's start: what a cut step restarts from, and what the next
+    // step's predictor extrapolates from
+    let predictor = protocol.predictor();
+    let start = (predictor || protocol.max_cuts() > 0).then(|| sim.state.clone());
+    advance(
+        protocol,
+        sim,
+        step,
+        span,
+        dt,
+        0,
+        start.as_deref(),
+        &mut solved,
+    )?;
+    if predictor {
+        sim.previous = start;
+    }
     Ok(solved)
 }
 
@@ -715,6 +729,9 @@ pub fn predict(system: &System, previous: &[f64], start: &[f64], u: &mut [f64]) 
     kept
 }
 
+/// One (sub-)step from the state `start` (the current one, when a cut or
+/// the predictor needs it).
+#[allow(clippy::too_many_arguments)]
 fn advance<P: Protocol + ?Sized>(
     protocol: &mut P,
     sim: &mut Simulation<P::Body>,
@@ -722,15 +739,16 @@ fn advance<P: Protocol + ?Sized>(
     span: (f64, f64),
     dt: f64,
     depth: u32,
+    start: Option<&[f64]>,
     solved: &mut Solved,
 ) -> Result<(), SolveError> {
-    let predicting = depth == 0 && protocol.predictor() && sim.previous.is_some();
-    let start = (predicting || depth < protocol.max_cuts()).then(|| sim.state.clone());
     protocol.load(step, span.1, sim);
-    if let (Some(start), Some(previous), true) = (&start, &sim.previous, predicting) {
+    if depth == 0
+        && protocol.predictor()
+        && let (Some(start), Some(previous)) = (start, &sim.previous)
+    {
         predict(&sim.system, previous, start, &mut sim.state);
     }
-    let start = start.filter(|_| depth < protocol.max_cuts());
     let newton = protocol.newton().clone();
     let error = match sim.tissue.solve(&mut sim.system, &mut sim.state, &newton) {
         Ok(report) => {
@@ -745,15 +763,35 @@ fn advance<P: Protocol + ?Sized>(
             | SolveError::InvalidOption { .. }
             | SolveError::StateLength { .. }
     );
-    let Some(start) = start.filter(|_| recoverable) else {
+    let Some(start) = start.filter(|_| recoverable && depth < protocol.max_cuts()) else {
         return Err(error);
     };
-    sim.state.copy_from_slice(&start);
+    sim.state.copy_from_slice(start);
     solved.cuts += 1;
     let (mid, half) = (0.5 * (span.0 + span.1), 0.5 * dt);
     sim.system.set_time_step(half);
-    advance(protocol, sim, step, (span.0, mid), half, depth + 1, solved)?;
+    // the first half starts where this step did
+    advance(
+        protocol,
+        sim,
+        step,
+        (span.0, mid),
+        half,
+        depth + 1,
+        Some(start),
+        solved,
+    )?;
     sim.system.commit(&sim.state);
     sim.system.set_time_step(half);
-    advance(protocol, sim, step, (mid, span.1), half, depth + 1, solved)
+    let halfway = (depth + 1 < protocol.max_cuts()).then(|| sim.state.clone());
+    advance(
+        protocol,
+        sim,
+        step,
+        (mid, span.1),
+        half,
+        depth + 1,
+        halfway.as_deref(),
+        solved,
+    )
 }
