@@ -377,6 +377,9 @@ pub struct Newton<L, S = Option<Armijo>, C = Tolerances> {
     pub max_iterations: usize,
     /// Modified Newton (see [`NewtonOptions::keep_factorization`]).
     pub keep_factorization: Option<f64>,
+    /// The problem size from which modified Newton runs (see
+    /// [`NewtonOptions::keep_factorization_from`]).
+    pub keep_factorization_from: usize,
 }
 
 impl<L: LinearSolver> Newton<L> {
@@ -394,6 +397,7 @@ impl<L: LinearSolver> Newton<L> {
             convergence: options.tolerances,
             max_iterations: options.max_iterations,
             keep_factorization: options.keep_factorization,
+            keep_factorization_from: options.keep_factorization_from,
         }
     }
 }
@@ -407,6 +411,7 @@ impl<L: LinearSolver, S: LineSearch, C: ConvergenceTest> Newton<L, S, C> {
             convergence: self.convergence,
             max_iterations: self.max_iterations,
             keep_factorization: self.keep_factorization,
+            keep_factorization_from: self.keep_factorization_from,
         }
     }
 
@@ -418,6 +423,7 @@ impl<L: LinearSolver, S: LineSearch, C: ConvergenceTest> Newton<L, S, C> {
             convergence,
             max_iterations: self.max_iterations,
             keep_factorization: self.keep_factorization,
+            keep_factorization_from: self.keep_factorization_from,
         }
     }
 
@@ -464,11 +470,7 @@ pub fn newton<P: Problem + ?Sized, L: LinearSolver, O: Observer + ?Sized>(
     if let Some((name, value, why)) = options.first_invalid() {
         return Err(SolveError::InvalidOption { name, value, why });
     }
-    let mut newton = Newton::from_options(linear, options);
-    if problem.dim() < options.keep_factorization_from {
-        newton.keep_factorization = None;
-    }
-    newton.solve(problem, x, observer)
+    Newton::from_options(linear, options).solve(problem, x, observer)
 }
 
 /// The loop itself.
@@ -487,6 +489,10 @@ where
 {
     newton.linear.begin_solve();
     let n = problem.dim();
+    // modified Newton, if asked for and the problem is large enough
+    let keep = newton
+        .keep_factorization
+        .filter(|_| n >= newton.keep_factorization_from);
     let nnz = problem.pattern().row_idx().len();
     let (mut g, mut values, mut delta, mut trial) =
         (vec![0.0; n], vec![0.0; nnz], vec![0.0; n], vec![0.0; n]);
@@ -516,7 +522,7 @@ where
         };
     for iteration in 0.. {
         // a kept factorisation is used while the residual contracts by `c`
-        let reuse = match (newton.keep_factorization, kept) {
+        let reuse = match (keep, kept) {
             (Some(c), true) => {
                 let energy = problem.residual(x, &mut g);
                 (norm(&g) <= c * last_residual).then_some(energy)
@@ -634,7 +640,7 @@ where
                 }
             }
             factorizations += 1;
-            kept = newton.keep_factorization.is_some();
+            kept = keep.is_some();
             kept_shift = it.shift;
         }
         if !step_norm.is_finite() {
