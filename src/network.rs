@@ -90,21 +90,17 @@ impl<const D: usize> NetworkSystem<D> {
     /// The tension `t = dW/dl` of every bar at the state `u`, in the order
     /// of [`BarNetworkN::bars`] (positive in tension).
     pub fn tensions(&self, u: &[f64]) -> Vec<f64> {
-        let set = &self.system.model()[self.bars];
-        let mut local = [0.0; monolayer_elements::MAX_DOFS];
-        set.elements()
-            .iter()
-            .enumerate()
-            .map(|(k, bar)| {
-                let (l, _) = NodalBarN::<AnyLaw, D>::length(set.gather(k, u, &mut local));
-                bar.law.tension(l)
-            })
-            .collect()
+        self.per_bar(u, |law, l| law.tension(l))
     }
 
     /// The strain `l/L − 1` of every bar at the state `u`, with `L` the
     /// rest length its law gives at `l` for the step under way.
     pub fn strains(&self, u: &[f64]) -> Vec<f64> {
+        self.per_bar(u, |law, l| l / law.rest_length(l) - 1.0)
+    }
+
+    /// `f(law, l)` of every bar at its length `l` in the state `u`.
+    fn per_bar(&self, u: &[f64], f: impl Fn(&AnyLaw, f64) -> f64) -> Vec<f64> {
         let set = &self.system.model()[self.bars];
         let mut local = [0.0; monolayer_elements::MAX_DOFS];
         set.elements()
@@ -112,7 +108,7 @@ impl<const D: usize> NetworkSystem<D> {
             .enumerate()
             .map(|(k, bar)| {
                 let (l, _) = NodalBarN::<AnyLaw, D>::length(set.gather(k, u, &mut local));
-                l / bar.law.rest_length(l) - 1.0
+                f(&bar.law, l)
             })
             .collect()
     }

@@ -214,7 +214,7 @@ class Network:
             import scipy.sparse
         except ImportError as e:
             raise ImportError("Network.tangent() returns a scipy.sparse matrix: pip install scipy") from e
-        data, indices, indptr, n, _, _ = self._core.tangent()
+        data, indices, indptr, n, _ = self._core.tangent()
         return scipy.sparse.csc_matrix((data, indices, indptr), shape=(n, n))
 
     @property

@@ -534,35 +534,20 @@ impl NetworkCore {
     }
 
     /// The tangent over the free DOFs at the current state, as CSC arrays
-    /// `(data, indices, indptr, n)`, with the free DOFs' global indices and
-    /// the residual there.
+    /// `(data, indices, indptr, n)`, and the residual there (both in the
+    /// order of `free_dofs`).
     fn tangent<'py>(
         &mut self,
         py: Python<'py>,
-    ) -> PyResult<(
-        Reals<'py>,
-        Ints<'py>,
-        Ints<'py>,
-        usize,
-        Ints<'py>,
-        Reals<'py>,
-    )> {
+    ) -> PyResult<(Reals<'py>, Ints<'py>, Ints<'py>, usize, Reals<'py>)> {
         self.ensure_built(py)?;
         let u = &self.u;
-        let (k, g, free) = with_net!(self, |_net, sys| {
+        let (k, g) = with_net!(self, |_net, sys| {
             let system = &mut built(sys).system;
-            let (k, g) = py.detach(|| {
+            py.detach(|| {
                 let system: &mut System = system;
                 system.tangent(u)
-            });
-            let free: Vec<i64> = system
-                .assembler()
-                .free()
-                .global()
-                .iter()
-                .map(|&d| i64::from(d))
-                .collect();
-            (k, g, free)
+            })
         });
         let n = k.cols();
         let (indptr, indices, data) = k.into_raw_storage();
@@ -572,7 +557,6 @@ impl NetworkCore {
             PyArray1::from_vec(py, as_i64(indices)),
             PyArray1::from_vec(py, as_i64(indptr)),
             n,
-            PyArray1::from_vec(py, free),
             PyArray1::from_vec(py, g),
         ))
     }

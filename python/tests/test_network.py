@@ -113,7 +113,7 @@ def test_tangents_check_and_the_tangent_is_the_residuals_derivative():
         x = x0.copy()
         x[free] += step
         net.positions = x.reshape(-1, 2)
-        return net._core.tangent()[5]
+        return net._core.tangent()[4]
 
     fd = residual(d) - residual(-d)
     assert np.allclose(fd, 2 * (K @ d), rtol=0, atol=1e-7 * np.abs(K @ d).max())

@@ -49,8 +49,8 @@ pub const NOISE: f64 = 0.05;
 /// iteration.
 pub const RELATIVE_TOLERANCE: f64 = 1e-8;
 /// The contraction of the modified-Newton row
-/// ([`NewtonOptions::keep_factorization`]).
-pub const MODIFIED_CONTRACTION: f64 = 0.5;
+/// ([`NewtonOptions::keep_factorization`]): the built-in scenes'.
+pub use monolayer::solver::MODIFIED_CONTRACTION;
 /// L-BFGS gives up after this many iterations.
 pub const LBFGS_MAX_ITERATIONS: u64 = 200_000;
 /// … or after this many times the faster Newton's time (setup included),
