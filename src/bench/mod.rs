@@ -142,6 +142,24 @@ fn lg(x: f64) -> f64 {
     x.max(1e-300).log10()
 }
 
+/// The line of docs/BENCHMARKS.md after which come the sections measured by
+/// their own commands (time to equilibrium, the predictor, the ordering):
+/// `monolayer bench --out` rewrites what is above it and keeps the rest.
+pub const OWN_COMMANDS_MARKER: &str = "<!-- Sections below are measured by their own commands (each names it); `bench --out` keeps them. -->";
+
+/// docs/BENCHMARKS.md: its title, the command that regenerates it, the
+/// `report`, and the sections after [`OWN_COMMANDS_MARKER`] of the `old`
+/// file, kept.
+pub fn report_file(cmd: &str, report: &str, old: Option<&str>) -> String {
+    let kept = old
+        .and_then(|old| old.find(OWN_COMMANDS_MARKER).map(|i| &old[i..]))
+        .unwrap_or_default();
+    format!(
+        "# Benchmarks\n\nRegenerate with `{cmd}`.\n\n{}\n\n{kept}",
+        report.trim_end()
+    )
+}
+
 /// The time-to-equilibrium section alone (`monolayer bench
 /// --equilibrium`).
 pub fn equilibrium_report(quick: bool, large: bool) -> String {
@@ -200,7 +218,7 @@ pub fn report_with_plots(quick: bool, million: bool, plots: Option<&Path>) -> St
     );
     let _ = writeln!(
         s,
-        "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model · 9 three dimensions (tetrahedralisation, aggregates, MLLE, the mode penalty) · 10 time to equilibrium, Newton against L-BFGS.\n"
+        "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model · 9 three dimensions (tetrahedralisation, aggregates, MLLE, the mode penalty); measured by their own commands, after them: 10 time to equilibrium, Newton against L-BFGS · 11 the load-step predictor · 12 the fill-reducing ordering, ours against METIS.\n"
     );
     section_time_step(&mut s, &plan, &tag, plots);
     section_wound_time_step(&mut s, &plan, &tag);
@@ -221,4 +239,30 @@ pub fn report_with_plots(quick: bool, million: bool, plots: Option<&Path>) -> St
         started.elapsed().as_secs_f64()
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regenerating the report replaces what is above the marker and keeps
+    /// the sections below it, word for word; a file without the marker (or
+    /// none) keeps nothing.
+    #[test]
+    fn the_report_file_keeps_the_sections_measured_by_their_own_commands() {
+        let own = format!("{OWN_COMMANDS_MARKER}\n\n## 10. Kept\n\nfigures\n");
+        let old = format!("# Benchmarks\n\nold report\n\n{own}");
+        let new = report_file("cmd", "## 1. New\n\n", Some(&old));
+        assert_eq!(
+            new,
+            format!("# Benchmarks\n\nRegenerate with `cmd`.\n\n## 1. New\n\n{own}")
+        );
+        assert!(!new.contains("old report"));
+        let fresh = report_file("cmd", "## 1. New\n", Some("# Benchmarks\n\nold\n"));
+        assert_eq!(
+            fresh,
+            "# Benchmarks\n\nRegenerate with `cmd`.\n\n## 1. New\n\n"
+        );
+        assert_eq!(report_file("cmd", "## 1. New", None), fresh);
+    }
 }
