@@ -225,6 +225,10 @@ enum Command {
         /// this process and print it as JSON.
         #[arg(long, hide = true)]
         equilibrium_size: Option<usize>,
+        /// With --equilibrium-size: Newton alone, no modified Newton and no
+        /// L-BFGS (at 10⁵ cells L-BFGS takes hours).
+        #[arg(long, requires = "equilibrium_size")]
+        newton_only: bool,
     },
 }
 
@@ -334,6 +338,7 @@ fn main() -> ExitCode {
             remodel_check,
             equilibrium,
             equilibrium_size,
+            newton_only,
         } => match (scaling_size, equilibrium_size) {
             (Some(m), _) => scaling_child(
                 m,
@@ -341,7 +346,7 @@ fn main() -> ExitCode {
                 &factor,
                 (reuse_factorization, mixed_precision, remodel_check),
             ),
-            (None, Some(side)) => equilibrium_child(side),
+            (None, Some(side)) => equilibrium_child(side, newton_only),
             (None, None) if equilibrium => {
                 print!("{}", crate::bench::equilibrium_report(quick, million));
                 Ok(())
@@ -793,10 +798,11 @@ fn scaling_child(
     Ok(())
 }
 
-fn equilibrium_child(side: usize) -> Result<(), Box<dyn std::error::Error>> {
+fn equilibrium_child(side: usize, newton_only: bool) -> Result<(), Box<dyn std::error::Error>> {
     let row = crate::bench::equilibrium::equilibrium_row(
         side,
         &monolayer::solver::NewtonOptions::default(),
+        newton_only,
     )?;
     println!("{}", serde_json::to_string(&row)?);
     Ok(())
@@ -820,9 +826,10 @@ fn bench(
             (false, true) => "cargo run --release -- bench --million --out docs/BENCHMARKS.md",
             (false, false) => "cargo run --release -- bench --out docs/BENCHMARKS.md",
         };
+        let old = std::fs::read_to_string(&path).ok();
         std::fs::write(
             &path,
-            format!("# Benchmarks\n\nRegenerate with `{cmd}`.\n\n{report}"),
+            crate::bench::report_file(cmd, &report, old.as_deref()),
         )?;
         eprintln!("wrote {}", path.display());
     }

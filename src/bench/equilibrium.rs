@@ -287,8 +287,14 @@ fn norm(v: &[f64]) -> f64 {
 }
 
 /// Solves the sheet of `side × side` cells by Newton (the library's
-/// defaults) and by L-BFGS from the same start, in this process.
-pub fn equilibrium_row(side: usize, newton: &NewtonOptions) -> Result<EquilibriumRow, String> {
+/// defaults), by modified Newton and by L-BFGS from the same start, in this
+/// process; `newton_only`: by Newton alone (a size where L-BFGS would take
+/// hours), the other columns left empty.
+pub fn equilibrium_row(
+    side: usize,
+    newton: &NewtonOptions,
+    newton_only: bool,
+) -> Result<EquilibriumRow, String> {
     let sheet = vertex_sheet(side, 1).map_err(|e| e.to_string())?;
     let start = sheet.u.clone();
     let (cells, constraints) = (sheet.cells, sheet.constraints.clone());
@@ -319,6 +325,30 @@ pub fn equilibrium_row(side: usize, newton: &NewtonOptions) -> Result<Equilibriu
         .solve(&mut u, &options, Tangent::Elements(EvalPath::Fast))
         .map_err(|e| format!("Newton: {e}"))?;
     let newton_peak = peak_memory().unwrap_or(0.0);
+    let newton_row = EquilibriumRow {
+        side,
+        cells,
+        dofs: x0.len(),
+        tolerance,
+        setup,
+        iterations: solved.report.iterations,
+        attempts: solved.linear.factorizations,
+        shifted: solved.report.shifted_iterations,
+        cuts: solved.report.cut_iterations,
+        newton: solved.seconds,
+        assembly: solved.split.assembly,
+        factor: solved.linear.factor_seconds,
+        solve: solved.linear.solve_seconds,
+        line_search: solved.split.line_search,
+        energy: solved.report.energy,
+        residual: solved.report.residual_norm,
+        newton_peak,
+        lbfgs_stop: "not run".to_string(),
+        ..EquilibriumRow::default()
+    };
+    if newton_only {
+        return Ok(newton_row);
+    }
     // modified Newton, from the same start on the same analysis
     let mut u = start.clone();
     let modified = timed
@@ -331,7 +361,6 @@ pub fn equilibrium_row(side: usize, newton: &NewtonOptions) -> Result<Equilibriu
             Tangent::Elements(EvalPath::Fast),
         )
         .map_err(|e| format!("modified Newton: {e}"))?;
-    let dofs = x0.len();
     drop(timed);
     // the same sheet again (a model is not cloned)
     let sheet = vertex_sheet(side, 1).map_err(|e| e.to_string())?;
@@ -376,23 +405,6 @@ pub fn equilibrium_row(side: usize, newton: &NewtonOptions) -> Result<Equilibriu
         status
     };
     Ok(EquilibriumRow {
-        side,
-        cells,
-        dofs,
-        tolerance,
-        setup,
-        iterations: solved.report.iterations,
-        attempts: solved.linear.factorizations,
-        shifted: solved.report.shifted_iterations,
-        cuts: solved.report.cut_iterations,
-        newton: solved.seconds,
-        assembly: solved.split.assembly,
-        factor: solved.linear.factor_seconds,
-        solve: solved.linear.solve_seconds,
-        line_search: solved.split.line_search,
-        energy: solved.report.energy,
-        residual: solved.report.residual_norm,
-        newton_peak,
         modified: modified.seconds,
         modified_iterations: modified.report.iterations,
         modified_attempts: modified.linear.factorizations,
@@ -404,6 +416,7 @@ pub fn equilibrium_row(side: usize, newton: &NewtonOptions) -> Result<Equilibriu
         lbfgs_residual,
         lbfgs_stop,
         lbfgs_peak,
+        ..newton_row
     })
 }
 
@@ -524,7 +537,7 @@ mod tests {
 
     #[test]
     fn newton_and_lbfgs_reach_the_same_equilibrium() {
-        let row = equilibrium_row(6, &NewtonOptions::default()).unwrap();
+        let row = equilibrium_row(6, &NewtonOptions::default(), false).unwrap();
         assert!(row.residual <= row.tolerance, "{row:?}");
         assert_eq!(row.lbfgs_stop, "converged", "{row:?}");
         assert!(row.energy_difference() < 1e-8, "{row:?}");
