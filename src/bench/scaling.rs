@@ -97,6 +97,10 @@ pub struct RemodelTiming {
     /// `System::new` on the new model with the grips: pattern, scatter map,
     /// ordering, symbolic analysis (s).
     pub system: f64,
+    /// `System::rebuilt` instead (what a remodelled run calls): the same
+    /// with the previous system's ordering kept — pattern, scatter map and
+    /// symbolic analysis only (s).
+    pub rebuilt: f64,
     /// Nodal bars born + died.
     pub nodal_events: usize,
     /// Vertex bars born + died.
@@ -110,6 +114,11 @@ impl RemodelTiming {
     /// A whole remodelling step without a map: `remesh` + `System::new`.
     pub fn full(&self) -> f64 {
         self.remesh + self.system
+    }
+
+    /// The same with the ordering kept: `remesh` + `System::rebuilt`.
+    pub fn full_rebuilt(&self) -> f64 {
+        self.remesh + self.rebuilt
     }
 }
 
@@ -162,11 +171,16 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
         .map_err(|e| e.to_string())
     });
     events?;
+    // the system the step was solved on (its ordering is what a remodelled
+    // run's rebuild inherits)
+    let previous = System::new(model, grips(&scene, &tissue).0).map_err(|e| e.to_string())?;
+    let model = previous.model();
     let (mut remesh_seconds, mut system_seconds) = (f64::INFINITY, f64::INFINITY);
+    let mut rebuilt_seconds = f64::INFINITY;
     let (mut nodal_events, mut vertex_events) = (0, 0);
     for _ in 0..repeats.max(1) {
         let t = Instant::now();
-        let r = remesh(&tissue, &model, &u, RestPolicy::Refresh)
+        let r = remesh(&tissue, model, &u, RestPolicy::Refresh)
             .map_err(|e| e.to_string())?
             .ok_or_else(|| {
                 format!(
@@ -181,6 +195,15 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
         let system = System::new(r.model, constraints).map_err(|e| e.to_string())?;
         system_seconds = system_seconds.min(t.elapsed().as_secs_f64());
         drop(system);
+        // the same remodelling again, rebuilt on the previous ordering
+        let r = remesh(&tissue, model, &u, RestPolicy::Refresh)
+            .map_err(|e| e.to_string())?
+            .ok_or("the second remesh changed no edge")?;
+        let t = Instant::now();
+        let (constraints, _, _) = grips(&scene, &r.tissue);
+        let system = System::rebuilt(r.model, constraints, &previous).map_err(|e| e.to_string())?;
+        rebuilt_seconds = rebuilt_seconds.min(t.elapsed().as_secs_f64());
+        drop(system);
     }
     Ok(RemodelTiming {
         cells: tissue.topology.cells().len(),
@@ -188,6 +211,7 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
         retriangulate,
         remesh: remesh_seconds,
         system: system_seconds,
+        rebuilt: rebuilt_seconds,
         nodal_events,
         vertex_events,
         peak_bytes: peak_memory().unwrap_or(f64::NAN),
@@ -432,6 +456,7 @@ mod tests {
         // (and `remesh` repairs the old triangulation where the column
         // re-triangulates from scratch)
         assert!(t.retriangulate > 0.0 && t.full().is_finite() && t.full() > 0.0);
+        assert!(t.rebuilt.is_finite() && t.rebuilt > 0.0);
     }
 
     #[test]

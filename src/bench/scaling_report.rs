@@ -228,6 +228,19 @@ pub(super) fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Opt
                     (k * rest + t.retriangulate) / (k * linear),
                     t.peak_bytes / 1e9
                 );
+                let _ = writeln!(
+                    s,
+                    "A remodelled run rebuilds on the previous system's ordering (`System::rebuilt`: pattern, scatter map and symbolic analysis, no new ordering): {:.3} s instead of `System::new`'s {:.3} s, the whole remodelling step {:.3} s, {:.2}× one iteration (the issue's ≤ 0.5× for re-triangulation, transfer and rebuild, the map aside: {}).",
+                    t.rebuilt,
+                    t.system,
+                    t.full_rebuilt(),
+                    t.full_rebuilt() / per,
+                    if t.full_rebuilt() / per <= 0.5 {
+                        "met".to_string()
+                    } else {
+                        format!("missed by {:.1}×", t.full_rebuilt() / per / 0.5)
+                    }
+                );
             }
             None => {
                 let _ = writeln!(s, "(No remodelling check at {} cells.)", top.cells);
