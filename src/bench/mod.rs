@@ -143,7 +143,8 @@ fn lg(x: f64) -> f64 {
 }
 
 /// The line of docs/BENCHMARKS.md after which come the sections measured by
-/// their own commands (time to equilibrium, the predictor, the ordering):
+/// their own commands (time to equilibrium at 10⁵ cells, the predictor, the
+/// ordering):
 /// `monolayer bench --out` rewrites what is above it and keeps the rest.
 pub const OWN_COMMANDS_MARKER: &str = "<!-- Sections below are measured by their own commands (each names it); `bench --out` keeps them. -->";
 
@@ -218,7 +219,7 @@ pub fn report_with_plots(quick: bool, million: bool, plots: Option<&Path>) -> St
     );
     let _ = writeln!(
         s,
-        "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model · 9 three dimensions (tetrahedralisation, aggregates, MLLE, the mode penalty); measured by their own commands, after them: 10 time to equilibrium, Newton against L-BFGS · 11 the load-step predictor · 12 the fill-reducing ordering, ours against METIS.\n"
+        "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model · 9 three dimensions (tetrahedralisation, aggregates, MLLE, the mode penalty); 10 time to equilibrium, Newton against L-BFGS; measured by their own commands, after them: 11 time to equilibrium at 10⁵ cells and the levers not kept · 12 the load-step predictor · 13 the fill-reducing ordering, ours against METIS.\n"
     );
     section_time_step(&mut s, &plan, &tag, plots);
     section_wound_time_step(&mut s, &plan, &tag);
