@@ -58,23 +58,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let assembler = Assembler::new(&model, &constraints)?;
         let pattern = assembler.pattern();
         let n = pattern.ncols();
-        // the tangent at rest (positive definite on the free DOFs)
-        let free = assembler.free();
-        let mut x = vec![0.0; free.len()];
-        free.gather(&u, &mut x);
+        // the tangent of the stretched grid (positive definite on the free
+        // DOFs)
         let mut g = vec![0.0; u.len()];
         let mut values = vec![0.0; pattern.row_idx().len()];
         assembler.assemble(&model, &u, &mut g, None, Some(&mut values));
-        let diagonal: Vec<usize> = (0..n)
-            .map(|c| {
-                pattern
-                    .col_range(c)
-                    .zip(pattern.row_idx_of_col(c))
-                    .find(|&(_, r)| r == c)
-                    .unwrap()
-                    .0
-            })
-            .collect();
+        let diagonal = assembler.diagonal();
 
         let options = LinearOptions {
             ordering: Ordering::NestedDissection,
@@ -82,7 +71,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let mut ours = SparseCholesky::with_options(pattern, options)?;
         let (ours_ordering, ours_nnz) = (ours.stats().ordering_seconds, ours.stats().factor_nnz);
-        let ours_factor = factor_time(&mut ours, &values, &diagonal);
+        let ours_factor = factor_time(&mut ours, &values, diagonal);
         drop(ours);
 
         let (mut xadj, mut adjncy) = adjacency(pattern);
@@ -114,7 +103,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let mut metis = SparseCholesky::with_ordering(pattern, options, &state)?;
         let metis_nnz = metis.stats().factor_nnz;
-        let metis_factor = factor_time(&mut metis, &values, &diagonal);
+        let metis_factor = factor_time(&mut metis, &values, diagonal);
         drop(metis);
 
         let amd_options = LinearOptions {
@@ -124,7 +113,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut amd = SparseCholesky::with_options(pattern, amd_options)?;
         // faer's AMD runs inside its symbolic analysis
         let (amd_ordering, amd_nnz) = (amd.stats().symbolic_seconds, amd.stats().factor_nnz);
-        let amd_factor = factor_time(&mut amd, &values, &diagonal);
+        let amd_factor = factor_time(&mut amd, &values, diagonal);
 
         let cells = m * m;
         for (name, ord, nnz, f) in [
