@@ -11,7 +11,10 @@ use support::max_abs_diff;
 
 use approx::assert_abs_diff_eq;
 use monolayer::model::Model;
-use monolayer::remodel::{MapNetworks, MapTargets, MapVariant, RestPolicy, map_rest_lengths};
+use monolayer::remodel::{
+    Criterion, MapNetworks, MapTargets, MapVariant, Prior, Regularisation, RestPolicy,
+    map_rest_lengths,
+};
 use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
 use monolayer::system::System;
 use monolayer::tissue::TissueSets;
@@ -53,17 +56,20 @@ fn epm_is_an_exact_no_op_on_an_unchanged_topology() {
     let before = rests(&sets, run.system.model());
     let reaction = run.system.residual(&u);
     let mut system = run.system;
-    for networks in [MapNetworks::Full, MapNetworks::Split] {
+    let regularised = [
+        Regularisation::WOUND,
+        Regularisation {
+            prior: Prior::RestLengths,
+            criterion: Criterion::LCurve,
+        },
+    ]
+    .map(MapVariant::Regularised);
+    let variants = [MapVariant::Consistent].into_iter().chain(regularised);
+    for (networks, variant) in
+        variants.flat_map(|v| [MapNetworks::Full, MapNetworks::Split].map(|n| (n, v)))
+    {
         let (mut model, constraints) = system.into_parts();
-        let report = map_rest_lengths(
-            &sets,
-            &mut model,
-            &u,
-            &targets,
-            networks,
-            MapVariant::Consistent,
-        )
-        .unwrap();
+        let report = map_rest_lengths(&sets, &mut model, &u, &targets, networks, variant).unwrap();
         let after = rests(&sets, &model);
         let change = before
             .iter()
@@ -72,13 +78,17 @@ fn epm_is_an_exact_no_op_on_an_unchanged_topology() {
             .fold(0.0, f64::max);
         assert!(
             change < 1e-10,
-            "{networks:?}: rest lengths moved by {change}"
+            "{networks:?} {variant:?}: rest lengths moved by {change}"
         );
         assert!(report.feasible && report.error_after < 1e-12, "{report:?}");
+        assert_eq!(report.weight.is_some(), variant != MapVariant::Consistent);
         system = System::new(model, constraints).unwrap();
         let r = system.residual(&u);
         let d = max_abs_diff(&r, &reaction);
-        assert!(d < 1e-12, "{networks:?}: reactions changed by {d}");
+        assert!(
+            d < 1e-12,
+            "{networks:?} {variant:?}: reactions changed by {d}"
+        );
     }
     // the source's variant is not a no-op (spec §12.2): measure it
     let (mut model, _) = system.into_parts();

@@ -7,5 +7,8 @@ pub mod epm;
 pub mod ltensor;
 mod transfer;
 
-pub use epm::{EquilibriumMap, MapNetworks, MapReport, MapTargets, MapVariant, map_rest_lengths};
+pub use epm::{
+    Criterion, EquilibriumMap, MapNetworks, MapReport, MapTargets, MapVariant, Prior,
+    Regularisation, map_rest_lengths,
+};
 pub use transfer::{Remeshed, RestPolicy, rebuild, remesh, remesh_onto};

@@ -4,15 +4,24 @@
 
 use super::columns::{Column, force_residual};
 use super::gram::{Gram, solve_normal_equations};
+use super::regularisation::{Prior, Regularisation, Sample};
 use super::{MapError, MapVariant};
 use crate::solver::OrderingState;
 
 /// Most rounds of the bounded map's active set (each pins at least one bar).
 const MAX_ACTIVE_SET_ROUNDS: usize = 50;
 
-/// One mapping problem: bars `cols` match `target` (over all DOFs). Returns
-/// each bar's `(rest length, clamped)` and whether the linear problem was
-/// consistent.
+/// What one mapping problem gives.
+pub(super) struct Forces {
+    /// Per bar: `(rest length, clamped)`.
+    pub rests: Vec<(f64, bool)>,
+    /// Whether the bars matched the target (relative residual ≤ 1e-9).
+    pub consistent: bool,
+    /// The regularised map: the relative weight `a` its criterion chose.
+    pub weight: Option<f64>,
+}
+
+/// One mapping problem: bars `cols` match `target` (over all DOFs).
 ///
 /// `previous` holds the previous Gram analysis of this kind of problem (its
 /// ordering is inherited) and receives this one's.
@@ -21,10 +30,10 @@ pub(super) fn solve_forces(
     target: &[f64],
     variant: MapVariant,
     previous: &mut Option<OrderingState>,
-) -> Result<(Vec<(f64, bool)>, bool), MapError> {
+) -> Result<Forces, MapError> {
     let ndofs = target.len();
     match variant {
-        MapVariant::Consistent => {
+        MapVariant::Consistent | MapVariant::Regularised(_) => {
             // f_ref: the static force each bar has now
             let f_ref: Vec<f64> = cols
                 .iter()
@@ -35,12 +44,25 @@ pub(super) fn solve_forces(
                 .iter()
                 .map(|c| -c.law.stiffness() / (4.0 * c.length))
                 .collect();
-            // the minimum-norm correction, bounded by an active set: a bar
-            // whose force falls below its bound is pinned there and the
-            // others re-solved, until no free bar violates its bound
+            let regularisation = match variant {
+                MapVariant::Regularised(r) => Some(r),
+                _ => None,
+            };
+            // the measure of a force change: every force alike (minimum
+            // norm), or the stiffness-weighted change of the rest length
+            // that makes it
+            let weights: Vec<f64> = match regularisation.map(|r| r.prior) {
+                None | Some(Prior::Forces) => vec![1.0; cols.len()],
+                Some(Prior::RestLengths) => cols.iter().map(rest_length_weight).collect(),
+            };
+            // the correction, bounded by an active set: a bar whose force
+            // falls below its bound is pinned there and the others
+            // re-solved, until no free bar violates its bound
             let mut f = f_ref.clone();
             let mut pinned = vec![false; cols.len()];
             let mut gram = Gram::new(cols, ndofs, previous.as_ref())?;
+            let mut alpha = None;
+            let mut weight = None;
             for _ in 0..MAX_ACTIVE_SET_ROUNDS {
                 if pinned.iter().all(|&p| p) {
                     break;
@@ -52,13 +74,24 @@ pub(super) fn solve_forces(
                         rhs[r] -= v * fc;
                     }
                 }
-                let lambda = gram.multipliers(cols, &pinned, &rhs)?;
+                gram.assemble(cols, &pinned, &weights);
+                if let (Some(Regularisation { criterion, .. }), None) = (regularisation, alpha) {
+                    // the weight, chosen once on the unbounded problem
+                    let scale = gram.scale();
+                    let a = criterion.choose(|a| {
+                        let lambda = gram.solve(cols, &pinned, &weights, &rhs, Some(a * scale))?;
+                        Ok(sample(cols, &weights, &lambda, &rhs))
+                    })?;
+                    weight = Some(a);
+                    alpha = Some(a * scale);
+                }
+                let lambda = gram.solve(cols, &pinned, &weights, &rhs, alpha)?;
                 let mut violated = false;
                 for (j, c) in cols.iter().enumerate() {
                     if pinned[j] {
                         continue;
                     }
-                    f[j] += c.rows.iter().map(|&(r, v)| v * lambda[r]).sum::<f64>();
+                    f[j] += weights[j] * c.rows.iter().map(|&(r, v)| v * lambda[r]).sum::<f64>();
                     if f[j] < f_min[j] {
                         (f[j], pinned[j], violated) = (f_min[j], true, true);
                     }
@@ -80,7 +113,11 @@ pub(super) fn solve_forces(
                         .map_or((c.length, true), |(rest, clamped)| (rest, clamped || p))
                 })
                 .collect();
-            Ok((rests, consistent))
+            Ok(Forces {
+                rests,
+                consistent,
+                weight,
+            })
         }
         MapVariant::Source => {
             // A θ = b with A = B diag(k l), b = c + B k; (AᵀA + λ_L I) θ = Aᵀ b + λ_L / l
@@ -126,7 +163,44 @@ pub(super) fn solve_forces(
                     }
                 })
                 .collect();
-            Ok((rests, consistent))
+            Ok(Forces {
+                rests,
+                consistent,
+                weight: None,
+            })
         }
+    }
+}
+
+/// `W`'s entry for a bar: a force change `δf` needs the rest-length change
+/// `δL = δf / (∂f/∂L)`, which costs `½ (k/L²) δL²` (the bar's axial
+/// stiffness on the eigenstrain), so `‖δf‖²_(W⁻¹)` with
+/// `W = (∂f/∂L)² / (k/L²) = (k/L²)(2l/L − 1)²` for `f = k(l/L − 1)/L`. A
+/// bar at the compression bound (`L = 2l`) cannot change its force: 0.
+fn rest_length_weight(c: &Column) -> f64 {
+    let k = c.law.stiffness();
+    match c.law.committed_rest() {
+        Some(rest) if k > 0.0 && rest > 0.0 => {
+            let d = 2.0 * c.length / rest - 1.0;
+            k / (rest * rest) * d * d
+        }
+        _ => 0.0,
+    }
+}
+
+/// The imbalance `‖r − B δf‖` the correction `δf = W Bᵀ λ` leaves, and its
+/// rest-length change `‖δf‖_(W⁻¹)` (bars of weight 0 do not change).
+fn sample(cols: &[Column], weights: &[f64], lambda: &[f64], rhs: &[f64]) -> Sample {
+    let mut left = rhs.to_vec();
+    let mut change = 0.0;
+    for (c, &w) in cols.iter().zip(weights) {
+        let s: f64 = c.rows.iter().map(|&(r, v)| v * lambda[r]).sum();
+        let df = w * s;
+        change += w * s * s;
+        c.rows.iter().for_each(|&(r, v)| left[r] -= v * df);
+    }
+    Sample {
+        imbalance: super::norm(&left),
+        change: change.sqrt(),
     }
 }

@@ -32,6 +32,8 @@ pub(super) struct Gram {
     slot_start: Vec<usize>,
     slots: Vec<u32>,
     pub values: Vec<f64>,
+    /// Per touched DOF: whether a free bar of the last assembly reaches it.
+    live: Vec<bool>,
     pub chol: SparseCholesky,
 }
 
@@ -79,64 +81,100 @@ impl Gram {
             slot_start: blocks.pair_start,
             slots: blocks.pairs,
             values,
+            live: Vec::new(),
             chol,
         })
     }
 
-    /// The multipliers `λ` (one per global DOF, zero where no free bar
-    /// reaches) of the minimum-norm force correction `δf = Bᵀ λ` of the
-    /// bars not `pinned`, with `B δf = rhs`: `(B Bᵀ) λ = rhs` over the
-    /// DOFs they touch (always singular — a rigid motion of everything the
-    /// bars touch changes no length — so factorised with the shift and
-    /// refined).
-    pub fn multipliers(
-        &mut self,
-        cols: &[Column],
-        pinned: &[bool],
-        rhs: &[f64],
-    ) -> Result<Vec<f64>, MapError> {
+    /// Assembles `B W Bᵀ` over the bars not `pinned`, bar `j` weighted by
+    /// `weights[j]` (1 for the minimum-norm correction): the matrix the
+    /// next [`Gram::solve`]s use.
+    pub fn assemble(&mut self, cols: &[Column], pinned: &[bool], weights: &[f64]) {
         self.values.fill(0.0);
-        let mut live = vec![false; self.order.len()];
+        self.live.clear();
+        self.live.resize(self.order.len(), false);
         for (j, c) in cols.iter().enumerate() {
             if pinned[j] {
                 continue;
             }
+            let w = weights[j];
             let mut slot = self.slots[self.slot_start[j]..].iter();
             for (p, &(rp, vp)) in c.rows.iter().enumerate() {
-                live[self.touched[rp]] = true;
+                self.live[self.touched[rp]] = true;
                 for &(_, vq) in &c.rows[p..] {
                     if let Some(&k) = slot.next() {
-                        self.values[k as usize] += vp * vq;
+                        self.values[k as usize] += w * vp * vq;
                     }
                 }
             }
         }
+    }
+
+    /// The mean diagonal of the assembled `B W Bᵀ` over the DOFs a free
+    /// bar reaches: the scale a regularisation weight is relative to.
+    pub fn scale(&self) -> f64 {
+        let (sum, n) = self
+            .diag
+            .iter()
+            .zip(&self.live)
+            .filter(|(_, l)| **l)
+            .fold((0.0, 0usize), |(s, n), (&p, _)| (s + self.values[p], n + 1));
+        if n == 0 { 0.0 } else { sum / n as f64 }
+    }
+
+    /// The multipliers `λ` (one per global DOF, zero where no free bar
+    /// reaches) of the force correction `δf = W Bᵀ λ` of the bars of the
+    /// last [`Gram::assemble`]:
+    /// * `alpha = None` — the minimum-norm correction, `B δf = rhs`:
+    ///   `(B W Bᵀ) λ = rhs` over the DOFs they touch (always singular — a
+    ///   rigid motion of everything the bars touch changes no length — so
+    ///   factorised with the shift `10⁻⁸ max|diag|` and refined 4 times);
+    /// * `alpha = Some(α)` — the Tikhonov correction minimising
+    ///   `‖B δf − rhs‖² + α ‖δf‖²_(W⁻¹)`: `(B W Bᵀ + α I) λ = rhs`, refined
+    ///   against that operator (so the answer is the regularised problem's,
+    ///   not the solver's).
+    pub fn solve(
+        &mut self,
+        cols: &[Column],
+        pinned: &[bool],
+        weights: &[f64],
+        rhs: &[f64],
+        alpha: Option<f64>,
+    ) -> Result<Vec<f64>, MapError> {
         // a DOF only pinned bars reach is not the correction's to match
         let mut lambda: Vec<f64> = self
             .order
             .iter()
-            .zip(&live)
+            .zip(&self.live)
             .map(|(&r, &l)| if l { rhs[r] } else { 0.0 })
             .collect();
         let touched = &self.touched;
-        // B Bᵀ v over the free bars, applied through B
+        let shift = alpha.unwrap_or(0.0);
+        // (B W Bᵀ + α I) v over the free bars, applied through B
         let apply = |v: &[f64]| {
-            let mut out = vec![0.0; v.len()];
-            for (c, _) in cols.iter().zip(pinned).filter(|(_, p)| !**p) {
-                let w: f64 = c.rows.iter().map(|&(r, x)| x * v[touched[r]]).sum();
-                c.rows.iter().for_each(|&(r, x)| out[touched[r]] += x * w);
+            let mut out: Vec<f64> = v.iter().map(|x| shift * x).collect();
+            for ((c, _), &w) in cols
+                .iter()
+                .zip(pinned)
+                .zip(weights)
+                .filter(|((_, p), _)| !**p)
+            {
+                let s: f64 = w * c.rows.iter().map(|&(r, x)| x * v[touched[r]]).sum::<f64>();
+                c.rows.iter().for_each(|&(r, x)| out[touched[r]] += x * s);
             }
             out
         };
-        // `B Bᵀ` is always singular — a rigid motion of everything the bars
-        // touch changes no length — so an unshifted factorisation only
-        // fails: go straight to the shift
-        let factor = self
-            .chol
-            .factor(&self.values, &self.diag, true)
-            .ok_or_else(|| {
-                MapError::Singular("no diagonal shift makes it positive definite".into())
-            })?;
+        let factor = match alpha {
+            // `B Bᵀ` is always singular, so an unshifted factorisation only
+            // fails: go straight to the shift
+            None => self.chol.factor(&self.values, &self.diag, true),
+            Some(alpha) => {
+                let mut shifted = self.values.clone();
+                self.diag.iter().for_each(|&p| shifted[p] += alpha);
+                self.chol.factor(&shifted, &self.diag, false)
+            }
+        }
+        .ok_or_else(|| MapError::Singular("no diagonal shift makes it positive definite".into()))?;
         refined_solve(&factor, &mut lambda, 4, apply);
         let mut full = vec![0.0; rhs.len()];
         for (&r, &l) in self.order.iter().zip(&lambda) {

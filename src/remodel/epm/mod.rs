@@ -48,6 +48,9 @@
 mod active_set;
 mod columns;
 mod gram;
+mod regularisation;
+
+pub use regularisation::{Criterion, Prior, Regularisation};
 
 use crate::assembly::residual_of;
 use crate::model::Model;
@@ -74,10 +77,17 @@ pub enum MapNetworks {
 }
 
 /// Which formulation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum MapVariant {
     /// Consistent with the element law; minimum-norm force correction.
     Consistent,
+    /// Consistent with the element law; the force correction regularised
+    /// against the stiffness-weighted change of the transferred rest
+    /// lengths, its weight chosen by the criterion (see
+    /// [`Regularisation`] and docs/STABILITY.md): what a near-mechanism
+    /// cannot carry is left to Newton instead of being matched by large
+    /// forces.
+    Regularised(Regularisation),
     /// The source's published formulation.
     Source,
 }
@@ -148,6 +158,10 @@ pub struct MapReport {
     /// map, so every rest length was put back as the transfer left it (then
     /// `error_after == error_before`).
     pub fell_back: bool,
+    /// Regularised map: the relative weight `a` (of `α = a · mean diag
+    /// B W Bᵀ`) its criterion chose — the largest over the problems of a
+    /// split map; `None` for the other variants.
+    pub weight: Option<f64>,
     /// Whether the bar forces matched the target exactly with positive rest
     /// lengths: every linear problem consistent (relative residual ≤ 1e-9),
     /// bars held at the compression bound included (consistent map); for
@@ -167,6 +181,9 @@ pub enum MapError {
     /// The linear system could not be factorised.
     #[error("the mapping system is singular: {0}")]
     Singular(String),
+    /// A regularisation's parameter is out of range.
+    #[error("the map's regularisation: {0}")]
+    Parameter(String),
 }
 
 /// Split map: total equilibrium error above which the full correction runs.
@@ -236,6 +253,9 @@ impl EquilibriumMap {
         networks: MapNetworks,
         variant: MapVariant,
     ) -> Result<MapReport, MapError> {
+        if let MapVariant::Regularised(r) = variant {
+            r.criterion.validate().map_err(MapError::Parameter)?;
+        }
         let grams = &mut self.grams;
         let n = u.len();
         let pad = |v: &[f64]| {
@@ -305,13 +325,15 @@ impl EquilibriumMap {
                     (false, true) => 1,
                     _ => 2,
                 };
-                let (solution, consistent) =
-                    solve_forces(&cols, &target, variant, &mut grams[kind])?;
+                let forces = solve_forces(&cols, &target, variant, &mut grams[kind])?;
                 if !correction {
-                    report.feasible &= consistent;
+                    report.feasible &= forces.consistent;
                     report.bars += cols.len();
                 }
-                for (c, (rest, infeasible)) in cols.iter().zip(solution) {
+                if let Some(w) = forces.weight {
+                    report.weight = Some(report.weight.map_or(w, |v: f64| v.max(w)));
+                }
+                for (c, (rest, infeasible)) in cols.iter().zip(forces.rests) {
                     let slots = &mut saved[usize::from(c.net == Net::Vertex)];
                     if slots.len() <= c.index {
                         slots.resize(c.index + 1, None);
@@ -337,7 +359,7 @@ impl EquilibriumMap {
                 report.transferred = norm(&rest) / norm(&total).max(1.0);
                 unmatched = Some(rest);
             }
-            if balanced && nodal && !vertex && !correction && variant == MapVariant::Consistent {
+            if balanced && nodal && !vertex && !correction && variant != MapVariant::Source {
                 // what neither network could match on its own (the nodal one
                 // clamped): a full minimum-norm correction from the split's
                 // forces, a no-op when the split matched
@@ -356,7 +378,7 @@ impl EquilibriumMap {
         }
         let (mut nodal, mut vertex, all) = networks_residual(model);
         report.error_after = relative(&all, &total);
-        if variant == MapVariant::Consistent && report.error_after > report.error_before.max(1e-9) {
+        if variant != MapVariant::Source && report.error_after > report.error_before.max(1e-9) {
             // an infeasible map that made things worse: no map at all (the
             // source's variant is kept as published, for comparison)
             for (net, slots) in [Net::Nodal, Net::Vertex].into_iter().zip(saved) {
@@ -401,9 +423,8 @@ mod tests {
         );
         let mut gram = gram::Gram::new(&cols, u.len(), None).unwrap();
         let pinned = vec![false; cols.len()];
-        // assemble through the slots (multipliers fills `values`)
-        let rhs = vec![0.0; u.len()];
-        gram.multipliers(&cols, &pinned, &rhs).unwrap();
+        // assemble through the slots
+        gram.assemble(&cols, &pinned, &vec![1.0; cols.len()]);
         let n = gram.order.len();
         let mut dense = vec![0.0; n * n];
         for c in &cols {
@@ -437,6 +458,85 @@ mod tests {
             .filter(|&(r, c)| dense[r * n + c] != 0.0)
             .count();
         assert_eq!(seen, nonzero);
+    }
+
+    /// On a consistent full map (a sheared S5: the new bars can carry the
+    /// old forces) the discrepancy principle matches them: the force prior
+    /// gives the minimum-norm map's rest lengths, the rest-length prior
+    /// other ones (its stiff vertex bars take the correction) that match
+    /// as well.
+    #[test]
+    fn a_regularised_map_matches_a_consistent_problem() {
+        use crate::remodel::{RestPolicy, remesh};
+        let scene = crate::scenes::stretch::Stretch::s5(1.0, 0.1, 0.0);
+        let points = crate::tissue::points::perturbed_grid(scene.grid, scene.amplitude, 5);
+        let mut tissue = Tissue::new(points, scene.spec.clone()).unwrap();
+        let model = tissue.build_model().unwrap();
+        let mut u = tissue.initial_state();
+        for i in 0..tissue.nodes.len() {
+            u[tissue.dofs.node(i, 0)] += 0.3 * tissue.nodes[i][1];
+        }
+        let targets = MapTargets::record(&tissue, &model, &u);
+        let mapped = |variant| {
+            let mut r = remesh(&tissue, &model, &u, RestPolicy::Refresh)
+                .unwrap()
+                .expect("the shear changes neighbours");
+            let report = map_rest_lengths(
+                &r.tissue.sets,
+                &mut r.model,
+                &r.state,
+                &targets,
+                MapNetworks::Full,
+                variant,
+            )
+            .unwrap();
+            let cols = columns(&r.model, &r.tissue.sets, &r.state, true, true).unwrap();
+            let rests: Vec<f64> = cols
+                .iter()
+                .map(|c| c.law.committed_rest().unwrap())
+                .collect();
+            (report, rests)
+        };
+        let (plain, reference) = mapped(MapVariant::Consistent);
+        assert!(
+            plain.error_after < 1e-8 && plain.error_before > 1e-2,
+            "{plain:?}"
+        );
+        let discrepancy = |prior| {
+            MapVariant::Regularised(Regularisation {
+                prior,
+                criterion: Criterion::Discrepancy(1.1),
+            })
+        };
+        let (forces, same) = mapped(discrepancy(Prior::Forces));
+        assert!(forces.error_after < 1e-8, "{forces:?}");
+        assert!(forces.weight.unwrap() < 1e-8, "{forces:?}");
+        for (a, b) in reference.iter().zip(&same) {
+            assert_relative_eq!(a, b, max_relative = 1e-6);
+        }
+        let (stiff, other) = mapped(discrepancy(Prior::RestLengths));
+        assert!(stiff.error_after < 1e-8, "{stiff:?}");
+        let moved = reference
+            .iter()
+            .zip(&other)
+            .map(|(a, b)| (b / a - 1.0).abs())
+            .fold(0.0, f64::max);
+        assert!(moved > 1e-3, "the prior changed nothing: {moved}");
+        // a factor not above 1 is an error naming it
+        let bad = MapVariant::Regularised(Regularisation {
+            prior: Prior::Forces,
+            criterion: Criterion::Discrepancy(1.0),
+        });
+        let mut again = tissue.build_model().unwrap();
+        let e = map_rest_lengths(
+            &tissue.sets,
+            &mut again,
+            &u,
+            &targets,
+            MapNetworks::Full,
+            bad,
+        );
+        assert!(matches!(e, Err(MapError::Parameter(m)) if m.contains("factor")));
     }
 
     /// A map kept across remodelling steps inherits its Gram ordering on
