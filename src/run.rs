@@ -8,7 +8,7 @@ use crate::output::{
     SeriesWriter, Status, TissueFigure, write_summary_json,
 };
 use crate::pipeline::{self, Body, HookError, Hooks, SavedSimulation, SceneHooks, StepObserver};
-use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
+use crate::remodel::{MapNetworks, MapVariant, Regularisation, RestPolicy};
 use crate::scenes::Scene;
 use crate::scenes::aggregate::{AggregateExtension, AggregateStep, run_aggregate_with_hooks};
 use crate::scenes::extension::{Extension, ExtensionProtocol, ExtensionStep};
@@ -114,15 +114,17 @@ pub const DEFAULT_SCENE: &str = "s7";
 
 /// The built-in scene a name stands for, of either kind.
 pub fn builtin(name: &str) -> Option<Scene> {
-    let remodel = |networks| {
+    // the wound ring's vertex network has near-mechanisms: its maps are
+    // regularised (docs/STABILITY.md, "The map's regularisation")
+    let wound_remodel = |networks| {
         Some(Remodel {
             policy: RestPolicy::Refresh,
-            map: Some((networks, MapVariant::Consistent)),
+            map: Some((networks, MapVariant::Regularised(Regularisation::WOUND))),
         })
     };
     let wound = match name {
-        "s7" => Some(WoundHealing::s7(10, 5, remodel(MapNetworks::Split))),
-        "s7-full" => Some(WoundHealing::s7(10, 5, remodel(MapNetworks::Full))),
+        "s7" => Some(WoundHealing::s7(10, 5, wound_remodel(MapNetworks::Split))),
+        "s7-full" => Some(WoundHealing::s7(10, 5, wound_remodel(MapNetworks::Full))),
         "s7-fixed" => Some(WoundHealing::s7(10, 5, None)),
         "s7-large" => Some(WoundHealing::s7(20, 7, None)),
         _ => None,
@@ -338,6 +340,10 @@ pub struct RunSummary {
     /// The final wound-area ratio `r_A` (wound scenes only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub final_wound_ratio: Option<f64>,
+    /// The mean wound-ring tension while the ring contracts (wound scenes
+    /// that got there only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub healing_ring_tension: Option<f64>,
     /// Remodelling events in all.
     pub remodelling_events: usize,
     /// The steps that left nodal triangles inverted or cells with area
@@ -534,6 +540,11 @@ pub const COLUMN_DOCS: &[(&str, &str, &str)] = &[
     ),
     ("map_error_after", "—", "the same after mapping"),
     (
+        "map_weight",
+        "—",
+        "the regularised map's relative Tikhonov weight `a` its criterion chose (largest over a split map's problems; empty: no regularised map ran)",
+    ),
+    (
         "min_barycentric",
         "—",
         "the smallest barycentric coordinate of a relaxed vertex in its triangle (negative: one left it; empty: none relaxed)",
@@ -605,6 +616,7 @@ impl SeriesRow for StretchStep {
     const OPTIONAL: &'static [&'static str] = &[
         "map_error_before",
         "map_error_after",
+        "map_weight",
         "min_barycentric",
         "inverted_triangles",
         "nonpositive_cells",
@@ -637,6 +649,7 @@ impl SeriesRow for StretchStep {
         .collect();
         v.push(self.map.as_ref().map(|m| m.error_before));
         v.push(self.map.as_ref().map(|m| m.error_after));
+        v.push(self.map.as_ref().and_then(|m| m.weight));
         v.push(self.min_barycentric);
         v.push(self.inverted_triangles.map(|n| n as f64));
         v.push(self.nonpositive_cells.map(|n| n as f64));
@@ -682,6 +695,7 @@ impl SeriesRow for WoundStep {
         "wound_ratio",
         "map_error_before",
         "map_error_after",
+        "map_weight",
         "min_barycentric",
     ];
 
@@ -711,6 +725,7 @@ impl SeriesRow for WoundStep {
         v.push(self.wound_ratio.is_finite().then_some(self.wound_ratio));
         v.push(self.map.as_ref().map(|m| m.error_before));
         v.push(self.map.as_ref().map(|m| m.error_after));
+        v.push(self.map.as_ref().and_then(|m| m.weight));
         v.push(self.min_barycentric);
         v
     }
@@ -1787,6 +1802,7 @@ fn run_stretch_scene(
         newton_iterations: steps.iter().map(|s| s.iterations).sum(),
         final_reaction: steps.last().map(|s| s.reaction),
         final_wound_ratio: None,
+        healing_ring_tension: None,
         remodelling_events: steps.iter().map(|s| s.nodal_events + s.vertex_events).sum(),
         inversions: Inversions::of(steps.iter().map(|s| {
             let count = |n: Option<usize>| n.unwrap_or(0);
@@ -1900,6 +1916,7 @@ fn run_wound_scene(
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
         final_reaction: None,
         final_wound_ratio: run.steps.last().map(|s| s.wound_ratio),
+        healing_ring_tension: crate::scenes::wound::mean_healing_ring_tension(&run.steps),
         remodelling_events: run.steps.iter().map(|s| s.events).sum(),
         inversions: Inversions::of(
             run.steps
@@ -1975,6 +1992,7 @@ fn run_extension_scene(
         newton_iterations: steps.iter().map(|s| s.iterations).sum(),
         final_reaction: steps.last().map(|s| s.force),
         final_wound_ratio: None,
+        healing_ring_tension: None,
         remodelling_events: steps.iter().map(|s| s.events).sum(),
         inversions: None,
         files: vec![
@@ -2065,6 +2083,7 @@ fn run_aggregate_scene(
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
         final_reaction: run.steps.last().map(|s| s.reaction),
         final_wound_ratio: None,
+        healing_ring_tension: None,
         remodelling_events: run.steps.iter().map(|s| s.events).sum(),
         inversions: None,
         files: vec![

@@ -404,7 +404,8 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
     for k in &keys {
         csv += &format!(",{k}");
     }
-    csv += ",status,steps,newton_iterations,remodelling_events,final_reaction,final_wound_ratio\n";
+    csv += ",status,steps,newton_iterations,remodelling_events,final_reaction,final_wound_ratio,\
+            healing_ring_tension\n";
     let mut missing = Vec::new();
     let mut plotted: Vec<(String, f64, f64)> = Vec::new();
     let mut wound = false;
@@ -433,12 +434,13 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
             v => v.to_string(),
         };
         csv += &format!(
-            ",{status},{},{},{},{},{}\n",
+            ",{status},{},{},{},{},{},{}\n",
             field("steps"),
             field("newton_iterations"),
             field("remodelling_events"),
             field("final_reaction"),
-            field("final_wound_ratio")
+            field("final_wound_ratio"),
+            field("healing_ring_tension")
         );
         // the plot: the headline value against the first key
         wound |= summary["final_wound_ratio"].is_number();

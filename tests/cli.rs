@@ -417,9 +417,14 @@ fn a_sweep_runs_its_points_and_shards_collect_to_the_same_table() {
         "{table}"
     );
     // the reaction grows with the stretch: each seed's two points differ
-    assert_ne!(
-        rows[1].rsplit(',').nth(1),
-        rows[2].rsplit(',').nth(1),
+    let column = rows[0]
+        .split(',')
+        .position(|c| c == "final_reaction")
+        .unwrap();
+    let reaction = |row: &str| row.split(',').nth(column).map(str::to_string);
+    assert_ne!(reaction(rows[1]), reaction(rows[2]), "{table}");
+    assert!(
+        reaction(rows[1]).is_some_and(|r| r.parse::<f64>().is_ok()),
         "{table}"
     );
     assert!(whole.join("sweep.png").exists());

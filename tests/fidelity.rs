@@ -3,7 +3,7 @@
 //! bound; nodal triangles keep their orientation — counted per step and
 //! in the summary, a warning or, when the scene asks, an error).
 
-use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
+use monolayer::remodel::{MapNetworks, MapVariant, Regularisation, RestPolicy};
 use monolayer::scenes::stretch::{Remodel, Stretch, run_stretch};
 use monolayer::scenes::wound::{WoundHealing, run_wound};
 use monolayer::tissue::XI_MARGIN;
@@ -50,9 +50,13 @@ fn relaxed_vertices_stay_inside_their_triangles() {
 
     // S7 fixed, remodelled, and on 361 cells: every step's relaxed vertices
     // inside (unbound, S7 fixed ends at −0.263)
+    // S7 remodelled as the built-in scene maps (split, regularised)
     let remodel = Some(Remodel {
         policy: RestPolicy::Refresh,
-        map: Some((MapNetworks::Split, MapVariant::Consistent)),
+        map: Some((
+            MapNetworks::Split,
+            MapVariant::Regularised(Regularisation::WOUND),
+        )),
     });
     for (label, w) in [
         ("S7 fixed", WoundHealing::s7(10, 5, None)),

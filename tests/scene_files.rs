@@ -154,6 +154,10 @@ const MALFORMED: &[(&str, &str, usize)] = &[
     ("flip-hysteresis-large", "tissue.flip_hysteresis", 9),
     ("unknown-area-transfer", "tissue.area_transfer", 9),
     ("force-with-vertex-bars", "force", 15),
+    ("regularisation-source-map", "remodel.regularisation", 23),
+    ("discrepancy-with-l-curve", "remodel.discrepancy", 24),
+    ("discrepancy-one", "remodel.discrepancy", 24),
+    ("prior-without-regularisation", "remodel.prior", 24),
 ];
 
 #[test]

@@ -106,25 +106,27 @@ fn s7_vertex_stiffness_closes_the_wound_nodal_barely_matters() {
 }
 
 /// S7 on a remodelled topology (flip hysteresis 1 rad, cells keep their
-/// pressure across ring changes) with the full and the split map, over
-/// three seeds: the protocol runs through, neighbours change, the wound
-/// recoils and closes. The source's claim — the split map keeps the
-/// wound-ring tension, the full map smears it — does not hold robustly in
-/// this model (docs/STABILITY.md: split / full over 5 seeds 0.81–1.31,
-/// mean 1.02, with the ξ bound; 0.80–1.41 without): what holds, and is
-/// asserted, is that neither map changes the healing ring's tension by
-/// more than about half.
+/// pressure across ring changes) with the full and the split map as the
+/// built-in scenes map (regularised by the discrepancy principle, τ = 1.1),
+/// over five seeds: the protocol runs through, neighbours change, the
+/// wound recoils and closes. The source's claim — the split map keeps the
+/// wound-ring tension, the full map smears it — holds only on average and
+/// not robustly (docs/STABILITY.md, "The map's regularisation": over the
+/// settings swept, per-seed ratios 0.64–2.8, means 0.92–2.2): what holds
+/// with these settings, and is asserted, is that the two maps' healing
+/// ring tensions agree to within about a quarter, split slightly above on
+/// average (measured 0.974, 1.124, 0.862, 1.215, 1.165; mean 1.068).
 #[test]
 fn s7_remodelled_with_full_and_split_maps() {
-    use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
+    use monolayer::remodel::{MapNetworks, MapVariant, Regularisation, RestPolicy};
     use monolayer::scenes::stretch::Remodel;
     let mut ratios = Vec::new();
-    for seed in 1..=3 {
+    for seed in 1..=5 {
         let mut ring = Vec::new();
         for networks in [MapNetworks::Full, MapNetworks::Split] {
             let remodel = Remodel {
                 policy: RestPolicy::Refresh,
-                map: Some((networks, MapVariant::Consistent)),
+                map: Some((networks, MapVariant::Regularised(Regularisation::WOUND))),
             };
             let mut scene = WoundHealing::s7(10, 5, Some(remodel));
             scene.seed = seed;
@@ -136,8 +138,14 @@ fn s7_remodelled_with_full_and_split_maps() {
             assert!(events > 0 && !maps.is_empty(), "{label}: no remodelling");
             for m in &maps {
                 assert!(m.error_before.is_finite() && m.error_after.is_finite());
+                // the criterion chose a weight in its search range, and the
+                // map never made the equilibrium error worse
+                let a = m.weight.expect("a regularised map reports its weight");
+                assert!((1e-10..=1e2).contains(&a), "{label}: weight {a}");
+                assert!(m.error_after <= m.error_before.max(1e-9), "{label}: {m:?}");
             }
-            let mean = mean_ring_tension(&run, 2);
+            let mean = run.healing_ring_tension().unwrap();
+            assert!((mean - mean_ring_tension(&run, 2)).abs() < 1e-12);
             eprintln!(
                 "{label}: {events} events in {} remodelling steps, mean map error {:.3} → {:.3}, \
                  mean ring tension while healing {mean:.3}",
@@ -150,10 +158,11 @@ fn s7_remodelled_with_full_and_split_maps() {
         ratios.push(ring[1] / ring[0]);
     }
     eprintln!("ring tension split / full per seed: {ratios:.3?}");
-    // measured 0.856, 0.989, 0.859 (docs/STABILITY.md: seeds 1–5, mean 1.01)
     for r in &ratios {
-        assert!((0.6..1.6).contains(r), "split / full ring tension {r}");
+        assert!((0.75..1.35).contains(r), "split / full ring tension {r}");
     }
+    let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+    assert!((1.0..1.15).contains(&mean), "mean split / full {mean}");
 }
 
 /// Impossible wound parameters are errors naming them, before any step.

@@ -4,7 +4,7 @@
 use super::context::Context;
 use super::raw::{BranchRaw, F, File, NewtonRaw, RemodelRaw};
 use super::{MAX_CUTS_LIMIT, SceneFileError};
-use crate::remodel::{MapNetworks, MapVariant, RestPolicy};
+use crate::remodel::{Criterion, MapNetworks, MapVariant, Prior, Regularisation, RestPolicy};
 use crate::scenes::Scene;
 use crate::scenes::aggregate::AggregateExtension;
 use crate::scenes::extension::Extension;
@@ -60,6 +60,26 @@ pub(super) const MAPS: &[(&str, Map)] = &[
         Some((MapNetworks::Split, MapVariant::Source)),
     ),
 ];
+
+/// `remodel.regularisation`: none, or the criterion (the discrepancy
+/// principle's factor is `remodel.discrepancy`).
+pub(super) const REGULARISATIONS: &[(&str, Option<Criterion>)] = &[
+    ("none", None),
+    ("l-curve", Some(Criterion::LCurve)),
+    (
+        "discrepancy",
+        Some(Criterion::Discrepancy(DEFAULT_DISCREPANCY)),
+    ),
+];
+
+/// `remodel.prior`.
+pub(super) const PRIORS: &[(&str, Prior)] = &[
+    ("forces", Prior::Forces),
+    ("rest-lengths", Prior::RestLengths),
+];
+
+/// `remodel.discrepancy` when absent.
+pub(super) const DEFAULT_DISCREPANCY: f64 = Criterion::DEFAULT_FACTOR;
 
 /// `newton.criterion`: (the residual test, the step test).
 pub(super) const CRITERIA: &[(&str, (bool, bool))] = &[
@@ -520,9 +540,59 @@ impl File {
 
 impl RemodelRaw {
     pub(super) fn remodel(&self, cx: &Context<'_>) -> Result<Remodel, SceneFileError> {
+        let mut map = cx.choice("remodel.map", &self.map, MAPS)?;
+        let criterion = match &self.regularisation {
+            Some(r) => cx.choice("remodel.regularisation", r, REGULARISATIONS)?,
+            None => None,
+        };
+        let factor = cx.float_or(
+            "remodel.discrepancy",
+            &self.discrepancy,
+            DEFAULT_DISCREPANCY,
+            |x| x > 1.0,
+            "a factor > 1",
+        )?;
+        // the keys that refine a regularisation need one
+        let discrepancy = matches!(criterion, Some(Criterion::Discrepancy(_)));
+        if let (Some(v), false) = (&self.discrepancy, discrepancy) {
+            return Err(cx.at(
+                "remodel.discrepancy",
+                v,
+                "applies with regularisation = \"discrepancy\" only",
+            ));
+        }
+        if let (Some(v), None) = (&self.prior, criterion) {
+            return Err(cx.at(
+                "remodel.prior",
+                v,
+                "applies with a regularisation (l-curve, discrepancy) only",
+            ));
+        }
+        let prior = match &self.prior {
+            Some(p) => cx.choice("remodel.prior", p, PRIORS)?,
+            None => Prior::Forces,
+        };
+        if let Some(criterion) = criterion {
+            let criterion = match criterion {
+                Criterion::Discrepancy(_) => Criterion::Discrepancy(factor),
+                c => c,
+            };
+            match &mut map {
+                Some((_, variant @ MapVariant::Consistent)) => {
+                    *variant = MapVariant::Regularised(Regularisation { prior, criterion })
+                }
+                _ => {
+                    return Err(cx.at(
+                        "remodel.regularisation",
+                        self.regularisation.as_ref().unwrap_or(&self.map),
+                        "regularises the consistent maps (full, split, split-balanced) only",
+                    ));
+                }
+            }
+        }
         Ok(Remodel {
             policy: cx.choice("remodel.policy", &self.policy, POLICIES)?,
-            map: cx.choice("remodel.map", &self.map, MAPS)?,
+            map,
         })
     }
 }

@@ -101,6 +101,9 @@ pub(super) struct WoundRaw {
 pub(super) struct RemodelRaw {
     pub(super) policy: S,
     pub(super) map: S,
+    pub(super) regularisation: Option<S>,
+    pub(super) discrepancy: Option<F>,
+    pub(super) prior: Option<S>,
 }
 
 #[derive(Deserialize)]

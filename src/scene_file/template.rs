@@ -4,8 +4,11 @@
 //! and range as comments from [`super::keys`]; [`super::parse`] of the text
 //! gives the scene back (a test checks it for every built-in scene).
 
-use super::convert::{AREA_TRANSFERS, CRITERIA, MAPS, POLICIES, RELAXED, relaxed_of};
+use super::convert::{
+    AREA_TRANSFERS, CRITERIA, MAPS, POLICIES, PRIORS, REGULARISATIONS, RELAXED, relaxed_of,
+};
 use super::keys::{Key, find, keys};
+use crate::remodel::{Criterion, MapVariant, Prior, Regularisation};
 use crate::scenes::Scene;
 use crate::scenes::stretch::{Remodel, Surface};
 use crate::solver::{Armijo, ForceScale, NewtonOptions};
@@ -291,7 +294,36 @@ impl Writer {
         };
         self.table("remodel");
         self.string("policy", name_of(POLICIES, &r.policy));
-        self.string("map", name_of(MAPS, &r.map));
+        // a regularised map is its consistent map plus the regularisation
+        let (map, regularisation) = match r.map {
+            Some((networks, MapVariant::Regularised(r))) => {
+                (Some((networks, MapVariant::Consistent)), Some(r))
+            }
+            map => (map, None),
+        };
+        self.string("map", name_of(MAPS, &map));
+        match regularisation {
+            None if map.is_some_and(|(_, v)| v == MapVariant::Consistent) => {
+                self.string("regularisation", "none")
+            }
+            None => {}
+            Some(Regularisation { prior, criterion }) => {
+                let name = |c: &Criterion| std::mem::discriminant(c);
+                let found = REGULARISATIONS
+                    .iter()
+                    .find(|(_, c)| c.as_ref().map(name) == Some(name(&criterion)))
+                    .map_or("?", |(n, _)| n);
+                self.string("regularisation", found);
+                // at their defaults, commented: a `--set` of another
+                // criterion then leaves no key that does not apply
+                if let Criterion::Discrepancy(tau) = criterion {
+                    let default = tau == Criterion::DEFAULT_FACTOR;
+                    self.line("discrepancy", format!("{tau:?}"), default);
+                }
+                let quoted = format!("\"{}\"", name_of(PRIORS, &prior));
+                self.line("prior", quoted, prior == Prior::Forces);
+            }
+        }
     }
 
     fn newton(&mut self, n: &NewtonOptions) {

@@ -286,6 +286,25 @@ pub struct WoundRun {
     pub remodel_seconds: f64,
 }
 
+impl WoundRun {
+    /// The mean wound-ring tension over the steps with the ring contracting
+    /// (phase 2): the figure the split and full maps are compared by
+    /// (docs/STABILITY.md); `None` when the protocol never got there.
+    pub fn healing_ring_tension(&self) -> Option<f64> {
+        mean_healing_ring_tension(&self.steps)
+    }
+}
+
+/// [`WoundRun::healing_ring_tension`] of a series of steps.
+pub fn mean_healing_ring_tension(steps: &[WoundStep]) -> Option<f64> {
+    let ring: Vec<f64> = steps
+        .iter()
+        .filter(|s| s.phase == 2)
+        .map(|s| s.ring_tension)
+        .collect();
+    (!ring.is_empty()).then(|| ring.iter().sum::<f64>() / ring.len() as f64)
+}
+
 /// The nodes within `rows` rows of the boundary: the boundary
 /// nodes, then (each further row) the nodes joined to a clamped one by an
 /// edge.
