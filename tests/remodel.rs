@@ -392,3 +392,45 @@ fn s3_scene_file_equals_the_built_in_scene() {
     );
     assert_eq!(monolayer::run::scene("s3"), Some(file));
 }
+
+/// The vertex network with areas (and a nodal branch of stiffness 0),
+/// remodelled, as a scene file writes table 4.2's failing cell — the first
+/// 20 of its 60 steps: neighbour changes give boundary nodes cells of their
+/// own. A cell born so is at rest, its reference area recorded as its area
+/// when born (the area its element takes), so every step's area change is
+/// a number (it was NaN from step 18, and the run's CSV refused it: a born
+/// cell's reference area was left undefined).
+#[test]
+fn cells_born_by_remodelling_have_a_reference_area() {
+    use monolayer::scene_file::Override;
+    use monolayer::scenes::Scene;
+    let sets: Vec<Override> = [
+        "tissue.nodal[0].k=0.0",
+        "tissue.vertex[0].k=1.0",
+        "tissue.area_penalty=5.0",
+        "tissue.area_transfer=keep-pressure",
+        "newton.max_iterations=200",
+        "loading.steps=20",
+        "loading.stretch=0.1",
+    ]
+    .iter()
+    .map(|s| Override::parse(s).unwrap())
+    .collect();
+    let Scene::Stretch(scene) = monolayer::run::builtin_with("s5-remodel", &sets).unwrap() else {
+        panic!("not a stretch scene")
+    };
+    let run = run_stretch(&scene).unwrap();
+    for c in run.tissue.topology.cells() {
+        let a0 = run.tissue.area0[c.node as usize];
+        assert!(a0.is_finite() && a0 > 0.0, "cell {}: A0 = {a0}", c.node);
+    }
+    for s in &run.steps {
+        assert!(
+            s.mean_area_change.is_finite() && s.max_area_change.is_finite(),
+            "step {}: {} {}",
+            s.step,
+            s.mean_area_change,
+            s.max_area_change
+        );
+    }
+}

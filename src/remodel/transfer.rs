@@ -157,6 +157,7 @@ pub fn rebuild<const D: usize>(
     if tissue.spec.area_transfer == AreaTransfer::KeepPressure {
         keep_area_pressure(old, u, &mut tissue, &state);
     }
+    born_cells_at_rest(&mut tissue, &state);
     // a stress-free model at the current state, then the old laws where bars survive
     let mut model = tissue.build_model_at(&state)?;
     let nodal_events = diff.events();
@@ -204,6 +205,21 @@ fn keep_area_pressure<const D: usize>(
             {
                 *slot = reference;
             }
+        }
+    }
+}
+
+/// A cell the old topology did not have (a node that was not a cell
+/// centre) is born at rest: its reference area is its area now — what its
+/// area element would take anyway — recorded in [`Tissue::area0`] so that
+/// the area changes reported against it are those of the element.
+fn born_cells_at_rest<const D: usize>(tissue: &mut Tissue<D>, state: &[f64]) {
+    let areas = tissue.cell_areas(state);
+    for (c, &area) in tissue.topology.cells().iter().zip(&areas) {
+        if let Some(slot) = tissue.area0.get_mut(c.node as usize)
+            && !slot.is_finite()
+        {
+            *slot = area;
         }
     }
 }

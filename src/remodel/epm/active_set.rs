@@ -76,8 +76,9 @@ pub(super) fn solve_forces(
                 }
                 gram.assemble(cols, &pinned, &weights);
                 if let (Some(Regularisation { criterion, .. }), None) = (regularisation, alpha) {
-                    // the weight, chosen once on the unbounded problem
-                    let scale = gram.scale();
+                    // the weight, chosen once on the unbounded problem (relative
+                    // to 1 when no bar can change: the correction is then 0)
+                    let scale = Some(gram.scale()).filter(|&s| s > 0.0).unwrap_or(1.0);
                     let a = criterion.choose(|a| {
                         let lambda = gram.solve(cols, &pinned, &weights, &rhs, Some(a * scale))?;
                         Ok(sample(cols, &weights, &lambda, &rhs))
