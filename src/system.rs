@@ -169,8 +169,10 @@ impl System {
     /// [`System::new`] for a model whose tangent pattern changed only
     /// locally from `previous`'s — a remodelled topology over the same
     /// DOFs: the linear solver inherits `previous`'s fill-reducing
-    /// ordering instead of computing one ([`SparseCholesky::with_ordering_of`];
-    /// a fresh ordering when the DOF count differs or the fill has grown).
+    /// ordering instead of computing one, a nested dissection repaired
+    /// where new couplings cross its separators
+    /// ([`SparseCholesky::with_ordering_of`]; a fresh ordering when the DOF
+    /// count differs or the fill has grown).
     pub fn rebuilt(
         model: Model,
         constraints: Constraints,

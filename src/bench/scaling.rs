@@ -101,6 +101,13 @@ pub struct RemodelTiming {
     /// with the previous system's ordering kept — pattern, scatter map and
     /// symbolic analysis only (s).
     pub rebuilt: f64,
+    /// `nnz(L)` of the rebuilt system's analysis over `System::new`'s.
+    #[serde(default)]
+    pub rebuilt_fill: f64,
+    /// Whether the rebuilt system kept the (repaired) inherited ordering
+    /// rather than falling back to a fresh one.
+    #[serde(default)]
+    pub rebuilt_inherited: bool,
     /// Nodal bars born + died.
     pub nodal_events: usize,
     /// Vertex bars born + died.
@@ -177,6 +184,7 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
     let model = previous.model();
     let (mut remesh_seconds, mut system_seconds) = (f64::INFINITY, f64::INFINITY);
     let mut rebuilt_seconds = f64::INFINITY;
+    let (mut rebuilt_fill, mut rebuilt_inherited) = (f64::NAN, false);
     let (mut nodal_events, mut vertex_events) = (0, 0);
     for _ in 0..repeats.max(1) {
         let t = Instant::now();
@@ -194,6 +202,7 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
         let (constraints, _, _) = grips(&scene, &r.tissue);
         let system = System::new(r.model, constraints).map_err(|e| e.to_string())?;
         system_seconds = system_seconds.min(t.elapsed().as_secs_f64());
+        let fresh_fill = system.linear().stats().factor_nnz as f64;
         drop(system);
         // the same remodelling again, rebuilt on the previous ordering
         let r = remesh(&tissue, model, &u, RestPolicy::Refresh)
@@ -203,6 +212,9 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
         let (constraints, _, _) = grips(&scene, &r.tissue);
         let system = System::rebuilt(r.model, constraints, &previous).map_err(|e| e.to_string())?;
         rebuilt_seconds = rebuilt_seconds.min(t.elapsed().as_secs_f64());
+        let stats = system.linear().stats();
+        rebuilt_fill = stats.factor_nnz as f64 / fresh_fill;
+        rebuilt_inherited = stats.inherited;
         drop(system);
     }
     Ok(RemodelTiming {
@@ -212,6 +224,8 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
         remesh: remesh_seconds,
         system: system_seconds,
         rebuilt: rebuilt_seconds,
+        rebuilt_fill,
+        rebuilt_inherited,
         nodal_events,
         vertex_events,
         peak_bytes: peak_memory().unwrap_or(f64::NAN),

@@ -21,7 +21,7 @@ pub use line_search::{Armijo, FullStep, LineSearch, LineStart};
 pub use linear::{
     Factor, Factorization, INHERITED_FILL_MAX, LinearOptions, LinearSolver, LinearStats,
     NESTED_DISSECTION_MIN, Ordering, OrderingState, PARALLEL_MIN, Precision, SUPERNODAL_MIN,
-    SparseCholesky, SparseLdlt, nested_dissection,
+    SeparatorTree, SparseCholesky, SparseLdlt, nested_dissection,
 };
 pub use modes::{ModeError, ModePenalty, Penalised, PenalisedSolver, SoftModes, soft_modes};
 pub use newton::{

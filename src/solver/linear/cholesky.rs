@@ -3,7 +3,7 @@
 //! a diagonal-shift fallback for tangents that are not positive definite.
 
 use super::mixed::refined_solve;
-use super::ordering::nested_dissection;
+use super::ordering::{SeparatorTree, nested_dissection_tree};
 use super::{
     Factor, LinearOptions, LinearSolver, LinearStats, NESTED_DISSECTION_MIN, Ordering,
     PARALLEL_MIN, Precision, SUPERNODAL_MIN,
@@ -46,6 +46,9 @@ pub struct SparseCholesky {
     /// inherited ordering is dropped when its fill grows past
     /// [`INHERITED_FILL_MAX`] times this).
     fresh_factor_nnz: usize,
+    /// The nested dissection's tree of pieces (`None`: another ordering),
+    /// by which a later analysis repairs the ordering it inherits.
+    tree: Option<SeparatorTree>,
     /// The shift of the last successful factorisation (`None`: none yet,
     /// or the last one failed).
     last_shift: Option<f64>,
@@ -72,6 +75,11 @@ pub struct OrderingState {
     pub fresh_factor_nnz: usize,
     /// Whether the analysis had inherited it.
     pub inherited: bool,
+    /// The nested dissection's tree of pieces, if the ordering is one:
+    /// a later analysis repairs the inherited ordering where the pattern's
+    /// new couplings cross its separators ([`SeparatorTree::repaired`]).
+    #[cfg_attr(feature = "simulator", serde(default))]
+    pub tree: Option<SeparatorTree>,
 }
 
 impl OrderingState {
@@ -92,6 +100,7 @@ impl OrderingState {
             fwd: self.fwd.clone(),
             inv,
             fresh_factor_nnz: self.fresh_factor_nnz,
+            tree: self.tree.clone(),
         })
     }
 }
@@ -101,6 +110,27 @@ struct Inherited {
     inv: Vec<usize>,
     /// The fill of the fresh ordering it descends from.
     fresh_factor_nnz: usize,
+    tree: Option<SeparatorTree>,
+}
+
+impl Inherited {
+    /// The ordering repaired for `pattern` where its tree says how
+    /// ([`SeparatorTree::repaired`]); as it was otherwise.
+    fn repaired_for(self, pattern: SymbolicSparseColMatRef<'_, usize>) -> Self {
+        match self
+            .tree
+            .as_ref()
+            .and_then(|t| t.repaired(pattern, &self.inv))
+        {
+            Some((tree, fwd, inv, _)) => Self {
+                fwd,
+                inv,
+                tree: Some(tree),
+                ..self
+            },
+            None => self,
+        }
+    }
 }
 
 /// A numeric factorisation, ready to solve.
@@ -173,9 +203,11 @@ impl SparseCholesky {
     /// many unknowns, its fill-reducing ordering — for a pattern that
     /// changed only locally (a remodelled topology over the same DOFs),
     /// where computing an ordering costs more than the symbolic analysis
-    /// itself. The inherited ordering is dropped for a fresh one when the
-    /// factor grows past [`INHERITED_FILL_MAX`] times the fill of the last
-    /// fresh ordering ([`LinearStats::inherited`] says which was used).
+    /// itself. A nested dissection is first repaired where new couplings
+    /// cross its separators ([`SeparatorTree::repaired`]). The inherited
+    /// ordering is dropped for a fresh one when the factor grows past
+    /// [`INHERITED_FILL_MAX`] times the fill of the last fresh ordering
+    /// ([`LinearStats::inherited`] says which was used).
     pub fn with_ordering_of(
         pattern: SymbolicSparseColMatRef<'_, usize>,
         previous: &SparseCholesky,
@@ -197,7 +229,7 @@ impl SparseCholesky {
             return Self::analyse(pattern, options, None);
         };
         let fresh = inherited.fresh_factor_nnz;
-        let reused = Self::analyse(pattern, options, Some(inherited))?;
+        let reused = Self::analyse(pattern, options, Some(inherited.repaired_for(pattern)))?;
         if reused.symbolic.len_val() as f64 > INHERITED_FILL_MAX * fresh as f64 {
             return Self::analyse(pattern, options, None);
         }
@@ -212,6 +244,7 @@ impl SparseCholesky {
             fwd: fwd.to_vec(),
             fresh_factor_nnz: self.fresh_factor_nnz,
             inherited: self.stats.get().inherited,
+            tree: self.tree.clone(),
         })
     }
 
@@ -249,12 +282,13 @@ impl SparseCholesky {
             o => o,
         };
         let t = Instant::now();
-        let (perm, fresh) = match inherited {
-            Some(i) => (Some((i.fwd, i.inv)), Some(i.fresh_factor_nnz)),
-            None => (
-                (ordering == Ordering::NestedDissection).then(|| nested_dissection(pattern)),
-                None,
-            ),
+        let (perm, fresh, tree) = match inherited {
+            Some(i) => (Some((i.fwd, i.inv)), Some(i.fresh_factor_nnz), i.tree),
+            None if ordering == Ordering::NestedDissection => {
+                let (fwd, inv, tree) = nested_dissection_tree(pattern);
+                (Some((fwd, inv)), None, Some(tree))
+            }
+            None => (None, None, None),
         };
         let ordering_seconds = t.elapsed().as_secs_f64();
         let t = Instant::now();
@@ -327,6 +361,7 @@ impl SparseCholesky {
             a64: Vec::new(),
             options,
             fresh_factor_nnz: fresh.unwrap_or(stats.factor_nnz),
+            tree,
             last_shift: None,
             remembered_shift: None,
         })
@@ -650,6 +685,102 @@ mod tests {
         let other = grid(20);
         let c = SparseCholesky::with_ordering_of(other.as_ref(), &first).unwrap();
         assert!(!c.stats().inherited);
+    }
+
+    /// The lower pattern of a triangulated `side × side` grid: each square
+    /// split by one diagonal, chosen by a hash of the square and `seed`
+    /// for the squares `flip` selects (the others: the `\` diagonal).
+    fn triangulated(side: usize, flip: impl Fn(usize) -> bool) -> SymbolicSparseColMat<usize> {
+        let n = side * side;
+        let mut cols: Vec<Vec<usize>> = (0..n).map(|c| vec![c]).collect();
+        for c in 0..n {
+            let (i, j) = (c % side, c / side);
+            if i + 1 < side {
+                cols[c].push(c + 1);
+            }
+            if j + 1 < side {
+                cols[c].push(c + side);
+            }
+            if i + 1 < side && j + 1 < side {
+                if flip(c) {
+                    cols[c + 1].push(c + side);
+                } else {
+                    cols[c].push(c + side + 1);
+                }
+            }
+        }
+        let mut col_ptr = vec![0];
+        let mut row_idx = Vec::new();
+        for mut rows in cols {
+            rows.sort_unstable();
+            row_idx.extend(rows);
+            col_ptr.push(row_idx.len());
+        }
+        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx)
+    }
+
+    /// A remodelled pattern (5 % of a triangulated grid's diagonals
+    /// flipped) inherits a nested dissection repaired along its tree: its
+    /// factor fills about as little as a fresh ordering's, less than the
+    /// ordering inherited whole, and solves as exactly.
+    #[test]
+    fn a_repaired_dissection_fills_as_a_fresh_one() {
+        let side = 120;
+        let nd = LinearOptions {
+            ordering: Ordering::NestedDissection,
+            ..LinearOptions::default()
+        };
+        let hash = |c: usize| (c.wrapping_mul(2654435761) >> 7) % 100;
+        let before = triangulated(side, |c| hash(c) < 50);
+        let after = triangulated(side, |c| (hash(c) < 50) != (hash(c + 17) < 5));
+        let first = SparseCholesky::with_options(before.as_ref(), nd).unwrap();
+        let state = first.ordering_state().unwrap();
+        assert!(state.tree.is_some());
+        let mut fresh = SparseCholesky::with_options(after.as_ref(), nd).unwrap();
+        let mut repaired = SparseCholesky::with_ordering(after.as_ref(), nd, &state).unwrap();
+        let whole = OrderingState {
+            tree: None,
+            ..state.clone()
+        };
+        let whole =
+            SparseCholesky::analyse(after.as_ref(), nd, whole.inherited_by(side * side)).unwrap();
+        let fill = |c: &SparseCholesky| c.stats().factor_nnz as f64;
+        let (f, r, w) = (fill(&fresh), fill(&repaired), fill(&whole));
+        // measured: 713 998, 724 440 (1.015×), 955 685 (1.34×: past the
+        // guard, so the run would have analysed the pattern twice)
+        assert!(repaired.stats().inherited);
+        assert!(r < 1.03 * f, "repaired {r} against fresh {f}");
+        assert!(
+            w > INHERITED_FILL_MAX * f,
+            "inherited whole {w} against fresh {f}"
+        );
+        // the old tree is crossed by the flips, the repaired one is not;
+        // an unchanged pattern keeps its ordering
+        let tree = state.tree.as_ref().unwrap();
+        let new_tree = repaired.ordering_state().unwrap().tree.unwrap();
+        // (38 of the ≈ 43 000 couplings cross: a third more fill)
+        assert!(tree.crossings(after.as_ref()) > 10);
+        assert_eq!(new_tree.crossings(after.as_ref()), 0);
+        let inv = state.inherited_by(side * side).unwrap().inv;
+        let (same, fwd, _, moved) = tree.repaired(before.as_ref(), &inv).unwrap();
+        assert_eq!((&same, &fwd, moved), (tree, &state.fwd, 0));
+        // 6.5 I − adjacency (degrees up to 6): positive definite
+        let (mut values, diagonal) = laplacian(&after);
+        diagonal.iter().for_each(|&d| values[d] = 6.5);
+        let solve = |c: &mut SparseCholesky| {
+            let mut b: Vec<f64> = (0..side * side).map(|k| (k as f64).cos()).collect();
+            c.factor(&values, &diagonal, false)
+                .unwrap()
+                .solve_in_place(&mut b);
+            b
+        };
+        let (x, y) = (solve(&mut fresh), solve(&mut repaired));
+        let diff = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(diff < 1e-12, "{diff}");
     }
 
     #[test]

@@ -24,7 +24,7 @@ mod ordering;
 
 pub use cholesky::{Factorization, INHERITED_FILL_MAX, OrderingState, SparseCholesky};
 pub use ldlt::SparseLdlt;
-pub use ordering::nested_dissection;
+pub use ordering::{SeparatorTree, nested_dissection};
 
 use faer::sparse::SymbolicSparseColMatRef;
 

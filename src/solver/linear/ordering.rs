@@ -1,6 +1,8 @@
 //! The home-grown fill-reducing ordering: a graph nested dissection for
 //! the large patterns of the hybrid tangent (its coupling reaches two rings
-//! of nodes), leaves ordered by faer's AMD.
+//! of nodes), leaves ordered by faer's AMD — and its separator tree, by
+//! which the ordering of a locally changed pattern (a remodelled topology
+//! over the same unknowns) is repaired instead of computed again.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::SymbolicSparseColMatRef;
@@ -21,6 +23,14 @@ const ND_LEAF: usize = 256;
 /// separator. Disconnected pieces are ordered one by one; pieces of at most
 /// `ND_LEAF` vertices by faer's AMD on their own subgraph.
 pub fn nested_dissection(pattern: SymbolicSparseColMatRef<'_, usize>) -> (Vec<usize>, Vec<usize>) {
+    let (fwd, inv, _) = nested_dissection_tree(pattern);
+    (fwd, inv)
+}
+
+/// [`nested_dissection`] with the tree of pieces it ordered.
+pub fn nested_dissection_tree(
+    pattern: SymbolicSparseColMatRef<'_, usize>,
+) -> (Vec<usize>, Vec<usize>, SeparatorTree) {
     let n = pattern.ncols();
     // full adjacency (both triangles, no diagonal)
     let mut deg = vec![0usize; n];
@@ -100,6 +110,10 @@ pub fn nested_dissection(pattern: SymbolicSparseColMatRef<'_, usize>) -> (Vec<us
         level: vec![0; m],
         local: vec![usize::MAX; m],
         stamp: 0,
+        piece_of: vec![0; m],
+        parent: Vec::new(),
+        rank: Vec::new(),
+        emitted: 0,
     };
     let all: Vec<usize> = (0..m).collect();
     state.dissect(&graph, all, &mut order);
@@ -107,11 +121,141 @@ pub fn nested_dissection(pattern: SymbolicSparseColMatRef<'_, usize>) -> (Vec<us
     for g in order {
         fwd.extend_from_slice(&members[g]);
     }
-    let mut inv = vec![0usize; n];
+    let inv = inverse(&fwd);
+    let piece = group.iter().map(|&g| state.piece_of[g]).collect();
+    let tree = SeparatorTree::new(piece, state.parent, state.rank);
+    (fwd, inv, tree)
+}
+
+/// `inv[fwd[k]] = k`.
+fn inverse(fwd: &[usize]) -> Vec<usize> {
+    let mut inv = vec![0usize; fwd.len()];
     for (new, &old) in fwd.iter().enumerate() {
         inv[old] = new;
     }
-    (fwd, inv)
+    inv
+}
+
+/// The pieces of a nested dissection: each unknown belongs to a leaf (a
+/// piece ordered by AMD) or to a separator, and each piece's unknowns are
+/// ordered after those of the pieces below it. Two unknowns in pieces of
+/// which neither is below the other are never coupled — the property that
+/// keeps the factor sparse, and the one a remodelled pattern breaks where
+/// a new bar crosses a separator.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "simulator", derive(serde::Serialize, serde::Deserialize))]
+pub struct SeparatorTree {
+    /// The piece of each unknown.
+    piece: Vec<u32>,
+    /// Each piece's parent (`u32::MAX`: the root).
+    parent: Vec<u32>,
+    /// Each piece's place in the ordering (a post-order of the tree).
+    rank: Vec<u32>,
+}
+
+impl SeparatorTree {
+    fn new(piece: Vec<u32>, parent: Vec<u32>, rank: Vec<u32>) -> Self {
+        Self {
+            piece,
+            parent,
+            rank,
+        }
+    }
+
+    /// Depths from the parents (a parent comes before its children).
+    fn depths(&self) -> Vec<u32> {
+        let mut depth = vec![0u32; self.parent.len()];
+        for (p, &q) in self.parent.iter().enumerate() {
+            if q != u32::MAX {
+                depth[p] = depth[q as usize] + 1;
+            }
+        }
+        depth
+    }
+
+    /// Whether it is a tree over `n` unknowns (a saved one may not be).
+    fn fits(&self, n: usize) -> bool {
+        let pieces = self.parent.len();
+        self.piece.len() == n
+            && self.rank.len() == pieces
+            && self.piece.iter().all(|&p| (p as usize) < pieces)
+            && self
+                .parent
+                .iter()
+                .enumerate()
+                .all(|(p, &q)| q == u32::MAX || (q as usize) < p)
+    }
+
+    /// The lowest piece above (or at) both `a` and `b`.
+    fn common_ancestor(&self, depth: &[u32], mut a: u32, mut b: u32) -> u32 {
+        while depth[a as usize] > depth[b as usize] {
+            a = self.parent[a as usize];
+        }
+        while depth[b as usize] > depth[a as usize] {
+            b = self.parent[b as usize];
+        }
+        while a != b {
+            a = self.parent[a as usize];
+            b = self.parent[b as usize];
+        }
+        a
+    }
+
+    /// Couplings of `pattern` between two pieces of which neither is below
+    /// the other.
+    #[cfg(test)]
+    pub(super) fn crossings(&self, pattern: SymbolicSparseColMatRef<'_, usize>) -> usize {
+        let depth = self.depths();
+        (0..pattern.ncols())
+            .flat_map(|c| pattern.row_idx_of_col(c).map(move |r| (r, c)))
+            .filter(|&(r, c)| {
+                let (a, b) = (self.piece[r], self.piece[c]);
+                let top = self.common_ancestor(&depth, a, b);
+                top != a && top != b
+            })
+            .count()
+    }
+
+    /// The tree and ordering (`fwd`, `inv`, unknowns moved) for `pattern`,
+    /// a locally changed pattern over the same `n` unknowns (`None`:
+    /// another size). Every coupling between two pieces of which neither is
+    /// below the other moves its row's unknown up into the separator of
+    /// their lowest common piece, where it is coupled only to pieces above
+    /// and below it — a move that keeps every other coupling so, so one
+    /// pass suffices. The ordering then follows the tree as before: pieces
+    /// in their post-order, the unknowns of a piece in their old order
+    /// (`inv`), those moved into a separator first.
+    pub fn repaired(
+        &self,
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        inv: &[usize],
+    ) -> Option<(SeparatorTree, Vec<usize>, Vec<usize>, usize)> {
+        let n = pattern.ncols();
+        if !self.fits(n) || inv.len() != n {
+            return None;
+        }
+        let depth = self.depths();
+        let mut piece = self.piece.clone();
+        let mut moved = 0;
+        for c in 0..n {
+            for r in pattern.row_idx_of_col(c) {
+                let (a, b) = (piece[r], piece[c]);
+                if a == b {
+                    continue;
+                }
+                let top = self.common_ancestor(&depth, a, b);
+                if top != a && top != b {
+                    piece[r] = top;
+                    moved += 1;
+                }
+            }
+        }
+        let mut fwd: Vec<usize> = (0..n).collect();
+        fwd.sort_unstable_by_key(|&k| (self.rank[piece[k] as usize], inv[k]));
+        let inv = inverse(&fwd);
+        let tree = Self::new(piece, self.parent.clone(), self.rank.clone());
+        Some((tree, fwd, inv, moved))
+    }
 }
 
 struct Graph {
@@ -131,6 +275,14 @@ struct Dissection {
     level: Vec<usize>,
     local: Vec<usize>,
     stamp: usize,
+    /// The piece each vertex was ordered in ([`SeparatorTree`]).
+    piece_of: Vec<u32>,
+    /// Each piece's parent.
+    parent: Vec<u32>,
+    /// Each piece's place in the ordering (`u32::MAX` until emitted).
+    rank: Vec<u32>,
+    /// Pieces emitted so far.
+    emitted: u32,
 }
 
 impl Dissection {
@@ -155,26 +307,44 @@ impl Dissection {
         queue
     }
 
-    /// Appends an ordering of `piece` to `order` (explicit stack, no
-    /// recursion depth limit).
-    fn dissect(&mut self, g: &Graph, piece: Vec<usize>, order: &mut Vec<usize>) {
-        // Work items: a piece to split, or a separator to emit after the
-        // pieces pushed above it.
-        enum Item {
-            Piece(Vec<usize>),
-            Emit(Vec<usize>),
+    /// A new piece below `parent` (`u32::MAX`: the root).
+    fn new_piece(&mut self, parent: u32) -> u32 {
+        self.parent.push(parent);
+        self.rank.push(u32::MAX);
+        (self.parent.len() - 1) as u32
+    }
+
+    /// Records that piece `id`'s own vertices `own` come next.
+    fn emit(&mut self, id: u32, own: &[usize]) {
+        for &v in own {
+            self.piece_of[v] = id;
         }
-        let mut stack = vec![Item::Piece(piece)];
+        self.rank[id as usize] = self.emitted;
+        self.emitted += 1;
+    }
+
+    /// Appends an ordering of `piece` to `order` (explicit stack, no
+    /// recursion depth limit), recording its tree of pieces.
+    fn dissect(&mut self, g: &Graph, piece: Vec<usize>, order: &mut Vec<usize>) {
+        // Work items: a piece to split, or a piece's own vertices (its
+        // separator) to emit after the pieces pushed above it.
+        enum Item {
+            Piece(u32, Vec<usize>),
+            Emit(u32, Vec<usize>),
+        }
+        let root = self.new_piece(u32::MAX);
+        let mut stack = vec![Item::Piece(root, piece)];
         while let Some(item) = stack.pop() {
-            let piece = match item {
-                Item::Emit(sep) => {
+            let (id, piece) = match item {
+                Item::Emit(id, sep) => {
+                    self.emit(id, &sep);
                     order.extend(sep);
                     continue;
                 }
-                Item::Piece(p) => p,
+                Item::Piece(id, p) => (id, p),
             };
             if piece.len() <= ND_LEAF {
-                self.amd_leaf(g, &piece, order);
+                self.leaf(g, id, &piece, order);
                 continue;
             }
             // mark the piece: stamp (members), BFS visits use stamp+1, +2
@@ -192,8 +362,10 @@ impl Dissection {
                     .copied()
                     .filter(|&v| self.mark[v] == s)
                     .collect();
-                stack.push(Item::Piece(rest));
-                stack.push(Item::Piece(comp));
+                let (r, c) = (self.new_piece(id), self.new_piece(id));
+                stack.push(Item::Emit(id, Vec::new()));
+                stack.push(Item::Piece(r, rest));
+                stack.push(Item::Piece(c, comp));
                 continue;
             }
             let far = *comp.last().unwrap_or(&piece[0]);
@@ -206,7 +378,7 @@ impl Dissection {
             let levels = self.bfs(g, far, s + 1);
             let depth = levels.last().map_or(0, |&v| self.level[v]);
             if depth < 2 {
-                self.amd_leaf(g, &piece, order);
+                self.leaf(g, id, &piece, order);
                 continue;
             }
             // the level where the count passes half, kept off the ends
@@ -244,10 +416,17 @@ impl Dissection {
                     std::cmp::Ordering::Equal => sep.push(v),
                 }
             }
-            stack.push(Item::Emit(sep));
-            stack.push(Item::Piece(b));
-            stack.push(Item::Piece(a));
+            let (ia, ib) = (self.new_piece(id), self.new_piece(id));
+            stack.push(Item::Emit(id, sep));
+            stack.push(Item::Piece(ib, b));
+            stack.push(Item::Piece(ia, a));
         }
+    }
+
+    /// A leaf of the tree: `piece` ordered by AMD.
+    fn leaf(&mut self, g: &Graph, id: u32, piece: &[usize], order: &mut Vec<usize>) {
+        self.emit(id, piece);
+        self.amd_leaf(g, piece, order);
     }
 
     /// Orders a small piece by AMD on its induced subgraph.
