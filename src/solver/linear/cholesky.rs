@@ -229,7 +229,14 @@ impl SparseCholesky {
             return Self::analyse(pattern, options, None);
         };
         let fresh = inherited.fresh_factor_nnz;
-        let reused = Self::analyse(pattern, options, Some(inherited.repaired_for(pattern)))?;
+        let t = Instant::now();
+        let repaired = inherited.repaired_for(pattern);
+        let repair_seconds = t.elapsed().as_secs_f64();
+        let reused = Self::analyse(pattern, options, Some(repaired))?;
+        // the repair is this analysis's ordering work
+        let mut stats = reused.stats.get();
+        stats.ordering_seconds += repair_seconds;
+        reused.stats.set(stats);
         if reused.symbolic.len_val() as f64 > INHERITED_FILL_MAX * fresh as f64 {
             return Self::analyse(pattern, options, None);
         }

@@ -173,17 +173,20 @@ impl SeparatorTree {
         depth
     }
 
-    /// Whether it is a tree over `n` unknowns (a saved one may not be).
+    /// Whether it is a tree over `n` unknowns (a saved one may not be):
+    /// piece 0 its only root, every other piece's parent before it.
     fn fits(&self, n: usize) -> bool {
         let pieces = self.parent.len();
         self.piece.len() == n
             && self.rank.len() == pieces
+            && self.parent.first() == Some(&u32::MAX)
             && self.piece.iter().all(|&p| (p as usize) < pieces)
             && self
                 .parent
                 .iter()
                 .enumerate()
-                .all(|(p, &q)| q == u32::MAX || (q as usize) < p)
+                .skip(1)
+                .all(|(p, &q)| (q as usize) < p)
     }
 
     /// The lowest piece above (or at) both `a` and `b`.
@@ -216,7 +219,7 @@ impl SeparatorTree {
             .count()
     }
 
-    /// The tree and ordering (`fwd`, `inv`, unknowns moved) for `pattern`,
+    /// The tree and ordering (`fwd`, `inv`, moves made) for `pattern`,
     /// a locally changed pattern over the same `n` unknowns (`None`:
     /// another size). Every coupling between two pieces of which neither is
     /// below the other moves its row's unknown up into the separator of
