@@ -82,8 +82,9 @@ pub enum MapVariant {
     /// Consistent with the element law; minimum-norm force correction.
     Consistent,
     /// Consistent with the element law; the force correction regularised
-    /// against the stiffness-weighted change of the transferred rest
-    /// lengths, its weight chosen by the criterion (see
+    /// against the size of the change its [`Prior`] measures (every force
+    /// alike, or the stiffness-weighted change of the transferred rest
+    /// lengths), its weight chosen by its [`Criterion`] (see
     /// [`Regularisation`] and docs/STABILITY.md): what a near-mechanism
     /// cannot carry is left to Newton instead of being matched by large
     /// forces.

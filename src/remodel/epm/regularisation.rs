@@ -186,6 +186,15 @@ mod tests {
         })
     }
 
+    /// A consistent problem: one well-determined mode, nothing that no
+    /// force carries.
+    fn consistent(a: f64) -> Result<Sample, MapError> {
+        Ok(Sample {
+            imbalance: a / (1.0 + a),
+            change: 1.0 / (1.0 + a),
+        })
+    }
+
     #[test]
     fn the_discrepancy_principle_leaves_tau_times_the_unavoidable_imbalance() {
         let a = Criterion::Discrepancy(1.1).choose(toy).unwrap();
@@ -202,12 +211,6 @@ mod tests {
         };
         assert!((a / exact - 1.0).abs() < 0.01, "{a} vs {exact}");
         // a consistent problem (nothing unavoidable) is matched
-        let consistent = |a: f64| {
-            Ok(Sample {
-                imbalance: a / (1.0 + a),
-                change: 1.0 / (1.0 + a),
-            })
-        };
         let a = Criterion::Discrepancy(1.1).choose(consistent).unwrap();
         assert!(consistent(a).unwrap().imbalance < 2e-10, "{a}");
     }
@@ -221,12 +224,6 @@ mod tests {
         assert!(1.0 / (1.0 + a) > 0.99, "{a}");
         // a curve with no corner (nothing ill-determined): the smallest
         // weight, so the problem is matched
-        let consistent = |a: f64| {
-            Ok(Sample {
-                imbalance: a / (1.0 + a),
-                change: 1.0 / (1.0 + a),
-            })
-        };
         assert_eq!(Criterion::LCurve.choose(consistent).unwrap(), 1e-10);
     }
 

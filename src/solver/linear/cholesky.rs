@@ -620,6 +620,29 @@ mod tests {
         (values, p.col_ptr()[..p.ncols()].to_vec())
     }
 
+    /// The largest difference between the solutions of `K x = b` (`K` from
+    /// `values`, `b_k = rhs(k)`) by two analyses `a`, `b` of its pattern.
+    fn solution_difference(
+        values: &[f64],
+        diagonal: &[usize],
+        a: &mut SparseCholesky,
+        b: &mut SparseCholesky,
+        rhs: fn(f64) -> f64,
+    ) -> f64 {
+        let solve = |c: &mut SparseCholesky| {
+            let mut x: Vec<f64> = (0..diagonal.len()).map(|k| rhs(k as f64)).collect();
+            c.factor(values, diagonal, false)
+                .unwrap()
+                .solve_in_place(&mut x);
+            x
+        };
+        let (x, y) = (solve(a), solve(b));
+        x.iter()
+            .zip(&y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// An indefinite matrix gets the smallest working decade of shift in a
     /// few attempts, fewer still when the previous factorisation of the
     /// solve needed one; a new solve forgets it; the factor solves the
@@ -674,19 +697,7 @@ mod tests {
         let fill = reused.stats().factor_nnz as f64 / fresh.stats().factor_nnz as f64;
         assert!(fill < INHERITED_FILL_MAX, "fill ratio {fill}");
         let (values, diagonal) = laplacian(&after);
-        let solve = |c: &mut SparseCholesky| {
-            let mut b: Vec<f64> = (0..900).map(|k| (k as f64).sin()).collect();
-            c.factor(&values, &diagonal, false)
-                .unwrap()
-                .solve_in_place(&mut b);
-            b
-        };
-        let (x, y) = (solve(&mut fresh), solve(&mut reused));
-        let diff = x
-            .iter()
-            .zip(&y)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let diff = solution_difference(&values, &diagonal, &mut fresh, &mut reused, f64::sin);
         assert!(diff < 1e-12, "{diff}");
         // another size: a fresh ordering
         let other = grid(20);
@@ -774,19 +785,7 @@ mod tests {
         // 6.5 I − adjacency (degrees up to 6): positive definite
         let (mut values, diagonal) = laplacian(&after);
         diagonal.iter().for_each(|&d| values[d] = 6.5);
-        let solve = |c: &mut SparseCholesky| {
-            let mut b: Vec<f64> = (0..side * side).map(|k| (k as f64).cos()).collect();
-            c.factor(&values, &diagonal, false)
-                .unwrap()
-                .solve_in_place(&mut b);
-            b
-        };
-        let (x, y) = (solve(&mut fresh), solve(&mut repaired));
-        let diff = x
-            .iter()
-            .zip(&y)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let diff = solution_difference(&values, &diagonal, &mut fresh, &mut repaired, f64::cos);
         assert!(diff < 1e-12, "{diff}");
     }
 
