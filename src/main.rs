@@ -677,9 +677,15 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
         }
     );
     println!(
-        "wall time {:.3} s (remodelling {:.3} s); wrote {} in {}",
+        "wall time {:.3} s (solving {:.3} s{}; remodelling {:.3} s{}); wrote {} in {}",
         summary.seconds,
-        summary.remodel_seconds,
+        summary.stages.solve_seconds,
+        per("Newton iteration", summary.stages.seconds_per_iteration),
+        summary.stages.remodel_seconds,
+        per(
+            "remodelled step",
+            summary.stages.seconds_per_remodelled_step
+        ),
         summary.files.join(", "),
         out.display()
     );
@@ -695,6 +701,14 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
             inv.final_nonpositive_cells,
         );
     }
+}
+
+/// ", `seconds` s per `what`", or nothing when there was none.
+fn per(what: &str, seconds: Option<f64>) -> String {
+    seconds.map_or_else(String::new, |s| match s < 0.1 {
+        true => format!(", {:.3} ms per {what}", 1e3 * s),
+        false => format!(", {s:.3} s per {what}"),
+    })
 }
 
 fn truss() -> Result<(), Box<dyn std::error::Error>> {

@@ -329,8 +329,9 @@ pub struct RunSummary {
     pub steps: usize,
     /// Wall time (s).
     pub seconds: f64,
-    /// Of which remodelling (s).
-    pub remodel_seconds: f64,
+    /// Where the wall time of the steps went.
+    #[serde(flatten)]
+    pub stages: StageTimes,
     /// Newton iterations in all.
     pub newton_iterations: usize,
     /// The final reaction `R_x` on the pulled (an extension's: clamped)
@@ -352,6 +353,39 @@ pub struct RunSummary {
     pub inversions: Option<Inversions>,
     /// The files written.
     pub files: Vec<String>,
+}
+
+/// Where the time of a run's steps went — of the steps this process ran
+/// (a resumed run: those after its checkpoint). Wall times: they differ
+/// from run to run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct StageTimes {
+    /// Loading and solving: the predictor, Newton, cut sub-steps (s).
+    pub solve_seconds: f64,
+    /// Remodelling: re-triangulation, transfer, map, rebuild, and the
+    /// checks of the steps that changed nothing (s).
+    pub remodel_seconds: f64,
+    /// `solve_seconds` over the steps' Newton iterations: the mean time
+    /// of one iteration (s; none without an iteration).
+    pub seconds_per_iteration: Option<f64>,
+    /// `remodel_seconds` over the steps whose remodelling changed the
+    /// topology (s; none when none did) — against `seconds_per_iteration`,
+    /// what a topology change costs in Newton iterations.
+    pub seconds_per_remodelled_step: Option<f64>,
+}
+
+impl StageTimes {
+    /// Of a finished pipeline run.
+    fn of<R: SeriesRow, B>(run: &pipeline::Run<R, B>) -> Self {
+        let iterations: usize = run.steps.iter().map(|s| s.iterations()).sum();
+        let per = |seconds: f64, count: usize| (count > 0).then(|| seconds / count as f64);
+        Self {
+            solve_seconds: run.solve_seconds,
+            remodel_seconds: run.remodel_seconds,
+            seconds_per_iteration: per(run.solve_seconds, iterations),
+            seconds_per_remodelled_step: per(run.remodel_seconds, run.remodelled_steps),
+        }
+    }
 }
 
 /// The steps of a run that left the tissue inverted somewhere.
@@ -1738,14 +1772,16 @@ fn run_stretch_scene(
     let started = Instant::now();
     let mut recorder = Recorder::create(out, scene.steps + scene.hold_steps, progress, stop)?;
     let r = &mut recorder;
-    let (mut steps, (done, remodel_seconds)) = if scene.surface.is_plane() {
+    let (mut steps, (done, stages)) = if scene.surface.is_plane() {
         let (rows, saved) = r.resume(resume)?;
         let run = pipeline::run_from(&mut StretchProtocol::<2>::new(scene), hooks, r, saved)?;
-        (rows, (run.steps, run.remodel_seconds))
+        let stages = StageTimes::of(&run);
+        (rows, (run.steps, stages))
     } else {
         let (rows, saved) = r.resume(resume)?;
         let run = pipeline::run_from(&mut StretchProtocol::<3>::new(scene), hooks, r, saved)?;
-        (rows, (run.steps, run.remodel_seconds))
+        let stages = StageTimes::of(&run);
+        (rows, (run.steps, stages))
     };
     steps.extend(done);
     let last_frame = recorder.finish()?;
@@ -1798,7 +1834,7 @@ fn run_stretch_scene(
         scene: name.to_string(),
         steps: steps.len(),
         seconds: started.elapsed().as_secs_f64(),
-        remodel_seconds,
+        stages,
         newton_iterations: steps.iter().map(|s| s.iterations).sum(),
         final_reaction: steps.last().map(|s| s.reaction),
         final_wound_ratio: None,
@@ -1912,7 +1948,7 @@ fn run_wound_scene(
         scene: name.to_string(),
         steps: run.steps.len(),
         seconds: started.elapsed().as_secs_f64(),
-        remodel_seconds: run.remodel_seconds,
+        stages: StageTimes::of(&run),
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
         final_reaction: None,
         final_wound_ratio: run.steps.last().map(|s| s.wound_ratio),
@@ -1964,7 +2000,9 @@ fn run_extension_scene(
     let mut recorder = Recorder::create(out, scene.steps, progress, stop)?;
     let (mut steps, saved) = recorder.resume(resume)?;
     let protocol = &mut ExtensionProtocol::new(scene);
-    steps.extend(pipeline::run_from(protocol, hooks, &mut recorder, saved)?.steps);
+    let run = pipeline::run_from(protocol, hooks, &mut recorder, saved)?;
+    let stages = StageTimes::of(&run);
+    steps.extend(run.steps);
     recorder.finish()?;
     let points: Vec<(f64, f64)> = steps.iter().map(|s| (s.displacement, s.force)).collect();
     draw_pictures(out, "force_displacement", stop.options.formats, |path| {
@@ -1988,7 +2026,7 @@ fn run_extension_scene(
         scene: name.to_string(),
         steps: steps.len(),
         seconds: started.elapsed().as_secs_f64(),
-        remodel_seconds: 0.0,
+        stages,
         newton_iterations: steps.iter().map(|s| s.iterations).sum(),
         final_reaction: steps.last().map(|s| s.force),
         final_wound_ratio: None,
@@ -2079,7 +2117,7 @@ fn run_aggregate_scene(
         scene: name.to_string(),
         steps: run.steps.len(),
         seconds: started.elapsed().as_secs_f64(),
-        remodel_seconds: run.remodel_seconds,
+        stages: StageTimes::of(&run),
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
         final_reaction: run.steps.last().map(|s| s.reaction),
         final_wound_ratio: None,

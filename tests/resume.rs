@@ -40,7 +40,14 @@ fn summary(dir: &Path) -> serde_json::Value {
         serde_json::from_slice(&read(&dir.join("summary.json"))).unwrap();
     let map = s.as_object_mut().unwrap();
     assert!(map.remove("seconds").is_some());
-    map.remove("remodel_seconds");
+    for timing in [
+        "solve_seconds",
+        "remodel_seconds",
+        "seconds_per_iteration",
+        "seconds_per_remodelled_step",
+    ] {
+        map.remove(timing);
+    }
     s
 }
 

@@ -46,7 +46,13 @@ def test_results_equal_the_command_lines_bit_for_bit(scene, run_cli):
         bad = [(k, c, v) for k, (c, v) in enumerate(zip(cells, column)) if not same_value(c, v)]
         assert not bad, f"{scene}: column {name} differs at (row, CLI, Python) {bad[:3]}"
     summary = json.loads((folder / "summary.json").read_text())
-    timings = {"seconds", "remodel_seconds"}
+    timings = {
+        "seconds",
+        "solve_seconds",
+        "remodel_seconds",
+        "seconds_per_iteration",
+        "seconds_per_remodelled_step",
+    }
     assert {k: v for k, v in r.summary.items() if k not in timings} == {
         k: v for k, v in summary.items() if k not in timings
     }

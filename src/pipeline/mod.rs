@@ -410,8 +410,14 @@ pub struct Run<R, B = Tissue> {
     pub steps: Vec<R>,
     /// Wall time of the run (s).
     pub seconds: f64,
+    /// Of which load and solve: the predictor, Newton, the cut sub-steps
+    /// (s).
+    pub solve_seconds: f64,
     /// Of which remodelling: re-triangulation, transfer, map, rebuild (s).
     pub remodel_seconds: f64,
+    /// The steps whose remodelling changed the topology (a check that
+    /// found nothing to change costs time but is not counted).
+    pub remodelled_steps: usize,
 }
 
 /// Adds the hooks' and the protocol's sets to `model` and builds the
@@ -487,7 +493,7 @@ where
     O: StepObserver<P::Record, P::Body> + ?Sized,
 {
     let started = Instant::now();
-    let mut remodel_seconds = 0.0;
+    let (mut solve_seconds, mut remodel_seconds, mut remodelled_steps) = (0.0, 0.0, 0);
     let mut sim = prepare(protocol, hooks)?;
     let steps = protocol.steps();
     let first = match saved {
@@ -512,8 +518,10 @@ where
         }
         // 2. load and solve
         let dt = sim.tissue.time_step();
+        let t = Instant::now();
         let solved = solve_step(protocol, &mut sim, step, dt)
             .map_err(|source| SceneError::Solve { step, source })?;
+        solve_seconds += t.elapsed().as_secs_f64();
         // 3. record
         let mut record = protocol.record(step, &sim, &solved);
         observer.converged(&sim.tissue, &sim.system, &sim.state, &record);
@@ -538,6 +546,7 @@ where
             let t = Instant::now();
             if let Some(r) = remodel_stage(protocol, hooks, &mut sim, &remodel, step)? {
                 protocol.remodelled(&mut record, &r);
+                remodelled_steps += 1;
             }
             remodel_seconds += t.elapsed().as_secs_f64();
         }
@@ -553,7 +562,9 @@ where
         state: sim.state,
         steps: rows,
         seconds: started.elapsed().as_secs_f64(),
+        solve_seconds,
         remodel_seconds,
+        remodelled_steps,
     })
 }
 

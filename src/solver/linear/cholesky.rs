@@ -398,7 +398,8 @@ impl SparseCholesky {
     /// each costing up to a factorisation. When the previous factorisation
     /// of the same solve ([`LinearSolver::begin_solve`]) needed a shift
     /// `μ'`, `μ'/10` and `μ'` are tried first (consecutive Newton tangents
-    /// need shifts of one order). Returns `None` — a singular tangent — if
+    /// need shifts of one order); otherwise, with `force_shift` (a matrix
+    /// known singular, not indefinite), `k = 0` is. Returns `None` — a singular tangent — if
     /// the diagonal is zero or not finite, or no shift up to `10⁴ max|K_ii|`
     /// works.
     pub fn factor(
@@ -441,6 +442,15 @@ impl SparseCholesky {
                 }
                 lo = k + 1;
             }
+        }
+        // asked for a shift (a singular, not an indefinite, matrix: a Gram
+        // matrix's rigid motions, a step that came out non-finite), the
+        // floor is the likely one: tried first
+        if found.is_none() && force_shift && remembered.is_none() {
+            if self.try_shift(values, diagonal, mu(0), &mut shifted) {
+                found = Some(0);
+            }
+            lo = 1;
         }
         if found.is_none() {
             let mut last = None;
@@ -676,6 +686,33 @@ mod tests {
         let before = attempts(&c);
         assert_eq!(c.factorize(&values, &diagonal, false), Some(shift));
         assert!(attempts(&c) - before > 3);
+    }
+
+    /// A matrix known singular (a graph Laplacian: the constants in its
+    /// null space), factorised with a forced shift: the floor
+    /// `10⁻⁸ max|K_ii|`, found in one attempt (the bisection from the
+    /// middle of the decades took 4).
+    #[test]
+    fn a_forced_shift_tries_the_floor_first() {
+        let p = grid(12);
+        let (mut values, diagonal) = laplacian(&p);
+        // each diagonal the number of its unknown's neighbours
+        let mut degree = vec![0.0; p.ncols()];
+        for c in 0..p.ncols() {
+            for r in p.row_idx_of_col(c).filter(|&r| r != c) {
+                degree[r] += 1.0;
+                degree[c] += 1.0;
+            }
+        }
+        diagonal
+            .iter()
+            .zip(&degree)
+            .for_each(|(&d, &k)| values[d] = k);
+        let max = degree.iter().copied().fold(0.0, f64::max);
+        let mut c = SparseCholesky::new(p.as_ref()).unwrap();
+        let shift = c.factorize(&values, &diagonal, true).unwrap();
+        assert_eq!(shift, 1e-8 * max);
+        assert_eq!(c.stats().factorizations, 1);
     }
 
     /// A pattern that changed locally (one coupling added) inherits the
