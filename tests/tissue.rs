@@ -288,6 +288,53 @@ fn the_load_step_predictor_saves_iterations_and_changes_no_equilibrium() {
     }
 }
 
+/// The predictor carries over a topology change: the nodes stay, so the
+/// last two equilibria still give the secant, and the step after a
+/// remodelling starts from it too (it used to start from the last
+/// equilibrium with the grips moved). On S5 remodelled at 576 cells, where
+/// most steps remodel, the steps after a remodelling take 0.74 of the
+/// iterations they take without the predictor (measured: 89 against 120;
+/// equal, when the predictor stopped at a topology change), with the
+/// same topology changes and reactions equal to 1e-9.
+#[test]
+fn the_predictor_carries_over_a_topology_change() {
+    let scene = Stretch {
+        grid: 25,
+        ..monolayer::run::scene("s5-remodel").unwrap()
+    };
+    let with = run_stretch(&scene).unwrap();
+    let without = run_stretch(&Stretch {
+        predictor: false,
+        ..scene.clone()
+    })
+    .unwrap();
+    let after_remodelling = |run: &monolayer::scenes::stretch::StretchRun| {
+        run.steps
+            .windows(2)
+            .filter(|w| w[0].nodal_events + w[0].vertex_events > 0)
+            .map(|w| w[1].iterations)
+            .sum::<usize>()
+    };
+    let (on, off) = (after_remodelling(&with), after_remodelling(&without));
+    assert!(
+        on > 0 && 20 * on < 17 * off,
+        "{on} iterations with the predictor, {off} without"
+    );
+    for (a, b) in with.steps.iter().zip(&without.steps) {
+        assert_eq!(
+            (a.nodal_events, a.vertex_events),
+            (b.nodal_events, b.vertex_events)
+        );
+        assert!(
+            (a.reaction - b.reaction).abs() <= 1e-9 * b.reaction.abs(),
+            "step {}: {} vs {}",
+            a.step,
+            a.reaction,
+            b.reaction
+        );
+    }
+}
+
 /// Why every cell does not stay within 5 % at `λ_A = 5 max(k)` (spec §3
 /// cites the source's "below 5 %"): the area energy `½ λ_A (A − A0)²` is
 /// absolute, and on a perturbed square grid the barycentric cells' `A0`

@@ -29,7 +29,7 @@
 //! with its local DOFs ([`Tissue::cell_ring`]). Their energies appear in
 //! every row's [`crate::tissue::Energies::other`], by set name.
 
-use crate::dofs::Constraints;
+use crate::dofs::{Constraints, DofMap};
 use crate::model::{Model, SetState};
 use crate::output::Frame;
 use crate::remodel::{EquilibriumMap, MapReport};
@@ -660,14 +660,47 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
         return Ok(None);
     };
     let constraints = protocol.constraints(&r.tissue);
+    let old = sim.system.model().dofs().clone();
     sim.system = System::rebuilt(r.model, constraints, &sim.system)?;
-    (sim.tissue, sim.state, sim.previous) = (r.tissue, r.state, None);
+    let previous = sim
+        .previous
+        .take()
+        .and_then(|p| carried_over(&p, &old, sim.system.model().dofs(), &sim.state, &r.state));
+    (sim.tissue, sim.state, sim.previous) = (r.tissue, r.state, previous);
     Ok(Some(Remodelling {
         nodal_events: r.nodal_events,
         nodal_born: r.nodal_born,
         vertex_events: r.vertex_events,
         map: r.map,
     }))
+}
+
+/// The predictor's previous equilibrium after a topology change, in the
+/// new DOF layout: the nodes stay (a remodelling changes bars, cells and
+/// vertices, not nodes), so their DOFs keep their previous values; the
+/// other DOFs (the `ξ` of relaxed vertices, whose triangles may be new)
+/// take their values in the new `state`, as if they had not moved, and
+/// are not extrapolated. `None` when the nodes differ. The predictor still
+/// keeps its state only when it lowers the energy ([`predict`]).
+fn carried_over(
+    previous: &[f64],
+    old: &DofMap,
+    new: &DofMap,
+    old_state: &[f64],
+    state: &[f64],
+) -> Option<Vec<f64>> {
+    if old.n_nodes() != new.n_nodes() || old.dim() != new.dim() || previous.len() != old.len() {
+        return None;
+    }
+    let mut carried = state.to_vec();
+    for (d, value) in carried.iter_mut().enumerate() {
+        if let Some((i, c)) = new.node_of(d) {
+            let o = old.node(i, c);
+            // the state the topology changed at moved this DOF nowhere
+            *value += previous[o] - old_state[o];
+        }
+    }
+    Some(carried)
 }
 
 /// The load-and-solve stage of step `step` with time step `dt`: the
