@@ -189,10 +189,10 @@ pub struct Stretch {
     /// smallest sub-step is `2^-max_cuts` of a step). 0: no cutting.
     pub max_cuts: u32,
     /// Each load step's Newton starts from the load-step predictor's state
-    /// ([`crate::system::System::predict`]: the free DOFs moved by the
-    /// linear response to the grips' increment, with the last
-    /// factorisation; kept when it lowers the energy) instead of the last
-    /// equilibrium with only the grips moved. Default `true`.
+    /// ([`crate::pipeline::predict`]: the free DOFs extrapolated along the
+    /// secant of the last two equilibria, by the grips' increment; kept
+    /// when it lowers the energy) instead of the last equilibrium with only
+    /// the grips moved. Default `true`.
     pub predictor: bool,
     /// Where the grid lies: in the plane, or on a surface in space (run by
     /// [`run_surface_stretch`]).
