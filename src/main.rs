@@ -72,6 +72,11 @@ enum Command {
         /// steps: `monolayer resume` continues the run from it.
         #[arg(long, value_name = "N")]
         checkpoint_every: Option<usize>,
+        /// Write a ParaView frame after every N-th step only (and the last
+        /// step, and the pictured ones): large tissues write ~0.8 kB per
+        /// cell and frame.
+        #[arg(long, value_name = "N")]
+        frames_every: Option<usize>,
         #[command(flatten)]
         keys: SceneKeys,
     },
@@ -97,6 +102,10 @@ enum Command {
         /// Go on writing checkpoints after every N completed steps.
         #[arg(long, value_name = "N")]
         checkpoint_every: Option<usize>,
+        /// Write a ParaView frame after every N-th step only (and the last
+        /// step, and the pictured ones).
+        #[arg(long, value_name = "N")]
+        frames_every: Option<usize>,
     },
     /// Run a parameter sweep: a base scene and keys with lists of values
     /// (a sweep file; see `monolayer::sweep`), a folder per point, points in
@@ -251,6 +260,7 @@ fn main() -> ExitCode {
         max_memory: None,
         format: "png".into(),
         checkpoint_every: None,
+        frames_every: None,
         keys: SceneKeys::default(),
     }) {
         Command::Run {
@@ -261,6 +271,7 @@ fn main() -> ExitCode {
             max_memory,
             format,
             checkpoint_every,
+            frames_every,
             keys,
         } => run(
             scene.as_deref().unwrap_or(DEFAULT_SCENE),
@@ -271,6 +282,7 @@ fn main() -> ExitCode {
                 max_memory,
                 format,
                 checkpoint_every,
+                frames_every,
             },
             &keys,
         ),
@@ -281,6 +293,7 @@ fn main() -> ExitCode {
             max_memory,
             format,
             checkpoint_every,
+            frames_every,
         } => resume(
             &dir,
             extend,
@@ -289,6 +302,7 @@ fn main() -> ExitCode {
                 max_memory,
                 format,
                 checkpoint_every,
+                frames_every,
             },
         ),
         Command::Template { scene } => template(&scene),
@@ -553,6 +567,7 @@ struct RunFlags {
     max_memory: Option<f64>,
     format: String,
     checkpoint_every: Option<usize>,
+    frames_every: Option<usize>,
 }
 
 fn run(
@@ -654,6 +669,7 @@ fn execute(
         formats,
         max_disk: None,
         checkpoint_every: flags.checkpoint_every,
+        frames_every: flags.frames_every,
     };
     let summary = go(&mut progress, &options);
     bar.finish_and_clear();

@@ -269,7 +269,7 @@ pub enum RunError {
     },
     /// The run's outputs are estimated to need more disk space than the
     /// output folder's file system has.
-    #[error("{}: the run ({steps} steps of {nodes} nodes) is estimated to write {:.2} GB, more than the {:.2} GB free there (free some space, or choose another --out)", .path.display(), .estimate / 1e9, .available / 1e9)]
+    #[error("{}: the run ({frames} frames of {nodes} nodes) is estimated to write {:.2} GB, more than the {:.2} GB free there (free some space, choose another --out, or write fewer frames with --frames-every)", .path.display(), .estimate / 1e9, .available / 1e9)]
     DiskFull {
         /// The output folder.
         path: PathBuf,
@@ -277,8 +277,8 @@ pub enum RunError {
         estimate: f64,
         /// What is free (bytes).
         available: f64,
-        /// The scene's steps.
-        steps: usize,
+        /// The frames it would write.
+        frames: usize,
         /// The scene's nodes.
         nodes: usize,
     },
@@ -296,6 +296,9 @@ pub enum RunError {
     /// What a checkpoint or a resume asks for cannot be done.
     #[error("{0}")]
     Resume(String),
+    /// An option of the run is out of its range.
+    #[error("{0}")]
+    BadOption(String),
     /// The run passed its time limit.
     #[error(
         "time limit of {seconds} s reached after step {step}: the folder holds every step up to it"
@@ -1013,10 +1016,6 @@ impl<R: SeriesRow + serde::Serialize, B: Body> StepObserver<R, B> for Recorder<'
         }
         let mut frame = B::frame(tissue, system.model(), state, record.time());
         with_supports(&mut frame, system.reactions_from(&g));
-        let written = self
-            .pvd
-            .write_frame(PvdWriter::frame_name("frame", record.step()), &frame);
-        self.keep(written.map(|_| ()));
         let step = record.step();
         let pictures: Vec<(&'static str, String)> = self
             .pictures
@@ -1024,6 +1023,13 @@ impl<R: SeriesRow + serde::Serialize, B: Body> StepObserver<R, B> for Recorder<'
             .filter(|p| p.0 == step)
             .map(|p| (p.1, p.2.clone()))
             .collect();
+        let every = self.stop.options.frames_every.unwrap_or(1);
+        if step.is_multiple_of(every) || step >= self.total || !pictures.is_empty() {
+            let written = self
+                .pvd
+                .write_frame(PvdWriter::frame_name("frame", step), &frame);
+            self.keep(written.map(|_| ()));
+        }
         for (stem, title) in pictures {
             let drawn = draw_tissue(self.out, stem, self.stop.options.formats, &frame, &title);
             self.keep(drawn);
@@ -1302,9 +1308,29 @@ const FRAME_BYTES_PER_NODE: f64 = 1e3;
 /// Bytes of a run's other files (pictures, series, summary), at most.
 const OTHER_BYTES: f64 = 10e6;
 
-/// The disk space the outputs of `scene` are estimated to take (bytes).
-pub fn disk_estimate(scene: &Scene) -> f64 {
-    scene.steps() as f64 * scene_nodes(scene) as f64 * FRAME_BYTES_PER_NODE + OTHER_BYTES
+/// The disk space the outputs of `scene` are estimated to take (bytes),
+/// a ParaView frame written every `frames_every` steps
+/// ([`RunOptions::frames_every`]).
+pub fn disk_estimate(scene: &Scene, frames_every: usize) -> f64 {
+    frames_written(scene.steps(), frames_every) as f64
+        * scene_nodes(scene) as f64
+        * FRAME_BYTES_PER_NODE
+        + OTHER_BYTES
+}
+
+/// The pictures a run draws of its tissue at most (their steps always have
+/// a frame).
+const PICTURED_STEPS: usize = 3;
+
+/// The frames a run of `steps` steps writes at most, one every
+/// `frames_every` steps: those, the last step's and the pictured steps'.
+fn frames_written(steps: usize, frames_every: usize) -> usize {
+    let every = frames_every.max(1);
+    if every == 1 {
+        steps
+    } else {
+        (steps / every + 1 + PICTURED_STEPS).min(steps)
+    }
 }
 
 /// The space free to this user on the file system of `path` (its nearest
@@ -1319,14 +1345,21 @@ pub fn disk_available(path: &Path) -> Option<f64> {
 
 /// Refuses a run into `out` whose outputs are estimated not to fit the
 /// space free there (`limit` instead, if given), before step 1.
-fn check_disk(scene: &Scene, out: &Path, limit: Option<f64>) -> Result<f64, RunError> {
-    let estimate = disk_estimate(scene);
+fn check_disk(scene: &Scene, out: &Path, options: &RunOptions) -> Result<f64, RunError> {
+    let every = options.frames_every.unwrap_or(1);
+    if every == 0 {
+        return Err(RunError::BadOption(
+            "--frames-every: the interval must be ≥ 1 step".into(),
+        ));
+    }
+    let estimate = disk_estimate(scene, every);
+    let limit = options.max_disk;
     match limit.or_else(|| disk_available(out)) {
         Some(available) if estimate > available => Err(RunError::DiskFull {
             path: out.to_path_buf(),
             estimate,
             available,
-            steps: scene.steps(),
+            frames: frames_written(scene.steps(), every),
             nodes: scene_nodes(scene),
         }),
         _ => Ok(estimate),
@@ -1387,7 +1420,7 @@ pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunErro
         tangent_nnz: stats.nnz,
         factor_nnz: stats.factor_nnz,
         memory,
-        disk: disk_estimate(scene),
+        disk: disk_estimate(scene, 1),
         step_iterations,
         iteration_seconds: iteration,
         seconds: scene.steps() as f64 * TYPICAL_STEP_ITERATIONS * iteration,
@@ -1452,6 +1485,10 @@ pub struct RunOptions {
     /// Write a checkpoint (`checkpoint.cbor`) after every this many
     /// completed steps, to continue the run from ([`resume_run`]).
     pub checkpoint_every: Option<usize>,
+    /// Write a ParaView frame after every this many steps only (and after
+    /// the last step, and at the steps the pictures show); `None`: after
+    /// every step. At 10⁵ cells a frame is ~75 MB.
+    pub frames_every: Option<usize>,
 }
 
 /// What ends a run after its current step: an interruption, the time
@@ -1572,7 +1609,7 @@ pub fn run_scene_into(
     check_memory(scene, options.max_memory)?;
     // the disk estimate multiplies steps: only of a valid scene
     scene.validate()?;
-    check_disk(scene, out, options.max_disk)?;
+    check_disk(scene, out, options)?;
     let template = scene_template(name, scene, options)?;
     let dir = RunDir::open(out, name, &format!("{scene:?}"), options.force)?;
     run_in(
@@ -1644,7 +1681,7 @@ pub fn resume_run(
     }
     check_memory(&scene, options.max_memory)?;
     scene.validate()?;
-    check_disk(&scene, out, options.max_disk)?;
+    check_disk(&scene, out, options)?;
     let name = checkpoint.scene.clone();
     let template = scene_template(&name, &scene, options)?;
     let dir = RunDir::resume(out, &name, &format!("{scene:?}"), checkpoint.step)?;

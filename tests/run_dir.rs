@@ -356,7 +356,7 @@ fn a_run_that_would_fill_the_disk_is_refused_before_step_one() {
     let free = monolayer::run::disk_available(&missing).expect("the scratch file system");
     assert!(free > 0.0);
     let scene = s5_steps(10);
-    let estimate = monolayer::run::disk_estimate(&scene);
+    let estimate = monolayer::run::disk_estimate(&scene, 1);
     assert!((10e6..20e6).contains(&estimate), "{estimate}");
     let tight = RunOptions {
         max_disk: Some(1e6),
@@ -368,7 +368,7 @@ fn a_run_that_would_fill_the_disk_is_refused_before_step_one() {
     assert!(matches!(err, RunError::DiskFull { .. }), "{err}");
     let msg = err.to_string();
     assert!(
-        msg.contains("GB") && msg.contains("10 steps of 121 nodes"),
+        msg.contains("GB") && msg.contains("10 frames of 121 nodes"),
         "{msg}"
     );
     assert!(
@@ -376,4 +376,55 @@ fn a_run_that_would_fill_the_disk_is_refused_before_step_one() {
         "nothing ran, nothing written"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--frames-every N` writes a frame after every N-th step, the last and
+/// the pictured ones only — and says so: `frames.pvd` and the manifest list
+/// exactly the frames on disk, the series keeps every step, the disk
+/// estimate counts the frames written; 0 is an error naming the option.
+#[test]
+fn frames_every_n_steps_writes_those_and_says_so() {
+    let dir = scratch("frames-every");
+    let thinned = RunOptions {
+        frames_every: Some(5),
+        ..RunOptions::default()
+    };
+    let summary = run_scene_into("s5", &s5_steps(12), &dir, &mut (), |_| {}, &thinned).unwrap();
+    assert_eq!(summary.steps, 12);
+    assert_eq!(frames(&dir), 3, "steps 5, 10 and the last");
+    let pvd = std::fs::read_to_string(dir.join("frames.pvd")).unwrap();
+    for step in [5, 10, 12] {
+        let file = format!("frame_{step:06}.vtm");
+        assert!(pvd.contains(&file) && dir.join(&file).exists(), "{file}");
+        assert!(manifest(&dir).files.contains(&file), "{file}");
+    }
+    assert_eq!(pvd.matches("<DataSet").count(), 3);
+    assert!(
+        !manifest(&dir)
+            .files
+            .iter()
+            .any(|f| f.starts_with("frame_000001"))
+    );
+    let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    assert_eq!(series.lines().count(), 13, "a header and every step");
+    let scene = s5_steps(100);
+    let estimate = |every| monolayer::run::disk_estimate(&scene, every);
+    // frames: 100 every step, 10 + the last + 3 pictured every 10th, the
+    // last and 3 pictured every 1000th (over the same other files)
+    let ratio = (estimate(1) - estimate(1000)) / (estimate(10) - estimate(1000));
+    approx::assert_relative_eq!(ratio, 96.0 / 10.0, max_relative = 1e-12);
+    let never = RunOptions {
+        frames_every: Some(0),
+        ..RunOptions::default()
+    };
+    let err = run_scene_into(
+        "s5",
+        &s5_steps(3),
+        &scratch("frames-0"),
+        &mut (),
+        |_| {},
+        &never,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("--frames-every"), "{err}");
 }

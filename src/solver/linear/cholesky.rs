@@ -399,9 +399,9 @@ impl SparseCholesky {
     /// of the same solve ([`LinearSolver::begin_solve`]) needed a shift
     /// `μ'`, `μ'/10` and `μ'` are tried first (consecutive Newton tangents
     /// need shifts of one order); otherwise, with `force_shift` (a matrix
-    /// known singular, not indefinite), `k = 0` is. Returns `None` — a singular tangent — if
-    /// the diagonal is zero or not finite, or no shift up to `10⁴ max|K_ii|`
-    /// works.
+    /// known singular, not indefinite), `k = 0` is. Returns `None` — a
+    /// singular tangent — if the diagonal is zero or not finite, or no
+    /// shift up to `10⁴ max|K_ii|` works.
     pub fn factor(
         &mut self,
         values: &[f64],
