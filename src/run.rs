@@ -1343,8 +1343,9 @@ pub fn disk_available(path: &Path) -> Option<f64> {
     Some(stat.f_bavail as f64 * stat.f_frsize as f64)
 }
 
-/// Refuses a run into `out` whose outputs are estimated not to fit the
-/// space free there (`limit` instead, if given), before step 1.
+/// Refuses a run into `out` whose outputs, a frame every
+/// `options.frames_every` steps (≥ 1), are estimated not to fit the space
+/// free there (`options.max_disk` instead, if given), before step 1.
 fn check_disk(scene: &Scene, out: &Path, options: &RunOptions) -> Result<f64, RunError> {
     let every = options.frames_every.unwrap_or(1);
     if every == 0 {
@@ -1353,8 +1354,7 @@ fn check_disk(scene: &Scene, out: &Path, options: &RunOptions) -> Result<f64, Ru
         ));
     }
     let estimate = disk_estimate(scene, every);
-    let limit = options.max_disk;
-    match limit.or_else(|| disk_available(out)) {
+    match options.max_disk.or_else(|| disk_available(out)) {
         Some(available) if estimate > available => Err(RunError::DiskFull {
             path: out.to_path_buf(),
             estimate,

@@ -660,7 +660,7 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
         return Ok(None);
     };
     let constraints = protocol.constraints(&r.tissue);
-    let old = sim.system.model().dofs().clone();
+    let old = *sim.system.model().dofs();
     sim.system = System::rebuilt(r.model, constraints, &sim.system)?;
     let previous = sim
         .previous
