@@ -279,9 +279,12 @@ fn templates_and_overrides_from_the_command_line() {
     std::fs::write(&path, &template.stdout).unwrap();
     let file = monolayer(&["validate", path.to_str().unwrap()]);
     let builtin = monolayer(&["validate", "s6"]);
+    // what the scene is, not what one iteration took (a wall time)
     let rest = |o: &std::process::Output| {
         let s = String::from_utf8_lossy(&o.stdout).into_owned();
-        s[s.find(": ok").unwrap_or(0)..].to_string()
+        let from = s.find(": ok").unwrap_or(0);
+        let to = s.find("one Newton iteration").unwrap_or(s.len());
+        s[from..to.max(from)].to_string()
     };
     assert!(file.status.success() && builtin.status.success());
     assert_eq!(rest(&file), rest(&builtin));
