@@ -665,7 +665,7 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     let previous = sim
         .previous
         .take()
-        .and_then(|p| carried_over(&p, &old, sim.system.model().dofs(), &sim.state, &r.state));
+        .and_then(|p| carried_over(&p, &old, sim.system.model().dofs(), &r.state));
     (sim.tissue, sim.state, sim.previous) = (r.tissue, r.state, previous);
     Ok(Some(Remodelling {
         nodal_events: r.nodal_events,
@@ -677,27 +677,20 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
 
 /// The predictor's previous equilibrium after a topology change, in the
 /// new DOF layout: the nodes stay (a remodelling changes bars, cells and
-/// vertices, not nodes), so their DOFs keep their previous values; the
-/// other DOFs (the `ξ` of relaxed vertices, whose triangles may be new)
-/// take their values in the new `state`, as if they had not moved, and
-/// are not extrapolated. `None` when the nodes differ. The predictor still
-/// keeps its state only when it lowers the energy ([`predict`]).
-fn carried_over(
-    previous: &[f64],
-    old: &DofMap,
-    new: &DofMap,
-    old_state: &[f64],
-    state: &[f64],
-) -> Option<Vec<f64>> {
+/// vertices, not nodes, and carries the nodes' DOFs over), so their DOFs
+/// keep their previous values; the other DOFs (the `ξ` of relaxed
+/// vertices, whose triangles may be new) take their values in the new
+/// `state`, as if they had not moved, and are not extrapolated. `None`
+/// when the nodes differ. The predictor still keeps its state only when it
+/// lowers the energy ([`predict`]).
+fn carried_over(previous: &[f64], old: &DofMap, new: &DofMap, state: &[f64]) -> Option<Vec<f64>> {
     if old.n_nodes() != new.n_nodes() || old.dim() != new.dim() || previous.len() != old.len() {
         return None;
     }
     let mut carried = state.to_vec();
     for (d, value) in carried.iter_mut().enumerate() {
         if let Some((i, c)) = new.node_of(d) {
-            let o = old.node(i, c);
-            // the state the topology changed at moved this DOF nowhere
-            *value += previous[o] - old_state[o];
+            *value = previous[old.node(i, c)];
         }
     }
     Some(carried)
