@@ -3,7 +3,7 @@
 //! the stretch scenes S5 and S6 show the source's claims.
 
 use approx::assert_abs_diff_eq;
-use monolayer::scenes::stretch::{Stretch, run_stretch};
+use monolayer::scenes::stretch::{Stretch, StretchRun, run_stretch};
 use monolayer::solver::NewtonOptions;
 use monolayer::system::System;
 use monolayer::tissue::points::perturbed_grid;
@@ -254,6 +254,21 @@ fn s5_areas_hold_reaction_is_smooth_and_newton_is_fast() {
     }
 }
 
+/// Two runs of one scene reach the same equilibria: reactions equal to
+/// 1e-9 at every step.
+fn same_reactions(a: &StretchRun, b: &StretchRun) {
+    assert_eq!(a.steps.len(), b.steps.len());
+    for (a, b) in a.steps.iter().zip(&b.steps) {
+        assert!(
+            (a.reaction - b.reaction).abs() <= 1e-9 * b.reaction.abs(),
+            "step {}: {} vs {}",
+            a.step,
+            a.reaction,
+            b.reaction
+        );
+    }
+}
+
 /// The load-step predictor (`loading.predictor`, on by default) starts each
 /// step's Newton from the secant extrapolation of the last two equilibria
 /// instead of the last one with only the grip moved: S5 reaches the same
@@ -267,9 +282,7 @@ fn the_load_step_predictor_saves_iterations_and_changes_no_equilibrium() {
         ..Stretch::s5(1.0, 0.1, 5.0)
     })
     .unwrap();
-    let total = |run: &monolayer::scenes::stretch::StretchRun| {
-        run.steps.iter().map(|s| s.iterations).sum::<usize>()
-    };
+    let total = |run: &StretchRun| run.steps.iter().map(|s| s.iterations).sum::<usize>();
     let (on, off) = (total(&with), total(&without));
     assert!(
         10 * on < 7 * off,
@@ -277,15 +290,7 @@ fn the_load_step_predictor_saves_iterations_and_changes_no_equilibrium() {
     );
     // the first step has no previous step to extrapolate from
     assert_eq!(with.steps[0].iterations, without.steps[0].iterations);
-    for (a, b) in with.steps.iter().zip(&without.steps) {
-        assert!(
-            (a.reaction - b.reaction).abs() <= 1e-9 * b.reaction.abs(),
-            "step {}: {} vs {}",
-            a.step,
-            a.reaction,
-            b.reaction
-        );
-    }
+    same_reactions(&with, &without);
 }
 
 /// The predictor carries over a topology change: the nodes stay, so the
@@ -308,7 +313,7 @@ fn the_predictor_carries_over_a_topology_change() {
         ..scene.clone()
     })
     .unwrap();
-    let after_remodelling = |run: &monolayer::scenes::stretch::StretchRun| {
+    let after_remodelling = |run: &StretchRun| {
         run.steps
             .windows(2)
             .filter(|w| w[0].nodal_events + w[0].vertex_events > 0)
@@ -325,14 +330,8 @@ fn the_predictor_carries_over_a_topology_change() {
             (a.nodal_events, a.vertex_events),
             (b.nodal_events, b.vertex_events)
         );
-        assert!(
-            (a.reaction - b.reaction).abs() <= 1e-9 * b.reaction.abs(),
-            "step {}: {} vs {}",
-            a.step,
-            a.reaction,
-            b.reaction
-        );
     }
+    same_reactions(&with, &without);
 }
 
 /// Why every cell does not stay within 5 % at `λ_A = 5 max(k)` (spec §3
