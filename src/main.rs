@@ -721,9 +721,12 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
 
 /// ", `seconds` s per `what`", or nothing when there was none.
 fn per(what: &str, seconds: Option<f64>) -> String {
-    seconds.map_or_else(String::new, |s| match s < 0.1 {
-        true => format!(", {:.3} ms per {what}", 1e3 * s),
-        false => format!(", {s:.3} s per {what}"),
+    seconds.map_or_else(String::new, |s| {
+        if s < 0.1 {
+            format!(", {:.3} ms per {what}", 1e3 * s)
+        } else {
+            format!(", {s:.3} s per {what}")
+        }
     })
 }
 
