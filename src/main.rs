@@ -228,8 +228,12 @@ enum Command {
         /// Only the time-to-equilibrium table (Newton against L-BFGS on
         /// the pre-stressed vertex model, 10² to 10⁴ cells; --quick: 10²
         /// and 10³; --million: also 10⁵).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "table")]
         equilibrium: bool,
+        /// Only the source's table 4.2 (S5 at 81 cells, each combination of
+        /// networks, areas and remodelling; best of 3, --quick: of 2).
+        #[arg(long)]
+        table: bool,
         /// Internal: solve one size of the time-to-equilibrium table in
         /// this process and print it as JSON.
         #[arg(long, hide = true)]
@@ -351,6 +355,7 @@ fn main() -> ExitCode {
             mixed_precision,
             remodel_check,
             equilibrium,
+            table,
             equilibrium_size,
             newton_only,
         } => match (scaling_size, equilibrium_size) {
@@ -363,6 +368,10 @@ fn main() -> ExitCode {
             (None, Some(side)) => equilibrium_child(side, newton_only),
             (None, None) if equilibrium => {
                 print!("{}", crate::bench::equilibrium_report(quick, million));
+                Ok(())
+            }
+            (None, None) if table => {
+                print!("{}", crate::bench::table_report(quick));
                 Ok(())
             }
             (None, None) => bench(quick, million, out),

@@ -184,6 +184,26 @@ pub fn equilibrium_report(quick: bool, large: bool) -> String {
     s
 }
 
+/// The source's table 4.2 alone (`monolayer bench --table`).
+pub fn table_report(quick: bool) -> String {
+    let plan = Plan {
+        quick,
+        million: false,
+        repeats: 1,
+        scene_repeats: if quick { 2 } else { 3 },
+        steps: 60,
+    };
+    let cmd = if quick {
+        "cargo run --release -- bench --table --quick"
+    } else {
+        "cargo run --release -- bench --table"
+    };
+    let tag = format!("_Reproduce: `{cmd}` · machine: {}._\n", machine());
+    let mut s = String::new();
+    section_table_4_2(&mut s, &plan, &tag);
+    s
+}
+
 /// Runs every benchmark and renders a Markdown report, with a 10⁶-cell row
 /// in the scaling table if `million` (the default solver: minutes and
 /// ≈ 12 GB), writing plots into `plots` (created if missing; the report
@@ -219,7 +239,7 @@ pub fn report_with_plots(quick: bool, million: bool, plots: Option<&Path>) -> St
     );
     let _ = writeln!(
         s,
-        "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model · 9 three dimensions (tetrahedralisation, aggregates, MLLE, the mode penalty); 10 time to equilibrium, Newton against L-BFGS; measured by their own commands, after them: 11 time to equilibrium at 10⁵ cells and the levers not kept · 12 the load-step predictor · 13 the fill-reducing ordering, ours against METIS.\n"
+        "Contents: 1 accuracy vs time step · 2 accuracy vs Newton tolerance · 3 tangent path (elements and whole scene, FD Jacobian) · 4 ξ-relaxation · 5 EPM · 6 scaling to 10⁵ cells · 7 the source's table 4.2 · 8 the price of each effect · assembly of the synthetic model · 9 three dimensions (tetrahedralisation, aggregates, MLLE, the mode penalty); 10 time to equilibrium, Newton against L-BFGS; measured by their own commands, after them: 11 time to equilibrium at 10⁵ cells and the levers not kept · 12 the load-step predictor · 13 the fill-reducing ordering, ours against METIS · 14 remodelled scenes at 10⁴ cells end to end · 15 table 4.2 against the program of 2026-12-13.\n"
     );
     section_time_step(&mut s, &plan, &tag, plots);
     section_wound_time_step(&mut s, &plan, &tag);
