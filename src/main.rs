@@ -166,6 +166,9 @@ enum Command {
         /// what the machine has available).
         #[arg(long, value_name = "GB")]
         max_memory: Option<f64>,
+        /// Estimate the outputs of a run with `run --frames-every N`.
+        #[arg(long, value_name = "N")]
+        frames_every: Option<usize>,
         #[command(flatten)]
         keys: SceneKeys,
     },
@@ -379,8 +382,9 @@ fn main() -> ExitCode {
         Command::Validate {
             file,
             max_memory,
+            frames_every,
             keys,
-        } => validate(&file, max_memory, &keys),
+        } => validate(&file, max_memory, frames_every, &keys),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -536,10 +540,11 @@ fn max_memory_bytes(gb: Option<f64>) -> Result<Option<f64>, Box<dyn std::error::
 fn validate(
     file: &str,
     max_memory: Option<f64>,
+    frames_every: Option<usize>,
     keys: &SceneKeys,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let (_, scene) = scene_of(file, keys)?;
-    let dry = monolayer::run::dry_run(&scene, max_memory_bytes(max_memory)?)?;
+    let dry = monolayer::run::dry_run(&scene, max_memory_bytes(max_memory)?, frames_every)?;
     let remodel = match &scene {
         Scene::Stretch(s) => s.remodel.is_some(),
         Scene::Wound(w) => w.remodel.is_some(),

@@ -1347,12 +1347,7 @@ pub fn disk_available(path: &Path) -> Option<f64> {
 /// `options.frames_every` steps (≥ 1), are estimated not to fit the space
 /// free there (`options.max_disk` instead, if given), before step 1.
 fn check_disk(scene: &Scene, out: &Path, options: &RunOptions) -> Result<f64, RunError> {
-    let every = options.frames_every.unwrap_or(1);
-    if every == 0 {
-        return Err(RunError::BadOption(
-            "--frames-every: the interval must be ≥ 1 step".into(),
-        ));
-    }
+    let every = frames_interval(options.frames_every)?;
     let estimate = disk_estimate(scene, every);
     match options.max_disk.or_else(|| disk_available(out)) {
         Some(available) if estimate > available => Err(RunError::DiskFull {
@@ -1363,6 +1358,17 @@ fn check_disk(scene: &Scene, out: &Path, options: &RunOptions) -> Result<f64, Ru
             nodes: scene_nodes(scene),
         }),
         _ => Ok(estimate),
+    }
+}
+
+/// The interval of [`RunOptions::frames_every`] (1: every step), refused
+/// if 0.
+fn frames_interval(frames_every: Option<usize>) -> Result<usize, RunError> {
+    match frames_every {
+        Some(0) => Err(RunError::BadOption(
+            "--frames-every: the interval must be ≥ 1 step".into(),
+        )),
+        every => Ok(every.unwrap_or(1)),
     }
 }
 
@@ -1385,7 +1391,13 @@ fn check_memory(scene: &Scene, limit: Option<f64>) -> Result<f64, RunError> {
 /// `max_memory` bytes), the tissue built and filtered (an empty one is an
 /// error), its model and the system (pattern, ordering, symbolic
 /// analysis) — with the same errors as [`run_scene`], and no step solved.
-pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunError> {
+/// The disk estimate counts the frames of a run with
+/// [`RunOptions::frames_every`] = `frames_every`.
+pub fn dry_run(
+    scene: &Scene,
+    max_memory: Option<f64>,
+    frames_every: Option<usize>,
+) -> Result<DryRun, RunError> {
     use crate::pipeline::Protocol;
     use crate::pipeline::prepare;
     use crate::scenes::aggregate::AggregateProtocol;
@@ -1393,6 +1405,7 @@ pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunErro
     use crate::scenes::stretch::StretchProtocol;
     use crate::scenes::wound::WoundProtocol;
     let memory = check_memory(scene, max_memory)?;
+    let every = frames_interval(frames_every)?;
     // the most Newton iterations a step may take: every (sub-)step of a
     // cut to the deepest level failing but the last
     macro_rules! prepared {
@@ -1420,7 +1433,7 @@ pub fn dry_run(scene: &Scene, max_memory: Option<f64>) -> Result<DryRun, RunErro
         tangent_nnz: stats.nnz,
         factor_nnz: stats.factor_nnz,
         memory,
-        disk: disk_estimate(scene, 1),
+        disk: disk_estimate(scene, every),
         step_iterations,
         iteration_seconds: iteration,
         seconds: scene.steps() as f64 * TYPICAL_STEP_ITERATIONS * iteration,

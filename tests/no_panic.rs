@@ -92,7 +92,7 @@ fn run_once(text: &str, out: &std::path::Path) -> Result<bool, String> {
     // a small memory cap keeps the runs small: a bigger scene must be
     // refused by the estimate, before anything is allocated
     let cap = Some(0.2e9);
-    if let Err(e) = dry_run(&scene, cap) {
+    if let Err(e) = dry_run(&scene, cap, None) {
         return if e.to_string().is_empty() {
             Err(String::new())
         } else {

@@ -302,14 +302,27 @@ fn the_dry_run_estimates_the_time_from_a_measured_iteration() {
     let Some(Scene::Stretch(mut s5)) = builtin("s5") else {
         panic!("s5 is a stretch")
     };
-    let small = dry_run(&Scene::Stretch(s5.clone()), None).unwrap();
+    let small = dry_run(&Scene::Stretch(s5.clone()), None, None).unwrap();
     assert!(small.iteration_seconds > 0.0 && small.iteration_seconds < 1.0);
     assert_eq!(
         small.seconds,
         60.0 * TYPICAL_STEP_ITERATIONS * small.iteration_seconds
     );
+    // its disk estimate is that of a run with the frame interval asked
+    let thinned = dry_run(&Scene::Stretch(s5.clone()), None, Some(10)).unwrap();
+    let scene = Scene::Stretch(s5.clone());
+    assert_eq!(thinned.disk, monolayer::run::disk_estimate(&scene, 10));
+    assert_eq!(small.disk, monolayer::run::disk_estimate(&scene, 1));
+    assert!(
+        thinned.disk < small.disk,
+        "{} vs {}",
+        thinned.disk,
+        small.disk
+    );
+    let err = dry_run(&scene, None, Some(0)).unwrap_err();
+    assert!(err.to_string().contains("--frames-every"), "{err}");
     s5.grid = 80;
-    let large = dry_run(&Scene::Stretch(s5), None).unwrap();
+    let large = dry_run(&Scene::Stretch(s5), None, None).unwrap();
     assert!(large.nodes > 50 * small.nodes);
     assert!(
         large.iteration_seconds > 2.0 * small.iteration_seconds,

@@ -153,6 +153,7 @@ def run(
     max_memory=None,
     formats="png",
     as_frame=None,
+    frames_every=None,
 ):
     """Runs a scene, as ``monolayer run`` does, and returns a
     :class:`RunResult` (``series``, ``summary``, ``frames``, ``out``).
@@ -192,6 +193,9 @@ def run(
         S`` (stop after the step that passes S seconds: a ``RunError``),
         ``--max-memory`` (bytes; default: what the machine has) and
         ``--format`` (``"png"``, ``"svg"`` or ``"png,svg"``).
+    frames_every
+        As ``--frames-every N``: a ParaView frame after every N-th step only
+        (and the last step, and the pictured ones); ``None``: every step.
     as_frame
         The series as a pandas DataFrame (``True``), a dict of numpy arrays
         (``False``), or a DataFrame when pandas is installed (``None``).
@@ -231,6 +235,7 @@ def run(
             time_limit=time_limit,
             max_memory=max_memory,
             formats=formats,
+            frames_every=frames_every,
         )
         summary = json.loads(summary_text)
         series = read_series(folder / "series.csv", as_frame=as_frame)
@@ -255,13 +260,19 @@ def scene_file(scene=None, overrides=None, seed=None):
     return _native.scene_file(name, text=text, sets=_override_strings(overrides), seed=seed)
 
 
-def validate(scene=None, overrides=None, seed=None, max_memory=None):
+def validate(scene=None, overrides=None, seed=None, max_memory=None, frames_every=None):
     """A dry run (``monolayer validate``): the scene read, its tissue and
     system built, no step solved. Returns its sizes (``steps``, ``nodes``,
     ``unknowns``, ``tangent_nnz``, ``factor_nnz``) and estimates
-    (``memory`` and ``disk`` in bytes, ``seconds``); raises what
-    :func:`run` would raise before its first step."""
+    (``memory`` and ``disk`` in bytes — the outputs of a run with
+    ``frames_every`` —, ``seconds``); raises what :func:`run` would raise
+    before its first step."""
     name, text = _scene_args(scene)
     return _native.validate(
-        name, text=text, sets=_override_strings(overrides), seed=seed, max_memory=max_memory
+        name,
+        text=text,
+        sets=_override_strings(overrides),
+        seed=seed,
+        max_memory=max_memory,
+        frames_every=frames_every,
     )

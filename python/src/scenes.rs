@@ -186,7 +186,7 @@ fn scene_file(
 
 /// What a dry run finds (`monolayer validate`): sizes and estimates.
 #[pyfunction]
-#[pyo3(signature = (scene, text=None, sets=vec![], seed=None, max_memory=None))]
+#[pyo3(signature = (scene, text=None, sets=vec![], seed=None, max_memory=None, frames_every=None))]
 fn validate<'py>(
     py: Python<'py>,
     scene: &str,
@@ -194,10 +194,11 @@ fn validate<'py>(
     sets: Vec<String>,
     seed: Option<u64>,
     max_memory: Option<f64>,
+    frames_every: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (_, loaded) = load(py, scene, text, &sets, seed)?;
     let dry = py
-        .detach(move || run::dry_run(&loaded, max_memory))
+        .detach(move || run::dry_run(&loaded, max_memory, frames_every))
         .map_err(|e| run_error(py, e, None))?;
     let d = PyDict::new(py);
     d.set_item("steps", dry.steps)?;
@@ -359,7 +360,7 @@ fn frame_dict<'py>(py: Python<'py>, step: usize, f: &Frame) -> PyResult<Bound<'p
 /// JSON text and the frames asked for (`frames`: None, "all" or a list of
 /// steps) as dicts.
 #[pyfunction]
-#[pyo3(signature = (scene, out, text=None, sets=vec![], seed=None, frames=None, progress=None, force=false, time_limit=None, max_memory=None, formats=None))]
+#[pyo3(signature = (scene, out, text=None, sets=vec![], seed=None, frames=None, progress=None, force=false, time_limit=None, max_memory=None, formats=None, frames_every=None))]
 #[allow(clippy::too_many_arguments)]
 fn run_scene<'py>(
     py: Python<'py>,
@@ -374,6 +375,7 @@ fn run_scene<'py>(
     time_limit: Option<f64>,
     max_memory: Option<f64>,
     formats: Option<&str>,
+    frames_every: Option<usize>,
 ) -> PyResult<(String, Bound<'py, PyList>)> {
     let (label, loaded) = load(py, scene, text, &sets, seed)?;
     let wanted = match &frames {
@@ -405,6 +407,7 @@ fn run_scene<'py>(
         interrupt: Some(interrupt.clone()),
         max_memory,
         formats,
+        frames_every,
         ..RunOptions::default()
     };
     let (tx, mut rx) = mpsc::channel::<StepProgress>();

@@ -148,6 +148,17 @@ def test_a_run_into_a_folder_keeps_its_files(tmp_path):
     assert monolayer.read_series(out / "series.csv")["step"].tolist() == [1, 2, 3, 4]
 
 
+def test_frames_every_thins_the_frames_and_the_disk_estimate(tmp_path):
+    out = tmp_path / "thinned"
+    r = monolayer.run("s5", out=out, overrides={"loading.steps": 12}, progress=False, frames_every=5)
+    assert r.series["step"].tolist() == list(range(1, 13)), "the series keeps every step"
+    assert sorted(p.name for p in out.glob("frame_*.vtm")) == [f"frame_{s:06}.vtm" for s in (5, 10, 12)]
+    every, thinned = (monolayer.validate("s5", frames_every=n)["disk"] for n in (None, 10))
+    assert thinned < every
+    with pytest.raises(monolayer.RunError, match="--frames-every"):
+        monolayer.validate("s5", frames_every=0)
+
+
 def test_frames_hold_the_geometry_of_the_series():
     r = monolayer.run("s5", progress=False, frames="all", overrides={"loading.steps": 8})
     assert [f.step for f in r.frames] == r.series["step"].tolist()
