@@ -305,6 +305,19 @@ fn a_multiblock_holds_one_piece_per_kind_each_field_on_its_own_elements() {
     assert_eq!(f64s(array(&cells.data.cell, "area change")), &AWKWARD[5..7]);
     assert_eq!(i32s(array(&cells.data.cell, "cell id")), [0, 1]);
     assert_eq!(cells.data.cell.len(), 2);
+    // the topology declared signed, as VTK writes it (meshio's polygon
+    // reader computes with it in signed arithmetic)
+    for name in written.iter().map(|n| piece_file(&path, n)) {
+        let xml = std::fs::read_to_string(&name).unwrap();
+        for array in ["connectivity", "offsets"] {
+            assert!(
+                xml.contains(&format!(r#"type="Int64" Name="{array}""#))
+                    && !xml.contains(&format!(r#"type="UInt64" Name="{array}""#)),
+                "{}: {array}",
+                name.display()
+            );
+        }
+    }
 
     // supports: the supported nodes' positions and their reactions
     let supports = read("supports");

@@ -115,6 +115,14 @@ pub struct RemodelTiming {
     /// Peak resident memory of the check alone (bytes; `VmHWM` reset after
     /// the solve was dropped, NaN when the reset is not available).
     pub peak_bytes: f64,
+    /// Writing the moved tissue's ParaView frame (`output::write_vtm`,
+    /// into the temporary folder): what each step of a run that writes
+    /// frames pays at this size (s).
+    #[serde(default)]
+    pub frame: f64,
+    /// The frame's files (bytes).
+    #[serde(default)]
+    pub frame_bytes: f64,
 }
 
 impl RemodelTiming {
@@ -217,6 +225,7 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
         rebuilt_inherited = stats.inherited;
         drop(system);
     }
+    let (frame, frame_bytes) = frame_timing(&tissue, model, &u, repeats)?;
     Ok(RemodelTiming {
         cells: tissue.topology.cells().len(),
         build,
@@ -229,7 +238,37 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
         nodal_events,
         vertex_events,
         peak_bytes: peak_memory().unwrap_or(f64::NAN),
+        frame,
+        frame_bytes,
     })
+}
+
+/// Writes the frame of `tissue` at state `u` into a temporary folder, best
+/// of `repeats`: the seconds and the bytes written.
+fn frame_timing(
+    tissue: &Tissue,
+    model: &monolayer::model::Model,
+    u: &[f64],
+    repeats: usize,
+) -> Result<(f64, f64), String> {
+    let dir = std::env::temp_dir().join(format!("monolayer-bench-frame-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let frame = tissue.frame(model, u, 1.0);
+    let vtm = dir.join("frame.vtm");
+    let (seconds, written) = best_of(repeats, || monolayer::output::write_vtm(&vtm, &frame));
+    let bytes = written.map_err(|e| e.to_string()).map(|pieces| {
+        std::iter::once(vtm.clone())
+            .chain(
+                pieces
+                    .iter()
+                    .map(|p| monolayer::output::piece_file(&vtm, p)),
+            )
+            .filter_map(|f| std::fs::metadata(f).ok())
+            .map(|m| m.len() as f64)
+            .sum()
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok((seconds, bytes?))
 }
 
 impl ScalingRow {
@@ -478,7 +517,15 @@ mod tests {
         let row = scaling_row_with(10, LinearOptions::default(), false, true).unwrap();
         assert_eq!(row.cells, 81);
         assert!(row.iterations > 0);
-        assert!(row.remodel.is_some_and(|t| t.cells == row.cells));
+        assert!(
+            row.remodel
+                .as_ref()
+                .is_some_and(|t| t.cells == row.cells && t.frame > 0.0)
+        );
+        // a frame of ~0.8 kB per cell at scale (the disk estimate counts
+        // 1 kB per node; a small tissue pays more for the XML around arrays)
+        let bytes = row.remodel.as_ref().unwrap().frame_bytes / row.cells as f64;
+        assert!((300.0..3000.0).contains(&bytes), "{bytes} bytes per cell");
         let plain = scaling_row_with(10, LinearOptions::default(), false, false).unwrap();
         assert!(plain.remodel.is_none());
     }

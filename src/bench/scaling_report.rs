@@ -241,6 +241,13 @@ pub(super) fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Opt
                         format!("missed by {:.1}×", t.full_rebuilt() / per / 0.5)
                     }
                 );
+                let _ = writeln!(
+                    s,
+                    "Writing this tissue's ParaView frame (`output::write_vtm`, {:.0} MB): {:.3} s, {:.2}× one iteration — what every step of a run that writes frames pays at this size (`run --frames-every N` writes fewer).",
+                    t.frame_bytes / 1e6,
+                    t.frame,
+                    t.frame / per
+                );
             }
             None => {
                 let _ = writeln!(s, "(No remodelling check at {} cells.)", top.cells);

@@ -8,6 +8,7 @@
 
 use super::frame::{Field, FieldKind, Frame};
 use super::{OutputError, create, format_f64, io_error};
+use rayon::prelude::*;
 use std::borrow::Cow;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -41,48 +42,83 @@ pub const PIECES: [&str; 6] = [
 /// and its arrays.
 struct Piece<'a> {
     points: Cow<'a, [[f64; 3]]>,
-    cells: Vec<Vec<u32>>,
+    cells: Connectivity,
     kind: CellType,
     point_fields: &'a [Field],
     cell_fields: &'a [Field],
 }
 
+/// VTK cells as VTK XML stores them: the points of every cell one after
+/// the other, and where each cell ends.
+#[derive(Default)]
+struct Connectivity {
+    points: Vec<u64>,
+    ends: Vec<u64>,
+}
+
+impl Connectivity {
+    /// Cells of the points listed by `cells`.
+    fn of<'c, C: AsRef<[u32]> + 'c>(cells: impl ExactSizeIterator<Item = &'c C>) -> Self {
+        let mut connectivity = Self {
+            points: Vec::new(),
+            ends: Vec::with_capacity(cells.len()),
+        };
+        for cell in cells {
+            connectivity
+                .points
+                .extend(cell.as_ref().iter().map(|&i| u64::from(i)));
+            connectivity.ends.push(connectivity.points.len() as u64);
+        }
+        connectivity
+    }
+
+    /// `n` cells of one point each, the points in order.
+    fn singles(n: usize) -> Self {
+        Self {
+            points: (0..n as u64).collect(),
+            ends: (1..=n as u64).collect(),
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.ends.len()
+    }
+}
+
 /// The non-empty pieces of `frame`, named as in [`PIECES`].
 fn pieces(frame: &Frame) -> Vec<(&'static str, Piece<'_>)> {
-    let singles = |n: usize| (0..n as u32).map(|i| vec![i]).collect::<Vec<_>>();
-    let lists = |cells: &[[u32; 2]]| cells.iter().map(|c| c.to_vec()).collect::<Vec<_>>();
     let all = [
         Piece {
             points: Cow::Borrowed(&frame.nodes),
-            cells: singles(frame.nodes.len()),
+            cells: Connectivity::singles(frame.nodes.len()),
             kind: CellType::Vertex,
             point_fields: &frame.node_fields,
             cell_fields: &[],
         },
         Piece {
             points: Cow::Borrowed(&frame.nodes),
-            cells: lists(&frame.nodal_bars),
+            cells: Connectivity::of(frame.nodal_bars.iter()),
             kind: CellType::Line,
             point_fields: &frame.node_fields,
             cell_fields: &frame.nodal_bar_fields,
         },
         Piece {
             points: Cow::Borrowed(&frame.vertices),
-            cells: lists(&frame.vertex_bars),
+            cells: Connectivity::of(frame.vertex_bars.iter()),
             kind: CellType::Line,
             point_fields: &frame.vertex_fields,
             cell_fields: &frame.vertex_bar_fields,
         },
         Piece {
             points: Cow::Borrowed(&frame.vertices),
-            cells: frame.cells.clone(),
+            cells: Connectivity::of(frame.cells.iter()),
             kind: CellType::Polygon,
             point_fields: &frame.vertex_fields,
             cell_fields: &frame.cell_fields,
         },
         Piece {
             points: Cow::Borrowed(&frame.nodes),
-            cells: frame.tetrahedra.iter().map(|t| t.to_vec()).collect(),
+            cells: Connectivity::of(frame.tetrahedra.iter()),
             kind: CellType::Tetra,
             point_fields: &frame.node_fields,
             cell_fields: &[],
@@ -93,7 +129,7 @@ fn pieces(frame: &Frame) -> Vec<(&'static str, Piece<'_>)> {
                 .iter()
                 .map(|&i| frame.nodes[i as usize])
                 .collect(),
-            cells: singles(frame.supports.len()),
+            cells: Connectivity::singles(frame.supports.len()),
             kind: CellType::Vertex,
             point_fields: &frame.support_fields,
             cell_fields: &[],
@@ -102,7 +138,7 @@ fn pieces(frame: &Frame) -> Vec<(&'static str, Piece<'_>)> {
     PIECES
         .into_iter()
         .zip(all)
-        .filter(|(_, p)| !p.cells.is_empty())
+        .filter(|(_, p)| p.cells.len() > 0)
         .collect()
 }
 
@@ -117,7 +153,7 @@ pub fn piece_file(vtm: &Path, piece: &str) -> PathBuf {
 /// Writes `frame` as a VTK XML multiblock at `path` (a `.vtm`): one
 /// unstructured grid per non-empty piece of [`PIECES`], each at
 /// [`piece_file`], then the `.vtm` naming them. Returns the pieces
-/// written, by name.
+/// written, by name. The pieces are written in parallel.
 ///
 /// Integer fields are `Int32` arrays, real fields `Float64`, vectors
 /// `Float64` with three components; arrays are base64-encoded binary, so
@@ -136,16 +172,18 @@ pub fn write_vtm(path: impl AsRef<Path>, frame: &Frame) -> Result<Vec<&'static s
          <VTKFile type=\"vtkMultiBlockDataSet\" version=\"1.0\" byte_order=\"LittleEndian\">\n\
          \x20 <vtkMultiBlockDataSet>\n",
     );
-    let mut written = Vec::new();
-    for (index, (name, piece)) in pieces(frame).into_iter().enumerate() {
+    let pieces = pieces(frame);
+    let written: Vec<&'static str> = pieces.iter().map(|(name, _)| *name).collect();
+    pieces
+        .into_par_iter()
+        .try_for_each(|(name, piece)| write_grid(&piece_file(path, name), to_vtk(piece)))?;
+    for (index, name) in written.iter().enumerate() {
         let file = piece_file(path, name);
-        write_grid(&file, to_vtk(&piece))?;
         let relative = file.file_name().unwrap_or_default().to_string_lossy();
         xml.push_str(&format!(
             "    <DataSet index=\"{index}\" name=\"{name}\" file=\"{}\"/>\n",
             escape(&relative)
         ));
-        written.push(name);
     }
     xml.push_str("  </vtkMultiBlockDataSet>\n</VTKFile>\n");
     write_text(path, &xml)?;
@@ -158,29 +196,37 @@ pub fn write_vtm(path: impl AsRef<Path>, frame: &Frame) -> Result<Vec<&'static s
 /// (`vtkIdType`), not vtkio's `UInt64`: the same bytes (every index is far
 /// below 2⁶³), but readers that compute with them in signed arithmetic
 /// (meshio's polygon reader) fail on unsigned ones.
-fn write_grid(path: &Path, vtk: Vtk) -> Result<(), OutputError> {
-    let mut xml = Vec::new();
+///
+/// The declaration is changed in place, one attribute's width kept (`<DataArray
+/// type="UInt64" Name="offsets"` becomes `<DataArray  type="Int64"
+/// Name="offsets"`): a grid of 10⁵ cells is tens of MB, written once.
+fn write_grid(path: &Path, (vtk, bytes): (Vtk, usize)) -> Result<(), OutputError> {
+    // base64 takes 4 bytes for 3, and the XML around the arrays ~1 kB each
+    let mut xml = Vec::with_capacity(bytes / 3 * 4 + (1 << 16));
     vtk.write_xml(&mut xml).map_err(|e| OutputError::Vtk {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    let xml = String::from_utf8_lossy(&xml)
-        .replace(
-            r#"type="UInt64" Name="connectivity""#,
-            r#"type="Int64" Name="connectivity""#,
-        )
-        .replace(
-            r#"type="UInt64" Name="offsets""#,
-            r#"type="Int64" Name="offsets""#,
-        );
-    write_text(path, &xml)
+    for name in ["connectivity", "offsets"] {
+        let unsigned = format!(r#" type="UInt64" Name="{name}""#);
+        if let Some(at) = memchr::memmem::find(&xml, unsigned.as_bytes()) {
+            let signed = format!(r#"  type="Int64" Name="{name}""#);
+            xml[at..at + signed.len()].copy_from_slice(signed.as_bytes());
+        }
+    }
+    write_bytes(path, &xml)
 }
 
 /// Writes `text` at `path`, renamed into place.
 fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
+    write_bytes(path, text.as_bytes())
+}
+
+/// Writes `bytes` at `path`, renamed into place.
+fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     super::run_dir::write_atomically(path, |tmp| {
         let mut out = create(tmp).map_err(|e| renamed(e, path))?;
-        out.write_all(text.as_bytes())
+        out.write_all(bytes)
             .and_then(|()| out.flush())
             .map_err(|e| io_error(path, e))
     })
@@ -194,15 +240,20 @@ fn renamed(e: OutputError, path: &Path) -> OutputError {
     }
 }
 
-fn to_vtk(piece: &Piece<'_>) -> Vtk {
-    let mut connectivity = Vec::new();
-    let mut offsets = Vec::with_capacity(piece.cells.len());
-    for cell in &piece.cells {
-        connectivity.extend(cell.iter().map(|&i| u64::from(i)));
-        offsets.push(connectivity.len() as u64);
-    }
+/// The grid of `piece`, and the bytes of its arrays.
+fn to_vtk(piece: Piece<'_>) -> (Vtk, usize) {
+    let Connectivity {
+        points: connectivity,
+        ends: offsets,
+    } = piece.cells;
+    let cells = offsets.len();
+    let field_bytes = |fields: &[Field]| fields.iter().map(|f| 8 * f.values.len()).sum::<usize>();
+    let bytes = 8 * (3 * piece.points.len() + connectivity.len() + offsets.len())
+        + cells
+        + field_bytes(piece.point_fields)
+        + field_bytes(piece.cell_fields);
     let attributes = |fields: &[Field]| fields.iter().map(attribute).collect::<Vec<_>>();
-    Vtk {
+    let vtk = Vtk {
         version: Version::new((1, 0)),
         title: String::from("monolayer frame"),
         byte_order: ByteOrder::LittleEndian,
@@ -220,14 +271,15 @@ fn to_vtk(piece: &Piece<'_>) -> Vtk {
                     connectivity,
                     offsets,
                 },
-                types: vec![piece.kind; piece.cells.len()],
+                types: vec![piece.kind; cells],
             },
             data: Attributes {
                 point: attributes(piece.point_fields),
                 cell: attributes(piece.cell_fields),
             },
         }),
-    }
+    };
+    (vtk, bytes)
 }
 
 /// A field as a VTK array of its kind.
