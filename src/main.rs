@@ -694,9 +694,10 @@ fn execute(
 
 fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Path) {
     println!(
-        "scene '{scene}': {} steps, {} Newton iterations, {} remodelling events, {}",
+        "scene '{scene}': {} steps, {} Newton iterations ({} factorisations), {} remodelling events, {}",
         summary.steps,
         summary.newton_iterations,
+        summary.factorizations,
         summary.remodelling_events,
         match summary.final_wound_ratio {
             Some(r) => format!("final wound-area ratio r_A = {:.2} %", 100.0 * r),

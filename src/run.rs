@@ -337,6 +337,9 @@ pub struct RunSummary {
     pub stages: StageTimes,
     /// Newton iterations in all.
     pub newton_iterations: usize,
+    /// Numeric factorisations Newton attempted in all (see the series'
+    /// `factorizations`).
+    pub factorizations: usize,
     /// The final reaction `R_x` on the pulled (an extension's: clamped)
     /// side; none for a wound scene, whose boundary is clamped all round.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -520,6 +523,11 @@ pub const COLUMN_DOCS: &[(&str, &str, &str)] = &[
         "Newton iterations of the step (summed over its sub-steps if it was cut)",
     ),
     (
+        "factorizations",
+        "—",
+        "numeric factorisations of the tangent Newton attempted in the step: a failed sub-step's and an indefinite tangent's shifted retries included; fewer than the iterations where a factorisation is kept (`newton.keep_factorization`)",
+    ),
+    (
         "e_nodal",
         "—",
         "`E_D`, the equilibrium measure of the nodal network: the mean over nodes of `‖Σ_j t_ij‖ / Σ_j ‖t_ij‖` (0: every node balanced by its nodal bars alone)",
@@ -612,6 +620,7 @@ pub fn columns_markdown() -> String {
 const COUNT_COLUMNS: &[&str] = &[
     "step",
     "newton_iterations",
+    "factorizations",
     "nodal_events",
     "vertex_events",
     "remodelling_events",
@@ -640,6 +649,7 @@ impl SeriesRow for StretchStep {
         "energy_area",
         "energy_xi",
         "newton_iterations",
+        "factorizations",
         "e_nodal",
         "e_vertex",
         "max_area_change",
@@ -671,6 +681,7 @@ impl SeriesRow for StretchStep {
             e.area,
             e.xi,
             self.iterations as f64,
+            self.factorizations as f64,
             self.e_nodal,
             self.e_vertex,
             self.max_area_change,
@@ -722,6 +733,7 @@ impl SeriesRow for WoundStep {
         "energy_area",
         "energy_xi",
         "newton_iterations",
+        "factorizations",
         "e_nodal",
         "e_vertex",
         "remodelling_events",
@@ -749,6 +761,7 @@ impl SeriesRow for WoundStep {
             e.area,
             e.xi,
             self.iterations as f64,
+            self.factorizations as f64,
             self.e_nodal,
             self.e_vertex,
             self.events as f64,
@@ -791,6 +804,7 @@ impl SeriesRow for ExtensionStep {
         "displacement",
         "nodal_events",
         "newton_iterations",
+        "factorizations",
     ];
     const OPTIONAL: &'static [&'static str] = &[];
 
@@ -801,6 +815,7 @@ impl SeriesRow for ExtensionStep {
             self.displacement,
             self.events as f64,
             self.iterations as f64,
+            self.factorizations as f64,
         ]
         .into_iter()
         .map(Some)
@@ -1886,6 +1901,7 @@ fn run_stretch_scene(
         seconds: started.elapsed().as_secs_f64(),
         stages,
         newton_iterations: steps.iter().map(|s| s.iterations).sum(),
+        factorizations: steps.iter().map(|s| s.factorizations).sum(),
         final_reaction: steps.last().map(|s| s.reaction),
         final_wound_ratio: None,
         healing_ring_tension: None,
@@ -2000,6 +2016,7 @@ fn run_wound_scene(
         seconds: started.elapsed().as_secs_f64(),
         stages: StageTimes::of(&run),
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
+        factorizations: run.steps.iter().map(|s| s.factorizations).sum(),
         final_reaction: None,
         final_wound_ratio: run.steps.last().map(|s| s.wound_ratio),
         healing_ring_tension: crate::scenes::wound::mean_healing_ring_tension(&run.steps),
@@ -2078,6 +2095,7 @@ fn run_extension_scene(
         seconds: started.elapsed().as_secs_f64(),
         stages,
         newton_iterations: steps.iter().map(|s| s.iterations).sum(),
+        factorizations: steps.iter().map(|s| s.factorizations).sum(),
         final_reaction: steps.last().map(|s| s.force),
         final_wound_ratio: None,
         healing_ring_tension: None,
@@ -2169,6 +2187,7 @@ fn run_aggregate_scene(
         seconds: started.elapsed().as_secs_f64(),
         stages: StageTimes::of(&run),
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
+        factorizations: run.steps.iter().map(|s| s.factorizations).sum(),
         final_reaction: run.steps.last().map(|s| s.reaction),
         final_wound_ratio: None,
         healing_ring_tension: None,
@@ -2201,6 +2220,7 @@ impl SeriesRow for AggregateStep {
         "nodal_events",
         "bars",
         "newton_iterations",
+        "factorizations",
     ];
     const OPTIONAL: &'static [&'static str] = &[];
 
@@ -2213,6 +2233,7 @@ impl SeriesRow for AggregateStep {
             self.events as f64,
             self.bars as f64,
             self.iterations as f64,
+            self.factorizations as f64,
         ]
         .into_iter()
         .map(Some)

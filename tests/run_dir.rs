@@ -428,3 +428,58 @@ fn frames_every_n_steps_writes_those_and_says_so() {
     .unwrap_err();
     assert!(err.to_string().contains("--frames-every"), "{err}");
 }
+
+/// A step's `factorizations` are the numeric factorisations Newton
+/// attempted: at least one per iteration in full Newton (an indefinite
+/// tangent's shifted retries come on top), fewer than the iterations when
+/// a factorisation is kept (modified Newton); the series writes them as
+/// integers and the summary sums them.
+#[test]
+fn the_series_counts_each_steps_factorisations() {
+    use monolayer::scenes::stretch::run_stretch;
+    let full = Stretch {
+        steps: 12,
+        ..Stretch::s5(1.0, 0.1, 5.0)
+    };
+    let run = run_stretch(&full).unwrap();
+    assert!(
+        run.steps
+            .iter()
+            .all(|s| s.iterations > 0 && s.factorizations >= s.iterations),
+        "{:?}",
+        run.steps
+            .iter()
+            .map(|s| (s.iterations, s.factorizations))
+            .collect::<Vec<_>>()
+    );
+    let mut modified = full.clone();
+    modified.newton.keep_factorization = Some(0.5);
+    modified.newton.keep_factorization_from = 0;
+    let dir = scratch("factorisations");
+    let summary = run_scene_into(
+        "s5",
+        &Scene::Stretch(modified),
+        &dir,
+        &mut (),
+        |_| {},
+        &RunOptions::default(),
+    )
+    .unwrap();
+    let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let header: Vec<&str> = series.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| -> Vec<usize> {
+        let at = header.iter().position(|&c| c == name).unwrap();
+        series
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(at).unwrap().parse().unwrap())
+            .collect()
+    };
+    let (iterations, factorizations) = (column("newton_iterations"), column("factorizations"));
+    assert_eq!(factorizations.iter().sum::<usize>(), summary.factorizations);
+    assert_eq!(iterations.iter().sum::<usize>(), summary.newton_iterations);
+    assert!(
+        summary.factorizations < summary.newton_iterations && factorizations.iter().all(|&f| f > 0),
+        "{factorizations:?} for {iterations:?}"
+    );
+}

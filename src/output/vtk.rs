@@ -50,7 +50,6 @@ struct Piece<'a> {
 
 /// VTK cells as VTK XML stores them: the points of every cell one after
 /// the other, and where each cell ends.
-#[derive(Default)]
 struct Connectivity {
     points: Vec<u64>,
     ends: Vec<u64>,
@@ -80,8 +79,8 @@ impl Connectivity {
         }
     }
 
-    fn len(&self) -> usize {
-        self.ends.len()
+    fn is_empty(&self) -> bool {
+        self.ends.is_empty()
     }
 }
 
@@ -138,7 +137,7 @@ fn pieces(frame: &Frame) -> Vec<(&'static str, Piece<'_>)> {
     PIECES
         .into_iter()
         .zip(all)
-        .filter(|(_, p)| p.cells.len() > 0)
+        .filter(|(_, p)| !p.cells.is_empty())
         .collect()
 }
 
@@ -197,9 +196,10 @@ pub fn write_vtm(path: impl AsRef<Path>, frame: &Frame) -> Result<Vec<&'static s
 /// below 2⁶³), but readers that compute with them in signed arithmetic
 /// (meshio's polygon reader) fail on unsigned ones.
 ///
-/// The declaration is changed in place, one attribute's width kept (`<DataArray
-/// type="UInt64" Name="offsets"` becomes `<DataArray  type="Int64"
-/// Name="offsets"`): a grid of 10⁵ cells is tens of MB, written once.
+/// The declaration is changed in place, keeping the attribute's width
+/// (`<DataArray type="UInt64" Name="offsets"` becomes `<DataArray
+/// type="Int64" Name="offsets"` with two spaces before `type`): a grid of
+/// 10⁵ cells is tens of MB, not to be copied again.
 fn write_grid(path: &Path, (vtk, bytes): (Vtk, usize)) -> Result<(), OutputError> {
     // base64 takes 4 bytes for 3, and the XML around the arrays ~1 kB each
     let mut xml = Vec::with_capacity(bytes / 3 * 4 + (1 << 16));

@@ -163,6 +163,10 @@ pub struct Solved {
     /// Newton iterations (summed over the converged sub-steps of a cut
     /// step).
     pub iterations: usize,
+    /// Numeric factorisations of the tangent Newton attempted in the step:
+    /// those of failed sub-steps and the retries of an indefinite tangent
+    /// with a shift included (modified Newton: fewer than the iterations).
+    pub factorizations: usize,
     /// How many times a failed (sub-)step was halved.
     pub cuts: u32,
 }
@@ -714,7 +718,9 @@ pub fn solve_step<P: Protocol + ?Sized>(
     // step's predictor extrapolates from
     let predictor = protocol.predictor();
     let start = (predictor || protocol.max_cuts() > 0).then(|| sim.state.clone());
-    advance(
+    let factorized = |sim: &Simulation<P::Body>| sim.system.linear().stats().factorizations;
+    let before = factorized(sim);
+    let advanced = advance(
         protocol,
         sim,
         step,
@@ -723,7 +729,9 @@ pub fn solve_step<P: Protocol + ?Sized>(
         0,
         start.as_deref(),
         &mut solved,
-    )?;
+    );
+    solved.factorizations = factorized(sim) - before;
+    advanced?;
     if predictor {
         sim.previous = start;
     }

@@ -104,6 +104,10 @@ pub struct AggregateStep {
     pub bars: usize,
     /// Newton iterations of the step.
     pub iterations: usize,
+    /// Numeric factorisations Newton attempted in the step
+    /// ([`Solved::factorizations`](crate::pipeline::Solved::factorizations)).
+    #[serde(default)]
+    pub factorizations: usize,
 }
 
 /// The name of S2's load set.
@@ -233,6 +237,7 @@ impl Protocol for AggregateProtocol<'_> {
             events: 0,
             bars: sim.tissue.tetrahedra.edges().len(),
             iterations: solved.iterations,
+            factorizations: solved.factorizations,
         }
     }
 

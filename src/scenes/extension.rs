@@ -66,6 +66,10 @@ pub struct ExtensionStep {
     pub events: usize,
     /// Newton iterations of the step.
     pub iterations: usize,
+    /// Numeric factorisations Newton attempted in the step
+    /// ([`Solved::factorizations`](crate::pipeline::Solved::factorizations)).
+    #[serde(default)]
+    pub factorizations: usize,
 }
 
 /// The name of S1's load set.
@@ -209,6 +213,7 @@ impl Protocol for ExtensionProtocol<'_> {
             displacement,
             events: 0,
             iterations: solved.iterations,
+            factorizations: solved.factorizations,
         }
     }
 

@@ -329,6 +329,10 @@ pub struct StretchStep {
     /// Newton iterations (summed over the converged sub-steps if the step
     /// was cut).
     pub iterations: usize,
+    /// Numeric factorisations Newton attempted in the step
+    /// ([`Solved::factorizations`](crate::pipeline::Solved::factorizations)).
+    #[serde(default)]
+    pub factorizations: usize,
     /// Load-step cuts: how many times a failed (sub-)step was halved (0: the
     /// step converged at once).
     pub cuts: u32,
@@ -626,6 +630,7 @@ where
             reaction: tissue.reaction_x(&residual, &self.right),
             energies: tissue.energies(model, u),
             iterations: solved.iterations,
+            factorizations: solved.factorizations,
             cuts: solved.cuts,
             e_nodal: tissue.e_nodal(model, u, sim.system.constraints()),
             e_vertex: tissue.e_vertex(model, u),

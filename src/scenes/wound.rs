@@ -251,6 +251,10 @@ pub struct WoundStep {
     pub energies: Energies,
     /// Newton iterations.
     pub iterations: usize,
+    /// Numeric factorisations Newton attempted in the step
+    /// ([`Solved::factorizations`](crate::pipeline::Solved::factorizations)).
+    #[serde(default)]
+    pub factorizations: usize,
     /// Bars born + died in the remodelling after the step.
     pub events: usize,
     /// The map of that remodelling, if any.
@@ -584,6 +588,7 @@ impl Protocol for WoundProtocol<'_> {
             ring_tension: ring_tension(tissue, model, u),
             energies: tissue.energies(model, u),
             iterations: solved.iterations,
+            factorizations: solved.factorizations,
             events: 0,
             map: None,
             e_nodal: tissue.e_nodal(model, u, sim.system.constraints()),
