@@ -404,8 +404,8 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
     for k in &keys {
         csv += &format!(",{k}");
     }
-    csv += ",status,steps,newton_iterations,remodelling_events,final_reaction,final_wound_ratio,\
-            healing_ring_tension\n";
+    csv += ",status,steps,newton_iterations,factorizations,remodelling_events,final_reaction,\
+            final_wound_ratio,healing_ring_tension\n";
     let mut missing = Vec::new();
     let mut plotted: Vec<(String, f64, f64)> = Vec::new();
     let mut wound = false;
@@ -434,9 +434,10 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
             v => v.to_string(),
         };
         csv += &format!(
-            ",{status},{},{},{},{},{},{}\n",
+            ",{status},{},{},{},{},{},{},{}\n",
             field("steps"),
             field("newton_iterations"),
+            field("factorizations"),
             field("remodelling_events"),
             field("final_reaction"),
             field("final_wound_ratio"),

@@ -419,6 +419,19 @@ fn a_sweep_runs_its_points_and_shards_collect_to_the_same_table() {
         rows[1..].iter().all(|r| r.contains(",complete,2,")),
         "{table}"
     );
+    // each point's factorisations: at least one per Newton iteration (full
+    // Newton at 81 cells)
+    let count = |row: &str, name: &str| -> usize {
+        let at = rows[0].split(',').position(|c| c == name).unwrap();
+        row.split(',').nth(at).unwrap().parse().unwrap()
+    };
+    assert!(
+        rows[1..].iter().all(
+            |r| count(r, "factorizations") >= count(r, "newton_iterations")
+                && count(r, "newton_iterations") > 0
+        ),
+        "{table}"
+    );
     // the reaction grows with the stretch: each seed's two points differ
     let column = rows[0]
         .split(',')
