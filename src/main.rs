@@ -231,11 +231,11 @@ enum Command {
         /// Only the time-to-equilibrium table (Newton against L-BFGS on
         /// the pre-stressed vertex model, 10² to 10⁴ cells; --quick: 10²
         /// and 10³; --million: also 10⁵).
-        #[arg(long, conflicts_with = "table")]
+        #[arg(long, conflicts_with_all = ["table", "out"])]
         equilibrium: bool,
         /// Only the source's table 4.2 (S5 at 81 cells, each combination of
         /// networks, areas and remodelling; best of 3, --quick: of 2).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "out")]
         table: bool,
         /// Internal: solve one size of the time-to-equilibrium table in
         /// this process and print it as JSON.
