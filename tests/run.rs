@@ -302,15 +302,15 @@ fn the_dry_run_estimates_the_time_from_a_measured_iteration() {
     let Some(Scene::Stretch(mut s5)) = builtin("s5") else {
         panic!("s5 is a stretch")
     };
-    let small = dry_run(&Scene::Stretch(s5.clone()), None, None).unwrap();
+    let scene = Scene::Stretch(s5.clone());
+    let small = dry_run(&scene, None, None).unwrap();
     assert!(small.iteration_seconds > 0.0 && small.iteration_seconds < 1.0);
     assert_eq!(
         small.seconds,
         60.0 * TYPICAL_STEP_ITERATIONS * small.iteration_seconds
     );
     // its disk estimate is that of a run with the frame interval asked
-    let thinned = dry_run(&Scene::Stretch(s5.clone()), None, Some(10)).unwrap();
-    let scene = Scene::Stretch(s5.clone());
+    let thinned = dry_run(&scene, None, Some(10)).unwrap();
     assert_eq!(thinned.disk, monolayer::run::disk_estimate(&scene, 10));
     assert_eq!(small.disk, monolayer::run::disk_estimate(&scene, 1));
     assert!(
