@@ -423,6 +423,161 @@ impl System {
         self.assembler.energy(&self.model, u)
     }
 
+    /// A load-step predictor from the path of equilibria. `u` is the last
+    /// equilibrium `start` with the constrained DOFs moved (the grips) — a
+    /// state whose boundary layer at the grips costs Newton iterations that
+    /// grow with the model's size. When the grips moved along the direction
+    /// they moved the step before (from `previous[0]`, the equilibrium
+    /// before `start`; `previous[1]`, the one before it, if any), the free
+    /// DOFs are extrapolated along the path of the equilibria, parametrised
+    /// by the grips' progress (the increment of the constrained DOFs
+    /// projected on the last one): the secant through `previous[0]` and
+    /// `start`, and the quadratic through all three when there are three.
+    /// No factorisation, no assembly but up to three energies: the
+    /// candidate of lowest energy is kept if it lowers the energy of `u`.
+    /// Returns whether one was kept. With no previous equilibrium (a first
+    /// step), see [`System::predict_linear`].
+    pub fn predict_extrapolated(
+        &self,
+        previous: &[Vec<f64>],
+        start: &[f64],
+        u: &mut [f64],
+    ) -> bool {
+        let n = u.len();
+        let Some(last) = previous
+            .first()
+            .filter(|p| p.len() == n && start.len() == n)
+        else {
+            return false;
+        };
+        let older = previous.get(1).filter(|p| p.len() == n);
+        // the grips' progress to `u` and back to `older`, in units of their
+        // last increment
+        let (mut ahead, mut behind, mut norm2) = (0.0, 0.0, 0.0);
+        for d in self.constraints().fixed_dofs() {
+            let then = start[d] - last[d];
+            ahead += (u[d] - start[d]) * then;
+            behind += older.map_or(0.0, |o| (last[d] - o[d]) * then);
+            norm2 += then * then;
+        }
+        let (s, b) = (ahead / norm2, behind / norm2);
+        if !(s.is_finite() && s > 0.0) {
+            return false;
+        }
+        // Lagrange weights at progress s of the equilibria at 0 (start),
+        // −1 (last) and −1 − b (older)
+        let secant = [(1.0 + s, start), (-s, last.as_slice())];
+        let quadratic = older.filter(|_| b.is_finite() && b > 0.0).map(|o| {
+            [
+                ((s + 1.0) * (s + 1.0 + b) / (1.0 + b), start),
+                (-s * (s + 1.0 + b) / b, last.as_slice()),
+                (s * (s + 1.0) / ((1.0 + b) * b), o.as_slice()),
+            ]
+        });
+        let free = self.assembler().free().global();
+        let mut trial = u.to_vec();
+        let mut best: Option<(f64, Vec<f64>)> = None;
+        let plain = self.energy(u);
+        for weights in std::iter::once(&secant[..]).chain(quadratic.as_ref().map(|q| &q[..])) {
+            for &d in free {
+                let d = d as usize;
+                trial[d] = weights.iter().map(|(w, x)| w * x[d]).sum();
+            }
+            let energy = self.energy(&trial);
+            if energy < best.as_ref().map_or(plain, |b| b.0) {
+                best = Some((energy, trial.clone()));
+            }
+        }
+        match best {
+            Some((_, state)) => {
+                u.copy_from_slice(&state);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// The linearised response of the free DOFs to the constrained DOFs'
+    /// move from `start` (an equilibrium, or close to one) to their values
+    /// in `u`, whose free DOFs are still `start`'s: the tangent `K` at
+    /// `start` is assembled and factorised (shifted if not positive
+    /// definite) and the free DOFs step by `δ` with
+    /// `K_ff δ = −K_fp Δu_p − g_f(start)` — `K_fp Δu_p` by a central
+    /// difference of the residual along `Δu_p = u − start` (the pattern
+    /// holds only the free DOFs), `g_f(start)` whatever imbalance is left
+    /// there. A load step that moves the grips alone leaves a boundary
+    /// layer at them whose tangent is often indefinite; this one starts
+    /// the step near the new equilibrium instead — the load-step
+    /// predictor's first step, which has no previous equilibrium to
+    /// extrapolate from ([`System::predict_extrapolated`]). The step is kept,
+    /// halved up to three times, only if it lowers the energy of `u`.
+    /// Costs a tangent assembly, a factorisation, three residuals and up to
+    /// five energies. Returns whether it was kept (`false` also for a state
+    /// of another length, constrained DOFs that did not move, or a tangent
+    /// that cannot be factorised).
+    pub fn predict_linear(&mut self, start: &[f64], u: &mut [f64]) -> bool {
+        let n = self.model.ndofs();
+        if start.len() != n || u.len() != n {
+            return false;
+        }
+        self.constraints.apply(u);
+        let increment: Vec<f64> = u.iter().zip(start).map(|(a, b)| a - b).collect();
+        let size = increment.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        if !(size > 0.0 && size.is_finite()) {
+            return false;
+        }
+        let free = self.assembler.free();
+        let mut x = vec![0.0; free.len()];
+        free.gather(start, &mut x);
+        let mut problem = ModelProblem::new(&self.model, &self.assembler, start);
+        let mut imbalance = vec![0.0; x.len()];
+        let mut values = vec![0.0; self.assembler.nnz()];
+        problem.residual_tangent(&x, &mut imbalance, &mut values);
+        // the free DOFs' forces when the constrained ones move by
+        // ±h Δu_p: their difference over 2h is K_fp Δu_p to O(h²)
+        let h = 1e-6 / size;
+        let along = |sign: f64| -> Vec<f64> {
+            let moved: Vec<f64> = start
+                .iter()
+                .zip(&increment)
+                .map(|(s, d)| s + sign * h * d)
+                .collect();
+            self.residual(&moved)
+        };
+        let (plus, minus) = (along(1.0), along(-1.0));
+        let mut step: Vec<f64> = free
+            .global()
+            .iter()
+            .zip(&imbalance)
+            .map(|(&d, g)| -(plus[d as usize] - minus[d as usize]) / (2.0 * h) - g)
+            .collect();
+        self.linear.begin_solve();
+        let Some(factorization) = self
+            .linear
+            .factor(&values, self.assembler.diagonal(), false)
+        else {
+            return false;
+        };
+        factorization.solve_in_place(&mut step);
+        if !step.iter().all(|s| s.is_finite()) {
+            return false;
+        }
+        let before = self.energy(u);
+        let mut trial = u.to_vec();
+        let mut alpha = 1.0;
+        for _ in 0..4 {
+            for (&d, s) in free.global().iter().zip(&step) {
+                trial[d as usize] = u[d as usize] + alpha * s;
+            }
+            if self.energy(&trial) < before {
+                u.copy_from_slice(&trial);
+                return true;
+            }
+            alpha *= 0.5;
+        }
+        false
+    }
+
     /// The assembled tangent at `u` over the free DOFs as a full symmetric
     /// `sprs` matrix (both triangles, CSC; unknown `k` is global DOF
     /// `assembler().free().global()[k]`), and the residual there — for a

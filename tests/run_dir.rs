@@ -61,10 +61,12 @@ fn a_rerun_leaves_no_stale_file_and_a_failed_run_says_where() {
     run_scene_with_hooks("s5", &s5_steps(4), &dir, &mut (), |_| {}).unwrap();
     assert_eq!(frames(&dir), 4);
     assert_eq!(manifest(&dir).status, "complete");
-    // a run that fails: Newton allowed 2 iterations, no cutting
+    // a run that fails: Newton allowed 2 iterations from the grips moved
+    // alone (the predictor's start needs no more), no cutting
     let mut failing = Stretch::s5(1.0, 0.1, 5.0);
     failing.newton.max_iterations = 2;
     failing.max_cuts = 0;
+    failing.predictor = false;
     let err = run_scene_with_hooks("failing", &Scene::Stretch(failing), &dir, &mut (), |_| {})
         .unwrap_err();
     let m = manifest(&dir);

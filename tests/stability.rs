@@ -1232,6 +1232,9 @@ fn load_step_cutting_keeps_the_theta_scheme() {
     s.grid = 4;
     s.stretch = 0.3;
     s.newton.max_iterations = 3;
+    // from the grips moved alone (from the load-step predictor's start, 3
+    // iterations are enough and nothing is cut)
+    s.predictor = false;
     let cut = run_stretch(&s).unwrap_or_else(|e| panic!("cut: {e}"));
     let cuts: Vec<u32> = cut.steps.iter().map(|s| s.cuts).collect();
     eprintln!("active, 30 % in 1 step, 3 iterations: cuts {cuts:?}");

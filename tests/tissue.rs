@@ -270,10 +270,11 @@ fn same_reactions(a: &StretchRun, b: &StretchRun) {
 }
 
 /// The load-step predictor (`loading.predictor`, on by default) starts each
-/// step's Newton from the secant extrapolation of the last two equilibria
-/// instead of the last one with only the grip moved: S5 reaches the same
-/// equilibria (reactions equal to 1e-9 at every step) in far fewer
-/// iterations (measured: 122 against 204).
+/// step's Newton from the equilibria extrapolated along the grips'
+/// progress — the secant through the last two, then the quadratic through
+/// the last three — instead of the last one with only the grip moved: S5
+/// reaches the same equilibria (reactions equal to 1e-9 at every step) in
+/// far fewer iterations (measured: 120 against 204).
 #[test]
 fn the_load_step_predictor_saves_iterations_and_changes_no_equilibrium() {
     let with = run_stretch(&Stretch::s5(1.0, 0.1, 5.0)).unwrap();
@@ -288,8 +289,44 @@ fn the_load_step_predictor_saves_iterations_and_changes_no_equilibrium() {
         10 * on < 7 * off,
         "{on} iterations with the predictor, {off} without"
     );
-    // the first step has no previous step to extrapolate from
-    assert_eq!(with.steps[0].iterations, without.steps[0].iterations);
+    same_reactions(&with, &without);
+}
+
+/// The first step has no previous equilibrium to extrapolate from: it
+/// starts from the linearised response to the grips' increment
+/// (`System::predict_linear`, one factorisation at the rest state). With
+/// few, large steps — S5 on a 30 × 30 grid in 3 steps of 10 % — the grips
+/// moved alone leave a boundary layer whose tangent is indefinite
+/// (measured: 15 iterations on 30 factorisations in the first step, 42 in
+/// all); from the linearised response 4 on 5 (13 in all), the same
+/// equilibria.
+#[test]
+fn the_first_step_starts_from_the_linearised_response() {
+    let scene = Stretch {
+        grid: 30,
+        steps: 3,
+        ..Stretch::s5(1.0, 0.1, 5.0)
+    };
+    let with = run_stretch(&scene).unwrap();
+    let without = run_stretch(&Stretch {
+        predictor: false,
+        ..scene.clone()
+    })
+    .unwrap();
+    let (first, first_off) = (&with.steps[0], &without.steps[0]);
+    assert!(
+        first.iterations <= 6 && 2 * first.iterations < first_off.iterations,
+        "first step: {} iterations with the predictor, {} without",
+        first.iterations,
+        first_off.iterations
+    );
+    assert!(
+        first.factorizations <= 7 && 3 * first.factorizations < first_off.factorizations,
+        "first step: {} factorisations with the predictor, {} without",
+        first.factorizations,
+        first_off.factorizations
+    );
+    assert!(with.steps.iter().all(|s| s.cuts == 0));
     same_reactions(&with, &without);
 }
 

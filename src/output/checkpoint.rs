@@ -21,8 +21,8 @@ use std::path::{Path, PathBuf};
 pub const CHECKPOINT_FILE: &str = "checkpoint.cbor";
 
 /// The checkpoint format this program writes and reads (2: the previous
-/// step's state, for the load-step predictor).
-pub const CHECKPOINT_FORMAT: u32 = 2;
+/// step's state, for the load-step predictor; 3: the previous two).
+pub const CHECKPOINT_FORMAT: u32 = 3;
 
 /// What a checkpoint file starts with.
 const MAGIC: &str = "monolayer checkpoint";

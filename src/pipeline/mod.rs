@@ -140,10 +140,11 @@ pub struct Simulation<B = Tissue> {
     pub system: System,
     /// The state (the last converged one between steps).
     pub state: Vec<f64>,
-    /// The converged state of the step before, in the same DOF layout
-    /// (`None` at the start and after any change of the model): what the
+    /// The converged states of the steps before, newest first, at most
+    /// [`PREDICTOR_HISTORY`], in the same DOF layout (none at the start
+    /// and after any change of the model but a remodelling): what the
     /// load-step predictor extrapolates from.
-    previous: Option<Vec<f64>>,
+    previous: Vec<Vec<f64>>,
     mapper: EquilibriumMap,
 }
 
@@ -277,9 +278,9 @@ pub struct SavedSimulation<S> {
     pub body: S,
     /// The state.
     pub state: Vec<f64>,
-    /// The converged state of the step before, when the load-step
-    /// predictor extrapolates from it ([`predict`]).
-    pub previous: Option<Vec<f64>>,
+    /// The converged states of the steps before, newest first, when the
+    /// load-step predictor extrapolates from them ([`System::predict_extrapolated`]).
+    pub previous: Vec<Vec<f64>>,
     /// Every element's parameters and history, set by set.
     pub elements: Vec<SetState>,
     /// The linear solver's fill-reducing ordering (inherited orderings
@@ -321,7 +322,8 @@ pub trait Protocol {
     }
 
     /// Whether a step's Newton starts from the load-step predictor's state
-    /// (see [`predict`]) rather than from the last equilibrium with only
+    /// (see [`System::predict_extrapolated`], [`System::predict_linear`])
+    /// rather than from the last equilibrium with only
     /// the grips moved.
     fn predictor(&self) -> bool {
         false
@@ -462,7 +464,7 @@ where
         tissue,
         system,
         state,
-        previous: None,
+        previous: Vec::new(),
         mapper: EquilibriumMap::new(),
     })
 }
@@ -518,7 +520,7 @@ where
         // 1. begin
         if let Some(r) = protocol.begin(step, &mut sim)? {
             sim.system = install(protocol, hooks, &r.tissue, &r.state, r.model, None)?;
-            (sim.tissue, sim.state, sim.previous) = (r.tissue, r.state, None);
+            (sim.tissue, sim.state, sim.previous) = (r.tissue, r.state, Vec::new());
         }
         // 2. load and solve
         let dt = sim.tissue.time_step();
@@ -611,7 +613,7 @@ fn restore<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
             tissue.initial_state().len()
         )));
     }
-    if let Some(previous) = saved.previous.as_ref().filter(|p| p.len() != state.len()) {
+    if let Some(previous) = saved.previous.iter().find(|p| p.len() != state.len()) {
         return Err(mismatch(format!(
             "the saved previous state has {} DOFs, the state {}",
             previous.len(),
@@ -666,10 +668,12 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     let constraints = protocol.constraints(&r.tissue);
     let old = *sim.system.model().dofs();
     sim.system = System::rebuilt(r.model, constraints, &sim.system)?;
-    let previous = sim
-        .previous
-        .take()
-        .and_then(|p| carried_over(&p, &old, sim.system.model().dofs(), &r.state));
+    let new = *sim.system.model().dofs();
+    let previous = std::mem::take(&mut sim.previous)
+        .iter()
+        .map(|p| carried_over(p, &old, &new, &r.state))
+        .collect::<Option<Vec<_>>>()
+        .unwrap_or_default();
     (sim.tissue, sim.state, sim.previous) = (r.tissue, r.state, previous);
     Ok(Some(Remodelling {
         nodal_events: r.nodal_events,
@@ -679,14 +683,14 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     }))
 }
 
-/// The predictor's previous equilibrium after a topology change, in the
+/// A previous equilibrium of the predictor after a topology change, in the
 /// new DOF layout: the nodes stay (a remodelling changes bars, cells and
 /// vertices, not nodes, and carries the nodes' DOFs over), so their DOFs
 /// keep their previous values; the other DOFs (the `ξ` of relaxed
 /// vertices, whose triangles may be new) take their values in the new
 /// `state`, as if they had not moved, and are not extrapolated. `None`
 /// when the nodes differ. The predictor still keeps its state only when it
-/// lowers the energy ([`predict`]).
+/// lowers the energy ([`System::predict_extrapolated`]).
 fn carried_over(previous: &[f64], old: &DofMap, new: &DofMap, state: &[f64]) -> Option<Vec<f64>> {
     if old.n_nodes() != new.n_nodes() || old.dim() != new.dim() || previous.len() != old.len() {
         return None;
@@ -714,8 +718,8 @@ pub fn solve_step<P: Protocol + ?Sized>(
 ) -> Result<Solved, SolveError> {
     let mut solved = Solved::default();
     let span = protocol.span(step);
-    // the step's start: what a cut step restarts from, and what the next
-    // step's predictor extrapolates from
+    // the step's start: what a cut step restarts from, and the newest
+    // equilibrium the next step's predictor extrapolates from
     let predictor = protocol.predictor();
     let start = (predictor || protocol.max_cuts() > 0).then(|| sim.state.clone());
     let factorized = |sim: &Simulation<P::Body>| sim.system.linear().stats().factorizations;
@@ -732,47 +736,17 @@ pub fn solve_step<P: Protocol + ?Sized>(
     );
     solved.factorizations = factorized(sim) - before;
     advanced?;
-    if predictor {
-        sim.previous = start;
+    if let Some(start) = start.filter(|_| predictor) {
+        sim.previous.insert(0, start);
+        sim.previous.truncate(PREDICTOR_HISTORY);
     }
     Ok(solved)
 }
 
-/// The load-step predictor: a step starts from the last equilibrium
-/// `start` with only the grips moved — a state whose boundary layer at the
-/// grips costs Newton iterations that grow with the tissue's size. When the
-/// grips moved this step along the direction they moved the step before
-/// (from `previous`, the equilibrium before `start`), the free DOFs are
-/// extrapolated along the same path by the same fraction (the secant
-/// predictor: the increment of the constrained DOFs projected on the last
-/// one): no factorisation, no assembly but two energies; kept only if it
-/// lowers the energy of the state with the grips moved. Returns whether it
-/// was kept.
-pub fn predict(system: &System, previous: &[f64], start: &[f64], u: &mut [f64]) -> bool {
-    if previous.len() != u.len() || start.len() != u.len() {
-        return false;
-    }
-    let (mut along, mut last) = (0.0, 0.0);
-    for d in system.constraints().fixed_dofs() {
-        let (now, then) = (u[d] - start[d], start[d] - previous[d]);
-        along += now * then;
-        last += then * then;
-    }
-    let ratio = along / last;
-    if !(ratio.is_finite() && ratio > 0.0) {
-        return false;
-    }
-    let mut trial = u.to_vec();
-    for &d in system.assembler().free().global() {
-        let d = d as usize;
-        trial[d] = start[d] + ratio * (start[d] - previous[d]);
-    }
-    let kept = system.energy(&trial) < system.energy(u);
-    if kept {
-        u.copy_from_slice(&trial);
-    }
-    kept
-}
+/// How many equilibria the load-step predictor keeps besides the step's
+/// start ([`System::predict_extrapolated`]): two, for a quadratic in the
+/// grips' progress.
+pub const PREDICTOR_HISTORY: usize = 2;
 
 /// One (sub-)step from the state `start` (the current one, when a cut or
 /// the predictor needs it).
@@ -790,9 +764,14 @@ fn advance<P: Protocol + ?Sized>(
     protocol.load(step, span.1, sim);
     if depth == 0
         && protocol.predictor()
-        && let (Some(start), Some(previous)) = (start, &sim.previous)
+        && let Some(start) = start
     {
-        predict(&sim.system, previous, start, &mut sim.state);
+        if sim.previous.is_empty() {
+            sim.system.predict_linear(start, &mut sim.state);
+        } else {
+            sim.system
+                .predict_extrapolated(&sim.previous, start, &mut sim.state);
+        }
     }
     let newton = protocol.newton().clone();
     let error = match sim.tissue.solve(&mut sim.system, &mut sim.state, &newton) {

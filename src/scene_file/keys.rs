@@ -357,7 +357,7 @@ pub fn keys() -> Vec<Key> {
         key!("loading", "max_cuts", "integer", "0…30", || DEFAULT_MAX_CUTS.to_string(), "",
             "a step Newton cannot solve is halved, at most this many times"),
         key!("loading", "predictor", "bool", "true, false", || "true".into(), "",
-            "each step's Newton starts from the secant extrapolation of the last two equilibria along the grips' increment (across topology changes too; no factorisation; kept when it lowers the energy); false: from the last equilibrium with only the grips moved"),
+            "each step's Newton starts from the equilibria extrapolated along the grips' progress — the quadratic through the last three, or the secant through the last two (across topology changes too; no factorisation; kept when it lowers the energy) — and the first step from the linearised response to the grips' increment (one factorisation); false: from the last equilibrium with only the grips moved"),
         key!("force", "total", "float", "finite", required, "E/ℓ",
             "total end force on the right side (S2: the end face) at the last step"),
         key!("force", "steps", "integer", "≥ 1", required, "steps",
