@@ -499,7 +499,7 @@ impl System {
 
     /// The linearised response of the free DOFs to the constrained DOFs'
     /// move from `start` (an equilibrium, or close to one) to their values
-    /// in `u`, whose free DOFs are still `start`'s: the tangent `K` at
+    /// in `u` (the free DOFs start from `start`'s): the tangent `K` at
     /// `start` is assembled and factorised (shifted if not positive
     /// definite) and the free DOFs step by `δ` with
     /// `K_ff δ = −K_fp Δu_p − g_f(start)` — `K_fp Δu_p` by a central
@@ -521,7 +521,10 @@ impl System {
             return false;
         }
         self.constraints.apply(u);
-        let increment: Vec<f64> = u.iter().zip(start).map(|(a, b)| a - b).collect();
+        let mut increment = vec![0.0; n];
+        for d in self.constraints.fixed_dofs() {
+            increment[d] = u[d] - start[d];
+        }
         let size = increment.iter().fold(0.0f64, |m, d| m.max(d.abs()));
         if !(size > 0.0 && size.is_finite()) {
             return false;
@@ -567,7 +570,7 @@ impl System {
         let mut alpha = 1.0;
         for _ in 0..4 {
             for (&d, s) in free.global().iter().zip(&step) {
-                trial[d as usize] = u[d as usize] + alpha * s;
+                trial[d as usize] = start[d as usize] + alpha * s;
             }
             if self.energy(&trial) < before {
                 u.copy_from_slice(&trial);

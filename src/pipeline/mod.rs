@@ -323,8 +323,7 @@ pub trait Protocol {
 
     /// Whether a step's Newton starts from the load-step predictor's state
     /// (see [`System::predict_extrapolated`], [`System::predict_linear`])
-    /// rather than from the last equilibrium with only
-    /// the grips moved.
+    /// rather than from the last equilibrium with only the grips moved.
     fn predictor(&self) -> bool {
         false
     }
