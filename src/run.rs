@@ -525,7 +525,7 @@ pub const COLUMN_DOCS: &[(&str, &str, &str)] = &[
     (
         "factorizations",
         "—",
-        "numeric factorisations of the tangent Newton attempted in the step: a failed sub-step's and an indefinite tangent's shifted retries included; fewer than the iterations where a factorisation is kept (`newton.keep_factorization`)",
+        "numeric factorisations of the tangent attempted in the step: a failed sub-step's, an indefinite tangent's shifted retries and the first step's predictor (`loading.predictor`) included; fewer than the iterations where a factorisation is kept (`newton.keep_factorization`)",
     ),
     (
         "e_nodal",
