@@ -314,6 +314,17 @@ fn the_first_step_starts_from_the_linearised_response() {
     })
     .unwrap();
     let (first, first_off) = (&with.steps[0], &without.steps[0]);
+    let counts = |run: &StretchRun| {
+        run.steps
+            .iter()
+            .map(|s| (s.iterations, s.factorizations))
+            .collect::<Vec<_>>()
+    };
+    eprintln!(
+        "iterations, factorisations per step: {:?} with the predictor, {:?} without",
+        counts(&with),
+        counts(&without)
+    );
     assert!(
         first.iterations <= 6 && 2 * first.iterations < first_off.iterations,
         "first step: {} iterations with the predictor, {} without",
