@@ -537,8 +537,11 @@ impl System {
         let mut values = vec![0.0; self.assembler.nnz()];
         problem.residual_tangent(&x, &mut imbalance, &mut values);
         // the free DOFs' forces when the constrained ones move by
-        // ±h Δu_p: their difference over 2h is K_fp Δu_p to O(h²)
-        let h = 1e-6 / size;
+        // ±h Δu_p: their difference over 2h is K_fp Δu_p to O(h²); the
+        // move is ~ε^(1/3) of the model's reach (its largest coordinate or
+        // the increment), in whatever units the model has
+        let reach = start.iter().fold(size, |m, x| m.max(x.abs()));
+        let h = DIFFERENCE_STEP * reach / size;
         let along = |sign: f64| -> Vec<f64> {
             let moved: Vec<f64> = start
                 .iter()
@@ -608,6 +611,11 @@ impl System {
         (t.to_csc(), residual)
     }
 }
+
+/// The relative move of [`System::predict_linear`]'s central difference:
+/// about the cube root of `f64`'s epsilon, which balances the difference's
+/// truncation error against its round-off.
+const DIFFERENCE_STEP: f64 = 6e-6;
 
 /// What [`System::solve_penalised`] did.
 #[derive(Clone, Debug, PartialEq)]

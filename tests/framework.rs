@@ -496,43 +496,44 @@ fn large_random_networks_converge_with_default_options() {
     solve(&mut net3.system().unwrap(), &mut u3, "3D, 10⁴ bars");
 }
 
-/// The load-step predictors of `System` on a geometrically nonlinear
-/// path: a cable of 6 bars under vertical loads, its right end pulled in
-/// steps of 0.05. From the last equilibrium with the end moved alone, the
-/// linearised response (`predict_linear`) and the extrapolations of the
-/// path (`predict_extrapolated`: the secant through two equilibria, the
-/// quadratic through three) each land closer to the next equilibrium, by
-/// a factor each (measured, the largest coordinate's error: 3.9e-2 with
-/// the end moved alone, 3.0e-5 linear, 5.7e-5 secant, 6.7e-6 quadratic).
-#[test]
-fn the_load_step_predictors_land_next_to_the_next_equilibrium() {
+/// A cable of 6 bars under vertical loads, its right end pulled in steps
+/// of 0.05, every length scaled by `scale` (a bar's energy is `½ k ε²`:
+/// its force scales as 1 / length, and the loads with it): the
+/// largest coordinate error, against the next equilibrium, of the state
+/// with the end moved alone and of the three predictors' states
+/// (`predict_linear`; `predict_extrapolated` with one previous
+/// equilibrium, the secant, and with two, the quadratic).
+fn cable_predictions(scale: f64) -> [f64; 4] {
     let mut net = BarNetwork::default();
     for i in 0..7 {
-        net.node(i as f64, 0.0);
+        net.node(scale * i as f64, 0.0);
     }
     for i in 0..6 {
         net.bar(i, i + 1, 10.0);
     }
     net.pin(0).hold(6, 0).hold(6, 1);
     for i in 1..6 {
-        net.load(i, [0.0, -1.0]);
+        net.load(i, [0.0, -1.0 / scale]);
     }
     let mut sys = net.system().unwrap();
     let mut u = net.state();
     let tight = NewtonOptions {
-        tolerances: Tolerances::absolute(1e-13),
+        tolerances: Tolerances {
+            force_scale: ForceScale::Fixed(1.0 / scale),
+            length_scale: scale,
+            ..Tolerances::absolute(1e-13)
+        },
         ..Default::default()
     };
     let mut path = Vec::new();
     for k in 0..5 {
-        u[12] = 6.3 + 0.05 * k as f64;
+        u[12] = scale * (6.3 + 0.05 * k as f64);
         sys.solve(&mut u, &tight, &mut ()).unwrap();
         path.push(u.clone());
     }
     let (start, next) = (&path[3], &path[4]);
     let mut moved = start.clone();
     moved[12] = next[12];
-    let error = |x: &[f64]| max_abs_diff(x, next);
     let mut linear = moved.clone();
     assert!(sys.predict_linear(start, &mut linear));
     let mut secant = moved.clone();
@@ -544,12 +545,34 @@ fn the_load_step_predictors_land_next_to_the_next_equilibrium() {
     for x in [&linear, &secant, &quadratic] {
         assert_eq!((x[0], x[1], x[12], x[13]), (0.0, 0.0, next[12], 0.0));
     }
-    let [plain, linear, secant, quadratic] =
-        [&moved, &linear, &secant, &quadratic].map(|x| error(x));
+    [&moved, &linear, &secant, &quadratic].map(|x| max_abs_diff(x, next))
+}
+
+/// The load-step predictors of `System` on a geometrically nonlinear path
+/// ([`cable_predictions`]): from the last equilibrium with the end moved
+/// alone, the linearised response and the extrapolations of the path each
+/// land closer to the next equilibrium, by a factor each (measured, the
+/// largest coordinate's error: 3.9e-2 with the end moved alone, 3.0e-5
+/// linear, 5.7e-5 secant, 6.7e-6 quadratic) — and the same factors in
+/// other units (lengths ×10⁻⁵: the linearised response's difference step
+/// is relative to the model's reach).
+#[test]
+fn the_load_step_predictors_land_next_to_the_next_equilibrium() {
+    let [plain, linear, secant, quadratic] = cable_predictions(1.0);
     assert!(linear < 0.005 * plain, "linear {linear} against {plain}");
     assert!(secant < 0.005 * plain, "secant {secant} against {plain}");
     assert!(
         quadratic < 0.25 * secant,
         "quadratic {quadratic} against {secant}"
     );
+    let small = cable_predictions(1e-5);
+    for (what, (a, b)) in ["plain", "linear", "secant", "quadratic"]
+        .iter()
+        .zip([plain, linear, secant, quadratic].iter().zip(small))
+    {
+        assert!(
+            (b / 1e-5 - a).abs() <= 0.01 * a,
+            "{what}: {a} at scale 1, {b} at scale 1e-5"
+        );
+    }
 }
