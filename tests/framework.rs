@@ -559,6 +559,9 @@ fn cable_predictions(scale: f64) -> [f64; 4] {
 #[test]
 fn the_load_step_predictors_land_next_to_the_next_equilibrium() {
     let [plain, linear, secant, quadratic] = cable_predictions(1.0);
+    eprintln!(
+        "errors: moved {plain:.2e}, linear {linear:.2e}, secant {secant:.2e}, quadratic {quadratic:.2e}"
+    );
     assert!(linear < 0.005 * plain, "linear {linear} against {plain}");
     assert!(secant < 0.005 * plain, "secant {secant} against {plain}");
     assert!(
