@@ -511,7 +511,7 @@ impl System {
     /// predictor's first step, which has no previous equilibrium to
     /// extrapolate from ([`System::predict_extrapolated`]). The step is kept,
     /// halved up to three times, only if it lowers the energy of `u`.
-    /// Costs a tangent assembly, a factorisation, three residuals and up to
+    /// Costs a tangent assembly, a factorisation, two residuals and up to
     /// five energies. Returns whether it was kept (`false` also for a state
     /// of another length, constrained DOFs that did not move, or a tangent
     /// that cannot be factorised).
@@ -529,13 +529,10 @@ impl System {
         if !(size > 0.0 && size.is_finite()) {
             return false;
         }
-        let free = self.assembler.free();
-        let mut x = vec![0.0; free.len()];
-        free.gather(start, &mut x);
-        let mut problem = ModelProblem::new(&self.model, &self.assembler, start);
-        let mut imbalance = vec![0.0; x.len()];
+        let mut imbalance = vec![0.0; n];
         let mut values = vec![0.0; self.assembler.nnz()];
-        problem.residual_tangent(&x, &mut imbalance, &mut values);
+        self.assembler
+            .assemble(&self.model, start, &mut imbalance, None, Some(&mut values));
         // the free DOFs' forces when the constrained ones move by
         // ±h Δu_p: their difference over 2h is K_fp Δu_p to O(h²); the
         // move is ~ε^(1/3) of the model's reach (its largest coordinate or
@@ -551,11 +548,14 @@ impl System {
             self.residual(&moved)
         };
         let (plus, minus) = (along(1.0), along(-1.0));
+        let free = self.assembler.free();
         let mut step: Vec<f64> = free
             .global()
             .iter()
-            .zip(&imbalance)
-            .map(|(&d, g)| -(plus[d as usize] - minus[d as usize]) / (2.0 * h) - g)
+            .map(|&d| {
+                let d = d as usize;
+                -(plus[d] - minus[d]) / (2.0 * h) - imbalance[d]
+            })
             .collect();
         self.linear.begin_solve();
         let Some(factorization) = self

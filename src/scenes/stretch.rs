@@ -189,12 +189,13 @@ pub struct Stretch {
     /// smallest sub-step is `2^-max_cuts` of a step). 0: no cutting.
     pub max_cuts: u32,
     /// Each load step's Newton starts from the load-step predictor's state
-    /// ([`crate::system::System::predict_extrapolated`]: the free DOFs extrapolated along the
-    /// path of the last three equilibria — two after the second step —
-    /// by the grips' progress; the first step from the linearised response
-    /// to the grips' increment, [`crate::system::System::predict_linear`];
-    /// kept when it lowers the energy) instead of the last equilibrium with
-    /// only the grips moved. Default `true`.
+    /// ([`crate::system::System::predict_extrapolated`]: the free DOFs
+    /// extrapolated along the path of the last three equilibria — two
+    /// after the second step — by the grips' progress; the first step from
+    /// the linearised response to the grips' increment,
+    /// [`crate::system::System::predict_linear`]; kept when it lowers the
+    /// energy) instead of the last equilibrium with only the grips moved.
+    /// Default `true`.
     pub predictor: bool,
     /// Where the grid lies: in the plane, or on a surface in space (run by
     /// [`run_surface_stretch`]).
