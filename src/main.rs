@@ -224,6 +224,10 @@ enum Command {
         /// iterative refinement.
         #[arg(long, hide = true)]
         mixed_precision: bool,
+        /// Internal: the factorisation's threads of `--scaling-size` (auto,
+        /// one, pool).
+        #[arg(long, hide = true, default_value = "auto")]
+        factor_threads: String,
         /// Internal: after the `--scaling-size` solve, time one remodelling
         /// check of the stretch scene's tissue at that size.
         #[arg(long, hide = true)]
@@ -356,6 +360,7 @@ fn main() -> ExitCode {
             factor,
             reuse_factorization,
             mixed_precision,
+            factor_threads,
             remodel_check,
             equilibrium,
             table,
@@ -364,8 +369,7 @@ fn main() -> ExitCode {
         } => match (scaling_size, equilibrium_size) {
             (Some(m), _) => scaling_child(
                 m,
-                &ordering,
-                &factor,
+                (&ordering, &factor, &factor_threads),
                 (reuse_factorization, mixed_precision, remodel_check),
             ),
             (None, Some(side)) => equilibrium_child(side, newton_only),
@@ -823,15 +827,16 @@ fn check_tangents(json: bool, samples: usize, seed: u64, bounds: Bounds) -> Exit
     }
 }
 
-/// One size of the scaling table; `flags`: (reuse the factorisation, mixed
-/// precision, time a remodelling check).
+/// One size of the scaling table with the linear solver's (ordering,
+/// factor, threads); `flags`: (reuse the factorisation, mixed precision,
+/// time a remodelling check).
 fn scaling_child(
     m: usize,
-    ordering: &str,
-    factor: &str,
+    (ordering, factor, threads): (&str, &str, &str),
     (reuse, mixed, remodel): (bool, bool, bool),
 ) -> Result<(), Box<dyn std::error::Error>> {
     use crate::bench::scaling;
+    use monolayer::solver::Threads;
     let options = monolayer::solver::LinearOptions {
         ordering: scaling::parse_ordering(ordering).ok_or("unknown ordering")?,
         factor: scaling::parse_factor(factor).ok_or("unknown factor")?,
@@ -839,6 +844,12 @@ fn scaling_child(
             monolayer::solver::Precision::Mixed
         } else {
             monolayer::solver::Precision::Double
+        },
+        threads: match threads {
+            "auto" => Threads::Auto,
+            "one" => Threads::One,
+            "pool" => Threads::Pool,
+            _ => return Err("unknown factor threads (auto, one, pool)".into()),
         },
     };
     let row = scaling::scaling_row_with(m, options, reuse, remodel)?;

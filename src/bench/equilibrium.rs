@@ -56,7 +56,7 @@ pub const LBFGS_MAX_ITERATIONS: u64 = 200_000;
 /// … or after this many times the faster Newton's time (setup included),
 /// but not before [`LBFGS_MIN_SECONDS`]: the ratio is then a lower bound,
 /// and the table says so.
-pub const LBFGS_BUDGET: f64 = 12.0;
+pub const LBFGS_BUDGET: f64 = 30.0;
 /// The least time L-BFGS is given (s).
 pub const LBFGS_MIN_SECONDS: f64 = 2.0;
 

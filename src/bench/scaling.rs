@@ -41,6 +41,9 @@ pub struct ScalingRow {
     pub ordering: String,
     /// Supernodal factor.
     pub supernodal: bool,
+    /// Threads of the factorisation and solves.
+    #[serde(default)]
+    pub threads: usize,
     /// Building the model (s).
     pub build: f64,
     /// Pattern and scatter map (s).
@@ -359,6 +362,7 @@ pub fn scaling_row_with(
         factor_nnz: stats.factor_nnz,
         ordering: format!("{:?}", stats.ordering),
         supernodal: stats.supernodal,
+        threads: stats.threads,
         build,
         pattern: sys.pattern_seconds,
         ordering_seconds: stats.ordering_seconds,

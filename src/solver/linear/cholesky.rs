@@ -6,7 +6,7 @@ use super::mixed::refined_solve;
 use super::ordering::{SeparatorTree, nested_dissection_tree};
 use super::{
     Factor, LinearOptions, LinearSolver, LinearStats, NESTED_DISSECTION_MIN, Ordering,
-    PARALLEL_MIN, Precision, SUPERNODAL_MIN,
+    PARALLEL_MIN, PARALLEL_MIN_THREADS, Precision, SUPERNODAL_MIN, Threads,
 };
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::perm::PermRef;
@@ -317,8 +317,14 @@ impl SparseCholesky {
         // faer's AMD runs inside the symbolic factorisation: not separable.
         let (ordering_seconds, symbolic_seconds) = (ordering_seconds, elapsed);
         // Threads pay only on large dense blocks; on a small pattern their
-        // dispatch costs more than the factorisation.
-        let par = if n >= PARALLEL_MIN {
+        // dispatch costs more than the factorisation, and on 2 cores their
+        // synchronisation more than the second core gives.
+        let pool = match options.threads {
+            Threads::Auto => rayon::current_num_threads() >= PARALLEL_MIN_THREADS,
+            Threads::One => false,
+            Threads::Pool => true,
+        };
+        let par = if pool && n >= PARALLEL_MIN {
             faer::get_global_parallelism()
         } else {
             Par::Seq
@@ -348,6 +354,7 @@ impl SparseCholesky {
             nnz: pattern.row_idx().len(),
             factor_nnz: symbolic.len_val(),
             supernodal: matches!(symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_)),
+            threads: par.degree(),
             ordering,
             inherited: fresh.is_some(),
             ordering_seconds,
@@ -653,6 +660,44 @@ mod tests {
             .fold(0.0, f64::max)
     }
 
+    /// The factorisation's threads: `Auto` is one thread in a pool of
+    /// fewer than `PARALLEL_MIN_THREADS` and faer's threads from there (at
+    /// and above `PARALLEL_MIN` unknowns); one thread and the pool solve
+    /// alike to round-off.
+    #[test]
+    fn the_factorisation_runs_on_one_thread_or_the_pool_alike() {
+        let (large, small) = (grid(150), grid(20));
+        assert!(large.ncols() >= PARALLEL_MIN && small.ncols() < PARALLEL_MIN);
+        let with = |p: &SymbolicSparseColMat<usize>, threads, pool: usize| {
+            let options = LinearOptions {
+                threads,
+                ..LinearOptions::default()
+            };
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(pool)
+                .build()
+                .unwrap()
+                .install(|| SparseCholesky::with_options(p.as_ref(), options).unwrap())
+        };
+        let threads = |c: &SparseCholesky| c.stats().threads;
+        assert_eq!(threads(&with(&large, Threads::Auto, 2)), 1);
+        let auto = with(&large, Threads::Auto, PARALLEL_MIN_THREADS);
+        assert_eq!(threads(&auto), PARALLEL_MIN_THREADS);
+        assert_eq!(threads(&with(&large, Threads::One, 8)), 1);
+        assert_eq!(threads(&with(&small, Threads::Pool, 2)), 1);
+        let (mut one, mut pool) = (
+            with(&large, Threads::One, 2),
+            with(&large, Threads::Pool, 2),
+        );
+        assert_eq!(threads(&pool), 2);
+        // ‖x‖∞ ≈ 2 (the smallest eigenvalue of 4.5 I − adjacency is 0.5)
+        let (values, diagonal) = laplacian(&large);
+        let d = solution_difference(&values, &diagonal, &mut one, &mut pool, |k| {
+            (k * 0.37).sin()
+        });
+        assert!(d < 1e-13, "{d:e}");
+    }
+
     /// An indefinite matrix gets the smallest working decade of shift in a
     /// few attempts, fewer still when the previous factorisation of the
     /// solve needed one; a new solve forgets it; the factor solves the
@@ -855,6 +900,7 @@ mod tests {
                     ordering,
                     factor,
                     precision,
+                    ..LinearOptions::default()
                 };
                 let mut chol = SparseCholesky::with_options(p.as_ref(), options).unwrap();
                 let f = chol.factor(&values, &diagonal, false).unwrap();

@@ -88,6 +88,31 @@ pub const SUPERNODAL_MIN: usize = 100;
 /// Below this many unknowns factorisation and solves run on one thread.
 pub const PARALLEL_MIN: usize = 20_000;
 
+/// With [`Threads::Auto`], the factorisation runs on faer's threads only
+/// when rayon's pool has at least this many: on 2 cores its two threads
+/// are slower than one at every size measured (docs/BENCHMARKS.md §16).
+pub const PARALLEL_MIN_THREADS: usize = 4;
+
+/// The threads of the numeric factorisation and the triangular solves
+/// (the assembly's are rayon's, whatever this says).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Threads {
+    /// [`Threads::Pool`] when rayon's pool has at least
+    /// [`PARALLEL_MIN_THREADS`] threads, else [`Threads::One`]. On the 2
+    /// cores measured, one thread factorised in 0.68–0.93× the time of
+    /// faer's two from 10⁵ to 10⁶ cells (their synchronisation costs more
+    /// than the second core gives); with more cores the dense kernels are
+    /// expected to pay, as faer is built for, but that is not measured
+    /// here.
+    #[default]
+    Auto,
+    /// One thread at every size.
+    One,
+    /// faer's global parallelism (rayon's pool) from [`PARALLEL_MIN`]
+    /// unknowns.
+    Pool,
+}
+
 /// The fill-reducing ordering of the factorisation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Ordering {
@@ -123,6 +148,8 @@ pub struct LinearOptions {
     pub factor: Factor,
     /// The factor's arithmetic.
     pub precision: Precision,
+    /// The factorisation's and solves' threads.
+    pub threads: Threads,
 }
 
 /// The arithmetic of the factorisation.
@@ -150,6 +177,8 @@ pub struct LinearStats {
     pub factor_nnz: usize,
     /// Whether the factor is supernodal.
     pub supernodal: bool,
+    /// The threads the factorisation and solves run on ([`Threads`]).
+    pub threads: usize,
     /// Which ordering was used (never `Auto`).
     pub ordering: Ordering,
     /// Whether the ordering was inherited from a previous analysis
