@@ -836,7 +836,6 @@ fn scaling_child(
     (reuse, mixed, remodel): (bool, bool, bool),
 ) -> Result<(), Box<dyn std::error::Error>> {
     use crate::bench::scaling;
-    use monolayer::solver::Threads;
     let options = monolayer::solver::LinearOptions {
         ordering: scaling::parse_ordering(ordering).ok_or("unknown ordering")?,
         factor: scaling::parse_factor(factor).ok_or("unknown factor")?,
@@ -845,12 +844,8 @@ fn scaling_child(
         } else {
             monolayer::solver::Precision::Double
         },
-        threads: match threads {
-            "auto" => Threads::Auto,
-            "one" => Threads::One,
-            "pool" => Threads::Pool,
-            _ => return Err("unknown factor threads (auto, one, pool)".into()),
-        },
+        threads: scaling::parse_threads(threads)
+            .ok_or("unknown factor threads (auto, one, pool)")?,
     };
     let row = scaling::scaling_row_with(m, options, reuse, remodel)?;
     println!("{}", serde_json::to_string(&row)?);

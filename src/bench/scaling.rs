@@ -7,7 +7,7 @@
 use super::driver::{Tangent, TimedSystem, best_of, peak_memory, reset_peak_memory};
 use monolayer::remodel::{RestPolicy, remesh};
 use monolayer::scenes::stretch::{Stretch, grips};
-use monolayer::solver::{Factor, LinearOptions, NewtonOptions, Ordering};
+use monolayer::solver::{Factor, LinearOptions, NewtonOptions, Ordering, Threads};
 use monolayer::synthetic::hybrid_grid;
 use monolayer::system::System;
 use monolayer::tissue::Tissue;
@@ -297,6 +297,16 @@ pub fn parse_factor(s: &str) -> Option<Factor> {
         "auto" => Some(Factor::Auto),
         "supernodal" => Some(Factor::Supernodal),
         "simplicial" => Some(Factor::Simplicial),
+        _ => None,
+    }
+}
+
+/// Parses the factorisation's threads (`auto`, `one`, `pool`).
+pub fn parse_threads(s: &str) -> Option<Threads> {
+    match s {
+        "auto" => Some(Threads::Auto),
+        "one" => Some(Threads::One),
+        "pool" => Some(Threads::Pool),
         _ => None,
     }
 }

@@ -15,7 +15,7 @@ pub(super) fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Opt
         "{tag}\nThe synthetic hybrid model (`synthetic::hybrid_grid`: a triangulated m×m grid, nodal bar per edge, vertex bar per interior edge, area penalty per interior node — the S5 tissue's coupling without the Delaunay machinery) stretched by {} % in one step and solved by Newton (tolerance 1e-8); each size in its own child process (`monolayer bench --scaling-size m`), so the peak memory (`VmHWM`) is that size's. Per-iteration times are the solve's totals over its iterations; *other* is the line search and the Newton bookkeeping. The default solver (`SparseCholesky::new`): supernodal Cholesky, AMD below {} unknowns and graph nested dissection above, ordering and symbolic analysis once per pattern, the factor's storage and workspace reused; the factorisation and solves on {} (`Threads::Auto`: faer's threads from {} unknowns when rayon has at least {} threads; this run's rayon has {}; section 16).\n",
         scaling::STRAIN * 100.0,
         monolayer::solver::NESTED_DISSECTION_MIN,
-        if rayon::current_num_threads() >= monolayer::solver::PARALLEL_MIN_THREADS {
+        if monolayer::solver::Threads::Auto.pool() {
             "faer's threads"
         } else {
             "one thread"

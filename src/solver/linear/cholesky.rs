@@ -6,7 +6,7 @@ use super::mixed::refined_solve;
 use super::ordering::{SeparatorTree, nested_dissection_tree};
 use super::{
     Factor, LinearOptions, LinearSolver, LinearStats, NESTED_DISSECTION_MIN, Ordering,
-    PARALLEL_MIN, PARALLEL_MIN_THREADS, Precision, SUPERNODAL_MIN, Threads,
+    PARALLEL_MIN, Precision, SUPERNODAL_MIN,
 };
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::perm::PermRef;
@@ -319,12 +319,7 @@ impl SparseCholesky {
         // Threads pay only on large dense blocks; on a small pattern their
         // dispatch costs more than the factorisation, and on 2 cores their
         // synchronisation more than the second core gives.
-        let pool = match options.threads {
-            Threads::Auto => rayon::current_num_threads() >= PARALLEL_MIN_THREADS,
-            Threads::One => false,
-            Threads::Pool => true,
-        };
-        let par = if pool && n >= PARALLEL_MIN {
+        let par = if options.threads.pool() && n >= PARALLEL_MIN {
             faer::get_global_parallelism()
         } else {
             Par::Seq
@@ -606,7 +601,7 @@ impl LinearSolver for SparseCholesky {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::linear::nested_dissection;
+    use crate::solver::linear::{PARALLEL_MIN_THREADS, Threads, nested_dissection};
 
     /// The lower pattern of a 5-point Laplacian on a `side × side` grid.
     fn grid(side: usize) -> SymbolicSparseColMat<usize> {

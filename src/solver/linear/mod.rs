@@ -113,6 +113,19 @@ pub enum Threads {
     Pool,
 }
 
+impl Threads {
+    /// Whether a pattern of at least [`PARALLEL_MIN`] unknowns is
+    /// factorised on faer's threads (rather than one), in the current
+    /// rayon pool.
+    pub fn pool(self) -> bool {
+        match self {
+            Threads::Auto => rayon::current_num_threads() >= PARALLEL_MIN_THREADS,
+            Threads::One => false,
+            Threads::Pool => true,
+        }
+    }
+}
+
 /// The fill-reducing ordering of the factorisation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Ordering {
