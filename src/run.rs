@@ -378,6 +378,10 @@ pub struct StageTimes {
     /// topology (s; none when none did) — against `seconds_per_iteration`,
     /// what a topology change costs in Newton iterations.
     pub seconds_per_remodelled_step: Option<f64>,
+    /// `remodel_seconds` by part: re-triangulation with transfer and new
+    /// model, map, new system (s; none when no step remodelled).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remodel_stages: Option<pipeline::RemodelTimes>,
 }
 
 impl StageTimes {
@@ -390,6 +394,7 @@ impl StageTimes {
             remodel_seconds: run.remodel_seconds,
             seconds_per_iteration: per(run.solve_seconds, iterations),
             seconds_per_remodelled_step: per(run.remodel_seconds, run.remodelled_steps),
+            remodel_stages: (run.remodelled_steps > 0).then_some(run.remodel_times),
         }
     }
 }

@@ -45,6 +45,7 @@ fn summary(dir: &Path) -> serde_json::Value {
         "remodel_seconds",
         "seconds_per_iteration",
         "seconds_per_remodelled_step",
+        "remodel_stages",
     ] {
         map.remove(timing);
     }

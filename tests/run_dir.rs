@@ -485,3 +485,45 @@ fn the_series_counts_each_steps_factorisations() {
         "{factorizations:?} for {iterations:?}"
     );
 }
+
+/// A remodelled run's summary splits the remodel stage's time into its
+/// parts (re-triangulation, map, new system), which sum to it; a run that
+/// does not remodel has no split.
+#[test]
+fn the_summary_splits_the_remodel_stages_time() {
+    let dir = scratch("remodel-stages");
+    let summary = run_scene_with_hooks(
+        "s5-remodel",
+        &builtin("s5-remodel").unwrap(),
+        &dir,
+        &mut (),
+        |_| {},
+    )
+    .unwrap();
+    let stages = summary.stages;
+    let parts = stages
+        .remodel_stages
+        .expect("a remodelled run has the split");
+    for (what, seconds) in [
+        ("re-triangulation", parts.remesh_seconds),
+        ("map", parts.map_seconds),
+        ("new system", parts.rebuild_seconds),
+    ] {
+        assert!(seconds > 0.0, "{what}: {seconds}");
+    }
+    let sum = parts.remesh_seconds + parts.map_seconds + parts.rebuild_seconds;
+    assert!(
+        (sum - stages.remodel_seconds).abs() <= 1e-9 * stages.remodel_seconds,
+        "{sum} against {}",
+        stages.remodel_seconds
+    );
+    let json = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert!(json.contains("\"map_seconds\""), "{json}");
+    let plain = scratch("remodel-stages-none");
+    let summary = run_scene_with_hooks("s5", &s5_steps(3), &plain, &mut (), |_| {}).unwrap();
+    assert_eq!(summary.stages.remodel_stages, None);
+    let json = std::fs::read_to_string(plain.join("summary.json")).unwrap();
+    assert!(!json.contains("remodel_stages"), "{json}");
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&plain);
+}

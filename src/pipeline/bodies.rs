@@ -127,6 +127,7 @@ impl Body for Tissue<3> {
             nodal_events: r.nodal_events,
             vertex_events: r.vertex_events,
             map: None,
+            map_seconds: 0.0,
         }))
     }
 
@@ -220,6 +221,7 @@ impl Body for crate::aggregate::Aggregate {
             nodal_born: diff.born,
             vertex_events: 0,
             map: None,
+            map_seconds: 0.0,
         }))
     }
 }

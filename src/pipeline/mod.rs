@@ -129,6 +129,9 @@ pub struct Remodelled<B = Tissue> {
     pub vertex_events: usize,
     /// The map, if one ran.
     pub map: Option<MapReport>,
+    /// Wall time of the map, when one ran (s): the part of the body's
+    /// remodelling the pipeline reports apart ([`RemodelTimes`]).
+    pub map_seconds: f64,
 }
 
 /// The state a scene carries from step to step.
@@ -183,6 +186,24 @@ pub struct Remodelling {
     pub vertex_events: usize,
     /// The map, if one ran.
     pub map: Option<MapReport>,
+    /// Wall time of the map (s; 0 without one).
+    pub map_seconds: f64,
+    /// Wall time of the new system: pattern, scatter map, ordering
+    /// inherited or redone, symbolic analysis (s).
+    pub rebuild_seconds: f64,
+}
+
+/// Where the remodel stage's wall time went over a run (s): the three
+/// parts sum to [`Run::remodel_seconds`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct RemodelTimes {
+    /// Re-triangulation, transfer, the new model — and the checks of the
+    /// steps that changed nothing.
+    pub remesh_seconds: f64,
+    /// The Equilibrium-Preserving Map.
+    pub map_seconds: f64,
+    /// The new system ([`System::rebuilt`]).
+    pub rebuild_seconds: f64,
 }
 
 /// Why a hook failed (its own message).
@@ -420,6 +441,8 @@ pub struct Run<R, B = Tissue> {
     pub solve_seconds: f64,
     /// Of which remodelling: re-triangulation, transfer, map, rebuild (s).
     pub remodel_seconds: f64,
+    /// `remodel_seconds` by part.
+    pub remodel_times: RemodelTimes,
     /// The steps whose remodelling changed the topology (a check that
     /// found nothing to change costs time but is not counted).
     pub remodelled_steps: usize,
@@ -499,6 +522,7 @@ where
 {
     let started = Instant::now();
     let (mut solve_seconds, mut remodel_seconds, mut remodelled_steps) = (0.0, 0.0, 0);
+    let mut times = RemodelTimes::default();
     let mut sim = prepare(protocol, hooks)?;
     let steps = protocol.steps();
     let first = match saved {
@@ -552,6 +576,8 @@ where
             if let Some(r) = remodel_stage(protocol, hooks, &mut sim, &remodel, step)? {
                 protocol.remodelled(&mut record, &r);
                 remodelled_steps += 1;
+                times.map_seconds += r.map_seconds;
+                times.rebuild_seconds += r.rebuild_seconds;
             }
             remodel_seconds += t.elapsed().as_secs_f64();
         }
@@ -569,6 +595,10 @@ where
         seconds: started.elapsed().as_secs_f64(),
         solve_seconds,
         remodel_seconds,
+        remodel_times: RemodelTimes {
+            remesh_seconds: (remodel_seconds - times.map_seconds - times.rebuild_seconds).max(0.0),
+            ..times
+        },
         remodelled_steps,
     })
 }
@@ -666,7 +696,9 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     };
     let constraints = protocol.constraints(&r.tissue);
     let old = *sim.system.model().dofs();
+    let t = Instant::now();
     sim.system = System::rebuilt(r.model, constraints, &sim.system)?;
+    let rebuild_seconds = t.elapsed().as_secs_f64();
     let new = *sim.system.model().dofs();
     let previous = std::mem::take(&mut sim.previous)
         .iter()
@@ -679,6 +711,8 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
         nodal_born: r.nodal_born,
         vertex_events: r.vertex_events,
         map: r.map,
+        map_seconds: r.map_seconds,
+        rebuild_seconds,
     }))
 }
 

@@ -418,6 +418,7 @@ impl Remodel {
             return Ok(None);
         };
         add(&r.tissue, &r.state, &mut r.model)?;
+        let started = std::time::Instant::now();
         let map = match self.map {
             Some((networks, variant)) => {
                 let targets = MapTargets::record(tissue, model, u);
@@ -443,6 +444,11 @@ impl Remodel {
             state: r.state,
             nodal_events: r.nodal_events,
             vertex_events: r.vertex_events,
+            map_seconds: if map.is_some() {
+                started.elapsed().as_secs_f64()
+            } else {
+                0.0
+            },
             map,
         }))
     }
