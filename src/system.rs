@@ -29,9 +29,9 @@ use crate::assembly::Assembler;
 use crate::dofs::{Constraints, DofMap};
 use crate::model::{ConnectivityError, ElementSet, Model, SetHandle, SetState, StateMismatch};
 use crate::solver::{
-    ConvergenceTest, LineSearch, LinearSolver, ModePenalty, Newton, NewtonOptions, NewtonReport,
-    Observer, OrderingState, Penalised, PenalisedSolver, Problem, SoftModes, SolveError,
-    SparseCholesky, newton, soft_modes,
+    ConvergenceTest, FactorStorage, LineSearch, LinearSolver, ModePenalty, Newton, NewtonOptions,
+    NewtonReport, Observer, OrderingState, Penalised, PenalisedSolver, Problem, SoftModes,
+    SolveError, SparseCholesky, newton, soft_modes,
 };
 use faer::sparse::SymbolicSparseColMatRef;
 use monolayer_elements::Element;
@@ -178,15 +178,42 @@ impl System {
         constraints: Constraints,
         previous: &System,
     ) -> Result<Self, SetupError> {
+        Self::rebuilt_in(model, constraints, previous, FactorStorage::default())
+    }
+
+    /// [`System::rebuilt`], its factor in `storage` — taken from a system
+    /// or map done with it ([`System::take_factor_storage`]), so that the
+    /// new factor's memory is already in place (a remodelled run cycles
+    /// one factor's storage through its systems and maps).
+    pub fn rebuilt_in(
+        model: Model,
+        constraints: Constraints,
+        previous: &System,
+        storage: FactorStorage,
+    ) -> Result<Self, SetupError> {
         let assembler = Assembler::new(&model, &constraints)?;
-        let linear = SparseCholesky::with_ordering_of(assembler.pattern(), &previous.linear)
-            .map_err(SetupError::Symbolic)?;
+        let linear =
+            SparseCholesky::with_ordering_of_in(assembler.pattern(), &previous.linear, storage)
+                .map_err(SetupError::Symbolic)?;
         Ok(Self {
             model,
             constraints,
             assembler,
             linear,
         })
+    }
+
+    /// Hands its factor's storage on ([`SparseCholesky::take_storage`]):
+    /// for a system about to be replaced ([`System::rebuilt_in`]). Its
+    /// last factorisation is gone; a later one allocates anew.
+    pub fn take_factor_storage(&mut self) -> FactorStorage {
+        self.linear.take_storage()
+    }
+
+    /// Gives it back a factor's storage (what [`System::take_factor_storage`]
+    /// took, when it is kept after all).
+    pub fn give_factor_storage(&mut self, storage: FactorStorage) {
+        self.linear.give_storage(storage);
     }
 
     /// The fill-reducing ordering of its linear solver, as a checkpoint

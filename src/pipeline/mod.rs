@@ -683,6 +683,9 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
             .map_err(SceneError::Hook)?;
         protocol.add_elements(tissue, state, model)
     };
+    // one factor's storage goes round: the system's, done with once
+    // remodelling starts, to the map's Gram factors, then to the new system
+    sim.mapper.lend_storage(sim.system.take_factor_storage());
     let Some(r) = sim.tissue.remodel(
         remodel,
         sim.system.model(),
@@ -692,12 +695,16 @@ fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
         &mut add,
     )?
     else {
+        // nothing changed: the system keeps its storage (its next
+        // factorisation refills it)
+        sim.system.give_factor_storage(sim.mapper.take_storage());
         return Ok(None);
     };
     let constraints = protocol.constraints(&r.tissue);
     let old = *sim.system.model().dofs();
     let t = Instant::now();
-    sim.system = System::rebuilt(r.model, constraints, &sim.system)?;
+    let storage = sim.mapper.take_storage();
+    sim.system = System::rebuilt_in(r.model, constraints, &sim.system, storage)?;
     let rebuild_seconds = t.elapsed().as_secs_f64();
     let new = *sim.system.model().dofs();
     let previous = std::mem::take(&mut sim.previous)

@@ -19,9 +19,10 @@ mod problem;
 pub use convergence::{ConvergenceTest, ForceScale, Progress, Tolerances, Verdict};
 pub use line_search::{Armijo, FullStep, LineSearch, LineStart};
 pub use linear::{
-    Factor, Factorization, INHERITED_FILL_MAX, LinearOptions, LinearSolver, LinearStats,
-    NESTED_DISSECTION_MIN, Ordering, OrderingState, PARALLEL_MIN, PARALLEL_MIN_THREADS, Precision,
-    SUPERNODAL_MIN, SeparatorTree, SparseCholesky, SparseLdlt, Threads, nested_dissection,
+    Factor, FactorStorage, Factorization, INHERITED_FILL_MAX, LinearOptions, LinearSolver,
+    LinearStats, NESTED_DISSECTION_MIN, Ordering, OrderingState, PARALLEL_MIN,
+    PARALLEL_MIN_THREADS, Precision, SUPERNODAL_MIN, SeparatorTree, SparseCholesky, SparseLdlt,
+    Threads, nested_dissection,
 };
 pub use modes::{ModeError, ModePenalty, Penalised, PenalisedSolver, SoftModes, soft_modes};
 pub use newton::{

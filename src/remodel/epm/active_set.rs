@@ -6,7 +6,7 @@ use super::columns::{Column, force_residual};
 use super::gram::{Gram, solve_normal_equations};
 use super::regularisation::{Prior, Regularisation, Sample};
 use super::{MapError, MapVariant};
-use crate::solver::OrderingState;
+use crate::solver::{FactorStorage, OrderingState};
 
 /// Most rounds of the bounded map's active set (each pins at least one bar).
 const MAX_ACTIVE_SET_ROUNDS: usize = 50;
@@ -30,6 +30,7 @@ pub(super) fn solve_forces(
     target: &[f64],
     variant: MapVariant,
     previous: &mut Option<OrderingState>,
+    storage: &mut FactorStorage,
 ) -> Result<Forces, MapError> {
     let ndofs = target.len();
     match variant {
@@ -60,7 +61,7 @@ pub(super) fn solve_forces(
             // re-solved, until no free bar violates its bound
             let mut f = f_ref.clone();
             let mut pinned = vec![false; cols.len()];
-            let mut gram = Gram::new(cols, ndofs, previous.as_ref())?;
+            let mut gram = Gram::new(cols, ndofs, previous.as_ref(), std::mem::take(storage))?;
             let mut alpha = None;
             let mut weight = None;
             for _ in 0..MAX_ACTIVE_SET_ROUNDS {
@@ -102,6 +103,7 @@ pub(super) fn solve_forces(
                 }
             }
             *previous = gram.chol.ordering_state();
+            *storage = gram.chol.take_storage();
             let consistent = force_residual(cols, &f, target) <= 1e-9;
             // a pinned bar sits at the bound: reported like a clamped one
             let rests = cols

@@ -8,7 +8,7 @@
 use super::MapError;
 use super::columns::Column;
 use crate::assembly::BlockPattern;
-use crate::solver::{Factorization, LinearOptions, OrderingState, SparseCholesky};
+use crate::solver::{FactorStorage, Factorization, LinearOptions, OrderingState, SparseCholesky};
 use faer::sparse::SymbolicSparseColMat;
 
 fn norm(v: &[f64]) -> f64 {
@@ -46,6 +46,7 @@ impl Gram {
         cols: &[Column],
         ndofs: usize,
         previous: Option<&OrderingState>,
+        storage: FactorStorage,
     ) -> Result<Self, MapError> {
         // the touched DOFs in ascending order: a local index means the same
         // DOF from one map to the next, so an inherited ordering fits
@@ -69,9 +70,10 @@ impl Gram {
         let blocks = BlockPattern::new(n, &loc, &loc_start);
         let values = vec![0.0; blocks.rows.len()];
         let pattern = SymbolicSparseColMat::new_checked(n, n, blocks.col_ptr, None, blocks.rows);
+        let options = LinearOptions::default();
         let chol = match previous {
-            Some(p) => SparseCholesky::with_ordering(pattern.as_ref(), LinearOptions::default(), p),
-            None => SparseCholesky::new(pattern.as_ref()),
+            Some(p) => SparseCholesky::with_ordering_in(pattern.as_ref(), options, p, storage),
+            None => SparseCholesky::with_options_in(pattern.as_ref(), options, storage),
         }
         .map_err(|e| MapError::Singular(format!("{e:?}")))?;
         Ok(Gram {

@@ -54,7 +54,7 @@ pub use regularisation::{Criterion, Prior, Regularisation};
 
 use crate::assembly::residual_of;
 use crate::model::Model;
-use crate::solver::OrderingState;
+use crate::solver::{FactorStorage, OrderingState};
 use crate::tissue::{Tissue, TissueLaw, TissueSets};
 use active_set::solve_forces;
 use columns::{Net, columns, set_law};
@@ -225,6 +225,9 @@ pub fn map_rest_lengths(
 pub struct EquilibriumMap {
     /// Per problem kind (both networks, vertex only, nodal only).
     grams: [Option<OrderingState>; 3],
+    /// A factor's storage for the next Gram analysis, and where the last
+    /// one leaves its own ([`EquilibriumMap::lend_storage`]).
+    storage: FactorStorage,
 }
 
 impl EquilibriumMap {
@@ -241,7 +244,25 @@ impl EquilibriumMap {
 
     /// A map that passes on `orderings` (those of [`EquilibriumMap::orderings`]).
     pub fn with_orderings(orderings: [Option<OrderingState>; 3]) -> Self {
-        Self { grams: orderings }
+        Self {
+            grams: orderings,
+            storage: FactorStorage::default(),
+        }
+    }
+
+    /// Gives the next maps a factor's storage to factorise their Gram
+    /// matrices in — from a system about to be replaced
+    /// ([`crate::system::System::take_factor_storage`]); the last map
+    /// leaves its own here, for [`EquilibriumMap::take_storage`] to hand
+    /// to the new system ([`crate::system::System::rebuilt_in`]).
+    pub fn lend_storage(&mut self, storage: FactorStorage) {
+        self.storage = storage;
+    }
+
+    /// The storage [`EquilibriumMap::lend_storage`] gave, or the last
+    /// map's.
+    pub fn take_storage(&mut self) -> FactorStorage {
+        std::mem::take(&mut self.storage)
     }
 
     /// [`map_rest_lengths`], inheriting the orderings of the previous map.
@@ -326,7 +347,8 @@ impl EquilibriumMap {
                     (false, true) => 1,
                     _ => 2,
                 };
-                let forces = solve_forces(&cols, &target, variant, &mut grams[kind])?;
+                let forces =
+                    solve_forces(&cols, &target, variant, &mut grams[kind], &mut self.storage)?;
                 if !correction {
                     report.feasible &= forces.consistent;
                     report.bars += cols.len();
@@ -422,7 +444,7 @@ mod tests {
             cols.iter().any(|c| c.rows.len() == 8),
             "vertex bars over 4 nodes"
         );
-        let mut gram = gram::Gram::new(&cols, u.len(), None).unwrap();
+        let mut gram = gram::Gram::new(&cols, u.len(), None, FactorStorage::default()).unwrap();
         let pinned = vec![false; cols.len()];
         // assemble through the slots
         gram.assemble(&cols, &pinned, &vec![1.0; cols.len()]);

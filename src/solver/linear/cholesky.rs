@@ -57,6 +57,18 @@ pub struct SparseCholesky {
     remembered_shift: Option<f64>,
 }
 
+/// The storage of a factor, handed from an analysis that is done with it
+/// to the next ([`SparseCholesky::take_storage`],
+/// [`SparseCholesky::with_ordering_in`]): at 10⁵ cells a factor holds
+/// half a gigabyte, whose first touch in fresh memory — a page fault per
+/// 4 KiB — costs more than its numeric factorisation's share of a
+/// remodelled step. Only its capacity is reused: the analysis sizes it.
+#[derive(Default)]
+pub struct FactorStorage {
+    l64: Vec<f64>,
+    l32: Vec<f32>,
+}
+
 /// An ordering inherited by [`SparseCholesky::with_ordering_of`] is
 /// recomputed once its factor holds this many times the entries of the
 /// last freshly ordered one.
@@ -196,7 +208,17 @@ impl SparseCholesky {
         pattern: SymbolicSparseColMatRef<'_, usize>,
         options: LinearOptions,
     ) -> Result<Self, faer::sparse::FaerError> {
-        Self::analyse(pattern, options, None)
+        Self::with_options_in(pattern, options, FactorStorage::default())
+    }
+
+    /// [`SparseCholesky::with_options`], its factor in `storage` (taken
+    /// from an analysis done with it: [`SparseCholesky::take_storage`]).
+    pub fn with_options_in(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        options: LinearOptions,
+        storage: FactorStorage,
+    ) -> Result<Self, faer::sparse::FaerError> {
+        Self::analyse(pattern, options, None, storage)
     }
 
     /// Analyses `pattern` with `previous`'s options and, when it has as
@@ -212,9 +234,20 @@ impl SparseCholesky {
         pattern: SymbolicSparseColMatRef<'_, usize>,
         previous: &SparseCholesky,
     ) -> Result<Self, faer::sparse::FaerError> {
+        Self::with_ordering_of_in(pattern, previous, FactorStorage::default())
+    }
+
+    /// [`SparseCholesky::with_ordering_of`], its factor in `storage`
+    /// (taken from an analysis done with it:
+    /// [`SparseCholesky::take_storage`]).
+    pub fn with_ordering_of_in(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        previous: &SparseCholesky,
+        storage: FactorStorage,
+    ) -> Result<Self, faer::sparse::FaerError> {
         match previous.ordering_state() {
-            Some(state) => Self::with_ordering(pattern, previous.options, &state),
-            None => Self::analyse(pattern, previous.options, None),
+            Some(state) => Self::with_ordering_in(pattern, previous.options, &state, storage),
+            None => Self::analyse(pattern, previous.options, None, storage),
         }
     }
 
@@ -225,20 +258,32 @@ impl SparseCholesky {
         options: LinearOptions,
         previous: &OrderingState,
     ) -> Result<Self, faer::sparse::FaerError> {
+        Self::with_ordering_in(pattern, options, previous, FactorStorage::default())
+    }
+
+    /// [`SparseCholesky::with_ordering`], its factor in `storage` (taken
+    /// from an analysis done with it: [`SparseCholesky::take_storage`]).
+    pub fn with_ordering_in(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        options: LinearOptions,
+        previous: &OrderingState,
+        storage: FactorStorage,
+    ) -> Result<Self, faer::sparse::FaerError> {
         let Some(inherited) = previous.inherited_by(pattern.ncols()) else {
-            return Self::analyse(pattern, options, None);
+            return Self::analyse(pattern, options, None, storage);
         };
         let fresh = inherited.fresh_factor_nnz;
         let t = Instant::now();
         let repaired = inherited.repaired_for(pattern);
         let repair_seconds = t.elapsed().as_secs_f64();
-        let reused = Self::analyse(pattern, options, Some(repaired))?;
+        let reused = Self::analyse(pattern, options, Some(repaired), storage)?;
         // the repair is this analysis's ordering work
         let mut stats = reused.stats.get();
         stats.ordering_seconds += repair_seconds;
         reused.stats.set(stats);
         if reused.symbolic.len_val() as f64 > INHERITED_FILL_MAX * fresh as f64 {
-            return Self::analyse(pattern, options, None);
+            let mut reused = reused;
+            return Self::analyse(pattern, options, None, reused.take_storage());
         }
         Ok(reused)
     }
@@ -268,7 +313,29 @@ impl SparseCholesky {
             .inherited
             .then(|| state.inherited_by(pattern.ncols()))
             .flatten();
-        Self::analyse(pattern, options, inherited)
+        Self::analyse(pattern, options, inherited, FactorStorage::default())
+    }
+
+    /// Hands its factor's storage to the next analysis
+    /// ([`SparseCholesky::with_ordering_in`]) — for a solver done with (a
+    /// remodelled system's, a map's). Its last factorisation is gone; a
+    /// later one allocates the storage anew.
+    pub fn take_storage(&mut self) -> FactorStorage {
+        self.last_shift = None;
+        FactorStorage {
+            l64: std::mem::take(&mut self.l_values),
+            l32: std::mem::take(&mut self.l32),
+        }
+    }
+
+    /// Takes `storage` for its factor (what [`SparseCholesky::take_storage`]
+    /// gave, or another's): its next factorisation sizes and fills it.
+    pub fn give_storage(&mut self, storage: FactorStorage) {
+        self.last_shift = None;
+        let FactorStorage { mut l64, mut l32 } = storage;
+        l64.clear();
+        l32.clear();
+        (self.l_values, self.l32) = (l64, l32);
     }
 
     /// The options it was analysed with.
@@ -281,6 +348,7 @@ impl SparseCholesky {
         pattern: SymbolicSparseColMatRef<'_, usize>,
         options: LinearOptions,
         inherited: Option<Inherited>,
+        storage: FactorStorage,
     ) -> Result<Self, faer::sparse::FaerError> {
         let n = pattern.ncols();
         let ordering = match options.ordering {
@@ -334,15 +402,23 @@ impl SparseCholesky {
             symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default())
         })
         .map_err(oom)?;
-        let (mut l_values, mut l32) = (Vec::new(), Vec::new());
+        // the storage handed over, when large enough, is already in memory
+        let FactorStorage {
+            l64: mut l_values,
+            mut l32,
+        } = storage;
+        l_values.clear();
+        l32.clear();
         if mixed {
             l32.try_reserve_exact(symbolic.len_val()).map_err(oom)?;
             l32.resize(symbolic.len_val(), 0.0);
+            l_values = Vec::new();
         } else {
             l_values
                 .try_reserve_exact(symbolic.len_val())
                 .map_err(oom)?;
             l_values.resize(symbolic.len_val(), 0.0);
+            l32 = Vec::new();
         }
         let stats = LinearStats {
             n,
@@ -525,6 +601,13 @@ impl SparseCholesky {
     /// matrix is not numerically positive definite.
     fn try_factor(&mut self, values: &[f64]) -> bool {
         let t = Instant::now();
+        // storage handed on ([`SparseCholesky::take_storage`]): allocated anew
+        let len = self.symbolic.len_val();
+        if self.precision == Precision::Mixed {
+            self.l32.resize(len, 0.0);
+        } else {
+            self.l_values.resize(len, 0.0);
+        }
         let ok = if self.precision == Precision::Mixed {
             self.a64.clear();
             self.a64.extend_from_slice(values);
@@ -782,6 +865,47 @@ mod tests {
         assert!(!c.stats().inherited);
     }
 
+    /// A factor's storage handed from one analysis to the next is reused
+    /// in place (its memory, not a copy) and solves as a fresh one; the
+    /// analysis it was taken from, or given back to, factorises again.
+    #[test]
+    fn factor_storage_is_handed_on_and_back() {
+        let big = grid(30);
+        let (values, diagonal) = laplacian(&big);
+        let mut first = SparseCholesky::new(big.as_ref()).unwrap();
+        assert!(first.factor(&values, &diagonal, false).is_some());
+        let storage = first.take_storage();
+        let (address, capacity) = (storage.l64.as_ptr(), storage.l64.capacity());
+        assert!(first.last().is_none(), "the taken factorisation is gone");
+        // a smaller pattern fits in the storage handed on
+        let small = grid(20);
+        let state = first.ordering_state().unwrap();
+        let mut second =
+            SparseCholesky::with_ordering_in(small.as_ref(), first.options(), &state, storage)
+                .unwrap();
+        assert_eq!(second.l_values.as_ptr(), address, "the same memory");
+        let (small_values, small_diagonal) = laplacian(&small);
+        let mut fresh = SparseCholesky::new(small.as_ref()).unwrap();
+        let diff = solution_difference(
+            &small_values,
+            &small_diagonal,
+            &mut second,
+            &mut fresh,
+            f64::cos,
+        );
+        assert!(diff < 1e-12, "{diff}");
+        // the analysis without storage allocates anew; given it back, reuses it
+        let mut again = SparseCholesky::new(big.as_ref()).unwrap();
+        let diff = solution_difference(&values, &diagonal, &mut first, &mut again, f64::sin);
+        assert!(diff < 1e-12, "{diff}");
+        first.give_storage(second.take_storage());
+        let mut again = SparseCholesky::new(big.as_ref()).unwrap();
+        let diff = solution_difference(&values, &diagonal, &mut first, &mut again, f64::sin);
+        assert!(diff < 1e-12, "{diff}");
+        assert_eq!(first.l_values.as_ptr(), address, "the memory given back");
+        assert_eq!(first.l_values.capacity(), capacity);
+    }
+
     /// The lower pattern of a triangulated `side × side` grid: each square
     /// split by one diagonal, chosen by a hash of the square and `seed`
     /// for the squares `flip` selects (the others: the `\` diagonal).
@@ -837,8 +961,13 @@ mod tests {
             tree: None,
             ..state.clone()
         };
-        let whole =
-            SparseCholesky::analyse(after.as_ref(), nd, whole.inherited_by(side * side)).unwrap();
+        let whole = SparseCholesky::analyse(
+            after.as_ref(),
+            nd,
+            whole.inherited_by(side * side),
+            FactorStorage::default(),
+        )
+        .unwrap();
         let fill = |c: &SparseCholesky| c.stats().factor_nnz as f64;
         let (f, r, w) = (fill(&fresh), fill(&repaired), fill(&whole));
         // measured: 713 998, 724 440 (1.015×), 955 685 (1.34×: past the

@@ -22,7 +22,9 @@ mod ldlt;
 mod mixed;
 mod ordering;
 
-pub use cholesky::{Factorization, INHERITED_FILL_MAX, OrderingState, SparseCholesky};
+pub use cholesky::{
+    FactorStorage, Factorization, INHERITED_FILL_MAX, OrderingState, SparseCholesky,
+};
 pub use ldlt::SparseLdlt;
 pub use ordering::{SeparatorTree, nested_dissection};
 
