@@ -191,15 +191,14 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
     events?;
     // the system the step was solved on (its ordering is what a remodelled
     // run's rebuild inherits)
-    let previous = System::new(model, grips(&scene, &tissue).0).map_err(|e| e.to_string())?;
-    let model = previous.model();
+    let mut previous = System::new(model, grips(&scene, &tissue).0).map_err(|e| e.to_string())?;
     let (mut remesh_seconds, mut system_seconds) = (f64::INFINITY, f64::INFINITY);
     let mut rebuilt_seconds = f64::INFINITY;
     let (mut rebuilt_fill, mut rebuilt_inherited) = (f64::NAN, false);
     let (mut nodal_events, mut vertex_events) = (0, 0);
     for _ in 0..repeats.max(1) {
         let t = Instant::now();
-        let r = remesh(&tissue, model, &u, RestPolicy::Refresh)
+        let r = remesh(&tissue, previous.model(), &u, RestPolicy::Refresh)
             .map_err(|e| e.to_string())?
             .ok_or_else(|| {
                 format!(
@@ -215,20 +214,23 @@ pub fn remodel_timing(m: usize, repeats: usize) -> Result<RemodelTiming, String>
         system_seconds = system_seconds.min(t.elapsed().as_secs_f64());
         let fresh_fill = system.linear().stats().factor_nnz as f64;
         drop(system);
-        // the same remodelling again, rebuilt on the previous ordering
-        let r = remesh(&tissue, model, &u, RestPolicy::Refresh)
+        // the same remodelling again, rebuilt on the previous ordering and
+        // in its factor's storage, as a remodelled run does
+        let r = remesh(&tissue, previous.model(), &u, RestPolicy::Refresh)
             .map_err(|e| e.to_string())?
             .ok_or("the second remesh changed no edge")?;
         let t = Instant::now();
         let (constraints, _, _) = grips(&scene, &r.tissue);
-        let system = System::rebuilt(r.model, constraints, &previous).map_err(|e| e.to_string())?;
+        let storage = previous.take_factor_storage();
+        let mut system = System::rebuilt_in(r.model, constraints, &previous, storage)
+            .map_err(|e| e.to_string())?;
         rebuilt_seconds = rebuilt_seconds.min(t.elapsed().as_secs_f64());
         let stats = system.linear().stats();
         rebuilt_fill = stats.factor_nnz as f64 / fresh_fill;
         rebuilt_inherited = stats.inherited;
-        drop(system);
+        previous.give_factor_storage(system.take_factor_storage());
     }
-    let (frame, frame_bytes) = frame_timing(&tissue, model, &u, repeats)?;
+    let (frame, frame_bytes) = frame_timing(&tissue, previous.model(), &u, repeats)?;
     Ok(RemodelTiming {
         cells: tissue.topology.cells().len(),
         build,

@@ -236,7 +236,7 @@ pub(super) fn section_scaling(s: &mut String, plan: &Plan, tag: &str, plots: Opt
                 );
                 let _ = writeln!(
                     s,
-                    "A remodelled run rebuilds on the previous system's ordering (`System::rebuilt`: pattern, scatter map and symbolic analysis, the ordering repaired where new bars cross its separators, not computed again): {:.3} s instead of `System::new`'s {:.3} s, the whole remodelling step {:.3} s, {:.2}× one iteration (the issue's ≤ 0.5× for re-triangulation, transfer and rebuild, the map aside: {}).",
+                    "A remodelled run rebuilds on the previous system's ordering (`System::rebuilt_in`: pattern, scatter map and symbolic analysis, the ordering repaired where new bars cross its separators, not computed again, the factor in the previous one's storage): {:.3} s instead of `System::new`'s {:.3} s, the whole remodelling step {:.3} s, {:.2}× one iteration (the issue's ≤ 0.5× for re-triangulation, transfer and rebuild, the map aside: {}).",
                     t.rebuilt,
                     t.system,
                     t.full_rebuilt(),
