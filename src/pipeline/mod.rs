@@ -202,7 +202,7 @@ pub struct RemodelTimes {
     pub remesh_seconds: f64,
     /// The Equilibrium-Preserving Map.
     pub map_seconds: f64,
-    /// The new system ([`System::rebuilt`]).
+    /// The new system ([`System::rebuilt_in`]).
     pub rebuild_seconds: f64,
 }
 
