@@ -30,7 +30,7 @@ const MAGIC: &str = "monolayer checkpoint";
 /// A checkpoint, as written to and read from [`CHECKPOINT_FILE`].
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Checkpoint {
-    /// [`MAGIC`].
+    /// `"monolayer checkpoint"`: what marks a file as one.
     pub magic: String,
     /// [`CHECKPOINT_FORMAT`] of the program that wrote it.
     pub format: u32,

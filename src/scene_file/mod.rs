@@ -1,7 +1,7 @@
 //! Scenes read from TOML files.
 //!
 //! [`parse`] and [`load`] turn a TOML description into a [`Scene`] — a
-//! [`Stretch`] (a `[loading]` table) or a [`WoundHealing`] (a `[wound]`
+//! [`Stretch`] (a `[loading]` table) or a [`WoundHealing`](crate::scenes::wound::WoundHealing) (a `[wound]`
 //! table), the same scene types as the built-in scenes, so a file adds no
 //! new scene kind, only new parameters; [`parse_scene`] and [`load_scene`]
 //! take stretch scenes only. Only what the file names is
@@ -22,11 +22,11 @@
 //! NAME`), and [`Override`]s (`--set table.key=value`) edit a file's keys
 //! before it is parsed, checked as written ones.
 //!
-//! The maps `full` and `split` are [`MapVariant::Consistent`],
+//! The maps `full` and `split` are [`MapVariant::Consistent`](crate::remodel::MapVariant::Consistent),
 //! `source-full` and `source-split` the source's formulation
-//! [`MapVariant::Source`]. A branch is kept as written (a `k = 0` branch
+//! [`MapVariant::Source`](crate::remodel::MapVariant::Source). A branch is kept as written (a `k = 0` branch
 //! builds bars of zero stiffness). A dashpot branch takes no `k` (its
-//! [`Branch::k`] is 0).
+//! [`Branch::k`](crate::tissue::Branch::k) is 0).
 //!
 //! ```
 //! use monolayer::scene_file::parse_scene;
