@@ -220,8 +220,8 @@ enum Command {
         /// kept while the residual contracts).
         #[arg(long, hide = true)]
         reuse_factorization: bool,
-        /// Internal: `--scaling-size` with an `f32` factor and `f64`
-        /// iterative refinement.
+        /// Internal: `--scaling-size` or `--equilibrium-size` with an `f32`
+        /// factor and `f64` iterative refinement.
         #[arg(long, hide = true)]
         mixed_precision: bool,
         /// Internal: the factorisation's threads of `--scaling-size` (auto,
@@ -372,7 +372,7 @@ fn main() -> ExitCode {
                 (&ordering, &factor, &factor_threads),
                 (reuse_factorization, mixed_precision, remodel_check),
             ),
-            (None, Some(side)) => equilibrium_child(side, newton_only),
+            (None, Some(side)) => equilibrium_child(side, newton_only, mixed_precision),
             (None, None) if equilibrium => {
                 print!("{}", crate::bench::equilibrium_report(quick, million));
                 Ok(())
@@ -859,10 +859,23 @@ fn scaling_child(
     Ok(())
 }
 
-fn equilibrium_child(side: usize, newton_only: bool) -> Result<(), Box<dyn std::error::Error>> {
+fn equilibrium_child(
+    side: usize,
+    newton_only: bool,
+    mixed: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let linear = monolayer::solver::LinearOptions {
+        precision: if mixed {
+            monolayer::solver::Precision::Mixed
+        } else {
+            monolayer::solver::Precision::Double
+        },
+        ..Default::default()
+    };
     let row = crate::bench::equilibrium::equilibrium_row(
         side,
         &monolayer::solver::NewtonOptions::default(),
+        linear,
         newton_only,
     )?;
     println!("{}", serde_json::to_string(&row)?);

@@ -293,6 +293,7 @@ fn norm(v: &[f64]) -> f64 {
 pub fn equilibrium_row(
     side: usize,
     newton: &NewtonOptions,
+    linear: LinearOptions,
     newton_only: bool,
 ) -> Result<EquilibriumRow, String> {
     let sheet = vertex_sheet(side, 1).map_err(|e| e.to_string())?;
@@ -318,7 +319,7 @@ pub fn equilibrium_row(
     // Newton
     reset_peak_memory();
     let t = Instant::now();
-    let mut timed = TimedSystem::new(sheet.model, &constraints, LinearOptions::default())?;
+    let mut timed = TimedSystem::new(sheet.model, &constraints, linear)?;
     let setup = t.elapsed().as_secs_f64();
     let mut u = start.clone();
     let solved = timed
@@ -537,7 +538,13 @@ mod tests {
 
     #[test]
     fn newton_and_lbfgs_reach_the_same_equilibrium() {
-        let row = equilibrium_row(6, &NewtonOptions::default(), false).unwrap();
+        let row = equilibrium_row(
+            6,
+            &NewtonOptions::default(),
+            LinearOptions::default(),
+            false,
+        )
+        .unwrap();
         assert!(row.residual <= row.tolerance, "{row:?}");
         assert_eq!(row.lbfgs_stop, "converged", "{row:?}");
         assert!(row.energy_difference() < 1e-8, "{row:?}");
