@@ -712,7 +712,7 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
         }
     );
     println!(
-        "wall time {:.3} s (solving {:.3} s{}; remodelling {:.3} s{}{}); wrote {} in {}",
+        "wall time {:.3} s (solving {:.3} s{}; remodelling {:.3} s{}{}){}; wrote {} in {}",
         summary.seconds,
         summary.stages.solve_seconds,
         per("Newton iteration", summary.stages.seconds_per_iteration),
@@ -727,6 +727,12 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
             .map_or_else(String::new, |r| format!(
                 ": re-triangulation {:.3} s, map {:.3} s, new system {:.3} s",
                 r.remesh_seconds, r.map_seconds, r.rebuild_seconds
+            )),
+        summary
+            .peak_memory_bytes
+            .map_or_else(String::new, |b| format!(
+                ", peak memory {:.2} GB",
+                b as f64 / 1e9
             )),
         summary.files.join(", "),
         out.display()

@@ -332,6 +332,13 @@ pub struct RunSummary {
     pub steps: usize,
     /// Wall time (s).
     pub seconds: f64,
+    /// Peak resident memory of the process at the end of the run (bytes;
+    /// Linux `VmHWM`): the run's own peak where nothing bigger ran in the
+    /// process before it (a `monolayer run`), the process's so far
+    /// otherwise (several runs in one Python session); absent where the
+    /// system does not say.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_memory_bytes: Option<u64>,
     /// Where the wall time of the steps went.
     #[serde(flatten)]
     pub stages: StageTimes,
@@ -359,6 +366,15 @@ pub struct RunSummary {
     pub inversions: Option<Inversions>,
     /// The files written.
     pub files: Vec<String>,
+}
+
+/// Peak resident memory of this process so far (Linux `VmHWM`, bytes);
+/// `None` where the system does not say.
+pub fn process_peak_memory() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 /// Where the time of a run's steps went — of the steps this process ran
@@ -1904,6 +1920,7 @@ fn run_stretch_scene(
         scene: name.to_string(),
         steps: steps.len(),
         seconds: started.elapsed().as_secs_f64(),
+        peak_memory_bytes: process_peak_memory(),
         stages,
         newton_iterations: steps.iter().map(|s| s.iterations).sum(),
         factorizations: steps.iter().map(|s| s.factorizations).sum(),
@@ -2019,6 +2036,7 @@ fn run_wound_scene(
         scene: name.to_string(),
         steps: run.steps.len(),
         seconds: started.elapsed().as_secs_f64(),
+        peak_memory_bytes: process_peak_memory(),
         stages: StageTimes::of(&run),
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
         factorizations: run.steps.iter().map(|s| s.factorizations).sum(),
@@ -2098,6 +2116,7 @@ fn run_extension_scene(
         scene: name.to_string(),
         steps: steps.len(),
         seconds: started.elapsed().as_secs_f64(),
+        peak_memory_bytes: process_peak_memory(),
         stages,
         newton_iterations: steps.iter().map(|s| s.iterations).sum(),
         factorizations: steps.iter().map(|s| s.factorizations).sum(),
@@ -2190,6 +2209,7 @@ fn run_aggregate_scene(
         scene: name.to_string(),
         steps: run.steps.len(),
         seconds: started.elapsed().as_secs_f64(),
+        peak_memory_bytes: process_peak_memory(),
         stages: StageTimes::of(&run),
         newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
         factorizations: run.steps.iter().map(|s| s.factorizations).sum(),

@@ -46,6 +46,7 @@ fn summary(dir: &Path) -> serde_json::Value {
         "seconds_per_iteration",
         "seconds_per_remodelled_step",
         "remodel_stages",
+        "peak_memory_bytes",
     ] {
         map.remove(timing);
     }

@@ -487,10 +487,10 @@ fn the_series_counts_each_steps_factorisations() {
 }
 
 /// A remodelled run's summary splits the remodel stage's time into its
-/// parts (re-triangulation, map, new system), which sum to it; a run that
-/// does not remodel has no split.
+/// parts (re-triangulation, map, new system), which sum to it, and gives
+/// the process's peak memory; a run that does not remodel has no split.
 #[test]
-fn the_summary_splits_the_remodel_stages_time() {
+fn the_summary_splits_the_remodel_stages_time_and_gives_the_peak_memory() {
     let dir = scratch("remodel-stages");
     let summary = run_scene_with_hooks(
         "s5-remodel",
@@ -519,6 +519,12 @@ fn the_summary_splits_the_remodel_stages_time() {
     );
     let json = std::fs::read_to_string(dir.join("summary.json")).unwrap();
     assert!(json.contains("\"map_seconds\""), "{json}");
+    // and the process's peak memory, on a system that says it
+    if cfg!(target_os = "linux") {
+        let peak = summary.peak_memory_bytes.expect("VmHWM on Linux");
+        assert!((1 << 20..1 << 40).contains(&peak), "{peak}");
+        assert!(json.contains("\"peak_memory_bytes\""), "{json}");
+    }
     let plain = scratch("remodel-stages-none");
     let summary = run_scene_with_hooks("s5", &s5_steps(3), &plain, &mut (), |_| {}).unwrap();
     assert_eq!(summary.stages.remodel_stages, None);

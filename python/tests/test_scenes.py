@@ -53,6 +53,7 @@ def test_results_equal_the_command_lines_bit_for_bit(scene, run_cli):
         "seconds_per_iteration",
         "seconds_per_remodelled_step",
         "remodel_stages",
+        "peak_memory_bytes",
     }
     assert {k: v for k, v in r.summary.items() if k not in timings} == {
         k: v for k, v in summary.items() if k not in timings

@@ -287,8 +287,5 @@ pub fn reset_peak_memory() -> bool {
 
 /// Peak resident memory of this process (`VmHWM`, bytes), if known.
 pub fn peak_memory() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024.0)
+    monolayer::run::process_peak_memory().map(|b| b as f64)
 }
