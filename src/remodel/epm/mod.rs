@@ -334,21 +334,53 @@ impl EquilibriumMap {
         // bar index: its rest length measures the change, the fall-back
         // restores it
         let mut saved: [Vec<Option<TissueLaw>>; 2] = Default::default();
+        // the plain split's two problems are independent — the nodal
+        // target is not the vertex problem's remainder, and neither network's
+        // columns depend on the other's laws — so they are solved at once,
+        // each factorisation on its own core, and their results taken in
+        // order below (the same numbers as one after the other)
+        let mut presolved = std::collections::VecDeque::new();
+        if networks == MapNetworks::Split {
+            let vertex_cols = columns(model, sets, u, false, true)?;
+            let nodal_cols = columns(model, sets, u, true, false)?;
+            let [_, vertex_gram, nodal_gram] = &mut *grams;
+            let storage = &mut self.storage;
+            let mut spare = FactorStorage::default();
+            let solve = |cols: &[columns::Column],
+                         target: &[f64],
+                         gram: &mut Option<OrderingState>,
+                         storage: &mut FactorStorage| {
+                (!cols.is_empty()).then(|| solve_forces(cols, target, variant, gram, storage))
+            };
+            let (vertex_forces, nodal_forces) = rayon::join(
+                || solve(&vertex_cols, &problems[0].2, vertex_gram, storage),
+                || solve(&nodal_cols, &problems[1].2, nodal_gram, &mut spare),
+            );
+            presolved.push_back((vertex_cols, vertex_forces));
+            presolved.push_back((nodal_cols, nodal_forces));
+        }
         let mut problems = std::collections::VecDeque::from(problems);
         let mut correction = false;
         while let Some((nodal, vertex, mut target)) = problems.pop_front() {
             if let (true, false, Some(extra), true) = (nodal, vertex, &unmatched, balanced) {
                 target.iter_mut().zip(extra).for_each(|(t, e)| *t += e);
             }
-            let cols = columns(model, sets, u, nodal, vertex)?;
+            let (cols, solved) = match presolved.pop_front() {
+                Some(done) => done,
+                None => (columns(model, sets, u, nodal, vertex)?, None),
+            };
             if !cols.is_empty() {
                 let kind = match (nodal, vertex) {
                     (true, true) => 0,
                     (false, true) => 1,
                     _ => 2,
                 };
-                let forces =
-                    solve_forces(&cols, &target, variant, &mut grams[kind], &mut self.storage)?;
+                let forces = match solved {
+                    Some(forces) => forces?,
+                    None => {
+                        solve_forces(&cols, &target, variant, &mut grams[kind], &mut self.storage)?
+                    }
+                };
                 if !correction {
                     report.feasible &= forces.consistent;
                     report.bars += cols.len();
