@@ -341,6 +341,7 @@ impl EquilibriumMap {
         // order below (the same numbers as one after the other)
         let mut presolved = std::collections::VecDeque::new();
         if networks == MapNetworks::Split {
+            debug_assert!(matches!(problems[..], [(false, true, _), (true, false, _)]));
             let vertex_cols = columns(model, sets, u, false, true)?;
             let nodal_cols = columns(model, sets, u, true, false)?;
             let [_, vertex_gram, nodal_gram] = &mut *grams;
