@@ -852,11 +852,7 @@ fn scaling_child(
     let options = monolayer::solver::LinearOptions {
         ordering: scaling::parse_ordering(ordering).ok_or("unknown ordering")?,
         factor: scaling::parse_factor(factor).ok_or("unknown factor")?,
-        precision: if mixed {
-            monolayer::solver::Precision::Mixed
-        } else {
-            monolayer::solver::Precision::Double
-        },
+        precision: precision(mixed),
         threads: scaling::parse_threads(threads)
             .ok_or("unknown factor threads (auto, one, pool)")?,
     };
@@ -865,17 +861,22 @@ fn scaling_child(
     Ok(())
 }
 
+/// The factor's arithmetic of the bench's `--mixed-precision` flag.
+fn precision(mixed: bool) -> monolayer::solver::Precision {
+    if mixed {
+        monolayer::solver::Precision::Mixed
+    } else {
+        monolayer::solver::Precision::Double
+    }
+}
+
 fn equilibrium_child(
     side: usize,
     newton_only: bool,
     mixed: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let linear = monolayer::solver::LinearOptions {
-        precision: if mixed {
-            monolayer::solver::Precision::Mixed
-        } else {
-            monolayer::solver::Precision::Double
-        },
+        precision: precision(mixed),
         ..Default::default()
     };
     let row = crate::bench::equilibrium::equilibrium_row(

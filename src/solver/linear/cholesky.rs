@@ -601,14 +601,11 @@ impl SparseCholesky {
     /// matrix is not numerically positive definite.
     fn try_factor(&mut self, values: &[f64]) -> bool {
         let t = Instant::now();
-        // storage handed on ([`SparseCholesky::take_storage`]): allocated anew
+        // storage handed on ([`SparseCholesky::take_storage`]): allocated
+        // anew (a no-op for storage of the factor's size)
         let len = self.symbolic.len_val();
-        if self.precision == Precision::Mixed {
-            self.l32.resize(len, 0.0);
-        } else {
-            self.l_values.resize(len, 0.0);
-        }
         let ok = if self.precision == Precision::Mixed {
+            self.l32.resize(len, 0.0);
             self.a64.clear();
             self.a64.extend_from_slice(values);
             self.a32.clear();
@@ -622,6 +619,7 @@ impl SparseCholesky {
                 &mut self.workspace,
             )
         } else {
+            self.l_values.resize(len, 0.0);
             let mat = SparseColMatRef::new(self.pattern.as_ref(), values);
             numeric_llt(
                 &self.symbolic,
