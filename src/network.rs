@@ -246,6 +246,38 @@ impl<const D: usize> BarNetworkN<D> {
             loads,
         })
     }
+
+    /// [`BarNetworkN::build`] after a change to the network (bars added,
+    /// supports, loads, the time step): the bars `previous` already had —
+    /// the first ones of [`BarNetworkN::bars`], in order — keep their laws'
+    /// committed history (a creeping or contracting bar goes on from where
+    /// its last committed step left it; the time step and scheme are this
+    /// network's), bars added since start theirs as [`BarNetworkN::build`]
+    /// does. Fewer bars than `previous` had, or a bar whose law is not the
+    /// one it had, is [`SetupError::NotAContinuation`].
+    pub fn rebuild(&self, previous: &NetworkSystem<D>) -> Result<NetworkSystem<D>, SetupError> {
+        let old = previous.system.model()[previous.bars].elements();
+        if self.bars.len() < old.len() {
+            return Err(SetupError::NotAContinuation {
+                bar: self.bars.len(),
+                why: "was removed",
+            });
+        }
+        let mut next = self.build()?;
+        let new = next
+            .system
+            .elements_mut(next.bars)
+            .expect("the bar set belongs to the system just built");
+        for (bar, (new, old)) in new.iter_mut().zip(old).enumerate() {
+            if !new.law.continue_from(&old.law) {
+                return Err(SetupError::NotAContinuation {
+                    bar,
+                    why: "has another law",
+                });
+            }
+        }
+        Ok(next)
+    }
 }
 
 impl BarNetwork {

@@ -70,6 +70,17 @@ pub enum SetupError {
         /// Why.
         source: monolayer_elements::law::LawError,
     },
+    /// A network rebuilt after a change is not the previous one with bars
+    /// appended (see [`crate::network::BarNetworkN::rebuild`]).
+    #[error(
+        "bar {bar} {why}: a rebuild keeps the history of the bars the previous system had, in their order"
+    )]
+    NotAContinuation {
+        /// The first bar that does not match.
+        bar: usize,
+        /// How it differs.
+        why: &'static str,
+    },
     /// A value was given for a DOF that is not constrained (the unknowns
     /// were fixed when the system was built).
     #[error("DOF {0} is not constrained: a value can be prescribed only to a constrained DOF")]

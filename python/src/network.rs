@@ -4,8 +4,9 @@
 //! The network keeps its current positions and, once solved, its system
 //! (pattern, ordering and symbolic analysis reused by every later solve;
 //! the laws' history moved on by `commit`). A change to the network (bars,
-//! supports, loads, time step) drops the system: the next solve builds it
-//! afresh from the current positions, and rate laws restart their history.
+//! supports, loads, time step) marks the system stale: the next use
+//! rebuilds it at the current positions ([`BarNetworkN::rebuild`]), the
+//! bars it had keeping their laws' committed history.
 
 use monolayer::elements::check::{self, Bounds};
 use monolayer::elements::law::Material;
@@ -24,7 +25,8 @@ type Ints<'py> = Bound<'py, PyArray1<i64>>;
 
 /// A network in the plane or in space, and its system once built (in a
 /// mutex only to be `Sync`, as a Python object must: every access is
-/// through `&mut`, which never locks).
+/// through `&mut`, which never locks). A stale system (the network changed
+/// since) is kept for the history its bars hand on.
 enum Net {
     Plane(BarNetworkN<2>, Option<Mutex<NetworkSystem<2>>>),
     Space(BarNetworkN<3>, Option<Mutex<NetworkSystem<3>>>),
@@ -55,6 +57,8 @@ pub struct NetworkCore {
     net: Net,
     /// The current state `[x0, y0, (z0,) x1, …]`.
     u: Vec<f64>,
+    /// Whether the network changed since its system was built.
+    stale: bool,
 }
 
 fn network_error(py: Python<'_>, message: impl Into<String>) -> PyErr {
@@ -140,20 +144,37 @@ impl NetworkCore {
         self.u.len() / self.dim()
     }
 
-    /// The built system (built now if the network changed).
+    /// The built system: built now, at the current positions, if there is
+    /// none or the network changed (the bars it had keep their history).
     fn ensure_built(&mut self, py: Python<'_>) -> PyResult<()> {
+        let (u, stale, d) = (&self.u, self.stale, self.dim());
         with_net!(self, |net, sys| {
-            if sys.is_none() {
+            if sys.is_none() || stale {
+                // new bars' laws start at the current lengths; every bar's
+                // rest length and every support's value are explicit
+                for (node, x) in net.nodes.iter_mut().zip(u.chunks(d)) {
+                    node.copy_from_slice(x);
+                }
+                let next = match sys.as_mut() {
+                    None => net.build(),
+                    Some(previous) => net.rebuild(
+                        previous
+                            .get_mut()
+                            .unwrap_or_else(std::sync::PoisonError::into_inner),
+                    ),
+                };
                 *sys = Some(Mutex::new(
-                    net.build().map_err(|e| network_error(py, e.to_string()))?,
+                    next.map_err(|e| network_error(py, e.to_string()))?,
                 ));
             }
-            Ok(())
-        })
+            Ok::<_, PyErr>(())
+        })?;
+        self.stale = false;
+        Ok(())
     }
 
     fn changed(&mut self) {
-        with_net!(self, |_net, sys| *sys = None)
+        self.stale = true;
     }
 
     /// `values` (flat, `D` per node) as an `(n, D)` array.
@@ -222,11 +243,16 @@ impl NetworkCore {
                 ));
             }
         };
-        Ok(Self { net, u })
+        Ok(Self {
+            net,
+            u,
+            stale: false,
+        })
     }
 
-    /// Adds bars (`pairs` `(m, 2)`; `k`, `rest` (NaN: the initial length)
-    /// and every parameter of `law` one value per bar).
+    /// Adds bars (`pairs` `(m, 2)`; `k`, `rest` (NaN: the bar's length at
+    /// the current positions, stress-free) and every parameter of `law`
+    /// one value per bar).
     fn add_bars(
         &mut self,
         py: Python<'_>,
@@ -271,6 +297,15 @@ impl NetworkCore {
                 "every per-bar array must have one value per bar",
             ));
         }
+        let d = self.dim();
+        let length = |i: usize, j: usize| {
+            let (a, b) = (&self.u[d * i..d * i + d], &self.u[d * j..d * j + d]);
+            a.iter()
+                .zip(b)
+                .map(|(p, q)| (p - q) * (p - q))
+                .sum::<f64>()
+                .sqrt()
+        };
         let mut bars = Vec::with_capacity(m);
         for b in 0..m {
             let (i, j) = (ends[2 * b], ends[2 * b + 1]);
@@ -284,7 +319,11 @@ impl NetworkCore {
                 i,
                 j,
                 k: k[b],
-                rest: Some(rest[b]).filter(|r| !r.is_nan()),
+                rest: Some(if rest[b].is_nan() {
+                    length(i, j)
+                } else {
+                    rest[b]
+                }),
                 material: material(py, law, &values, b)?,
             });
         }

@@ -146,6 +146,29 @@ impl AnyLaw {
         }
     }
 
+    /// Takes over `old`'s history — the committed state a time step starts
+    /// from (`L_n, l_n`; a Maxwell branch's `ε_n, σ_n`; a dashpot's `l_n`)
+    /// — when `old` is the same law; this law's parameters, time step and
+    /// scheme stay. Returns whether the variants matched (an elastic bar
+    /// has no history: `true`, nothing taken).
+    pub fn continue_from(&mut self, old: &AnyLaw) -> bool {
+        match (self, old) {
+            (AnyLaw::Elastic(_), AnyLaw::Elastic(_)) => {}
+            (AnyLaw::Active(new), AnyLaw::Active(old)) => {
+                (new.rest, new.length) = (old.rest, old.length)
+            }
+            (AnyLaw::PowerLaw(new), AnyLaw::PowerLaw(old)) => {
+                (new.rest, new.length) = (old.rest, old.length)
+            }
+            (AnyLaw::Maxwell(new), AnyLaw::Maxwell(old)) => {
+                (new.strain, new.stress) = (old.strain, old.stress)
+            }
+            (AnyLaw::Dashpot(new), AnyLaw::Dashpot(old)) => new.length = old.length,
+            _ => return false,
+        }
+        true
+    }
+
     /// The static bar force of a rest-length law in its committed state at
     /// length `l`: `k (l/L − 1)/L` (`None` for Maxwell and dashpot).
     pub fn static_tension(&self, l: f64) -> Option<f64> {
