@@ -78,10 +78,25 @@ impl SparseLdlt {
     /// its 1×1 and 2×2 diagonal blocks (Sylvester's law of inertia);
     /// `None` if a pivot is zero or not finite (a singular matrix).
     fn count_negative(&self) -> Option<usize> {
-        let SymbolicCholeskyRaw::Supernodal(sn) = self.analysis.symbolic.raw() else {
-            return None;
-        };
         let values = &self.analysis.l_values;
+        let sn = match self.analysis.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sn) => sn,
+            // a factor without off-diagonal work (a diagonal matrix, one
+            // unknown) is simplicial whatever was asked: faer factorises it
+            // as `LDLᵀ` without pivoting, `D` first in each column
+            SymbolicCholeskyRaw::Simplicial(simplicial) => {
+                let col_ptr = simplicial.col_ptr();
+                let mut negative = 0;
+                for j in 0..col_ptr.len() - 1 {
+                    let d = values[col_ptr[j]];
+                    if !(d.is_finite() && d != 0.0) {
+                        return None;
+                    }
+                    negative += usize::from(d < 0.0);
+                }
+                return Some(negative);
+            }
+        };
         let (begin, end) = (sn.supernode_begin(), sn.supernode_end());
         let (val_ptr, row_ptr) = (sn.col_ptr_for_val(), sn.col_ptr_for_row_idx());
         let mut negative = 0;
@@ -182,5 +197,57 @@ impl LinearSolver for SparseLdlt {
 
     fn negative_eigenvalues(&self) -> Option<usize> {
         self.negative
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::sparse::SymbolicSparseColMat;
+
+    /// `LBLᵀ` of an `n × n` lower-triangle CSC matrix: the solution of
+    /// `A x = b` and the negative eigenvalues counted.
+    fn solve(
+        n: usize,
+        col_ptr: Vec<usize>,
+        rows: Vec<usize>,
+        values: &[f64],
+        b: &[f64],
+    ) -> (Vec<f64>, Option<usize>) {
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
+        let mut ldlt = SparseLdlt::new(pattern.as_ref()).unwrap();
+        assert_eq!(ldlt.factorize(values, &[], false), Some(0.0));
+        let mut x = b.to_vec();
+        ldlt.solve_in_place(&mut x);
+        (x, ldlt.negative_eigenvalues())
+    }
+
+    #[test]
+    fn indefinite_matrices_are_solved_with_their_inertia() {
+        // one unknown, negative (faer's factor is simplicial here)
+        let (x, negative) = solve(1, vec![0, 1], vec![0], &[-0.25], &[1.0]);
+        assert_eq!((x, negative), (vec![-4.0], Some(1)));
+        // a diagonal matrix of mixed signs (simplicial too)
+        let (x, negative) = solve(
+            3,
+            vec![0, 1, 2, 3],
+            vec![0, 1, 2],
+            &[2.0, -4.0, 0.5],
+            &[1.0; 3],
+        );
+        assert_eq!((x, negative), (vec![0.5, -0.25, 2.0], Some(1)));
+        // [[1, 2], [2, -1]]: eigenvalues ±√5, x = A⁻¹ [1, 1] = [0.6, 0.2]
+        let (x, negative) = solve(
+            2,
+            vec![0, 2, 3],
+            vec![0, 1, 1],
+            &[1.0, 2.0, -1.0],
+            &[1.0, 1.0],
+        );
+        assert!(
+            (x[0] - 0.6).abs() < 1e-15 && (x[1] - 0.2).abs() < 1e-15,
+            "{x:?}"
+        );
+        assert_eq!(negative, Some(1));
     }
 }
