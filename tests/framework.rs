@@ -8,7 +8,7 @@ use approx::{abs_diff_eq, relative_eq};
 use monolayer::elements::law::Material;
 use monolayer::network::{Bar, BarNetwork, BarNetworkN};
 use monolayer::prelude::*;
-use monolayer::solver::ForceScale;
+use monolayer::solver::{ForceScale, FullStep, Newton, SparseLdlt};
 
 /// One bar along x, node 0 pinned, node 1 on a roller (y held), end force F.
 fn single_bar(k: f64, rest: f64, force: f64) -> BarNetwork {
@@ -225,6 +225,129 @@ fn indefinite_tangent_snap_through_is_handled_by_the_shift() {
         if keep.is_none() {
             assert_eq!(log.last().unwrap().shift, 0.0);
         }
+    }
+}
+
+/// The von Mises truss of the snap-through test under a load small enough
+/// (`p = 0.01`) for three equilibria of the apex height `y`: two stable
+/// ones (`y ≈ −0.529`, `y ≈ 0.466`) and an unstable one between them
+/// (`y ≈ 0.0537`, where the tangent is negative). Returns the network and
+/// the equilibrium residual `dW/dy` at `y`.
+fn three_equilibria_truss() -> (BarNetwork, impl Fn(f64) -> f64) {
+    let (h, k, p) = (0.5, 1.0, 0.01);
+    let mut net = BarNetwork::default();
+    net.node(-1.0, 0.0);
+    net.node(1.0, 0.0);
+    let apex = net.node(0.0, h);
+    let rest = (1.0f64 + h * h).sqrt();
+    for end in [0, 1] {
+        net.bars.push(Bar {
+            i: end,
+            j: apex,
+            k,
+            rest: Some(rest),
+            material: Material::Elastic,
+        });
+    }
+    net.pin(0).pin(1).hold(apex, 0).load(apex, [0.0, -p]);
+    let residual = move |y: f64| {
+        let l = (1.0 + y * y).sqrt();
+        2.0 * k * (l / rest - 1.0) / rest * (y / l) + p
+    };
+    (net, residual)
+}
+
+#[test]
+fn an_indefinite_solver_through_the_seam_reaches_the_unstable_equilibrium() {
+    // the seam's alternative linear solver: LBLᵀ takes the true Newton step
+    // on the negative tangent, the default (Cholesky, shifted; Armijo)
+    // descends to a stable state from the same start
+    let (net, residual) = three_equilibria_truss();
+    let start = {
+        let mut u = net.state();
+        u[5] = 0.08;
+        u
+    };
+    let mut sys = net.system().unwrap();
+    let ldlt = SparseLdlt::new(sys.assembler().pattern()).unwrap();
+    let mut plain = Newton::new(ldlt).with_line_search(FullStep);
+    let mut u = start.clone();
+    let report = sys.solve_with(&mut u, &mut plain, &mut ()).unwrap();
+    assert!(
+        abs_diff_eq!(residual(u[5]), 0.0, epsilon = 1e-12) && (0.05..0.06).contains(&u[5]),
+        "expected the unstable equilibrium y ≈ 0.0537, got y = {} ({report:?})",
+        u[5]
+    );
+    assert_eq!(report.negative_eigenvalues, Some(1), "{report:?}");
+    assert_eq!(report.shifted_iterations, 0, "{report:?}");
+    let mut u = start;
+    let report = sys
+        .solve(&mut u, &NewtonOptions::default(), &mut ())
+        .unwrap();
+    assert!(
+        abs_diff_eq!(residual(u[5]), 0.0, epsilon = 1e-12) && !(0.0..0.1).contains(&u[5]),
+        "the default should leave the unstable state: y = {} ({report:?})",
+        u[5]
+    );
+}
+
+#[test]
+fn a_step_test_alone_converges_to_the_closed_form() {
+    let (k, rest, force) = (3.0, 1.5, 0.4);
+    let net = single_bar(k, rest, force);
+    let mut sys = net.system().unwrap();
+    let mut u = net.state();
+    let options = NewtonOptions {
+        tolerances: Tolerances {
+            residual: None,
+            step: Some(1e-12),
+            ..Tolerances::default()
+        },
+        ..Default::default()
+    };
+    let report = sys.solve(&mut u, &options, &mut ()).unwrap();
+    assert_eq!(report.stop, Stop::Converged, "{report:?}");
+    let exact = rest + force * rest * rest / k;
+    let l = u[2] - u[0];
+    assert!(
+        relative_eq!(l, exact, max_relative = 1e-12),
+        "l = {l}, exact {exact}, {report:?}"
+    );
+}
+
+#[test]
+fn a_round_off_floor_is_an_equilibrium_only_while_the_forces_are_resolved() {
+    // a stiff bar (k = 10⁶ on unit coordinates): the relative 10⁻¹⁰ lies
+    // below the round-off of the residual; Newton stops at the floor with
+    // the tension right to 10⁻⁸
+    let force = 0.1;
+    let net = single_bar(1e6, 1.0, force);
+    let mut sys = net.build().unwrap();
+    let mut u = net.state();
+    let report = sys
+        .system
+        .solve(&mut u, &NewtonOptions::default(), &mut ())
+        .unwrap();
+    assert_eq!(report.stop, Stop::RoundOffFloor, "{report:?}");
+    assert!(relative_eq!(
+        sys.tensions(&u)[0],
+        force,
+        max_relative = 1e-8
+    ));
+    // k = 10¹⁵: the coordinates' round-off times the stiffness (0.2)
+    // exceeds the load, the floor is no equilibrium of it
+    for k in [1e13, 1e15] {
+        let net = single_bar(k, 1.0, force);
+        let mut sys = net.system().unwrap();
+        let mut u = net.state();
+        let error = sys
+            .solve(&mut u, &NewtonOptions::default(), &mut ())
+            .unwrap_err();
+        assert!(
+            matches!(error, SolveError::Unresolved { relative, .. } if relative > monolayer::solver::RESOLVED),
+            "k = {k}: {error:?}"
+        );
+        assert!(error.to_string().contains("rescale"), "{error}");
     }
 }
 

@@ -826,6 +826,7 @@ fn advance<P: Protocol + ?Sized>(
         SolveError::PatternMismatch
             | SolveError::InvalidOption { .. }
             | SolveError::StateLength { .. }
+            | SolveError::Cancelled { .. }
     );
     let Some(start) = start.filter(|_| recoverable && depth < protocol.max_cuts()) else {
         return Err(error);

@@ -19,7 +19,11 @@
 //! the stiffness), three iterations in a row that do not halve the
 //! smallest `‖g‖` seen mean the residual is round-off; Newton stops there
 //! and says so ([`super::Stop::RoundOffFloor`]) instead of running to its
-//! iteration limit.
+//! iteration limit — provided the residual there is within
+//! [`super::RESOLVED`] (10⁻⁴) of the gross force; a floor above that
+//! (a stiffness of 10¹⁵ on coordinates of order 1 turns their round-off
+//! into forces of 0.2) is [`super::SolveError::Unresolved`], not an
+//! equilibrium.
 
 /// What a convergence test sees at an iterate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -76,6 +80,8 @@ pub struct Tolerances {
     /// The scale of the residual test.
     pub force_scale: ForceScale,
     /// The last step `‖α δ‖₂ ≤ step · length_scale`; `None`: no step test.
+    /// With a residual test too, a start that meets it needs no step; alone,
+    /// it is met only after a step.
     pub step: Option<f64>,
     /// The length a step is measured against (1: the cell spacing).
     pub length_scale: f64,
@@ -151,9 +157,11 @@ impl ConvergenceTest for Tolerances {
         let residual_ok = self
             .residual
             .is_none_or(|_| p.residual_norm <= self.residual_tolerance(p));
-        let step_ok = self
-            .step
-            .is_none_or(|s| p.last_step <= s * self.length_scale);
+        // a start that meets the residual test needs no step; a step test
+        // alone has nothing to judge before the first step
+        let step_ok = self.step.is_none_or(|s| {
+            p.last_step <= s * self.length_scale || (p.iteration == 0 && self.residual.is_some())
+        });
         if residual_ok && step_ok {
             Verdict::Converged
         } else {

@@ -27,6 +27,6 @@ pub use linear::{
 pub use modes::{ModeError, ModePenalty, Penalised, PenalisedSolver, SoftModes, soft_modes};
 pub use newton::{
     Iteration, MODIFIED_CONTRACTION, MODIFIED_FROM_UNKNOWNS, Newton, NewtonOptions, NewtonReport,
-    Observer, ROUND_OFF, SolveError, Stop, newton,
+    Observer, RESOLVED, ROUND_OFF, SolveError, Stop, newton,
 };
 pub use problem::Problem;

@@ -143,6 +143,14 @@ pub struct Iteration {
 pub trait Observer {
     /// Called once per iterate, after its step was chosen.
     fn iteration(&mut self, it: &Iteration);
+
+    /// Whether to stop now, asked before each iteration after the first:
+    /// `true` ends the solve with [`SolveError::Cancelled`], the state at
+    /// the last accepted iterate (an interrupt from the user, a deadline).
+    /// Default: never.
+    fn cancelled(&mut self) -> bool {
+        false
+    }
 }
 
 impl Observer for () {
@@ -178,7 +186,8 @@ pub enum Stop {
     /// [`ROUND_OFF`]: three iterations in a row did not halve the smallest
     /// `‖g‖₂` seen below it, or no step fraction decreased the energy
     /// there) before the convergence test was met: the tolerance asked lies
-    /// below what `f64` resolves.
+    /// below what `f64` resolves. A floor above [`RESOLVED`] of the gross
+    /// force is not an equilibrium but [`SolveError::Unresolved`].
     RoundOffFloor,
 }
 
@@ -278,6 +287,57 @@ pub enum SolveError {
     /// The linear solver was analysed for another pattern.
     #[error("the linear solver was analysed for another sparsity pattern")]
     PatternMismatch,
+    /// The observer asked to stop ([`Observer::cancelled`]).
+    #[error("cancelled before Newton iteration {iteration}")]
+    Cancelled {
+        /// The iteration that was not started.
+        iteration: usize,
+    },
+    /// The round-off floor lies above [`RESOLVED`] of the gross force: the
+    /// stiffness times the coordinates' round-off is of the order of the
+    /// forces themselves, so no state in `f64` is an equilibrium of them.
+    #[error(
+        "Newton reached its round-off floor at iteration {iteration} with ‖g‖ = {residual:.3e}, {relative:.1e} of the gross force {gross:.3e}: the forces are below what double precision resolves here (the stiffness times the coordinates' round-off); rescale the problem (lengths near 1, stiffnesses near the forces)"
+    )]
+    Unresolved {
+        /// At which iteration.
+        iteration: usize,
+        /// The residual norm there.
+        residual: f64,
+        /// The gross force `‖Σ_e |g_e|‖₂`.
+        gross: f64,
+        /// `residual / gross`.
+        relative: f64,
+    },
+}
+
+/// The largest residual, relative to the gross force, that a stop at the
+/// round-off floor ([`Stop::RoundOffFloor`]) still reports as an
+/// equilibrium: four digits of the force balance. Above it — unless the
+/// residual is itself the round-off of forces that vanish, `≤ 10⁴ ε` in
+/// the program's force unit (a stress-free state) — the floor is
+/// [`SolveError::Unresolved`]: e.g. a bar of stiffness `10¹⁵` between
+/// coordinates of order 1 under a load of `0.1` turns the coordinates'
+/// round-off into forces larger than the load, and the "equilibrium" it
+/// stops at has no tension at all.
+pub const RESOLVED: f64 = 1e-4;
+
+/// A stop at the round-off floor with residual `residual` and gross force
+/// `gross`: an equilibrium while the residual is within [`RESOLVED`] of
+/// the gross force, is the round-off of vanishing forces, or the problem
+/// reports no gross force; else the error.
+fn at_floor(iteration: usize, residual: f64, gross: Option<f64>) -> Result<(), SolveError> {
+    match gross {
+        Some(gross) if residual > RESOLVED * gross && residual > ROUND_OFF * f64::EPSILON => {
+            Err(SolveError::Unresolved {
+                iteration,
+                residual,
+                gross,
+                relative: residual / gross,
+            })
+        }
+        _ => Ok(()),
+    }
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -497,7 +557,7 @@ where
     let (mut g, mut values, mut delta, mut trial) =
         (vec![0.0; n], vec![0.0; nnz], vec![0.0; n], vec![0.0; n]);
     let mut g_trial = vec![0.0; n];
-    let mut last_step = 0.0;
+    let mut last_step = f64::INFINITY;
     let mut last_residual = f64::INFINITY;
     let (mut shifted_iterations, mut cut_iterations, mut factorizations) = (0, 0, 0);
     // the smallest ‖g‖₂ so far, and the iterations since it last halved
@@ -521,6 +581,9 @@ where
             negative_eigenvalues: negative,
         };
     for iteration in 0.. {
+        if iteration > 0 && observer.cancelled() {
+            return Err(SolveError::Cancelled { iteration });
+        }
         // a kept factorisation is used while the residual contracts by `c`
         let reuse = match (keep, kept) {
             (Some(c), true) => {
@@ -567,7 +630,9 @@ where
             last_step,
         };
         let negative = newton.linear.negative_eigenvalues();
+        // ∞ without a residual test: then no residual is "within" it
         let g_tol = newton.convergence.residual_tolerance(&progress);
+        let within = |r: f64| g_tol.is_finite() && r <= g_tol;
         if newton.convergence.verdict(&progress) == Verdict::Converged {
             observer.iteration(&it);
             return Ok(report(
@@ -578,7 +643,7 @@ where
                 negative,
             ));
         }
-        if residual_norm <= 1e-3 * g_tol {
+        if within(1e3 * residual_norm) {
             observer.iteration(&it);
             return Ok(report(
                 &it,
@@ -592,6 +657,7 @@ where
         // this small
         if since_best >= STALLED && residual_norm <= floor {
             observer.iteration(&it);
+            at_floor(iteration, residual_norm, gross)?;
             return Ok(report(
                 &it,
                 Stop::RoundOffFloor,
@@ -659,7 +725,7 @@ where
         // singular) direction, along which further steps only wander
         // without moving the residual. Converged.
         let stagnant = residual_norm >= 0.5 * last_residual;
-        if residual_norm <= g_tol && stagnant && slope.abs() <= slack {
+        if within(residual_norm) && stagnant && slope.abs() <= slack {
             observer.iteration(&it);
             return Ok(report(
                 &it,
@@ -682,7 +748,10 @@ where
             observer.iteration(&it);
             // no fraction decreases the energy: at the round-off floor (or
             // already within tolerance) that is the floor, not a failure
-            if residual_norm <= floor.max(g_tol) {
+            if residual_norm <= floor || within(residual_norm) {
+                if !within(residual_norm) {
+                    at_floor(iteration, residual_norm, gross)?;
+                }
                 return Ok(report(
                     &it,
                     Stop::RoundOffFloor,
