@@ -104,7 +104,13 @@ impl Errors {
 /// Relative error `‖a − b‖∞ / max(‖a‖∞, ‖b‖∞)`, 0 when both are zero, NaN
 /// when either holds a NaN.
 pub fn relative_error(a: &[f64], b: &[f64]) -> f64 {
-    let (mut num, mut den) = (0.0f64, 0.0f64);
+    relative_error_above(a, b, 0.0)
+}
+
+/// [`relative_error`] against at least `floor`: `‖a − b‖∞ / max(‖a‖∞,
+/// ‖b‖∞, floor)`.
+pub fn relative_error_above(a: &[f64], b: &[f64], floor: f64) -> f64 {
+    let (mut num, mut den) = (0.0f64, floor);
     for (&x, &y) in a.iter().zip(b) {
         if !(x.is_finite() && y.is_finite()) {
             return f64::NAN;
@@ -171,9 +177,24 @@ pub fn check_at<E: Element>(e: &E, u: &[f64]) -> Errors {
         energy_hand_ad,
         residual_ad_full: relative_error(&buf.g_ad, &buf.g_full),
         tangent_ad_full: relative_error(&buf.h_ad, &buf.h_full),
-        residual_ad_fd: relative_error(&buf.g_ad, &buf.g_fd),
+        // at a stress-free state the residual is 0 and a difference
+        // quotient's round-off is all there is: measured against the
+        // residual the tangent gives over the difference step too
+        residual_ad_fd: relative_error_above(&buf.g_ad, &buf.g_fd, fd_residual_floor(&buf.h_ad, u)),
         tangent_ad_fd: relative_error(&buf.h_ad, &buf.h_fd),
     }
+}
+
+/// The smallest residual a difference quotient of the energy is judged
+/// against: the one the tangent `h` (`n × n`) gives to a displacement of
+/// `10⁻³ max(1, ‖u‖∞)`, `‖h‖∞ · 10⁻³ max(1, ‖u‖∞)`. The quotient's
+/// truncation error, `(10⁻⁵ |u|)² W‴/6`, is then `~10⁻⁸` of it, where
+/// against a vanishing residual (a stress-free state) it would be all
+/// there is.
+fn fd_residual_floor(h: &[f64], u: &[f64]) -> f64 {
+    let h_max = h.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let u_max = u.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    h_max * 1e-3 * u_max
 }
 
 struct Buffers {
@@ -384,6 +405,40 @@ mod tests {
         // and the same element without the defect passes
         let ok = check_states("ok", [(&e.0, &u[..])]);
         assert!(ok.passes(&Bounds::default()), "{ok}");
+    }
+
+    #[test]
+    fn a_stress_free_bar_passes_and_a_wrong_residual_there_is_caught() {
+        // zero residual: the difference quotient's round-off is measured
+        // against the tangent's scale, not against 0
+        let e = NodalBar::new(Elastic::new(3.0, 1.25));
+        let u = [0.1, 0.2, 0.85, 1.2]; // length 1.25
+        let report = check_states("stress-free", [(&e, &u[..])]);
+        assert!(report.passes(&Bounds::default()), "{report}");
+        assert!(report.worst.residual_ad_fd < 1e-7, "{report}");
+        // a bar whose energy is off by a small linear term has a residual
+        // the differences see at the same state
+        let off = check_at(&Shifted(e), &u);
+        assert!(off.residual_ad_fd > 1e-4, "{off:?}");
+    }
+
+    /// A bar with `10⁻⁵ x₀` added to its energy but not to its AD
+    /// residual: a residual error at the stress-free state.
+    struct Shifted(NodalBar<Elastic>);
+
+    impl Element for Shifted {
+        fn name(&self) -> &'static str {
+            "shifted"
+        }
+        fn ndofs(&self) -> usize {
+            4
+        }
+        fn energy<D: crate::Scalar>(&self, u: &[D]) -> D {
+            self.0.energy(u) + u[0] * 1e-5
+        }
+        fn evaluate_ad(&self, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64 {
+            self.0.evaluate_ad(u, g, h)
+        }
     }
 
     #[test]
