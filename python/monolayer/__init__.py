@@ -86,6 +86,45 @@ def columns():
     return _native.columns_markdown()
 
 
+def _plain(value):
+    """``value`` with numpy scalars and arrays (as a sweep over
+    ``np.arange`` gives them) turned into Python's own ints, floats, bools
+    and lists, inside lists and dicts too."""
+    try:
+        import numpy as np
+    except ImportError:  # pragma: no cover - numpy is a dependency
+        return value
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()]
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def _integer(name, value, low, high=None, span=None):
+    """``value`` as an int ≥ ``low`` (and < ``high``; numpy integers too, not
+    a bool or a float), else :class:`SceneError` naming ``name`` and the
+    range (``span``, or ``≥ low``)."""
+    value = _plain(value)
+    if isinstance(value, bool) or not isinstance(value, int) or value < low or (high is not None and value >= high):
+        raise SceneError(f"{name} {value!r}: expected an integer {span or f'≥ {low}'}")
+    return value
+
+
+def _seed(seed):
+    """The seed as the scene takes it (``geometry.seed``, an integer in
+    ``[0, 2^63)``), or ``None``."""
+    return None if seed is None else _integer("seed", seed, 0, 2**63, "in [0, 2^63)")
+
+
 def _override_strings(overrides):
     """``{"table.key": value}`` (nested dicts flattened) as ``--set``
     strings, each value a TOML literal."""
@@ -101,7 +140,7 @@ def _override_strings(overrides):
             if isinstance(v, dict):
                 walk(key, v)
             else:
-                flat.append(f"{key}={_native.toml_literal(key, v)}")
+                flat.append(f"{key}={_native.toml_literal(key, _plain(v))}")
 
     walk("", overrides)
     return flat
@@ -112,7 +151,7 @@ def _scene_args(scene):
     if scene is None:
         return DEFAULT_SCENE, None
     if isinstance(scene, dict):
-        return "from a dict", _native.toml_text(scene)
+        return "from a dict", _native.toml_text(_plain(scene))
     if isinstance(scene, os.PathLike):
         return os.fspath(scene), None
     if isinstance(scene, str):
@@ -177,7 +216,8 @@ def run(
         written in the file, and an error names the override.
         ``monolayer.keys()`` lists every key.
     seed
-        The perturbation's seed (``--seed``; ``geometry.seed``).
+        The perturbation's seed (``--seed``; ``geometry.seed``): an integer
+        in ``[0, 2^63)``, numpy integers included.
     progress
         ``True``: a progress line on stderr; ``False``: none; a callable
         ``f(step, total, iterations, residual)`` is called after every
@@ -208,12 +248,18 @@ def run(
     """
     name, text = _scene_args(scene)
     sets = _override_strings(overrides)
-    if seed is not None and not (isinstance(seed, int) and 0 <= seed < 2**64):
-        raise SceneError(f"seed {seed!r}: expected an integer in [0, 2^64)")
-    if isinstance(frames, (list, tuple, range)):
-        frames = [int(s) for s in frames]
-    elif frames is not None and frames != "all":
-        raise SceneError('frames: expected None, "all" or a list of step numbers')
+    seed = _seed(seed)
+    if isinstance(frames, str):
+        if frames != "all":
+            raise SceneError(f'frames {frames!r}: expected None, "all" or a list of step numbers')
+    elif frames is not None:
+        try:
+            frames = [_integer("frames: step", s, 1) for s in _plain(list(frames))]
+        except TypeError:
+            raise SceneError('frames: expected None, "all" or a list of step numbers') from None
+    if frames_every is not None:
+        frames_every = _integer("frames_every", frames_every, 0)
+    max_memory = _memory(max_memory)
     if progress is True:
         progress = _Progress(Path(name).stem if text is None else name)
     elif progress is False:
@@ -223,20 +269,10 @@ def run(
     temporary = out is None
     folder = Path(tempfile.mkdtemp(prefix="monolayer-")) if temporary else Path(out)
     try:
-        summary_text, kept = _native.run_scene(
-            name,
-            str(folder),
-            text=text,
-            sets=sets,
-            seed=seed,
-            frames=frames,
-            progress=progress,
-            force=force,
-            time_limit=time_limit,
-            max_memory=max_memory,
-            formats=formats,
-            frames_every=frames_every,
-        )
+        summary_text, kept = _run_native(name, folder, temporary, text=text, sets=sets, seed=seed,
+                                         frames=frames, progress=progress, force=force,
+                                         time_limit=time_limit, max_memory=max_memory,
+                                         formats=formats, frames_every=frames_every)
         summary = json.loads(summary_text)
         series = read_series(folder / "series.csv", as_frame=as_frame)
         times = dict(zip(_column(series, "step"), _column(series, "time")))
@@ -253,11 +289,35 @@ def _column(series, name):
     return [v.item() if hasattr(v, "item") else v for v in list(values)]
 
 
+def _memory(max_memory):
+    """``max_memory`` (bytes) checked: ``None`` or a finite number > 0."""
+    max_memory = _plain(max_memory)
+    if max_memory is None:
+        return None
+    if isinstance(max_memory, bool) or not isinstance(max_memory, (int, float)) or not 0 < max_memory < float("inf"):
+        raise SceneError(f"max_memory {max_memory!r}: expected a number of bytes > 0")
+    return max_memory
+
+
+def _run_native(name, folder, temporary, **args):
+    """``_native.run_scene`` into ``folder``; for a temporary folder (removed
+    afterwards) an error's ``out`` is ``None`` and its message says so."""
+    try:
+        return _native.run_scene(name, str(folder), **args)
+    except (RunError, KeyboardInterrupt) as e:
+        if not temporary:
+            raise
+        note = "(out=None: the run's temporary folder is removed; pass out= to keep it)"
+        if isinstance(e, RunError):
+            raise RunError(f"{e} {note}", step=e.step, out=None) from None
+        raise KeyboardInterrupt(f"{e} {note}") from None
+
+
 def scene_file(scene=None, overrides=None, seed=None):
     """The scene file (TOML text) a run of ``scene`` with ``overrides``
     and ``seed`` would run (arguments as in :func:`run`)."""
     name, text = _scene_args(scene)
-    return _native.scene_file(name, text=text, sets=_override_strings(overrides), seed=seed)
+    return _native.scene_file(name, text=text, sets=_override_strings(overrides), seed=_seed(seed))
 
 
 def validate(scene=None, overrides=None, seed=None, max_memory=None, frames_every=None):
@@ -272,7 +332,7 @@ def validate(scene=None, overrides=None, seed=None, max_memory=None, frames_ever
         name,
         text=text,
         sets=_override_strings(overrides),
-        seed=seed,
-        max_memory=max_memory,
-        frames_every=frames_every,
+        seed=_seed(seed),
+        max_memory=_memory(max_memory),
+        frames_every=None if frames_every is None else _integer("frames_every", frames_every, 0),
     )

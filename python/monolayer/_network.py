@@ -26,10 +26,14 @@ def _per_item(name, value, count, dtype=np.float64):
     return np.ascontiguousarray(a)
 
 
-def _indices(name, value):
+def _indices(name, value, what="node indices"):
     a = np.asarray(value)
+    if a.size == 0:
+        a = a.astype(np.int64)
     if a.dtype.kind not in "iu":
-        raise NetworkError(f"{name} must hold integer node indices (got dtype {a.dtype})")
+        raise NetworkError(f"{name} must hold integer {what} (got dtype {a.dtype})")
+    if a.dtype.kind == "u" and a.size and a.max() > np.iinfo(np.int64).max:
+        raise NetworkError(f"{name}: {a.max()} is not an index")
     return np.ascontiguousarray(a.astype(np.int64, copy=False))
 
 
@@ -107,7 +111,8 @@ class Network:
 
         ``k``: the stiffness of the strain energy ``½ k (l/L − 1)²`` (a
         spring ``½ k_s (l − L)²`` is ``k = k_s L²``); ``rest``: the rest
-        length ``L`` (``None`` or NaN: the initial length, stress-free).
+        length ``L`` (``None`` or NaN: the bar's length at the current
+        positions, stress-free).
         ``law`` is one of the library's laws, with its parameters as
         keywords (each a scalar or one value per bar):
 
@@ -119,9 +124,15 @@ class Network:
         * ``"dashpot"`` (``eta``): a viscous branch.
 
         Rate laws advance by one θ-step of :meth:`set_time_step` per solve
-        and :meth:`commit`. Returns the new bars' indices.
+        and :meth:`commit`; a later change to the network (bars, supports,
+        loads, time step) keeps the history the existing bars have
+        committed. A rate law's tension is ``dW/dl`` of the step's
+        incremental energy (the rest length's dependence on ``l`` included),
+        not ``k ε / L``. Returns the new bars' indices.
         """
         pairs = _indices("pairs", pairs)
+        if pairs.size == 0:
+            pairs = pairs.reshape(0, 2)
         if pairs.ndim != 2 or pairs.shape[1] != 2:
             raise NetworkError(f"pairs has shape {pairs.shape}: expected (m, 2)")
         m = len(pairs)
@@ -140,13 +151,24 @@ class Network:
         """Holds DOFs: component ``components[i]`` of node ``nodes[i]``
         (``components=None``: every component of each node) at
         ``values[i]`` (``None`` or NaN: where it is now). A prescribed value
-        moves the node there at the next solve."""
+        moves the node there at the next solve. Fixing a DOF that is already
+        fixed sets its new value (a displacement ramped step by step); one
+        call naming a DOF twice with two values is an error."""
         nodes = _indices("nodes", nodes).ravel()
         if components is None:
             d = self.dim
             nodes, components = np.repeat(nodes, d), np.tile(np.arange(d), len(nodes))
+        else:
+            components = _indices("components", components, "components (0, 1 or 2)").ravel()
+            if components.size == 1:
+                components = np.full(len(nodes), components[0], dtype=np.int64)
         components = _per_item("components", components, len(nodes), dtype=np.int64)
         values = _per_item("values", np.nan if values is None else values, len(nodes))
+        seen = {}
+        for node, c, v in zip(nodes.tolist(), components.tolist(), values.tolist()):
+            w = seen.setdefault((node, c), v)
+            if not (w == v or (np.isnan(w) and np.isnan(v))):
+                raise NetworkError(f"node {node}, component {c} is given two values in one call: {w} and {v}")
         self._core.fix(np.ascontiguousarray(nodes), components, values)
 
     def add_loads(self, nodes, forces):
@@ -165,8 +187,18 @@ class Network:
         """Solves for equilibrium from the current positions with the
         library's Newton (converged when ``‖g‖₂ ≤ residual`` times the gross
         force ``‖Σ_e |g_e|‖₂``), the GIL released. Returns a
-        :class:`Solution`; raises :class:`ConvergenceError` (the positions
-        left at the last accepted iterate) if Newton fails."""
+        :class:`Solution` whose ``report["stop"]`` says why it stopped:
+        ``"Converged"``; ``"RoundOffFloor"`` when the residual cannot fall
+        further in double precision but is within 10⁻⁴ of the gross force
+        (stiff networks); ``"FarBelowTolerance"`` or ``"SoftDirection"``.
+        Raises :class:`ConvergenceError` (the positions left at the last
+        accepted iterate) if Newton fails — including a round-off floor
+        above 10⁻⁴ of the forces (stiffness times the coordinates' round-off
+        as large as the loads: rescale the problem). Ctrl-C stops the solve
+        between iterations (``KeyboardInterrupt``, the positions at the last
+        accepted iterate)."""
+        if isinstance(max_iterations, bool) or int(max_iterations) != max_iterations or max_iterations < 1:
+            raise NetworkError(f"max_iterations {max_iterations!r}: expected an integer ≥ 1")
         report = self._core.solve(float(residual), int(max_iterations), bool(line_search))
         tensions, strains = self._core.bar_measures()
         return Solution(
@@ -203,7 +235,10 @@ class Network:
         """The tangent checker on every bar at the current positions:
         hand-derived vs AD vs central finite differences. Returns the worst
         relative errors and ``passes`` (exact paths within 1e-10, finite
-        differences within 1e-6)."""
+        differences within 1e-6; a residual is judged against at least the
+        one the tangent gives to a displacement of 10⁻³ of the coordinates,
+        so a stress-free bar passes). A network without bars has nothing to
+        check and does not pass."""
         return self._core.check_tangents()
 
     def tangent(self):

@@ -186,6 +186,27 @@ impl NetworkCore {
     }
 }
 
+/// Newton's observer for a solve with the GIL released: the residual
+/// history, and Python's signal handlers run between iterations (Ctrl-C
+/// stops the solve at the last accepted iterate).
+struct Watch<'a> {
+    history: &'a mut Vec<f64>,
+    interrupted: Option<PyErr>,
+}
+
+impl Observer for Watch<'_> {
+    fn iteration(&mut self, it: &Iteration) {
+        self.history.push(it.residual_norm);
+    }
+
+    fn cancelled(&mut self) -> bool {
+        if let Err(e) = Python::attach(|py| py.check_signals()) {
+            self.interrupted = Some(e);
+        }
+        self.interrupted.is_some()
+    }
+}
+
 /// The tensions and strains of a built network at `u`.
 fn bar_measures<const D: usize>(sys: &NetworkSystem<D>, u: &[f64]) -> (Vec<f64>, Vec<f64>) {
     (sys.tensions(u), sys.strains(u))
@@ -460,15 +481,20 @@ impl NetworkCore {
         let mut u = std::mem::take(&mut self.u);
         let mut history = Vec::new();
         let started = Instant::now();
+        let mut watch = Watch {
+            history: &mut history,
+            interrupted: None,
+        };
         let result = with_net!(self, |_net, sys| {
             let sys = built(sys);
-            py.detach(|| {
-                let mut observe = |it: &Iteration| history.push(it.residual_norm);
-                sys.system.solve(&mut u, &options, &mut observe)
-            })
+            py.detach(|| sys.system.solve(&mut u, &options, &mut watch))
         });
+        let interrupted = watch.interrupted.take();
         let seconds = started.elapsed().as_secs_f64();
         self.u = u;
+        if let Some(e) = interrupted {
+            return Err(e);
+        }
         let report = result.map_err(|e| {
             let history = history.clone();
             crate::error(

@@ -1,6 +1,9 @@
 """Bar networks from numpy arrays: statics a hand can check, the laws'
 time integration, tangents, errors."""
 
+import signal
+import time
+
 import numpy as np
 import pytest
 
@@ -178,3 +181,115 @@ def test_a_mechanism_raises_a_convergence_error():
         net.solve(max_iterations=20)
     assert isinstance(e.value, RuntimeError) and e.value.history is not None
     assert np.isfinite(net.positions).all()
+
+
+def creep(poke=None):
+    """A Maxwell bar under a dead load over 6 steps, `poke(net)` applied
+    before step 4: the end's position after each step."""
+    net = monolayer.Network([[0.0, 0.0], [1.0, 0.0]])
+    net.add_bars([[0, 1]], k=2.0, law="maxwell", eta=5.0)
+    net.fix([0, 0, 1], components=[0, 1, 1])
+    net.add_loads([1], [[0.3, 0.0]])
+    net.set_time_step(0.25)
+    xs = []
+    for n in range(6):
+        if n == 3 and poke is not None:
+            poke(net)
+        xs.append(net.solve().positions[1, 0])
+        net.commit()
+    return xs
+
+
+@pytest.mark.parametrize(
+    "poke",
+    [
+        lambda net: net.add_loads([1], [[0.0, 0.0]]),
+        lambda net: net.set_time_step(0.25),
+        lambda net: net.fix([0], components=[0]),
+    ],
+    ids=["a zero load", "the same time step", "a DOF fixed again"],
+)
+def test_a_change_to_the_network_keeps_the_committed_history(poke):
+    plain = creep()
+    assert np.all(np.diff(plain) > 0.01)  # it creeps at every step
+    assert creep(poke) == pytest.approx(plain, rel=1e-12)
+
+
+def test_a_bar_added_later_is_stress_free_at_the_current_positions():
+    net = monolayer.Network([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    net.positions = [[0.0, 0.0], [2.0, 0.0], [0.0, 1.0]]
+    net.add_bars([[0, 1]], k=1.0)
+    net.fix([0, 1, 2])
+    sol = net.solve()
+    assert sol.tensions[0] == 0.0 and sol.strains[0] == 0.0
+
+
+def test_forces_below_the_resolution_of_the_coordinates_are_an_error():
+    # k = 1e15 on unit coordinates: their round-off times the stiffness
+    # (0.2) exceeds the load; k = 1e6 is resolved to 1e-8
+    for k in (1e6, 1e15):
+        net = monolayer.Network([[0.0, 0.0], [1.0, 0.0]])
+        net.add_bars([[0, 1]], k=k)
+        net.fix([0])
+        net.fix([1], components=[1])
+        net.add_loads([1], [[0.1, 0.0]])
+        if k < 1e10:
+            assert net.solve().tensions[0] == pytest.approx(0.1, rel=1e-8)
+        else:
+            with pytest.raises(monolayer.ConvergenceError, match="rescale the problem"):
+                net.solve()
+
+
+def test_ctrl_c_stops_a_network_solve_between_iterations():
+    # a sheared lattice without diagonals: a mechanism Newton cannot solve
+    side = 150
+    i, j = np.meshgrid(np.arange(side), np.arange(side))
+    index = j * side + i
+    x = np.c_[(i + 0.5 * j).ravel(), (j * np.sqrt(3) / 2).ravel()]
+    pairs = np.r_[
+        np.c_[index[:, :-1].ravel(), index[:, 1:].ravel()],
+        np.c_[index[:-1].ravel(), index[1:].ravel()],
+    ]
+    net = monolayer.Network(x)
+    net.add_bars(pairs, k=1.0, rest=0.96)
+    net.fix(index[:, 0])
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.3)
+        started = time.perf_counter()
+        with pytest.raises(KeyboardInterrupt):
+            net.solve(max_iterations=2000)
+        assert time.perf_counter() - started < 3.0
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    assert np.isfinite(net.positions).all()
+
+
+def test_supports_and_empty_arrays_are_read_as_meant():
+    net = monolayer.Network([[0.0, 0.0], [1.0, 0.0]])
+    assert len(net.add_bars([], k=1.0)) == 0 and net.n_bars == 0
+    net.fix([])
+    with pytest.raises(monolayer.NetworkError, match="integer components"):
+        net.fix([1], components=[0.7])
+    with pytest.raises(monolayer.NetworkError, match="two values in one call"):
+        net.fix([1, 1], components=[0, 0], values=[1.2, 1.5])
+    with pytest.raises(monolayer.NetworkError, match="max_iterations"):
+        net.solve(max_iterations=-1)
+    # fixed again in a later call: the new value holds
+    net.add_bars([[0, 1]], k=1.0)
+    net.fix([0])
+    net.fix([1, 1], components=[0, 1], values=[1.2, 0.0])
+    net.fix([1], components=[0], values=[1.5])
+    assert net.solve().positions[1, 0] == 1.5
+
+
+def test_a_stress_free_network_passes_the_tangent_check():
+    net = monolayer.Network([[0.0, 0.0], [1.0, 0.0], [0.3, 0.8]])
+    net.add_bars([[0, 1], [1, 2], [0, 2]], k=[1.0, 2.0, 3.0])
+    report = net.check_tangents()
+    assert report["passes"] and report["residual_ad_fd"] < 1e-6, report

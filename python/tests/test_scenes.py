@@ -118,6 +118,31 @@ def test_an_override_changes_the_run_and_a_bad_one_names_itself(run_cli):
     assert p.returncode != 0 and p.stderr.strip() == f"error: {e.value}"
 
 
+def test_numpy_values_are_read_as_python_values_and_bad_arguments_named():
+    # a sweep over np.arange hands numpy integers and floats
+    a = monolayer.run("s5", overrides={"loading.steps": np.int64(3), "tissue.dt": np.float64(1.0)},
+                      seed=np.int64(2), progress=False)
+    b = monolayer.run("s5", overrides={"loading.steps": 3, "tissue.dt": 1.0}, seed=2, progress=False)
+    assert a.summary["final_reaction"] == b.summary["final_reaction"]
+    for bad, match in [
+        (dict(seed=2**63), r"seed .*\[0, 2\^63\)"),
+        (dict(seed=-1), r"seed -1"),
+        (dict(seed=True), r"seed True"),
+        (dict(frames_every=-1), r"frames_every -1"),
+        (dict(frames=[1.5]), r"frames: step 1.5"),
+        (dict(frames=np.array([0, 2])), r"frames: step 0"),
+        (dict(max_memory=float("nan")), r"max_memory nan"),
+    ]:
+        with pytest.raises(monolayer.SceneError, match=match):
+            monolayer.run("s5", overrides={"loading.steps": 2}, progress=False, **bad)
+    with pytest.raises(monolayer.SceneError, match=r"seed -1"):
+        monolayer.validate("s5", seed=-1)
+    # a failed run in a temporary folder says the folder is gone
+    with pytest.raises(monolayer.RunError) as e:
+        monolayer.run("s5", overrides={"loading.steps": 2}, max_memory=1, progress=False)
+    assert e.value.out is None and "pass out= to keep it" in str(e.value)
+
+
 def test_errors_carry_the_command_lines_messages(tmp_path, run_cli):
     with pytest.raises(monolayer.SceneError, match="unknown scene 'nope'"):
         monolayer.run("nope", progress=False)
