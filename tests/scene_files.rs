@@ -531,3 +531,203 @@ fn a_hexagonal_lattice_has_hexagonal_cells() {
     let run = run_stretch(&short).unwrap();
     assert!(run.steps.iter().all(|r| r.reaction > 0.0));
 }
+
+/// The scene text of built-in scene `name` with the grid's keys replaced
+/// by `nodes = "<csv>"`.
+fn from_file(name: &str, csv: &str) -> String {
+    let text = monolayer::run::template(name).unwrap().unwrap();
+    text.lines()
+        .filter(|l| {
+            !["grid =", "amplitude =", "seed =", "lattice ="]
+                .iter()
+                .any(|k| l.starts_with(k))
+        })
+        .map(|l| {
+            if l == "[geometry]" {
+                format!("[geometry]\nnodes = \"{csv}\"\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect()
+}
+
+/// A scene in a fresh folder: `scene.toml` (`text`) beside `pts.csv`
+/// (`csv`).
+fn scene_dir(tag: &str, text: &str, csv: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("monolayer-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("pts.csv"), csv).unwrap();
+    std::fs::write(dir.join("scene.toml"), text).unwrap();
+    dir
+}
+
+/// `x,y` lines of `points`, with a header.
+fn csv_of(points: &[[f64; 2]]) -> String {
+    let mut csv = String::from("x,y\n");
+    points
+        .iter()
+        .for_each(|p| csv += &format!("{:?},{:?}\n", p[0], p[1]));
+    csv
+}
+
+/// The grips of a file of centres are half its mean spacing wide, whatever
+/// its unit (not a band of 0.5 that held every node of a tissue 0.5
+/// wide); grips that share a node are an error of `validate` and `run`.
+#[test]
+fn the_grips_of_a_file_of_centres_follow_its_spacing() {
+    use monolayer::scenes::stretch::{grip_band, grips};
+    use monolayer::tissue::Tissue;
+    // 6 × 6 points 0.1 apart, perturbed by up to 0.02
+    let points: Vec<[f64; 2]> = (0..6)
+        .flat_map(|i| {
+            (0..6).map(move |j| {
+                [
+                    i as f64 * 0.1 + 0.01 * ((i + 2 * j) % 3) as f64,
+                    j as f64 * 0.1 + 0.01 * ((2 * i + j) % 3) as f64,
+                ]
+            })
+        })
+        .collect();
+    let mut text = from_file("s5", "pts.csv").replace("steps = 60", "steps = 2");
+    text = text.replace("stretch = 0.3", "stretch = 0.02");
+    for scale in [1.0, 1e3] {
+        let scaled: Vec<[f64; 2]> = points.iter().map(|p| p.map(|x| x * scale)).collect();
+        let dir = scene_dir("grips", &text, &csv_of(&scaled));
+        let Scene::Stretch(s) = load(&dir.join("scene.toml")).unwrap_or_else(|e| panic!("{e}"))
+        else {
+            panic!("a stretch")
+        };
+        let tissue = Tissue::new(s.centres.points(0, 0, 0.0, 0), s.spec.clone()).unwrap();
+        let band = grip_band(&s, &tissue) / scale;
+        assert!((0.04..0.06).contains(&band), "{band}");
+        let (_, moved, right) = grips(&s, &tissue);
+        let left = tissue.left_side(band * scale);
+        // a column each: the nodes of x < 0.03 and of x > 0.47
+        let column = |i: usize| (6 * i..6 * i + 6).collect::<Vec<_>>();
+        assert_eq!((left, right, moved), (column(0), column(5), column(5)));
+        let run = run_stretch(&s).unwrap_or_else(|e| panic!("{e}"));
+        assert!(run.steps.iter().all(|r| r.reaction > 0.0));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    // a strip narrower than its spacing: its middle column in both grips
+    let strip: Vec<[f64; 2]> = (0..8)
+        .flat_map(|j| {
+            let y = j as f64;
+            [[0.0, 2.0 * y], [0.5, 2.0 * y + 1.0], [1.0, 2.0 * y]]
+        })
+        .collect();
+    let dir = scene_dir("grips-strip", &text, &csv_of(&strip));
+    let Scene::Stretch(s) = load(&dir.join("scene.toml")).unwrap_or_else(|e| panic!("{e}")) else {
+        panic!("a stretch")
+    };
+    let e = run_stretch(&s).map(|_| ()).unwrap_err().to_string();
+    assert!(
+        e.starts_with("geometry.nodes: the left and right grips") && e.contains("share node"),
+        "{e}"
+    );
+    let dry = monolayer::run::dry_run(&Scene::Stretch(s), None, None)
+        .map(|_| ())
+        .unwrap_err();
+    assert!(dry.to_string().contains(&e), "{dry}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `wound.ablated_cells` is checked against the cells of a file's tissue
+/// (not its nodes), by `validate` as by `run`; a tissue of no cells is an
+/// error.
+#[test]
+fn a_wound_from_a_file_ablates_fewer_than_its_cells() {
+    let text = from_file("s7", "pts.csv")
+        .replace("contract_steps = 50", "contract_steps = 1")
+        .replace("ring_delay = 12", "ring_delay = 1")
+        .replace("heal_steps = 40", "heal_steps = 1");
+    let square = |n: usize| -> Vec<[f64; 2]> {
+        (0..n)
+            .flat_map(|j| {
+                (0..n).map(move |i| [i as f64 + 0.05 * ((i + 2 * j) % 3) as f64, j as f64])
+            })
+            .collect()
+    };
+    for (points, ablated, expected) in [
+        (square(2), 1, "the tissue has 0 cells"),
+        (square(6), 16, "16 cells ablated, the tissue has 16"),
+        (square(6), 35, "35 cells ablated, the tissue has 16"),
+    ] {
+        let text = text.replace("ablated_cells = 5", &format!("ablated_cells = {ablated}"));
+        let dir = scene_dir("wound-cells", &text, &csv_of(&points));
+        let scene = load(&dir.join("scene.toml")).unwrap_or_else(|e| panic!("{e}"));
+        let dry = monolayer::run::dry_run(&scene, None, None)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
+        let Scene::Wound(w) = scene else {
+            panic!("a wound")
+        };
+        let run = run_wound(&w, &mut |_, _, _, _| {})
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            run.starts_with("wound.ablated_cells: ") && run.contains(expected),
+            "{run}"
+        );
+        assert!(dry.contains(&run), "{dry}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    // fewer than its cells runs
+    let text = text.replace("ablated_cells = 5", "ablated_cells = 4");
+    let dir = scene_dir("wound-cells-ok", &text, &csv_of(&square(6)));
+    let Scene::Wound(w) = load(&dir.join("scene.toml")).unwrap() else {
+        panic!("a wound")
+    };
+    let run = run_wound(&w, &mut |_, _, _, _| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(run.ablated.len(), 4);
+    assert!(run.steps.last().unwrap().wound_ratio.is_finite());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A file of centres without a force scale of its own is solved against
+/// the problem's gross force: the same equilibria at a spacing of 0.1 and
+/// of 1e12 (an absolute scale of 1 was met there by the unrelaxed state,
+/// in no iteration).
+#[test]
+fn a_file_of_centres_is_solved_whatever_its_unit() {
+    let text = from_file("s5", "pts.csv");
+    // bars only (scale-free), no [newton] table
+    let text = text[..text.find("\n[newton]").unwrap()]
+        .replace("steps = 60", "steps = 2")
+        .replace("stretch = 0.3", "stretch = 0.02")
+        .replace("area_penalty = 5.0", "area_penalty = 0.0");
+    let mut reactions = Vec::new();
+    for scale in [1.0, 1e12] {
+        let points: Vec<[f64; 2]> = (0..6)
+            .flat_map(|i| {
+                (0..6).map(move |j| {
+                    [
+                        (i as f64 * 0.1 + 0.01 * ((i + 2 * j) % 3) as f64) * scale,
+                        (j as f64 * 0.1 + 0.01 * ((2 * i + j) % 3) as f64) * scale,
+                    ]
+                })
+            })
+            .collect();
+        let dir = scene_dir("unit", &text, &csv_of(&points));
+        let Scene::Stretch(s) = load(&dir.join("scene.toml")).unwrap_or_else(|e| panic!("{e}"))
+        else {
+            panic!("a stretch")
+        };
+        let _ = std::fs::remove_dir_all(&dir);
+        let run = run_stretch(&s).unwrap_or_else(|e| panic!("{e}"));
+        assert!(run.steps.iter().all(|r| r.iterations > 0), "{scale}");
+        // a bar's force is k ε / L: the reaction scales as 1 / scale
+        reactions.push(
+            run.steps
+                .iter()
+                .map(|r| r.reaction * scale)
+                .collect::<Vec<_>>(),
+        );
+    }
+    for (a, b) in reactions[0].iter().zip(&reactions[1]) {
+        assert!((a - b).abs() < 1e-9 * a.abs(), "{reactions:?}");
+    }
+}

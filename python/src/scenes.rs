@@ -219,7 +219,10 @@ fn validate<'py>(
 fn run_error(py: Python<'_>, e: RunError, out: Option<&PathBuf>) -> PyErr {
     let class = match &e {
         RunError::UnknownScene(_) => "SceneError",
-        RunError::Scene(monolayer::scenes::stretch::SceneError::Parameter { .. }) => "SceneError",
+        RunError::Scene(
+            monolayer::scenes::stretch::SceneError::Parameter { .. }
+            | monolayer::scenes::stretch::SceneError::Invalid { .. },
+        ) => "SceneError",
         _ => "RunError",
     };
     let step = match &e {

@@ -251,10 +251,22 @@ impl File {
             Some(r) => Some(r.remodel(cx)?),
             None => None,
         };
-        let newton = match &self.newton {
+        let mut newton = match &self.newton {
             Some(n) => n.options(cx)?,
             None => NewtonOptions::source(),
         };
+        // a file's centres are in a unit of their own, in which the
+        // source's absolute force scale 1 means nothing (at a spacing of
+        // 1e12 the unrelaxed state meets it): the residual is measured
+        // against the problem's gross force unless the file sets a scale
+        if from_file
+            && self
+                .newton
+                .as_ref()
+                .is_none_or(|n| n.force_scale.is_none() && n.relative.is_none())
+        {
+            newton.tolerances.force_scale = ForceScale::Gross;
+        }
         // a grid too large to allocate is refused here, not by the allocator
         let nodes = (grid.checked_add(1))
             .zip(grid_y.unwrap_or(grid).checked_add(1))

@@ -208,7 +208,7 @@ pub fn keys() -> Vec<Key> {
             "a path; [loading] and [wound] scenes in the plane",
             || "absent: a grid".into(),
             "",
-            "a CSV file of cell centres, one `x,y` per line (a header line and `#` comments allowed), relative to the scene file; no two equal, not all on one line"
+            "a CSV file of cell centres, one `x,y` per line (a header line and `#` comments allowed), relative to the scene file; no two equal, not all on one line, each coordinate 0 or of magnitude in [1.8e-43, 3.2e60]; a stretch grips the nodes within half their mean nearest-neighbour distance of the smallest and the largest x"
         ),
         key!(
             "geometry",
@@ -365,7 +365,7 @@ pub fn keys() -> Vec<Key> {
         key!("wound", "contract_steps", "integer", "≥ 0", required, "steps",
             "steps of contraction before the ablation"),
         key!("wound", "ablated_cells", "integer", "≥ 1", required, "cells",
-            "cells nearest the centre ablated"),
+            "cells nearest the centre ablated; fewer than the tissue's cells (its interior nodes)"),
         key!("wound", "interior_stiffness", "float", "≥ 0", required, "",
             "factor on the stiffness of the bars inside the wound"),
         key!("wound", "ring_delay", "integer", "≥ 0", required, "steps",
@@ -396,8 +396,8 @@ pub fn keys() -> Vec<Key> {
             "the last step ‖δ‖ ≤ step_tol · length_scale"),
         key!("newton", "force_scale", "float", "> 0; not with relative = true", || "1.0".into(), "E/ℓ",
             "the fixed force scale of the residual test"),
-        key!("newton", "relative", "bool", "true, false", || "false".into(), "",
-            "true: the force scale is the gross force ‖Σ|g_e|‖ of the state"),
+        key!("newton", "relative", "bool", "true, false", || "false (true with geometry.nodes)".into(), "",
+            "true: the force scale is the gross force ‖Σ|g_e|‖ of the state (the default for a file of centres, whose unit is its own, unless force_scale is given)"),
         key!("newton", "length_scale", "float", "> 0", || newton().tolerances.length_scale.to_string(), "ℓ",
             "the length scale of the step test"),
         key!("newton", "max_iterations", "integer", "≥ 1", || newton().max_iterations.to_string(), "",

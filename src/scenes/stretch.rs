@@ -61,6 +61,15 @@ pub enum SceneError {
     /// A checkpoint does not fit the scene it is resumed with.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
+    /// A scene's key does not fit the tissue it builds (the grips of a
+    /// narrow tissue overlap, a wound ablates every cell).
+    #[error("{key}: {why}")]
+    Invalid {
+        /// The key at fault (`wound.ablated_cells`).
+        key: &'static str,
+        /// What is wrong.
+        why: String,
+    },
     /// A scene parameter is out of range.
     #[error("scene parameter {name} = {value} is invalid: {why}")]
     Parameter {
@@ -454,14 +463,78 @@ impl Remodel {
     }
 }
 
+/// The width of a stretch's grips: the nodes within it of the smallest
+/// (largest) initial `x` are the left (right) grip. Half the spacing of the
+/// centres: ½ on the grids of unit spacing, half the mean nearest-neighbour
+/// distance of a file's centres (over the edges of `tissue`'s
+/// triangulation), whatever their unit.
+pub fn grip_band<const D: usize>(scene: &Stretch, tissue: &Tissue<D>) -> f64 {
+    if !matches!(scene.centres, Centres::File { .. }) {
+        return 0.5;
+    }
+    let mut nearest = vec![f64::INFINITY; tissue.nodes.len()];
+    for e in tissue.topology.edges() {
+        let [a, b] = e.nodes.map(|n| n as usize);
+        let (p, q) = (&tissue.nodes[a], &tissue.nodes[b]);
+        let d = (0..D).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>().sqrt();
+        nearest[a] = nearest[a].min(d);
+        nearest[b] = nearest[b].min(d);
+    }
+    let finite: Vec<f64> = nearest.into_iter().filter(|d| d.is_finite()).collect();
+    0.5 * finite.iter().sum::<f64>() / finite.len() as f64
+}
+
+/// The left and right grips of `tissue` at band `band`
+/// ([`grip_band`]), refused when either is empty or they share a node.
+fn checked_grips<const D: usize>(
+    scene: &Stretch,
+    tissue: &Tissue<D>,
+    band: f64,
+) -> Result<(), SceneError> {
+    let key = if matches!(scene.centres, Centres::File { .. }) {
+        "geometry.nodes"
+    } else {
+        "geometry.grid"
+    };
+    let (left, right) = (tissue.left_side(band), tissue.right_side(band));
+    let invalid = |why| Err(SceneError::Invalid { key, why });
+    if left.is_empty() || right.is_empty() {
+        return invalid(format!(
+            "a grip holds no node (the nodes within {band:e} of the smallest and the largest x)"
+        ));
+    }
+    let mut in_left = vec![false; tissue.nodes.len()];
+    left.iter().for_each(|&i| in_left[i] = true);
+    if let Some(&i) = right.iter().find(|&&i| in_left[i]) {
+        return invalid(format!(
+            "the left and right grips (the nodes within {band:e} of the smallest and the \
+             largest x: half the centres' spacing) share node {i} at x = {:e}: the tissue is \
+             too narrow to be stretched ({} of its {} nodes in both)",
+            tissue.nodes[i][0],
+            right.iter().filter(|&&j| in_left[j]).count(),
+            tissue.nodes.len()
+        ));
+    }
+    Ok(())
+}
+
 /// Grip constraints of a stretch on `tissue`'s DOF layout, the nodes
 /// whose `x` the stretch moves, and the right side's nodes (whose reaction
-/// it reports).
+/// it reports); the grips are [`grip_band`] wide.
 pub fn grips<const D: usize>(
     scene: &Stretch,
     tissue: &Tissue<D>,
 ) -> (Constraints, Vec<usize>, Vec<usize>) {
-    let (left, right) = (tissue.left_side(0.5), tissue.right_side(0.5));
+    grips_within(scene, tissue, grip_band(scene, tissue))
+}
+
+/// [`grips`] `band` wide.
+pub fn grips_within<const D: usize>(
+    scene: &Stretch,
+    tissue: &Tissue<D>,
+    band: f64,
+) -> (Constraints, Vec<usize>, Vec<usize>) {
+    let (left, right) = (tissue.left_side(band), tissue.right_side(band));
     let mut constraints = tissue.no_constraints();
     let moved = if scene.clamped {
         tissue.boundary_nodes()
@@ -504,6 +577,8 @@ pub struct StretchProtocol<'a, const D: usize = 2> {
     right: Vec<usize>,
     /// The initial node positions.
     reference: Vec<[f64; D]>,
+    /// The grips' width ([`grip_band`] of the initial tissue).
+    band: f64,
 }
 
 impl<'a, const D: usize> StretchProtocol<'a, D> {
@@ -516,6 +591,7 @@ impl<'a, const D: usize> StretchProtocol<'a, D> {
             full: Vec::new(),
             right: Vec::new(),
             reference: Vec::new(),
+            band: 0.5,
         }
     }
 
@@ -556,7 +632,9 @@ where
             })
             .collect();
         let tissue = Tissue::new(points, scene.spec.clone())?;
-        let (_, moved, right) = grips(scene, &tissue);
+        self.band = grip_band(scene, &tissue);
+        checked_grips(scene, &tissue, self.band)?;
+        let (_, moved, right) = grips_within(scene, &tissue, self.band);
         let x_min = tissue
             .nodes
             .iter()
@@ -602,7 +680,7 @@ where
     }
 
     fn constraints(&self, tissue: &Tissue<D>) -> Constraints {
-        grips(self.scene, tissue).0
+        grips_within(self.scene, tissue, self.band).0
     }
 
     fn span(&self, step: usize) -> (f64, f64) {

@@ -169,10 +169,12 @@ impl WoundHealing {
         if !(self.amplitude.is_finite() && (0.0..0.5).contains(&self.amplitude)) {
             return bad("amplitude", self.amplitude, "in [0, 0.5)");
         }
-        // an upper bound on the cells (the interior nodes)
+        // an upper bound on the cells (the interior nodes); a file's cells
+        // are counted on its tissue (WoundProtocol::tissue)
         let cells = match self.centres {
             Centres::Square => (self.grid - 1) * (self.grid - 1),
-            _ => self.centres.count(self.grid, self.grid),
+            Centres::Hexagonal => self.centres.count(self.grid, self.grid),
+            Centres::File { .. } => usize::MAX,
         };
         if self.ablated_cells == 0 || self.ablated_cells >= cells {
             return bad(
@@ -441,6 +443,26 @@ impl Protocol for WoundProtocol<'_> {
                 .points(scene.grid, scene.grid, scene.amplitude, scene.seed),
             scene.spec.clone(),
         )?;
+        let cells = tissue.topology.cells().len();
+        if scene.ablated_cells >= cells {
+            return Err(SceneError::Invalid {
+                key: "wound.ablated_cells",
+                why: if cells < 2 {
+                    format!(
+                        "the tissue has {cells} cell{} (a cell is a node enclosed by its \
+                         triangles): a wound ablates some and keeps the others, it needs at \
+                         least 2",
+                        if cells == 1 { "" } else { "s" }
+                    )
+                } else {
+                    format!(
+                        "{} cells ablated, the tissue has {cells}: ablate at least 1 and fewer \
+                         than {cells}",
+                        scene.ablated_cells
+                    )
+                },
+            });
+        }
         self.ablated = central_cells(&tissue, scene.ablated_cells);
         self.clamped = clamped_nodes(&tissue, scene.clamped_rows);
         Ok(tissue)

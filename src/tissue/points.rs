@@ -181,6 +181,20 @@ pub enum PointsError {
         /// 1-based line number.
         line: usize,
     },
+    /// A coordinate the triangulation's exact predicates cannot take.
+    #[error(
+        "{path}:{line}: coordinate {value:e} is out of the triangulation's range (|x| must be 0 or in [{:.1e}, {:.1e}]: rescale the points)",
+        spade::MIN_ALLOWED_VALUE,
+        spade::MAX_ALLOWED_VALUE
+    )]
+    OutOfRange {
+        /// The file.
+        path: String,
+        /// 1-based line number.
+        line: usize,
+        /// The coordinate.
+        value: f64,
+    },
     /// Fewer points than a tissue needs.
     #[error("{path}: {count} points; a tissue needs at least 3")]
     TooFew {
@@ -228,6 +242,18 @@ pub fn centres_from_csv(path: &Path) -> Result<Vec<[f64; 2]>, PointsError> {
             count: points.len(),
         });
     }
+    for &(p, line) in &points {
+        if let Some(&value) = p.iter().find(|x| {
+            let a = x.abs();
+            a > spade::MAX_ALLOWED_VALUE || (a < spade::MIN_ALLOWED_VALUE && a != 0.0)
+        }) {
+            return Err(PointsError::OutOfRange {
+                path: name,
+                line,
+                value,
+            });
+        }
+    }
     let mut sorted: Vec<&([f64; 2], usize)> = points.iter().collect();
     sorted.sort_by(|a, b| {
         (a.0[0], a.0[1], a.1)
@@ -250,10 +276,13 @@ pub fn centres_from_csv(path: &Path) -> Result<Vec<[f64; 2]>, PointsError> {
         .map(|(p, _)| d(*p))
         .max_by(|a, b| (a[0].hypot(a[1])).total_cmp(&b[0].hypot(b[1])))
         .unwrap_or([0.0; 2]);
-    let scale = far[0] * far[0] + far[1] * far[1];
+    // (relative to the farthest distance: no square of a coordinate that
+    // could overflow)
+    let scale = far[0].hypot(far[1]);
+    let unit = far.map(|x| x / scale);
     let off_line = points.iter().any(|(p, _)| {
         let q = d(*p);
-        (far[0] * q[1] - far[1] * q[0]).abs() > 1e-12 * scale
+        (unit[0] * q[1] - unit[1] * q[0]).abs() > 1e-12 * scale
     });
     if !off_line {
         return Err(PointsError::Collinear {
