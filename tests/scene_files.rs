@@ -158,6 +158,11 @@ const MALFORMED: &[(&str, &str, usize)] = &[
     ("discrepancy-with-l-curve", "remodel.discrepancy", 24),
     ("discrepancy-one", "remodel.discrepancy", 24),
     ("prior-without-regularisation", "remodel.prior", 24),
+    ("no-elements", "tissue", 6),
+    ("grid-z-on-stretch", "geometry.grid_z", 6),
+    ("tilt-on-plane", "geometry.tilt", 7),
+    ("surface-on-wound", "geometry.surface", 6),
+    ("hold-steps-too-many", "loading.hold_steps", 14),
 ];
 
 #[test]
@@ -685,6 +690,99 @@ fn a_wound_from_a_file_ablates_fewer_than_its_cells() {
     assert_eq!(run.ablated.len(), 4);
     assert!(run.steps.last().unwrap().wound_ratio.is_finite());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The geometry keys of one kind of scene are errors in the others —
+/// overridden or written — naming the key (not accepted and dropped).
+#[test]
+fn geometry_keys_of_another_kind_of_scene_are_errors() {
+    use monolayer::scene_file::{Override, parse_with};
+    for (scene, set, key) in [
+        ("s5", "geometry.grid_z=3", "geometry.grid_z"),
+        ("s5", "geometry.tilt=1.0", "geometry.tilt"),
+        ("s4", "geometry.tilt=1.0", "geometry.tilt"),
+        ("s7", "geometry.grid_z=3", "geometry.grid_z"),
+        ("s7", "geometry.surface=half-cylinder", "geometry.surface"),
+        ("s7", "geometry.tilt=1.0", "geometry.tilt"),
+        ("s1", "geometry.surface=half-cylinder", "geometry.surface"),
+        ("s1", "geometry.tilt=1.0", "geometry.tilt"),
+        ("s2", "geometry.surface=plane", "geometry.surface"),
+    ] {
+        let text = monolayer::run::template(scene).unwrap().unwrap();
+        let set = Override::parse(set).unwrap();
+        let e = parse_with(&text, scene, std::slice::from_ref(&set)).unwrap_err();
+        assert_eq!(e.key(), Some(key), "{scene} {set}: {e}");
+        assert!(e.to_string().contains(&set.to_string()), "{e}");
+    }
+    // a tilted plane takes its tilt
+    let text = monolayer::run::template("s5").unwrap().unwrap();
+    let tilted =
+        ["geometry.surface=tilted-plane", "geometry.tilt=0.5"].map(|s| Override::parse(s).unwrap());
+    let Scene::Stretch(s) = parse_with(&text, "s5", &tilted).unwrap() else {
+        panic!("a stretch")
+    };
+    assert_eq!(
+        s.surface,
+        monolayer::scenes::stretch::Surface::TiltedPlane { angle: 0.5 }
+    );
+}
+
+/// Errors name the key at fault: a hold too long names `hold_steps`, a
+/// `[wound]` key on a stretch scene says it is one, a CSV point out of
+/// the triangulation's range names the file's line.
+#[test]
+fn messages_name_the_key_at_fault() {
+    use monolayer::scene_file::{Override, parse_with};
+    let set = |a: &str| Override::parse(a).unwrap();
+    let s5 = monolayer::run::template("s5").unwrap().unwrap();
+    let e = parse_with(&s5, "s5", &[set("loading.hold_steps=9999999")]).unwrap_err();
+    assert_eq!(e.key(), Some("loading.hold_steps"), "{e}");
+    assert!(
+        e.to_string().contains("steps + hold_steps = 10000059"),
+        "{e}"
+    );
+    let s7 = monolayer::run::template("s7").unwrap().unwrap();
+    let e = parse_with(&s7, "s7", &[set("wound.heal_steps=9999999")]).unwrap_err();
+    assert_eq!(e.key(), Some("wound.heal_steps"), "{e}");
+    let e = parse_with(&s7, "s7", &[set("wound.contract_steps=9999999")]).unwrap_err();
+    assert_eq!(e.key(), Some("wound.contract_steps"), "{e}");
+    let e = parse_with(&s5, "s5", &[set("wound.ablated_cells=3")]).unwrap_err();
+    assert_eq!(e.key(), Some("wound"), "{e}");
+    assert!(
+        e.to_string().contains("--set wound.ablated_cells=3")
+            && e.to_string()
+                .contains("a [loading] scene (a stretch) has no [wound] table"),
+        "{e}"
+    );
+    let text = from_file("s5", "pts.csv");
+    let line = 1 + text.lines().position(|l| l.starts_with("nodes =")).unwrap();
+    for (csv, expected) in [
+        (
+            "x,y\n0,0\n1,0\n1e300,1\n",
+            "pts.csv:4: coordinate 1e300 is out of the triangulation's range",
+        ),
+        (
+            "x,y\n0,0\n1,0\n1e-300,1\n",
+            "pts.csv:4: coordinate 1e-300 is out of the triangulation's range",
+        ),
+        // large but in range: not "on one line"
+        ("x,y\n0,0\n1e50,0\n0,1e50\n", ""),
+    ] {
+        let dir = scene_dir("csv-range", &text, csv);
+        let result = load(&dir.join("scene.toml"));
+        let _ = std::fs::remove_dir_all(&dir);
+        if expected.is_empty() {
+            result.unwrap_or_else(|e| panic!("{e}"));
+            continue;
+        }
+        let e = result.unwrap_err();
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some("geometry.nodes"), Some(line)),
+            "{e}"
+        );
+        assert!(e.to_string().contains(expected), "{e}");
+    }
 }
 
 /// A file of centres without a force scale of its own is solved against

@@ -5,11 +5,11 @@ use super::context::Context;
 use super::raw::{BranchRaw, F, File, NewtonRaw, RemodelRaw};
 use super::{MAX_CUTS_LIMIT, SceneFileError};
 use crate::remodel::{Criterion, MapNetworks, MapVariant, Prior, Regularisation, RestPolicy};
-use crate::scenes::Scene;
 use crate::scenes::aggregate::AggregateExtension;
 use crate::scenes::extension::Extension;
 use crate::scenes::stretch::{DEFAULT_MAX_CUTS, MAX_GRID_NODES, Remodel, Stretch, Surface};
 use crate::scenes::wound::WoundHealing;
+use crate::scenes::{MAX_STEPS, Scene};
 use crate::solver::{Armijo, ForceScale, NewtonOptions, Tolerances};
 use crate::tissue::points::{Centres, centres_from_csv};
 use crate::tissue::{AreaTransfer, Branch, Network, Relaxed, TissueSpec};
@@ -247,6 +247,62 @@ impl File {
             ..TissueSpec::default()
         };
 
+        if spec.nodal.is_empty() && spec.vertex.is_empty() && spec.area_penalty == 0.0 {
+            return Err(cx.error(
+                "tissue",
+                cx.table_line("tissue"),
+                "no elements: no [[tissue.nodal]] branch, no [[tissue.vertex]] branch and \
+                 area_penalty = 0 (a tissue needs at least one of them)",
+            ));
+        }
+        // the geometry keys of one kind of scene only, refused in the others
+        let kind = if self.force.is_some() {
+            "force"
+        } else if self.wound.is_some() {
+            "wound"
+        } else {
+            "loading"
+        };
+        let misplaced = [
+            (
+                "grid_z",
+                g.grid_z.as_ref().map(Spanned::span),
+                &["force"][..],
+            ),
+            (
+                "surface",
+                g.surface.as_ref().map(Spanned::span),
+                &["loading"][..],
+            ),
+            ("tilt", g.tilt.as_ref().map(Spanned::span), &["loading"][..]),
+        ];
+        for (key, span, kinds) in misplaced {
+            if let Some(span) = span
+                && !kinds.contains(&kind)
+            {
+                return Err(cx.error(
+                    &format!("geometry.{key}"),
+                    cx.line_of(span.start),
+                    format!(
+                        "applies to [{}] scenes only, not to a [{kind}] scene",
+                        kinds.join("], [")
+                    ),
+                ));
+            }
+        }
+        if let (Some(t), false) = (
+            &g.tilt,
+            g.surface
+                .as_ref()
+                .is_some_and(|s| s.get_ref() == "tilted-plane"),
+        ) {
+            return Err(cx.at(
+                "geometry.tilt",
+                t,
+                "applies with surface = \"tilted-plane\" only",
+            ));
+        }
+
         let remodel = match &self.remodel {
             Some(r) => Some(r.remodel(cx)?),
             None => None,
@@ -407,6 +463,15 @@ impl File {
                 if let Some(v) = &g.grid_y {
                     return Err(cx.at("geometry.grid_y", v, "a wound scene takes a square grid"));
                 }
+                let phases = [
+                    ("wound.contract_steps", &w.contract_steps),
+                    ("wound.ring_delay", &w.ring_delay),
+                    ("wound.heal_steps", &w.heal_steps),
+                ];
+                for (key, v) in phases {
+                    cx.count(key, v, 0)?;
+                }
+                steps_at_most(cx, &phases)?;
                 return Ok(Scene::Wound(WoundHealing {
                     grid,
                     amplitude,
@@ -445,6 +510,13 @@ impl File {
             Some(v) => cx.count("loading.hold_steps", v, 0)?,
             None => 0,
         };
+        match &l.hold_steps {
+            Some(h) => steps_at_most(
+                cx,
+                &[("loading.steps", &l.steps), ("loading.hold_steps", h)],
+            )?,
+            None => steps_at_most(cx, &[("loading.steps", &l.steps)])?,
+        }
         let clamped = l.clamped.unwrap_or(false);
         let max_cuts = match &l.max_cuts {
             Some(v) => {
@@ -508,6 +580,44 @@ impl File {
             centres,
         }))
     }
+}
+
+/// The steps of a protocol's phases (counts ≥ 0, checked) at most
+/// [`MAX_STEPS`] in all; else an error naming the largest phase's key
+/// (at its line) and the sum.
+fn steps_at_most(
+    cx: &Context<'_>,
+    phases: &[(&str, &super::raw::I)],
+) -> Result<(), SceneFileError> {
+    let total = phases.iter().try_fold(0usize, |sum, (_, v)| {
+        sum.checked_add(usize::try_from(*v.get_ref()).ok()?)
+    });
+    if total.is_some_and(|n| n <= MAX_STEPS) {
+        return Ok(());
+    }
+    let Some(&(key, v)) = phases.iter().max_by_key(|(_, v)| *v.get_ref()) else {
+        return Ok(());
+    };
+    let names: Vec<&str> = phases
+        .iter()
+        .map(|(k, _)| k.rsplit('.').next().unwrap_or(k))
+        .collect();
+    let what = match total {
+        Some(n) => format!("= {n}"),
+        None => "overflows".into(),
+    };
+    Err(cx.at(
+        key,
+        v,
+        if names.len() == 1 {
+            format!("{} steps: at most MAX_STEPS = {MAX_STEPS}", v.get_ref())
+        } else {
+            format!(
+                "{} {what}: at most MAX_STEPS = {MAX_STEPS} steps in all",
+                names.join(" + ")
+            )
+        },
+    ))
 }
 
 impl File {

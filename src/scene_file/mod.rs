@@ -240,8 +240,39 @@ fn parse_in(
         overrides,
         dir,
     };
-    let file: File = toml::from_str(&edited).map_err(|e| cx.toml_error(&e))?;
+    let file: File = toml::from_str(&edited)
+        .map_err(|e| second_scene_table(&cx).unwrap_or_else(|| cx.toml_error(&e)))?;
     file.into_scene(&cx)
+}
+
+/// The tables that make a scene's kind, with what each makes.
+const SCENE_TABLES: &[(&str, &str)] = &[
+    ("loading", "a stretch"),
+    ("wound", "wound healing"),
+    ("force", "an extension"),
+];
+
+/// A text with two of the tables `[loading]`, `[wound]`, `[force]` (say a
+/// `--set wound.ablated_cells=3` on a stretch scene): the error naming the
+/// later one, rather than the keys it misses.
+fn second_scene_table(cx: &Context<'_>) -> Option<SceneFileError> {
+    let table: toml::Table = toml::from_str(cx.text).ok()?;
+    let mut present: Vec<&(&str, &str)> = SCENE_TABLES
+        .iter()
+        .filter(|(name, _)| table.contains_key(*name))
+        .collect();
+    present.sort_by_key(|(name, _)| cx.table_line(name));
+    let [(first, kind), (second, _), ..] = present[..] else {
+        return None;
+    };
+    Some(cx.error(
+        second,
+        cx.table_line(second),
+        format!(
+            "a [{first}] scene ({kind}) has no [{second}] table (a scene has one of the tables \
+             [loading], [wound], [force])"
+        ),
+    ))
 }
 
 /// [`load`] of a stretch scene; a wound scene is an error.

@@ -104,10 +104,17 @@ impl Stretch {
         if !(self.stretch.is_finite() && self.stretch > -1.0) {
             return bad("stretch", self.stretch, "finite and > −1");
         }
+        if self.steps == 0 {
+            return bad("loading.steps", 0.0, "≥ 1");
+        }
         let steps = self.steps.checked_add(self.hold_steps);
-        if self.steps == 0 || steps.is_none_or(|n| n > super::MAX_STEPS) {
-            let why = "steps ≥ 1, steps + hold_steps at most MAX_STEPS = 1e7";
-            return bad("steps", self.steps as f64, why);
+        if steps.is_none_or(|n| n > super::MAX_STEPS) {
+            let why = "loading.steps + loading.hold_steps at most MAX_STEPS = 1e7";
+            return if self.hold_steps > self.steps {
+                bad("loading.hold_steps", self.hold_steps as f64, why)
+            } else {
+                bad("loading.steps", self.steps as f64, why)
+            };
         }
         match self.newton.first_invalid() {
             Some((name, value, why)) => bad(name, value, why),

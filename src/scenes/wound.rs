@@ -206,7 +206,16 @@ impl WoundHealing {
             .and_then(|n| n.checked_add(self.heal_steps));
         if total.is_none_or(|n| n > MAX_STEPS) {
             let why = "contract_steps + ring_delay + heal_steps at most MAX_STEPS = 1e7";
-            return bad("wound.heal_steps", self.heal_steps as f64, why);
+            // the longest phase is at fault
+            let (name, n) = [
+                ("wound.contract_steps", self.contract_steps),
+                ("wound.ring_delay", self.ring_delay),
+                ("wound.heal_steps", self.heal_steps),
+            ]
+            .into_iter()
+            .max_by_key(|&(_, n)| n)
+            .unwrap_or(("wound.heal_steps", self.heal_steps));
+            return bad(name, n as f64, why);
         }
         if self.ring_delay + self.heal_steps == 0 {
             // the ablation is at step contract_steps + 1
