@@ -2174,11 +2174,20 @@ fn run_aggregate_scene(
         output::plot_tissue(path, &top, &figure, output::DEFAULT_PLOT_SIZE).map(|_| ())
     })?;
     let s1 = crate::scenes::extension::run_extension(&Extension::s1(scene.remodel.is_some()))?;
+    // the force as a fraction of the final force: the ramp's fraction,
+    // step / steps, when the final force is 0 (a ramp to no force)
     let relative = |points: Vec<(f64, f64)>| {
-        let end = points.last().copied().unwrap_or((1.0, 1.0));
+        let (end, n) = (points.last().map_or(1.0, |p| p.0), points.len() as f64);
         points
             .into_iter()
-            .map(|(f, d)| (f / end.0, d))
+            .enumerate()
+            .map(|(k, (f, d))| {
+                if end == 0.0 {
+                    ((k + 1) as f64 / n, d)
+                } else {
+                    (f / end, d)
+                }
+            })
             .collect::<Vec<_>>()
     };
     let s2: Vec<(f64, f64)> = relative(

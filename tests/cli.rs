@@ -507,3 +507,33 @@ fn a_single_bench_table_refuses_out() {
         assert!(!file.exists());
     }
 }
+
+/// S2 ramped to no force (`force.total = 0`): the displacement figure's
+/// abscissa, the force over the final force, is the ramp's fraction — not
+/// 0/0, which failed the run after its last step.
+#[test]
+fn an_aggregate_ramped_to_no_force_completes() {
+    let out = std::env::temp_dir().join(format!("monolayer-cli-s2-zero-{}", std::process::id()));
+    let out_s = out.to_string_lossy().to_string();
+    let mut args = vec!["run", "s2"];
+    for set in [
+        "geometry.grid=3",
+        "geometry.grid_y=2",
+        "geometry.grid_z=2",
+        "force.steps=2",
+        "force.total=0",
+    ] {
+        args.extend(["--set", set]);
+    }
+    args.extend(["--out", &out_s]);
+    let run = monolayer(&args);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let manifest = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    assert!(manifest.contains("complete"), "{manifest}");
+    assert!(out.join("displacement.png").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
