@@ -1655,11 +1655,7 @@ pub fn run_scene_into(
     mut progress: impl FnMut(&StepProgress),
     options: &RunOptions,
 ) -> Result<RunSummary, RunError> {
-    check_memory(scene, options.max_memory)?;
-    // the disk estimate multiplies steps: only of a valid scene
-    scene.validate()?;
-    check_disk(scene, out, options)?;
-    let template = scene_template(name, scene, options)?;
+    let template = preflight(name, scene, out, options)?;
     let dir = RunDir::open(out, name, &format!("{scene:?}"), options.force)?;
     run_in(
         name,
@@ -1671,6 +1667,22 @@ pub fn run_scene_into(
         options,
         None,
     )
+}
+
+/// Every check a run of `scene` into `out` makes before it takes the
+/// folder (memory, the scene, disk, checkpoints): a refused run changes
+/// nothing. Returns the scene as a scene file ([`scene_template`]).
+fn preflight(
+    name: &str,
+    scene: &Scene,
+    out: &Path,
+    options: &RunOptions,
+) -> Result<Option<String>, RunError> {
+    check_memory(scene, options.max_memory)?;
+    // the disk estimate multiplies steps: only of a valid scene
+    scene.validate()?;
+    check_disk(scene, out, options)?;
+    scene_template(name, scene, options)
 }
 
 /// The scene as a scene file, checked to be one a checkpoint can keep when
@@ -1696,13 +1708,15 @@ fn scene_template(
 
 /// Continues the run in folder `out` from its checkpoint
 /// (`checkpoint.cbor`, written with [`RunOptions::checkpoint_every`]),
-/// `extend` steps longer (added to the last phase: a stretch's hold, a
-/// wound's healing) — a failed, killed or finished run. The folder is
-/// taken back ([`RunDir::resume`]): the frames after the checkpoint's step
-/// go, the series and the collection are rewritten from the checkpoint,
-/// and the steps after it run as the uninterrupted run would have run
-/// them: its series, summary (wall times aside) and frames are bitwise
-/// those of a run of the extended scene from the start.
+/// `extend` steps longer than the folder's scene (added to the last phase:
+/// a stretch's hold, a wound's healing) — a failed, killed or finished
+/// run. What cannot be resumed ([`resumed_scene`]) is refused before the
+/// folder is touched. The folder is taken back ([`RunDir::resume`]): the
+/// frames after the checkpoint's step go, the series and the collection
+/// are rewritten from the checkpoint, and the steps after it run as the
+/// uninterrupted run would have run them: its series, summary (wall times
+/// aside) and frames are bitwise those of a run of the extended scene from
+/// the start.
 pub fn resume_run(
     out: &Path,
     extend: usize,
@@ -1711,28 +1725,9 @@ pub fn resume_run(
     options: &RunOptions,
 ) -> Result<RunSummary, RunError> {
     let checkpoint = Checkpoint::read(&out.join(output::CHECKPOINT_FILE))?;
-    let mut scene = crate::scene_file::parse(&checkpoint.scene_file, "the checkpoint's scene")
-        .map_err(|e| RunError::Resume(format!("the checkpoint's scene: {e}")))?;
-    let added = match &mut scene {
-        Scene::Stretch(s) => Some(&mut s.hold_steps),
-        Scene::Wound(w) => Some(&mut w.heal_steps),
-        _ => None,
-    };
-    match added {
-        Some(steps) => *steps = steps.saturating_add(extend),
-        None if extend > 0 => {
-            return Err(RunError::Resume(
-                "--extend: only a stretch (its hold) or a wound (its healing) can be extended"
-                    .into(),
-            ));
-        }
-        None => {}
-    }
-    check_memory(&scene, options.max_memory)?;
-    scene.validate()?;
-    check_disk(&scene, out, options)?;
+    let scene = resumed_scene(out, &checkpoint, extend)?;
     let name = checkpoint.scene.clone();
-    let template = scene_template(&name, &scene, options)?;
+    let template = preflight(&name, &scene, out, options)?;
     let dir = RunDir::resume(out, &name, &format!("{scene:?}"), checkpoint.step)?;
     run_in(
         &name,
@@ -1744,6 +1739,100 @@ pub fn resume_run(
         options,
         Some(checkpoint),
     )
+}
+
+/// The steps of a scene's last phase, the ones `resume --extend` adds to
+/// (a stretch's hold, a wound's healing; `None`: a scene without one).
+fn last_phase(scene: &mut Scene) -> Option<&mut usize> {
+    match scene {
+        Scene::Stretch(s) => Some(&mut s.hold_steps),
+        Scene::Wound(w) => Some(&mut w.heal_steps),
+        _ => None,
+    }
+}
+
+/// The scene a resume of the run in `out` from `checkpoint` runs: the
+/// folder's — its `scene.toml` (a run extended before is as long as it
+/// became; the checkpoint's scene when the folder has none written by a
+/// run) — `extend` steps longer. Refused, with the cause: a checkpoint of
+/// another run (its scene differs from the folder's but for a shorter last
+/// phase, or from the one the folder's manifest names), and a resume with
+/// nothing to run (a complete run not extended, or no step after the
+/// checkpoint's).
+fn resumed_scene(out: &Path, checkpoint: &Checkpoint, extend: usize) -> Result<Scene, RunError> {
+    let refuse = |why: String| Err(RunError::Resume(format!("{}: {why}", out.display())));
+    let parse = |text: &str, what: &str| {
+        crate::scene_file::parse(text, what).map_err(|e| RunError::Resume(format!("{what}: {e}")))
+    };
+    let saved = parse(&checkpoint.scene_file, "the checkpoint's scene")?;
+    let file = out.join(output::SCENE_FILE);
+    let mut scene = if output::run_dir::written_scene_file(&file) {
+        let text = std::fs::read_to_string(&file).map_err(|source| {
+            RunError::Output(output::OutputError::Io {
+                path: file.clone(),
+                source,
+            })
+        })?;
+        parse(&text, &file.display().to_string())?
+    } else {
+        saved.clone()
+    };
+    // the folder's scene is the checkpoint's, its last phase as long or
+    // longer
+    let mut expected = saved;
+    if let (Some(theirs), Some(ours)) = (last_phase(&mut expected), last_phase(&mut scene)) {
+        *theirs = (*theirs).max(*ours);
+    }
+    if format!("{expected:?}") != format!("{scene:?}") {
+        return refuse(format!(
+            "{} is not of this folder's run: its scene is not the one of {} (nothing was changed)",
+            output::CHECKPOINT_FILE,
+            output::SCENE_FILE
+        ));
+    }
+    let manifest: Option<output::Manifest> =
+        match std::fs::read_to_string(out.join(output::MANIFEST_FILE)) {
+            Ok(text) => Some(serde_json::from_str(&text).map_err(|e| {
+                RunError::Resume(format!(
+                    "{}: {e}",
+                    out.join(output::MANIFEST_FILE).display()
+                ))
+            })?),
+            Err(_) => None,
+        };
+    if let Some(m) = &manifest {
+        if m.scene_hash != output::run_dir::fnv1a(&format!("{scene:?}")) {
+            return refuse(format!(
+                "{} is not of this folder's run: its scene is not the one {} names (nothing was changed)",
+                output::CHECKPOINT_FILE,
+                output::MANIFEST_FILE
+            ));
+        }
+        if m.status == "complete" && extend == 0 {
+            return refuse(format!(
+                "the run is complete ({} steps): nothing to continue (--extend N adds N steps)",
+                scene.steps()
+            ));
+        }
+    }
+    match last_phase(&mut scene) {
+        Some(steps) => *steps = steps.saturating_add(extend),
+        None if extend > 0 => {
+            return Err(RunError::Resume(
+                "--extend: only a stretch (its hold) or a wound (its healing) can be extended"
+                    .into(),
+            ));
+        }
+        None => {}
+    }
+    if checkpoint.step >= scene.steps() {
+        return refuse(format!(
+            "the checkpoint is of step {}, the scene has {} steps: nothing to continue (--extend N adds N steps)",
+            checkpoint.step,
+            scene.steps()
+        ));
+    }
+    Ok(scene)
 }
 
 /// [`run_scene_into`] in the folder taken, from the start or from

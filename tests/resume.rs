@@ -253,3 +253,80 @@ fn what_cannot_be_resumed_says_why() {
     assert!(err.contains("--extend"), "{err}");
     let _ = (std::fs::remove_dir_all(&dir), std::fs::remove_dir_all(&s1));
 }
+
+/// Every file of a folder with its bytes.
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut all: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                read(&e.path()),
+            )
+        })
+        .collect();
+    all.sort();
+    all
+}
+
+#[test]
+fn a_resume_never_shrinks_or_destroys_a_run() {
+    let (dir, other, whole) = (
+        scratch("keep"),
+        scratch("keep-other"),
+        scratch("keep-whole"),
+    );
+    let d = dir.to_str().unwrap();
+    let tiny = |out: &Path, more: &[&str]| {
+        let mut args = vec![
+            "run",
+            "s5",
+            "--set",
+            "geometry.grid=4",
+            "--set",
+            "loading.steps=4",
+            "--checkpoint-every",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(more);
+        ok(&monolayer(&args));
+    };
+    // a complete run whose checkpoint is its last step: nothing to do,
+    // nothing changed
+    tiny(&dir, &[]);
+    let before = files(&dir);
+    let out = monolayer(&["resume", d]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("complete") && err.contains("nothing to continue"),
+        "{err}"
+    );
+    assert_eq!(files(&dir), before);
+    // --extend counts from the steps the folder has: 4 + 2 + 1
+    ok(&monolayer(&["resume", d, "--extend", "2"]));
+    assert_eq!(rows(&dir), 6);
+    ok(&monolayer(&["resume", d, "--extend", "1"]));
+    assert_eq!(rows(&dir), 7);
+    tiny(&whole, &["--set", "loading.hold_steps=3"]);
+    same_outputs(&whole, &dir);
+    // and a plain resume does not cut it back
+    let before = files(&dir);
+    assert!(!monolayer(&["resume", d]).status.success());
+    assert_eq!(files(&dir), before);
+    // a checkpoint of another run, copied in: refused, nothing changed
+    tiny(&other, &["--seed", "2"]);
+    std::fs::copy(other.join("checkpoint.cbor"), dir.join("checkpoint.cbor")).unwrap();
+    let before = files(&dir);
+    let out = monolayer(&["resume", d, "--extend", "1"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("not of this folder's run"), "{err}");
+    assert_eq!(files(&dir), before);
+    for d in [dir, other, whole] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

@@ -129,7 +129,7 @@ pub fn is_user_scene_file(path: &Path) -> bool {
 
 /// Whether the `scene.toml` at `path` is one a run wrote (it starts with
 /// [`super::SCENE_FILE_HEADER`]); a user's scene file of that name is not.
-fn written_scene_file(path: &Path) -> bool {
+pub fn written_scene_file(path: &Path) -> bool {
     use std::io::Read;
     let expected = format!("# {}", super::SCENE_FILE_HEADER);
     let mut head = vec![0; expected.len()];
