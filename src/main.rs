@@ -121,8 +121,8 @@ enum Command {
         /// `--collect` the folder.
         #[arg(long, value_name = "K/N")]
         shard: Option<String>,
-        /// Points run at once (default: the cores).
-        #[arg(long)]
+        /// Points run at once, ≥ 1 (default: the cores).
+        #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         jobs: Option<usize>,
         /// Combine the points' folders of the sweep folder FILE into
         /// sweep.csv and sweep.png (after the shards ran).
@@ -449,6 +449,7 @@ fn sweep(
     };
     let outcomes = sweep::run(&definition, &out, shard, jobs, &report)?;
     let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
+    let table = out.join(sweep::TABLE_FILE);
     println!(
         "sweep {}: {} of {} points run in {} ({failed} failed){}",
         file.display(),
@@ -456,7 +457,7 @@ fn sweep(
         definition.count(),
         out.display(),
         if shard.1 == 1 {
-            format!("; wrote {}", out.join(sweep::TABLE_FILE).display())
+            format!("; wrote {}", table.display())
         } else {
             format!(
                 "; when every shard has run: monolayer sweep --collect {}",
@@ -464,6 +465,13 @@ fn sweep(
             )
         }
     );
+    if failed > 0 {
+        return Err(format!(
+            "{failed} of {} points failed (their errors above; their folders' manifest.json say why)",
+            outcomes.len()
+        )
+        .into());
+    }
     Ok(())
 }
 

@@ -1672,7 +1672,7 @@ pub fn run_scene_into(
 /// Every check a run of `scene` into `out` makes before it takes the
 /// folder (memory, the scene, disk, checkpoints): a refused run changes
 /// nothing. Returns the scene as a scene file ([`scene_template`]).
-fn preflight(
+pub fn preflight(
     name: &str,
     scene: &Scene,
     out: &Path,

@@ -21,10 +21,13 @@
 //! covers a sweep with no scheduler of ours; [`collect`] then reads every
 //! point's folder into `sweep.csv` (a row per point: its values, its status,
 //! its summary) and `sweep.png`. The table holds no wall time, so it is the
-//! same however the points were spread.
+//! same however the points were spread. Since the table is read from the
+//! folders, every point's outcome is in its folder — a point refused before
+//! its run too — and two points of one folder (a value listed twice) are
+//! refused when the sweep is read.
 
 use crate::output::{self, OutputError};
-use crate::run::{RunOptions, RunSummary, run_scene_into};
+use crate::run::{RunOptions, RunSummary, preflight, run_scene_into};
 use crate::scene_file::Override;
 use crate::scenes::Scene;
 use std::path::{Path, PathBuf};
@@ -59,13 +62,23 @@ pub enum SweepError {
     /// An output could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
-    /// Points of the sweep have no complete run in the folder.
+    /// Points of the sweep have no run in the folder.
     #[error("{dir}: {} of {total} points not run yet: {}", .missing.len(), .missing.join(", "))]
     Missing {
         /// The sweep's folder.
         dir: String,
         /// The points' folders.
         missing: Vec<String>,
+        /// All points.
+        total: usize,
+    },
+    /// Points of the sweep ran and did not complete.
+    #[error("{dir}: {} of {total} points did not complete: {} (the status column of {TABLE_FILE} and each one's manifest.json say why)", .failed.len(), .failed.join(", "))]
+    Failed {
+        /// The sweep's folder.
+        dir: String,
+        /// The points' folders.
+        failed: Vec<String>,
         /// All points.
         total: usize,
     },
@@ -184,6 +197,19 @@ impl Sweep {
         let n = sweep.count();
         if n > MAX_POINTS {
             return Err(bad(format!("{n} points; a sweep has at most {MAX_POINTS}")));
+        }
+        // two points of one name would run into one folder
+        let mut names: Vec<(String, usize)> = sweep
+            .points()
+            .into_iter()
+            .map(|p| (p.name, p.index))
+            .collect();
+        names.sort();
+        if let Some(w) = names.windows(2).find(|w| w[0].0 == w[1].0) {
+            return Err(bad(format!(
+                "points {} and {} are the same point ({}), which would run into one folder: list each value once",
+                w[0].1, w[1].1, w[0].0
+            )));
         }
         Ok(sweep)
     }
@@ -311,7 +337,9 @@ pub struct Outcome {
 /// Runs the points of shard `k` of `n` (all of them for `(0, 1)`) into
 /// `out`, `jobs` at a time, writing [`POINTS_FILE`]; an unsharded sweep is
 /// then collected ([`collect`]). A point that fails is an outcome, not an
-/// error: its folder's manifest says why.
+/// error: its folder's manifest says why — also for a point refused before
+/// its run (its scene invalid, too large), whose folder holds just that
+/// manifest ([`record_refusal`]).
 pub fn run(
     sweep: &Sweep,
     out: &Path,
@@ -349,17 +377,19 @@ pub fn run(
     let outcomes: Vec<Outcome> = pool.install(|| {
         mine.par_iter()
             .map(|point| {
-                let result = sweep.scene(point).and_then(|scene| {
-                    run_scene_into(
-                        &point.name,
-                        &scene,
-                        &out.join(&point.name),
-                        &mut (),
-                        |_| {},
-                        &RunOptions::default(),
-                    )
-                    .map_err(|e| e.to_string())
+                let (folder, options) = (out.join(&point.name), RunOptions::default());
+                let checked = sweep.scene(point).and_then(|scene| {
+                    preflight(&point.name, &scene, &folder, &options)
+                        .map(|_| scene)
+                        .map_err(|e| e.to_string())
                 });
+                let result = match checked {
+                    Ok(scene) => {
+                        run_scene_into(&point.name, &scene, &folder, &mut (), |_| {}, &options)
+                            .map_err(|e| e.to_string())
+                    }
+                    Err(cause) => Err(record_refusal(&folder, &point.name, cause)),
+                };
                 let outcome = Outcome {
                     point: (*point).clone(),
                     result,
@@ -369,15 +399,37 @@ pub fn run(
             })
             .collect()
     });
+    // the outcomes tell the points that failed
     if n == 1 {
-        collect(out)?;
+        match collect(out) {
+            Ok(_) | Err(SweepError::Failed { .. }) => {}
+            Err(e) => return Err(e),
+        }
     }
     Ok(outcomes)
 }
 
+/// Records in the point's folder `out` (taken as its run would take it)
+/// that its run `name` was refused before its first step: a manifest
+/// saying `failed`, with `cause`. Returns the cause, with why it could not
+/// be recorded if so.
+fn record_refusal(out: &Path, name: &str, cause: String) -> String {
+    let status = output::Status::Failed {
+        step: None,
+        cause: cause.clone(),
+    };
+    match output::RunDir::open(out, name, "", false)
+        .and_then(|dir| dir.finish(&status).map_err(output::RunDirError::from))
+    {
+        Ok(_) => cause,
+        Err(e) => format!("{cause} (not recorded in its folder: {e})"),
+    }
+}
+
 /// Reads every point's folder of the sweep in `dir` into [`TABLE_FILE`]
 /// and [`PLOT_FILE`]; points not run yet (no manifest) are an error naming
-/// them, after the table of the others is written.
+/// them, after the table of the others is written, and so are points whose
+/// run did not complete (after the whole table is written).
 pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
     let read = |path: &Path| {
         std::fs::read_to_string(path).map_err(|source| SweepError::Io {
@@ -406,7 +458,7 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
     }
     csv += ",status,steps,newton_iterations,factorizations,remodelling_events,final_reaction,\
             final_wound_ratio,healing_ring_tension\n";
-    let mut missing = Vec::new();
+    let (mut missing, mut failed) = (Vec::new(), Vec::new());
     let mut plotted: Vec<(String, f64, f64)> = Vec::new();
     let mut wound = false;
     for p in &points {
@@ -420,6 +472,9 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
             continue;
         };
         let status = manifest["status"].as_str().unwrap_or("unknown").to_string();
+        if status != "complete" {
+            failed.push(p.name.clone());
+        }
         let summary: serde_json::Value = std::fs::read_to_string(folder.join(output::SUMMARY_FILE))
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())
@@ -491,6 +546,13 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
             dir: dir.display().to_string(),
             total: points.len(),
             missing,
+        });
+    }
+    if !failed.is_empty() {
+        return Err(SweepError::Failed {
+            dir: dir.display().to_string(),
+            total: points.len(),
+            failed,
         });
     }
     Ok(table)

@@ -507,3 +507,58 @@ fn a_single_bench_table_refuses_out() {
         assert!(!file.exists());
     }
 }
+
+/// A sweep says what each point became: a point listed twice is refused
+/// before any run, a point whose value is invalid fails with its error (in
+/// sweep.csv, its folder's manifest and the exit code), `--jobs 0` is an
+/// error.
+#[test]
+fn a_sweep_reports_every_point_truly() {
+    let dir = std::env::temp_dir().join(format!("monolayer-sweep-truth-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (file, out) = (dir.join("s.toml"), dir.join("out"));
+    let sweep = |grid: &str, jobs: &str| {
+        std::fs::write(
+            &file,
+            format!("base = \"s5\"\n[keys]\n\"geometry.grid\" = {grid}\n\"loading.steps\" = [2]\n"),
+        )
+        .unwrap();
+        monolayer(&[
+            "sweep",
+            &file.to_string_lossy(),
+            "--out",
+            &out.to_string_lossy(),
+            "--jobs",
+            jobs,
+        ])
+    };
+    let twice = sweep("[3, 3]", "2");
+    let err = String::from_utf8_lossy(&twice.stderr);
+    assert!(
+        !twice.status.success() && err.contains("points 0 and 1 are the same point"),
+        "{err}"
+    );
+    assert!(!out.exists(), "refused before any run");
+    let zero = sweep("[3, 4]", "0");
+    assert!(!zero.status.success());
+    assert!(String::from_utf8_lossy(&zero.stderr).contains("--jobs"));
+    let invalid = sweep("[3, \"x\"]", "2");
+    let err = String::from_utf8_lossy(&invalid.stderr);
+    assert!(!invalid.status.success(), "{err}");
+    assert!(err.contains("1 of 2 points failed"), "{err}");
+    let table = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let rows: Vec<&str> = table.lines().collect();
+    assert!(rows[1].starts_with("0,3,2,complete,2,"), "{table}");
+    assert!(rows[2].starts_with("1,x,2,failed,"), "{table}");
+    let manifest =
+        std::fs::read_to_string(out.join("geometry.grid=x,loading.steps=2/manifest.json")).unwrap();
+    assert!(manifest.contains("expected i64"), "{manifest}");
+    let collected = monolayer(&["sweep", "--collect", &out.to_string_lossy()]);
+    let err = String::from_utf8_lossy(&collected.stderr);
+    assert!(
+        !collected.status.success() && err.contains("1 of 2 points did not complete"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
