@@ -1,4 +1,12 @@
 //! The `monolayer` command line.
+//!
+//! Every write to stdout goes through [`print_quietly`] (the `say!` macro;
+//! clippy's `print_stdout` refuses `print!` here): a closed pipe
+//! (`monolayer run | head -1`) ends the output quietly, and a stdout that
+//! cannot be written (a full disk) is an error naming it — never a panic
+//! after a run whose folder is already written.
+
+#![deny(clippy::print_stdout)]
 
 mod bench;
 
@@ -6,6 +14,13 @@ use clap::{Parser, Subcommand};
 use monolayer::elements::check::{self, Bounds};
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// `println!` through [`print_quietly`], returning its error with `?`.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        print_quietly(&format!("{}\n", format_args!($($arg)*)))?
+    };
+}
 
 #[derive(Parser)]
 #[command(
@@ -340,17 +355,15 @@ fn main() -> ExitCode {
             seed,
             exact_bound,
             fd_bound,
-        } => {
-            return check_tangents(
-                json,
-                samples,
-                seed,
-                Bounds {
-                    exact: exact_bound,
-                    finite_difference: fd_bound,
-                },
-            );
-        }
+        } => check_tangents(
+            json,
+            samples,
+            seed,
+            Bounds {
+                exact: exact_bound,
+                finite_difference: fd_bound,
+            },
+        ),
         Command::Bench {
             quick,
             million,
@@ -374,13 +387,9 @@ fn main() -> ExitCode {
             ),
             (None, Some(side)) => equilibrium_child(side, newton_only, mixed_precision),
             (None, None) if equilibrium => {
-                print!("{}", crate::bench::equilibrium_report(quick, million));
-                Ok(())
+                print_quietly(&crate::bench::equilibrium_report(quick, million))
             }
-            (None, None) if table => {
-                print!("{}", crate::bench::table_report(quick));
-                Ok(())
-            }
+            (None, None) if table => print_quietly(&crate::bench::table_report(quick)),
             (None, None) => bench(quick, million, out),
         },
         Command::Validate {
@@ -407,12 +416,15 @@ fn main() -> ExitCode {
     }
 }
 
-/// `text` on stdout; a closed pipe (`monolayer keys | head`) ends quietly.
+/// `text` on stdout: a closed pipe (`monolayer keys | head`) drops it
+/// quietly; another failure is an error naming stdout.
 fn print_quietly(text: &str) -> Result<(), Box<dyn std::error::Error>> {
     use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => Ok(other?),
+        Err(e) => Err(format!("cannot write to stdout: {e}").into()),
+        Ok(()) => Ok(()),
     }
 }
 
@@ -426,7 +438,7 @@ fn sweep(
     use monolayer::sweep;
     if collect {
         let table = sweep::collect(file)?;
-        println!("wrote {}", table.display());
+        say!("wrote {}", table.display());
         return Ok(());
     }
     let shard = match shard {
@@ -450,7 +462,7 @@ fn sweep(
     let outcomes = sweep::run(&definition, &out, shard, jobs, &report)?;
     let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
     let table = out.join(sweep::TABLE_FILE);
-    println!(
+    say!(
         "sweep {}: {} of {} points run in {} ({failed} failed){}",
         file.display(),
         outcomes.len(),
@@ -528,7 +540,7 @@ fn export_tangent(
         }
     }?;
     let files = hook.written.ok_or("the scene ended before the step")??;
-    println!(
+    say!(
         "scene '{label}', step {step}: wrote {}, {}, {}",
         files.tangent.display(),
         files.residual.display(),
@@ -569,7 +581,7 @@ fn validate(
         Scene::Extension(e) => format!("end force ramped to {}", e.force),
         Scene::Aggregate(a) => format!("3D aggregate, end force ramped to {}", a.force),
     };
-    println!(
+    say!(
         "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; one Newton iteration {:.3} s here, so about {:.1} s at {} iterations a step, at most {:.0} Newton iterations a step (its cuts included)",
         dry.steps,
         if remodel { "on" } else { "off" },
@@ -700,12 +712,15 @@ fn execute(
     let summary = go(&mut progress, &options);
     bar.finish_and_clear();
     let summary = summary?;
-    report(&summary.scene, &summary, out);
-    Ok(())
+    report(&summary.scene, &summary, out)
 }
 
-fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Path) {
-    println!(
+fn report(
+    scene: &str,
+    summary: &monolayer::run::RunSummary,
+    out: &std::path::Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    say!(
         "scene '{scene}': {} steps, {} Newton iterations ({} factorisations), {} remodelling events, {}",
         summary.steps,
         summary.newton_iterations,
@@ -719,7 +734,7 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
             ),
         }
     );
-    println!(
+    say!(
         "wall time {:.3} s (solving {:.3} s{}; remodelling {:.3} s{}{}){}; wrote {} in {}",
         summary.seconds,
         summary.stages.solve_seconds,
@@ -757,6 +772,7 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
             inv.final_nonpositive_cells,
         );
     }
+    Ok(())
 }
 
 /// ", `seconds` s per `what`", or nothing when there was none.
@@ -778,20 +794,22 @@ fn truss() -> Result<(), Box<dyn std::error::Error>> {
     truss.load(node, [0.0, -2.0]);
     let mut system = truss.system()?;
     let mut u = truss.state();
-    let mut log = |it: &Iteration| {
-        println!(
-            "  iteration {:2}: ‖g‖ = {:9.3e}",
-            it.iteration, it.residual_norm
-        )
-    };
-    println!(
+    say!(
         "scene 'truss': {} nodes, {} bars",
         truss.nodes.len(),
         truss.bars.len()
     );
-    let report = system.solve(&mut u, &NewtonOptions::default(), &mut log)?;
+    let mut iterations = String::new();
+    let solved = system.solve(&mut u, &NewtonOptions::default(), &mut |it: &Iteration| {
+        iterations += &format!(
+            "  iteration {:2}: ‖g‖ = {:9.3e}\n",
+            it.iteration, it.residual_norm
+        );
+    });
+    print_quietly(&iterations)?;
+    let report = solved?;
     let r = system.reactions(&u);
-    println!(
+    say!(
         "converged in {} iterations; mid-span deflection {:.6}; support reactions {:.6}, {:.6}",
         report.iterations,
         truss.position(&u, node)[1] - truss.nodes[node][1],
@@ -801,7 +819,14 @@ fn truss() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-fn check_tangents(json: bool, samples: usize, seed: u64, bounds: Bounds) -> ExitCode {
+/// `check-tangents`: the report, and an error when an element fails its
+/// bounds.
+fn check_tangents(
+    json: bool,
+    samples: usize,
+    seed: u64,
+    bounds: Bounds,
+) -> Result<(), Box<dyn std::error::Error>> {
     let reports = check::check_builtin(samples.max(1), seed);
     let ok = reports.iter().all(|r| r.passes(&bounds));
     if json {
@@ -831,21 +856,22 @@ fn check_tangents(json: bool, samples: usize, seed: u64, bounds: Bounds) -> Exit
             "passed": ok,
             "elements": elements,
         });
-        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
     } else {
-        println!(
+        say!(
             "bounds: hand/AD and AD/full AD ≤ {:.0e}, AD/FD ≤ {:.0e} (relative, ∞-norm)",
-            bounds.exact, bounds.finite_difference
+            bounds.exact,
+            bounds.finite_difference
         );
         for r in &reports {
-            println!("{} {r}", if r.passes(&bounds) { "ok  " } else { "FAIL" });
+            say!("{} {r}", if r.passes(&bounds) { "ok  " } else { "FAIL" });
         }
     }
-    if ok {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
+    let failed = reports.iter().filter(|r| !r.passes(&bounds)).count();
+    if failed > 0 {
+        return Err(format!("{failed} of {} elements exceed the bounds", reports.len()).into());
     }
+    Ok(())
 }
 
 /// One size of the scaling table with the linear solver's (ordering,
@@ -865,7 +891,7 @@ fn scaling_child(
             .ok_or("unknown factor threads (auto, one, pool)")?,
     };
     let row = scaling::scaling_row_with(m, options, reuse, remodel)?;
-    println!("{}", serde_json::to_string(&row)?);
+    say!("{}", serde_json::to_string(&row)?);
     Ok(())
 }
 
@@ -893,7 +919,7 @@ fn equilibrium_child(
         linear,
         newton_only,
     )?;
-    println!("{}", serde_json::to_string(&row)?);
+    say!("{}", serde_json::to_string(&row)?);
     Ok(())
 }
 
@@ -908,7 +934,7 @@ fn bench(
             .join("bench")
     });
     let report = crate::bench::report_with_plots(quick, million, plots.as_deref());
-    print!("{report}");
+    print_quietly(&report)?;
     if let Some(path) = out {
         let cmd = match (quick, million) {
             (true, _) => "cargo run --release -- bench --quick",

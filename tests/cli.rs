@@ -562,3 +562,59 @@ fn a_sweep_reports_every_point_truly() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every command writing to stdout ends quietly on a closed pipe (`| head
+/// -0`: the reading end closed before anything is written), and a full
+/// stdout is an error naming it, after a run whose folder is complete.
+#[test]
+fn a_closed_or_full_stdout_ends_every_command_cleanly() {
+    let dir = std::env::temp_dir().join(format!("monolayer-stdout-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let d = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    std::fs::write(
+        dir.join("w.toml"),
+        "base = \"s5\"\n[keys]\n\"geometry.grid\" = [3]\n\"loading.steps\" = [1]\n",
+    )
+    .unwrap();
+    let tiny = ["--set", "geometry.grid=3", "--set", "loading.steps=1"];
+    let (run, tangent, w) = (d("run"), d("k"), d("w.toml"));
+    let (sweep, sweep_dir) = (d("sweep"), d("sweep"));
+    let commands: Vec<Vec<&str>> = vec![
+        [&["run", "s5", "--out", &run][..], &tiny].concat(),
+        [&["validate", "s5"][..], &tiny].concat(),
+        vec!["check-tangents", "--samples", "1"],
+        vec!["export-tangent", "s5", "--step", "1", "--out", &tangent],
+        vec!["run", "truss"],
+        vec!["sweep", &w, "--out", &sweep],
+        vec!["sweep", "--collect", &sweep_dir],
+    ];
+    for args in &commands {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let output = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(output.status.success(), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+        .args(&commands[0])
+        .stdout(full)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("cannot write to stdout"), "{stderr}");
+    let manifest = std::fs::read_to_string(dir.join("run/manifest.json")).unwrap();
+    assert!(manifest.contains("\"complete\""), "{manifest}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
