@@ -642,6 +642,10 @@ fn resume(
     })
 }
 
+/// How long after a SIGINT another one is the same request, not a
+/// second one (which ends the run at once).
+const INTERRUPT_GRACE: std::time::Duration = std::time::Duration::from_secs(1);
+
 /// Runs `go` with the flags' options, SIGINT handled, progress shown.
 fn execute(
     label: &str,
@@ -661,13 +665,19 @@ fn execute(
     let formats = monolayer::output::ImageFormats::parse(&flags.format)
         .map_err(|e| format!("--format: {e}"))?;
     // SIGINT: finish the step in progress, write a consistent folder; a
-    // second one ends the process at once
+    // second one ends the process at once — unless it comes within
+    // INTERRUPT_GRACE of the first, the same request (GNU `timeout -s INT`
+    // signals the process, then its group)
     let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let flag = interrupt.clone();
-    ctrlc::set_handler(move || {
-        if flag.swap(true, std::sync::atomic::Ordering::Relaxed) {
-            std::process::exit(130);
+    let mut first: Option<std::time::Instant> = None;
+    ctrlc::set_handler(move || match first {
+        None => {
+            first = Some(std::time::Instant::now());
+            flag.store(true, std::sync::atomic::Ordering::Relaxed);
         }
+        Some(t) if t.elapsed() < INTERRUPT_GRACE => {}
+        Some(_) => std::process::exit(130),
     })?;
     // a progress bar on a terminal; plain lines, at most one a second,
     // when stderr is a file or a pipe

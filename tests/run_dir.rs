@@ -263,6 +263,40 @@ fn sigint_finishes_the_step_and_says_interrupted() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A second SIGINT right after the first (GNU `timeout -s INT` signals
+/// the process, then its group) is the same request: the run still
+/// finishes its step and writes its folder.
+#[test]
+fn two_sigints_back_to_back_are_one_interruption() {
+    let dir = scratch("sigint-twice");
+    let child = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+        .args(["run", "s5", "--set", "geometry.grid=20", "--set"])
+        .args(["loading.steps=1000", "--frames-every", "1000", "--out"])
+        .arg(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while started.elapsed() < Duration::from_secs(20)
+        && std::fs::read_to_string(dir.join("series.csv")).map_or(0, |t| t.lines().count()) < 3
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let pid = child.id().to_string();
+    for _ in 0..2 {
+        let kill = Command::new("kill").args(["-INT", &pid]).status();
+        assert!(kill.unwrap().success());
+    }
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted after step"), "{stderr}");
+    assert_eq!(manifest(&dir).status, "interrupted");
+    assert!(!dir.join(LOCK_FILE).exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn a_time_limit_or_an_unwritable_output_stops_the_run_after_its_step() {
     let dir = scratch("limits");
