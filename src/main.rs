@@ -63,7 +63,10 @@ enum Command {
     /// Run a scene (the built-in default when none is named) and write its
     /// series, summary, ParaView frames and pictures.
     Run {
-        /// Scene name (`monolayer scenes` lists them).
+        /// A built-in scene's name (`monolayer scenes` lists them) or a
+        /// scene file. A built-in name is always the built-in scene, even
+        /// with a file of that name here (`./s7` is the file); a name
+        /// ending in .toml or holding a `/` is always a file.
         scene: Option<String>,
         /// Output folder (default: out/<scene>).
         #[arg(long)]
@@ -163,7 +166,7 @@ enum Command {
     /// (`tangent.mtx`, symmetric; `residual.mtx`; `unknowns.csv`: each
     /// unknown's DOF, node and component) — for SciPy's `mmread`, MATLAB.
     ExportTangent {
-        /// Scene name or scene file (TOML).
+        /// A built-in scene's name or a scene file, as for `run`.
         scene: String,
         /// The step whose converged state is exported (1-based).
         #[arg(long)]
@@ -175,7 +178,7 @@ enum Command {
     /// Check a scene (a file, or a built-in scene with overrides) without
     /// running it: a dry run, every check `run` makes before its first step.
     Validate {
-        /// The scene file (TOML) or a built-in scene name.
+        /// A built-in scene's name or a scene file, as for `run`.
         file: String,
         /// The memory (GB) the scene may be estimated to need (default:
         /// what the machine has available).

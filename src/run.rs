@@ -169,15 +169,27 @@ pub fn builtin_with(
     )?)
 }
 
+/// Whether the scene argument `arg` names a scene file rather than a
+/// built-in scene: a name ending in `.toml` or holding a path separator
+/// always does; a built-in scene's name never does — a file `s7` in the
+/// working directory does not replace the scene s7 (`./s7` is the file);
+/// any other name does when `exists` (there is such a file).
+pub fn names_scene_file(arg: &str, exists: impl FnOnce() -> bool) -> bool {
+    if arg.ends_with(".toml") || arg.contains('/') || arg.contains(std::path::MAIN_SEPARATOR) {
+        return true;
+    }
+    builtin(arg).is_none() && exists()
+}
+
 /// The scene `arg` names, with its label, `overrides` applied: a scene
-/// file (a path ending in `.toml`, or an existing file; labelled by its
-/// stem), else a built-in scene — as `monolayer run ARG` reads it.
+/// file ([`names_scene_file`]; labelled by its stem), else a built-in
+/// scene — as `monolayer run ARG` reads it.
 pub fn scene_of(
     arg: &str,
     overrides: &[crate::scene_file::Override],
 ) -> Result<(String, Scene), Box<dyn std::error::Error + Send + Sync>> {
     let path = Path::new(arg);
-    if arg.ends_with(".toml") || path.is_file() {
+    if names_scene_file(arg, || path.is_file()) {
         let label = path
             .file_stem()
             .map_or(arg.into(), |s| s.to_string_lossy().into_owned());

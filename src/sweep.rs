@@ -142,10 +142,9 @@ impl Sweep {
                 ));
             }
         };
-        // as `monolayer run` reads its argument (`run::scene_of`): a file
-        // first, else a built-in scene
+        // as `monolayer run` reads its argument (`run::scene_of`)
         let path = dir.join(&base);
-        let base = if base.ends_with(".toml") || path.is_file() {
+        let base = if crate::run::names_scene_file(&base, || path.is_file()) {
             if !path.is_file() {
                 return Err(bad(format!("base `{base}`: no file {}", path.display())));
             }

@@ -618,3 +618,30 @@ fn a_closed_or_full_stdout_ends_every_command_cleanly() {
     assert!(manifest.contains("\"complete\""), "{manifest}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A file in the working directory named like a built-in scene does not
+/// replace it: `s7` is the built-in scene, `./s7` the file.
+#[test]
+fn a_built_in_name_is_never_a_file_of_that_name() {
+    let dir = std::env::temp_dir().join(format!("monolayer-shadow-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let s5 = monolayer(&["template", "s5"]);
+    std::fs::write(dir.join("s7"), &s5.stdout).unwrap();
+    let validate = |arg: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+            .args(["validate", arg])
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    assert!(validate("s7").contains("wound healing"));
+    assert!(validate("./s7").contains("stretch"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
