@@ -83,9 +83,9 @@ enum Command {
         /// what the machine has available).
         #[arg(long, value_name = "GB")]
         max_memory: Option<f64>,
-        /// The pictures' formats: png, svg, or png,svg.
-        #[arg(long, value_name = "FORMATS", default_value = "png")]
-        format: String,
+        /// The pictures' formats: png, svg, or png,svg (default: png).
+        #[arg(long, value_name = "FORMATS")]
+        format: Option<String>,
         /// Write a checkpoint (checkpoint.cbor) after every N completed
         /// steps: `monolayer resume` continues the run from it.
         #[arg(long, value_name = "N")]
@@ -114,9 +114,9 @@ enum Command {
         /// The memory (GB) the scene may be estimated to need.
         #[arg(long, value_name = "GB")]
         max_memory: Option<f64>,
-        /// The pictures' formats: png, svg, or png,svg.
-        #[arg(long, value_name = "FORMATS", default_value = "png")]
-        format: String,
+        /// The pictures' formats: png, svg, or png,svg (default: png).
+        #[arg(long, value_name = "FORMATS")]
+        format: Option<String>,
         /// Go on writing checkpoints after every N completed steps.
         #[arg(long, value_name = "N")]
         checkpoint_every: Option<usize>,
@@ -273,11 +273,26 @@ enum Command {
 use monolayer::run::DEFAULT_SCENE;
 use monolayer::scenes::Scene;
 
+/// The built-in example beyond the tissue scenes: `run truss` solves it
+/// and prints the solution; it has no scene file.
+const TRUSS: &str = "truss";
+
 /// Scenes of the command line beyond the tissue scenes.
 const EXTRA_SCENES: &[(&str, &str)] = &[(
-    "truss",
+    TRUSS,
     "a loaded Pratt truss (plain bar network), solved by Newton",
 )];
+
+/// The error of a command that needs a scene file, given the truss.
+fn no_truss(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
+    if scene == TRUSS {
+        return Err(
+            "'truss' is a built-in example without a scene file (`monolayer run truss` solves it and prints the solution); template, validate and export-tangent take the tissue scenes"
+                .into(),
+        );
+    }
+    Ok(())
+}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -287,7 +302,7 @@ fn main() -> ExitCode {
         force: false,
         time_limit: None,
         max_memory: None,
-        format: "png".into(),
+        format: None,
         checkpoint_every: None,
         frames_every: None,
         keys: SceneKeys::default(),
@@ -491,6 +506,7 @@ fn sweep(
 }
 
 fn template(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
+    no_truss(scene)?;
     let text = monolayer::run::template(scene)
         .ok_or_else(|| monolayer::run::RunError::UnknownScene(scene.to_string()))??;
     print_quietly(&text)
@@ -499,6 +515,7 @@ fn template(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
 /// The scene a command-line argument names ([`monolayer::run::scene_of`]),
 /// with `keys` overridden.
 fn scene_of(arg: &str, keys: &SceneKeys) -> Result<(String, Scene), Box<dyn std::error::Error>> {
+    no_truss(arg)?;
     monolayer::run::scene_of(arg, &keys.overrides()?)
         .map_err(|e| -> Box<dyn std::error::Error> { e })
 }
@@ -606,7 +623,7 @@ fn validate(
 struct RunFlags {
     time_limit: Option<f64>,
     max_memory: Option<f64>,
-    format: String,
+    format: Option<String>,
     checkpoint_every: Option<usize>,
     frames_every: Option<usize>,
 }
@@ -618,9 +635,23 @@ fn run(
     flags: &RunFlags,
     keys: &SceneKeys,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    if scene == "truss" {
-        if !keys.set.is_empty() || keys.seed.is_some() {
-            return Err("the truss has no scene file: --set and --seed do not apply".into());
+    if scene == TRUSS {
+        let given = [
+            ("--out", out.is_some()),
+            ("--force", force),
+            ("--time-limit", flags.time_limit.is_some()),
+            ("--max-memory", flags.max_memory.is_some()),
+            ("--format", flags.format.is_some()),
+            ("--checkpoint-every", flags.checkpoint_every.is_some()),
+            ("--frames-every", flags.frames_every.is_some()),
+            ("--set", !keys.set.is_empty()),
+            ("--seed", keys.seed.is_some()),
+        ];
+        if let Some((flag, _)) = given.iter().find(|(_, given)| *given) {
+            return Err(format!(
+                "{flag} does not apply to the truss: a built-in example without a scene file, it prints its solution and writes no folder"
+            )
+            .into());
         }
         return truss();
     }
@@ -665,7 +696,7 @@ fn execute(
         return Err(format!("--time-limit {t}: expected a number of seconds > 0").into());
     }
     let max_memory = max_memory_bytes(flags.max_memory)?;
-    let formats = monolayer::output::ImageFormats::parse(&flags.format)
+    let formats = monolayer::output::ImageFormats::parse(flags.format.as_deref().unwrap_or("png"))
         .map_err(|e| format!("--format: {e}"))?;
     // SIGINT: finish the step in progress, write a consistent folder; a
     // second one ends the process at once — unless it comes within

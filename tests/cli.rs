@@ -645,3 +645,36 @@ fn a_built_in_name_is_never_a_file_of_that_name() {
     assert!(validate("./s7").contains("stretch"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The truss (listed by `scenes`) refuses the flags it cannot honour,
+/// naming each, and the commands that need a scene file say it has none.
+#[test]
+fn the_truss_refuses_what_it_cannot_do() {
+    let out = std::env::temp_dir().join(format!("monolayer-truss-{}", std::process::id()));
+    let o = out.to_string_lossy();
+    for (flag, args) in [
+        ("--out", vec!["--out", &*o]),
+        ("--force", vec!["--force"]),
+        ("--checkpoint-every", vec!["--checkpoint-every", "2"]),
+        ("--frames-every", vec!["--frames-every", "2"]),
+        ("--time-limit", vec!["--time-limit", "5"]),
+        ("--max-memory", vec!["--max-memory", "5"]),
+        ("--format", vec!["--format", "svg"]),
+        ("--seed", vec!["--seed", "2"]),
+    ] {
+        let run = monolayer(&[&["run", "truss"][..], &args].concat());
+        let err = error_line(&run);
+        assert!(err.contains(flag) && err.contains("truss"), "{err}");
+    }
+    assert!(!out.exists());
+    for args in [
+        vec!["template", "truss"],
+        vec!["validate", "truss"],
+        vec!["export-tangent", "truss", "--step", "1", "--out", &*o],
+    ] {
+        let err = error_line(&monolayer(&args));
+        assert!(err.contains("without a scene file"), "{args:?}: {err}");
+    }
+    assert!(!out.exists());
+    assert!(monolayer(&["run", "truss"]).status.success());
+}
