@@ -41,8 +41,9 @@ struct SceneKeys {
     /// (repeatable; `monolayer keys` lists every key).
     #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
     set: Vec<String>,
-    /// The perturbation's seed (`--set geometry.seed=N`).
-    #[arg(long, value_name = "N")]
+    /// The perturbation's seed (`--set geometry.seed=N`), 0 to 2⁶³ − 1 as
+    /// in a scene file.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(0..=i64::MAX as u64))]
     seed: Option<u64>,
 }
 
@@ -53,7 +54,16 @@ impl SceneKeys {
             .iter()
             .map(|a| monolayer::scene_file::Override::parse(a))
             .collect::<Result<_, _>>()?;
-        all.extend(self.seed.map(monolayer::scene_file::Override::seed));
+        if let Some(seed) = self.seed {
+            let seed = monolayer::scene_file::Override::seed(seed);
+            if let Some(set) = all.iter().find(|o| o.key() == seed.key()) {
+                return Err(format!(
+                    "--seed {} and {set} both set the seed: give one",
+                    seed.value
+                ));
+            }
+            all.push(seed);
+        }
         Ok(all)
     }
 }

@@ -678,3 +678,31 @@ fn the_truss_refuses_what_it_cannot_do() {
     assert!(!out.exists());
     assert!(monolayer(&["run", "truss"]).status.success());
 }
+
+/// `--seed` takes what a scene file's seed takes, its range in the
+/// argument's error, and never silently beats `--set geometry.seed`.
+#[test]
+fn the_seed_flag_has_the_scenes_range_and_no_rival() {
+    let err = String::from_utf8_lossy(
+        &monolayer(&["validate", "s5", "--seed", "18446744073709551615"]).stderr,
+    )
+    .into_owned();
+    assert!(
+        err.contains("--seed") && err.contains("0..=9223372036854775807"),
+        "{err}"
+    );
+    assert!(
+        monolayer(&["validate", "s5", "--seed", "9223372036854775807"])
+            .status
+            .success()
+    );
+    let err = error_line(&monolayer(&[
+        "validate",
+        "s5",
+        "--seed",
+        "3",
+        "--set",
+        "geometry.seed=4",
+    ]));
+    assert!(err.contains("both set the seed"), "{err}");
+}
