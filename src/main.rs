@@ -115,7 +115,8 @@ enum Command {
         /// The run's folder.
         dir: PathBuf,
         /// Add this many steps to the last phase (a stretch's hold, a
-        /// wound's healing).
+        /// wound's healing) of the folder's scene (earlier extensions
+        /// included). Without it, a complete run has nothing to continue.
         #[arg(long, default_value_t = 0)]
         extend: usize,
         /// Stop after the step that passes this many seconds.
