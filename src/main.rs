@@ -1,4 +1,12 @@
 //! The `monolayer` command line.
+//!
+//! Every write to stdout goes through [`print_quietly`] (the `say!` macro;
+//! clippy's `print_stdout` refuses `print!` here): a closed pipe
+//! (`monolayer run | head -1`) ends the output quietly, and a stdout that
+//! cannot be written (a full disk) is an error naming it — never a panic
+//! after a run whose folder is already written.
+
+#![deny(clippy::print_stdout)]
 
 mod bench;
 
@@ -6,6 +14,13 @@ use clap::{Parser, Subcommand};
 use monolayer::elements::check::{self, Bounds};
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// `println!` through [`print_quietly`], returning its error with `?`.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        print_quietly(&format!("{}\n", format_args!($($arg)*)))?
+    };
+}
 
 #[derive(Parser)]
 #[command(
@@ -26,8 +41,9 @@ struct SceneKeys {
     /// (repeatable; `monolayer keys` lists every key).
     #[arg(long = "set", value_name = "TABLE.KEY=VALUE")]
     set: Vec<String>,
-    /// The perturbation's seed (`--set geometry.seed=N`).
-    #[arg(long, value_name = "N")]
+    /// The perturbation's seed (`--set geometry.seed=N`), 0 to 2⁶³ − 1 as
+    /// in a scene file.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(0..=i64::MAX as u64))]
     seed: Option<u64>,
 }
 
@@ -38,7 +54,16 @@ impl SceneKeys {
             .iter()
             .map(|a| monolayer::scene_file::Override::parse(a))
             .collect::<Result<_, _>>()?;
-        all.extend(self.seed.map(monolayer::scene_file::Override::seed));
+        if let Some(seed) = self.seed {
+            let seed = monolayer::scene_file::Override::seed(seed);
+            if let Some(set) = all.iter().find(|o| o.key() == seed.key()) {
+                return Err(format!(
+                    "--seed {} and {set} both set the seed: give one",
+                    seed.value
+                ));
+            }
+            all.push(seed);
+        }
         Ok(all)
     }
 }
@@ -48,7 +73,10 @@ enum Command {
     /// Run a scene (the built-in default when none is named) and write its
     /// series, summary, ParaView frames and pictures.
     Run {
-        /// Scene name (`monolayer scenes` lists them).
+        /// A built-in scene's name (`monolayer scenes` lists them) or a
+        /// scene file. A built-in name is always the built-in scene, even
+        /// with a file of that name here (`./s7` is the file); a name
+        /// ending in .toml or holding a `/` is always a file.
         scene: Option<String>,
         /// Output folder (default: out/<scene>).
         #[arg(long)]
@@ -65,9 +93,9 @@ enum Command {
         /// what the machine has available).
         #[arg(long, value_name = "GB")]
         max_memory: Option<f64>,
-        /// The pictures' formats: png, svg, or png,svg.
-        #[arg(long, value_name = "FORMATS", default_value = "png")]
-        format: String,
+        /// The pictures' formats: png, svg, or png,svg (default: png).
+        #[arg(long, value_name = "FORMATS")]
+        format: Option<String>,
         /// Write a checkpoint (checkpoint.cbor) after every N completed
         /// steps: `monolayer resume` continues the run from it.
         #[arg(long, value_name = "N")]
@@ -87,7 +115,8 @@ enum Command {
         /// The run's folder.
         dir: PathBuf,
         /// Add this many steps to the last phase (a stretch's hold, a
-        /// wound's healing).
+        /// wound's healing) of the folder's scene (earlier extensions
+        /// included). Without it, a complete run has nothing to continue.
         #[arg(long, default_value_t = 0)]
         extend: usize,
         /// Stop after the step that passes this many seconds.
@@ -96,9 +125,9 @@ enum Command {
         /// The memory (GB) the scene may be estimated to need.
         #[arg(long, value_name = "GB")]
         max_memory: Option<f64>,
-        /// The pictures' formats: png, svg, or png,svg.
-        #[arg(long, value_name = "FORMATS", default_value = "png")]
-        format: String,
+        /// The pictures' formats: png, svg, or png,svg (default: png).
+        #[arg(long, value_name = "FORMATS")]
+        format: Option<String>,
         /// Go on writing checkpoints after every N completed steps.
         #[arg(long, value_name = "N")]
         checkpoint_every: Option<usize>,
@@ -121,8 +150,8 @@ enum Command {
         /// `--collect` the folder.
         #[arg(long, value_name = "K/N")]
         shard: Option<String>,
-        /// Points run at once (default: the cores).
-        #[arg(long)]
+        /// Points run at once, ≥ 1 (default: the cores).
+        #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         jobs: Option<usize>,
         /// Combine the points' folders of the sweep folder FILE into
         /// sweep.csv and sweep.png (after the shards ran).
@@ -148,7 +177,7 @@ enum Command {
     /// (`tangent.mtx`, symmetric; `residual.mtx`; `unknowns.csv`: each
     /// unknown's DOF, node and component) — for SciPy's `mmread`, MATLAB.
     ExportTangent {
-        /// Scene name or scene file (TOML).
+        /// A built-in scene's name or a scene file, as for `run`.
         scene: String,
         /// The step whose converged state is exported (1-based).
         #[arg(long)]
@@ -160,7 +189,7 @@ enum Command {
     /// Check a scene (a file, or a built-in scene with overrides) without
     /// running it: a dry run, every check `run` makes before its first step.
     Validate {
-        /// The scene file (TOML) or a built-in scene name.
+        /// A built-in scene's name or a scene file, as for `run`.
         file: String,
         /// The memory (GB) the scene may be estimated to need (default:
         /// what the machine has available).
@@ -255,11 +284,26 @@ enum Command {
 use monolayer::run::DEFAULT_SCENE;
 use monolayer::scenes::Scene;
 
+/// The built-in example beyond the tissue scenes: `run truss` solves it
+/// and prints the solution; it has no scene file.
+const TRUSS: &str = "truss";
+
 /// Scenes of the command line beyond the tissue scenes.
 const EXTRA_SCENES: &[(&str, &str)] = &[(
-    "truss",
+    TRUSS,
     "a loaded Pratt truss (plain bar network), solved by Newton",
 )];
+
+/// The error of a command that needs a scene file, given the truss.
+fn no_truss(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
+    if scene == TRUSS {
+        return Err(
+            "'truss' is a built-in example without a scene file (`monolayer run truss` solves it and prints the solution); template, validate and export-tangent take the tissue scenes"
+                .into(),
+        );
+    }
+    Ok(())
+}
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -269,7 +313,7 @@ fn main() -> ExitCode {
         force: false,
         time_limit: None,
         max_memory: None,
-        format: "png".into(),
+        format: None,
         checkpoint_every: None,
         frames_every: None,
         keys: SceneKeys::default(),
@@ -340,17 +384,15 @@ fn main() -> ExitCode {
             seed,
             exact_bound,
             fd_bound,
-        } => {
-            return check_tangents(
-                json,
-                samples,
-                seed,
-                Bounds {
-                    exact: exact_bound,
-                    finite_difference: fd_bound,
-                },
-            );
-        }
+        } => check_tangents(
+            json,
+            samples,
+            seed,
+            Bounds {
+                exact: exact_bound,
+                finite_difference: fd_bound,
+            },
+        ),
         Command::Bench {
             quick,
             million,
@@ -374,13 +416,9 @@ fn main() -> ExitCode {
             ),
             (None, Some(side)) => equilibrium_child(side, newton_only, mixed_precision),
             (None, None) if equilibrium => {
-                print!("{}", crate::bench::equilibrium_report(quick, million));
-                Ok(())
+                print_quietly(&crate::bench::equilibrium_report(quick, million))
             }
-            (None, None) if table => {
-                print!("{}", crate::bench::table_report(quick));
-                Ok(())
-            }
+            (None, None) if table => print_quietly(&crate::bench::table_report(quick)),
             (None, None) => bench(quick, million, out),
         },
         Command::Validate {
@@ -407,12 +445,15 @@ fn main() -> ExitCode {
     }
 }
 
-/// `text` on stdout; a closed pipe (`monolayer keys | head`) ends quietly.
+/// `text` on stdout: a closed pipe (`monolayer keys | head`) drops it
+/// quietly; another failure is an error naming stdout.
 fn print_quietly(text: &str) -> Result<(), Box<dyn std::error::Error>> {
     use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => Ok(other?),
+        Err(e) => Err(format!("cannot write to stdout: {e}").into()),
+        Ok(()) => Ok(()),
     }
 }
 
@@ -426,7 +467,7 @@ fn sweep(
     use monolayer::sweep;
     if collect {
         let table = sweep::collect(file)?;
-        println!("wrote {}", table.display());
+        say!("wrote {}", table.display());
         return Ok(());
     }
     let shard = match shard {
@@ -449,14 +490,15 @@ fn sweep(
     };
     let outcomes = sweep::run(&definition, &out, shard, jobs, &report)?;
     let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
-    println!(
+    let table = out.join(sweep::TABLE_FILE);
+    say!(
         "sweep {}: {} of {} points run in {} ({failed} failed){}",
         file.display(),
         outcomes.len(),
         definition.count(),
         out.display(),
         if shard.1 == 1 {
-            format!("; wrote {}", out.join(sweep::TABLE_FILE).display())
+            format!("; wrote {}", table.display())
         } else {
             format!(
                 "; when every shard has run: monolayer sweep --collect {}",
@@ -464,10 +506,18 @@ fn sweep(
             )
         }
     );
+    if failed > 0 {
+        return Err(format!(
+            "{failed} of {} points failed (their errors above; their folders' manifest.json say why)",
+            outcomes.len()
+        )
+        .into());
+    }
     Ok(())
 }
 
 fn template(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
+    no_truss(scene)?;
     let text = monolayer::run::template(scene)
         .ok_or_else(|| monolayer::run::RunError::UnknownScene(scene.to_string()))??;
     print_quietly(&text)
@@ -476,6 +526,7 @@ fn template(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
 /// The scene a command-line argument names ([`monolayer::run::scene_of`]),
 /// with `keys` overridden.
 fn scene_of(arg: &str, keys: &SceneKeys) -> Result<(String, Scene), Box<dyn std::error::Error>> {
+    no_truss(arg)?;
     monolayer::run::scene_of(arg, &keys.overrides()?)
         .map_err(|e| -> Box<dyn std::error::Error> { e })
 }
@@ -520,7 +571,7 @@ fn export_tangent(
         }
     }?;
     let files = hook.written.ok_or("the scene ended before the step")??;
-    println!(
+    say!(
         "scene '{label}', step {step}: wrote {}, {}, {}",
         files.tangent.display(),
         files.residual.display(),
@@ -561,7 +612,7 @@ fn validate(
         Scene::Extension(e) => format!("end force ramped to {}", e.force),
         Scene::Aggregate(a) => format!("3D aggregate, end force ramped to {}", a.force),
     };
-    println!(
+    say!(
         "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; one Newton iteration {:.3} s here, so about {:.1} s at {} iterations a step, at most {:.0} Newton iterations a step (its cuts included)",
         dry.steps,
         if remodel { "on" } else { "off" },
@@ -583,7 +634,7 @@ fn validate(
 struct RunFlags {
     time_limit: Option<f64>,
     max_memory: Option<f64>,
-    format: String,
+    format: Option<String>,
     checkpoint_every: Option<usize>,
     frames_every: Option<usize>,
 }
@@ -595,9 +646,23 @@ fn run(
     flags: &RunFlags,
     keys: &SceneKeys,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    if scene == "truss" {
-        if !keys.set.is_empty() || keys.seed.is_some() {
-            return Err("the truss has no scene file: --set and --seed do not apply".into());
+    if scene == TRUSS {
+        let given = [
+            ("--out", out.is_some()),
+            ("--force", force),
+            ("--time-limit", flags.time_limit.is_some()),
+            ("--max-memory", flags.max_memory.is_some()),
+            ("--format", flags.format.is_some()),
+            ("--checkpoint-every", flags.checkpoint_every.is_some()),
+            ("--frames-every", flags.frames_every.is_some()),
+            ("--set", !keys.set.is_empty()),
+            ("--seed", keys.seed.is_some()),
+        ];
+        if let Some((flag, _)) = given.iter().find(|(_, given)| *given) {
+            return Err(format!(
+                "{flag} does not apply to the truss: a built-in example without a scene file, it prints its solution and writes no folder"
+            )
+            .into());
         }
         return truss();
     }
@@ -622,6 +687,10 @@ fn resume(
     })
 }
 
+/// How long after a SIGINT another one is the same request, not a
+/// second one (which ends the run at once).
+const INTERRUPT_GRACE: std::time::Duration = std::time::Duration::from_secs(1);
+
 /// Runs `go` with the flags' options, SIGINT handled, progress shown.
 fn execute(
     label: &str,
@@ -638,16 +707,22 @@ fn execute(
         return Err(format!("--time-limit {t}: expected a number of seconds > 0").into());
     }
     let max_memory = max_memory_bytes(flags.max_memory)?;
-    let formats = monolayer::output::ImageFormats::parse(&flags.format)
+    let formats = monolayer::output::ImageFormats::parse(flags.format.as_deref().unwrap_or("png"))
         .map_err(|e| format!("--format: {e}"))?;
     // SIGINT: finish the step in progress, write a consistent folder; a
-    // second one ends the process at once
+    // second one ends the process at once — unless it comes within
+    // INTERRUPT_GRACE of the first, the same request (GNU `timeout -s INT`
+    // signals the process, then its group)
     let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let flag = interrupt.clone();
-    ctrlc::set_handler(move || {
-        if flag.swap(true, std::sync::atomic::Ordering::Relaxed) {
-            std::process::exit(130);
+    let mut first: Option<std::time::Instant> = None;
+    ctrlc::set_handler(move || match first {
+        None => {
+            first = Some(std::time::Instant::now());
+            flag.store(true, std::sync::atomic::Ordering::Relaxed);
         }
+        Some(t) if t.elapsed() < INTERRUPT_GRACE => {}
+        Some(_) => std::process::exit(130),
     })?;
     // a progress bar on a terminal; plain lines, at most one a second,
     // when stderr is a file or a pipe
@@ -692,12 +767,15 @@ fn execute(
     let summary = go(&mut progress, &options);
     bar.finish_and_clear();
     let summary = summary?;
-    report(&summary.scene, &summary, out);
-    Ok(())
+    report(&summary.scene, &summary, out)
 }
 
-fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Path) {
-    println!(
+fn report(
+    scene: &str,
+    summary: &monolayer::run::RunSummary,
+    out: &std::path::Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    say!(
         "scene '{scene}': {} steps, {} Newton iterations ({} factorisations), {} remodelling events, {}",
         summary.steps,
         summary.newton_iterations,
@@ -711,7 +789,7 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
             ),
         }
     );
-    println!(
+    say!(
         "wall time {:.3} s (solving {:.3} s{}; remodelling {:.3} s{}{}){}; wrote {} in {}",
         summary.seconds,
         summary.stages.solve_seconds,
@@ -749,6 +827,7 @@ fn report(scene: &str, summary: &monolayer::run::RunSummary, out: &std::path::Pa
             inv.final_nonpositive_cells,
         );
     }
+    Ok(())
 }
 
 /// ", `seconds` s per `what`", or nothing when there was none.
@@ -770,20 +849,22 @@ fn truss() -> Result<(), Box<dyn std::error::Error>> {
     truss.load(node, [0.0, -2.0]);
     let mut system = truss.system()?;
     let mut u = truss.state();
-    let mut log = |it: &Iteration| {
-        println!(
-            "  iteration {:2}: ‖g‖ = {:9.3e}",
-            it.iteration, it.residual_norm
-        )
-    };
-    println!(
+    say!(
         "scene 'truss': {} nodes, {} bars",
         truss.nodes.len(),
         truss.bars.len()
     );
-    let report = system.solve(&mut u, &NewtonOptions::default(), &mut log)?;
+    let mut iterations = String::new();
+    let solved = system.solve(&mut u, &NewtonOptions::default(), &mut |it: &Iteration| {
+        iterations += &format!(
+            "  iteration {:2}: ‖g‖ = {:9.3e}\n",
+            it.iteration, it.residual_norm
+        );
+    });
+    print_quietly(&iterations)?;
+    let report = solved?;
     let r = system.reactions(&u);
-    println!(
+    say!(
         "converged in {} iterations; mid-span deflection {:.6}; support reactions {:.6}, {:.6}",
         report.iterations,
         truss.position(&u, node)[1] - truss.nodes[node][1],
@@ -793,7 +874,14 @@ fn truss() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-fn check_tangents(json: bool, samples: usize, seed: u64, bounds: Bounds) -> ExitCode {
+/// `check-tangents`: the report, and an error when an element fails its
+/// bounds.
+fn check_tangents(
+    json: bool,
+    samples: usize,
+    seed: u64,
+    bounds: Bounds,
+) -> Result<(), Box<dyn std::error::Error>> {
     let reports = check::check_builtin(samples.max(1), seed);
     let ok = reports.iter().all(|r| r.passes(&bounds));
     if json {
@@ -823,21 +911,22 @@ fn check_tangents(json: bool, samples: usize, seed: u64, bounds: Bounds) -> Exit
             "passed": ok,
             "elements": elements,
         });
-        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
     } else {
-        println!(
+        say!(
             "bounds: hand/AD and AD/full AD ≤ {:.0e}, AD/FD ≤ {:.0e} (relative, ∞-norm)",
-            bounds.exact, bounds.finite_difference
+            bounds.exact,
+            bounds.finite_difference
         );
         for r in &reports {
-            println!("{} {r}", if r.passes(&bounds) { "ok  " } else { "FAIL" });
+            say!("{} {r}", if r.passes(&bounds) { "ok  " } else { "FAIL" });
         }
     }
-    if ok {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
+    let failed = reports.iter().filter(|r| !r.passes(&bounds)).count();
+    if failed > 0 {
+        return Err(format!("{failed} of {} elements exceed the bounds", reports.len()).into());
     }
+    Ok(())
 }
 
 /// One size of the scaling table with the linear solver's (ordering,
@@ -857,7 +946,7 @@ fn scaling_child(
             .ok_or("unknown factor threads (auto, one, pool)")?,
     };
     let row = scaling::scaling_row_with(m, options, reuse, remodel)?;
-    println!("{}", serde_json::to_string(&row)?);
+    say!("{}", serde_json::to_string(&row)?);
     Ok(())
 }
 
@@ -885,7 +974,7 @@ fn equilibrium_child(
         linear,
         newton_only,
     )?;
-    println!("{}", serde_json::to_string(&row)?);
+    say!("{}", serde_json::to_string(&row)?);
     Ok(())
 }
 
@@ -900,7 +989,7 @@ fn bench(
             .join("bench")
     });
     let report = crate::bench::report_with_plots(quick, million, plots.as_deref());
-    print!("{report}");
+    print_quietly(&report)?;
     if let Some(path) = out {
         let cmd = match (quick, million) {
             (true, _) => "cargo run --release -- bench --quick",

@@ -537,3 +537,202 @@ fn an_aggregate_ramped_to_no_force_completes() {
     assert!(out.join("displacement.png").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// A sweep says what each point became: a point listed twice is refused
+/// before any run, a point whose value is invalid fails with its error (in
+/// sweep.csv, its folder's manifest and the exit code), `--jobs 0` is an
+/// error.
+#[test]
+fn a_sweep_reports_every_point_truly() {
+    let dir = std::env::temp_dir().join(format!("monolayer-sweep-truth-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (file, out) = (dir.join("s.toml"), dir.join("out"));
+    let sweep = |grid: &str, jobs: &str| {
+        std::fs::write(
+            &file,
+            format!("base = \"s5\"\n[keys]\n\"geometry.grid\" = {grid}\n\"loading.steps\" = [2]\n"),
+        )
+        .unwrap();
+        monolayer(&[
+            "sweep",
+            &file.to_string_lossy(),
+            "--out",
+            &out.to_string_lossy(),
+            "--jobs",
+            jobs,
+        ])
+    };
+    let twice = sweep("[3, 3]", "2");
+    let err = String::from_utf8_lossy(&twice.stderr);
+    assert!(
+        !twice.status.success() && err.contains("points 0 and 1 are the same point"),
+        "{err}"
+    );
+    assert!(!out.exists(), "refused before any run");
+    let zero = sweep("[3, 4]", "0");
+    assert!(!zero.status.success());
+    assert!(String::from_utf8_lossy(&zero.stderr).contains("--jobs"));
+    let invalid = sweep("[3, \"x\"]", "2");
+    let err = String::from_utf8_lossy(&invalid.stderr);
+    assert!(!invalid.status.success(), "{err}");
+    assert!(err.contains("1 of 2 points failed"), "{err}");
+    let table = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let rows: Vec<&str> = table.lines().collect();
+    assert!(rows[1].starts_with("0,3,2,complete,2,"), "{table}");
+    assert!(rows[2].starts_with("1,x,2,failed,"), "{table}");
+    let manifest =
+        std::fs::read_to_string(out.join("geometry.grid=x,loading.steps=2/manifest.json")).unwrap();
+    assert!(manifest.contains("expected i64"), "{manifest}");
+    let collected = monolayer(&["sweep", "--collect", &out.to_string_lossy()]);
+    let err = String::from_utf8_lossy(&collected.stderr);
+    assert!(
+        !collected.status.success() && err.contains("1 of 2 points did not complete"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every command writing to stdout ends quietly on a closed pipe (`| head
+/// -0`: the reading end closed before anything is written), and a full
+/// stdout is an error naming it, after a run whose folder is complete.
+#[test]
+fn a_closed_or_full_stdout_ends_every_command_cleanly() {
+    let dir = std::env::temp_dir().join(format!("monolayer-stdout-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let d = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    std::fs::write(
+        dir.join("w.toml"),
+        "base = \"s5\"\n[keys]\n\"geometry.grid\" = [3]\n\"loading.steps\" = [1]\n",
+    )
+    .unwrap();
+    let tiny = ["--set", "geometry.grid=3", "--set", "loading.steps=1"];
+    let (run, tangent, w) = (d("run"), d("k"), d("w.toml"));
+    let (sweep, sweep_dir) = (d("sweep"), d("sweep"));
+    let commands: Vec<Vec<&str>> = vec![
+        [&["run", "s5", "--out", &run][..], &tiny].concat(),
+        [&["validate", "s5"][..], &tiny].concat(),
+        vec!["check-tangents", "--samples", "1"],
+        vec!["export-tangent", "s5", "--step", "1", "--out", &tangent],
+        vec!["run", "truss"],
+        vec!["sweep", &w, "--out", &sweep],
+        vec!["sweep", "--collect", &sweep_dir],
+    ];
+    for args in &commands {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let output = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(output.status.success(), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+        .args(&commands[0])
+        .stdout(full)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("cannot write to stdout"), "{stderr}");
+    let manifest = std::fs::read_to_string(dir.join("run/manifest.json")).unwrap();
+    assert!(manifest.contains("\"complete\""), "{manifest}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A file in the working directory named like a built-in scene does not
+/// replace it: `s7` is the built-in scene, `./s7` the file.
+#[test]
+fn a_built_in_name_is_never_a_file_of_that_name() {
+    let dir = std::env::temp_dir().join(format!("monolayer-shadow-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let s5 = monolayer(&["template", "s5"]);
+    std::fs::write(dir.join("s7"), &s5.stdout).unwrap();
+    let validate = |arg: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+            .args(["validate", arg])
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    assert!(validate("s7").contains("wound healing"));
+    assert!(validate("./s7").contains("stretch"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The truss (listed by `scenes`) refuses the flags it cannot honour,
+/// naming each, and the commands that need a scene file say it has none.
+#[test]
+fn the_truss_refuses_what_it_cannot_do() {
+    let out = std::env::temp_dir().join(format!("monolayer-truss-{}", std::process::id()));
+    let o = out.to_string_lossy();
+    for (flag, args) in [
+        ("--out", vec!["--out", &*o]),
+        ("--force", vec!["--force"]),
+        ("--checkpoint-every", vec!["--checkpoint-every", "2"]),
+        ("--frames-every", vec!["--frames-every", "2"]),
+        ("--time-limit", vec!["--time-limit", "5"]),
+        ("--max-memory", vec!["--max-memory", "5"]),
+        ("--format", vec!["--format", "svg"]),
+        ("--seed", vec!["--seed", "2"]),
+    ] {
+        let run = monolayer(&[&["run", "truss"][..], &args].concat());
+        let err = error_line(&run);
+        assert!(err.contains(flag) && err.contains("truss"), "{err}");
+    }
+    assert!(!out.exists());
+    for args in [
+        vec!["template", "truss"],
+        vec!["validate", "truss"],
+        vec!["export-tangent", "truss", "--step", "1", "--out", &*o],
+    ] {
+        let err = error_line(&monolayer(&args));
+        assert!(err.contains("without a scene file"), "{args:?}: {err}");
+    }
+    assert!(!out.exists());
+    assert!(monolayer(&["run", "truss"]).status.success());
+}
+
+/// `--seed` takes what a scene file's seed takes, its range in the
+/// argument's error, and never silently beats `--set geometry.seed`.
+#[test]
+fn the_seed_flag_has_the_scenes_range_and_no_rival() {
+    let err = String::from_utf8_lossy(
+        &monolayer(&["validate", "s5", "--seed", "18446744073709551615"]).stderr,
+    )
+    .into_owned();
+    assert!(
+        err.contains("--seed") && err.contains("0..=9223372036854775807"),
+        "{err}"
+    );
+    assert!(
+        monolayer(&["validate", "s5", "--seed", "9223372036854775807"])
+            .status
+            .success()
+    );
+    let err = error_line(&monolayer(&[
+        "validate",
+        "s5",
+        "--seed",
+        "3",
+        "--set",
+        "geometry.seed=4",
+    ]));
+    assert!(err.contains("both set the seed"), "{err}");
+}
