@@ -702,3 +702,52 @@ fn the_load_step_predictors_land_next_to_the_next_equilibrium() {
         );
     }
 }
+
+#[test]
+fn a_rebuilt_network_goes_on_from_its_committed_history() {
+    // a Maxwell bar creeping under a dead load; at step 4 a zero load is
+    // added and the system rebuilt: the creep goes on as if nothing changed
+    let creep = |rebuild_at: Option<usize>| {
+        let mut net = BarNetwork::default();
+        net.node(0.0, 0.0);
+        net.node(1.0, 0.0);
+        net.bars.push(Bar {
+            i: 0,
+            j: 1,
+            k: 2.0,
+            rest: Some(1.0),
+            material: Material::Maxwell { eta: 5.0 },
+        });
+        net.pin(0).hold(1, 1).load(1, [0.3, 0.0]);
+        net.time_step = 0.25;
+        let mut sys = net.build().unwrap();
+        let mut u = net.state();
+        let mut ends = Vec::new();
+        for step in 0..6 {
+            if Some(step) == rebuild_at {
+                net.load(1, [0.0, 0.0]);
+                sys = net.rebuild(&sys).unwrap();
+            }
+            sys.system
+                .solve(&mut u, &NewtonOptions::default(), &mut ())
+                .unwrap();
+            sys.system.commit(&u);
+            ends.push(u[2]);
+        }
+        ends
+    };
+    let (plain, rebuilt) = (creep(None), creep(Some(3)));
+    assert!(plain.windows(2).all(|w| w[1] - w[0] > 0.01), "{plain:?}");
+    assert!(
+        max_abs_diff(&plain, &rebuilt) < 1e-12,
+        "{plain:?} {rebuilt:?}"
+    );
+    // a network that lost a bar is not a continuation of its system
+    let mut net = BarNetwork::pratt_truss(3, 1.0, 1.0);
+    let sys = net.build().unwrap();
+    net.bars.pop();
+    assert!(matches!(
+        net.rebuild(&sys),
+        Err(monolayer::system::SetupError::NotAContinuation { .. })
+    ));
+}
