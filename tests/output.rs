@@ -836,6 +836,46 @@ fn a_tissue_figure_marks_the_wound_and_colours_each_network() {
     let (r, b) = (sample(up), sample(down));
     assert!(r[0] > r[2] + 40, "growth is red: {r:?}");
     assert!(b[2] > b[0] + 40, "shrinkage is blue: {b:?}");
+    // the vertex bars follow their tension on viridis (1 … 7 here): at
+    // the midpoint of a least-tense bar its dark purple end, of a most
+    // tense one its yellow end, and never the other (ring bars, magenta,
+    // left out)
+    let tension = &frame.vertex_bar_fields[1].values;
+    let in_ring = &frame.vertex_bar_fields[0].values;
+    let midpoint = |b: usize| {
+        let [p, q] = frame.vertex_bars[b].map(|v| frame.vertices[v as usize]);
+        let (cx, cy) = view.pixel(0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]));
+        (-1..=1)
+            .flat_map(|dy| (-1..=1).map(move |dx| (cx + dx, cy + dy)))
+            .map(at)
+            .collect::<Vec<_>>()
+    };
+    let near = |c: [u8; 3], target: [u8; 3]| {
+        c.iter()
+            .zip(target)
+            .all(|(&a, b)| (i32::from(a) - i32::from(b)).abs() <= 12)
+    };
+    const LOW: [u8; 3] = [68, 1, 84];
+    const HIGH: [u8; 3] = [253, 231, 37];
+    let (mut lows, mut highs) = (0, 0);
+    for b in (0..tension.len()).filter(|&b| in_ring[b] == 0.0) {
+        let colours = midpoint(b);
+        let (low, high) = (
+            colours.iter().any(|&c| near(c, LOW)),
+            colours.iter().any(|&c| near(c, HIGH)),
+        );
+        if tension[b] == 1.0 {
+            assert!(low && !high, "bar {b} (tension 1): {colours:?}");
+            lows += 1;
+        } else if tension[b] == 7.0 {
+            assert!(high && !low, "bar {b} (tension 7): {colours:?}");
+            highs += 1;
+        }
+    }
+    assert!(
+        lows >= 5 && highs >= 5,
+        "{lows} low and {highs} high bars checked"
+    );
     // not a blank picture: many colours (three colour bars, two networks)
     let mut distinct = px.clone();
     distinct.sort_unstable();
