@@ -207,17 +207,17 @@ enum Command {
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
-        /// Random states per element kind.
-        #[arg(long, default_value_t = 200)]
+        /// Random states per element kind (≥ 1).
+        #[arg(long, default_value_t = 200, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         samples: usize,
         /// Random seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Bound on hand vs AD and AD vs full AD (relative).
-        #[arg(long, default_value_t = Bounds::default().exact)]
+        /// Bound on hand vs AD and AD vs full AD (relative, finite, > 0).
+        #[arg(long, default_value_t = Bounds::default().exact, value_parser = positive_finite)]
         exact_bound: f64,
-        /// Bound on AD vs finite differences (relative).
-        #[arg(long, default_value_t = Bounds::default().finite_difference)]
+        /// Bound on AD vs finite differences (relative, finite, > 0).
+        #[arg(long, default_value_t = Bounds::default().finite_difference, value_parser = positive_finite)]
         fd_bound: f64,
     },
     /// Time elements (hand vs AD) and assembly; print Markdown tables.
@@ -283,6 +283,15 @@ enum Command {
 
 use monolayer::run::DEFAULT_SCENE;
 use monolayer::scenes::Scene;
+
+/// A command-line number that must be finite and positive (a bound).
+fn positive_finite(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        Ok(x) => Err(format!("{x} is not a finite number > 0")),
+        Err(e) => Err(e.to_string()),
+    }
+}
 
 /// The built-in example beyond the tissue scenes: `run truss` solves it
 /// and prints the solution; it has no scene file.

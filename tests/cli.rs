@@ -69,6 +69,20 @@ fn check_tangents_exits_non_zero_when_a_bound_is_exceeded() {
     let out = monolayer(&["check-tangents", "--samples", "5", "--exact-bound", "1e-30"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("FAIL"));
+    // a bound that is no bound, or no sample, is refused before any check
+    for (flag, value, says) in [
+        ("--exact-bound", "nan", "not a finite number > 0"),
+        ("--fd-bound", "inf", "not a finite number > 0"),
+        ("--exact-bound", "0", "not a finite number > 0"),
+        ("--samples", "0", "0 is not in 1.."),
+    ] {
+        let out = monolayer(&["check-tangents", flag, value]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(says),
+            "{flag} {value}: {err}"
+        );
+    }
 }
 
 #[test]
