@@ -130,6 +130,13 @@ fn a_folder_in_use_or_holding_other_files_is_refused_before_step_1() {
         run_scene_with_hooks("s5", &scene, &blocked, &mut (), |_| started = true).unwrap_err();
     assert!(!started, "{err}");
     assert!(err.to_string().contains("notes.txt"), "{err}");
+    // a file named as the folder
+    let err = run_scene_with_hooks("s5", &scene, &dir.join("notes.txt"), &mut (), |_| {
+        started = true
+    })
+    .unwrap_err();
+    assert!(!started, "{err}");
+    assert!(err.to_string().contains("is a file, not a folder"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -170,17 +177,20 @@ fn a_run_killed_at_any_moment_leaves_whole_files() {
         let delay = whole * 0.8 * ((state >> 11) as f64 / (1u64 << 53) as f64);
         let mut child = run();
         std::thread::sleep(Duration::from_secs_f64(delay));
-        if child.try_wait().unwrap().is_none() {
+        let killed = child.try_wait().unwrap().is_none();
+        if killed {
             child.kill().unwrap();
             kills += 1;
         }
         let status = child.wait().unwrap();
-        // the manifest: complete, or none (an unfinished run)
+        // the manifest: complete, or none (an unfinished run); a kill
+        // after the manifest's last write, as the process exits, leaves a
+        // complete folder and a killed status
         match std::fs::read_to_string(dir.join(MANIFEST_FILE)) {
             Ok(text) => {
                 let m: Manifest = serde_json::from_str(&text).unwrap();
                 assert_eq!(m.status, "complete");
-                assert!(status.success());
+                assert!(killed || status.success());
             }
             Err(_) => unfinished += 1,
         }

@@ -242,6 +242,13 @@ impl RunDir {
 
     /// Creates `path` if need be and takes its lock.
     fn lock(path: &Path, scene: &str, parameters: &str) -> Result<Self, RunDirError> {
+        if path.exists() && !path.is_dir() {
+            return Err(io_error(
+                path,
+                std::io::Error::other("it is a file, not a folder: name another output folder"),
+            )
+            .into());
+        }
         std::fs::create_dir_all(path).map_err(|e| io_error(path, e))?;
         let lock = path.join(LOCK_FILE);
         // a live run's lock refuses; a dead one's is taken over
