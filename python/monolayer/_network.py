@@ -61,7 +61,7 @@ class Solution:
     def __repr__(self):
         r = self.report
         return (
-            f"Solution({r['iterations']} iterations, ‖g‖ = {r['residual_norm']:.2e}, "
+            f"Solution({r['iterations']} iterations, ‖g‖ = {r['residual_norm'] + 0.0:.2e}, "
             f"stop={r['stop']}, energy={self.energy:.6g})"
         )
 

@@ -65,8 +65,16 @@ fn network_error(py: Python<'_>, message: impl Into<String>) -> PyErr {
     crate::error(py, "NetworkError", message, &[])
 }
 
-/// Node indices from int64 values, checked against `nodes`.
-fn node_indices(py: Python<'_>, what: &str, values: &[i64], nodes: usize) -> PyResult<Vec<usize>> {
+/// Node indices from int64 values (`columns` per row of the array they
+/// came from: 1 for a list of nodes, 2 for bar ends), checked against
+/// `nodes`; an error names the entry as the array is indexed.
+fn node_indices(
+    py: Python<'_>,
+    what: &str,
+    values: &[i64],
+    columns: usize,
+    nodes: usize,
+) -> PyResult<Vec<usize>> {
     values
         .iter()
         .enumerate()
@@ -75,9 +83,14 @@ fn node_indices(py: Python<'_>, what: &str, values: &[i64], nodes: usize) -> PyR
                 .ok()
                 .filter(|&i| i < nodes)
                 .ok_or_else(|| {
+                    let at = if columns == 1 {
+                        k.to_string()
+                    } else {
+                        format!("{}, {}", k / columns, k % columns)
+                    };
                     network_error(
                         py,
-                        format!("{what}[{k}] names node {i}, but the network has {nodes} nodes (0 … {})", nodes.saturating_sub(1)),
+                        format!("{what}[{at}] names node {i}, but the network has {nodes} nodes (0 … {})", nodes.saturating_sub(1)),
                     )
                 })
         })
@@ -292,7 +305,7 @@ impl NetworkCore {
             ));
         }
         let flat: Vec<i64> = pairs.iter().copied().collect();
-        let ends = node_indices(py, "pairs", &flat, self.nodes())?;
+        let ends = node_indices(py, "pairs", &flat, 2, self.nodes())?;
         let (k, rest) = (k.as_array(), rest.as_array());
         let known = law_parameters(law);
         let mut values = Vec::new();
@@ -362,7 +375,7 @@ impl NetworkCore {
         components: PyReadonlyArray1<'_, i64>,
         values: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<()> {
-        let nodes = node_indices(py, "nodes", nodes.as_slice()?, self.nodes())?;
+        let nodes = node_indices(py, "nodes", nodes.as_slice()?, 1, self.nodes())?;
         let (components, values) = (components.as_slice()?, values.as_slice()?);
         let d = self.dim();
         if components.len() != nodes.len() || values.len() != nodes.len() {
@@ -406,7 +419,7 @@ impl NetworkCore {
         nodes: PyReadonlyArray1<'_, i64>,
         forces: PyReadonlyArray2<'_, f64>,
     ) -> PyResult<()> {
-        let nodes = node_indices(py, "nodes", nodes.as_slice()?, self.nodes())?;
+        let nodes = node_indices(py, "nodes", nodes.as_slice()?, 1, self.nodes())?;
         let f = forces.as_array();
         let d = self.dim();
         if f.dim() != (nodes.len(), d) {

@@ -154,7 +154,7 @@ def test_bad_networks_get_clear_errors():
     with pytest.raises(monolayer.NetworkError, match=r"expected \(n, 2\) or \(n, 3\)"):
         monolayer.Network(np.zeros((3, 4)))
     net = monolayer.Network(np.zeros((3, 2)) + np.arange(3)[:, None])
-    with pytest.raises(monolayer.NetworkError, match=r"pairs\[3\] names node 7, but the network has 3 nodes"):
+    with pytest.raises(monolayer.NetworkError, match=r"pairs\[1, 1\] names node 7, but the network has 3 nodes"):
         net.add_bars([[0, 1], [1, 7]], k=1.0)
     with pytest.raises(monolayer.NetworkError, match="unknown law 'rubber'"):
         net.add_bars([[0, 1]], k=1.0, law="rubber")
