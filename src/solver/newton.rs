@@ -297,7 +297,8 @@ pub enum SolveError {
     /// stiffness times the coordinates' round-off is of the order of the
     /// forces themselves, so no state in `f64` is an equilibrium of them.
     #[error(
-        "Newton reached its round-off floor at iteration {iteration} with ‖g‖ = {residual:.3e}, {relative:.1e} of the gross force {gross:.3e}: the forces are below what double precision resolves here (the stiffness times the coordinates' round-off); rescale the problem (lengths near 1, stiffnesses near the forces)"
+        "Newton reached its round-off floor at iteration {iteration} with ‖g‖ = {residual:.3e}, {:.1e} of the gross force {gross:.3e}: the forces are below what double precision resolves here (the stiffness times the coordinates' round-off); rescale the problem (lengths near 1, stiffnesses near the forces)",
+        .residual / .gross
     )]
     Unresolved {
         /// At which iteration.
@@ -306,8 +307,6 @@ pub enum SolveError {
         residual: f64,
         /// The gross force `‖Σ_e |g_e|‖₂`.
         gross: f64,
-        /// `residual / gross`.
-        relative: f64,
     },
 }
 
@@ -333,7 +332,6 @@ fn at_floor(iteration: usize, residual: f64, gross: Option<f64>) -> Result<(), S
                 iteration,
                 residual,
                 gross,
-                relative: residual / gross,
             })
         }
         _ => Ok(()),
