@@ -9,6 +9,14 @@ fn monolayer(args: &[&str]) -> std::process::Output {
         .expect("the binary runs")
 }
 
+/// An empty folder of this test process's own, named `monolayer-TAG-PID`.
+fn scratch(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("monolayer-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
 #[test]
 fn check_tangents_json_reports_every_element_within_bounds() {
     let out = monolayer(&["check-tangents", "--json", "--samples", "40"]);
@@ -558,9 +566,7 @@ fn an_aggregate_ramped_to_no_force_completes() {
 /// error.
 #[test]
 fn a_sweep_reports_every_point_truly() {
-    let dir = std::env::temp_dir().join(format!("monolayer-sweep-truth-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("sweep-truth");
     let (file, out) = (dir.join("s.toml"), dir.join("out"));
     let sweep = |grid: &str, jobs: &str| {
         std::fs::write(
@@ -612,9 +618,7 @@ fn a_sweep_reports_every_point_truly() {
 /// stdout is an error naming it, after a run whose folder is complete.
 #[test]
 fn a_closed_or_full_stdout_ends_every_command_cleanly() {
-    let dir = std::env::temp_dir().join(format!("monolayer-stdout-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("stdout");
     let d = |name: &str| dir.join(name).to_string_lossy().into_owned();
     std::fs::write(
         dir.join("w.toml"),
@@ -667,9 +671,7 @@ fn a_closed_or_full_stdout_ends_every_command_cleanly() {
 /// replace it: `s7` is the built-in scene, `./s7` the file.
 #[test]
 fn a_built_in_name_is_never_a_file_of_that_name() {
-    let dir = std::env::temp_dir().join(format!("monolayer-shadow-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("shadow");
     let s5 = monolayer(&["template", "s5"]);
     std::fs::write(dir.join("s7"), &s5.stdout).unwrap();
     let validate = |arg: &str| {

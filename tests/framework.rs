@@ -12,6 +12,11 @@ use monolayer::solver::{ForceScale, FullStep, Newton, SparseLdlt};
 
 /// One bar along x, node 0 pinned, node 1 on a roller (y held), end force F.
 fn single_bar(k: f64, rest: f64, force: f64) -> BarNetwork {
+    single_bar_of(Material::Elastic, k, rest, force)
+}
+
+/// [`single_bar`] of the law `material`.
+fn single_bar_of(material: Material, k: f64, rest: f64, force: f64) -> BarNetwork {
     let mut net = BarNetwork::default();
     net.node(0.0, 0.0);
     net.node(rest, 0.0);
@@ -20,7 +25,7 @@ fn single_bar(k: f64, rest: f64, force: f64) -> BarNetwork {
         j: 1,
         k,
         rest: Some(rest),
-        material: Material::Elastic,
+        material,
     });
     net.pin(0).hold(1, 1).load(1, [force, 0.0]);
     net
@@ -344,7 +349,7 @@ fn a_round_off_floor_is_an_equilibrium_only_while_the_forces_are_resolved() {
             .solve(&mut u, &NewtonOptions::default(), &mut ())
             .unwrap_err();
         assert!(
-            matches!(error, SolveError::Unresolved { relative, .. } if relative > monolayer::solver::RESOLVED),
+            matches!(error, SolveError::Unresolved { residual, gross, .. } if residual > monolayer::solver::RESOLVED * gross),
             "k = {k}: {error:?}"
         );
         assert!(error.to_string().contains("rescale"), "{error}");
@@ -708,17 +713,7 @@ fn a_rebuilt_network_goes_on_from_its_committed_history() {
     // a Maxwell bar creeping under a dead load; at step 4 a zero load is
     // added and the system rebuilt: the creep goes on as if nothing changed
     let creep = |rebuild_at: Option<usize>| {
-        let mut net = BarNetwork::default();
-        net.node(0.0, 0.0);
-        net.node(1.0, 0.0);
-        net.bars.push(Bar {
-            i: 0,
-            j: 1,
-            k: 2.0,
-            rest: Some(1.0),
-            material: Material::Maxwell { eta: 5.0 },
-        });
-        net.pin(0).hold(1, 1).load(1, [0.3, 0.0]);
+        let mut net = single_bar_of(Material::Maxwell { eta: 5.0 }, 2.0, 1.0, 0.3);
         net.time_step = 0.25;
         let mut sys = net.build().unwrap();
         let mut u = net.state();

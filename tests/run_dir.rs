@@ -229,23 +229,32 @@ fn a_run_killed_at_any_moment_leaves_whole_files() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn sigint_finishes_the_step_and_says_interrupted() {
-    let dir = scratch("sigint");
+/// `monolayer ARGS --out DIR` started (stderr piped), returned once its
+/// series holds `lines` lines (the header and `lines − 1` steps) or after
+/// 20 s.
+fn started_run(args: &[&str], dir: &Path, lines: usize) -> std::process::Child {
     let child = Command::new(env!("CARGO_BIN_EXE_monolayer"))
-        .args(["run", "s7-large", "--out"])
-        .arg(&dir)
+        .args(args)
+        .arg("--out")
+        .arg(dir)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // wait for a few steps, then Ctrl-C
     let started = Instant::now();
     while started.elapsed() < Duration::from_secs(20)
-        && std::fs::read_to_string(dir.join("series.csv")).map_or(0, |t| t.lines().count()) < 4
+        && std::fs::read_to_string(dir.join("series.csv")).map_or(0, |t| t.lines().count()) < lines
     {
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(5));
     }
+    child
+}
+
+#[test]
+fn sigint_finishes_the_step_and_says_interrupted() {
+    let dir = scratch("sigint");
+    // a few steps, then Ctrl-C
+    let child = started_run(&["run", "s7-large"], &dir, 4);
     let pid = child.id().to_string();
     assert!(
         Command::new("kill")
@@ -279,20 +288,17 @@ fn sigint_finishes_the_step_and_says_interrupted() {
 #[test]
 fn two_sigints_back_to_back_are_one_interruption() {
     let dir = scratch("sigint-twice");
-    let child = Command::new(env!("CARGO_BIN_EXE_monolayer"))
-        .args(["run", "s5", "--set", "geometry.grid=20", "--set"])
-        .args(["loading.steps=1000", "--frames-every", "1000", "--out"])
-        .arg(&dir)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    while started.elapsed() < Duration::from_secs(20)
-        && std::fs::read_to_string(dir.join("series.csv")).map_or(0, |t| t.lines().count()) < 3
-    {
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let args = [
+        "run",
+        "s5",
+        "--set",
+        "geometry.grid=20",
+        "--set",
+        "loading.steps=1000",
+        "--frames-every",
+        "1000",
+    ];
+    let child = started_run(&args, &dir, 3);
     let pid = child.id().to_string();
     for _ in 0..2 {
         let kill = Command::new("kill").args(["-INT", &pid]).status();

@@ -417,28 +417,9 @@ fn a_scene_from_a_file_of_centres_runs_and_bad_files_name_the_line() {
     let dir = std::env::temp_dir().join(format!("monolayer-centres-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let points = monolayer::tissue::points::hexagonal_grid(6, 5, 0.1, 4);
-    let mut csv = String::from("x,y\n");
-    for p in &points {
-        csv += &format!("{:?},{:?}\n", p[0], p[1]);
-    }
+    let csv = csv_of(&points);
     std::fs::write(dir.join("centres.csv"), &csv).unwrap();
-    let s5 = std::fs::read_to_string(root().join("examples/scenes/s5.toml")).unwrap();
-    // the grid's keys out, the file in
-    let text: String = s5
-        .lines()
-        .filter(|l| {
-            !["grid =", "amplitude =", "seed =", "lattice ="]
-                .iter()
-                .any(|k| l.starts_with(k))
-        })
-        .map(|l| {
-            if l == "[geometry]" {
-                "[geometry]\nnodes = \"centres.csv\"\n".to_string()
-            } else {
-                format!("{l}\n")
-            }
-        })
-        .collect();
+    let text = from_file("s5", "centres.csv");
     let scene_path = dir.join("scene.toml");
     std::fs::write(&scene_path, &text).unwrap();
     let Scene::Stretch(mut s) = load(&scene_path).unwrap_or_else(|e| panic!("{e}")) else {
