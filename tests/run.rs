@@ -132,6 +132,7 @@ fn every_builtin_scene_writes_outputs_that_parse() {
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
         assert_eq!(json["scene"], name);
+        golden::check(name, &csv, json);
     }
     let err = run_scene("nope", &root, |_| {}).unwrap_err().to_string();
     assert!(
@@ -139,6 +140,62 @@ fn every_builtin_scene_writes_outputs_that_parse() {
         "{err}"
     );
     let _ = std::fs::remove_dir_all(&root);
+}
+
+/// Every built-in scene's `series.csv` and `summary.json` (its wall times
+/// and memory aside) are bitwise those under `tests/golden/<scene>/`: a
+/// refactor changes no output, and a change of the physics shows, scene
+/// by scene, in the golden files it rewrites. `GOLDEN_BLESS=1` writes the
+/// files of this run instead of comparing (then review `git diff
+/// tests/golden`, and say in the commit what changed and why).
+mod golden {
+    use std::path::PathBuf;
+
+    /// The keys of `summary.json` that differ from run to run.
+    const MEASURED: [&str; 7] = [
+        "seconds",
+        "peak_memory_bytes",
+        "solve_seconds",
+        "remodel_seconds",
+        "seconds_per_iteration",
+        "seconds_per_remodelled_step",
+        "remodel_stages",
+    ];
+
+    pub fn check(scene: &str, series: &str, mut summary: serde_json::Value) {
+        let object = summary.as_object_mut().expect("summary.json is an object");
+        for key in MEASURED {
+            object.remove(key);
+        }
+        let summary = serde_json::to_string_pretty(&summary).unwrap() + "\n";
+        let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden")).join(scene);
+        let bless = std::env::var_os("GOLDEN_BLESS").is_some_and(|v| v == "1");
+        for (file, text) in [("series.csv", series), ("summary.json", summary.as_str())] {
+            let path = dir.join(file);
+            if bless {
+                std::fs::create_dir_all(&dir).unwrap();
+                std::fs::write(&path, text).unwrap();
+                continue;
+            }
+            let want = std::fs::read_to_string(&path).unwrap_or_else(|e| {
+                panic!("{}: {e} (write it with GOLDEN_BLESS=1)", path.display())
+            });
+            if want != text {
+                let (line, (w, g)) = want
+                    .lines()
+                    .zip(text.lines())
+                    .enumerate()
+                    .find(|(_, (w, g))| w != g)
+                    .unwrap_or((want.lines().count().min(text.lines().count()), ("", "")));
+                panic!(
+                    "{scene}: {file} differs from {} at line {}:\n  golden: {w}\n  now:    {g}\n\
+                     (a refactor must not change it; a physics change rewrites it with GOLDEN_BLESS=1)",
+                    path.display(),
+                    line + 1
+                );
+            }
+        }
+    }
 }
 
 /// The arrays of a piece: name, components, values (any numeric type, as
