@@ -24,10 +24,11 @@
 //!
 //!     cargo run --release --example remodel_cost [repeats]
 
+use monolayer::pipeline::Remodel;
 use monolayer::remodel::{
     EquilibriumMap, MapNetworks, MapTargets, MapVariant, RestPolicy, remesh_onto,
 };
-use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, grips, run_stretch};
+use monolayer::scenes::stretch::{Stretch, StretchRun, grips, run_stretch};
 use monolayer::system::System;
 use monolayer::tissue::points::perturbed_grid;
 use monolayer::tissue::{AreaTransfer, Tissue};

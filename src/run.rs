@@ -7,13 +7,15 @@ use crate::output::{
     self, Colouring, Column, Frame, ImageFormats, Mark, PvdWriter, RunDir, RunDirError,
     SeriesWriter, Status, TissueFigure, write_summary_json,
 };
-use crate::pipeline::{self, Body, HookError, Hooks, SavedSimulation, SceneHooks, StepObserver};
+use crate::pipeline::{
+    self, Body, HookError, Hooks, Remodel, SavedSimulation, SceneError, SceneHooks, StepObserver,
+};
 use crate::remodel::{MapNetworks, MapVariant, Regularisation, RestPolicy};
 use crate::scenes::Scene;
 use crate::scenes::aggregate::{AggregateExtension, AggregateStep, run_aggregate_with_hooks};
 use crate::scenes::extension::{Extension, ExtensionProtocol, ExtensionStep};
 use crate::scenes::pull::S3Material;
-use crate::scenes::stretch::{Remodel, SceneError, Stretch, StretchProtocol, StretchStep, Surface};
+use crate::scenes::stretch::{Stretch, StretchProtocol, StretchStep, Surface};
 use crate::scenes::wound::{WoundHealing, WoundProtocol, WoundStep};
 use crate::system::System;
 use crate::tissue::Energies;

@@ -3,8 +3,9 @@
 //! bound; nodal triangles keep their orientation — counted per step and
 //! in the summary, a warning or, when the scene asks, an error).
 
+use monolayer::pipeline::Remodel;
 use monolayer::remodel::{MapNetworks, MapVariant, Regularisation, RestPolicy};
-use monolayer::scenes::stretch::{Remodel, Stretch, run_stretch};
+use monolayer::scenes::stretch::{Stretch, run_stretch};
 use monolayer::scenes::wound::{WoundHealing, run_wound};
 use monolayer::tissue::XI_MARGIN;
 

@@ -6,12 +6,12 @@
 //! cell of each new tissue) and its energy is a column of `series.csv`.
 
 use monolayer::model::{ElementSet, Model, SetHandle};
-use monolayer::pipeline::{HookError, Hooks};
+use monolayer::pipeline::{HookError, Hooks, Remodel};
 use monolayer::prelude::*;
 use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
 use monolayer::run::run_scene_with_hooks;
 use monolayer::scenes::Scene;
-use monolayer::scenes::stretch::{Remodel, Stretch, run_stretch, run_stretch_with_hooks};
+use monolayer::scenes::stretch::{Stretch, run_stretch, run_stretch_with_hooks};
 use monolayer::tissue::{AreaTransfer, Tissue};
 use std::ops::ControlFlow;
 

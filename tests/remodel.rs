@@ -11,11 +11,12 @@ use support::max_abs_diff;
 
 use approx::assert_abs_diff_eq;
 use monolayer::model::Model;
+use monolayer::pipeline::Remodel;
 use monolayer::remodel::{
     Criterion, MapNetworks, MapTargets, MapVariant, Prior, Regularisation, RestPolicy,
     map_rest_lengths,
 };
-use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
+use monolayer::scenes::stretch::{Stretch, StretchRun, run_stretch};
 use monolayer::system::System;
 use monolayer::tissue::TissueSets;
 

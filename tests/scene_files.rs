@@ -1,10 +1,11 @@
 //! Scene files: the examples equal the built-in scenes and run, and every
 //! malformed file fails with its key and line (never a panic).
 
+use monolayer::pipeline::Remodel;
 use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
 use monolayer::scene_file::{SceneFileError, load, load_scene, parse_scene};
 use monolayer::scenes::Scene;
-use monolayer::scenes::stretch::{Remodel, Stretch, run_stretch};
+use monolayer::scenes::stretch::{Stretch, run_stretch};
 use monolayer::scenes::wound::run_wound;
 use std::path::{Path, PathBuf};
 

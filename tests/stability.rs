@@ -9,12 +9,13 @@ use support::max_abs_diff;
 use approx::{abs_diff_eq, assert_abs_diff_eq, assert_relative_eq, relative_eq};
 use monolayer::elements::law::{Active, AnyLaw, Material, PowerLaw};
 use monolayer::network::{Bar, BarNetwork};
+use monolayer::pipeline::{Remodel, SceneError};
 use monolayer::prelude::*;
 use monolayer::remodel::{
     EquilibriumMap, MapNetworks, MapTargets, MapVariant, RestPolicy, map_rest_lengths,
 };
 use monolayer::scenes::single_bar::hold_bar;
-use monolayer::scenes::stretch::{Remodel, SceneError, Stretch, run_stretch, run_stretch_with};
+use monolayer::scenes::stretch::{Stretch, run_stretch, run_stretch_with};
 use monolayer::solver::{Armijo, ForceScale};
 use monolayer::tissue::points::perturbed_grid;
 use monolayer::tissue::{Network, Relaxed, Tissue, TissueSpec, Wound, WoundPart};

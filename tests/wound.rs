@@ -118,8 +118,8 @@ fn s7_vertex_stiffness_closes_the_wound_nodal_barely_matters() {
 /// average (measured 0.974, 1.124, 0.862, 1.215, 1.165; mean 1.068).
 #[test]
 fn s7_remodelled_with_full_and_split_maps() {
+    use monolayer::pipeline::Remodel;
     use monolayer::remodel::{MapNetworks, MapVariant, Regularisation, RestPolicy};
-    use monolayer::scenes::stretch::Remodel;
     let mut ratios = Vec::new();
     for seed in 1..=5 {
         let mut ring = Vec::new();

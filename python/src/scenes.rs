@@ -220,8 +220,8 @@ fn run_error(py: Python<'_>, e: RunError, out: Option<&PathBuf>) -> PyErr {
     let class = match &e {
         RunError::UnknownScene(_) => "SceneError",
         RunError::Scene(
-            monolayer::scenes::stretch::SceneError::Parameter { .. }
-            | monolayer::scenes::stretch::SceneError::Invalid { .. },
+            monolayer::pipeline::SceneError::Parameter { .. }
+            | monolayer::pipeline::SceneError::Invalid { .. },
         ) => "SceneError",
         _ => "RunError",
     };

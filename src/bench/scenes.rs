@@ -4,8 +4,9 @@
 //! replica of the source's run-time table 4.2.
 
 use super::driver::{Split, Tangent, TimedSystem, best_of};
+use monolayer::pipeline::Remodel;
 use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
-use monolayer::scenes::stretch::{Remodel, Stretch, StretchRun, run_stretch};
+use monolayer::scenes::stretch::{Stretch, StretchRun, run_stretch};
 use monolayer::scenes::wound::{WoundHealing, run_wound};
 use monolayer::solver::{LinearOptions, LinearStats};
 use monolayer::tissue::points::perturbed_grid;

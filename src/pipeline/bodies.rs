@@ -1,11 +1,10 @@
 //! The bodies the scenes simulate: tissues in the plane and on a surface
 //! in space (the 3D aggregate implements [`Body`] in its own module).
 
-use super::{AddSets, Body, Remodelled};
+use super::{AddSets, Body, Remodel, Remodelled, SceneError};
 use crate::model::Model;
 use crate::output::Frame;
 use crate::remodel::{EquilibriumMap, remesh};
-use crate::scenes::stretch::{Remodel, SceneError};
 use crate::solver::{NewtonOptions, NewtonReport, SolveError};
 use crate::system::System;
 use crate::tissue::Tissue;

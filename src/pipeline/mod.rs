@@ -33,7 +33,6 @@ use crate::dofs::{Constraints, DofMap};
 use crate::model::{Model, SetState};
 use crate::output::Frame;
 use crate::remodel::{EquilibriumMap, MapReport};
-use crate::scenes::stretch::SceneError;
 use crate::solver::{NewtonOptions, NewtonReport, OrderingState, SolveError};
 use crate::system::System;
 use crate::tissue::Tissue;
@@ -41,6 +40,11 @@ use std::ops::ControlFlow;
 use std::time::Instant;
 
 mod bodies;
+mod error;
+mod tissue_remodel;
+
+pub use error::{HookError, SceneError};
+pub use tissue_remodel::Remodel;
 
 /// What a scene simulates: a planar tissue ([`Tissue`]), a monolayer on a
 /// surface in space (`Tissue<3>`), a 3D aggregate
@@ -205,9 +209,6 @@ pub struct RemodelTimes {
     /// The new system ([`System::rebuilt_in`]).
     pub rebuild_seconds: f64,
 }
-
-/// Why a hook failed (its own message).
-pub type HookError = Box<dyn std::error::Error + Send + Sync>;
 
 /// A user's extension of a scene whose body is `B`.
 pub trait Hooks<B = Tissue> {
@@ -668,7 +669,7 @@ fn restore<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
 
 /// The remodel stage: re-triangulate the current positions, carry the
 /// state over, add the hooks' and protocol's sets, map the rest lengths
-/// ([`Remodel::after_step_with`]), rebuild the system. `None` when the
+/// ([`Remodel::after_step_with`] for a tissue), rebuild the system. `None` when the
 /// topology did not change.
 fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     protocol: &mut P,

@@ -4,10 +4,11 @@
 use super::context::Context;
 use super::raw::{BranchRaw, F, File, NewtonRaw, RemodelRaw};
 use super::{MAX_CUTS_LIMIT, SceneFileError};
+use crate::pipeline::Remodel;
 use crate::remodel::{Criterion, MapNetworks, MapVariant, Prior, Regularisation, RestPolicy};
 use crate::scenes::aggregate::AggregateExtension;
 use crate::scenes::extension::Extension;
-use crate::scenes::stretch::{DEFAULT_MAX_CUTS, MAX_GRID_NODES, Remodel, Stretch, Surface};
+use crate::scenes::stretch::{DEFAULT_MAX_CUTS, MAX_GRID_NODES, Stretch, Surface};
 use crate::scenes::wound::WoundHealing;
 use crate::scenes::{MAX_STEPS, Scene};
 use crate::solver::{Armijo, ForceScale, NewtonOptions, Tolerances};

@@ -8,9 +8,10 @@ use super::convert::{
     AREA_TRANSFERS, CRITERIA, MAPS, POLICIES, PRIORS, REGULARISATIONS, RELAXED, relaxed_of,
 };
 use super::keys::{Key, find, keys};
+use crate::pipeline::Remodel;
 use crate::remodel::{Criterion, MapVariant, Prior, Regularisation};
 use crate::scenes::Scene;
-use crate::scenes::stretch::{Remodel, Surface};
+use crate::scenes::stretch::Surface;
 use crate::solver::{Armijo, ForceScale, NewtonOptions};
 use crate::tissue::points::Centres;
 use crate::tissue::{Branch, Network, TissueSpec};

@@ -4,11 +4,12 @@
 //! the opposite face, on a frozen or a Delaunay-updated topology (the 3D
 //! counterpart of S1, [`super::extension`]).
 
-use super::stretch::SceneError;
 use crate::aggregate::{Aggregate, AggregateSpec, perturbed_lattice};
 use crate::dofs::Constraints;
 use crate::model::{ElementSet, Model, SetHandle};
-use crate::pipeline::{self, Hooks, Protocol, Remodelling, Simulation, Solved, StepObserver};
+use crate::pipeline::{
+    self, Hooks, Protocol, Remodelling, SceneError, Simulation, Solved, StepObserver,
+};
 use crate::remodel::RestPolicy;
 use crate::solver::NewtonOptions;
 use crate::system::SetupError;

@@ -1,10 +1,11 @@
 //! S1 of the source study: cell-centred extension of a 45-node rectangle
 //! under a ramped end force, on a frozen or a Delaunay-updated topology.
 
-use super::stretch::{Remodel, SceneError};
 use crate::dofs::Constraints;
 use crate::model::{ElementSet, Model, SetHandle};
-use crate::pipeline::{self, Hooks, Protocol, Remodelling, Simulation, Solved, StepObserver};
+use crate::pipeline::{
+    self, Hooks, Protocol, Remodel, Remodelling, SceneError, Simulation, Solved, StepObserver,
+};
 use crate::remodel::RestPolicy;
 use crate::solver::NewtonOptions;
 use crate::system::SetupError;

@@ -28,7 +28,7 @@ pub enum Scene {
 impl Scene {
     /// Checks the scene's parameters (the checks its protocol makes
     /// before it builds anything).
-    pub fn validate(&self) -> Result<(), stretch::SceneError> {
+    pub fn validate(&self) -> Result<(), crate::pipeline::SceneError> {
         match self {
             Scene::Stretch(s) => s.validate(),
             Scene::Wound(w) => w.validate(),

@@ -4,7 +4,8 @@
 //! as a [`Stretch`] on a rectangular grid, so it shares the stretch loop,
 //! the outputs and the scene files.
 
-use super::stretch::{Remodel, Stretch, Surface};
+use super::stretch::{Stretch, Surface};
+use crate::pipeline::Remodel;
 use crate::remodel::RestPolicy;
 use crate::tissue::{Network, TissueSpec};
 use monolayer_elements::law::Material;

@@ -3,84 +3,19 @@
 //! stretches of rheological tissues (stress relaxation; S8).
 
 use crate::dofs::Constraints;
-use crate::model::Model;
 use crate::pipeline::{self, Body, Hooks, Protocol, Remodelling, Simulation, Solved, StepObserver};
-use crate::remodel::epm::MapError;
-use crate::remodel::{
-    EquilibriumMap, MapNetworks, MapReport, MapTargets, MapVariant, RestPolicy, remesh,
-};
-use crate::solver::{NewtonOptions, SolveError};
-use crate::system::SetupError;
+use crate::remodel::MapReport;
+use crate::solver::NewtonOptions;
 use crate::tissue::points::Centres;
-use crate::tissue::{Energies, Network, Relaxed, Tissue, TissueError, TissueSpec};
+use crate::tissue::{Energies, Network, Relaxed, Tissue, TissueSpec};
 use monolayer_elements::law::Material;
 
-/// Why a scene could not run.
-#[derive(Debug, thiserror::Error)]
-pub enum SceneError {
-    /// The tissue could not be built.
-    #[error(transparent)]
-    Tissue(#[from] TissueError),
-    /// The system could not be set up.
-    #[error(transparent)]
-    Setup(#[from] SetupError),
-    /// The Equilibrium-Preserving Map failed.
-    #[error("step {step}: {source}")]
-    Map {
-        /// The step.
-        step: usize,
-        /// The map's error.
-        source: MapError,
-    },
-    /// A step did not converge.
-    #[error("step {step}: {source}")]
-    Solve {
-        /// The step.
-        step: usize,
-        /// The solver's error.
-        source: SolveError,
-    },
-    /// A user's hook failed.
-    #[error("a hook failed: {0}")]
-    Hook(crate::pipeline::HookError),
-    /// The aggregate could not be built.
-    #[error(transparent)]
-    Aggregate(#[from] crate::aggregate::AggregateError),
-    /// A converged step left the tissue inverted and the scene asks that
-    /// this fail the run (`tissue.fail_on_inversion`).
-    #[error("step {step}: {what} (tissue.fail_on_inversion = true)")]
-    Inverted {
-        /// The step.
-        step: usize,
-        /// What is inverted.
-        what: String,
-    },
-    /// What the scene asks for is not available.
-    #[error("not supported: {0}")]
-    Unsupported(&'static str),
-    /// A checkpoint does not fit the scene it is resumed with.
-    #[error("checkpoint: {0}")]
-    Checkpoint(String),
-    /// A scene's key does not fit the tissue it builds (the grips of a
-    /// narrow tissue overlap, a wound ablates every cell).
-    #[error("{key}: {why}")]
-    Invalid {
-        /// The key at fault (`wound.ablated_cells`).
-        key: &'static str,
-        /// What is wrong.
-        why: String,
-    },
-    /// A scene parameter is out of range.
-    #[error("scene parameter {name} = {value} is invalid: {why}")]
-    Parameter {
-        /// The parameter.
-        name: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must be.
-        why: &'static str,
-    },
-}
+// Their home is the pipeline (which returns and runs them); the scenes'
+// paths of before keep working.
+pub use crate::pipeline::{Remodel, SceneError};
+
+/// A remodelled tissue: what [`Remodel::after_step`] hands back.
+pub type Remodelled = pipeline::Remodelled<Tissue>;
 
 /// The largest grid a stretch scene builds (nodes): beyond it the node
 /// arrays alone would take gigabytes.
@@ -389,86 +324,6 @@ pub struct StretchStep {
 
 /// A finished stretch run.
 pub type StretchRun = pipeline::Run<StretchStep>;
-
-/// Remodelling after every converged step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Remodel {
-    /// Rest lengths of new bars before any map.
-    pub policy: RestPolicy,
-    /// The Equilibrium-Preserving Map to run, if any.
-    pub map: Option<(MapNetworks, MapVariant)>,
-}
-
-/// A remodelled tissue: what [`Remodel::after_step`] hands back.
-pub type Remodelled = pipeline::Remodelled<Tissue>;
-
-impl Remodel {
-    /// The stages after a converged, committed step: re-triangulate the
-    /// current positions, carry the state over, map the rest lengths
-    /// (`mapper` keeps what one map leaves for the next). `None` when the
-    /// topology did not change.
-    pub fn after_step(
-        &self,
-        tissue: &Tissue,
-        model: &Model,
-        u: &[f64],
-        step: usize,
-        mapper: &mut EquilibriumMap,
-    ) -> Result<Option<Remodelled>, SceneError> {
-        self.after_step_with(tissue, model, u, step, mapper, |_, _, _| Ok(()))
-    }
-
-    /// [`Remodel::after_step`] with `add` adding element sets of its own to
-    /// the new model before the map (the pipeline's hooks): the map then
-    /// keeps their forces as they are and fits the bars around them.
-    pub fn after_step_with(
-        &self,
-        tissue: &Tissue,
-        model: &Model,
-        u: &[f64],
-        step: usize,
-        mapper: &mut EquilibriumMap,
-        add: impl FnOnce(&Tissue, &[f64], &mut Model) -> Result<(), SceneError>,
-    ) -> Result<Option<Remodelled>, SceneError> {
-        let Some(mut r) = remesh(tissue, model, u, self.policy)? else {
-            return Ok(None);
-        };
-        add(&r.tissue, &r.state, &mut r.model)?;
-        let started = std::time::Instant::now();
-        let map = match self.map {
-            Some((networks, variant)) => {
-                let targets = MapTargets::record(tissue, model, u);
-                Some(
-                    mapper
-                        .map(
-                            &r.tissue.sets,
-                            &mut r.model,
-                            &r.state,
-                            &targets,
-                            networks,
-                            variant,
-                        )
-                        .map_err(|source| SceneError::Map { step, source })?,
-                )
-            }
-            None => None,
-        };
-        Ok(Some(Remodelled {
-            nodal_born: r.diff.edges_born.clone(),
-            tissue: r.tissue,
-            model: r.model,
-            state: r.state,
-            nodal_events: r.nodal_events,
-            vertex_events: r.vertex_events,
-            map_seconds: if map.is_some() {
-                started.elapsed().as_secs_f64()
-            } else {
-                0.0
-            },
-            map,
-        }))
-    }
-}
 
 /// The width of a stretch's grips: the nodes within it of the smallest
 /// (largest) initial `x` are the left (right) grip. Half the spacing of the

@@ -41,11 +41,12 @@
 //! bars cannot carry every old nodal force with positive rest lengths.
 
 use super::MAX_STEPS;
-use super::stretch::{MAX_GRID_NODES, Remodel, SceneError};
+use super::stretch::MAX_GRID_NODES;
 use crate::dofs::Constraints;
 use crate::model::Model;
 use crate::pipeline::{
-    self, Hooks, Protocol, Remodelling, Replacement, Simulation, Solved, StepObserver,
+    self, Hooks, Protocol, Remodel, Remodelling, Replacement, SceneError, Simulation, Solved,
+    StepObserver,
 };
 use crate::remodel::{MapReport, RestPolicy, rebuild};
 use crate::solver::NewtonOptions;
