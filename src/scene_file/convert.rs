@@ -911,6 +911,7 @@ impl NewtonRaw {
                 Some(v) => cx.count("newton.keep_factorization_from", v, 0)?,
                 None => 0,
             },
+            trust_region: None,
         })
     }
 }

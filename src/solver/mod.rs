@@ -15,6 +15,7 @@ mod linear;
 pub mod modes;
 mod newton;
 mod problem;
+mod trust_region;
 
 pub use convergence::{ConvergenceTest, ForceScale, Progress, Tolerances, Verdict};
 pub use line_search::{Armijo, FullStep, LineSearch, LineStart};
@@ -30,3 +31,4 @@ pub use newton::{
     Observer, RESOLVED, ROUND_OFF, SolveError, Stop, newton,
 };
 pub use problem::Problem;
+pub use trust_region::TrustRegion;

@@ -8,6 +8,7 @@ use super::convergence::{ConvergenceTest, Progress, Tolerances, Verdict};
 use super::line_search::{Armijo, LineSearch, LineStart};
 use super::linear::LinearSolver;
 use super::problem::Problem;
+use super::trust_region::{self, Radius, TrustRegion};
 
 /// The options of the default Newton ([`newton`], [`crate::system::System::solve`]).
 #[derive(Clone, Debug, PartialEq)]
@@ -34,6 +35,13 @@ pub struct NewtonOptions {
     /// default: at every size). The built-in scenes keep a factorisation
     /// from [`MODIFIED_FROM_UNKNOWNS`].
     pub keep_factorization_from: usize,
+    /// A trust region instead of the line search: steps `(K + μ I) p = −g`
+    /// with `μ` driven by the ratio of actual to predicted decrease
+    /// ([`TrustRegion`]; rotation- and stiffness-scale-invariant, for
+    /// indefinite and singular tangents). `None` (default): the line
+    /// search with a shifted tangent. With a trust region every trial is
+    /// factorised afresh: `keep_factorization` is not used.
+    pub trust_region: Option<TrustRegion>,
 }
 
 /// The size from which the built-in scenes use modified Newton
@@ -55,6 +63,7 @@ impl Default for NewtonOptions {
             line_search: Some(Armijo::default()),
             keep_factorization: None,
             keep_factorization_from: 0,
+            trust_region: None,
         }
     }
 }
@@ -90,6 +99,7 @@ impl NewtonOptions {
         self.tolerances
             .first_invalid()
             .or_else(|| self.line_search.and_then(|a| a.first_invalid()))
+            .or_else(|| self.trust_region.and_then(|t| t.first_invalid()))
             .or_else(|| loop_invalid(self.max_iterations, self.keep_factorization))
     }
 }
@@ -263,6 +273,18 @@ pub enum SolveError {
         /// The smallest fraction tried.
         min_step: f64,
     },
+    /// No trial shift of the trust region decreased the energy.
+    #[error(
+        "trust region failed at Newton iteration {iteration}: {trials} trial steps, none decreased the energy (‖g‖ = {residual:.3e}); try newton.trust_region = false (the line search) or a smaller load step"
+    )]
+    TrustRegionFailed {
+        /// At which iteration.
+        iteration: usize,
+        /// The residual norm there.
+        residual: f64,
+        /// The trials (factorisations) made.
+        trials: usize,
+    },
     /// The state handed to a solve is not one value per DOF.
     #[error("the state has {given} values but the model has {expected} DOFs")]
     StateLength {
@@ -397,6 +419,10 @@ impl<L: LinearSolver + ?Sized> LinearSolver for &mut L {
         (**self).factorize(values, diagonal, force_shift)
     }
 
+    fn factorize_definite(&mut self, values: &[f64], diagonal: &[usize]) -> bool {
+        (**self).factorize_definite(values, diagonal)
+    }
+
     fn solve_in_place(&mut self, b: &mut [f64]) {
         (**self).solve_in_place(b)
     }
@@ -438,6 +464,9 @@ pub struct Newton<L, S = Option<Armijo>, C = Tolerances> {
     /// The problem size from which modified Newton runs (see
     /// [`NewtonOptions::keep_factorization_from`]).
     pub keep_factorization_from: usize,
+    /// A trust region instead of the line search (see
+    /// [`NewtonOptions::trust_region`]).
+    pub trust_region: Option<TrustRegion>,
 }
 
 impl<L: LinearSolver> Newton<L> {
@@ -456,6 +485,7 @@ impl<L: LinearSolver> Newton<L> {
             max_iterations: options.max_iterations,
             keep_factorization: options.keep_factorization,
             keep_factorization_from: options.keep_factorization_from,
+            trust_region: options.trust_region,
         }
     }
 }
@@ -470,6 +500,7 @@ impl<L: LinearSolver, S: LineSearch, C: ConvergenceTest> Newton<L, S, C> {
             max_iterations: self.max_iterations,
             keep_factorization: self.keep_factorization,
             keep_factorization_from: self.keep_factorization_from,
+            trust_region: self.trust_region,
         }
     }
 
@@ -482,6 +513,7 @@ impl<L: LinearSolver, S: LineSearch, C: ConvergenceTest> Newton<L, S, C> {
             max_iterations: self.max_iterations,
             keep_factorization: self.keep_factorization,
             keep_factorization_from: self.keep_factorization_from,
+            trust_region: self.trust_region,
         }
     }
 
@@ -492,8 +524,11 @@ impl<L: LinearSolver, S: LineSearch, C: ConvergenceTest> Newton<L, S, C> {
         x: &mut [f64],
         observer: &mut O,
     ) -> Result<NewtonReport, SolveError> {
-        if let Some((name, value, why)) = loop_invalid(self.max_iterations, self.keep_factorization)
-        {
+        let invalid = self
+            .trust_region
+            .and_then(|t| t.first_invalid())
+            .or_else(|| loop_invalid(self.max_iterations, self.keep_factorization));
+        if let Some((name, value, why)) = invalid {
             return Err(SolveError::InvalidOption { name, value, why });
         }
         if !self.linear.fits(problem.pattern()) {
@@ -547,10 +582,11 @@ where
 {
     newton.linear.begin_solve();
     let n = problem.dim();
-    // modified Newton, if asked for and the problem is large enough
+    // modified Newton, if asked for and the problem is large enough (never
+    // with a trust region: each of its trials is a factorisation)
     let keep = newton
         .keep_factorization
-        .filter(|_| n >= newton.keep_factorization_from);
+        .filter(|_| n >= newton.keep_factorization_from && newton.trust_region.is_none());
     let nnz = problem.pattern().row_idx().len();
     let (mut g, mut values, mut delta, mut trial) =
         (vec![0.0; n], vec![0.0; nnz], vec![0.0; n], vec![0.0; n]);
@@ -566,6 +602,9 @@ where
     // modified Newton: whether the linear solver holds a kept factorisation
     let mut kept = false;
     let mut kept_shift = 0.0;
+    // the trust region's shift, kept from one iteration to the next
+    let mut radius = Radius::default();
+    let mut scratch = trust_region::Scratch::default();
     let report =
         |it: &Iteration, stop: Stop, counts: (usize, usize, usize), gross, negative| NewtonReport {
             iterations: it.iteration,
@@ -672,6 +711,72 @@ where
                 tolerance: g_tol,
                 unmet: newton.convergence.unmet(&progress),
             });
+        }
+        if let Some(tr) = &newton.trust_region {
+            if values.iter().any(|v| !v.is_finite()) {
+                return Err(SolveError::NonFinite {
+                    what: "tangent",
+                    iteration,
+                });
+            }
+            let stagnant = residual_norm >= 0.5 * last_residual;
+            let taken = trust_region::step(
+                tr,
+                &mut radius,
+                problem,
+                &mut newton.linear,
+                x,
+                energy,
+                &g,
+                &values,
+                &mut delta,
+                &mut trial,
+                &mut scratch,
+            );
+            let counts = (shifted_iterations, cut_iterations, factorizations);
+            let accepted = match taken {
+                Ok(accepted) => accepted,
+                Err(refused) => {
+                    observer.iteration(&it);
+                    let counts = (counts.0, counts.1, counts.2 + refused.factorizations);
+                    if residual_norm <= floor || within(residual_norm) {
+                        if !within(residual_norm) {
+                            at_floor(iteration, residual_norm, gross)?;
+                        }
+                        let negative = newton.linear.negative_eigenvalues();
+                        return Ok(report(&it, Stop::RoundOffFloor, counts, gross, negative));
+                    }
+                    if !refused.definite {
+                        return Err(SolveError::SingularTangent { iteration });
+                    }
+                    return Err(SolveError::TrustRegionFailed {
+                        iteration,
+                        residual: residual_norm,
+                        trials: refused.factorizations,
+                    });
+                }
+            };
+            (it.shift, it.step_norm, it.step_length) = (accepted.shift, accepted.step_norm, 1.0);
+            let slope: f64 = g.iter().zip(&delta).map(|(a, b)| a * b).sum();
+            // as below: balanced, stagnant, and a step below the energy's
+            // round-off — a soft direction, not a step to take
+            if within(residual_norm)
+                && stagnant
+                && slope.abs() <= 10.0 * f64::EPSILON * energy.abs()
+            {
+                observer.iteration(&it);
+                let c = (counts.0, counts.1, counts.2 + accepted.factorizations);
+                let negative = newton.linear.negative_eigenvalues();
+                return Ok(report(&it, Stop::SoftDirection, c, gross, negative));
+            }
+            factorizations += accepted.factorizations;
+            shifted_iterations += usize::from(accepted.shift > 0.0);
+            cut_iterations += usize::from(accepted.cut);
+            observer.iteration(&it);
+            x.copy_from_slice(&trial);
+            last_step = accepted.step_norm;
+            last_residual = residual_norm;
+            continue;
         }
         delta.iter_mut().zip(&g).for_each(|(d, gi)| *d = -gi);
         let mut step_norm;

@@ -668,6 +668,15 @@ impl LinearSolver for SparseCholesky {
         self.factor(values, diagonal, force_shift).map(|f| f.shift)
     }
 
+    fn factorize_definite(&mut self, values: &[f64], _diagonal: &[usize]) -> bool {
+        self.last_shift = None;
+        let definite = self.try_factor(values);
+        if definite {
+            self.last_shift = Some(0.0);
+        }
+        definite
+    }
+
     fn begin_solve(&mut self) {
         self.remembered_shift = None;
     }

@@ -44,6 +44,18 @@ pub trait LinearSolver {
     /// `μ` used (0: none), or `None` if no factorisation could be made.
     fn factorize(&mut self, values: &[f64], diagonal: &[usize], force_shift: bool) -> Option<f64>;
 
+    /// Factorises the matrix exactly as given — no shift of its own — and
+    /// says whether it is positive definite (for a solver of indefinite
+    /// matrices: whether it has no negative eigenvalue). The trust region
+    /// ([`crate::solver::TrustRegion`]) chooses its shifts itself. The
+    /// default asks [`LinearSolver::factorize`] for an unshifted factor;
+    /// a solver whose fallback searches shifts should try the matrix once
+    /// instead.
+    fn factorize_definite(&mut self, values: &[f64], diagonal: &[usize]) -> bool {
+        self.factorize(values, diagonal, false) == Some(0.0)
+            && self.negative_eigenvalues().is_none_or(|k| k == 0)
+    }
+
     /// Solves `(K + μ I) x = b` in place with the last factorisation.
     ///
     /// # Panics

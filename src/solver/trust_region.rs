@@ -1,0 +1,234 @@
+//! A trust region for Newton's steps, the other globalisation beside the
+//! line search: where the tangent is indefinite or singular (a mechanism,
+//! a buckling sheet, a floppy network) the step is `(K + μ I) p = −g` with
+//! the smallest `μ ≥ 0` the ratio of actual to predicted decrease allows,
+//! instead of a full Newton direction of a shifted tangent cut back along
+//! its line.
+//!
+//! The radius is implicit in `μ`, as in Levenberg–Marquardt (Moré 1978;
+//! Nocedal & Wright §4.3; Ceres Solver's `LEVENBERG_MARQUARDT` strategy):
+//! `‖p(μ)‖` falls as `μ` grows, so a rejected step (ratio `ρ ≤ η`) raises
+//! `μ` by a growing factor `ν` and an accepted one lowers it by
+//! `max(⅓, 1 − (2ρ − 1)³)` (Nielsen 1999, Ceres' rule), down to the pure
+//! Newton step `μ = 0` once the model is trusted, where Newton's quadratic
+//! rate returns. Each trial costs one factorisation of `K + μ I`; a matrix
+//! that is not positive definite at `μ` raises `μ` and costs no energy.
+//!
+//! **Invariance.** `μ` multiplies the identity and is measured against the
+//! tangent's mean diagonal `tr K / n`: the trace and the identity are
+//! unchanged by a rigid rotation of the geometry (an orthogonal change of
+//! the coordinates of every node), and both scale with a uniform scaling
+//! of the stiffness, so the iterates are rotated or unchanged with them.
+//! (A shift measured against `max|K_ii|`, the line search's fallback, is
+//! not: the largest diagonal entry of a rotated tangent is another one.)
+//!
+//! The predicted decrease needs no product with `K`: with
+//! `(K + μ I) p = −g`, the model's decrease `−gᵀp − ½ pᵀK p` is
+//! `½ (−gᵀp + μ ‖p‖²)`.
+
+use super::linear::LinearSolver;
+use super::problem::Problem;
+
+/// The trust region's parameters ([`super::NewtonOptions::trust_region`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrustRegion {
+    /// The shift of the first trial after a rejected or indefinite one,
+    /// relative to the tangent's mean diagonal `tr K / n` (default 10⁻⁸).
+    pub initial: f64,
+    /// A step is accepted when its actual decrease is at least `eta` times
+    /// the predicted one (`ρ > η`, default 10⁻⁴), less the energy's
+    /// round-off.
+    pub eta: f64,
+    /// Below this shift, relative to `tr K / n`, the next trial is the
+    /// pure Newton step `μ = 0` (default 10⁻¹²).
+    pub newton_below: f64,
+    /// At most this many trials (factorisations) in one iteration before
+    /// it fails (default 60: `μ` then spans far more than `f64`'s range
+    /// of useful shifts).
+    pub max_trials: usize,
+}
+
+impl Default for TrustRegion {
+    fn default() -> Self {
+        Self {
+            initial: 1e-8,
+            eta: 1e-4,
+            newton_below: 1e-12,
+            max_trials: 60,
+        }
+    }
+}
+
+impl TrustRegion {
+    /// The first parameter out of range, as
+    /// [`super::NewtonOptions::first_invalid`] reports it.
+    pub fn first_invalid(&self) -> Option<(&'static str, f64, &'static str)> {
+        if !(self.initial.is_finite() && self.initial > 0.0) {
+            return Some((
+                "newton.trust_region.initial",
+                self.initial,
+                "finite and > 0",
+            ));
+        }
+        if !(self.eta > 0.0 && self.eta < 0.25) {
+            return Some(("newton.trust_region.eta", self.eta, "in (0, 0.25)"));
+        }
+        if !(self.newton_below.is_finite() && self.newton_below >= 0.0) {
+            let why = "finite and ≥ 0";
+            return Some(("newton.trust_region.newton_below", self.newton_below, why));
+        }
+        if self.max_trials == 0 {
+            return Some(("newton.trust_region.max_trials", 0.0, "≥ 1"));
+        }
+        None
+    }
+}
+
+/// The state a trust region keeps from one iteration to the next.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Radius {
+    /// The shift of the next trial, relative to `tr K / n` (0: Newton's).
+    relative: f64,
+    /// The factor by which a rejection raises it next.
+    nu: f64,
+}
+
+impl Default for Radius {
+    fn default() -> Self {
+        Self {
+            relative: 0.0,
+            nu: 2.0,
+        }
+    }
+}
+
+/// The work space of [`step`], kept across iterations (no allocation in
+/// the loop).
+#[derive(Default)]
+pub(super) struct Scratch {
+    /// `K + μ I`.
+    shifted: Vec<f64>,
+    /// The problem's diagonal positions.
+    diagonal: Vec<usize>,
+}
+
+/// An accepted trust-region step.
+pub(super) struct Accepted {
+    /// The shift `μ` of the accepted step.
+    pub shift: f64,
+    /// `‖p‖₂`.
+    pub step_norm: f64,
+    /// The factorisations this iteration made.
+    pub factorizations: usize,
+    /// Whether a trial before it was rejected (or not positive definite):
+    /// the step was cut back from Newton's.
+    pub cut: bool,
+}
+
+/// Why no step was accepted: every trial of the iteration was refused.
+pub(super) struct Refused {
+    /// The factorisations this iteration made.
+    pub factorizations: usize,
+    /// Whether any shift tried gave a positive-definite matrix (if none
+    /// did, the tangent is singular beyond every shift tried).
+    pub definite: bool,
+}
+
+/// The mean diagonal `tr K / n` of the tangent whose lower-triangle values
+/// are `values` (`diagonal` their diagonal positions), or 1 when it is not
+/// positive (a tangent whose diagonal sums to ≤ 0 has no scale of its own).
+fn scale(values: &[f64], diagonal: &[usize]) -> f64 {
+    let trace: f64 = diagonal.iter().map(|&p| values[p]).sum();
+    let mean = trace / diagonal.len().max(1) as f64;
+    if mean.is_finite() && mean > 0.0 {
+        mean
+    } else {
+        diagonal
+            .iter()
+            .map(|&p| values[p].abs())
+            .sum::<f64>()
+            .max(f64::MIN_POSITIVE)
+            / diagonal.len().max(1) as f64
+    }
+}
+
+/// Chooses and takes one trust-region step from `x` (energy `energy`,
+/// gradient `g`, tangent `values`): on success `trial` holds the accepted
+/// iterate and `delta` its step.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn step<P: Problem + ?Sized, L: LinearSolver>(
+    tr: &TrustRegion,
+    radius: &mut Radius,
+    problem: &mut P,
+    linear: &mut L,
+    x: &[f64],
+    energy: f64,
+    g: &[f64],
+    values: &[f64],
+    delta: &mut [f64],
+    trial: &mut [f64],
+    scratch: &mut Scratch,
+) -> Result<Accepted, Refused> {
+    let Scratch { shifted, diagonal } = scratch;
+    diagonal.clear();
+    diagonal.extend_from_slice(problem.diagonal());
+    let scale = scale(values, diagonal);
+    let slack = 10.0 * f64::EPSILON * energy.abs();
+    let mut factorizations = 0;
+    let (mut cut, mut any_definite) = (false, false);
+    for _ in 0..tr.max_trials {
+        let mu = radius.relative * scale;
+        shifted.clear();
+        shifted.extend_from_slice(values);
+        for &p in diagonal.iter() {
+            shifted[p] += mu;
+        }
+        factorizations += 1;
+        if !linear.factorize_definite(shifted, diagonal) {
+            cut = true;
+            radius.relative = (radius.relative * radius.nu).max(tr.initial);
+            radius.nu *= 2.0;
+            continue;
+        }
+        any_definite = true;
+        delta.iter_mut().zip(g).for_each(|(d, gi)| *d = -gi);
+        linear.solve_in_place(delta);
+        let step_norm = delta.iter().map(|d| d * d).sum::<f64>().sqrt();
+        let slope: f64 = g.iter().zip(delta.iter()).map(|(a, b)| a * b).sum();
+        let predicted = 0.5 * (-slope + mu * step_norm * step_norm);
+        trial
+            .iter_mut()
+            .zip(x.iter().zip(delta.iter()))
+            .for_each(|(t, (xi, di))| *t = xi + di);
+        let e = problem.energy(trial);
+        let usable = step_norm.is_finite() && predicted.is_finite() && e.is_finite();
+        if usable && e <= energy - tr.eta * predicted + slack {
+            // Nielsen's update of the shift, and back to Newton's step
+            // once it is negligible
+            let rho = if predicted > 0.0 {
+                (energy - e) / predicted
+            } else {
+                1.0
+            };
+            let factor = (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+            radius.relative *= factor;
+            if radius.relative < tr.newton_below {
+                radius.relative = 0.0;
+            }
+            radius.nu = 2.0;
+            return Ok(Accepted {
+                shift: mu,
+                step_norm,
+                factorizations,
+                cut,
+            });
+        }
+        cut = true;
+        radius.relative = (radius.relative * radius.nu).max(tr.initial);
+        radius.nu *= 2.0;
+    }
+    Err(Refused {
+        factorizations,
+        definite: any_definite,
+    })
+}

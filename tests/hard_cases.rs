@@ -1,0 +1,149 @@
+//! The hard cases of Newton (issue 37) that the trust region
+//! ([`TrustRegion`]) holds: a sheet of bars hanging from two corners (a
+//! mechanism at its flat start) and S5 on tilted planes (a membrane whose
+//! flat state is soft out of its plane).
+
+use monolayer::network::BarNetwork3;
+use monolayer::prelude::*;
+use monolayer::scenes::stretch::{Stretch, Surface, run_surface_stretch};
+use monolayer::solver::TrustRegion;
+
+/// A square sheet of `n × n` nodes (spacing 1/(n−1)), triangulated with
+/// one diagonal per square, pinned at the adjacent corners (0, 0) and
+/// (1, 0), each node loaded by `weight / n²` downwards: flat and
+/// horizontal at the start, where its tangent is singular out of the
+/// plane and the load is all out of it.
+fn hanging_sheet(n: usize, weight: f64) -> BarNetwork3 {
+    let mut net = BarNetwork3::default();
+    let h = 1.0 / (n - 1) as f64;
+    for j in 0..n {
+        for i in 0..n {
+            net.add_node([i as f64 * h, j as f64 * h, 0.0]);
+        }
+    }
+    let id = |i: usize, j: usize| j * n + i;
+    for j in 0..n {
+        for i in 0..n {
+            if i + 1 < n {
+                net.bar(id(i, j), id(i + 1, j), 1.0);
+            }
+            if j + 1 < n {
+                net.bar(id(i, j), id(i, j + 1), 1.0);
+            }
+            if i + 1 < n && j + 1 < n {
+                net.bar(id(i, j), id(i + 1, j + 1), 1.0);
+            }
+        }
+    }
+    net.pin(id(0, 0)).pin(id(n - 1, 0));
+    let w = weight / (n * n) as f64;
+    for node in 0..n * n {
+        net.load(node, [0.0, 0.0, -w]);
+    }
+    net
+}
+
+/// `|Σ R_z| / W − 1` at `u`: the pins' vertical reactions against the
+/// weight they carry.
+fn reaction_error(n: usize, system: &System, u: &[f64], weight: f64) -> f64 {
+    let g = system.residual(u);
+    let rz: f64 = [0, n - 1].iter().map(|&c| g[3 * c + 2]).sum();
+    (rz.abs() / weight - 1.0).abs()
+}
+
+/// The sheet hangs: the trust region reaches the equilibrium whose pins
+/// carry the whole weight to 1e-10 (at 20 × 20: 375 iterations, where the
+/// line search with the shifted tangent takes 458; at 50 × 50 neither
+/// converges in 2 000 — continuation and negative curvature are for that).
+#[test]
+fn a_sheet_hanging_from_two_corners_reaches_its_equilibrium() {
+    let (n, weight) = (20, 1e-2);
+    let net = hanging_sheet(n, weight);
+    let mut system = net.system().unwrap();
+    let mut u = net.state();
+    let options = NewtonOptions {
+        trust_region: Some(TrustRegion::default()),
+        max_iterations: 2000,
+        ..NewtonOptions::default()
+    };
+    let report = system.solve(&mut u, &options, &mut ()).unwrap();
+    let error = reaction_error(n, &system, &u, weight);
+    assert!(error <= 1e-10, "Σ R_z / W − 1 = {error:.3e}: {report:?}");
+    // it hangs below its pins, not at their height
+    let lowest = (0..n * n)
+        .map(|i| net.position(&u, i)[2])
+        .fold(0.0, f64::min);
+    assert!(lowest < -0.9, "lowest node at z = {lowest}");
+}
+
+/// S5's stretch on planes through the x axis tilted by 0, 0.3, 0.7 and
+/// π/2: the physics is the same at every tilt, and with the trust region
+/// so is the result — every tilt runs, and the reactions agree to 1e-10
+/// (the line search stops at step 1 on the tilts 0.3 and 0.7).
+#[test]
+fn s5_on_tilted_planes_gives_one_result_with_the_trust_region() {
+    let mut reactions = Vec::new();
+    for angle in [0.0, 0.3, 0.7, std::f64::consts::FRAC_PI_2] {
+        let mut scene = Stretch::s5(1.0, 0.1, 5.0);
+        scene.surface = Surface::TiltedPlane { angle };
+        scene.newton.trust_region = Some(TrustRegion::default());
+        (scene.steps, scene.stretch) = (10, 0.05);
+        let run = run_surface_stretch(&scene).unwrap_or_else(|e| panic!("tilt {angle}: {e}"));
+        reactions.push(run.steps.last().unwrap().reaction);
+    }
+    for r in &reactions[1..] {
+        let gap = (r / reactions[0] - 1.0).abs();
+        assert!(gap <= 1e-10, "reactions {reactions:?}");
+    }
+}
+
+/// A trust region's parameters out of range are refused before any
+/// iteration, naming the parameter.
+#[test]
+fn trust_region_parameters_out_of_range_are_refused() {
+    let net = hanging_sheet(3, 1e-2);
+    let mut system = net.system().unwrap();
+    for (bad, name) in [
+        (
+            TrustRegion {
+                initial: 0.0,
+                ..TrustRegion::default()
+            },
+            "initial",
+        ),
+        (
+            TrustRegion {
+                eta: 0.5,
+                ..TrustRegion::default()
+            },
+            "eta",
+        ),
+        (
+            TrustRegion {
+                newton_below: f64::NAN,
+                ..TrustRegion::default()
+            },
+            "newton_below",
+        ),
+        (
+            TrustRegion {
+                max_trials: 0,
+                ..TrustRegion::default()
+            },
+            "max_trials",
+        ),
+    ] {
+        let options = NewtonOptions {
+            trust_region: Some(bad),
+            ..NewtonOptions::default()
+        };
+        let mut u = net.state();
+        let err = system.solve(&mut u, &options, &mut ()).unwrap_err();
+        let text = err.to_string();
+        assert!(
+            text.contains(&format!("newton.trust_region.{name}")),
+            "{text}"
+        );
+        assert_eq!(u, net.state(), "{name}: the state moved");
+    }
+}
