@@ -3,7 +3,8 @@
 //! mechanism at its flat start) and S5 on tilted planes (a membrane whose
 //! flat state is soft out of its plane).
 
-use monolayer::network::BarNetwork3;
+use monolayer::elements::law::Material;
+use monolayer::network::{Bar, BarNetwork, BarNetwork3};
 use monolayer::prelude::*;
 use monolayer::scenes::stretch::{Stretch, Surface, run_surface_stretch};
 use monolayer::solver::TrustRegion;
@@ -90,6 +91,11 @@ fn s5_on_tilted_planes_gives_one_result_with_the_trust_region() {
         (scene.steps, scene.stretch) = (10, 0.05);
         let run = run_surface_stretch(&scene).unwrap_or_else(|e| panic!("tilt {angle}: {e}"));
         reactions.push(run.steps.last().unwrap().reaction);
+        let its: Vec<usize> = run.steps.iter().map(|s| s.iterations).collect();
+        println!(
+            "tilt {angle}: {its:?} {:.15}",
+            run.steps.last().unwrap().energies.total()
+        );
     }
     for r in &reactions[1..] {
         let gap = (r / reactions[0] - 1.0).abs();
@@ -146,4 +152,47 @@ fn trust_region_parameters_out_of_range_are_refused() {
         );
         assert_eq!(u, net.state(), "{name}: the state moved");
     }
+}
+
+/// Two bars from pins at (±1, 0) to an apex at (0, 0), stress-free at the
+/// apex heights ±`h`: the apex's start is an equilibrium (its bars push
+/// horizontally) but a saddle, unstable upwards and downwards. Newton
+/// with the line search stops there, balanced; the trust region finds
+/// the tangent indefinite, leaves along its negative curvature and ends
+/// at a stress-free apex.
+#[test]
+fn a_balanced_saddle_is_left_along_negative_curvature() {
+    let h = 0.3;
+    let mut net = BarNetwork::default();
+    for x in [-1.0, 1.0, 0.0] {
+        net.node(x, 0.0);
+    }
+    for i in [0, 1] {
+        net.bars.push(Bar {
+            i,
+            j: 2,
+            k: 1.0,
+            rest: Some((1.0f64 + h * h).sqrt()),
+            material: Material::Elastic,
+        });
+    }
+    net.pin(0).pin(1);
+    let mut system = net.system().unwrap();
+    let mut u = net.state();
+    let plain = system
+        .solve(&mut u, &NewtonOptions::default(), &mut ())
+        .unwrap();
+    assert_eq!((plain.iterations, u[5]), (0, 0.0), "{plain:?}");
+    let options = NewtonOptions {
+        trust_region: Some(TrustRegion::default()),
+        ..NewtonOptions::default()
+    };
+    let report = system.solve(&mut u, &options, &mut ()).unwrap();
+    assert!(
+        (u[5].abs() / h - 1.0).abs() <= 1e-10,
+        "apex at y = {}: {report:?}",
+        u[5]
+    );
+    assert!(u[4].abs() <= 1e-12, "apex at x = {}", u[4]);
+    assert!(report.energy.abs() <= 1e-20, "{report:?}");
 }

@@ -10,6 +10,10 @@ use super::linear::LinearSolver;
 use super::problem::Problem;
 use super::trust_region::{self, Radius, TrustRegion};
 
+/// Steps along negative curvature at most in one solve (each from a
+/// state that met the convergence test at a saddle).
+const MAX_ESCAPES: usize = 20;
+
 /// The options of the default Newton ([`newton`], [`crate::system::System::solve`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct NewtonOptions {
@@ -605,6 +609,9 @@ where
     // the trust region's shift, kept from one iteration to the next
     let mut radius = Radius::default();
     let mut scratch = trust_region::Scratch::default();
+    let mut escapes = 0;
+    // the start is not known to be a minimum: checked if it is balanced
+    radius.indefinite = true;
     let report =
         |it: &Iteration, stop: Stop, counts: (usize, usize, usize), gross, negative| NewtonReport {
             iterations: it.iteration,
@@ -670,7 +677,40 @@ where
         // ∞ without a residual test: then no residual is "within" it
         let g_tol = newton.convergence.residual_tolerance(&progress);
         let within = |r: f64| g_tol.is_finite() && r <= g_tol;
-        if newton.convergence.verdict(&progress) == Verdict::Converged {
+        let converged = newton.convergence.verdict(&progress) == Verdict::Converged;
+        // with a trust region, a balanced state met on an indefinite
+        // tangent is left along negative curvature if it is a saddle
+        if let Some(tr) = &newton.trust_region
+            && (converged || within(1e3 * residual_norm))
+            && radius.indefinite
+            && escapes < MAX_ESCAPES
+            && iteration < newton.max_iterations
+        {
+            escapes += 1;
+            radius.indefinite = false;
+            let escaped = trust_region::escape(
+                tr,
+                problem,
+                &mut newton.linear,
+                x,
+                energy,
+                &g,
+                &values,
+                &mut trial,
+                &mut scratch,
+            );
+            factorizations += 1;
+            if let Some(step) = escaped {
+                (it.step_norm, it.step_length) = (step.step_norm, 1.0);
+                observer.iteration(&it);
+                x.copy_from_slice(&trial);
+                (last_step, last_residual) = (step.step_norm, residual_norm);
+                // the saddle's neighbourhood is not Newton's: trust anew
+                radius = Radius::default();
+                continue;
+            }
+        }
+        if converged {
             observer.iteration(&it);
             return Ok(report(
                 &it,

@@ -91,6 +91,10 @@ pub(super) struct Radius {
     relative: f64,
     /// The factor by which a rejection raises it next.
     nu: f64,
+    /// Whether the last iteration met a tangent that was not positive
+    /// definite (a trial refused as such, or a shifted step accepted):
+    /// a state that then meets the convergence test may be a saddle.
+    pub indefinite: bool,
 }
 
 impl Default for Radius {
@@ -98,6 +102,7 @@ impl Default for Radius {
         Self {
             relative: 0.0,
             nu: 2.0,
+            indefinite: false,
         }
     }
 }
@@ -176,6 +181,7 @@ pub(super) fn step<P: Problem + ?Sized, L: LinearSolver>(
     let slack = 10.0 * f64::EPSILON * energy.abs();
     let mut factorizations = 0;
     let (mut cut, mut any_definite) = (false, false);
+    radius.indefinite = false;
     for _ in 0..tr.max_trials {
         let mu = radius.relative * scale;
         shifted.clear();
@@ -185,6 +191,7 @@ pub(super) fn step<P: Problem + ?Sized, L: LinearSolver>(
         }
         factorizations += 1;
         if !linear.factorize_definite(shifted, diagonal) {
+            radius.indefinite = true;
             cut = true;
             radius.relative = (radius.relative * radius.nu).max(tr.initial);
             radius.nu *= 2.0;
@@ -216,6 +223,7 @@ pub(super) fn step<P: Problem + ?Sized, L: LinearSolver>(
                 radius.relative = 0.0;
             }
             radius.nu = 2.0;
+            radius.indefinite |= mu > 0.0;
             return Ok(Accepted {
                 shift: mu,
                 step_norm,
@@ -231,4 +239,127 @@ pub(super) fn step<P: Problem + ?Sized, L: LinearSolver>(
         factorizations,
         definite: any_definite,
     })
+}
+
+/// Factorises `K + μ I` for the first `μ` of `first · 4^k` (`k` from 0)
+/// that makes it positive definite, `shifted` the work space; that `μ`, or
+/// `None` when none up to `4⁶⁴` times `first` does.
+fn shift_until_definite<L: LinearSolver>(
+    linear: &mut L,
+    values: &[f64],
+    diagonal: &[usize],
+    first: f64,
+    shifted: &mut Vec<f64>,
+) -> Option<f64> {
+    let mut mu = first;
+    for _ in 0..64 {
+        shifted.clear();
+        shifted.extend_from_slice(values);
+        for &p in diagonal {
+            shifted[p] += mu;
+        }
+        if linear.factorize_definite(shifted, diagonal) {
+            return Some(mu);
+        }
+        mu *= 4.0;
+    }
+    None
+}
+
+/// Escapes from a saddle: at a state that meets the convergence test but
+/// whose tangent is not positive semi-definite (the flat state of a sheet
+/// under compression, an unstable symmetric branch), a step along a
+/// direction of negative curvature that lowers the energy, left in
+/// `trial`; `None` at a minimum (a positive-definite tangent, or one whose
+/// most negative curvature is round-off: a zero-energy mode).
+///
+/// The direction is the tangent's lowest eigenvector, by inverse iteration
+/// with `K + μ̂ I` for the first shift `μ̂` that makes it positive definite
+/// (its lowest eigenvalue then dominates); it is kept when its Rayleigh
+/// quotient `λ = dᵀK d` is below `−10⁻⁸ tr K / n`, pointed downhill
+/// (`gᵀd ≤ 0`), and followed by doubling `τ` in `x + τ d` from the length
+/// whose predicted decrease `½ |λ| τ²` clears the energy's round-off, while
+/// the energy falls.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn escape<P: Problem + ?Sized, L: LinearSolver>(
+    tr: &TrustRegion,
+    problem: &mut P,
+    linear: &mut L,
+    x: &[f64],
+    energy: f64,
+    g: &[f64],
+    values: &[f64],
+    trial: &mut [f64],
+    scratch: &mut Scratch,
+) -> Option<NegativeCurvature> {
+    let Scratch { shifted, diagonal } = scratch;
+    diagonal.clear();
+    diagonal.extend_from_slice(problem.diagonal());
+    if linear.factorize_definite(values, diagonal) {
+        return None;
+    }
+    let scale = scale(values, diagonal);
+    shift_until_definite(linear, values, diagonal, tr.initial * scale, shifted)?;
+    let n = x.len();
+    // a start with a component on every eigenvector, whatever the geometry
+    let mut d: Vec<f64> = (0..n)
+        .map(|i| 1.0 + ((i * 7919) % 13) as f64 / 13.0)
+        .collect();
+    let mut kd = vec![0.0; n];
+    let mut lambda = f64::INFINITY;
+    for _ in 0..INVERSE_ITERATIONS {
+        linear.solve_in_place(&mut d);
+        let norm = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(norm.is_finite() && norm > 0.0) {
+            return None;
+        }
+        d.iter_mut().for_each(|v| *v /= norm);
+        kd.iter_mut().for_each(|v| *v = 0.0);
+        super::linear::subtract_symmetric_product(problem.pattern(), values, &d, &mut kd);
+        let next: f64 = -d.iter().zip(&kd).map(|(a, b)| a * b).sum::<f64>();
+        let settled = (next - lambda).abs() <= 1e-6 * next.abs();
+        lambda = next;
+        if settled {
+            break;
+        }
+    }
+    if lambda.is_nan() || lambda >= -1e-8 * scale {
+        return None;
+    }
+    let downhill: f64 = g.iter().zip(&d).map(|(a, b)| a * b).sum();
+    if downhill > 0.0 {
+        d.iter_mut().for_each(|v| *v = -*v);
+    }
+    let slack = 10.0 * f64::EPSILON * energy.abs();
+    let mut tau = 10.0 * (2.0 * (slack + f64::MIN_POSITIVE) / -lambda).sqrt();
+    let (mut best, mut best_energy) = (0.0, energy - slack);
+    for _ in 0..64 {
+        trial
+            .iter_mut()
+            .zip(x.iter().zip(&d))
+            .for_each(|(t, (xi, di))| *t = xi + tau * di);
+        let e = problem.energy(trial);
+        if !(e.is_finite() && e < best_energy) {
+            break;
+        }
+        (best, best_energy) = (tau, e);
+        tau *= 2.0;
+    }
+    if best == 0.0 {
+        return None;
+    }
+    trial
+        .iter_mut()
+        .zip(x.iter().zip(&d))
+        .for_each(|(t, (xi, di))| *t = xi + best * di);
+    Some(NegativeCurvature { step_norm: best })
+}
+
+/// Inverse iterations at most in [`escape`].
+const INVERSE_ITERATIONS: usize = 50;
+
+/// A step of [`escape`].
+pub(super) struct NegativeCurvature {
+    /// Its length.
+    pub step_norm: f64,
 }
