@@ -810,3 +810,24 @@ fn a_file_of_centres_is_solved_whatever_its_unit() {
         assert!((a - b).abs() < 1e-9 * a.abs(), "{reactions:?}");
     }
 }
+
+/// A file of more centres than a tissue may have is refused naming
+/// `geometry.nodes` (the scene has no grid to name).
+#[test]
+fn too_many_centres_name_the_nodes_file() {
+    use monolayer::scenes::stretch::MAX_GRID_NODES;
+    let side = 2001;
+    let mut csv = String::with_capacity(12 * (MAX_GRID_NODES + 1));
+    for k in 0..=MAX_GRID_NODES {
+        csv += &format!("{},{}\n", k % side, k / side);
+    }
+    let dir = scene_dir("many-centres", &from_file("s5", "pts.csv"), &csv);
+    let e = load(&dir.join("scene.toml")).unwrap_err();
+    assert_eq!(e.key(), Some("geometry.nodes"), "{e}");
+    assert!(
+        e.to_string()
+            .contains(&format!("{} centres", MAX_GRID_NODES + 1)),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -334,6 +334,18 @@ impl File {
                 n.max(centres.count(grid, grid_y.unwrap_or(grid)))
             }
         });
+        if let (true, Some(file)) = (nodes.is_none_or(|n| n > MAX_GRID_NODES), &g.nodes)
+            && from_file
+        {
+            return Err(cx.at(
+                "geometry.nodes",
+                file,
+                format!(
+                    "the file has {} centres, more than {MAX_GRID_NODES}",
+                    centres.count(0, 0)
+                ),
+            ));
+        }
         if nodes.is_none_or(|n| n > MAX_GRID_NODES) {
             return Err(cx.error(
                 "geometry.grid",

@@ -224,8 +224,9 @@ pub enum PointsError {
 }
 
 /// Points from a CSV file: one `x,y` pair per line (comma, semicolon or
-/// white space between them); blank lines, `#` comments and a first line
-/// that is not numeric (a header) are skipped.
+/// white space between them); a leading byte-order mark, blank lines, `#`
+/// comments and a first line with a field that is not a number (a header)
+/// are skipped.
 pub fn points_from_csv(path: &Path) -> Result<Vec<[f64; 2]>, PointsError> {
     Ok(read_points(path)?.into_iter().map(|(p, _)| p).collect())
 }
@@ -300,6 +301,9 @@ fn read_points(path: &Path) -> Result<Vec<([f64; 2], usize)>, PointsError> {
         path: name.clone(),
         source,
     })?;
+    // a byte-order mark (as some spreadsheets write) is not part of the
+    // first line: left there, it made a numeric first row read as a header
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let mut points = Vec::new();
     for (k, raw) in text.lines().enumerate() {
         let line = raw.split('#').next().unwrap_or("").trim();
@@ -321,7 +325,9 @@ fn read_points(path: &Path) -> Result<Vec<([f64; 2], usize)>, PointsError> {
                 }
                 points.push(([x, y], k + 1));
             }
-            _ if points.is_empty() && k == 0 => {} // a header
+            // a header: a first line with a field that is not a number
+            // (one of numbers alone, `0,0,0`, is data, and malformed)
+            None if k == 0 => {}
             _ => {
                 return Err(PointsError::Malformed {
                     path: name,
@@ -374,5 +380,26 @@ mod tests {
                 .contains("not finite")
         );
         assert!(points_from_csv(&dir.join("missing.csv")).is_err());
+    }
+
+    /// A file that starts with a UTF-8 byte-order mark and has no header
+    /// keeps its first row; a first line of numbers is data (three of them
+    /// an error naming it), never a header dropped without a word.
+    #[test]
+    fn a_bom_or_a_numeric_first_line_keeps_every_row() {
+        let dir = std::env::temp_dir().join(format!("monolayer-bom-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let grid: String = perturbed_grid(10, 0.0, 1)
+            .iter()
+            .map(|p| format!("{},{}\n", p[0], p[1]))
+            .collect();
+        let file = dir.join("bom.csv");
+        for text in [format!("\u{feff}{grid}"), format!("\u{feff}x,y\n{grid}")] {
+            std::fs::write(&file, &text).unwrap();
+            assert_eq!(points_from_csv(&file).unwrap().len(), 121, "{text:.20}");
+        }
+        std::fs::write(&file, format!("0,0,0\n{grid}")).unwrap();
+        let e = points_from_csv(&file).unwrap_err().to_string();
+        assert!(e.contains(":1:") && e.contains("'0,0,0'"), "{e}");
     }
 }
