@@ -72,6 +72,16 @@ pub enum SweepError {
         /// All points.
         total: usize,
     },
+    /// Points' folders hold the run of another sweep's scene.
+    #[error("{dir}: {} of {total} points ran the scene of another sweep (its base or values changed since they ran): {}; run them again (their --shard, or the whole sweep) before --collect", .mixed.len(), .mixed.join(", "))]
+    Mixed {
+        /// The sweep's folder.
+        dir: String,
+        /// The points' folders.
+        mixed: Vec<String>,
+        /// All points.
+        total: usize,
+    },
     /// Points of the sweep ran and did not complete.
     #[error("{dir}: {} of {total} points did not complete: {} (the status column of {TABLE_FILE} and each one's manifest.json say why)", .failed.len(), .failed.join(", "))]
     Failed {
@@ -168,6 +178,11 @@ impl Sweep {
         let mut swept = Vec::new();
         for (key, value) in keys {
             let values = values_of(value).map_err(|why| bad(format!("keys.\"{key}\": {why}")))?;
+            if let Some((a, b)) = equal_values(&values) {
+                return Err(bad(format!(
+                    "keys.\"{key}\": the values {a} and {b} are the same value, which would run one point twice: list each value once"
+                )));
+            }
             // the key and each value as an override (checked when run)
             for v in &values {
                 Override::parse(&format!("{key}={v}")).map_err(bad)?;
@@ -258,6 +273,18 @@ impl Sweep {
             .collect()
     }
 
+    /// The hash of `point`'s scene, as its run's manifest gives it
+    /// (`scene_hash`); a point whose scene cannot be made has the hash
+    /// its refusal records.
+    pub fn scene_hash(&self, point: &Point) -> String {
+        output::run_dir::fnv1a(
+            &self
+                .scene(point)
+                .map(|s| format!("{s:?}"))
+                .unwrap_or_default(),
+        )
+    }
+
     /// The scene of `point`: the base with the point's values set.
     pub fn scene(&self, point: &Point) -> Result<Scene, String> {
         let overrides: Vec<Override> = point
@@ -291,15 +318,26 @@ fn values_of(value: &toml::Value) -> Result<Vec<String>, String> {
             }
             match (t.get("from"), t.get("to"), t.get("count")) {
                 (Some(toml::Value::Integer(a)), Some(toml::Value::Integer(b)), None) => {
-                    if b < a || b - a >= MAX_POINTS as i64 {
-                        return Err(format!("the range {a}..={b} is empty or too long"));
+                    // (the width of a range of user numbers may overflow)
+                    match b.checked_sub(*a) {
+                        Some(w) if (0..MAX_POINTS as i64).contains(&w) => {
+                            Ok((*a..=*b).map(|i| i.to_string()).collect())
+                        }
+                        _ => Err(format!(
+                            "the range {a}..={b} is empty or has more than {MAX_POINTS} values"
+                        )),
                     }
-                    Ok((*a..=*b).map(|i| i.to_string()).collect())
                 }
                 (Some(a), Some(b), Some(toml::Value::Integer(n))) => {
                     let (a, b) = (number(a)?, number(b)?);
                     if *n < 2 || *n > MAX_POINTS as i64 {
                         return Err(format!("count = {n}: expected 2…{MAX_POINTS}"));
+                    }
+                    if !(b - a).is_finite() {
+                        return Err(format!(
+                            "the range from {a:e} to {b:e} is wider than the largest number ({:e})",
+                            f64::MAX
+                        ));
                     }
                     let n = *n as usize;
                     Ok((0..n)
@@ -314,6 +352,42 @@ fn values_of(value: &toml::Value) -> Result<Vec<String>, String> {
         }
         other => Ok(vec![literal(other)]),
     }
+}
+
+/// Two of `values` (TOML literals), written differently, that parse to
+/// the same value — numbers compared as numbers (`1` and `1.0`) — if any,
+/// in their order.
+fn equal_values(values: &[String]) -> Option<(&str, &str)> {
+    // a key per value that is equal for equal values: an integer, or a
+    // float that is one, as that integer; other floats by their bits
+    // (0.0 and -0.0 as the integer 0); the rest by their TOML text
+    let canonical = |v: &str| {
+        let parsed = toml::from_str::<toml::Table>(&format!("v = {v}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"));
+        match parsed {
+            Some(toml::Value::Integer(i)) => format!("i{i}"),
+            Some(toml::Value::Float(f))
+                if f.fract() == 0.0 && (f as i64) as f64 == f && f.abs() < 9.2e18 =>
+            {
+                format!("i{}", f as i64)
+            }
+            Some(toml::Value::Float(f)) => format!("f{:x}", f.to_bits()),
+            Some(other) => format!("v{other}"),
+            None => format!("t{v}"),
+        }
+    };
+    let mut keyed: Vec<(String, usize)> = values
+        .iter()
+        .enumerate()
+        .map(|(k, v)| (canonical(v), k))
+        .collect();
+    keyed.sort();
+    keyed
+        .windows(2)
+        // (a value written twice alike is the points' names' check)
+        .find(|w| w[0].0 == w[1].0 && values[w[0].1] != values[w[1].1])
+        .map(|w| (values[w[0].1].as_str(), values[w[1].1].as_str()))
 }
 
 fn number(v: &toml::Value) -> Result<f64, String> {
@@ -357,14 +431,6 @@ pub fn run(
         source,
     })?;
     let points = sweep.points();
-    let list = serde_json::json!({
-        "base": sweep.base,
-        "keys": sweep.keys.iter().map(|(k, _)| k).collect::<Vec<_>>(),
-        "points": points,
-    });
-    // every shard writes the same list (atomically): no shard waits for another
-    output::write_summary_json(out.join(POINTS_FILE), &list)?;
-    let mine: Vec<&Point> = points.iter().filter(|p| p.index % n == k).collect();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.max(1))
         .build()
@@ -373,11 +439,25 @@ pub fn run(
             message: e.to_string(),
         })?;
     use rayon::prelude::*;
+    // each point's scene hash: what `collect` checks its folder's run by
+    let hashes: Vec<String> =
+        pool.install(|| points.par_iter().map(|p| sweep.scene_hash(p)).collect());
+    let list = serde_json::json!({
+        "base": sweep.base,
+        "keys": sweep.keys.iter().map(|(k, _)| k).collect::<Vec<_>>(),
+        "points": points,
+        "scene_hashes": hashes,
+    });
+    // every shard writes the same list (atomically): no shard waits for another
+    output::write_summary_json(out.join(POINTS_FILE), &list)?;
+    let mine: Vec<&Point> = points.iter().filter(|p| p.index % n == k).collect();
     let outcomes: Vec<Outcome> = pool.install(|| {
         mine.par_iter()
             .map(|point| {
                 let (folder, options) = (out.join(&point.name), RunOptions::default());
-                let checked = sweep.scene(point).and_then(|scene| {
+                let scene = sweep.scene(point);
+                let parameters = scene.as_ref().map(|s| format!("{s:?}")).unwrap_or_default();
+                let checked = scene.and_then(|scene| {
                     preflight(&point.name, &scene, &folder, &options)
                         .map(|_| scene)
                         .map_err(|e| e.to_string())
@@ -387,7 +467,7 @@ pub fn run(
                         run_scene_into(&point.name, &scene, &folder, &mut (), |_| {}, &options)
                             .map_err(|e| e.to_string())
                     }
-                    Err(cause) => Err(record_refusal(&folder, &point.name, cause)),
+                    Err(cause) => Err(record_refusal(&folder, &point.name, &parameters, cause)),
                 };
                 let outcome = Outcome {
                     point: (*point).clone(),
@@ -409,15 +489,16 @@ pub fn run(
 }
 
 /// Records in the point's folder `out` (taken as its run would take it)
-/// that its run `name` was refused before its first step: a manifest
+/// that its run `name` (of a scene listed as `parameters`, empty if it
+/// could not be made) was refused before its first step: a manifest
 /// saying `failed`, with `cause`. Returns the cause, with why it could not
 /// be recorded if so.
-fn record_refusal(out: &Path, name: &str, cause: String) -> String {
+fn record_refusal(out: &Path, name: &str, parameters: &str, cause: String) -> String {
     let status = output::Status::Failed {
         step: None,
         cause: cause.clone(),
     };
-    match output::RunDir::open(out, name, "", false)
+    match output::RunDir::open(out, name, parameters, false)
         .and_then(|dir| dir.finish(&status).map_err(output::RunDirError::from))
     {
         Ok(_) => cause,
@@ -428,7 +509,10 @@ fn record_refusal(out: &Path, name: &str, cause: String) -> String {
 /// Reads every point's folder of the sweep in `dir` into [`TABLE_FILE`]
 /// and [`PLOT_FILE`]; points not run yet (no manifest) are an error naming
 /// them, after the table of the others is written, and so are points whose
-/// run did not complete (after the whole table is written).
+/// run did not complete (after the whole table is written). Points whose
+/// run is of another scene than the sweep's (their manifest's
+/// `scene_hash`: a shard run again after the sweep changed) are refused,
+/// named, before any table is written: one table holds one sweep.
 pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
     let read = |path: &Path| {
         std::fs::read_to_string(path).map_err(|source| SweepError::Io {
@@ -447,6 +531,32 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
             origin: list_path.display().to_string(),
             message: e.to_string(),
         })?;
+    let hashes: Vec<String> = serde_json::from_value(list["scene_hashes"].clone())
+        .ok()
+        .filter(|h: &Vec<String>| h.len() == points.len())
+        .ok_or_else(|| SweepError::Invalid {
+            origin: list_path.display().to_string(),
+            message: "no scene hash for each point (written by an earlier monolayer): run the sweep again".into(),
+        })?;
+    let mut mixed = Vec::new();
+    for (p, hash) in points.iter().zip(&hashes) {
+        let manifest: Option<serde_json::Value> =
+            std::fs::read_to_string(dir.join(&p.name).join(output::MANIFEST_FILE))
+                .ok()
+                .and_then(|t| serde_json::from_str(&t).ok());
+        if let Some(m) = manifest
+            && m["scene_hash"].as_str() != Some(hash.as_str())
+        {
+            mixed.push(p.name.clone());
+        }
+    }
+    if !mixed.is_empty() {
+        return Err(SweepError::Mixed {
+            dir: dir.display().to_string(),
+            total: points.len(),
+            mixed,
+        });
+    }
     let keys: Vec<String> = points
         .first()
         .map(|p| p.values.iter().map(|(k, _)| k.clone()).collect())
@@ -592,5 +702,45 @@ mod tests {
         ] {
             assert!(Sweep::parse(bad, "t", Path::new(".")).is_err(), "{bad}");
         }
+    }
+
+    /// A range too long for any sweep, or whose width overflows, is an
+    /// error naming its key — never a panic or an allocation that fails.
+    #[test]
+    fn huge_ranges_are_errors_naming_the_key() {
+        for range in [
+            "{ from = -9223372036854775808, to = 9223372036854775807 }",
+            "{ from = -9000000000000000000, to = 9000000000000000000 }",
+            "{ from = 0, to = 9223372036854775807 }",
+            "{ from = -1.7e308, to = 1.7e308, count = 3 }",
+            "{ from = -9e18, to = 9e18 }",
+        ] {
+            let text = format!("base = \"s5\"\n[keys]\n\"geometry.seed\" = {range}\n");
+            let e = Sweep::parse(&text, "t", Path::new("."))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("keys.\"geometry.seed\""), "{range}: {e}");
+        }
+    }
+
+    /// Two values of a key that parse to the same number are one point,
+    /// refused naming both.
+    #[test]
+    fn equal_values_of_a_key_are_refused_naming_both() {
+        for (list, first, second) in [("[1, 1.0]", "1", "1.0"), ("[2.5, 3, 3.0]", "3", "3.0")] {
+            let text = format!("base = \"s5\"\n[keys]\n\"tissue.dt\" = {list}\n");
+            let e = Sweep::parse(&text, "t", Path::new("."))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("keys.\"tissue.dt\"") && e.contains(first) && e.contains(second),
+                "{list}: {e}"
+            );
+        }
+        let distinct = "base = \"s5\"\n[keys]\n\"tissue.dt\" = [1, 1.5]\n";
+        assert_eq!(
+            Sweep::parse(distinct, "t", Path::new(".")).unwrap().count(),
+            2
+        );
     }
 }

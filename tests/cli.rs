@@ -752,3 +752,68 @@ fn the_seed_flag_has_the_scenes_range_and_no_rival() {
     ]));
     assert!(err.contains("both set the seed"), "{err}");
 }
+
+/// `sweep --collect` reads only the points of one sweep: a point whose
+/// folder holds the run of another scene (a shard rerun after the base
+/// changed) is refused, named, and no table mixes the two.
+#[test]
+fn collect_refuses_the_points_of_another_sweep() {
+    let dir = scratch("sweep-mixed");
+    let (file, base, out) = (dir.join("w.toml"), dir.join("base.toml"), dir.join("out"));
+    let template = monolayer(&["template", "s5"]);
+    let s5 = String::from_utf8(template.stdout).unwrap();
+    assert!(s5.contains("area_penalty = 5.0"), "{s5}");
+    std::fs::write(
+        &file,
+        "base = \"base.toml\"\n[keys]\n\"geometry.grid\" = [3]\n\"loading.steps\" = [1]\n\
+         \"geometry.seed\" = [1, 2, 3, 4]\n",
+    )
+    .unwrap();
+    let sweep = |extra: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        monolayer(&args)
+    };
+    std::fs::write(&base, &s5).unwrap();
+    let whole = sweep(&[]);
+    assert!(
+        whole.status.success(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
+    // another area penalty, and half the points run again
+    std::fs::write(
+        &base,
+        s5.replace("area_penalty = 5.0", "area_penalty = 2.0"),
+    )
+    .unwrap();
+    let shard = sweep(&["--shard", "0/2"]);
+    assert!(
+        shard.status.success(),
+        "{}",
+        String::from_utf8_lossy(&shard.stderr)
+    );
+    let collected = monolayer(&["sweep", "--collect", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&collected.stderr);
+    assert!(!collected.status.success(), "{err}");
+    assert!(
+        err.contains("geometry.grid=3,geometry.seed=2,loading.steps=1")
+            && err.contains("another sweep"),
+        "{err}"
+    );
+    assert!(!err.contains("geometry.seed=1,"), "{err}");
+    // run whole again: one sweep, collected
+    assert!(sweep(&[]).status.success());
+    let collected = monolayer(&["sweep", "--collect", out.to_str().unwrap()]);
+    assert!(
+        collected.status.success(),
+        "{}",
+        String::from_utf8_lossy(&collected.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
