@@ -583,3 +583,111 @@ fn the_summary_splits_the_remodel_stages_time_and_gives_the_peak_memory() {
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&plain);
 }
+
+/// A run removes only the files its previous run's manifest lists: a
+/// folder of a user's files named like a run's outputs is refused, every
+/// file intact; a file added to a run's folder afterwards is refused as
+/// well (a run owns its folder: it does not share it without `--force`),
+/// and `--force` runs there leaving the file alone.
+#[test]
+fn a_users_files_are_never_deleted_without_force() {
+    let run = |dir: &Path, extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_monolayer"))
+            .args(["run", "s5", "--set", "loading.steps=2", "--out"])
+            .arg(dir)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let users = scratch("users-files");
+    std::fs::create_dir_all(&users).unwrap();
+    let mine = ["holiday.png", "figure.svg", "series.csv", "summary.json"];
+    for name in mine {
+        std::fs::write(users.join(name), format!("the user's {name}")).unwrap();
+    }
+    let out = run(&users, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("holiday.png") && err.contains("--force"),
+        "{err}"
+    );
+    for name in mine {
+        let text = std::fs::read_to_string(users.join(name));
+        assert_eq!(text.unwrap(), format!("the user's {name}"), "{name}");
+    }
+    assert_eq!(std::fs::read_dir(&users).unwrap().count(), mine.len());
+
+    let dir = scratch("users-shot");
+    assert!(run(&dir, &[]).status.success());
+    std::fs::write(dir.join("shot.png"), "the user's picture").unwrap();
+    let out = run(&dir, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("shot.png") && err.contains("--force"), "{err}");
+    assert_eq!(
+        manifest(&dir).status,
+        "complete",
+        "a refused run changes nothing"
+    );
+    let out = run(&dir, &["--force"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m = manifest(&dir);
+    assert!(!m.files.contains(&"shot.png".to_string()), "{m:?}");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("shot.png")).unwrap(),
+        "the user's picture"
+    );
+    // still not the run's: the next run refuses it again
+    assert!(!run(&dir, &[]).status.success());
+    let _ = (
+        std::fs::remove_dir_all(&users),
+        std::fs::remove_dir_all(&dir),
+    );
+}
+
+/// Many runs starting at once in one folder — a new one, or one whose lock
+/// a killed run left: exactly one takes it, every other is refused as the
+/// folder in use (never a raw error of the lock file, never two holding
+/// it).
+#[test]
+fn simultaneous_starts_are_one_run_and_refusals_in_use() {
+    use monolayer::output::RunDir;
+    let threads = 12;
+    for round in 0..40 {
+        let dir = scratch(&format!("race-{round}"));
+        if round % 2 == 1 {
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(dir.join(LOCK_FILE), "4194304\n").unwrap();
+        }
+        let barrier = std::sync::Barrier::new(threads);
+        let results: Vec<Result<RunDir, RunDirError>> = std::thread::scope(|s| {
+            let started: Vec<_> = (0..threads)
+                .map(|_| {
+                    s.spawn(|| {
+                        barrier.wait();
+                        RunDir::open(&dir, "s5", "", false)
+                    })
+                })
+                .collect();
+            started.into_iter().map(|t| t.join().unwrap()).collect()
+        });
+        let held = results.iter().filter(|r| r.is_ok()).count();
+        for r in &results {
+            if let Err(e) = r {
+                assert!(
+                    matches!(e, RunDirError::Locked { .. }),
+                    "round {round}: {e}"
+                );
+                assert!(e.to_string().contains("in use"), "{e}");
+            }
+        }
+        assert_eq!(held, 1, "round {round}: {held} runs hold the folder");
+        drop(results);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -2,11 +2,14 @@
 //!
 //! * **Ownership.** A run takes its folder with [`RunDir::open`]: it
 //!   refuses a folder another live run holds (a lock file with that run's
-//!   process id) and one holding files no run of this program wrote
-//!   (unless forced); it removes the files of the run before it — those its
-//!   manifest lists, or, after a killed run (a lock left by a dead
-//!   process, no manifest), every file of this program's names. Taking the
-//!   lock proves the folder writable before step 1.
+//!   process id, made whole in one step: never seen empty) and one holding
+//!   any file that is not the run's before it (unless forced, and then
+//!   those files are left alone). The files of the run before it are those
+//!   its manifest lists (with the manifest and a `scene.toml` a run wrote),
+//!   or, after a run that ended without a manifest (killed: its lock left
+//!   by a dead process), every file of this program's names; a file is
+//!   never taken for a run's by its name alone. Taking the lock proves the
+//!   folder writable before step 1.
 //! * **Atomic files.** Every file but the streamed series is written to a
 //!   hidden temporary name and renamed into place ([`write_atomically`]):
 //!   a killed run leaves either the old file or the new one, never half of
@@ -39,8 +42,8 @@ pub enum RunDirError {
         /// The process holding it.
         pid: u32,
     },
-    /// The folder holds files this program did not write.
-    #[error("{}: holds files no monolayer run wrote ({}); use another folder, or --force to run there anyway", .path.display(), .files.join(", "))]
+    /// The folder holds files that are not the previous run's.
+    #[error("{}: holds files no monolayer run wrote ({}) — the manifest of the run there does not list them; use another folder, or --force to run there anyway (they are left alone)", .path.display(), .files.join(", "))]
     Foreign {
         /// The folder.
         path: PathBuf,
@@ -101,6 +104,16 @@ pub struct RunDir {
     path: PathBuf,
     scene: String,
     hash: String,
+    /// The files not the previous run's that a forced run left alone, as
+    /// they were then ([`stamp`]): not this run's unless it rewrote them.
+    kept: Vec<(String, Option<(std::time::SystemTime, u64)>)>,
+}
+
+/// When a file was last written, and its length.
+fn stamp(path: &Path) -> Option<(std::time::SystemTime, u64)> {
+    std::fs::metadata(path)
+        .ok()
+        .and_then(|m| Some((m.modified().ok()?, m.len())))
 }
 
 /// Whether `name` is a file this program writes into a run folder.
@@ -148,6 +161,40 @@ pub fn fnv1a(text: &str) -> String {
     format!("{h:016x}")
 }
 
+/// The process id a lock's text names (0: none — a run that ended
+/// without a manifest, or not a lock of ours).
+fn lock_pid(text: &str) -> u32 {
+    text.trim().parse::<u32>().unwrap_or(0)
+}
+
+/// A suffix no other run or thread uses at the same time.
+fn unique_suffix() -> String {
+    static COUNT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let k = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    format!("{}-{k}", std::process::id())
+}
+
+/// Creates the lock at `lock` holding this process's id, whole or not at
+/// all: written under a name of its own, then linked to `lock` (which
+/// fails if it exists). Where the file system has no hard links, the lock
+/// is created, then written.
+fn create_lock(lock: &Path) -> std::io::Result<()> {
+    let pid = format!("{}\n", std::process::id());
+    let mut draft = lock.as_os_str().to_owned();
+    draft.push(format!(".new-{}", unique_suffix()));
+    let draft = PathBuf::from(draft);
+    std::fs::write(&draft, &pid)?;
+    let linked = std::fs::hard_link(&draft, lock);
+    let _ = std::fs::remove_file(&draft);
+    match linked {
+        Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => {
+            let mut file = OpenOptions::new().write(true).create_new(true).open(lock)?;
+            file.write_all(pid.as_bytes())
+        }
+        other => other,
+    }
+}
+
 fn process_alive(pid: u32) -> bool {
     pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists()
 }
@@ -186,8 +233,11 @@ impl RunDir {
         parameters: &str,
         force: bool,
     ) -> Result<Self, RunDirError> {
-        let taken = Self::lock(path, scene, parameters)?;
-        if let Err(e) = taken.clear(force) {
+        // a run that ended without a manifest left its lock (its process
+        // gone): its files are those of our names
+        let killed = path.join(LOCK_FILE).is_file();
+        let mut taken = Self::lock(path, scene, parameters)?;
+        if let Err(e) = taken.clear(force, killed) {
             let _ = std::fs::remove_file(path.join(LOCK_FILE));
             return Err(e);
         }
@@ -251,50 +301,89 @@ impl RunDir {
         }
         std::fs::create_dir_all(path).map_err(|e| io_error(path, e))?;
         let lock = path.join(LOCK_FILE);
-        // a live run's lock refuses; a dead one's is taken over
-        if let Ok(text) = std::fs::read_to_string(&lock) {
-            let pid = text.trim().parse::<u32>().unwrap_or(0);
-            if pid != 0 && process_alive(pid) {
-                return Err(RunDirError::Locked {
-                    path: path.to_path_buf(),
-                    pid,
-                });
-            }
-            std::fs::remove_file(&lock).map_err(|e| io_error(&lock, e))?;
-        }
-        let mut file = OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&lock)
-            .map_err(|e| match e.kind() {
-                std::io::ErrorKind::AlreadyExists => RunDirError::Locked {
-                    path: path.to_path_buf(),
-                    pid: 0,
-                },
-                _ => RunDirError::Io(io_error(&lock, e)),
-            })?;
-        writeln!(file, "{}", std::process::id()).map_err(|e| io_error(&lock, e))?;
-        Ok(Self {
+        let locked = |pid| RunDirError::Locked {
             path: path.to_path_buf(),
-            scene: scene.to_string(),
-            hash: fnv1a(parameters),
-        })
+            pid,
+        };
+        // a live run's lock refuses; a dead one's is taken over. Runs
+        // starting at once race here: each step either wins or sees the
+        // folder in use (a lock is never seen empty, one taken over is
+        // looked at before it is removed)
+        for _ in 0..8 {
+            match create_lock(&lock) {
+                Ok(()) => {
+                    return Ok(Self {
+                        path: path.to_path_buf(),
+                        scene: scene.to_string(),
+                        hash: fnv1a(parameters),
+                        kept: Vec::new(),
+                    });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+                Err(e) => return Err(io_error(&lock, e).into()),
+            }
+            let text = match std::fs::read_to_string(&lock) {
+                Ok(text) => text,
+                // released meanwhile: try again
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+                Err(e) => return Err(io_error(&lock, e).into()),
+            };
+            let pid = lock_pid(&text);
+            if pid != 0 && process_alive(pid) {
+                return Err(locked(pid));
+            }
+            // take the dead run's lock away under a name of our own, and
+            // give it back if it was no longer that one (another run took
+            // it over first)
+            let away = path.join(format!("{LOCK_FILE}.stale-{}", unique_suffix()));
+            match std::fs::rename(&lock, &away) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+                Err(e) => return Err(io_error(&lock, e).into()),
+            }
+            let taken = std::fs::read_to_string(&away).unwrap_or_default();
+            if taken != text {
+                let _ = std::fs::hard_link(&away, &lock);
+                let _ = std::fs::remove_file(&away);
+                return Err(locked(lock_pid(&taken)));
+            }
+            std::fs::remove_file(&away).map_err(|e| io_error(&away, e))?;
+        }
+        Err(locked(0))
     }
 
-    /// Removes the previous run's files; refuses foreign ones unless
-    /// `force`.
-    fn clear(&self, force: bool) -> Result<(), RunDirError> {
+    /// Removes the previous run's files (see the module docs); refuses a
+    /// folder with others unless `force` (they stay).
+    fn clear(&mut self, force: bool, killed: bool) -> Result<(), RunDirError> {
+        // the previous run's files: those its manifest lists, or after a
+        // run killed (no manifest, its lock left) those of our names
+        let manifest: Option<Manifest> = std::fs::read_to_string(self.path.join(MANIFEST_FILE))
+            .ok()
+            .and_then(|text| serde_json::from_str(&text).ok());
+        let listed = |name: &str| match &manifest {
+            Some(m) => name == MANIFEST_FILE || m.files.iter().any(|f| f == name),
+            None => killed && is_run_file(name),
+        };
         let entries = std::fs::read_dir(&self.path).map_err(|e| io_error(&self.path, e))?;
         let mut ours = Vec::new();
         let mut foreign = Vec::new();
         for entry in entries {
             let entry = entry.map_err(|e| io_error(&self.path, e))?;
             let name = entry.file_name().to_string_lossy().into_owned();
-            if name == LOCK_FILE {
+            // the lock, and the drafts of runs racing for it (those of a
+            // process gone, killed as it took the lock, go)
+            if let Some(draft) = name.strip_prefix(LOCK_FILE) {
+                let pid = draft.rsplit('-').nth(1).and_then(|p| p.parse::<u32>().ok());
+                if pid.is_some_and(|p| !process_alive(p)) {
+                    let _ = std::fs::remove_file(entry.path());
+                }
                 continue;
             }
             let scene_file = name == super::SCENE_FILE && written_scene_file(&entry.path());
-            if (is_run_file(&name) || scene_file) && entry.file_type().is_ok_and(|t| t.is_file()) {
+            let temporary = name.starts_with(".tmp-") && is_run_file(&name);
+            if (listed(&name) || scene_file || temporary)
+                && entry.file_type().is_ok_and(|t| t.is_file())
+            {
                 ours.push(name);
             } else {
                 foreign.push(name);
@@ -308,6 +397,13 @@ impl RunDir {
                 files: foreign,
             });
         }
+        self.kept = foreign
+            .into_iter()
+            .map(|name| {
+                let stamp = stamp(&self.path.join(&name));
+                (name, stamp)
+            })
+            .collect();
         // the indices first (manifest, collection, summary), then what they
         // list: a run killed while clearing never leaves an index naming
         // a file already gone
@@ -331,14 +427,21 @@ impl RunDir {
     }
 
     /// Writes the manifest (atomically) with `status` and this run's files
-    /// — every file of this program's names now in the folder — and
-    /// releases the folder.
+    /// — every file of this program's names now in the folder, but those
+    /// a forced run left alone and did not rewrite — and releases the
+    /// folder.
     pub fn finish(self, status: &Status) -> Result<Manifest, OutputError> {
+        let left_alone = |name: &str| {
+            self.kept
+                .iter()
+                .any(|(n, s)| n == name && *s == stamp(&self.path.join(name)))
+        };
         let mut files: Vec<String> = std::fs::read_dir(&self.path)
             .map_err(|e| io_error(&self.path, e))?
             .filter_map(|e| e.ok())
             .map(|e| e.file_name().to_string_lossy().into_owned())
             .filter(|n| is_run_file(n) && !n.starts_with(".tmp-") && n != MANIFEST_FILE)
+            .filter(|n| !left_alone(n))
             .collect();
         files.sort();
         let (status_text, failed_at_step, cause, interrupted_after_step) = match status {
@@ -365,7 +468,9 @@ impl RunDir {
 
 impl Drop for RunDir {
     /// A run dropped without [`RunDir::finish`] (a panic unwinding)
-    /// releases its lock; no manifest: the folder reads as unfinished.
+    /// releases its lock; no manifest: the folder reads as unfinished (and
+    /// the next run there refuses its files, but a `scene.toml` it wrote,
+    /// unless forced).
     fn drop(&mut self) {
         let lock = self.path.join(LOCK_FILE);
         if let Ok(text) = std::fs::read_to_string(&lock)
