@@ -896,6 +896,8 @@ struct Checkpoints {
     every: usize,
     scene: String,
     scene_file: String,
+    /// The manifest's hash of the scene.
+    scene_hash: String,
     /// The series' rows so far.
     rows: Vec<ciborium::Value>,
 }
@@ -924,10 +926,11 @@ impl<'a> Recorder<'a> {
             checkpoints: stop
                 .checkpoints
                 .as_ref()
-                .map(|(every, scene, file)| Checkpoints {
+                .map(|(every, scene, file, hash)| Checkpoints {
                     every: *every,
                     scene: scene.clone(),
                     scene_file: file.clone(),
+                    scene_hash: hash.clone(),
                     rows: Vec::new(),
                 }),
             stop,
@@ -1123,6 +1126,7 @@ impl<R: SeriesRow + serde::Serialize, B: Body> StepObserver<R, B> for Recorder<'
                 Checkpoint::new(
                     &k.scene,
                     &k.scene_file,
+                    &k.scene_hash,
                     saved.step,
                     k.rows.clone(),
                     self.pvd.entries().to_vec(),
@@ -1556,8 +1560,8 @@ pub struct RunOptions {
 /// limit, an output that could not be written.
 struct Stop {
     options: RunOptions,
-    /// Checkpoints: every how many steps, the scene's label and file.
-    checkpoints: Option<(usize, String, String)>,
+    /// Checkpoints: every how many steps, the scene's label, file and hash.
+    checkpoints: Option<(usize, String, String, String)>,
     started: Instant,
     output_failed: AtomicBool,
     /// Why the run stopped, and after which step.
@@ -1777,6 +1781,12 @@ fn resumed_scene(out: &Path, checkpoint: &Checkpoint, extend: usize) -> Result<S
         crate::scene_file::parse(text, what).map_err(|e| RunError::Resume(format!("{what}: {e}")))
     };
     let saved = parse(&checkpoint.scene_file, "the checkpoint's scene")?;
+    if output::run_dir::fnv1a(&format!("{saved:?}")) != checkpoint.scene_hash {
+        return refuse(format!(
+            "{}: its scene file does not read back as the scene it was written of (nothing was changed)",
+            output::CHECKPOINT_FILE
+        ));
+    }
     let file = out.join(output::SCENE_FILE);
     let mut scene = if output::run_dir::written_scene_file(&file) {
         let text = std::fs::read_to_string(&file).map_err(|source| {
@@ -1867,7 +1877,8 @@ fn run_in(
     let user_file = output::run_dir::is_user_scene_file(&out.join(output::SCENE_FILE));
     let mut stop = Stop::new(options);
     if let (Some(every), Some(text)) = (options.checkpoint_every, &template) {
-        stop.checkpoints = Some((every, name.to_string(), text.clone()));
+        let hash = output::run_dir::fnv1a(&format!("{scene:?}"));
+        stop.checkpoints = Some((every, name.to_string(), text.clone(), hash));
     }
     let scene_file = template.filter(|_| !user_file);
     if let Some(text) = &scene_file {

@@ -330,3 +330,105 @@ fn a_resume_never_shrinks_or_destroys_a_run() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+/// A damaged checkpoint never resumes into another run: of 200 single-bit
+/// flips (seeded positions) of a real checkpoint, each is refused when
+/// read or reads as the same checkpoint, and a handful, resumed through
+/// the binary in a folder whose run was killed after it, are refused (no
+/// `complete` manifest) or give the uninterrupted run bit for bit. A
+/// truncated checkpoint is told in words.
+#[test]
+fn a_damaged_checkpoint_is_refused_or_resumes_to_the_same_run() {
+    use monolayer::output::Checkpoint;
+    let (whole, run) = (scratch("flip-whole"), scratch("flip-run"));
+    let tiny = |out: &Path, more: &[&str]| {
+        let mut args = vec![
+            "run",
+            "s5",
+            "--set",
+            "geometry.grid=4",
+            "--set",
+            "loading.steps=6",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(more);
+        ok(&monolayer(&args));
+    };
+    tiny(&whole, &[]);
+    tiny(&run, &["--checkpoint-every", "4"]);
+    let path = run.join("checkpoint.cbor");
+    let bytes = read(&path);
+    let original = format!("{:?}", Checkpoint::read(&path).unwrap());
+    let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut flips: Vec<usize> = (0..200)
+        .map(|_| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 17) as usize % (8 * bytes.len())
+        })
+        .collect();
+    let flipped = |bit: usize| {
+        let mut b = bytes.clone();
+        b[bit / 8] ^= 1 << (bit % 8);
+        b
+    };
+    let scratch_file = scratch("flip-read");
+    std::fs::create_dir_all(&scratch_file).unwrap();
+    let one = scratch_file.join("checkpoint.cbor");
+    let mut accepted = Vec::new();
+    for &bit in &flips {
+        std::fs::write(&one, flipped(bit)).unwrap();
+        if let Ok(c) = Checkpoint::read(&one) {
+            accepted.push(bit);
+            assert_eq!(
+                format!("{c:?}"),
+                original,
+                "bit {} of byte {} flipped: read as another checkpoint",
+                bit % 8,
+                bit / 8
+            );
+        }
+    }
+    eprintln!(
+        "{} of {} flips read as the same checkpoint",
+        accepted.len(),
+        flips.len()
+    );
+    // end to end: a handful of them, and the last byte (the simulation's
+    // state is at the end)
+    flips.truncate(5);
+    flips.push(8 * bytes.len() - 3);
+    for (k, &bit) in flips.iter().enumerate() {
+        let dir = scratch(&format!("flip-{k}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        for entry in std::fs::read_dir(&run).unwrap() {
+            let entry = entry.unwrap();
+            std::fs::copy(entry.path(), dir.join(entry.file_name())).unwrap();
+        }
+        // killed after step 6: no manifest
+        std::fs::remove_file(dir.join("manifest.json")).unwrap();
+        std::fs::write(dir.join("checkpoint.cbor"), flipped(bit)).unwrap();
+        let out = monolayer(&["resume", dir.to_str().unwrap()]);
+        if out.status.success() {
+            same_outputs(&whole, &dir);
+        } else {
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(err.contains("checkpoint.cbor"), "{err}");
+            let manifest = std::fs::read_to_string(dir.join("manifest.json")).unwrap_or_default();
+            assert!(!manifest.contains("\"complete\""), "{manifest}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    // truncated: in words, naming the file
+    std::fs::write(&one, &bytes[..bytes.len() / 3]).unwrap();
+    let err = Checkpoint::read(&one).unwrap_err().to_string();
+    assert!(
+        err.contains("checkpoint.cbor") && err.contains("truncated") && !err.contains("Error {"),
+        "{err}"
+    );
+    for d in [whole, run, scratch_file] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

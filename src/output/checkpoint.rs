@@ -12,6 +12,15 @@
 //! another format or program version is refused with both named: a
 //! restart is bitwise identical to the uninterrupted run only with the
 //! program that wrote it.
+//!
+//! A damaged checkpoint is refused, never resumed into another run: the
+//! file is a small CBOR map — the magic, the format, the version, a CRC-32
+//! (`crc32fast`) of the checkpoint and the checkpoint itself as one byte
+//! string (its CBOR) — and the checkpoint is read only when its CRC-32 is
+//! the one written (a CRC-32 tells every change of up to 3 bits, and every
+//! burst of up to 32, from the content written). The checkpoint carries
+//! the hash of its scene as the run's manifest gives it (`scene_hash`),
+//! checked against its scene file when resumed.
 
 use super::{OutputError, run_dir::write_atomically};
 use ciborium::Value;
@@ -21,8 +30,9 @@ use std::path::{Path, PathBuf};
 pub const CHECKPOINT_FILE: &str = "checkpoint.cbor";
 
 /// The checkpoint format this program writes and reads (2: the previous
-/// step's state, for the load-step predictor; 3: the previous two).
-pub const CHECKPOINT_FORMAT: u32 = 3;
+/// step's state, for the load-step predictor; 3: the previous two; 4: a
+/// checksum, and the scene's hash).
+pub const CHECKPOINT_FORMAT: u32 = 4;
 
 /// What a checkpoint file starts with.
 const MAGIC: &str = "monolayer checkpoint";
@@ -40,6 +50,8 @@ pub struct Checkpoint {
     pub scene: String,
     /// The scene as a scene file (overrides included).
     pub scene_file: String,
+    /// The scene's hash, as the run's manifest gives it (`scene_hash`).
+    pub scene_hash: String,
     /// The last step completed.
     pub step: usize,
     /// The series' rows up to it.
@@ -92,6 +104,7 @@ impl Checkpoint {
     pub fn new(
         scene: &str,
         scene_file: &str,
+        scene_hash: &str,
         step: usize,
         rows: Vec<Value>,
         frames: Vec<(f64, String)>,
@@ -103,6 +116,7 @@ impl Checkpoint {
             version: env!("CARGO_PKG_VERSION").into(),
             scene: scene.into(),
             scene_file: scene_file.into(),
+            scene_hash: scene_hash.into(),
             step,
             rows,
             frames,
@@ -110,37 +124,55 @@ impl Checkpoint {
         }
     }
 
-    /// Writes it to `path`, atomically.
+    /// Writes it to `path`, atomically: the header, the checksum, then the
+    /// checkpoint (see the module docs).
     pub fn write(&self, path: &Path) -> Result<(), OutputError> {
+        let invalid = |what: String| OutputError::Invalid {
+            path: path.to_path_buf(),
+            what,
+        };
+        let mut body = Vec::new();
+        ciborium::into_writer(self, &mut body).map_err(|e| invalid(e.to_string()))?;
+        let file = Value::Map(vec![
+            (Value::from("magic"), Value::from(MAGIC)),
+            (Value::from("format"), Value::from(CHECKPOINT_FORMAT)),
+            (
+                Value::from("version"),
+                Value::from(env!("CARGO_PKG_VERSION")),
+            ),
+            (Value::from("crc32"), Value::from(crc32fast::hash(&body))),
+            (Value::from("checkpoint"), Value::Bytes(body)),
+        ]);
         write_atomically(path, |tmp| {
             let io = |source| OutputError::Io {
                 path: path.to_path_buf(),
                 source,
             };
-            let file = std::fs::File::create(tmp).map_err(io)?;
-            let mut out = std::io::BufWriter::new(file);
-            ciborium::into_writer(self, &mut out).map_err(|e| OutputError::Invalid {
-                path: path.to_path_buf(),
-                what: e.to_string(),
-            })?;
-            let file = out.into_inner().map_err(|e| io(e.into_error()))?;
-            file.sync_all().map_err(io)
+            let out = std::fs::File::create(tmp).map_err(io)?;
+            let mut out = std::io::BufWriter::new(out);
+            ciborium::into_writer(&file, &mut out).map_err(|e| invalid(e.to_string()))?;
+            let out = out.into_inner().map_err(|e| io(e.into_error()))?;
+            out.sync_all().map_err(io)
         })
     }
 
     /// Reads the checkpoint at `path`: the magic, then the format and the
-    /// program version, then the rest.
+    /// program version, then the checksum, then the checkpoint. A file
+    /// damaged anywhere is refused.
     pub fn read(path: &Path) -> Result<Self, CheckpointError> {
         let invalid = |what: String| CheckpointError::Invalid {
             path: path.to_path_buf(),
             what,
         };
-        let file = std::fs::File::open(path).map_err(|source| CheckpointError::Io {
+        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        let value: Value = ciborium::from_reader(std::io::BufReader::new(file))
-            .map_err(|e| invalid(e.to_string()))?;
+        let mut rest = bytes.as_slice();
+        let value: Value = ciborium::from_reader(&mut rest).map_err(|e| invalid(in_words(&e)))?;
+        if !rest.is_empty() {
+            return Err(invalid(format!("{} bytes after its end", rest.len())));
+        }
         let field = |name: &str| {
             value
                 .as_map()
@@ -164,7 +196,39 @@ impl Checkpoint {
                 format,
             });
         }
-        value.deserialized().map_err(|e| invalid(e.to_string()))
+        let crc = field("crc32")
+            .and_then(|c| c.as_integer())
+            .and_then(|c| u32::try_from(c).ok())
+            .ok_or_else(|| invalid("no checksum".into()))?;
+        let body = field("checkpoint")
+            .and_then(|b| b.into_bytes().ok())
+            .ok_or_else(|| invalid("no checkpoint after its header".into()))?;
+        if crc32fast::hash(&body) != crc {
+            return Err(invalid(
+                "its checksum (CRC-32) is not the one written: it changed since".into(),
+            ));
+        }
+        let checkpoint: Self =
+            ciborium::from_reader(body.as_slice()).map_err(|e| invalid(in_words(&e)))?;
+        if checkpoint.magic != MAGIC
+            || u64::from(checkpoint.format) != format
+            || checkpoint.version != version
+        {
+            return Err(invalid("its header and its checkpoint disagree".into()));
+        }
+        Ok(checkpoint)
+    }
+}
+
+/// A CBOR reader's error in words (not its debug text).
+fn in_words<T: std::fmt::Display>(e: &ciborium::de::Error<T>) -> String {
+    use ciborium::de::Error;
+    match e {
+        Error::Io(e) => format!("the file ends early (truncated?): {e}"),
+        Error::Syntax(at) => format!("not CBOR at byte {at}"),
+        Error::Semantic(Some(at), what) => format!("{what} (at byte {at})"),
+        Error::Semantic(None, what) => what.clone(),
+        Error::RecursionLimitExceeded => "nested too deeply".into(),
     }
 }
 
