@@ -700,7 +700,7 @@ fn resume(
 /// second one (which ends the run at once).
 const INTERRUPT_GRACE: std::time::Duration = std::time::Duration::from_secs(1);
 
-/// Runs `go` with the flags' options, SIGINT handled, progress shown.
+/// Runs `go` with the flags' options, SIGINT (SIGTERM, SIGHUP) handled, progress shown.
 fn execute(
     label: &str,
     out: &std::path::Path,
@@ -718,7 +718,8 @@ fn execute(
     let max_memory = max_memory_bytes(flags.max_memory)?;
     let formats = monolayer::output::ImageFormats::parse(flags.format.as_deref().unwrap_or("png"))
         .map_err(|e| format!("--format: {e}"))?;
-    // SIGINT: finish the step in progress, write a consistent folder; a
+    // SIGINT, and as it SIGTERM (what schedulers send first) and SIGHUP
+    // (ctrlc's `termination`): finish the step in progress, write a consistent folder; a
     // second one ends the process at once — unless it comes within
     // INTERRUPT_GRACE of the first, the same request (GNU `timeout -s INT`
     // signals the process, then its group)

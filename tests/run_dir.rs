@@ -250,26 +250,28 @@ fn started_run(args: &[&str], dir: &Path, lines: usize) -> std::process::Child {
     child
 }
 
-#[test]
-fn sigint_finishes_the_step_and_says_interrupted() {
-    let dir = scratch("sigint");
-    // a few steps, then Ctrl-C
+/// `kill -SIGNAL` a few steps into a run of s7-large: it finishes the step
+/// in progress, says so, writes its folder as `interrupted` with every
+/// completed step and releases it (exit code 130).
+fn a_signal_finishes_the_step_and_says_interrupted(signal: &str) {
+    let dir = scratch(&format!("sig{signal}"));
+    // a few steps, then the signal
     let child = started_run(&["run", "s7-large"], &dir, 4);
     let pid = child.id().to_string();
     assert!(
         Command::new("kill")
-            .args(["-INT", &pid])
+            .args([&format!("-{signal}"), &pid])
             .status()
             .unwrap()
             .success()
     );
     let output = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(130), "{stderr}");
+    assert_eq!(output.status.code(), Some(130), "SIG{signal}: {stderr}");
     assert!(stderr.contains("interrupted after step"), "{stderr}");
     let m = manifest(&dir);
     let step = m.interrupted_after_step.unwrap();
-    eprintln!("interrupted after step {step}: {stderr}");
+    eprintln!("SIG{signal}: interrupted after step {step}: {stderr}");
     assert_eq!(m.status, "interrupted");
     let rows = std::fs::read_to_string(dir.join("series.csv"))
         .unwrap()
@@ -279,7 +281,21 @@ fn sigint_finishes_the_step_and_says_interrupted() {
     assert_eq!(rows, step, "every completed step, nothing after");
     assert_eq!(frames(&dir), step);
     assert!(step < builtin("s7-large").unwrap().steps());
+    assert!(!dir.join(LOCK_FILE).exists(), "the folder is released");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sigint_finishes_the_step_and_says_interrupted() {
+    a_signal_finishes_the_step_and_says_interrupted("INT");
+}
+
+/// SIGTERM (what Slurm and most schedulers send first) and SIGHUP (a
+/// closed terminal) are Ctrl-C.
+#[test]
+fn sigterm_and_sighup_finish_the_step_as_sigint_does() {
+    a_signal_finishes_the_step_and_says_interrupted("TERM");
+    a_signal_finishes_the_step_and_says_interrupted("HUP");
 }
 
 /// A second SIGINT right after the first (GNU `timeout -s INT` signals
