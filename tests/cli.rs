@@ -1,5 +1,6 @@
 //! The `monolayer` command line as a user runs it.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn monolayer(args: &[&str]) -> std::process::Output {
@@ -816,4 +817,54 @@ fn collect_refuses_the_points_of_another_sweep() {
         String::from_utf8_lossy(&collected.stderr)
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The Python check finds the release binary where cargo builds it: under
+/// `CARGO_TARGET_DIR` when it is set (a shared build folder), under the
+/// workspace's `target/` when not — never a `target/` assumed.
+#[test]
+fn the_python_check_finds_the_binary_through_cargo() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let script = root.join("tests/python/release-binary");
+    let found = |target: Option<&Path>| {
+        let mut command = Command::new(&script);
+        command
+            .env_remove("CARGO_TARGET_DIR")
+            .current_dir(root.join("python"));
+        if let Some(t) = target {
+            command.env("CARGO_TARGET_DIR", t);
+        }
+        let out = command.output().expect("the script runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        PathBuf::from(String::from_utf8(out.stdout).unwrap().trim())
+    };
+    let elsewhere = scratch("target-dir");
+    assert_eq!(
+        found(Some(&elsewhere)),
+        elsewhere.join("release").join("monolayer")
+    );
+    // this test's own binary, where cargo put it (its target folder, set
+    // or not)
+    let target = |binary: &Path| {
+        binary
+            .parent()
+            .and_then(Path::parent)
+            .map(Path::to_path_buf)
+    };
+    let ours = target(Path::new(env!("CARGO_BIN_EXE_monolayer")));
+    let theirs = match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(t) => found(Some(Path::new(&t))),
+        None => found(None),
+    };
+    assert_eq!(target(&theirs), ours);
+    for script in ["check", "read_frames.py"] {
+        let text = std::fs::read_to_string(root.join("tests/python").join(script)).unwrap();
+        assert!(!text.contains("target/release"), "{script} assumes target/");
+        assert!(text.contains("release-binary"), "{script}");
+    }
+    let _ = std::fs::remove_dir_all(&elsewhere);
 }

@@ -1,6 +1,8 @@
 """Reads a run's ParaView frames with meshio, a reader that is not ours.
 
-Usage: python tests/python/read_frames.py MONOLAYER_BINARY
+Usage: python tests/python/read_frames.py [MONOLAYER_BINARY]
+(default: the release binary where cargo builds it, as
+tests/python/release-binary finds it)
 
 Runs the fixed-topology wound scene (S7) into a temporary folder and reads
 every piece of every frame the collection lists: each array has one value
@@ -73,5 +75,10 @@ def check(frame: str, piece: str, field: str, values: np.ndarray, elements: int)
         assert values.shape == (elements, 3), (where, values.shape)
 
 
+def release_binary() -> str:
+    script = Path(__file__).with_name("release-binary")
+    return subprocess.run([script], check=True, capture_output=True, text=True).stdout.strip()
+
+
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main(sys.argv[1] if len(sys.argv) > 1 else release_binary())
