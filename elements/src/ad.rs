@@ -13,8 +13,12 @@
 //!   variable, a second-order dual number — costs a few nanoseconds, and
 //!   `g = ψ' ∇s`, `H = ψ'' ∇s ∇sᵀ + ψ' ∇²s` gives the rest.
 
-use crate::element::{Element, MAX_DOFS};
 use num_dual::{Dual2_64, DualNum, HyperDual64};
+
+/// The largest number of local DOFs an element may have (a cell area over a
+/// ring of 12 neighbours with every ring vertex relaxed has 2·13 + 2·12 = 50).
+/// Local evaluations use stack buffers of this size: no heap allocation.
+pub const MAX_DOFS: usize = 64;
 
 /// A scalar an energy can be evaluated with: `f64` or any num-dual number
 /// over `f64`. Write energies as `fn energy<S: Scalar>(&self, u: &[S]) -> S`.
@@ -24,27 +28,26 @@ use num_dual::{Dual2_64, DualNum, HyperDual64};
 pub trait Scalar: DualNum<Primitive = f64> + nalgebra::RealField + Copy + Send + Sync {}
 impl<T: DualNum<Primitive = f64> + nalgebra::RealField + Copy + Send + Sync> Scalar for T {}
 
-/// Energy, gradient and Hessian of `element` at `u` by forward AD of its
-/// energy: one hyper-dual evaluation per pair `(i, j ≥ i)`. (A second-order
+/// Energy, gradient and Hessian at `u` of the local energy `energy` (an
+/// element's [`crate::Element::energy`]) by forward AD: one hyper-dual
+/// evaluation per pair `(i, j ≥ i)`. (A second-order
 /// dual vector, num-dual's `hessian`, carries the whole `n × n` Hessian
 /// through every operation and measured slower here even for `n = 2`.)
 /// Writes `g`
 /// (length `n`) and `h` (row-major `n × n`, both triangles). Panics only if
 /// `u.len() > MAX_DOFS`, a programming error of the element.
-pub fn full_hessian<E: Element + ?Sized>(
-    element: &E,
-    u: &[f64],
-    g: &mut [f64],
-    h: &mut [f64],
-) -> f64 {
+pub fn full_hessian<F>(energy: F, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64
+where
+    F: Fn(&[HyperDual64]) -> HyperDual64,
+{
     // Size the stack buffer to the element: initialising MAX_DOFS hyper-duals
     // (2 KiB) would cost more than a small element's whole evaluation.
     match u.len() {
-        0..=4 => full_hessian_sized::<4, _>(|x| element.energy(x), u, g, h),
-        5..=8 => full_hessian_sized::<8, _>(|x| element.energy(x), u, g, h),
-        9..=16 => full_hessian_sized::<16, _>(|x| element.energy(x), u, g, h),
-        17..=32 => full_hessian_sized::<32, _>(|x| element.energy(x), u, g, h),
-        _ => full_hessian_sized::<MAX_DOFS, _>(|x| element.energy(x), u, g, h),
+        0..=4 => full_hessian_sized::<4, _>(energy, u, g, h),
+        5..=8 => full_hessian_sized::<8, _>(energy, u, g, h),
+        9..=16 => full_hessian_sized::<16, _>(energy, u, g, h),
+        17..=32 => full_hessian_sized::<32, _>(energy, u, g, h),
+        _ => full_hessian_sized::<MAX_DOFS, _>(energy, u, g, h),
     }
 }
 
@@ -116,18 +119,9 @@ mod tests {
     use super::*;
     use approx::{abs_diff_eq, assert_abs_diff_eq};
 
-    /// f = x0² x1 + sin(x2) x0, as an element.
-    struct Known;
-    impl Element for Known {
-        fn name(&self) -> &'static str {
-            "known"
-        }
-        fn ndofs(&self) -> usize {
-            3
-        }
-        fn energy<D: Scalar>(&self, x: &[D]) -> D {
-            x[0] * x[0] * x[1] + x[2].sin() * x[0]
-        }
+    /// f = x0² x1 + sin(x2) x0.
+    fn known<D: Scalar>(x: &[D]) -> D {
+        x[0] * x[0] * x[1] + x[2].sin() * x[0]
     }
 
     #[test]
@@ -135,7 +129,7 @@ mod tests {
         let u = [1.5, -0.5, 0.3];
         let mut g = [0.0; 3];
         let mut h = [0.0; 9];
-        let w = full_hessian(&Known, &u, &mut g, &mut h);
+        let w = full_hessian(known, &u, &mut g, &mut h);
         let (s, c) = (0.3f64.sin(), 0.3f64.cos());
         assert_abs_diff_eq!(w, 1.5 * 1.5 * -0.5 + s * 1.5, epsilon = 1e-15);
         let ge = [2.0 * 1.5 * -0.5 + s, 1.5 * 1.5, c * 1.5];

@@ -1,7 +1,7 @@
 //! The cell-area penalty: keeps a cell's area near its reference area.
 
-use crate::ad::{Scalar, compose_in_place, scalar_derivatives};
-use crate::element::{Element, MAX_DOFS};
+use crate::ad::{MAX_DOFS, Scalar, compose_in_place, scalar_derivatives};
+use crate::element::Element;
 use crate::geometry::{
     MAX_RING, Vertex, ring_area, ring_area_3d, ring_area_3d_derivatives, ring_area_derivatives,
     ring_area_gradient,

@@ -21,8 +21,8 @@
 //! assert!(report.passes(&check::Bounds::default()), "{report}");
 //! ```
 
-use crate::ad::full_hessian;
-use crate::element::{Element, MAX_DOFS};
+use crate::ad::{MAX_DOFS, full_hessian};
+use crate::element::Element;
 use std::fmt;
 
 /// Bounds on the relative errors a check accepts.
@@ -127,7 +127,7 @@ pub fn check_at<E: Element>(e: &E, u: &[f64]) -> Errors {
     assert_eq!(u.len(), n, "state length does not match the element's DOFs");
     let mut buf = Buffers::new(n);
     let w_ad = e.evaluate_ad(u, &mut buf.g_ad, &mut buf.h_ad);
-    full_hessian(e, u, &mut buf.g_full, &mut buf.h_full);
+    full_hessian(|x| e.energy(x), u, &mut buf.g_full, &mut buf.h_full);
     let hand = e.evaluate_hand(u, &mut buf.g_hand, &mut buf.h_hand);
     // a residual-only path must agree with the AD residual too
     let mut g_only = vec![0.0; n];

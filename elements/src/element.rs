@@ -2,11 +2,6 @@
 
 use crate::ad::{self, Scalar};
 
-/// The largest number of local DOFs an element may have (a cell area over a
-/// ring of 12 neighbours with every ring vertex relaxed has 2·13 + 2·12 = 50).
-/// Local evaluations use stack buffers of this size: no heap allocation.
-pub const MAX_DOFS: usize = 64;
-
 /// Which derivation an evaluation uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum EvalPath {
@@ -35,7 +30,7 @@ pub trait Element: Send + Sync {
     /// A short, stable name used in reports (`"nodal_bar"`, …).
     fn name(&self) -> &'static str;
 
-    /// Number of local DOFs, at most [`MAX_DOFS`].
+    /// Number of local DOFs, at most [`MAX_DOFS`](crate::MAX_DOFS).
     fn ndofs(&self) -> usize;
 
     /// The energy, written once for any scalar: `f64` or a num-dual number.
@@ -48,7 +43,7 @@ pub trait Element: Send + Sync {
     /// piece (a length, an area) overrides it to differentiate only that
     /// scalar function and compose with the piece's exact derivatives.
     fn evaluate_ad(&self, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64 {
-        ad::full_hessian(self, u, g, h)
+        ad::full_hessian(|x| self.energy(x), u, g, h)
     }
 
     /// Energy and residual only (no tangent) — what a line search, a
@@ -102,7 +97,7 @@ pub trait Element: Send + Sync {
                 None => self.evaluate_ad(u, g, h),
             },
             EvalPath::Ad => self.evaluate_ad(u, g, h),
-            EvalPath::FullAd => ad::full_hessian(self, u, g, h),
+            EvalPath::FullAd => ad::full_hessian(|x| self.energy(x), u, g, h),
         }
     }
 }

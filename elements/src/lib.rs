@@ -33,10 +33,10 @@ pub mod state;
 mod vertex_bar;
 mod xi_penalty;
 
-pub use ad::Scalar;
+pub use ad::{MAX_DOFS, Scalar};
 pub use bar::{NodalBar, NodalBar3, NodalBarN};
 pub use cell_area::{CellArea, CellArea3, CellAreaN};
-pub use element::{Element, EvalPath, MAX_DOFS};
+pub use element::{Element, EvalPath};
 pub use geometry::{Vertex, Xi};
 pub use load::{NodalLoad, NodalLoad3, NodalLoadN, PointSpring, PointSpring3, PointSpringN};
 pub use nalgebra;

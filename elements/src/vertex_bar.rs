@@ -1,7 +1,7 @@
 //! The vertex bar: a piece of cell boundary between two vertices.
 
-use crate::ad::{Scalar, compose_in_place, scalar_derivatives};
-use crate::element::{Element, MAX_DOFS};
+use crate::ad::{MAX_DOFS, Scalar, compose_in_place, scalar_derivatives};
+use crate::element::Element;
 use crate::geometry::{Vertex, segment_length, segment_length_gradient};
 use crate::law::{BarLaw, Elastic};
 use nalgebra::SVector;
