@@ -1,7 +1,7 @@
-//! Colour maps (sequential, diverging) and a field mapped onto one.
+//! Colour maps (sequential, diverging), how a field is to be coloured
+//! ([`Colouring`]) and a field mapped onto one.
 
 use super::span;
-use super::tissue::Colouring;
 use crate::output::frame::Field;
 use plotters::style::RGBColor;
 
@@ -62,6 +62,37 @@ pub(super) const DIVERGING: ColourMap = ColourMap(&[
     (214, 96, 77),
     (178, 24, 43),
 ]);
+
+/// How a field colours the elements of a tissue picture.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Colouring<'a> {
+    /// The field (of the cells, the nodal bars or the vertex bars).
+    pub field: &'a str,
+    /// The colour bar's title, with its unit (e.g. `"tension (E/ℓ)"`).
+    pub label: &'a str,
+    /// A signed quantity: a diverging map, white at 0, over a range
+    /// symmetric about 0 (else a sequential map over the values' range).
+    pub centred: bool,
+}
+
+impl<'a> Colouring<'a> {
+    /// `field` on a sequential map, its colour bar titled `label`.
+    pub fn new(field: &'a str, label: &'a str) -> Self {
+        Self {
+            field,
+            label,
+            centred: false,
+        }
+    }
+
+    /// `field` on a diverging map centred on 0.
+    pub fn centred(field: &'a str, label: &'a str) -> Self {
+        Self {
+            centred: true,
+            ..Self::new(field, label)
+        }
+    }
+}
 
 /// A field mapped to colours.
 pub(super) struct ColourScale<'a> {

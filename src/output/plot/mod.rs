@@ -9,8 +9,9 @@ mod colour;
 mod series;
 mod tissue;
 
+pub use colour::Colouring;
 pub use series::{plot_series, plot_series_with_events};
-pub use tissue::{Colouring, Mark, TissueFigure, TissueView, plot_frame, plot_tissue};
+pub use tissue::{Mark, TissueFigure, TissueView, plot_frame, plot_tissue};
 
 use super::{OutputError, io_error};
 use plotters::coord::Shift;
@@ -71,7 +72,7 @@ pub(crate) fn render(path: &Path, size: (u32, u32), scene: &impl Scene) -> Resul
     })?;
     // drawn under a temporary name and renamed into place: a killed run
     // never leaves half a picture
-    super::run_dir::write_atomically(path, |tmp| {
+    super::write_atomically(path, |tmp| {
         // Create the file here, so that a missing folder or a permission
         // is an I/O error naming the path; the backend then overwrites it.
         std::fs::File::create(tmp).map_err(|e| io_error(path, e))?;

@@ -2,7 +2,7 @@
 //! of their own with their colour bars, flagged cells hatched, flagged bars
 //! outlined, a scale bar.
 
-use super::colour::{ColourMap, ColourScale, GREYS, VIRIDIS};
+use super::colour::{ColourMap, ColourScale, Colouring, GREYS, VIRIDIS};
 use super::{DrawResult, FONT, Layout, Scene, render, short, span, tick_format, widen};
 use crate::output::OutputError;
 use crate::output::frame::{Field, Frame};
@@ -30,37 +30,6 @@ pub fn plot_frame(
         ..TissueFigure::default()
     };
     plot_tissue(path, frame, &figure, size).map(|_| ())
-}
-
-/// How a field colours the elements of a tissue picture.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Colouring<'a> {
-    /// The field (of the cells, the nodal bars or the vertex bars).
-    pub field: &'a str,
-    /// The colour bar's title, with its unit (e.g. `"tension (E/ℓ)"`).
-    pub label: &'a str,
-    /// A signed quantity: a diverging map, white at 0, over a range
-    /// symmetric about 0 (else a sequential map over the values' range).
-    pub centred: bool,
-}
-
-impl<'a> Colouring<'a> {
-    /// `field` on a sequential map, its colour bar titled `label`.
-    pub fn new(field: &'a str, label: &'a str) -> Self {
-        Self {
-            field,
-            label,
-            centred: false,
-        }
-    }
-
-    /// `field` on a diverging map centred on 0.
-    pub fn centred(field: &'a str, label: &'a str) -> Self {
-        Self {
-            centred: true,
-            ..Self::new(field, label)
-        }
-    }
 }
 
 /// What a tissue picture shows ([`plot_tissue`]): each network coloured
