@@ -65,6 +65,7 @@
 mod context;
 mod convert;
 pub mod keys;
+mod lines;
 mod overrides;
 mod raw;
 mod template;

@@ -9,7 +9,7 @@
 //! names the file's line, an error on an overridden key names the `--set`.
 
 use super::SceneFileError;
-use super::context::{Tables, line_key};
+use super::lines::{Tables, line_key};
 use std::fmt;
 
 /// One `--set table.key=value`.
