@@ -2,7 +2,7 @@
 //! pattern, the factor's storage reused by every numeric factorisation, and
 //! a diagonal-shift fallback for tangents that are not positive definite.
 
-use super::mixed::refined_solve;
+use super::mixed::{refined_solve, solve_with};
 use super::ordering::{SeparatorTree, nested_dissection_tree};
 use super::{
     Factor, LinearOptions, LinearSolver, LinearStats, NESTED_DISSECTION_MIN, Ordering,
@@ -12,11 +12,11 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::perm::PermRef;
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
     factorize_symbolic_cholesky,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
-use faer::{Conj, Par, Side};
+use faer::{Par, Side};
 use std::cell::Cell;
 use std::time::Instant;
 
@@ -175,23 +175,6 @@ impl Factorization<'_> {
         s.solve_seconds += t.elapsed().as_secs_f64();
         self.stats.set(s);
     }
-}
-
-/// One solve with a factor of any precision.
-pub(super) fn solve_with<T: faer::traits::ComplexField>(
-    symbolic: &SymbolicCholesky<usize>,
-    values: &[T],
-    b: &mut [T],
-    par: Par,
-) {
-    let n = b.len();
-    let mut buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<T>(1, par));
-    LltRef::new(symbolic, values).solve_in_place_with_conj(
-        Conj::No,
-        faer::MatMut::from_column_major_slice_mut(b, n, 1),
-        par,
-        MemStack::new(&mut buffer),
-    );
 }
 
 impl SparseCholesky {

@@ -2,13 +2,14 @@
 //! the SIMD width of the dense kernels) and solves refined in `f64`
 //! against the `f64` matrix — as accurate as a double factor while
 //! `cond(K) · 6e-8 ≪ 1`, each refinement step one more `f32` solve and one
-//! matrix product.
+//! matrix product. The one solve with a factor of either precision
+//! ([`solve_with`]) is here too: the `f64` factor of `cholesky.rs` uses it.
 
-use super::cholesky::solve_with;
 use super::subtract_symmetric_product;
-use faer::Par;
+use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::SymbolicSparseColMatRef;
-use faer::sparse::linalg::cholesky::SymbolicCholesky;
+use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholesky};
+use faer::{Conj, Par};
 
 /// Refinement stops when `‖b − K x‖ ≤ REFINE_TOL ‖b‖`…
 const REFINE_TOL: f64 = 1e-13;
@@ -53,4 +54,21 @@ pub(super) fn refined_solve(
         refinements += 1;
     }
     refinements
+}
+
+/// One solve with a factor of any precision.
+pub(super) fn solve_with<T: faer::traits::ComplexField>(
+    symbolic: &SymbolicCholesky<usize>,
+    values: &[T],
+    b: &mut [T],
+    par: Par,
+) {
+    let n = b.len();
+    let mut buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<T>(1, par));
+    LltRef::new(symbolic, values).solve_in_place_with_conj(
+        Conj::No,
+        faer::MatMut::from_column_major_slice_mut(b, n, 1),
+        par,
+        MemStack::new(&mut buffer),
+    );
 }
