@@ -511,7 +511,7 @@ pub fn collect(dir: &Path) -> Result<PathBuf, SweepError> {
         }
     }
     let table = dir.join(TABLE_FILE);
-    crate::output::run_dir::write_atomically(&table, |tmp| {
+    crate::output::write_atomically(&table, |tmp| {
         std::fs::write(tmp, &csv).map_err(|source| OutputError::Io {
             path: table.clone(),
             source,

@@ -13,7 +13,7 @@
 //! restart is bitwise identical to the uninterrupted run only with the
 //! program that wrote it.
 
-use super::{OutputError, run_dir::write_atomically};
+use super::{OutputError, write_atomically};
 use ciborium::Value;
 use std::path::{Path, PathBuf};
 

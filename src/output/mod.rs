@@ -237,6 +237,30 @@ fn create(path: &Path) -> Result<BufWriter<File>, OutputError> {
         .map_err(|e| io_error(path, e))
 }
 
+/// Writes a file at `path` through `write`, which is handed a hidden
+/// temporary path in the same folder (ending like `path`, so that a writer
+/// choosing the format by extension picks the same), then renames it into
+/// place. On error the temporary file is removed.
+pub fn write_atomically<T>(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<T, OutputError>,
+) -> Result<T, OutputError> {
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let temporary = path.with_file_name(format!(".tmp-{}-{name}", std::process::id()));
+    match write(&temporary) {
+        Ok(value) => {
+            std::fs::rename(&temporary, path).map_err(|e| io_error(path, e))?;
+            Ok(value)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&temporary);
+            Err(e)
+        }
+    }
+}
+
 /// The time of step `step` of length `dt`, `step · dt` rounded to 12
 /// significant digits: the product's round-off (`3 × 0.05 =
 /// 0.15000000000000002`) is gone, so a decimal `Δt` gives decimal times in

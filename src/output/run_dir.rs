@@ -19,6 +19,8 @@
 //!   series has every step completed, each row whole.
 
 use super::{OutputError, io_error};
+// what every writer of the output folder uses; its path of before
+pub use super::write_atomically;
 use std::fs::OpenOptions;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -150,30 +152,6 @@ pub fn fnv1a(text: &str) -> String {
 
 fn process_alive(pid: u32) -> bool {
     pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists()
-}
-
-/// Writes a file at `path` through `write`, which is handed a hidden
-/// temporary path in the same folder (ending like `path`, so that a writer
-/// choosing the format by extension picks the same), then renames it into
-/// place. On error the temporary file is removed.
-pub fn write_atomically<T>(
-    path: &Path,
-    write: impl FnOnce(&Path) -> Result<T, OutputError>,
-) -> Result<T, OutputError> {
-    let name = path
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let temporary = path.with_file_name(format!(".tmp-{}-{name}", std::process::id()));
-    match write(&temporary) {
-        Ok(value) => {
-            std::fs::rename(&temporary, path).map_err(|e| io_error(path, e))?;
-            Ok(value)
-        }
-        Err(e) => {
-            let _ = std::fs::remove_file(&temporary);
-            Err(e)
-        }
-    }
 }
 
 impl RunDir {

@@ -253,7 +253,7 @@ pub fn write_summary_json<T: serde::Serialize + ?Sized>(
     value: &T,
 ) -> Result<(), OutputError> {
     let path = path.as_ref();
-    super::run_dir::write_atomically(path, |tmp| {
+    super::write_atomically(path, |tmp| {
         let mut out = File::create(tmp)
             .map(std::io::BufWriter::new)
             .map_err(|e| io_error(path, e))?;

@@ -224,7 +224,7 @@ fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
 
 /// Writes `bytes` at `path`, renamed into place.
 fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    super::run_dir::write_atomically(path, |tmp| {
+    super::write_atomically(path, |tmp| {
         let mut out = create(tmp).map_err(|e| renamed(e, path))?;
         out.write_all(bytes)
             .and_then(|()| out.flush())
