@@ -82,7 +82,8 @@ pub fn write_tangent(system: &System, u: &[f64], dir: &Path) -> Result<Exported,
 
 /// A hook that writes the tangent of a scene's system at the converged
 /// state of step `step` into a folder and ends the run there — what
-/// `monolayer export-tangent` adds to a scene.
+/// `monolayer export-tangent` adds to a scene (its [`Hooks`](crate::pipeline::Hooks)
+/// impl is the pipeline's: the framework knows no pipeline).
 #[cfg(feature = "simulator")]
 pub struct ExportAt {
     /// The step to export.
@@ -91,21 +92,4 @@ pub struct ExportAt {
     pub dir: std::path::PathBuf,
     /// What was written, once it was.
     pub written: Option<Result<Exported, ExportError>>,
-}
-
-#[cfg(feature = "simulator")]
-impl<B> crate::pipeline::Hooks<B> for ExportAt {
-    fn after_step(
-        &mut self,
-        step: usize,
-        _tissue: &B,
-        system: &System,
-        state: &[f64],
-    ) -> std::ops::ControlFlow<()> {
-        if step < self.step {
-            return std::ops::ControlFlow::Continue(());
-        }
-        self.written = Some(write_tangent(system, state, &self.dir));
-        std::ops::ControlFlow::Break(())
-    }
 }

@@ -41,6 +41,7 @@ use std::time::Instant;
 
 mod bodies;
 mod error;
+mod export_hook;
 mod tissue_remodel;
 
 pub use error::{HookError, SceneError};
