@@ -1,7 +1,8 @@
 //! What a tissue state measures: reactions, energies per network, cell
 //! areas, and the equilibrium measures `E_D`, `E_V` (spec §9).
 
-use super::builder::{Tissue, TissueLaw};
+use super::builder::Tissue;
+use super::spec::TissueLaw;
 use crate::dofs::Constraints;
 use crate::model::{Model, SetHandle};
 use monolayer_elements::law::BarLaw;

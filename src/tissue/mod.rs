@@ -4,13 +4,16 @@
 
 mod builder;
 pub mod measures;
+mod plane;
 pub mod points;
 pub mod saved;
 mod snapshot;
+mod spec;
 
-pub(crate) use builder::planar_points;
-pub use builder::{
-    AreaTransfer, Branch, Network, Relaxed, Tissue, TissueError, TissueLaw, TissueSets, TissueSpec,
-    Wound, WoundPart, XI_BOUND_FACTOR, XI_MARGIN, sets,
-};
+pub use builder::{Tissue, TissueSets};
 pub use measures::Energies;
+pub(crate) use plane::planar_points;
+pub use spec::{
+    AreaTransfer, Branch, Network, Relaxed, TissueError, TissueLaw, TissueSpec, Wound, WoundPart,
+    XI_BOUND_FACTOR, XI_MARGIN, sets,
+};

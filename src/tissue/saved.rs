@@ -4,7 +4,8 @@
 //! the relaxed vertices (ablation, the ring's contractility). The rest
 //! (initial nodes, spec, DOF layout) comes back from the scene.
 
-use super::builder::{Relaxed, Tissue, TissueError, Wound};
+use super::builder::Tissue;
+use super::spec::{Relaxed, TissueError, Wound};
 use crate::topology::Topology;
 
 /// A tissue's state for a checkpoint ([`Tissue::saved`]).

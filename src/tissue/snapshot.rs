@@ -1,7 +1,8 @@
 //! A tissue state as an output frame: geometry and per-element fields for
 //! ParaView and pictures.
 
-use super::builder::{Tissue, TissueLaw, WoundPart};
+use super::builder::Tissue;
+use super::spec::{TissueLaw, WoundPart};
 use crate::model::Model;
 use crate::output::{Field, Frame};
 use monolayer_elements::law::BarLaw;
