@@ -22,7 +22,7 @@
 //! the hash of its scene as the run's manifest gives it (`scene_hash`),
 //! checked against its scene file when resumed.
 
-use super::{OutputError, run_dir::write_atomically};
+use super::{OutputError, write_atomically};
 use ciborium::Value;
 use std::path::{Path, PathBuf};
 
