@@ -1,0 +1,292 @@
+//! The outputs a run writes while it goes (frames, pictures at chosen
+//! steps, the series, checkpoints), as the pipeline's step observer.
+
+use super::columns::{COUNT_COLUMNS, SeriesRow, energy_column};
+use super::pictures::draw_tissue;
+use super::stop::Stop;
+use super::{RunError, StepProgress};
+use crate::output::Checkpoint;
+use crate::output::{self, Column, Frame, PvdWriter, SeriesWriter};
+use crate::pipeline::{Body, SavedSimulation, StepObserver};
+use crate::system::System;
+use std::path::Path;
+use std::sync::atomic::Ordering;
+
+/// The outputs of a run as it goes: a `.vtm` frame per converged step in
+/// `frames.pvd`, a picture at the steps asked for, and `series.csv` a row
+/// per completed step (after its remodelling), flushed as written — a run
+/// that stops early keeps every finished step. The first write error is
+/// kept, later outputs skipped, and the error returned by
+/// [`Recorder::finish`].
+pub(super) struct Recorder<'a> {
+    out: &'a Path,
+    pvd: PvdWriter,
+    series: Option<SeriesWriter>,
+    failure: Option<output::OutputError>,
+    /// Pictures: (step, file stem, title) of the tissue at that step.
+    pub(super) pictures: Vec<(usize, &'static str, String)>,
+    last_frame: Option<Frame>,
+    total: usize,
+    progress: &'a mut dyn FnMut(&StepProgress),
+    /// Told of the first write error: the run stops after that step.
+    stop: &'a Stop,
+    /// Checkpoints, if the run writes them.
+    checkpoints: Option<Checkpoints>,
+}
+
+/// What a recorder keeps to write checkpoints.
+struct Checkpoints {
+    every: usize,
+    scene: String,
+    scene_file: String,
+    /// The series' rows so far.
+    rows: Vec<ciborium::Value>,
+}
+
+impl<'a> Recorder<'a> {
+    /// Makes the output folder `out`.
+    pub(super) fn create(
+        out: &'a Path,
+        total: usize,
+        progress: &'a mut dyn FnMut(&StepProgress),
+        stop: &'a Stop,
+    ) -> Result<Self, RunError> {
+        std::fs::create_dir_all(out).map_err(|source| RunError::Folder {
+            path: out.to_path_buf(),
+            source,
+        })?;
+        Ok(Self {
+            out,
+            pvd: PvdWriter::new(out.join(output::PVD_FILE)),
+            series: None,
+            failure: None,
+            pictures: Vec::new(),
+            last_frame: None,
+            total,
+            progress,
+            checkpoints: stop
+                .checkpoints
+                .as_ref()
+                .map(|(every, scene, file)| Checkpoints {
+                    every: *every,
+                    scene: scene.clone(),
+                    scene_file: file.clone(),
+                    rows: Vec::new(),
+                }),
+            stop,
+        })
+    }
+
+    /// Continues the outputs of the run `resume` is a checkpoint of: its
+    /// rows back in the series (the same bytes), its frames back in the
+    /// collection. Returns the rows and the simulation to continue from.
+    pub(super) fn resume<R: SeriesRow + serde::Serialize + serde::de::DeserializeOwned, S>(
+        &mut self,
+        resume: Option<Checkpoint>,
+    ) -> Result<(Vec<R>, Option<SavedSimulation<S>>), RunError>
+    where
+        S: serde::de::DeserializeOwned,
+    {
+        let Some(c) = resume else {
+            return Ok((Vec::new(), None));
+        };
+        let bad = |what: String| {
+            RunError::Resume(format!(
+                "the checkpoint does not fit the scene '{}': {what}",
+                c.scene
+            ))
+        };
+        let rows: Vec<R> = c
+            .rows
+            .iter()
+            .map(output::checkpoint::from_value)
+            .collect::<Result<_, _>>()
+            .map_err(bad)?;
+        let saved: SavedSimulation<S> =
+            output::checkpoint::from_value(&c.simulation).map_err(bad)?;
+        for row in &rows {
+            self.row(row)?;
+            if let Some(k) = &mut self.checkpoints {
+                k.rows.push(output::checkpoint::to_value(row).map_err(bad)?);
+            }
+        }
+        for (time, file) in &c.frames {
+            self.pvd.add(*time, file.clone())?;
+        }
+        self.pvd.write()?;
+        Ok((rows, Some(saved)))
+    }
+
+    /// Keeps the first error of an output written during the run (and
+    /// stops the run after this step: what follows could not be written).
+    fn keep(&mut self, result: Result<(), output::OutputError>) {
+        if let (Err(e), None) = (result, &self.failure) {
+            self.failure = Some(e);
+            self.stop.output_failed.store(true, Ordering::Relaxed);
+        }
+    }
+
+    /// The series (created at the first row: its header names the model's
+    /// other sets).
+    fn row<R: SeriesRow>(&mut self, record: &R) -> Result<(), output::OutputError> {
+        let other = record.energies().map_or(&[][..], |e| &e.other[..]);
+        if self.series.is_none() {
+            let typed = |c: Column| {
+                if COUNT_COLUMNS.contains(&c.name.as_str()) {
+                    c.counting()
+                } else if c.name == "phase" {
+                    c.labelled(crate::scenes::wound::PHASES)
+                } else {
+                    c
+                }
+            };
+            let columns: Vec<Column> = R::REQUIRED
+                .iter()
+                .map(|&c| typed(Column::required(c)))
+                .chain(
+                    other
+                        .iter()
+                        .map(|(name, _)| Column::required(energy_column(name))),
+                )
+                .chain(R::OPTIONAL.iter().map(|&c| typed(Column::optional(c))))
+                .collect();
+            self.series = Some(SeriesWriter::create(
+                self.out.join(output::SERIES_FILE),
+                columns,
+            )?);
+        }
+        let Some(series) = self.series.as_mut() else {
+            return Ok(());
+        };
+        let mut values = record.values();
+        let at = R::REQUIRED.len();
+        // the energy of each set of the first row's model, by name (a set
+        // missing from this step's model: an error, not a wrong column)
+        let extra: Vec<Option<f64>> = series.columns()
+            [at..at + (series.columns().len() - at - R::OPTIONAL.len())]
+            .iter()
+            .map(|c| {
+                other
+                    .iter()
+                    .find(|(name, _)| energy_column(name) == c.name)
+                    .map(|e| e.1)
+            })
+            .collect();
+        values.splice(at..at, extra);
+        series.row_with(&values)
+    }
+
+    pub(super) fn finish(mut self) -> Result<Option<Frame>, RunError> {
+        if let Some(series) = self.series.take() {
+            let done = series.finish().map(|_| ());
+            self.keep(done);
+        }
+        match self.failure {
+            Some(e) => Err(e.into()),
+            None => Ok(self.last_frame),
+        }
+    }
+}
+
+impl<R: SeriesRow + serde::Serialize, B: Body> StepObserver<R, B> for Recorder<'_> {
+    fn converged(&mut self, tissue: &B, system: &System, state: &[f64], record: &R) {
+        // one residual: its free part's norm for the progress, its fixed
+        // part the supports' reactions
+        let g = system.residual(state);
+        let free = system.assembler().free();
+        let mut x = vec![0.0; free.len()];
+        free.gather(&g, &mut x);
+        (self.progress)(&StepProgress {
+            step: record.step(),
+            total: self.total,
+            iterations: record.iterations(),
+            residual: x.iter().map(|v| v * v).sum::<f64>().sqrt(),
+        });
+        if self.failure.is_some() {
+            return;
+        }
+        let mut frame = B::frame(tissue, system.model(), state, record.time());
+        with_supports(&mut frame, system.reactions_from(&g));
+        let step = record.step();
+        let pictures: Vec<(&'static str, String)> = self
+            .pictures
+            .iter()
+            .filter(|p| p.0 == step)
+            .map(|p| (p.1, p.2.clone()))
+            .collect();
+        let every = self.stop.options.frames_every.unwrap_or(1);
+        if step.is_multiple_of(every) || step >= self.total || !pictures.is_empty() {
+            let written = self
+                .pvd
+                .write_frame(PvdWriter::frame_name("frame", step), &frame);
+            self.keep(written.map(|_| ()));
+        }
+        for (stem, title) in pictures {
+            let drawn = draw_tissue(self.out, stem, self.stop.options.formats, &frame, &title);
+            self.keep(drawn);
+        }
+        self.last_frame = Some(frame);
+    }
+
+    fn completed(&mut self, record: &R) {
+        if self.failure.is_none() {
+            let written = self.row(record);
+            self.keep(written);
+        }
+        if let Some(k) = &mut self.checkpoints {
+            match output::checkpoint::to_value(record) {
+                Ok(v) => k.rows.push(v),
+                Err(what) => {
+                    let path = self.out.join(output::CHECKPOINT_FILE);
+                    self.keep(Err(output::OutputError::Invalid { path, what }));
+                }
+            }
+        }
+    }
+
+    fn checkpoint_wanted(&self, step: usize) -> bool {
+        self.failure.is_none()
+            && self
+                .checkpoints
+                .as_ref()
+                .is_some_and(|k| step.is_multiple_of(k.every))
+    }
+
+    fn checkpoint(&mut self, saved: SavedSimulation<B::Saved>) {
+        let Some(k) = &self.checkpoints else {
+            return;
+        };
+        let path = self.out.join(output::CHECKPOINT_FILE);
+        let written = output::checkpoint::to_value(&saved)
+            .map_err(|what| output::OutputError::Invalid {
+                path: path.clone(),
+                what,
+            })
+            .and_then(|simulation| {
+                Checkpoint::new(
+                    &k.scene,
+                    &k.scene_file,
+                    saved.step,
+                    k.rows.clone(),
+                    self.pvd.entries().to_vec(),
+                    simulation,
+                )
+                .write(&path)
+            });
+        self.keep(written);
+    }
+}
+
+/// Adds to `frame` the supports of `system` at state `u`: the nodes with a
+/// constrained component and their reaction vectors (`reaction`, the
+/// residual there: the force the tissue exerts on the support).
+fn with_supports(frame: &mut Frame, reactions: crate::system::Reactions) {
+    let supports = reactions.by_node();
+    let lift = |r: &[f64]| std::array::from_fn(|k| r.get(k).copied().unwrap_or(0.0));
+    let reactions: Vec<[f64; 3]> = supports.iter().map(|(_, r)| lift(r)).collect();
+    frame.supports = supports.iter().map(|&(i, _)| i as u32).collect();
+    frame.support_fields = vec![
+        output::Field::integer("node", frame.supports.iter().map(|&i| i as i32)),
+        output::Field::vectors("reaction", &reactions),
+    ];
+}

@@ -1,0 +1,421 @@
+//! The runner of each scene kind: its protocol run through the recorder,
+//! then its pictures and its summary.
+
+use super::pictures::{draw_energies, draw_pictures, draw_tissue};
+use super::recorder::Recorder;
+use super::stop::Stop;
+use super::{Inversions, RunError, RunSummary, StageTimes, StepProgress, process_peak_memory};
+use crate::output::{self, Checkpoint, Colouring, TissueFigure, write_summary_json};
+use crate::pipeline::{self, SceneHooks};
+use crate::scenes::aggregate::{AggregateExtension, run_aggregate_with_hooks};
+use crate::scenes::extension::{Extension, ExtensionProtocol};
+use crate::scenes::stretch::{Stretch, StretchProtocol, StretchStep, Surface};
+use crate::scenes::wound::{WoundHealing, WoundProtocol};
+use std::path::Path;
+use std::time::Instant;
+
+/// The frame files of a run, as the summary lists them: a multiblock per
+/// step and its pieces (`frame_000012.vtm`, `frame_000012_cells.vtu`, …).
+const FRAME_FILES: &str = "frame_*.vtm, frame_*_*.vtu";
+
+/// The stretch scene `scene`, labelled `name`: `reaction.png` and
+/// `tissue_final.png` (cells coloured by area change) besides the series,
+/// summary and frames.
+pub(super) fn run_stretch_scene(
+    stop: &Stop,
+    name: &str,
+    scene: &Stretch,
+    out: &Path,
+    hooks: &mut dyn SceneHooks,
+    progress: &mut dyn FnMut(&StepProgress),
+    resume: Option<Checkpoint>,
+) -> Result<RunSummary, RunError> {
+    let started = Instant::now();
+    let mut recorder = Recorder::create(out, scene.steps + scene.hold_steps, progress, stop)?;
+    let r = &mut recorder;
+    let (mut steps, (done, stages)) = if scene.surface.is_plane() {
+        let (rows, saved) = r.resume(resume)?;
+        let run = pipeline::run_from(&mut StretchProtocol::<2>::new(scene), hooks, r, saved)?;
+        let stages = StageTimes::of(&run);
+        (rows, (run.steps, stages))
+    } else {
+        let (rows, saved) = r.resume(resume)?;
+        let run = pipeline::run_from(&mut StretchProtocol::<3>::new(scene), hooks, r, saved)?;
+        let stages = StageTimes::of(&run);
+        (rows, (run.steps, stages))
+    };
+    steps.extend(done);
+    let last_frame = recorder.finish()?;
+    let surface = match scene.surface {
+        Surface::Plane => "",
+        Surface::HalfCylinder => " (half-cylinder, projected on the x–y plane)",
+        Surface::TiltedPlane { .. } => " (tilted plane, projected on the x–y plane)",
+    };
+    let points: Vec<(f64, f64)> = steps
+        .iter()
+        .map(|s| {
+            (
+                if scene.hold_steps > 0 { s.time } else { s.u_x },
+                s.reaction,
+            )
+        })
+        .collect();
+    let held = scene.hold_steps > 0;
+    let x_label = if held {
+        format!("time t (T; Δt = {})", scene.spec.dt)
+    } else {
+        "extension u_x (ℓ)".to_string()
+    };
+    // a held scene: the end of the ramp is an event
+    let ramp_end = steps
+        .get(scene.steps.wrapping_sub(1))
+        .filter(|_| held)
+        .map(|s| (s.time, "stretch held"));
+    let events: Vec<(f64, &str)> = ramp_end.into_iter().collect();
+    let formats = stop.options.formats;
+    draw_pictures(out, "reaction", formats, |path| {
+        output::plot_series_with_events(
+            path,
+            &format!("Scene {name}: total reaction on the pulled side"),
+            &x_label,
+            "reaction R_x (E/ℓ)",
+            &[("R_x", points.clone())],
+            &events,
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })?;
+    let x = |s: &StretchStep| if held { s.time } else { s.u_x };
+    let energies = steps.iter().map(|s| (x(s), &s.energies));
+    draw_energies(out, name, formats, &x_label, energies, &events)?;
+    if let Some(frame) = &last_frame {
+        let title = format!("Scene {name}: final state{surface}");
+        draw_tissue(out, "tissue_final", formats, frame, &title)?;
+    }
+    let summary = RunSummary {
+        scene: name.to_string(),
+        steps: steps.len(),
+        seconds: started.elapsed().as_secs_f64(),
+        peak_memory_bytes: process_peak_memory(),
+        stages,
+        newton_iterations: steps.iter().map(|s| s.iterations).sum(),
+        factorizations: steps.iter().map(|s| s.factorizations).sum(),
+        final_reaction: steps.last().map(|s| s.reaction),
+        final_wound_ratio: None,
+        healing_ring_tension: None,
+        remodelling_events: steps.iter().map(|s| s.nodal_events + s.vertex_events).sum(),
+        inversions: Inversions::of(steps.iter().map(|s| {
+            let count = |n: Option<usize>| n.unwrap_or(0);
+            (
+                s.step,
+                count(s.inverted_triangles),
+                count(s.nonpositive_cells),
+            )
+        })),
+        files: vec![
+            output::SERIES_FILE.into(),
+            output::SUMMARY_FILE.into(),
+            output::PVD_FILE.into(),
+            FRAME_FILES.into(),
+        ]
+        .into_iter()
+        .chain(
+            ["reaction", "energies", "tissue_final"]
+                .iter()
+                .flat_map(|s| formats.files(s)),
+        )
+        .collect(),
+    };
+    write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
+    Ok(summary)
+}
+
+/// The wound scene `scene`, labelled `name`: `wound_ratio.png` (`r_A` vs
+/// time) and pictures of the tissue at ablation, when the ring starts
+/// contracting and at the end, cells coloured by area change, besides the
+/// series (with the wound-area ratio and the ring tension), summary and
+/// frames.
+pub(super) fn run_wound_scene(
+    stop: &Stop,
+    name: &str,
+    scene: &WoundHealing,
+    out: &Path,
+    hooks: &mut dyn SceneHooks,
+    progress: &mut dyn FnMut(&StepProgress),
+    resume: Option<Checkpoint>,
+) -> Result<RunSummary, RunError> {
+    let started = Instant::now();
+    let mut recorder = Recorder::create(out, scene.steps(), progress, stop)?;
+    let ablation = scene.contract_steps + 1;
+    let ring = ablation + scene.ring_delay;
+    let dt = scene.spec.dt;
+    for (at, file, what) in [
+        (ablation, "tissue_ablation", "ablated"),
+        (ring, "tissue_ring", "ring contractility up"),
+        (scene.steps(), "tissue_final", "end"),
+    ] {
+        let title = format!(
+            "{name}, step {at} (t = {}, {what})",
+            output::step_time(at, dt)
+        );
+        recorder.pictures.push((at, file, title));
+    }
+    let (mut rows, saved) = recorder.resume(resume)?;
+    let mut run = pipeline::run_from(&mut WoundProtocol::new(scene), hooks, &mut recorder, saved)?;
+    rows.append(&mut run.steps);
+    run.steps = rows;
+    recorder.finish()?;
+    // r_A = 100 % at the ablation itself (the end of the contraction phase)
+    let ablated_at = run.steps.iter().rfind(|s| s.phase == 0).map(|s| s.time);
+    let ratio: Vec<(f64, f64)> = ablated_at
+        .map(|t| (t, 100.0))
+        .into_iter()
+        .chain(
+            run.steps
+                .iter()
+                .filter(|s| s.wound_ratio.is_finite())
+                .map(|s| (s.time, 100.0 * s.wound_ratio)),
+        )
+        .collect();
+    let ring_start = run
+        .steps
+        .iter()
+        .find(|s| s.phase == 2)
+        .map(|s| s.time)
+        .unwrap_or(f64::NAN);
+    let ring_label = format!("ring contractility ×{}", scene.ring_factor);
+    let events: Vec<(f64, &str)> = [
+        ablated_at.map(|t| (t, "ablation")),
+        ring_start
+            .is_finite()
+            .then_some((ring_start, ring_label.as_str())),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let x_label = format!("time t (T; Δt = {})", scene.spec.dt);
+    let formats = stop.options.formats;
+    draw_pictures(out, "wound_ratio", formats, |path| {
+        output::plot_series_with_events(
+            path,
+            &format!("Scene {name}: wound area after ablation"),
+            &x_label,
+            "wound-area ratio r_A = A_wound / A_wound(ablation) (%)",
+            &[("r_A", ratio.clone())],
+            &events,
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })?;
+    let energies = run.steps.iter().map(|s| (s.time, &s.energies));
+    draw_energies(out, name, formats, &x_label, energies, &events)?;
+    let summary = RunSummary {
+        scene: name.to_string(),
+        steps: run.steps.len(),
+        seconds: started.elapsed().as_secs_f64(),
+        peak_memory_bytes: process_peak_memory(),
+        stages: StageTimes::of(&run),
+        newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
+        factorizations: run.steps.iter().map(|s| s.factorizations).sum(),
+        final_reaction: None,
+        final_wound_ratio: run.steps.last().map(|s| s.wound_ratio),
+        healing_ring_tension: crate::scenes::wound::mean_healing_ring_tension(&run.steps),
+        remodelling_events: run.steps.iter().map(|s| s.events).sum(),
+        inversions: Inversions::of(
+            run.steps
+                .iter()
+                .map(|s| (s.step, s.inverted_triangles, s.nonpositive_cells)),
+        ),
+        files: vec![
+            output::SERIES_FILE.into(),
+            output::SUMMARY_FILE.into(),
+            output::PVD_FILE.into(),
+            FRAME_FILES.into(),
+        ]
+        .into_iter()
+        .chain(
+            [
+                "wound_ratio",
+                "energies",
+                "tissue_ablation",
+                "tissue_ring",
+                "tissue_final",
+            ]
+            .iter()
+            .flat_map(|s| formats.files(s)),
+        )
+        .collect(),
+    };
+    write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
+    Ok(summary)
+}
+
+/// The extension scene `scene` (S1), labelled `name`: the series (step,
+/// total force, mean displacement of the loaded side, neighbour changes,
+/// Newton iterations), summary, frames (timed by the force) and
+/// `force_displacement.png`.
+pub(super) fn run_extension_scene(
+    stop: &Stop,
+    name: &str,
+    scene: &Extension,
+    out: &Path,
+    hooks: &mut dyn SceneHooks,
+    progress: &mut dyn FnMut(&StepProgress),
+    resume: Option<Checkpoint>,
+) -> Result<RunSummary, RunError> {
+    let started = Instant::now();
+    let mut recorder = Recorder::create(out, scene.steps, progress, stop)?;
+    let (mut steps, saved) = recorder.resume(resume)?;
+    let protocol = &mut ExtensionProtocol::new(scene);
+    let run = pipeline::run_from(protocol, hooks, &mut recorder, saved)?;
+    let stages = StageTimes::of(&run);
+    steps.extend(run.steps);
+    recorder.finish()?;
+    let points: Vec<(f64, f64)> = steps.iter().map(|s| (s.displacement, s.force)).collect();
+    draw_pictures(out, "force_displacement", stop.options.formats, |path| {
+        output::plot_series(
+            path,
+            &format!(
+                "Scene {name}: end force vs extension ({} topology)",
+                if scene.remodel {
+                    "Delaunay-updated"
+                } else {
+                    "frozen"
+                }
+            ),
+            "mean x displacement of the loaded side (ℓ)",
+            "total end force (E/ℓ)",
+            &[("F", points.clone())],
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })?;
+    let summary = RunSummary {
+        scene: name.to_string(),
+        steps: steps.len(),
+        seconds: started.elapsed().as_secs_f64(),
+        peak_memory_bytes: process_peak_memory(),
+        stages,
+        newton_iterations: steps.iter().map(|s| s.iterations).sum(),
+        factorizations: steps.iter().map(|s| s.factorizations).sum(),
+        final_reaction: steps.last().map(|s| s.force),
+        final_wound_ratio: None,
+        healing_ring_tension: None,
+        remodelling_events: steps.iter().map(|s| s.events).sum(),
+        inversions: None,
+        files: vec![
+            output::SERIES_FILE.into(),
+            output::SUMMARY_FILE.into(),
+            output::PVD_FILE.into(),
+            FRAME_FILES.into(),
+        ]
+        .into_iter()
+        .chain(stop.options.formats.files("force_displacement"))
+        .collect(),
+    };
+    write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
+    Ok(summary)
+}
+
+/// The aggregate scene `scene` (S2), labelled `name`: the series (step,
+/// force, mean displacement of the loaded face, reaction, bar events,
+/// bars, Newton iterations), summary, frames (bars, tetrahedra, Voronoi
+/// cells; timed by the force) and `displacement.png` — the mean
+/// displacement of the loaded face vs the force, with the 2D S1's of the
+/// same topology update beside it.
+pub(super) fn run_aggregate_scene(
+    stop: &Stop,
+    name: &str,
+    scene: &AggregateExtension,
+    out: &Path,
+    hooks: &mut dyn SceneHooks,
+    progress: &mut dyn FnMut(&StepProgress),
+) -> Result<RunSummary, RunError> {
+    let started = Instant::now();
+    let mut recorder = Recorder::create(out, scene.steps, progress, stop)?;
+    let run = run_aggregate_with_hooks(scene, hooks, &mut recorder)?;
+    recorder.finish()?;
+    let formats = stop.options.formats;
+    let top = run
+        .tissue
+        .top_view(run.system.model(), &run.state, run.steps.len() as f64);
+    let title = format!("Scene {name}: final state seen from +z");
+    let figure = TissueFigure {
+        title: &title,
+        cells: Some(Colouring::centred(
+            "strain",
+            "hull triangles: mean bar strain",
+        )),
+        ..TissueFigure::default()
+    };
+    draw_pictures(out, "aggregate_final", formats, |path| {
+        output::plot_tissue(path, &top, &figure, output::DEFAULT_PLOT_SIZE).map(|_| ())
+    })?;
+    let s1 = crate::scenes::extension::run_extension(&Extension::s1(scene.remodel.is_some()))?;
+    // the force as a fraction of the final force: the ramp's fraction,
+    // step / steps, when the final force is 0 (a ramp to no force)
+    let relative = |points: Vec<(f64, f64)>| {
+        let (end, n) = (points.last().map_or(1.0, |p| p.0), points.len() as f64);
+        points
+            .into_iter()
+            .enumerate()
+            .map(|(k, (f, d))| {
+                if end == 0.0 {
+                    ((k + 1) as f64 / n, d)
+                } else {
+                    (f / end, d)
+                }
+            })
+            .collect::<Vec<_>>()
+    };
+    let s2: Vec<(f64, f64)> = relative(
+        run.steps
+            .iter()
+            .map(|s| (s.force, s.displacement))
+            .collect(),
+    );
+    let s1: Vec<(f64, f64)> = relative(s1.iter().map(|s| (s.force, s.displacement)).collect());
+    draw_pictures(out, "displacement", formats, |path| {
+        output::plot_series(
+            path,
+            &format!(
+                "Scene {name}: loaded-face displacement vs force ({} topology), beside S1 (2D)",
+                if scene.remodel.is_some() {
+                    "Delaunay-updated"
+                } else {
+                    "frozen"
+                }
+            ),
+            "force / final force",
+            "mean x displacement of the loaded side (ℓ)",
+            &[("S2 (3D)", s2.clone()), ("S1 (2D)", s1.clone())],
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })?;
+    let summary = RunSummary {
+        scene: name.to_string(),
+        steps: run.steps.len(),
+        seconds: started.elapsed().as_secs_f64(),
+        peak_memory_bytes: process_peak_memory(),
+        stages: StageTimes::of(&run),
+        newton_iterations: run.steps.iter().map(|s| s.iterations).sum(),
+        factorizations: run.steps.iter().map(|s| s.factorizations).sum(),
+        final_reaction: run.steps.last().map(|s| s.reaction),
+        final_wound_ratio: None,
+        healing_ring_tension: None,
+        remodelling_events: run.steps.iter().map(|s| s.events).sum(),
+        inversions: None,
+        files: vec![
+            output::SERIES_FILE.into(),
+            output::SUMMARY_FILE.into(),
+            output::PVD_FILE.into(),
+            FRAME_FILES.into(),
+        ]
+        .into_iter()
+        .chain(
+            ["displacement", "aggregate_final"]
+                .iter()
+                .flat_map(|s| formats.files(s)),
+        )
+        .collect(),
+    };
+    write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
+    Ok(summary)
+}

@@ -1,0 +1,108 @@
+//! What ends a run after its current step (an interruption, the time
+//! limit, an output that failed), checked through the user's hooks.
+
+use super::RunOptions;
+use crate::model::Model;
+use crate::pipeline::{HookError, Hooks, SceneHooks};
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// What ends a run after its current step: an interruption, the time
+/// limit, an output that could not be written.
+pub(super) struct Stop {
+    pub(super) options: RunOptions,
+    /// Checkpoints: every how many steps, the scene's label and file.
+    pub(super) checkpoints: Option<(usize, String, String)>,
+    started: Instant,
+    pub(super) output_failed: AtomicBool,
+    /// Why the run stopped, and after which step.
+    stopped: std::sync::Mutex<Option<(StopReason, usize)>>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum StopReason {
+    Interrupted,
+    TimeLimit(f64),
+    OutputFailed,
+}
+
+impl Stop {
+    pub(super) fn new(options: &RunOptions) -> Self {
+        Self {
+            options: options.clone(),
+            checkpoints: None,
+            started: Instant::now(),
+            output_failed: AtomicBool::new(false),
+            stopped: std::sync::Mutex::new(None),
+        }
+    }
+
+    /// Whether the run stops after `step`.
+    fn check(&self, step: usize) -> ControlFlow<()> {
+        let interrupted = self
+            .options
+            .interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed));
+        let reason = if self.output_failed.load(Ordering::Relaxed) {
+            Some(StopReason::OutputFailed)
+        } else if interrupted {
+            Some(StopReason::Interrupted)
+        } else {
+            self.options
+                .time_limit
+                .filter(|&t| self.started.elapsed().as_secs_f64() >= t)
+                .map(StopReason::TimeLimit)
+        };
+        match reason {
+            Some(r) => {
+                if let Ok(mut s) = self.stopped.lock() {
+                    *s = Some((r, step));
+                }
+                ControlFlow::Break(())
+            }
+            None => ControlFlow::Continue(()),
+        }
+    }
+
+    pub(super) fn stopped(&self) -> Option<(StopReason, usize)> {
+        self.stopped.lock().ok().and_then(|s| *s)
+    }
+}
+
+/// The user's hooks, and the stop checked after every step.
+pub(super) struct Guarded<'a> {
+    pub(super) hooks: &'a mut dyn SceneHooks,
+    pub(super) stop: &'a Stop,
+}
+
+macro_rules! guarded_hooks {
+    ($body:ty) => {
+        impl Hooks<$body> for Guarded<'_> {
+            fn add_elements(
+                &mut self,
+                tissue: &$body,
+                state: &[f64],
+                model: &mut Model,
+            ) -> Result<(), HookError> {
+                Hooks::<$body>::add_elements(self.hooks, tissue, state, model)
+            }
+
+            fn after_step(
+                &mut self,
+                step: usize,
+                tissue: &$body,
+                system: &crate::system::System,
+                state: &[f64],
+            ) -> ControlFlow<()> {
+                Hooks::<$body>::after_step(self.hooks, step, tissue, system, state)?;
+                self.stop.check(step)
+            }
+        }
+    };
+}
+
+guarded_hooks!(crate::tissue::Tissue);
+guarded_hooks!(crate::tissue::Tissue<3>);
+guarded_hooks!(crate::aggregate::Aggregate);
