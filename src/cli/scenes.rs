@@ -1,0 +1,137 @@
+//! The subcommands about a scene without running it: `template`,
+//! `validate` (a dry run), `export-tangent`, and the scene an argument
+//! names (the truss has no scene file).
+
+use super::SceneKeys;
+use super::print_quietly;
+use super::run::max_memory_bytes;
+use monolayer::scenes::Scene;
+use std::path::PathBuf;
+
+/// The built-in example beyond the tissue scenes: `run truss` solves it
+/// and prints the solution; it has no scene file.
+pub(super) const TRUSS: &str = "truss";
+
+/// Scenes of the command line beyond the tissue scenes.
+pub(super) const EXTRA_SCENES: &[(&str, &str)] = &[(
+    TRUSS,
+    "a loaded Pratt truss (plain bar network), solved by Newton",
+)];
+
+/// The error of a command that needs a scene file, given the truss.
+pub(super) fn no_truss(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
+    if scene == TRUSS {
+        return Err(
+            "'truss' is a built-in example without a scene file (`monolayer run truss` solves it and prints the solution); template, validate and export-tangent take the tissue scenes"
+                .into(),
+        );
+    }
+    Ok(())
+}
+
+pub(super) fn template(scene: &str) -> Result<(), Box<dyn std::error::Error>> {
+    no_truss(scene)?;
+    let text = monolayer::run::template(scene)
+        .ok_or_else(|| monolayer::run::RunError::UnknownScene(scene.to_string()))??;
+    print_quietly(&text)
+}
+
+/// The scene a command-line argument names ([`monolayer::run::scene_of`]),
+/// with `keys` overridden.
+pub(super) fn scene_of(
+    arg: &str,
+    keys: &SceneKeys,
+) -> Result<(String, Scene), Box<dyn std::error::Error>> {
+    no_truss(arg)?;
+    monolayer::run::scene_of(arg, &keys.overrides()?)
+        .map_err(|e| -> Box<dyn std::error::Error> { e })
+}
+
+pub(super) fn export_tangent(
+    scene: &str,
+    step: usize,
+    out: PathBuf,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use monolayer::export::ExportAt;
+    let (label, scene) = scene_of(scene, &SceneKeys::default())?;
+    if step == 0 || step > scene.steps() {
+        return Err(format!(
+            "scene '{label}' has steps 1 to {}: no step {step}",
+            scene.steps()
+        )
+        .into());
+    }
+    let mut hook = ExportAt {
+        step,
+        dir: out,
+        written: None,
+    };
+    match &scene {
+        Scene::Stretch(s) if !s.surface.is_plane() => {
+            monolayer::scenes::stretch::run_surface_stretch_with_hooks(s, &mut hook, &mut ())
+                .map(|_| ())
+        }
+        Scene::Stretch(s) => {
+            monolayer::scenes::stretch::run_stretch_with_hooks(s, &mut hook, &mut ()).map(|_| ())
+        }
+        Scene::Aggregate(a) => {
+            monolayer::scenes::aggregate::run_aggregate_with_hooks(a, &mut hook, &mut ())
+                .map(|_| ())
+        }
+        Scene::Wound(w) => {
+            monolayer::scenes::wound::run_wound_with_hooks(w, &mut hook, &mut ()).map(|_| ())
+        }
+        Scene::Extension(e) => {
+            monolayer::scenes::extension::run_extension_with_hooks(e, &mut hook, &mut ())
+                .map(|_| ())
+        }
+    }?;
+    let files = hook.written.ok_or("the scene ended before the step")??;
+    say!(
+        "scene '{label}', step {step}: wrote {}, {}, {}",
+        files.tangent.display(),
+        files.residual.display(),
+        files.unknowns.display()
+    );
+    Ok(())
+}
+
+/// `validate`: a dry run — every check `run` makes before its first step,
+/// with the same messages, and the sizes the run would work on.
+pub(super) fn validate(
+    file: &str,
+    max_memory: Option<f64>,
+    frames_every: Option<usize>,
+    keys: &SceneKeys,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let (_, scene) = scene_of(file, keys)?;
+    let dry = monolayer::run::dry_run(&scene, max_memory_bytes(max_memory)?, frames_every)?;
+    let remodel = match &scene {
+        Scene::Stretch(s) => s.remodel.is_some(),
+        Scene::Wound(w) => w.remodel.is_some(),
+        Scene::Extension(e) => e.remodel,
+        Scene::Aggregate(a) => a.remodel.is_some(),
+    };
+    let what = match &scene {
+        Scene::Stretch(s) => format!("stretch {} ({} held)", s.stretch, s.hold_steps),
+        Scene::Wound(w) => format!("wound healing ({} ablated cells)", w.ablated_cells),
+        Scene::Extension(e) => format!("end force ramped to {}", e.force),
+        Scene::Aggregate(a) => format!("3D aggregate, end force ramped to {}", a.force),
+    };
+    say!(
+        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; one Newton iteration {:.3} s here, so about {:.1} s at {} iterations a step, at most {:.0} Newton iterations a step (its cuts included)",
+        dry.steps,
+        if remodel { "on" } else { "off" },
+        dry.nodes,
+        dry.unknowns,
+        dry.tangent_nnz,
+        dry.factor_nnz,
+        dry.memory / 1e9,
+        dry.disk / 1e9,
+        dry.iteration_seconds,
+        dry.seconds,
+        monolayer::run::TYPICAL_STEP_ITERATIONS,
+        dry.step_iterations
+    );
+    Ok(())
+}
