@@ -2,8 +2,8 @@
 //! and the dry run that checks a scene without solving a step.
 
 use super::{RunError, RunOptions};
+use crate::pipeline::SceneError;
 use crate::scenes::Scene;
-use crate::scenes::stretch::SceneError;
 use crate::system::System;
 use std::path::Path;
 use std::time::Instant;

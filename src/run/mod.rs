@@ -28,9 +28,9 @@ pub use resume::resume_run;
 
 use crate::output::Checkpoint;
 use crate::output::{self, ImageFormats, RunDir, RunDirError, Status};
+use crate::pipeline::SceneError;
 use crate::pipeline::{self, SceneHooks};
 use crate::scenes::Scene;
-use crate::scenes::stretch::SceneError;
 use columns::SeriesRow;
 use estimates::{check_disk, check_memory};
 use runners::{run_aggregate_scene, run_extension_scene, run_stretch_scene, run_wound_scene};

@@ -3,12 +3,13 @@
 //! from a scene file.
 
 use super::RunError;
+use crate::pipeline::Remodel;
 use crate::remodel::{MapNetworks, MapVariant, Regularisation, RestPolicy};
 use crate::scenes::Scene;
 use crate::scenes::aggregate::AggregateExtension;
 use crate::scenes::extension::Extension;
 use crate::scenes::pull::S3Material;
-use crate::scenes::stretch::{Remodel, Stretch};
+use crate::scenes::stretch::Stretch;
 use crate::scenes::wound::WoundHealing;
 use std::path::Path;
 

@@ -5,11 +5,11 @@
 use super::{
     CRITERIA, DEFAULT_DISCREPANCY, LAWS, LawName, MAPS, POLICIES, PRIORS, REGULARISATIONS,
 };
+use crate::pipeline::Remodel;
 use crate::remodel::{Criterion, MapVariant, Prior, Regularisation};
 use crate::scene_file::SceneFileError;
 use crate::scene_file::context::Context;
 use crate::scene_file::raw::{BranchRaw, F, NewtonRaw, RemodelRaw};
-use crate::scenes::stretch::Remodel;
 use crate::solver::{Armijo, ForceScale, NewtonOptions, Tolerances};
 use crate::tissue::Branch;
 use monolayer_elements::law::{LawError, Material};
