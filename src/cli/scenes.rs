@@ -66,26 +66,7 @@ pub(super) fn export_tangent(
         dir: out,
         written: None,
     };
-    match &scene {
-        Scene::Stretch(s) if !s.surface.is_plane() => {
-            monolayer::scenes::stretch::run_surface_stretch_with_hooks(s, &mut hook, &mut ())
-                .map(|_| ())
-        }
-        Scene::Stretch(s) => {
-            monolayer::scenes::stretch::run_stretch_with_hooks(s, &mut hook, &mut ()).map(|_| ())
-        }
-        Scene::Aggregate(a) => {
-            monolayer::scenes::aggregate::run_aggregate_with_hooks(a, &mut hook, &mut ())
-                .map(|_| ())
-        }
-        Scene::Wound(w) => {
-            monolayer::scenes::wound::run_wound_with_hooks(w, &mut hook, &mut ()).map(|_| ())
-        }
-        Scene::Extension(e) => {
-            monolayer::scenes::extension::run_extension_with_hooks(e, &mut hook, &mut ())
-                .map(|_| ())
-        }
-    }?;
+    scene.kind().run_with_hooks(&mut hook)?;
     let files = hook.written.ok_or("the scene ended before the step")??;
     say!(
         "scene '{label}', step {step}: wrote {}, {}, {}",
@@ -106,18 +87,7 @@ pub(super) fn validate(
 ) -> Result<(), Box<dyn std::error::Error>> {
     let (_, scene) = scene_of(file, keys)?;
     let dry = monolayer::run::dry_run(&scene, max_memory_bytes(max_memory)?, frames_every)?;
-    let remodel = match &scene {
-        Scene::Stretch(s) => s.remodel.is_some(),
-        Scene::Wound(w) => w.remodel.is_some(),
-        Scene::Extension(e) => e.remodel,
-        Scene::Aggregate(a) => a.remodel.is_some(),
-    };
-    let what = match &scene {
-        Scene::Stretch(s) => format!("stretch {} ({} held)", s.stretch, s.hold_steps),
-        Scene::Wound(w) => format!("wound healing ({} ablated cells)", w.ablated_cells),
-        Scene::Extension(e) => format!("end force ramped to {}", e.force),
-        Scene::Aggregate(a) => format!("3D aggregate, end force ramped to {}", a.force),
-    };
+    let (remodel, what) = (scene.kind().remodels(), scene.kind().describe());
     say!(
         "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; one Newton iteration {:.3} s here, so about {:.1} s at {} iterations a step, at most {:.0} Newton iterations a step (its cuts included)",
         dry.steps,

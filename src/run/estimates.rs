@@ -37,31 +37,14 @@ pub struct DryRun {
     pub seconds: f64,
 }
 
-/// Bytes per node a run needs at most, from docs/BENCHMARKS.md §6 and §9
-/// (the peak of a solve over the nodes, with a margin of 1.5): a tissue in
-/// the plane or on a surface (10⁵ cells: 1.0 GB), a 3D aggregate (10⁵
-/// nodes: 7.7 GB; its factor grows faster than its nodes, so large
-/// aggregates are estimated by their factor too).
-const BYTES_PER_TISSUE_NODE: f64 = 15e3;
-const BYTES_PER_AGGREGATE_NODE: f64 = 120e3;
-
 /// The nodes of `scene`, from its parameters alone (no allocation).
 fn scene_nodes(scene: &Scene) -> usize {
-    let grid = |nx: usize, ny: usize| nx.saturating_add(1).saturating_mul(ny.saturating_add(1));
-    match scene {
-        Scene::Stretch(s) => s.centres.count(s.grid, s.grid_y.unwrap_or(s.grid)),
-        Scene::Wound(w) => w.centres.count(w.grid, w.grid),
-        Scene::Extension(e) => grid(e.nx, e.ny),
-        Scene::Aggregate(a) => a.lattice.iter().fold(1usize, |n, &k| n.saturating_mul(k)),
-    }
+    scene.kind().nodes()
 }
 
 /// The memory `scene` is estimated to need (bytes), from its size.
 pub fn memory_estimate(scene: &Scene) -> f64 {
-    let per_node = match scene {
-        Scene::Aggregate(_) => BYTES_PER_AGGREGATE_NODE,
-        _ => BYTES_PER_TISSUE_NODE,
-    };
+    let per_node = scene.kind().bytes_per_node();
     scene_nodes(scene) as f64 * per_node
 }
 
@@ -171,33 +154,12 @@ pub fn dry_run(
     max_memory: Option<f64>,
     frames_every: Option<usize>,
 ) -> Result<DryRun, RunError> {
-    use crate::pipeline::Protocol;
-    use crate::pipeline::prepare;
-    use crate::scenes::aggregate::AggregateProtocol;
-    use crate::scenes::extension::ExtensionProtocol;
-    use crate::scenes::stretch::StretchProtocol;
-    use crate::scenes::wound::WoundProtocol;
     let memory = check_memory(scene, max_memory)?;
     let every = frames_interval(frames_every)?;
-    // the most Newton iterations a step may take: every (sub-)step of a
-    // cut to the deepest level failing but the last
-    macro_rules! prepared {
-        ($protocol:expr) => {{
-            let mut protocol = $protocol;
-            let sim = prepare(&mut protocol, &mut ())?;
-            let solves = 2f64.powi(protocol.max_cuts() as i32 + 1) - 1.0;
-            let budget = protocol.newton().max_iterations as f64 * solves;
-            let iteration = iteration_seconds(&sim.system, &sim.state)?;
-            (sim.tissue.nodes.len(), sim.system, budget, iteration)
-        }};
-    }
-    let (nodes, system, step_iterations, iteration) = match scene {
-        Scene::Stretch(s) if s.surface.is_plane() => prepared!(StretchProtocol::<2>::new(s)),
-        Scene::Stretch(s) => prepared!(StretchProtocol::<3>::new(s)),
-        Scene::Wound(w) => prepared!(WoundProtocol::new(w)),
-        Scene::Extension(e) => prepared!(ExtensionProtocol::new(e)),
-        Scene::Aggregate(a) => prepared!(AggregateProtocol::new(a)),
-    };
+    let prepared = scene.kind().prepare()?;
+    let iteration = iteration_seconds(&prepared.system, &prepared.state)?;
+    let (nodes, system) = (prepared.nodes, prepared.system);
+    let step_iterations = prepared.step_iterations;
     let stats = system.linear().stats();
     Ok(DryRun {
         steps: scene.steps(),

@@ -436,7 +436,9 @@ fn run_in(
         Scene::Extension(e) => run_extension_scene(&stop, name, e, out, hooks, p, r),
         Scene::Aggregate(a) => match r {
             None => run_aggregate_scene(&stop, name, a, out, hooks, p),
-            Some(_) => Err(RunError::Resume(AGGREGATE_CHECKPOINTS.into())),
+            Some(_) => Err(RunError::Resume(
+                crate::scenes::aggregate::NO_CHECKPOINTS.into(),
+            )),
         },
     };
     match (stop.stopped(), &result) {
@@ -463,10 +465,6 @@ fn run_in(
     result
 }
 
-/// What a 3D aggregate cannot do yet.
-const AGGREGATE_CHECKPOINTS: &str =
-    "checkpoints of a 3D aggregate are not supported yet (its tetrahedralisation is not saved)";
-
 /// Whether a checkpoint of `scene` can keep it as its scene file
 /// `template` (which must give the scene back exactly): an error for a
 /// scene that cannot be checkpointed.
@@ -475,8 +473,8 @@ fn checkpointable(scene: &Scene, every: usize, template: &Option<String>) -> Res
     if every == 0 {
         return refuse("the interval must be ≥ 1 step".into());
     }
-    if matches!(scene, Scene::Aggregate(_)) {
-        return refuse(AGGREGATE_CHECKPOINTS.into());
+    if let Some(why) = scene.kind().no_checkpoints() {
+        return refuse(why.into());
     }
     let Some(text) = template else {
         return refuse(

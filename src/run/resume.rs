@@ -43,13 +43,9 @@ pub fn resume_run(
 }
 
 /// The steps of a scene's last phase, the ones `resume --extend` adds to
-/// (a stretch's hold, a wound's healing; `None`: a scene without one).
+/// ([`crate::scenes::kind::SceneKind::last_phase`]).
 fn last_phase(scene: &mut Scene) -> Option<&mut usize> {
-    match scene {
-        Scene::Stretch(s) => Some(&mut s.hold_steps),
-        Scene::Wound(w) => Some(&mut w.heal_steps),
-        _ => None,
-    }
+    scene.kind_mut().last_phase()
 }
 
 /// The scene a resume of the run in `out` from `checkpoint` runs: the

@@ -266,3 +266,47 @@ pub fn run_aggregate_with_hooks<
 ) -> Result<AggregateRun, SceneError> {
     pipeline::run(&mut AggregateProtocol::new(scene), hooks, observe)
 }
+
+/// What a 3D aggregate cannot do yet.
+pub const NO_CHECKPOINTS: &str =
+    "checkpoints of a 3D aggregate are not supported yet (its tetrahedralisation is not saved)";
+
+impl super::kind::SceneKind for AggregateExtension {
+    fn validate(&self) -> Result<(), SceneError> {
+        AggregateExtension::validate(self)
+    }
+
+    fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn describe(&self) -> String {
+        format!("3D aggregate, end force ramped to {}", self.force)
+    }
+
+    fn remodels(&self) -> bool {
+        self.remodel.is_some()
+    }
+
+    fn nodes(&self) -> usize {
+        self.lattice
+            .iter()
+            .fold(1usize, |n, &k| n.saturating_mul(k))
+    }
+
+    fn bytes_per_node(&self) -> f64 {
+        super::kind::BYTES_PER_AGGREGATE_NODE
+    }
+
+    fn prepare(&self) -> Result<super::kind::Prepared, SceneError> {
+        super::kind::prepared(AggregateProtocol::new(self), |a| a.nodes.len())
+    }
+
+    fn run_with_hooks(&self, hooks: &mut dyn pipeline::SceneHooks) -> Result<(), SceneError> {
+        run_aggregate_with_hooks(self, hooks, &mut ()).map(|_| ())
+    }
+
+    fn no_checkpoints(&self) -> Option<&'static str> {
+        Some(NO_CHECKPOINTS)
+    }
+}

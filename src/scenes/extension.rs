@@ -244,3 +244,36 @@ pub fn run_extension_with_hooks<H: Hooks + ?Sized, O: StepObserver<ExtensionStep
 ) -> Result<Vec<ExtensionStep>, SceneError> {
     pipeline::run(&mut ExtensionProtocol::new(scene), hooks, observe).map(|r| r.steps)
 }
+
+impl super::kind::SceneKind for Extension {
+    /// An extension checks its parameters as it builds (nothing before).
+    fn validate(&self) -> Result<(), SceneError> {
+        Ok(())
+    }
+
+    fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn describe(&self) -> String {
+        format!("end force ramped to {}", self.force)
+    }
+
+    fn remodels(&self) -> bool {
+        self.remodel
+    }
+
+    fn nodes(&self) -> usize {
+        self.nx
+            .saturating_add(1)
+            .saturating_mul(self.ny.saturating_add(1))
+    }
+
+    fn prepare(&self) -> Result<super::kind::Prepared, SceneError> {
+        super::kind::prepared(ExtensionProtocol::new(self), |t| t.nodes.len())
+    }
+
+    fn run_with_hooks(&self, hooks: &mut dyn pipeline::SceneHooks) -> Result<(), SceneError> {
+        run_extension_with_hooks(self, hooks, &mut ()).map(|_| ())
+    }
+}

@@ -2,6 +2,7 @@
 
 pub mod aggregate;
 pub mod extension;
+pub mod kind;
 pub mod pull;
 pub mod single_bar;
 pub mod stretch;
@@ -26,25 +27,36 @@ pub enum Scene {
 }
 
 impl Scene {
+    /// The scene's kind: what the simulator asks of it.
+    pub fn kind(&self) -> &dyn kind::SceneKind {
+        match self {
+            Scene::Stretch(s) => s,
+            Scene::Wound(w) => w,
+            Scene::Extension(e) => e,
+            Scene::Aggregate(a) => a,
+        }
+    }
+
+    /// [`Scene::kind`], to change (`resume --extend` lengthens its last
+    /// phase).
+    pub fn kind_mut(&mut self) -> &mut dyn kind::SceneKind {
+        match self {
+            Scene::Stretch(s) => s,
+            Scene::Wound(w) => w,
+            Scene::Extension(e) => e,
+            Scene::Aggregate(a) => a,
+        }
+    }
+
     /// Checks the scene's parameters (the checks its protocol makes
     /// before it builds anything).
     pub fn validate(&self) -> Result<(), crate::pipeline::SceneError> {
-        match self {
-            Scene::Stretch(s) => s.validate(),
-            Scene::Wound(w) => w.validate(),
-            Scene::Extension(_) => Ok(()),
-            Scene::Aggregate(a) => a.validate(),
-        }
+        self.kind().validate()
     }
 
     /// Steps the scene runs.
     pub fn steps(&self) -> usize {
-        match self {
-            Scene::Stretch(s) => s.steps + s.hold_steps,
-            Scene::Wound(w) => w.steps(),
-            Scene::Extension(e) => e.steps,
-            Scene::Aggregate(a) => a.steps,
-        }
+        self.kind().steps()
     }
 }
 

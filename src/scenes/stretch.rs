@@ -657,3 +657,47 @@ pub fn run_surface_stretch_with_hooks<
 ) -> Result<SurfaceStretchRun, SceneError> {
     pipeline::run(&mut StretchProtocol::<3>::new(scene), hooks, observe)
 }
+
+impl super::kind::SceneKind for Stretch {
+    fn validate(&self) -> Result<(), SceneError> {
+        Stretch::validate(self)
+    }
+
+    fn steps(&self) -> usize {
+        self.steps + self.hold_steps
+    }
+
+    fn describe(&self) -> String {
+        format!("stretch {} ({} held)", self.stretch, self.hold_steps)
+    }
+
+    fn remodels(&self) -> bool {
+        self.remodel.is_some()
+    }
+
+    fn nodes(&self) -> usize {
+        self.centres
+            .count(self.grid, self.grid_y.unwrap_or(self.grid))
+    }
+
+    fn prepare(&self) -> Result<super::kind::Prepared, SceneError> {
+        use super::kind::prepared;
+        if self.surface.is_plane() {
+            prepared(StretchProtocol::<2>::new(self), |t| t.nodes.len())
+        } else {
+            prepared(StretchProtocol::<3>::new(self), |t| t.nodes.len())
+        }
+    }
+
+    fn run_with_hooks(&self, hooks: &mut dyn pipeline::SceneHooks) -> Result<(), SceneError> {
+        if self.surface.is_plane() {
+            run_stretch_with_hooks(self, hooks, &mut ()).map(|_| ())
+        } else {
+            run_surface_stretch_with_hooks(self, hooks, &mut ()).map(|_| ())
+        }
+    }
+
+    fn last_phase(&mut self) -> Option<&mut usize> {
+        Some(&mut self.hold_steps)
+    }
+}

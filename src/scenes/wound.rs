@@ -663,3 +663,37 @@ pub fn run_wound_with_hooks<H: Hooks + ?Sized, O: StepObserver<WoundStep> + ?Siz
         remodel_seconds: run.remodel_seconds,
     })
 }
+
+impl super::kind::SceneKind for WoundHealing {
+    fn validate(&self) -> Result<(), SceneError> {
+        WoundHealing::validate(self)
+    }
+
+    fn steps(&self) -> usize {
+        WoundHealing::steps(self)
+    }
+
+    fn describe(&self) -> String {
+        format!("wound healing ({} ablated cells)", self.ablated_cells)
+    }
+
+    fn remodels(&self) -> bool {
+        self.remodel.is_some()
+    }
+
+    fn nodes(&self) -> usize {
+        self.centres.count(self.grid, self.grid)
+    }
+
+    fn prepare(&self) -> Result<super::kind::Prepared, SceneError> {
+        super::kind::prepared(WoundProtocol::new(self), |t| t.nodes.len())
+    }
+
+    fn run_with_hooks(&self, hooks: &mut dyn pipeline::SceneHooks) -> Result<(), SceneError> {
+        run_wound_with_hooks(self, hooks, &mut ()).map(|_| ())
+    }
+
+    fn last_phase(&mut self) -> Option<&mut usize> {
+        Some(&mut self.heal_steps)
+    }
+}

@@ -1,0 +1,102 @@
+//! What the simulator asks of a scene kind, in one trait: each kind
+//! (a stretch, wound healing, an extension, an aggregate) answers in its
+//! own module, so that the command line, the estimates, the dry run,
+//! `resume` and `export-tangent` ask the kind instead of matching on every
+//! kind.
+//!
+//! The trait is object-safe: [`super::Scene::kind`] hands any scene's kind
+//! out as `&dyn SceneKind`. It holds the questions the scenes layer can
+//! answer; what needs the layers above (the scene file's tables, a run
+//! folder's outputs) is asked of [`super::Scene`] by those layers.
+
+use crate::pipeline::{self, Protocol, SceneError, SceneHooks};
+use crate::system::System;
+
+/// Bytes per node a run of a tissue in the plane or on a surface needs at
+/// most, from docs/BENCHMARKS.md §6 and §9 (the peak of a solve over the
+/// nodes, with a margin of 1.5; 10⁵ cells: 1.0 GB).
+pub const BYTES_PER_TISSUE_NODE: f64 = 15e3;
+
+/// Bytes per node a run of a 3D aggregate needs at most (10⁵ nodes: 7.7 GB;
+/// its factor grows faster than its nodes, so large aggregates are
+/// estimated by their factor too).
+pub const BYTES_PER_AGGREGATE_NODE: f64 = 120e3;
+
+/// A scene built up to its first step, with nothing solved: what a dry run
+/// measures.
+pub struct Prepared {
+    /// Its nodes (cells).
+    pub nodes: usize,
+    /// Its system (pattern, ordering, symbolic analysis done).
+    pub system: System,
+    /// The initial state.
+    pub state: Vec<f64>,
+    /// The most Newton iterations a step may take: the iteration limit
+    /// times the solves of a step cut to the deepest level
+    /// (`2^(max_cuts + 1) − 1`).
+    pub step_iterations: f64,
+}
+
+/// What the simulator needs to know of a kind of scene.
+pub trait SceneKind: std::fmt::Debug {
+    /// Checks the scene's parameters (the checks its protocol makes before
+    /// it builds anything).
+    fn validate(&self) -> Result<(), SceneError>;
+
+    /// Steps the scene runs.
+    fn steps(&self) -> usize;
+
+    /// What the scene does, in the words `monolayer validate` prints after
+    /// the steps ("stretch 0.3 (0 held)").
+    fn describe(&self) -> String;
+
+    /// Whether the scene remodels its topology.
+    fn remodels(&self) -> bool;
+
+    /// Its nodes, from its parameters alone (no allocation).
+    fn nodes(&self) -> usize;
+
+    /// The bytes per node a run needs at most (the memory estimate).
+    fn bytes_per_node(&self) -> f64 {
+        BYTES_PER_TISSUE_NODE
+    }
+
+    /// The scene built up to its first step (a dry run): its body, model
+    /// and system, with the errors of a run.
+    fn prepare(&self) -> Result<Prepared, SceneError>;
+
+    /// Runs the scene with the user's `hooks` and no observer (what
+    /// `monolayer export-tangent` needs: its hook writes the step it
+    /// wants).
+    fn run_with_hooks(&self, hooks: &mut dyn SceneHooks) -> Result<(), SceneError>;
+
+    /// The steps of the scene's last phase, the ones `resume --extend`
+    /// adds to (a stretch's hold, a wound's healing; `None`: a scene
+    /// without one).
+    fn last_phase(&mut self) -> Option<&mut usize> {
+        None
+    }
+
+    /// Why a run of the scene cannot write checkpoints (`None`: it can).
+    fn no_checkpoints(&self) -> Option<&'static str> {
+        None
+    }
+}
+
+/// [`SceneKind::prepare`] of a scene run by `protocol`, whose body has
+/// `nodes` nodes.
+pub fn prepared<P: Protocol>(
+    mut protocol: P,
+    nodes: impl FnOnce(&P::Body) -> usize,
+) -> Result<Prepared, SceneError> {
+    let sim = pipeline::prepare(&mut protocol, &mut ())?;
+    // the most Newton iterations a step may take: every (sub-)step of a
+    // cut to the deepest level failing but the last
+    let solves = 2f64.powi(protocol.max_cuts() as i32 + 1) - 1.0;
+    Ok(Prepared {
+        nodes: nodes(&sim.tissue),
+        system: sim.system,
+        state: sim.state,
+        step_iterations: protocol.newton().max_iterations as f64 * solves,
+    })
+}
