@@ -388,3 +388,25 @@ fn the_dry_run_estimates_the_time_from_a_measured_iteration() {
         small.iteration_seconds
     );
 }
+
+/// Each kind's answers ([`monolayer::scenes::kind::SceneKind`]) agree with
+/// what a dry run builds: the nodes it counts from its parameters alone
+/// (the memory and disk estimates) are the nodes of its tissue, and its
+/// steps are the dry run's.
+#[test]
+fn every_builtin_kind_counts_the_nodes_its_dry_run_builds() {
+    use monolayer::run::dry_run;
+    for &(name, _) in SCENES {
+        let scene = builtin(name).unwrap();
+        let kind = scene.kind();
+        let dry = dry_run(&scene, None, None).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(kind.nodes(), dry.nodes, "{name}");
+        assert_eq!(kind.steps(), dry.steps, "{name}");
+        assert_eq!(
+            monolayer::run::memory_estimate(&scene),
+            kind.nodes() as f64 * kind.bytes_per_node(),
+            "{name}"
+        );
+        assert!(kind.validate().is_ok(), "{name}");
+    }
+}
