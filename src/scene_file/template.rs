@@ -9,13 +9,12 @@ use super::convert::{
 };
 use super::keys::{Key, find, keys};
 use crate::pipeline::Remodel;
-use crate::remodel::{Criterion, MapVariant, Prior, Regularisation};
+use crate::remodel::{Criterion, MapVariant, Prior, Regularisation, RestPolicy};
 use crate::scenes::Scene;
-use crate::scenes::stretch::Surface;
+use crate::scenes::kind::TemplateWriter;
 use crate::solver::{Armijo, ForceScale, NewtonOptions};
 use crate::tissue::points::Centres;
 use crate::tissue::{Branch, Network, TissueSpec};
-use crate::topology::tetra::DEFAULT_TOL_Q;
 use monolayer_elements::law::Material;
 
 /// Why a scene has no scene file: a parameter the format does not have.
@@ -35,87 +34,7 @@ pub fn template(scene: &Scene, header: &str) -> Result<String, TemplateError> {
     }
     w.text += "# Every key with its meaning, [unit] and accepted values; `monolayer keys` \
                documents them all.\n";
-    match scene {
-        Scene::Stretch(s) => {
-            w.table("geometry");
-            w.centres(&s.centres, s.grid, Some(s.grid_y), s.amplitude, s.seed)?;
-            match s.surface {
-                Surface::Plane => w.string("surface", "plane"),
-                Surface::HalfCylinder => w.string("surface", "half-cylinder"),
-                Surface::TiltedPlane { angle } => {
-                    w.string("surface", "tilted-plane");
-                    w.float("tilt", angle);
-                }
-            }
-            w.tissue(&s.spec)?;
-            w.table("loading");
-            w.float("stretch", s.stretch);
-            w.int("steps", s.steps);
-            w.int("hold_steps", s.hold_steps);
-            w.bool("clamped", s.clamped);
-            w.bool("ends_held", s.ends_held);
-            w.int("max_cuts", s.max_cuts as usize);
-            w.bool("predictor", s.predictor);
-            w.remodel(s.remodel.as_ref());
-            w.newton(&s.newton);
-        }
-        Scene::Wound(s) => {
-            w.table("geometry");
-            // (a wound scene's grid is square: no grid_y)
-            w.centres(&s.centres, s.grid, None, s.amplitude, s.seed)?;
-            w.tissue(&s.spec)?;
-            w.table("wound");
-            w.int("contract_steps", s.contract_steps);
-            w.int("ablated_cells", s.ablated_cells);
-            w.float("interior_stiffness", s.interior_stiffness);
-            w.int("ring_delay", s.ring_delay);
-            w.float("ring_factor", s.ring_factor);
-            w.int("heal_steps", s.heal_steps);
-            w.int("clamped_rows", s.clamped_rows);
-            w.remodel(s.remodel.as_ref());
-            w.newton(&s.newton);
-        }
-        Scene::Extension(e) => {
-            w.table("geometry");
-            w.int("grid", e.nx);
-            w.int("grid_y", e.ny);
-            w.float("amplitude", e.amplitude);
-            w.int("seed", e.seed as usize);
-            w.cell_centred(e.k);
-            w.table("force");
-            w.float("total", e.force);
-            w.int("steps", e.steps);
-            if e.remodel {
-                w.table("remodel");
-                w.string("policy", "refresh");
-                w.string("map", "none");
-            }
-        }
-        Scene::Aggregate(a) => {
-            if a.tol_q != DEFAULT_TOL_Q {
-                return Err(TemplateError(format!(
-                    "a tetrahedron quality tolerance {} (a file has {DEFAULT_TOL_Q})",
-                    a.tol_q
-                )));
-            }
-            let [nx, ny, nz] = a.lattice.map(|n| n.saturating_sub(1));
-            w.table("geometry");
-            w.int("grid", nx);
-            w.int("grid_y", ny);
-            w.int("grid_z", nz);
-            w.float("amplitude", a.amplitude);
-            w.int("seed", a.seed as usize);
-            w.cell_centred(a.k);
-            w.table("force");
-            w.float("total", a.force);
-            w.int("steps", a.steps);
-            if let Some(policy) = a.remodel {
-                w.table("remodel");
-                w.string("policy", name_of(POLICIES, &policy));
-                w.string("map", "none");
-            }
-        }
-    }
+    scene.kind().write_template(&mut w).map_err(TemplateError)?;
     Ok(w.text)
 }
 
@@ -135,11 +54,6 @@ struct Writer {
 }
 
 impl Writer {
-    fn table(&mut self, table: &str) {
-        self.text += &format!("\n[{table}]\n");
-        self.current = table.to_string();
-    }
-
     fn branch(&mut self, network: &str, branch: &Branch) {
         self.text += &format!("\n[[tissue.{network}]]\n");
         self.current = format!("tissue.{network}");
@@ -190,6 +104,13 @@ impl Writer {
             None => self.text += &format!("{assignment}\n"),
         }
     }
+}
+
+impl TemplateWriter for Writer {
+    fn table(&mut self, table: &str) {
+        self.text += &format!("\n[{table}]\n");
+        self.current = table.to_string();
+    }
 
     fn float(&mut self, name: &str, x: f64) {
         // `{:?}` is the shortest text that reads back as the same f64
@@ -217,11 +138,11 @@ impl Writer {
         grid_y: Option<Option<usize>>,
         amplitude: f64,
         seed: u64,
-    ) -> Result<(), TemplateError> {
+    ) -> Result<(), String> {
         if let Centres::File { path, .. } = centres {
-            let path = path.to_str().ok_or_else(|| {
-                TemplateError(format!("the path {} is not UTF-8", path.display()))
-            })?;
+            let path = path
+                .to_str()
+                .ok_or_else(|| format!("the path {} is not UTF-8", path.display()))?;
             let quoted = toml::Value::String(path.to_string()).to_string();
             self.line("nodes", quoted, false);
             return Ok(());
@@ -239,9 +160,9 @@ impl Writer {
         Ok(())
     }
 
-    fn tissue(&mut self, spec: &TissueSpec) -> Result<(), TemplateError> {
+    fn tissue(&mut self, spec: &TissueSpec) -> Result<(), String> {
         let d = TissueSpec::default();
-        let differs = |what: &str| Err(TemplateError(format!("{what} is not a key of a file")));
+        let differs = |what: &str| Err(format!("{what} is not a key of a file"));
         if spec.embedding_neighbours != d.embedding_neighbours {
             return differs("the embedding's neighbour count");
         }
@@ -258,7 +179,7 @@ impl Writer {
             .iter()
             .find(|(_, i)| relaxed_of(*i) == spec.relaxed)
             .map(|(n, _)| *n)
-            .ok_or_else(|| TemplateError("relaxed vertices named one by one".into()))?;
+            .ok_or_else(|| "relaxed vertices named one by one".to_string())?;
         self.table("tissue");
         self.float("area_penalty", spec.area_penalty);
         self.float("xi_penalty", spec.xi_penalty);
@@ -325,6 +246,10 @@ impl Writer {
                 self.line("prior", quoted, prior == Prior::Forces);
             }
         }
+    }
+
+    fn rest_policy(&mut self, policy: &RestPolicy) {
+        self.string("policy", name_of(POLICIES, policy));
     }
 
     fn newton(&mut self, n: &NewtonOptions) {

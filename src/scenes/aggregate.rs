@@ -306,6 +306,32 @@ impl super::kind::SceneKind for AggregateExtension {
         run_aggregate_with_hooks(self, hooks, &mut ()).map(|_| ())
     }
 
+    fn write_template(&self, w: &mut dyn super::kind::TemplateWriter) -> Result<(), String> {
+        if self.tol_q != DEFAULT_TOL_Q {
+            return Err(format!(
+                "a tetrahedron quality tolerance {} (a file has {DEFAULT_TOL_Q})",
+                self.tol_q
+            ));
+        }
+        let [nx, ny, nz] = self.lattice.map(|n| n.saturating_sub(1));
+        w.table("geometry");
+        w.int("grid", nx);
+        w.int("grid_y", ny);
+        w.int("grid_z", nz);
+        w.float("amplitude", self.amplitude);
+        w.int("seed", self.seed as usize);
+        w.cell_centred(self.k);
+        w.table("force");
+        w.float("total", self.force);
+        w.int("steps", self.steps);
+        if let Some(policy) = self.remodel {
+            w.table("remodel");
+            w.rest_policy(&policy);
+            w.string("map", "none");
+        }
+        Ok(())
+    }
+
     fn no_checkpoints(&self) -> Option<&'static str> {
         Some(NO_CHECKPOINTS)
     }

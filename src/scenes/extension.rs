@@ -276,4 +276,22 @@ impl super::kind::SceneKind for Extension {
     fn run_with_hooks(&self, hooks: &mut dyn pipeline::SceneHooks) -> Result<(), SceneError> {
         run_extension_with_hooks(self, hooks, &mut ()).map(|_| ())
     }
+
+    fn write_template(&self, w: &mut dyn super::kind::TemplateWriter) -> Result<(), String> {
+        w.table("geometry");
+        w.int("grid", self.nx);
+        w.int("grid_y", self.ny);
+        w.float("amplitude", self.amplitude);
+        w.int("seed", self.seed as usize);
+        w.cell_centred(self.k);
+        w.table("force");
+        w.float("total", self.force);
+        w.int("steps", self.steps);
+        if self.remodel {
+            w.table("remodel");
+            w.string("policy", "refresh");
+            w.string("map", "none");
+        }
+        Ok(())
+    }
 }

@@ -9,8 +9,12 @@
 //! answer; what needs the layers above (the scene file's tables, a run
 //! folder's outputs) is asked of [`super::Scene`] by those layers.
 
-use crate::pipeline::{self, Protocol, SceneError, SceneHooks};
+use crate::pipeline::{self, Protocol, Remodel, SceneError, SceneHooks};
+use crate::remodel::RestPolicy;
+use crate::solver::NewtonOptions;
 use crate::system::System;
+use crate::tissue::TissueSpec;
+use crate::tissue::points::Centres;
 
 /// Bytes per node a run of a tissue in the plane or on a surface needs at
 /// most, from docs/BENCHMARKS.md §6 and §9 (the peak of a solve over the
@@ -77,6 +81,12 @@ pub trait SceneKind: std::fmt::Debug {
         None
     }
 
+    /// Writes the scene's tables into its scene file (what `monolayer
+    /// template` prints; parsed back it gives the scene): its geometry,
+    /// tissue, its own table and the shared ones. An error names a
+    /// parameter the format does not have.
+    fn write_template(&self, w: &mut dyn TemplateWriter) -> Result<(), String>;
+
     /// Why a run of the scene cannot write checkpoints (`None`: it can).
     fn no_checkpoints(&self) -> Option<&'static str> {
         None
@@ -99,4 +109,43 @@ pub fn prepared<P: Protocol>(
         state: sim.state,
         step_iterations: protocol.newton().max_iterations as f64 * solves,
     })
+}
+
+/// What a kind writes its scene file with ([`SceneKind::write_template`]):
+/// the scene file's writer ([`crate::scene_file::template`]), which
+/// comments every key it writes with its meaning, unit and range, and
+/// writes the tables the kinds share.
+pub trait TemplateWriter {
+    /// Starts table `[table]`.
+    fn table(&mut self, table: &str);
+    /// `key = x` (the shortest text that reads back as `x`).
+    fn float(&mut self, key: &str, x: f64);
+    /// `key = n`.
+    fn int(&mut self, key: &str, n: usize);
+    /// `key = b`.
+    fn bool(&mut self, key: &str, b: bool);
+    /// `key = "s"`.
+    fn string(&mut self, key: &str, s: &str);
+    /// The `[geometry]` keys of the cell centres: a file's path, or the
+    /// grid's size (`grid_y`: `Some(None)` written commented as `grid`,
+    /// `None` not written), lattice and perturbation.
+    fn centres(
+        &mut self,
+        centres: &Centres,
+        grid: usize,
+        grid_y: Option<Option<usize>>,
+        amplitude: f64,
+        seed: u64,
+    ) -> Result<(), String>;
+    /// `[tissue]` and its networks' branches.
+    fn tissue(&mut self, spec: &TissueSpec) -> Result<(), String>;
+    /// The `[tissue]` of a cell-centred scene: one elastic nodal branch
+    /// of stiffness `k`.
+    fn cell_centred(&mut self, k: f64);
+    /// `[remodel]` (a comment when `None`: a fixed topology).
+    fn remodel(&mut self, remodel: Option<&Remodel>);
+    /// The `policy` key of `[remodel]`.
+    fn rest_policy(&mut self, policy: &RestPolicy);
+    /// `[newton]`.
+    fn newton(&mut self, newton: &NewtonOptions);
 }

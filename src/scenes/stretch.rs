@@ -697,6 +697,37 @@ impl super::kind::SceneKind for Stretch {
         }
     }
 
+    fn write_template(&self, w: &mut dyn super::kind::TemplateWriter) -> Result<(), String> {
+        w.table("geometry");
+        w.centres(
+            &self.centres,
+            self.grid,
+            Some(self.grid_y),
+            self.amplitude,
+            self.seed,
+        )?;
+        match self.surface {
+            Surface::Plane => w.string("surface", "plane"),
+            Surface::HalfCylinder => w.string("surface", "half-cylinder"),
+            Surface::TiltedPlane { angle } => {
+                w.string("surface", "tilted-plane");
+                w.float("tilt", angle);
+            }
+        }
+        w.tissue(&self.spec)?;
+        w.table("loading");
+        w.float("stretch", self.stretch);
+        w.int("steps", self.steps);
+        w.int("hold_steps", self.hold_steps);
+        w.bool("clamped", self.clamped);
+        w.bool("ends_held", self.ends_held);
+        w.int("max_cuts", self.max_cuts as usize);
+        w.bool("predictor", self.predictor);
+        w.remodel(self.remodel.as_ref());
+        w.newton(&self.newton);
+        Ok(())
+    }
+
     fn last_phase(&mut self) -> Option<&mut usize> {
         Some(&mut self.hold_steps)
     }

@@ -693,6 +693,24 @@ impl super::kind::SceneKind for WoundHealing {
         run_wound_with_hooks(self, hooks, &mut ()).map(|_| ())
     }
 
+    fn write_template(&self, w: &mut dyn super::kind::TemplateWriter) -> Result<(), String> {
+        w.table("geometry");
+        // (a wound scene's grid is square: no grid_y)
+        w.centres(&self.centres, self.grid, None, self.amplitude, self.seed)?;
+        w.tissue(&self.spec)?;
+        w.table("wound");
+        w.int("contract_steps", self.contract_steps);
+        w.int("ablated_cells", self.ablated_cells);
+        w.float("interior_stiffness", self.interior_stiffness);
+        w.int("ring_delay", self.ring_delay);
+        w.float("ring_factor", self.ring_factor);
+        w.int("heal_steps", self.heal_steps);
+        w.int("clamped_rows", self.clamped_rows);
+        w.remodel(self.remodel.as_ref());
+        w.newton(&self.newton);
+        Ok(())
+    }
+
     fn last_phase(&mut self) -> Option<&mut usize> {
         Some(&mut self.heal_steps)
     }
