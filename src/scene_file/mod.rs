@@ -292,11 +292,7 @@ pub fn parse_scene(text: &str, origin: &str) -> Result<Stretch, SceneFileError> 
     match parse(text, origin)? {
         Scene::Stretch(s) => Ok(s),
         other => {
-            let table = if matches!(other, Scene::Wound(_)) {
-                "wound"
-            } else {
-                "force"
-            };
+            let table = other.kind().table();
             Err(SceneFileError::Invalid {
                 origin: origin.to_string(),
                 key: table.into(),

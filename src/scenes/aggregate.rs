@@ -272,6 +272,10 @@ pub const NO_CHECKPOINTS: &str =
     "checkpoints of a 3D aggregate are not supported yet (its tetrahedralisation is not saved)";
 
 impl super::kind::SceneKind for AggregateExtension {
+    fn table(&self) -> &'static str {
+        "force"
+    }
+
     fn validate(&self) -> Result<(), SceneError> {
         AggregateExtension::validate(self)
     }

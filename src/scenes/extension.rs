@@ -246,6 +246,10 @@ pub fn run_extension_with_hooks<H: Hooks + ?Sized, O: StepObserver<ExtensionStep
 }
 
 impl super::kind::SceneKind for Extension {
+    fn table(&self) -> &'static str {
+        "force"
+    }
+
     /// An extension checks its parameters as it builds (nothing before).
     fn validate(&self) -> Result<(), SceneError> {
         Ok(())

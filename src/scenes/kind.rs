@@ -43,6 +43,10 @@ pub struct Prepared {
 
 /// What the simulator needs to know of a kind of scene.
 pub trait SceneKind: std::fmt::Debug {
+    /// The scene-file table that makes a scene of this kind (`loading`:
+    /// a stretch; `wound`; `force`: an extension or an aggregate).
+    fn table(&self) -> &'static str;
+
     /// Checks the scene's parameters (the checks its protocol makes before
     /// it builds anything).
     fn validate(&self) -> Result<(), SceneError>;

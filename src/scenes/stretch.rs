@@ -659,6 +659,10 @@ pub fn run_surface_stretch_with_hooks<
 }
 
 impl super::kind::SceneKind for Stretch {
+    fn table(&self) -> &'static str {
+        "loading"
+    }
+
     fn validate(&self) -> Result<(), SceneError> {
         Stretch::validate(self)
     }

@@ -665,6 +665,10 @@ pub fn run_wound_with_hooks<H: Hooks + ?Sized, O: StepObserver<WoundStep> + ?Siz
 }
 
 impl super::kind::SceneKind for WoundHealing {
+    fn table(&self) -> &'static str {
+        "wound"
+    }
+
     fn validate(&self) -> Result<(), SceneError> {
         WoundHealing::validate(self)
     }
