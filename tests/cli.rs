@@ -1,5 +1,6 @@
 //! The `monolayer` command line as a user runs it.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn monolayer(args: &[&str]) -> std::process::Output {
@@ -751,4 +752,119 @@ fn the_seed_flag_has_the_scenes_range_and_no_rival() {
         "geometry.seed=4",
     ]));
     assert!(err.contains("both set the seed"), "{err}");
+}
+
+/// `sweep --collect` reads only the points of one sweep: a point whose
+/// folder holds the run of another scene (a shard rerun after the base
+/// changed) is refused, named, and no table mixes the two.
+#[test]
+fn collect_refuses_the_points_of_another_sweep() {
+    let dir = scratch("sweep-mixed");
+    let (file, base, out) = (dir.join("w.toml"), dir.join("base.toml"), dir.join("out"));
+    let template = monolayer(&["template", "s5"]);
+    let s5 = String::from_utf8(template.stdout).unwrap();
+    assert!(s5.contains("area_penalty = 5.0"), "{s5}");
+    std::fs::write(
+        &file,
+        "base = \"base.toml\"\n[keys]\n\"geometry.grid\" = [3]\n\"loading.steps\" = [1]\n\
+         \"geometry.seed\" = [1, 2, 3, 4]\n",
+    )
+    .unwrap();
+    let sweep = |extra: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        monolayer(&args)
+    };
+    std::fs::write(&base, &s5).unwrap();
+    let whole = sweep(&[]);
+    assert!(
+        whole.status.success(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
+    // another area penalty, and half the points run again
+    std::fs::write(
+        &base,
+        s5.replace("area_penalty = 5.0", "area_penalty = 2.0"),
+    )
+    .unwrap();
+    let shard = sweep(&["--shard", "0/2"]);
+    assert!(
+        shard.status.success(),
+        "{}",
+        String::from_utf8_lossy(&shard.stderr)
+    );
+    let collected = monolayer(&["sweep", "--collect", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&collected.stderr);
+    assert!(!collected.status.success(), "{err}");
+    assert!(
+        err.contains("geometry.grid=3,geometry.seed=2,loading.steps=1")
+            && err.contains("another sweep"),
+        "{err}"
+    );
+    assert!(!err.contains("geometry.seed=1,"), "{err}");
+    // run whole again: one sweep, collected
+    assert!(sweep(&[]).status.success());
+    let collected = monolayer(&["sweep", "--collect", out.to_str().unwrap()]);
+    assert!(
+        collected.status.success(),
+        "{}",
+        String::from_utf8_lossy(&collected.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The Python check finds the release binary where cargo builds it: under
+/// `CARGO_TARGET_DIR` when it is set (a shared build folder), under the
+/// workspace's `target/` when not — never a `target/` assumed.
+#[test]
+fn the_python_check_finds_the_binary_through_cargo() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let script = root.join("tests/python/release-binary");
+    let found = |target: Option<&Path>| {
+        let mut command = Command::new(&script);
+        command
+            .env_remove("CARGO_TARGET_DIR")
+            .current_dir(root.join("python"));
+        if let Some(t) = target {
+            command.env("CARGO_TARGET_DIR", t);
+        }
+        let out = command.output().expect("the script runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        PathBuf::from(String::from_utf8(out.stdout).unwrap().trim())
+    };
+    let elsewhere = scratch("target-dir");
+    assert_eq!(
+        found(Some(&elsewhere)),
+        elsewhere.join("release").join("monolayer")
+    );
+    // this test's own binary, where cargo put it (its target folder, set
+    // or not)
+    let target = |binary: &Path| {
+        binary
+            .parent()
+            .and_then(Path::parent)
+            .map(Path::to_path_buf)
+    };
+    let ours = target(Path::new(env!("CARGO_BIN_EXE_monolayer")));
+    let theirs = match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(t) => found(Some(Path::new(&t))),
+        None => found(None),
+    };
+    assert_eq!(target(&theirs), ours);
+    for script in ["check", "read_frames.py"] {
+        let text = std::fs::read_to_string(root.join("tests/python").join(script)).unwrap();
+        assert!(!text.contains("target/release"), "{script} assumes target/");
+        assert!(text.contains("release-binary"), "{script}");
+    }
+    let _ = std::fs::remove_dir_all(&elsewhere);
 }

@@ -414,7 +414,8 @@ fn run_in(
     let user_file = output::run_dir::is_user_scene_file(&out.join(output::SCENE_FILE));
     let mut stop = Stop::new(options);
     if let (Some(every), Some(text)) = (options.checkpoint_every, &template) {
-        stop.checkpoints = Some((every, name.to_string(), text.clone()));
+        let hash = output::run_dir::fnv1a(&format!("{scene:?}"));
+        stop.checkpoints = Some((every, name.to_string(), text.clone(), hash));
     }
     let scene_file = template.filter(|_| !user_file);
     if let Some(text) = &scene_file {

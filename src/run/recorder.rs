@@ -39,6 +39,8 @@ struct Checkpoints {
     every: usize,
     scene: String,
     scene_file: String,
+    /// The manifest's hash of the scene.
+    scene_hash: String,
     /// The series' rows so far.
     rows: Vec<ciborium::Value>,
 }
@@ -67,10 +69,11 @@ impl<'a> Recorder<'a> {
             checkpoints: stop
                 .checkpoints
                 .as_ref()
-                .map(|(every, scene, file)| Checkpoints {
+                .map(|(every, scene, file, hash)| Checkpoints {
                     every: *every,
                     scene: scene.clone(),
                     scene_file: file.clone(),
+                    scene_hash: hash.clone(),
                     rows: Vec::new(),
                 }),
             stop,
@@ -266,6 +269,7 @@ impl<R: SeriesRow + serde::Serialize, B: Body> StepObserver<R, B> for Recorder<'
                 Checkpoint::new(
                     &k.scene,
                     &k.scene_file,
+                    &k.scene_hash,
                     saved.step,
                     k.rows.clone(),
                     self.pvd.entries().to_vec(),

@@ -62,6 +62,12 @@ fn resumed_scene(out: &Path, checkpoint: &Checkpoint, extend: usize) -> Result<S
         crate::scene_file::parse(text, what).map_err(|e| RunError::Resume(format!("{what}: {e}")))
     };
     let saved = parse(&checkpoint.scene_file, "the checkpoint's scene")?;
+    if output::run_dir::fnv1a(&format!("{saved:?}")) != checkpoint.scene_hash {
+        return refuse(format!(
+            "{}: its scene file does not read back as the scene it was written of (nothing was changed)",
+            output::CHECKPOINT_FILE
+        ));
+    }
     let file = out.join(output::SCENE_FILE);
     let mut scene = if output::run_dir::written_scene_file(&file) {
         let text = std::fs::read_to_string(&file).map_err(|source| {

@@ -12,8 +12,8 @@ use std::time::Instant;
 /// limit, an output that could not be written.
 pub(super) struct Stop {
     pub(super) options: RunOptions,
-    /// Checkpoints: every how many steps, the scene's label and file.
-    pub(super) checkpoints: Option<(usize, String, String)>,
+    /// Checkpoints: every how many steps, the scene's label, file and hash.
+    pub(super) checkpoints: Option<(usize, String, String, String)>,
     started: Instant,
     pub(super) output_failed: AtomicBool,
     /// Why the run stopped, and after which step.
