@@ -266,3 +266,77 @@ pub fn run_aggregate_with_hooks<
 ) -> Result<AggregateRun, SceneError> {
     pipeline::run(&mut AggregateProtocol::new(scene), hooks, observe)
 }
+
+/// What a 3D aggregate cannot do yet.
+pub const NO_CHECKPOINTS: &str =
+    "checkpoints of a 3D aggregate are not supported yet (its tetrahedralisation is not saved)";
+
+impl super::kind::SceneKind for AggregateExtension {
+    fn table(&self) -> &'static str {
+        "force"
+    }
+
+    fn validate(&self) -> Result<(), SceneError> {
+        AggregateExtension::validate(self)
+    }
+
+    fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn describe(&self) -> String {
+        format!("3D aggregate, end force ramped to {}", self.force)
+    }
+
+    fn remodels(&self) -> bool {
+        self.remodel.is_some()
+    }
+
+    fn nodes(&self) -> usize {
+        self.lattice
+            .iter()
+            .fold(1usize, |n, &k| n.saturating_mul(k))
+    }
+
+    fn bytes_per_node(&self) -> f64 {
+        super::kind::BYTES_PER_AGGREGATE_NODE
+    }
+
+    fn prepare(&self) -> Result<super::kind::Prepared, SceneError> {
+        super::kind::prepared(AggregateProtocol::new(self), |a| a.nodes.len())
+    }
+
+    fn run_with_hooks(&self, hooks: &mut dyn pipeline::SceneHooks) -> Result<(), SceneError> {
+        run_aggregate_with_hooks(self, hooks, &mut ()).map(|_| ())
+    }
+
+    fn write_template(&self, w: &mut dyn super::kind::TemplateWriter) -> Result<(), String> {
+        if self.tol_q != DEFAULT_TOL_Q {
+            return Err(format!(
+                "a tetrahedron quality tolerance {} (a file has {DEFAULT_TOL_Q})",
+                self.tol_q
+            ));
+        }
+        let [nx, ny, nz] = self.lattice.map(|n| n.saturating_sub(1));
+        w.table("geometry");
+        w.int("grid", nx);
+        w.int("grid_y", ny);
+        w.int("grid_z", nz);
+        w.float("amplitude", self.amplitude);
+        w.int("seed", self.seed as usize);
+        w.cell_centred(self.k);
+        w.table("force");
+        w.float("total", self.force);
+        w.int("steps", self.steps);
+        if let Some(policy) = self.remodel {
+            w.table("remodel");
+            w.rest_policy(&policy);
+            w.string("map", "none");
+        }
+        Ok(())
+    }
+
+    fn no_checkpoints(&self) -> Option<&'static str> {
+        Some(NO_CHECKPOINTS)
+    }
+}

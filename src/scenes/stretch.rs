@@ -657,3 +657,82 @@ pub fn run_surface_stretch_with_hooks<
 ) -> Result<SurfaceStretchRun, SceneError> {
     pipeline::run(&mut StretchProtocol::<3>::new(scene), hooks, observe)
 }
+
+impl super::kind::SceneKind for Stretch {
+    fn table(&self) -> &'static str {
+        "loading"
+    }
+
+    fn validate(&self) -> Result<(), SceneError> {
+        Stretch::validate(self)
+    }
+
+    fn steps(&self) -> usize {
+        self.steps + self.hold_steps
+    }
+
+    fn describe(&self) -> String {
+        format!("stretch {} ({} held)", self.stretch, self.hold_steps)
+    }
+
+    fn remodels(&self) -> bool {
+        self.remodel.is_some()
+    }
+
+    fn nodes(&self) -> usize {
+        self.centres
+            .count(self.grid, self.grid_y.unwrap_or(self.grid))
+    }
+
+    fn prepare(&self) -> Result<super::kind::Prepared, SceneError> {
+        use super::kind::prepared;
+        if self.surface.is_plane() {
+            prepared(StretchProtocol::<2>::new(self), |t| t.nodes.len())
+        } else {
+            prepared(StretchProtocol::<3>::new(self), |t| t.nodes.len())
+        }
+    }
+
+    fn run_with_hooks(&self, hooks: &mut dyn pipeline::SceneHooks) -> Result<(), SceneError> {
+        if self.surface.is_plane() {
+            run_stretch_with_hooks(self, hooks, &mut ()).map(|_| ())
+        } else {
+            run_surface_stretch_with_hooks(self, hooks, &mut ()).map(|_| ())
+        }
+    }
+
+    fn write_template(&self, w: &mut dyn super::kind::TemplateWriter) -> Result<(), String> {
+        w.table("geometry");
+        w.centres(
+            &self.centres,
+            self.grid,
+            Some(self.grid_y),
+            self.amplitude,
+            self.seed,
+        )?;
+        match self.surface {
+            Surface::Plane => w.string("surface", "plane"),
+            Surface::HalfCylinder => w.string("surface", "half-cylinder"),
+            Surface::TiltedPlane { angle } => {
+                w.string("surface", "tilted-plane");
+                w.float("tilt", angle);
+            }
+        }
+        w.tissue(&self.spec)?;
+        w.table("loading");
+        w.float("stretch", self.stretch);
+        w.int("steps", self.steps);
+        w.int("hold_steps", self.hold_steps);
+        w.bool("clamped", self.clamped);
+        w.bool("ends_held", self.ends_held);
+        w.int("max_cuts", self.max_cuts as usize);
+        w.bool("predictor", self.predictor);
+        w.remodel(self.remodel.as_ref());
+        w.newton(&self.newton);
+        Ok(())
+    }
+
+    fn last_phase(&mut self) -> Option<&mut usize> {
+        Some(&mut self.hold_steps)
+    }
+}

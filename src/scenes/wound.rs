@@ -663,3 +663,59 @@ pub fn run_wound_with_hooks<H: Hooks + ?Sized, O: StepObserver<WoundStep> + ?Siz
         remodel_seconds: run.remodel_seconds,
     })
 }
+
+impl super::kind::SceneKind for WoundHealing {
+    fn table(&self) -> &'static str {
+        "wound"
+    }
+
+    fn validate(&self) -> Result<(), SceneError> {
+        WoundHealing::validate(self)
+    }
+
+    fn steps(&self) -> usize {
+        WoundHealing::steps(self)
+    }
+
+    fn describe(&self) -> String {
+        format!("wound healing ({} ablated cells)", self.ablated_cells)
+    }
+
+    fn remodels(&self) -> bool {
+        self.remodel.is_some()
+    }
+
+    fn nodes(&self) -> usize {
+        self.centres.count(self.grid, self.grid)
+    }
+
+    fn prepare(&self) -> Result<super::kind::Prepared, SceneError> {
+        super::kind::prepared(WoundProtocol::new(self), |t| t.nodes.len())
+    }
+
+    fn run_with_hooks(&self, hooks: &mut dyn pipeline::SceneHooks) -> Result<(), SceneError> {
+        run_wound_with_hooks(self, hooks, &mut ()).map(|_| ())
+    }
+
+    fn write_template(&self, w: &mut dyn super::kind::TemplateWriter) -> Result<(), String> {
+        w.table("geometry");
+        // (a wound scene's grid is square: no grid_y)
+        w.centres(&self.centres, self.grid, None, self.amplitude, self.seed)?;
+        w.tissue(&self.spec)?;
+        w.table("wound");
+        w.int("contract_steps", self.contract_steps);
+        w.int("ablated_cells", self.ablated_cells);
+        w.float("interior_stiffness", self.interior_stiffness);
+        w.int("ring_delay", self.ring_delay);
+        w.float("ring_factor", self.ring_factor);
+        w.int("heal_steps", self.heal_steps);
+        w.int("clamped_rows", self.clamped_rows);
+        w.remodel(self.remodel.as_ref());
+        w.newton(&self.newton);
+        Ok(())
+    }
+
+    fn last_phase(&mut self) -> Option<&mut usize> {
+        Some(&mut self.heal_steps)
+    }
+}
