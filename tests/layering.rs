@@ -76,7 +76,14 @@ const LAYERS: &[(&[&str], &str)] = &[
     ),
     (&["sweep"], "many runs of scene files"),
     (&["bench"], "the binary's benchmarks"),
-    (&["main"], "the command line"),
+    (
+        &["cli"],
+        "the command line: its arguments, dispatch and one file per group of commands",
+    ),
+    (
+        &["main"],
+        "the binary's entry point, which calls the command line",
+    ),
 ];
 
 /// Imports against the layering kept for now, by name: (importing file,

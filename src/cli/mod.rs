@@ -289,6 +289,16 @@ enum Command {
 }
 
 /// A command-line number that must be finite and positive (a bound).
+/// `--max-memory GB` in bytes (a positive number of gigabytes).
+fn max_memory_bytes(gb: Option<f64>) -> Result<Option<f64>, Box<dyn std::error::Error>> {
+    match gb {
+        Some(g) if !(g.is_finite() && g > 0.0) => {
+            Err(format!("--max-memory {g}: expected a number of gigabytes > 0").into())
+        }
+        other => Ok(other.map(|g| g * 1e9)),
+    }
+}
+
 fn positive_finite(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(x) if x.is_finite() && x > 0.0 => Ok(x),

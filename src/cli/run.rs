@@ -1,20 +1,10 @@
 //! `run` and `resume`: the options they share, SIGINT, the progress
 //! shown, and the report printed after a run.
 
-use super::SceneKeys;
 use super::scenes::{TRUSS, scene_of};
 use super::truss::truss;
+use super::{SceneKeys, max_memory_bytes};
 use std::path::PathBuf;
-
-/// `--max-memory GB` in bytes (a positive number of gigabytes).
-pub(super) fn max_memory_bytes(gb: Option<f64>) -> Result<Option<f64>, Box<dyn std::error::Error>> {
-    match gb {
-        Some(g) if !(g.is_finite() && g > 0.0) => {
-            Err(format!("--max-memory {g}: expected a number of gigabytes > 0").into())
-        }
-        other => Ok(other.map(|g| g * 1e9)),
-    }
-}
 
 /// The options `run` and `resume` share.
 pub(super) struct RunFlags {

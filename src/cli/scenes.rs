@@ -3,8 +3,8 @@
 //! names (the truss has no scene file).
 
 use super::SceneKeys;
+use super::max_memory_bytes;
 use super::print_quietly;
-use super::run::max_memory_bytes;
 use monolayer::scenes::Scene;
 use std::path::PathBuf;
 
