@@ -1,37 +1,50 @@
 //! Assembly of the alignment matrix `Φ = Σ_i Ŵ_i Ŵ_iᵀ` (step 6 of the
-//! module doc) from the local blocks, as a symmetric sparse matrix.
+//! module doc) from the local blocks, as a symmetric sparse matrix: faer's
+//! compressed-column matrix, the type its sparse Cholesky factorises.
 
-/// Symmetric sparse matrix, both triangles stored, compressed columns with
-/// sorted row indices; every column holds its diagonal entry.
-pub(super) struct Csc {
-    pub(super) n: usize,
-    pub(super) col_ptr: Vec<usize>,
-    pub(super) row_idx: Vec<usize>,
-    pub(super) vals: Vec<f64>,
-    /// Position of the diagonal entry of each column in `row_idx`.
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+
+/// `Φ` with what the eigen-solvers need of it.
+pub(super) struct Alignment {
+    /// `Φ`, both triangles stored, compressed columns with sorted row
+    /// indices; every column holds its diagonal entry.
+    pub(super) matrix: SparseColMat<usize, f64>,
+    /// Position of the diagonal entry of each column in the row indices.
     pub(super) diag_pos: Vec<usize>,
     /// `‖Φ‖_∞` (largest absolute column sum), an upper bound of `λ_max`.
     pub(super) norm_inf: f64,
 }
 
-impl Csc {
+impl Alignment {
+    /// The order `n` of `Φ`.
+    pub(super) fn n(&self) -> usize {
+        self.matrix.ncols()
+    }
+
     /// `out = Φ x` for each of the `ncols` columns (column-major, `n` rows).
+    ///
+    /// Written out rather than faer's sparse × dense product so that the sums
+    /// run in the same order as they always have: the embedding, and so the
+    /// triangulation of near-cocircular points, is bitwise reproducible.
     pub(super) fn mul(&self, x: &[f64], out: &mut [f64], ncols: usize) {
-        let n = self.n;
+        let n = self.n();
+        let symbolic = self.matrix.symbolic();
+        let (col_ptr, row_idx) = (symbolic.col_ptr(), symbolic.row_idx());
+        let vals = self.matrix.val();
         out[..n * ncols].iter_mut().for_each(|v| *v = 0.0);
         for c in 0..ncols {
             let xc = &x[c * n..(c + 1) * n];
             let oc = &mut out[c * n..(c + 1) * n];
             for (j, &xj) in xc.iter().enumerate() {
-                for p in self.col_ptr[j]..self.col_ptr[j + 1] {
-                    oc[self.row_idx[p]] += self.vals[p] * xj;
+                for p in col_ptr[j]..col_ptr[j + 1] {
+                    oc[row_idx[p]] += vals[p] * xj;
                 }
             }
         }
     }
 }
 
-pub(super) fn assemble(n: usize, k: usize, neighbours: &[usize], blocks: &[f64]) -> Csc {
+pub(super) fn assemble(n: usize, k: usize, neighbours: &[usize], blocks: &[f64]) -> Alignment {
     let kk = k + 1;
     let member = |p: usize, a: usize| if a == 0 { p } else { neighbours[p * k + a - 1] };
     // Patches containing each point, with the point's local index.
@@ -91,11 +104,11 @@ pub(super) fn assemble(n: usize, k: usize, neighbours: &[usize], blocks: &[f64])
         norm_inf = norm_inf.max(colsum);
         col_ptr.push(row_idx.len());
     }
-    Csc {
-        n,
-        col_ptr,
-        row_idx,
-        vals,
+    Alignment {
+        matrix: SparseColMat::new(
+            SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx),
+            vals,
+        ),
         diag_pos,
         norm_inf,
     }

@@ -5,11 +5,11 @@
 use std::time::{Duration, Instant};
 
 use faer::linalg::solvers::Solve;
+use faer::sparse::SparseColMatRef;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Mat, MatMut, Side};
 
-use super::alignment::Csc;
+use super::alignment::Alignment;
 use super::local::jacobi_eigen;
 use super::{EmbeddingError, MlleOptions};
 
@@ -29,8 +29,8 @@ pub(super) struct Bottom {
 }
 
 /// Largest `‖Φx_c − θ_c x_c‖ / ‖Φ‖_∞` over the two columns.
-fn relative_residual(phi: &Csc, x: &[f64], theta: [f64; 2]) -> f64 {
-    let n = phi.n;
+fn relative_residual(phi: &Alignment, x: &[f64], theta: [f64; 2]) -> f64 {
+    let n = phi.n();
     let mut px = vec![0.0; 2 * n];
     phi.mul(x, &mut px, 2);
     let mut worst: f64 = 0.0;
@@ -43,14 +43,16 @@ fn relative_residual(phi: &Csc, x: &[f64], theta: [f64; 2]) -> f64 {
     worst
 }
 
-pub(super) fn dense_bottom(phi: &Csc) -> Result<Bottom, EmbeddingError> {
-    let n = phi.n;
+pub(super) fn dense_bottom(phi: &Alignment) -> Result<Bottom, EmbeddingError> {
+    let n = phi.n();
     // Φ + c 11ᵀ/n: the constant eigenvector moves to c >= λ_max(Φ).
     let c = 2.0 * phi.norm_inf.max(f64::MIN_POSITIVE);
     let mut m = Mat::<f64>::from_fn(n, n, |_, _| c / n as f64);
+    let symbolic = phi.matrix.symbolic();
+    let (col_ptr, row_idx, vals) = (symbolic.col_ptr(), symbolic.row_idx(), phi.matrix.val());
     for j in 0..n {
-        for p in phi.col_ptr[j]..phi.col_ptr[j + 1] {
-            m[(phi.row_idx[p], j)] += phi.vals[p];
+        for p in col_ptr[j]..col_ptr[j + 1] {
+            m[(row_idx[p], j)] += vals[p];
         }
     }
     let evd = m
@@ -132,22 +134,22 @@ fn orthonormalise(x: &mut [f64], n: usize, p: usize, rng: &mut SplitMix) -> bool
     true
 }
 
-pub(super) fn sparse_bottom(phi: &Csc, o: &MlleOptions) -> Result<Bottom, EmbeddingError> {
-    let n = phi.n;
+pub(super) fn sparse_bottom(phi: &Alignment, o: &MlleOptions) -> Result<Bottom, EmbeddingError> {
+    let n = phi.n();
     let t_start = Instant::now();
     let fail = |detail: String| EmbeddingError::EigenSolverFailed {
         solver: "sparse",
         detail,
     };
-    let symbolic = SymbolicSparseColMatRef::new_checked(n, n, &phi.col_ptr, None, &phi.row_idx);
+    let symbolic = phi.matrix.symbolic();
     let symbolic_llt = SymbolicLlt::try_new(symbolic, Side::Lower)
         .map_err(|e| fail(format!("symbolic Cholesky: {e:?}")))?;
-    let mut shifted = phi.vals.clone();
+    let mut shifted = phi.matrix.val().to_vec();
     let mut llt = None;
     let mut last_err = String::new();
     for rel in RELATIVE_SHIFTS {
         let sigma = rel * phi.norm_inf;
-        shifted.copy_from_slice(&phi.vals);
+        shifted.copy_from_slice(phi.matrix.val());
         for &q in &phi.diag_pos {
             shifted[q] += sigma;
         }

@@ -426,7 +426,7 @@ pub fn mlle_detailed<const D: usize>(
             SolverUsed::Sparse
         },
         iterations: bottom.iterations,
-        nnz: phi.vals.len(),
+        nnz: phi.matrix.compute_nnz(),
         timings: MlleTimings {
             neighbours: t1 - t0,
             weights: t2 - t1,

@@ -311,12 +311,7 @@ fn phi_dense<const D: usize>(points: &[[f64; D]], k: usize, gram: bool) -> (Mat<
     let (nb, _) = k_nearest_neighbours(points, k);
     let blocks = local_blocks(points, k, &nb, &MlleOptions::default(), gram).unwrap();
     let phi = assemble(points.len(), k, &nb, &blocks);
-    let mut m = Mat::<f64>::zeros(phi.n, phi.n);
-    for j in 0..phi.n {
-        for p in phi.col_ptr[j]..phi.col_ptr[j + 1] {
-            m[(phi.row_idx[p], j)] += phi.vals[p];
-        }
-    }
+    let m = phi.matrix.to_dense();
     (m, phi.norm_inf)
 }
 
