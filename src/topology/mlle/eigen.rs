@@ -10,7 +10,7 @@ use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::{Mat, MatMut, Side};
 
 use super::alignment::Alignment;
-use super::local::jacobi_eigen;
+use super::local::symmetric_eigen;
 use super::{EmbeddingError, MlleOptions};
 
 /// Block size of the sparse subspace iteration (2 wanted vectors + guards).
@@ -215,7 +215,7 @@ pub(super) fn sparse_bottom(phi: &Alignment, o: &MlleOptions) -> Result<Bottom, 
                 g[b * p + a] = 0.5 * (s + t);
             }
         }
-        if !jacobi_eigen(&mut g, p, &mut gw, &mut gz) {
+        if !symmetric_eigen(&g, p, &mut gw, &mut gz) {
             return Err(fail(format!(
                 "Rayleigh–Ritz eigen-decomposition in iteration {it}"
             )));

@@ -2,6 +2,8 @@
 //! each point's local Gram matrix, its regularised weights, the size of its
 //! almost-null space and the block `Ŵ_i Ŵ_iᵀ` it adds to `Φ`.
 
+use faer::{MatRef, Side};
+
 use super::{EMBEDDING_DIM, EmbeddingError, MlleOptions};
 
 /// Median as numpy computes it (mean of the two middle values for even n).
@@ -21,64 +23,24 @@ fn median(values: &mut [f64]) -> f64 {
     }
 }
 
-/// Cyclic Jacobi eigen-decomposition of the symmetric `m × m` matrix `a`
-/// (column-major, destroyed): eigenvalues in `w` (unsorted), orthonormal
-/// eigenvectors in the columns of `v`. Returns `false` without convergence.
-pub(super) fn jacobi_eigen(a: &mut [f64], m: usize, w: &mut [f64], v: &mut [f64]) -> bool {
-    v[..m * m].iter_mut().for_each(|x| *x = 0.0);
-    for p in 0..m {
-        v[p * m + p] = 1.0;
-    }
-    let mut converged = false;
-    for _sweep in 0..64 {
-        let mut off = 0.0;
-        let mut diag = 0.0;
-        for q in 0..m {
-            for p in 0..q {
-                off += a[q * m + p] * a[q * m + p];
-            }
-            diag += a[q * m + q] * a[q * m + q];
-        }
-        if off <= 1e-34 * diag || off == 0.0 {
-            converged = true;
-            break;
-        }
-        for q in 1..m {
-            for p in 0..q {
-                let apq = a[q * m + p];
-                if apq == 0.0 {
-                    continue;
-                }
-                let (app, aqq) = (a[p * m + p], a[q * m + q]);
-                let theta = (aqq - app) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                // A <- Jᵀ A J on rows/columns p, q.
-                for r in 0..m {
-                    let (arp, arq) = (a[p * m + r], a[q * m + r]);
-                    a[p * m + r] = c * arp - s * arq;
-                    a[q * m + r] = s * arp + c * arq;
-                }
-                for r in 0..m {
-                    let (apr, aqr) = (a[r * m + p], a[r * m + q]);
-                    a[r * m + p] = c * apr - s * aqr;
-                    a[r * m + q] = s * apr + c * aqr;
-                }
-                a[q * m + p] = 0.0;
-                a[p * m + q] = 0.0;
-                for r in 0..m {
-                    let (vrp, vrq) = (v[p * m + r], v[q * m + r]);
-                    v[p * m + r] = c * vrp - s * vrq;
-                    v[q * m + r] = s * vrp + c * vrq;
-                }
-            }
+/// Eigen-decomposition of the symmetric `m × m` matrix `a` (column-major;
+/// its lower triangle is read) by faer's self-adjoint eigen-solver:
+/// eigenvalues in `w` (ascending), orthonormal eigenvectors in the columns of
+/// `v`. Returns `false` if the solver fails or a value is not finite.
+pub(super) fn symmetric_eigen(a: &[f64], m: usize, w: &mut [f64], v: &mut [f64]) -> bool {
+    let Ok(evd) =
+        MatRef::from_column_major_slice(&a[..m * m], m, m).self_adjoint_eigen(Side::Lower)
+    else {
+        return false;
+    };
+    let (s, u) = (evd.S().column_vector(), evd.U());
+    for j in 0..m {
+        w[j] = s[j];
+        for i in 0..m {
+            v[j * m + i] = u[(i, j)];
         }
     }
-    for p in 0..m {
-        w[p] = a[p * m + p];
-    }
-    converged && w[..m].iter().all(|x| x.is_finite())
+    w[..m].iter().all(|x| x.is_finite()) && v[..m * m].iter().all(|x| x.is_finite())
 }
 
 /// Scratch space of the local eigen-decompositions.
@@ -129,7 +91,7 @@ fn local_eigen<const D: usize>(
                 m[b * k + a] = s;
             }
         }
-        if !jacobi_eigen(m, k, &mut scratch.vals, &mut scratch.vecs) {
+        if !symmetric_eigen(m, k, &mut scratch.vals, &mut scratch.vecs) {
             return false;
         }
         let order = &mut scratch.order[..k];
@@ -153,7 +115,7 @@ fn local_eigen<const D: usize>(
             m[b * D + a] = s;
         }
     }
-    if !jacobi_eigen(m, D, &mut scratch.vals, &mut scratch.vecs) {
+    if !symmetric_eigen(m, D, &mut scratch.vals, &mut scratch.vecs) {
         return false;
     }
     let order = &mut scratch.order[..D];

@@ -25,15 +25,17 @@
 //!    (the point itself excluded; ties broken by index): brute force for
 //!    small sets, a median-split k-d tree otherwise.
 //! 2. **Local Gram.** `X_i` is the `k × D` matrix of the offsets
-//!    `x_j − x_i`, `j ∈ N(i)`; `G_i = X_i X_iᵀ` is eigen-decomposed,
-//!    eigenvalues `λ_1 ≥ … ≥ λ_k` and orthonormal eigenvectors `V_i`
+//!    `x_j − x_i`, `j ∈ N(i)`; `G_i = X_i X_iᵀ` is eigen-decomposed (faer's
+//!    self-adjoint eigen-solver, as every eigenproblem here), eigenvalues `λ_1 ≥ … ≥ λ_k` and orthonormal eigenvectors `V_i`
 //!    (`k × k`); only the first `min(D, k)` eigenvalues can be non-zero and
 //!    the others are taken as exactly zero (the SVD route of scikit-learn).
 //!    For `D < k` this is computed from the `D × D` matrix `X_iᵀX_i` (its
 //!    eigenvectors give the left singular vectors `X_i v / σ`, completed to
-//!    an orthonormal basis by a Householder QR): about 5× cheaper than a
-//!    Jacobi decomposition of the `k × k` matrix, and equal to it to 3e-14
-//!    in `Φ` (tested).
+//!    an orthonormal basis by a Householder QR): cheaper than decomposing
+//!    the `k × k` matrix (5× against the Jacobi solver it once had), and
+//!    equal to it to 3e-14 in `Φ` (tested). `Φ` does not depend on the signs
+//!    of the eigenvectors or on the basis chosen in a repeated eigenvalue's
+//!    space: `W_i W_iᵀ` is built from `V_i⁽ˢ⁾V_i⁽ˢ⁾ᵀ` and `V_i⁽ˢ⁾V_i⁽ˢ⁾ᵀ 1`.
 //! 3. **Regularised weights.** `w_i = (G_i + r_i I)⁻¹ 1 / 1ᵀ(G_i + r_i I)⁻¹ 1`
 //!    with `r_i = reg · Σ λ_j` (`reg = 1e-3`), through the eigenbasis.
 //!    (scikit-learn hard-codes `1e-3` here for `method="modified"`; here
