@@ -8,6 +8,8 @@ use faer::linalg::solvers::Solve;
 use faer::sparse::SparseColMatRef;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::{Mat, MatMut, Side};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
 
 use super::alignment::Alignment;
 use super::local::symmetric_eigen;
@@ -86,25 +88,11 @@ pub(super) fn dense_bottom(phi: &Alignment) -> Result<Bottom, EmbeddingError> {
     })
 }
 
-/// Deterministic pseudo-random numbers in [-1, 1) (splitmix64).
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
-}
-
 /// Orthonormalises the `p` columns of `x` (`n` rows, column-major) against
 /// the constant vector and each other (classical Gram–Schmidt, twice).
 /// Columns that collapse are replaced by random vectors; returns `false` if
 /// that failed too (a zero column is left).
-fn orthonormalise(x: &mut [f64], n: usize, p: usize, rng: &mut SplitMix) -> bool {
+fn orthonormalise(x: &mut [f64], n: usize, p: usize, rng: &mut StdRng) -> bool {
     for j in 0..p {
         let (done, rest) = x.split_at_mut(j * n);
         let col = &mut rest[..n];
@@ -128,7 +116,8 @@ fn orthonormalise(x: &mut [f64], n: usize, p: usize, rng: &mut SplitMix) -> bool
                 col.iter_mut().for_each(|v| *v = 0.0);
                 return false;
             }
-            col.iter_mut().for_each(|v| *v = rng.next());
+            col.iter_mut()
+                .for_each(|v| *v = rng.random_range(-1.0..1.0));
         }
     }
     true
@@ -173,8 +162,11 @@ pub(super) fn sparse_bottom(phi: &Alignment, o: &MlleOptions) -> Result<Bottom, 
     let factorisation = t_start.elapsed();
 
     let p = SUBSPACE_BLOCK.min(n - 1);
-    let mut rng = SplitMix(0x5EED_F31E);
-    let mut x: Vec<f64> = (0..n * p).map(|_| rng.next()).collect();
+    // A fixed seed: the start block, and so the embedding, is a function of
+    // the input alone. StdRng's stream is reproducible for the rand version
+    // Cargo.lock pins (rand documents it as not portable across versions).
+    let mut rng = StdRng::seed_from_u64(0x5EED_F31E);
+    let mut x: Vec<f64> = (0..n * p).map(|_| rng.random_range(-1.0..1.0)).collect();
     if !orthonormalise(&mut x, n, p, &mut rng) {
         return Err(fail("could not build an orthonormal start block".into()));
     }

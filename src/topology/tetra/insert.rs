@@ -34,7 +34,10 @@
 //! input. No symbolic perturbation is needed because nothing is decided by
 //! a zero determinant.
 
-use super::order::{SplitMix, brio};
+use rand::rngs::StdRng;
+use rand::{RngCore, SeedableRng};
+
+use super::order::brio;
 use super::predicates::{collinear, in_sphere, orient};
 use super::{Delaunay3Error, NO_TET};
 
@@ -56,7 +59,9 @@ pub(super) struct Builder<'a> {
     /// `2 gen + 1`: tested, not in conflict).
     mark: Vec<u32>,
     generation: u32,
-    rng: SplitMix,
+    /// Which face the walk tries first (seeded: reproducible for the rand
+    /// version Cargo.lock pins).
+    rng: StdRng,
     last: u32,
     // scratch, kept between insertions
     stack: Vec<u32>,
@@ -361,7 +366,7 @@ pub(super) fn triangulate(pts: &[[f64; 3]]) -> Result<super::TetsAndNeighbours, 
         free: Vec::new(),
         mark: Vec::with_capacity(7 * pts.len() + 16),
         generation: 0,
-        rng: SplitMix(0xD1B5_4A32_D192_ED03),
+        rng: StdRng::seed_from_u64(0xD1B5_4A32_D192_ED03),
         last: 0,
         stack: Vec::new(),
         cavity: Vec::new(),

@@ -7,6 +7,10 @@
 //! memory it touches is hot. The shuffle uses a fixed seed: the order, and
 //! so the output on degenerate input, is a function of the input alone.
 
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand::seq::SliceRandom;
+
 /// Bits per axis of the Hilbert key (3 × 21 = 63 bits).
 const BITS: u32 = 21;
 
@@ -16,30 +20,6 @@ const RATIO_DEN: usize = 8;
 
 /// Below this many points a round is not split further.
 const SMALLEST_ROUND: usize = 32;
-
-/// A small deterministic generator (SplitMix64); quality is irrelevant
-/// here, only reproducibility.
-#[derive(Clone, Debug)]
-pub(super) struct SplitMix(pub u64);
-
-impl SplitMix {
-    /// The next 64 pseudo-random bits.
-    #[inline]
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// A value in `0..n` (`n > 0`), slightly biased for huge `n`, which
-    /// does not matter for a shuffle of this purpose.
-    #[inline]
-    fn below(&mut self, n: usize) -> usize {
-        ((self.next_u64() >> 32) as usize * n) >> 32
-    }
-}
 
 /// The index along a 3D Hilbert curve of a point with integer coordinates
 /// below `2^BITS` (Skilling 2004, "Programming the Hilbert curve").
@@ -117,11 +97,11 @@ pub(super) fn brio(points: &[[f64; 3]]) -> Vec<u32> {
     let n = points.len();
     let keys = hilbert_keys(points);
     let mut order: Vec<u32> = (0..n as u32).collect();
-    let mut rng = SplitMix(0x5EED_DE1A_0A1E_3D00 ^ n as u64);
-    // Fisher–Yates
-    for i in (1..n).rev() {
-        order.swap(i, rng.below(i + 1));
-    }
+    // StdRng's stream is reproducible for the rand version Cargo.lock pins
+    // (rand documents it as not portable across versions): the order, and
+    // so the tetrahedralisation of a cospherical lattice, is fixed by it.
+    let mut rng = StdRng::seed_from_u64(0x5EED_DE1A_0A1E_3D00 ^ n as u64);
+    order.shuffle(&mut rng);
     let mut end = n;
     while end > 0 {
         let start = if end <= SMALLEST_ROUND {
