@@ -23,7 +23,8 @@
 //!
 //! 1. **Neighbours.** The exact `k` nearest neighbours `N(i)` of every point
 //!    (the point itself excluded; ties broken by index): brute force for
-//!    small sets, a median-split k-d tree otherwise.
+//!    small sets, rstar's R*-tree otherwise (its candidates re-ranked by
+//!    `(distance², index)`, so that ties are broken as by brute force).
 //! 2. **Local Gram.** `X_i` is the `k × D` matrix of the offsets
 //!    `x_j − x_i`, `j ∈ N(i)`; `G_i = X_i X_iᵀ` is eigen-decomposed (faer's
 //!    self-adjoint eigen-solver, as every eigenproblem here), eigenvalues `λ_1 ≥ … ≥ λ_k` and orthonormal eigenvectors `V_i`

@@ -1,17 +1,17 @@
 //! The exact `k` nearest neighbours of every point (step 1 of the module
-//! doc: brute force for small sets, a median-split k-d tree otherwise, ties
-//! broken by index), and the checks on them: coincident points and a
+//! doc: brute force for small sets, rstar's R*-tree otherwise, ties broken
+//! by index), and the checks on them: coincident points and a
 //! disconnected neighbourhood graph are errors, not degenerate embeddings.
+
+use rstar::primitives::GeomWithData;
+use rstar::{Point, RTree};
 
 use super::EmbeddingError;
 
 /// Up to this many points the neighbours are found by brute force, above it
-/// by a k-d tree (measured crossover: equal at 64 points, 0.05 ms; the tree
-/// is 1.5× faster at 128, 9× at 2048).
+/// by an R*-tree (the crossover measured for the k-d tree this module once
+/// had; both are exact, so it only moves the time).
 const BRUTE_FORCE_MAX_POINTS: usize = 64;
-
-/// Largest leaf of the k-d tree.
-const KD_LEAF_SIZE: usize = 12;
 
 #[inline]
 pub(super) fn dist2<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
@@ -51,7 +51,7 @@ pub(super) fn k_nearest_neighbours<const D: usize>(
     if points.len() <= BRUTE_FORCE_MAX_POINTS {
         knn_brute(points, k)
     } else {
-        knn_kdtree(points, k)
+        knn_rtree(points, k)
     }
 }
 
@@ -71,119 +71,65 @@ pub(super) fn knn_brute<const D: usize>(points: &[[f64; D]], k: usize) -> (Vec<u
     (idx, d2)
 }
 
-#[derive(Clone, Copy)]
-struct KdNode {
-    start: usize,
-    end: usize,
-    /// Split axis, or `usize::MAX` for a leaf.
-    axis: usize,
-    split: f64,
-    left: usize,
-    right: usize,
-}
+/// A point of `ℝᴰ` as rstar sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Coords<const D: usize>([f64; D]);
 
-struct KdTree {
-    perm: Vec<usize>,
-    nodes: Vec<KdNode>,
-}
+impl<const D: usize> Point for Coords<D> {
+    type Scalar = f64;
+    const DIMENSIONS: usize = D;
 
-impl KdTree {
-    fn new<const D: usize>(points: &[[f64; D]]) -> Self {
-        let mut tree = KdTree {
-            perm: (0..points.len()).collect(),
-            nodes: Vec::new(),
-        };
-        tree.build(points, 0, points.len());
-        tree
+    fn generate(mut generator: impl FnMut(usize) -> f64) -> Self {
+        Coords(std::array::from_fn(&mut generator))
     }
 
-    fn build<const D: usize>(&mut self, points: &[[f64; D]], start: usize, end: usize) -> usize {
-        let id = self.nodes.len();
-        self.nodes.push(KdNode {
-            start,
-            end,
-            axis: usize::MAX,
-            split: 0.0,
-            left: 0,
-            right: 0,
-        });
-        if end - start <= KD_LEAF_SIZE {
-            return id;
-        }
-        let mut lo = [f64::INFINITY; D];
-        let mut hi = [f64::NEG_INFINITY; D];
-        for &p in &self.perm[start..end] {
-            for c in 0..D {
-                lo[c] = lo[c].min(points[p][c]);
-                hi[c] = hi[c].max(points[p][c]);
-            }
-        }
-        let axis = (0..D)
-            .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
-            .unwrap_or(0);
-        if hi[axis] <= lo[axis] {
-            return id; // all points coincide: keep as a (large) leaf
-        }
-        let mid = start + (end - start) / 2;
-        self.perm[start..end].select_nth_unstable_by(mid - start, |&a, &b| {
-            points[a][axis].total_cmp(&points[b][axis])
-        });
-        let split = points[self.perm[mid]][axis];
-        let left = self.build(points, start, mid);
-        let right = self.build(points, mid, end);
-        self.nodes[id] = KdNode {
-            start,
-            end,
-            axis,
-            split,
-            left,
-            right,
-        };
-        id
+    fn nth(&self, index: usize) -> f64 {
+        self.0[index]
     }
 
-    fn search<const D: usize>(
-        &self,
-        points: &[[f64; D]],
-        node: usize,
-        q: &[f64; D],
-        skip: usize,
-        best_d: &mut [f64],
-        best_i: &mut [usize],
-    ) {
-        let nd = self.nodes[node];
-        if nd.axis == usize::MAX {
-            for &j in &self.perm[nd.start..nd.end] {
-                if j != skip {
-                    push_candidate(best_d, best_i, dist2(q, &points[j]), j);
-                }
-            }
-            return;
-        }
-        // Left holds coordinates <= split, right >= split.
-        let diff = q[nd.axis] - nd.split;
-        let (first, second) = if diff < 0.0 {
-            (nd.left, nd.right)
-        } else {
-            (nd.right, nd.left)
-        };
-        self.search(points, first, q, skip, best_d, best_i);
-        if diff * diff <= best_d[best_d.len() - 1] {
-            self.search(points, second, q, skip, best_d, best_i);
-        }
+    fn nth_mut(&mut self, index: usize) -> &mut f64 {
+        &mut self.0[index]
     }
 }
 
-pub(super) fn knn_kdtree<const D: usize>(points: &[[f64; D]], k: usize) -> (Vec<usize>, Vec<f64>) {
+/// The exact neighbours from an R*-tree (rstar), the same as
+/// [`knn_brute`]'s bit for bit. The tree yields points by increasing
+/// distance but orders ties its own way, so every point up to a hair
+/// (`1e-12` relative) beyond the `k`-th distance is taken, and the
+/// candidates are ranked by `(dist2, index)` with [`dist2`] itself.
+pub(super) fn knn_rtree<const D: usize>(points: &[[f64; D]], k: usize) -> (Vec<usize>, Vec<f64>) {
     let n = points.len();
-    let tree = KdTree::new(points);
+    let tree = RTree::bulk_load(
+        points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| GeomWithData::new(Coords(*p), i))
+            .collect(),
+    );
     let mut idx = vec![usize::MAX; n * k];
     let mut d2 = vec![f64::INFINITY; n * k];
-    // Query in tree order: consecutive queries touch the same leaves.
-    for &i in &tree.perm {
-        let bi = &mut idx[i * k..(i + 1) * k];
-        let bd = &mut d2[i * k..(i + 1) * k];
-        tree.search(points, 0, &points[i], i, bd, bi);
+    let mut candidates: Vec<(f64, usize)> = Vec::with_capacity(2 * k);
+    for i in 0..n {
+        candidates.clear();
+        let mut reach = f64::INFINITY;
+        for (item, tree_d2) in tree.nearest_neighbor_iter_with_distance_2(&Coords(points[i])) {
+            if tree_d2 > reach {
+                break;
+            }
+            let j = item.data;
+            if j == i {
+                continue;
+            }
+            candidates.push((dist2(&points[i], &points[j]), j));
+            if candidates.len() == k {
+                reach = tree_d2 * (1.0 + 1e-12);
+            }
+        }
+        candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for (a, &(d, j)) in candidates.iter().take(k).enumerate() {
+            idx[i * k + a] = j;
+            d2[i * k + a] = d;
+        }
     }
     (idx, d2)
 }

@@ -1,4 +1,4 @@
-use super::neighbours::{knn_brute, knn_kdtree};
+use super::neighbours::{knn_brute, knn_rtree};
 use super::*;
 use approx::abs_diff_eq;
 use faer::{Mat, Side};
@@ -429,7 +429,7 @@ fn err<const D: usize>(points: &[[f64; D]], k: usize, o: &MlleOptions) -> Embedd
 // ----- neighbours ------------------------------------------------------
 
 #[test]
-fn kd_tree_neighbours_equal_brute_force_including_ties() {
+fn tree_neighbours_equal_brute_force_including_ties() {
     let mut rng = StdRng::seed_from_u64(11);
     let random: Vec<[f64; 3]> = (0..3000)
         .map(|_| {
@@ -447,13 +447,13 @@ fn kd_tree_neighbours_equal_brute_force_including_ties() {
     for pts in [&random, &lattice] {
         for k in [1, 8, 20] {
             let (bi, bd) = knn_brute(pts, k);
-            let (ti, td) = knn_kdtree(pts, k);
+            let (ti, td) = knn_rtree(pts, k);
             assert_eq!(bi, ti, "k = {k}: neighbour indices differ");
             assert_eq!(bd, td, "k = {k}: distances differ");
         }
     }
     // Sorted nearest first, self excluded.
-    let (ti, td) = knn_kdtree(&lattice, 8);
+    let (ti, td) = knn_rtree(&lattice, 8);
     for i in 0..lattice.len() {
         assert!(!ti[i * 8..(i + 1) * 8].contains(&i));
         assert!(td[i * 8..(i + 1) * 8].windows(2).all(|w| w[0] <= w[1]));
@@ -727,7 +727,7 @@ fn local_path_timing() {
     }
 }
 
-/// Timing of brute force vs k-d tree (run with `--ignored --nocapture`).
+/// Timing of brute force vs the R*-tree (run with `--ignored --nocapture`).
 #[test]
 #[ignore]
 fn knn_crossover_timing() {
@@ -743,7 +743,7 @@ fn knn_crossover_timing() {
         let brute = t.elapsed().as_secs_f64() / reps as f64 * 1e3;
         let t = Instant::now();
         for _ in 0..reps {
-            std::hint::black_box(knn_kdtree(p, 8));
+            std::hint::black_box(knn_rtree(p, 8));
         }
         let tree = t.elapsed().as_secs_f64() / reps as f64 * 1e3;
         println!("| {n} | {brute:.4} | {tree:.4} |");
@@ -912,7 +912,7 @@ fn duplicate_points_are_rejected() {
         "{e:?}"
     );
     assert!(e.to_string().contains("points 40 and 100 coincide"), "{e}");
-    // Also on the k-d tree path (n > 64) and with a near-duplicate.
+    // Also on the R*-tree path (n > 64) and with a near-duplicate.
     let (mut q, _, _) = half_cylinder(30, 20, 2);
     q[5] = [q[500][0] + 1e-14, q[500][1], q[500][2]];
     assert!(matches!(
