@@ -381,18 +381,20 @@ impl Unfiltered {
 mod tests {
     use super::*;
     use crate::topology::{DEFAULT_TOL_R, Topology, cells};
+    use rand::rngs::StdRng;
+    use rand::{Rng as _, SeedableRng};
 
-    /// A splitmix64 stream, uniform in `[-h, h)`.
-    struct Rng(u64);
+    /// rand's StdRng (reproducible for the version Cargo.lock pins),
+    /// uniform in `[-h, h)`.
+    struct Rng(StdRng);
 
     impl Rng {
+        fn new(seed: u64) -> Self {
+            Rng(StdRng::seed_from_u64(seed))
+        }
+
         fn symmetric(&mut self, h: f64) -> f64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            h * (2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0)
+            self.0.random_range(-h..h)
         }
     }
 
@@ -407,7 +409,7 @@ mod tests {
         let (mut adopted, mut kept_by_hysteresis) = (0, 0);
         for seed in 0..12u64 {
             for excess in [0.0, 0.3] {
-                let mut rng = Rng(300 + seed);
+                let mut rng = Rng::new(300 + seed);
                 let mut pts: Vec<[f64; 2]> = (0..80)
                     .map(|k| {
                         [
@@ -464,7 +466,7 @@ mod tests {
     fn repairs_equal_the_delaunay_triangulation() {
         let (mut changed, mut repaired, mut hull_changes) = (0, 0, 0);
         for seed in 0..16u64 {
-            let mut rng = Rng(seed);
+            let mut rng = Rng::new(seed);
             let mut pts: Vec<[f64; 2]> = if seed % 4 == 3 {
                 (0..120)
                     .map(|_| [rng.symmetric(5.0), rng.symmetric(5.0)])
