@@ -1,3 +1,4 @@
+// Kept by hand: the shift-invert subspace iteration around faer's sparse Cholesky; every dense eigenproblem is faer's.
 //! The two bottom eigenvectors of `Φ` in `1⊥` (step 7 of the module doc):
 //! a dense self-adjoint eigen-decomposition for small sets, shift-invert
 //! block subspace iteration with a sparse Cholesky factorisation otherwise.

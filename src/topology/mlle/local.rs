@@ -1,3 +1,4 @@
+// Kept by hand: the Householder QR that completes a few singular vectors to an orthonormal basis, a dozen lines on the points' shared scratch (no allocation per point).
 //! The local fits of MLLE (steps 2–5 of the module doc): the eigenbasis of
 //! each point's local Gram matrix, its regularised weights, the size of its
 //! almost-null space and the block `Ŵ_i Ŵ_iᵀ` it adds to `Φ`.

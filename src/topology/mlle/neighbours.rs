@@ -1,3 +1,4 @@
+// Kept by hand: the brute-force search (the reference, and faster below 64 points) and a 20-line union-find no dependency does better.
 //! The exact `k` nearest neighbours of every point (step 1 of the module
 //! doc: brute force for small sets, rstar's R*-tree otherwise, ties broken
 //! by index), and the checks on them: coincident points and a
