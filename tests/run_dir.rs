@@ -250,26 +250,28 @@ fn started_run(args: &[&str], dir: &Path, lines: usize) -> std::process::Child {
     child
 }
 
-#[test]
-fn sigint_finishes_the_step_and_says_interrupted() {
-    let dir = scratch("sigint");
-    // a few steps, then Ctrl-C
+/// `kill -SIGNAL` a few steps into a run of s7-large: it finishes the step
+/// in progress, says so, writes its folder as `interrupted` with every
+/// completed step and releases it (exit code 130).
+fn a_signal_finishes_the_step_and_says_interrupted(signal: &str) {
+    let dir = scratch(&format!("sig{signal}"));
+    // a few steps, then the signal
     let child = started_run(&["run", "s7-large"], &dir, 4);
     let pid = child.id().to_string();
     assert!(
         Command::new("kill")
-            .args(["-INT", &pid])
+            .args([&format!("-{signal}"), &pid])
             .status()
             .unwrap()
             .success()
     );
     let output = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(130), "{stderr}");
+    assert_eq!(output.status.code(), Some(130), "SIG{signal}: {stderr}");
     assert!(stderr.contains("interrupted after step"), "{stderr}");
     let m = manifest(&dir);
     let step = m.interrupted_after_step.unwrap();
-    eprintln!("interrupted after step {step}: {stderr}");
+    eprintln!("SIG{signal}: interrupted after step {step}: {stderr}");
     assert_eq!(m.status, "interrupted");
     let rows = std::fs::read_to_string(dir.join("series.csv"))
         .unwrap()
@@ -279,7 +281,21 @@ fn sigint_finishes_the_step_and_says_interrupted() {
     assert_eq!(rows, step, "every completed step, nothing after");
     assert_eq!(frames(&dir), step);
     assert!(step < builtin("s7-large").unwrap().steps());
+    assert!(!dir.join(LOCK_FILE).exists(), "the folder is released");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sigint_finishes_the_step_and_says_interrupted() {
+    a_signal_finishes_the_step_and_says_interrupted("INT");
+}
+
+/// SIGTERM (what Slurm and most schedulers send first) and SIGHUP (a
+/// closed terminal) are Ctrl-C.
+#[test]
+fn sigterm_and_sighup_finish_the_step_as_sigint_does() {
+    a_signal_finishes_the_step_and_says_interrupted("TERM");
+    a_signal_finishes_the_step_and_says_interrupted("HUP");
 }
 
 /// A second SIGINT right after the first (GNU `timeout -s INT` signals
@@ -582,4 +598,112 @@ fn the_summary_splits_the_remodel_stages_time_and_gives_the_peak_memory() {
     assert!(!json.contains("remodel_stages"), "{json}");
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&plain);
+}
+
+/// A run removes only the files its previous run's manifest lists: a
+/// folder of a user's files named like a run's outputs is refused, every
+/// file intact; a file added to a run's folder afterwards is refused as
+/// well (a run owns its folder: it does not share it without `--force`),
+/// and `--force` runs there leaving the file alone.
+#[test]
+fn a_users_files_are_never_deleted_without_force() {
+    let run = |dir: &Path, extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_monolayer"))
+            .args(["run", "s5", "--set", "loading.steps=2", "--out"])
+            .arg(dir)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let users = scratch("users-files");
+    std::fs::create_dir_all(&users).unwrap();
+    let mine = ["holiday.png", "figure.svg", "series.csv", "summary.json"];
+    for name in mine {
+        std::fs::write(users.join(name), format!("the user's {name}")).unwrap();
+    }
+    let out = run(&users, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("holiday.png") && err.contains("--force"),
+        "{err}"
+    );
+    for name in mine {
+        let text = std::fs::read_to_string(users.join(name));
+        assert_eq!(text.unwrap(), format!("the user's {name}"), "{name}");
+    }
+    assert_eq!(std::fs::read_dir(&users).unwrap().count(), mine.len());
+
+    let dir = scratch("users-shot");
+    assert!(run(&dir, &[]).status.success());
+    std::fs::write(dir.join("shot.png"), "the user's picture").unwrap();
+    let out = run(&dir, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(err.contains("shot.png") && err.contains("--force"), "{err}");
+    assert_eq!(
+        manifest(&dir).status,
+        "complete",
+        "a refused run changes nothing"
+    );
+    let out = run(&dir, &["--force"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m = manifest(&dir);
+    assert!(!m.files.contains(&"shot.png".to_string()), "{m:?}");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("shot.png")).unwrap(),
+        "the user's picture"
+    );
+    // still not the run's: the next run refuses it again
+    assert!(!run(&dir, &[]).status.success());
+    let _ = (
+        std::fs::remove_dir_all(&users),
+        std::fs::remove_dir_all(&dir),
+    );
+}
+
+/// Many runs starting at once in one folder — a new one, or one whose lock
+/// a killed run left: exactly one takes it, every other is refused as the
+/// folder in use (never a raw error of the lock file, never two holding
+/// it).
+#[test]
+fn simultaneous_starts_are_one_run_and_refusals_in_use() {
+    use monolayer::output::RunDir;
+    let threads = 12;
+    for round in 0..40 {
+        let dir = scratch(&format!("race-{round}"));
+        if round % 2 == 1 {
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(dir.join(LOCK_FILE), "4194304\n").unwrap();
+        }
+        let barrier = std::sync::Barrier::new(threads);
+        let results: Vec<Result<RunDir, RunDirError>> = std::thread::scope(|s| {
+            let started: Vec<_> = (0..threads)
+                .map(|_| {
+                    s.spawn(|| {
+                        barrier.wait();
+                        RunDir::open(&dir, "s5", "", false)
+                    })
+                })
+                .collect();
+            started.into_iter().map(|t| t.join().unwrap()).collect()
+        });
+        let held = results.iter().filter(|r| r.is_ok()).count();
+        for r in &results {
+            if let Err(e) = r {
+                assert!(
+                    matches!(e, RunDirError::Locked { .. }),
+                    "round {round}: {e}"
+                );
+                assert!(e.to_string().contains("in use"), "{e}");
+            }
+        }
+        assert_eq!(held, 1, "round {round}: {held} runs hold the folder");
+        drop(results);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -1,10 +1,11 @@
 //! S1 of the source study: cell-centred extension of a 45-node rectangle
 //! under a ramped end force, on a frozen or a Delaunay-updated topology.
 
-use super::stretch::{Remodel, SceneError};
 use crate::dofs::Constraints;
 use crate::model::{ElementSet, Model, SetHandle};
-use crate::pipeline::{self, Hooks, Protocol, Remodelling, Simulation, Solved, StepObserver};
+use crate::pipeline::{
+    self, Hooks, Protocol, Remodel, Remodelling, SceneError, Simulation, Solved, StepObserver,
+};
 use crate::remodel::RestPolicy;
 use crate::solver::NewtonOptions;
 use crate::system::SetupError;
@@ -242,4 +243,59 @@ pub fn run_extension_with_hooks<H: Hooks + ?Sized, O: StepObserver<ExtensionStep
     observe: &mut O,
 ) -> Result<Vec<ExtensionStep>, SceneError> {
     pipeline::run(&mut ExtensionProtocol::new(scene), hooks, observe).map(|r| r.steps)
+}
+
+impl super::kind::SceneKind for Extension {
+    fn table(&self) -> &'static str {
+        "force"
+    }
+
+    /// An extension checks its parameters as it builds (nothing before).
+    fn validate(&self) -> Result<(), SceneError> {
+        Ok(())
+    }
+
+    fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn describe(&self) -> String {
+        format!("end force ramped to {}", self.force)
+    }
+
+    fn remodels(&self) -> bool {
+        self.remodel
+    }
+
+    fn nodes(&self) -> usize {
+        self.nx
+            .saturating_add(1)
+            .saturating_mul(self.ny.saturating_add(1))
+    }
+
+    fn prepare(&self) -> Result<super::kind::Prepared, SceneError> {
+        super::kind::prepared(ExtensionProtocol::new(self), |t| t.nodes.len())
+    }
+
+    fn run_with_hooks(&self, hooks: &mut dyn pipeline::SceneHooks) -> Result<(), SceneError> {
+        run_extension_with_hooks(self, hooks, &mut ()).map(|_| ())
+    }
+
+    fn write_template(&self, w: &mut dyn super::kind::TemplateWriter) -> Result<(), String> {
+        w.table("geometry");
+        w.int("grid", self.nx);
+        w.int("grid_y", self.ny);
+        w.float("amplitude", self.amplitude);
+        w.int("seed", self.seed as usize);
+        w.cell_centred(self.k);
+        w.table("force");
+        w.float("total", self.force);
+        w.int("steps", self.steps);
+        if self.remodel {
+            w.table("remodel");
+            w.string("policy", "refresh");
+            w.string("map", "none");
+        }
+        Ok(())
+    }
 }
