@@ -15,6 +15,7 @@ mod linear;
 pub mod modes;
 mod newton;
 mod problem;
+mod report;
 mod trust_region;
 
 pub use convergence::{ConvergenceTest, ForceScale, Progress, Tolerances, Verdict};
@@ -27,8 +28,9 @@ pub use linear::{
 };
 pub use modes::{ModeError, ModePenalty, Penalised, PenalisedSolver, SoftModes, soft_modes};
 pub use newton::{
-    Iteration, MODIFIED_CONTRACTION, MODIFIED_FROM_UNKNOWNS, Newton, NewtonOptions, NewtonReport,
-    Observer, RESOLVED, ROUND_OFF, SolveError, Stop, newton,
+    MODIFIED_CONTRACTION, MODIFIED_FROM_UNKNOWNS, Newton, NewtonOptions, RESOLVED, ROUND_OFF,
+    newton,
 };
 pub use problem::Problem;
+pub use report::{Iteration, NewtonReport, Observer, SolveError, Stop};
 pub use trust_region::TrustRegion;
