@@ -39,7 +39,8 @@ pub trait LineSearch {
     fn min_step(&self) -> f64;
 }
 
-fn step_to(trial: &mut [f64], x: &[f64], delta: &[f64], alpha: f64) {
+/// `trial = x + α δ`.
+pub(super) fn step_to(trial: &mut [f64], x: &[f64], delta: &[f64], alpha: f64) {
     trial
         .iter_mut()
         .zip(x.iter().zip(delta))

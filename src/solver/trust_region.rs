@@ -26,6 +26,7 @@
 //! `(K + μ I) p = −g`, the model's decrease `−gᵀp − ½ pᵀK p` is
 //! `½ (−gᵀp + μ ‖p‖²)`.
 
+use super::line_search::step_to;
 use super::linear::LinearSolver;
 use super::problem::Problem;
 
@@ -184,11 +185,7 @@ pub(super) fn step<P: Problem + ?Sized, L: LinearSolver>(
     radius.indefinite = false;
     for _ in 0..tr.max_trials {
         let mu = radius.relative * scale;
-        shifted.clear();
-        shifted.extend_from_slice(values);
-        for &p in diagonal.iter() {
-            shifted[p] += mu;
-        }
+        shift_into(shifted, values, diagonal, mu);
         factorizations += 1;
         if !linear.factorize_definite(shifted, diagonal) {
             radius.indefinite = true;
@@ -203,10 +200,7 @@ pub(super) fn step<P: Problem + ?Sized, L: LinearSolver>(
         let step_norm = delta.iter().map(|d| d * d).sum::<f64>().sqrt();
         let slope: f64 = g.iter().zip(delta.iter()).map(|(a, b)| a * b).sum();
         let predicted = 0.5 * (-slope + mu * step_norm * step_norm);
-        trial
-            .iter_mut()
-            .zip(x.iter().zip(delta.iter()))
-            .for_each(|(t, (xi, di))| *t = xi + di);
+        step_to(trial, x, delta, 1.0);
         let e = problem.energy(trial);
         let usable = step_norm.is_finite() && predicted.is_finite() && e.is_finite();
         if usable && e <= energy - tr.eta * predicted + slack {
@@ -241,6 +235,15 @@ pub(super) fn step<P: Problem + ?Sized, L: LinearSolver>(
     })
 }
 
+/// `shifted = K + μ I` for the lower-triangle `values` of `K`.
+fn shift_into(shifted: &mut Vec<f64>, values: &[f64], diagonal: &[usize], mu: f64) {
+    shifted.clear();
+    shifted.extend_from_slice(values);
+    for &p in diagonal {
+        shifted[p] += mu;
+    }
+}
+
 /// Factorises `K + μ I` for the first `μ` of `first · 4^k` (`k` from 0)
 /// that makes it positive definite, `shifted` the work space; that `μ`, or
 /// `None` when none up to `4⁶⁴` times `first` does.
@@ -253,11 +256,7 @@ fn shift_until_definite<L: LinearSolver>(
 ) -> Option<f64> {
     let mut mu = first;
     for _ in 0..64 {
-        shifted.clear();
-        shifted.extend_from_slice(values);
-        for &p in diagonal {
-            shifted[p] += mu;
-        }
+        shift_into(shifted, values, diagonal, mu);
         if linear.factorize_definite(shifted, diagonal) {
             return Some(mu);
         }
@@ -334,10 +333,7 @@ pub(super) fn escape<P: Problem + ?Sized, L: LinearSolver>(
     let mut tau = 10.0 * (2.0 * (slack + f64::MIN_POSITIVE) / -lambda).sqrt();
     let (mut best, mut best_energy) = (0.0, energy - slack);
     for _ in 0..64 {
-        trial
-            .iter_mut()
-            .zip(x.iter().zip(&d))
-            .for_each(|(t, (xi, di))| *t = xi + tau * di);
+        step_to(trial, x, &d, tau);
         let e = problem.energy(trial);
         if !(e.is_finite() && e < best_energy) {
             break;
@@ -348,10 +344,7 @@ pub(super) fn escape<P: Problem + ?Sized, L: LinearSolver>(
     if best == 0.0 {
         return None;
     }
-    trial
-        .iter_mut()
-        .zip(x.iter().zip(&d))
-        .for_each(|(t, (xi, di))| *t = xi + best * di);
+    step_to(trial, x, &d, best);
     Some(NegativeCurvature { step_norm: best })
 }
 
