@@ -832,3 +832,31 @@ fn too_many_centres_name_the_nodes_file() {
     );
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// `newton.trust_region = true` gives the trust region in place of the
+/// line search; absent, a scene keeps the line search; a template writes
+/// it back.
+#[test]
+fn the_trust_region_is_a_scene_key() {
+    let set = |a: &str| monolayer::scene_file::Override::parse(a).unwrap();
+    let Scene::Stretch(plain) = monolayer::run::builtin_with("s5", &[]).unwrap() else {
+        panic!("not a stretch")
+    };
+    assert_eq!(plain.newton.trust_region, None);
+    let Scene::Stretch(s) =
+        monolayer::run::builtin_with("s5", &[set("newton.trust_region=true")]).unwrap()
+    else {
+        panic!("not a stretch")
+    };
+    assert_eq!(
+        s.newton.trust_region,
+        Some(monolayer::solver::TrustRegion::default())
+    );
+    let text = monolayer::scene_file::template(&Scene::Stretch(s.clone()), "t").unwrap();
+    assert!(
+        text.lines().any(|l| l.starts_with("trust_region = true")),
+        "{text}"
+    );
+    let back = monolayer::scene_file::parse_with(&text, "t.toml", &[]).unwrap();
+    assert_eq!(back, Scene::Stretch(s));
+}

@@ -119,6 +119,7 @@ pub(super) struct NewtonRaw {
     pub(super) min_step: Option<F>,
     pub(super) keep_factorization: Option<F>,
     pub(super) keep_factorization_from: Option<I>,
+    pub(super) trust_region: Option<bool>,
     pub(super) criterion: Option<S>,
     pub(super) relative: Option<bool>,
 }

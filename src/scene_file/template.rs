@@ -287,5 +287,9 @@ impl TemplateWriter for Writer {
             0 => self.line("keep_factorization_from", "5000".into(), true),
             k => self.int("keep_factorization_from", k),
         }
+        match n.trust_region {
+            Some(_) => self.bool("trust_region", true),
+            None => self.line("trust_region", "true".into(), true),
+        }
     }
 }

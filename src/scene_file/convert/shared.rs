@@ -10,7 +10,7 @@ use crate::remodel::{Criterion, MapVariant, Prior, Regularisation};
 use crate::scene_file::SceneFileError;
 use crate::scene_file::context::Context;
 use crate::scene_file::raw::{BranchRaw, F, NewtonRaw, RemodelRaw};
-use crate::solver::{Armijo, ForceScale, NewtonOptions, Tolerances};
+use crate::solver::{Armijo, ForceScale, NewtonOptions, Tolerances, TrustRegion};
 use crate::tissue::Branch;
 use monolayer_elements::law::{LawError, Material};
 use toml::Spanned;
@@ -265,7 +265,10 @@ impl NewtonRaw {
                 Some(v) => cx.count("newton.keep_factorization_from", v, 0)?,
                 None => 0,
             },
-            trust_region: None,
+            trust_region: self
+                .trust_region
+                .unwrap_or(false)
+                .then(TrustRegion::default),
         })
     }
 }
