@@ -499,8 +499,8 @@ where
                 &values,
                 &mut trial,
                 &mut scratch,
+                &mut factorizations,
             );
-            factorizations += 1;
             if let Some(step) = escaped {
                 (it.step_norm, it.step_length) = (step.step_norm, 1.0);
                 observer.iteration(&it);

@@ -245,18 +245,21 @@ fn shift_into(shifted: &mut Vec<f64>, values: &[f64], diagonal: &[usize], mu: f6
 }
 
 /// Factorises `K + μ I` for the first `μ` of `first · 4^k` (`k` from 0)
-/// that makes it positive definite, `shifted` the work space; that `μ`, or
-/// `None` when none up to `4⁶⁴` times `first` does.
+/// that makes it positive definite, `shifted` the work space, counting
+/// the factorisations in `factorizations`; that `μ`, or `None` when none
+/// up to `4⁶⁴` times `first` does.
 fn shift_until_definite<L: LinearSolver>(
     linear: &mut L,
     values: &[f64],
     diagonal: &[usize],
     first: f64,
     shifted: &mut Vec<f64>,
+    factorizations: &mut usize,
 ) -> Option<f64> {
     let mut mu = first;
     for _ in 0..64 {
         shift_into(shifted, values, diagonal, mu);
+        *factorizations += 1;
         if linear.factorize_definite(shifted, diagonal) {
             return Some(mu);
         }
@@ -278,7 +281,8 @@ fn shift_until_definite<L: LinearSolver>(
 /// quotient `λ = dᵀK d` is below `−10⁻⁸ tr K / n`, pointed downhill
 /// (`gᵀd ≤ 0`), and followed by doubling `τ` in `x + τ d` from the length
 /// whose predicted decrease `½ |λ| τ²` clears the energy's round-off, while
-/// the energy falls.
+/// the energy falls. The factorisations it makes are added to
+/// `factorizations`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn escape<P: Problem + ?Sized, L: LinearSolver>(
     tr: &TrustRegion,
@@ -290,15 +294,18 @@ pub(super) fn escape<P: Problem + ?Sized, L: LinearSolver>(
     values: &[f64],
     trial: &mut [f64],
     scratch: &mut Scratch,
+    factorizations: &mut usize,
 ) -> Option<NegativeCurvature> {
     let Scratch { shifted, diagonal } = scratch;
     diagonal.clear();
     diagonal.extend_from_slice(problem.diagonal());
+    *factorizations += 1;
     if linear.factorize_definite(values, diagonal) {
         return None;
     }
     let scale = scale(values, diagonal);
-    shift_until_definite(linear, values, diagonal, tr.initial * scale, shifted)?;
+    let first = tr.initial * scale;
+    shift_until_definite(linear, values, diagonal, first, shifted, factorizations)?;
     let n = x.len();
     // a start with a component on every eigenvector, whatever the geometry
     let mut d: Vec<f64> = (0..n)
