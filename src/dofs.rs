@@ -142,6 +142,24 @@ impl DofMap {
         std::array::from_fn(|c| u[first + c])
     }
 
+    /// The diagonal of the bounding box of the nodes at `u` (0 without
+    /// nodes): the model's size wherever it lies, for steps and scales
+    /// that must not depend on the origin.
+    pub fn extent(&self, u: &[f64]) -> f64 {
+        let mut spread = 0.0;
+        for c in 0..self.dim() {
+            let (lo, hi) = (0..self.n_nodes())
+                .map(|i| u[self.node(i, c)])
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                    (l.min(x), h.max(x))
+                });
+            if hi >= lo {
+                spread += (hi - lo) * (hi - lo);
+            }
+        }
+        spread.sqrt()
+    }
+
     /// Number of nodes.
     pub fn n_nodes(&self) -> usize {
         self.n_nodes

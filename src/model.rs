@@ -307,6 +307,9 @@ pub trait ElementGroup: Send + Sync {
     /// Number of elements.
     fn len(&self) -> usize;
 
+    /// Whether its elements are external loads ([`Element::IS_LOAD`]).
+    fn is_load(&self) -> bool;
+
     /// Whether the set is empty.
     fn is_empty(&self) -> bool {
         self.len() == 0
@@ -368,6 +371,10 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
 
     fn len(&self) -> usize {
         self.elements.len()
+    }
+
+    fn is_load(&self) -> bool {
+        E::IS_LOAD
     }
 
     #[inline]

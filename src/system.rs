@@ -573,9 +573,10 @@ impl System {
             .assemble(&self.model, start, &mut imbalance, None, Some(&mut values));
         // the free DOFs' forces when the constrained ones move by
         // ±h Δu_p: their difference over 2h is K_fp Δu_p to O(h²); the
-        // move is ~ε^(1/3) of the model's reach (its largest coordinate or
-        // the increment), in whatever units the model has
-        let reach = start.iter().fold(size, |m, x| m.max(x.abs()));
+        // move is ~ε^(1/3) of the model's reach (the diagonal of its
+        // nodes' bounding box, or the increment), in whatever units the
+        // model has — where it lies does not matter
+        let reach = self.model.dofs().extent(start).max(size);
         let h = DIFFERENCE_STEP * reach / size;
         let along = |sign: f64| -> Vec<f64> {
             let moved: Vec<f64> = start
@@ -681,11 +682,23 @@ pub struct ModelProblem<'a> {
     g: Vec<f64>,
     gross: Vec<f64>,
     force_scale: Option<f64>,
+    load_scale: f64,
 }
 
 impl<'a> ModelProblem<'a> {
     /// The problem at the global state `u` (prescribed DOFs keep theirs).
     pub fn new(model: &'a Model, assembler: &'a Assembler, u: &[f64]) -> Self {
+        let groups = model.groups();
+        let load_scale = if groups.iter().any(|g| g.is_load()) {
+            let loads = crate::assembly::residual_of(model, u, |k| groups[k].is_load());
+            let free = assembler.free().global();
+            free.iter()
+                .map(|&d| loads[d as usize].powi(2))
+                .sum::<f64>()
+                .sqrt()
+        } else {
+            0.0
+        };
         Self {
             model,
             assembler,
@@ -693,6 +706,7 @@ impl<'a> ModelProblem<'a> {
             g: vec![0.0; u.len()],
             gross: vec![0.0; u.len()],
             force_scale: None,
+            load_scale,
         }
     }
 
@@ -749,5 +763,9 @@ impl Problem for ModelProblem<'_> {
 
     fn force_scale(&self) -> Option<f64> {
         self.force_scale
+    }
+
+    fn load_scale(&self) -> Option<f64> {
+        Some(self.load_scale)
     }
 }

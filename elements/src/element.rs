@@ -27,6 +27,15 @@ pub enum EvalPath {
 /// The trait is not object-safe (its energy is generic over the AD scalar);
 /// the global layer erases types per homogeneous group of elements.
 pub trait Element: Send + Sync {
+    /// Whether the element is an external load: a force that does not
+    /// depend on the state (its tangent is zero), such as
+    /// [`NodalLoadN`](crate::NodalLoadN). Newton measures what it can
+    /// resolve against the loads: a round-off floor above them means the
+    /// loads are lost in round-off, where a floor above the forces of a
+    /// problem driven by displacements alone means those forces vanish.
+    /// Default: not a load.
+    const IS_LOAD: bool = false;
+
     /// A short, stable name used in reports (`"nodal_bar"`, …).
     fn name(&self) -> &'static str;
 

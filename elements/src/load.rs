@@ -42,6 +42,8 @@ impl<const D: usize> NodalLoadN<D> {
 }
 
 impl<const D: usize> Element for NodalLoadN<D> {
+    const IS_LOAD: bool = true;
+
     fn save_state(&self, out: &mut Vec<f64>) {
         out.extend(self.force.iter());
     }

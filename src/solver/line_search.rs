@@ -91,12 +91,17 @@ impl LineSearch for Armijo {
                 return Some(alpha);
             }
             // Near convergence the energy's round-off (which grows like √W
-            // per element, not like |W|) can hide the decrease of a good
+            // per element, not like |W|, and with the coordinates: each
+            // force times the round-off of the coordinates it acts on, at
+            // most ε ‖Σ_e |g_e|‖ ‖x‖) can hide the decrease of a good
             // Newton step: accept the full step if it halves the residual
             // and raises the energy by no more than round-off or the
             // predicted decrease.
             if alpha == 1.0 && e.is_finite() {
-                let noise = 1e3 * f64::EPSILON * energy.abs().max(e.abs()) + slope.abs();
+                let placed = problem.force_scale().unwrap_or(0.0) * norm(x);
+                let noise = 1e3 * f64::EPSILON * energy.abs().max(e.abs())
+                    + 10.0 * f64::EPSILON * placed
+                    + slope.abs();
                 let r = problem.residual(trial, g_trial);
                 if r.is_finite()
                     && e - energy <= noise

@@ -28,8 +28,8 @@ pub use linear::{
 };
 pub use modes::{ModeError, ModePenalty, Penalised, PenalisedSolver, SoftModes, soft_modes};
 pub use newton::{
-    MODIFIED_CONTRACTION, MODIFIED_FROM_UNKNOWNS, Newton, NewtonOptions, RESOLVED, ROUND_OFF,
-    newton,
+    MEASURED_FLOOR, MODIFIED_CONTRACTION, MODIFIED_FROM_UNKNOWNS, Newton, NewtonOptions, RESOLVED,
+    ROUND_OFF, newton,
 };
 pub use problem::Problem;
 pub use report::{Iteration, NewtonReport, Observer, SolveError, Stop};

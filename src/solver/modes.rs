@@ -366,6 +366,10 @@ impl<P: Problem + ?Sized> Problem for Penalised<'_, P> {
     fn force_scale(&self) -> Option<f64> {
         self.inner.force_scale()
     }
+
+    fn load_scale(&self) -> Option<f64> {
+        self.inner.load_scale()
+    }
 }
 
 /// Solves `(K + p_r V Vᵀ) δx = b` without forming it: `K + δI` factorised

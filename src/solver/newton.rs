@@ -148,21 +148,120 @@ fn loop_invalid(
 /// stops at has no tension at all.
 pub const RESOLVED: f64 = 1e-4;
 
-/// A stop at the round-off floor with residual `residual` and gross force
-/// `gross`: an equilibrium while the residual is within [`RESOLVED`] of
-/// the gross force, is the round-off of vanishing forces, or the problem
-/// reports no gross force; else the error.
-fn at_floor(iteration: usize, residual: f64, gross: Option<f64>) -> Result<(), SolveError> {
-    match gross {
-        Some(gross) if residual > RESOLVED * gross && residual > ROUND_OFF * f64::EPSILON => {
-            Err(SolveError::Unresolved {
-                iteration,
-                residual,
-                gross,
-            })
-        }
-        _ => Ok(()),
+/// What a stop at the round-off floor is measured against: the gross
+/// force, the external loads, and the floor's estimate.
+#[derive(Clone, Copy, Debug)]
+struct Floor {
+    /// `‖Σ_e |g_e|‖₂` ([`Problem::force_scale`]).
+    gross: Option<f64>,
+    /// The loads' norm ([`Problem::load_scale`]).
+    loads: Option<f64>,
+    /// The floor's estimate ([`ROUND_OFF`]).
+    estimate: f64,
+}
+
+impl Floor {
+    /// Whether every force of the problem lies within the floor's
+    /// estimate — a stress-free state, or a floppy network sheared: the
+    /// forces vanish to what `f64` resolves.
+    fn stress_free(&self) -> bool {
+        self.gross.is_some_and(|g| g <= self.estimate)
     }
+}
+
+/// A stop at the round-off floor with residual `residual`: an equilibrium
+/// unless the floor hides what the problem asks to resolve — its loads
+/// (a residual above [`RESOLVED`] of them: the loads are lost in
+/// round-off), or, with no loads, forces that do not vanish (a residual
+/// above [`RESOLVED`] of the gross force, unless that itself lies within
+/// the floor: [`Floor::stress_free`]). A problem driven by displacements
+/// alone whose forces are all at the floor is an equilibrium whose forces
+/// vanish to what `f64` resolves. A problem that reports no gross force
+/// is taken at its word.
+fn at_floor(iteration: usize, residual: f64, floor: Floor) -> Result<(), SolveError> {
+    let Some(gross) = floor.gross else {
+        return Ok(());
+    };
+    let unresolved = match floor.loads {
+        Some(loads) if loads > 0.0 => residual > RESOLVED * loads,
+        Some(_) => residual > RESOLVED * gross && !floor.stress_free(),
+        None => residual > RESOLVED * gross && residual > ROUND_OFF * f64::EPSILON,
+    };
+    if unresolved {
+        return Err(SolveError::Unresolved {
+            iteration,
+            residual,
+            gross,
+        });
+    }
+    Ok(())
+}
+
+/// Whether the residual `g_x` at `x`, below the floor's `estimate`, is
+/// round-off: the problem's forces all lie within the estimate
+/// ([`Floor::stress_free`]), or the residual within [`MEASURED_FLOOR`]
+/// of the floor measured there. The floor it is measured against if so.
+fn at_measured_floor<P: Problem + ?Sized>(
+    problem: &mut P,
+    x: &[f64],
+    g_x: &[f64],
+    (gross, estimate): (Option<f64>, f64),
+    trial: &mut [f64],
+    g_trial: &mut [f64],
+) -> Option<Floor> {
+    let floor = Floor {
+        gross,
+        loads: problem.load_scale(),
+        estimate,
+    };
+    if floor.stress_free() {
+        return Some(floor);
+    }
+    let residual = norm(g_x);
+    let measured = measured_floor(problem, x, g_x, gross, trial, g_trial);
+    (residual <= MEASURED_FLOOR * measured).then_some(floor)
+}
+
+/// A residual that stalls within this many measured floors
+/// ([`measured_floor`]) is round-off: Newton stops there
+/// ([`Stop::RoundOffFloor`]). A residual that stalls above it has
+/// stagnated ([`SolveError::Stagnated`]). A balanced residual within one
+/// measured floor ends the solve whatever the step test
+/// ([`Stop::BalancedToRoundOff`]).
+pub const MEASURED_FLOOR: f64 = 10.0;
+
+/// The residual's round-off at `x`, measured: `‖g(x̃) − g(x)‖₂ + ε
+/// gross`, with `x̃` every coordinate moved by one ulp of itself (`ε
+/// |x_i|`, in a sign pattern unrelated to the DOFs' layout): how far the
+/// coordinates' own round-off moves the residual, plus the summation's.
+/// On S5 it lies 2–3 times above the smallest residual Newton reaches,
+/// at the origin (8.5e-14) and 10³ cells away (1.6e-11). `g_x` is
+/// `g(x)`; `trial` and `g_trial` are scratch. Costs one residual.
+fn measured_floor<P: Problem + ?Sized>(
+    problem: &mut P,
+    x: &[f64],
+    g_x: &[f64],
+    gross: Option<f64>,
+    trial: &mut [f64],
+    g_trial: &mut [f64],
+) -> f64 {
+    for (i, (t, &xi)) in trial.iter_mut().zip(x).enumerate() {
+        // a sign pattern with no relation to the DOFs' layout
+        let sign = if (i.wrapping_mul(2_654_435_761) >> 7) & 1 == 0 {
+            1.0
+        } else {
+            -1.0
+        };
+        *t = xi + sign * f64::EPSILON * xi.abs();
+    }
+    problem.residual(trial, g_trial);
+    let moved = g_trial
+        .iter()
+        .zip(g_x)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        .sqrt();
+    moved + f64::EPSILON * gross.unwrap_or(0.0)
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -506,8 +605,10 @@ where
                 observer.iteration(&it);
                 x.copy_from_slice(&trial);
                 (last_step, last_residual) = (step.step_norm, residual_norm);
-                // the saddle's neighbourhood is not Newton's: trust anew
+                // the saddle's neighbourhood is not Newton's: trust anew,
+                // and measure progress from here
                 radius = Radius::default();
+                (best, since_best) = (f64::INFINITY, 0);
                 continue;
             }
         }
@@ -531,11 +632,41 @@ where
                 negative,
             ));
         }
+        // balanced, and the next step, estimated from the contraction of
+        // the residual over the last one, meets the step test: converged
+        // without taking it — where the residual's own round-off floor
+        // (which grows with the coordinates) does not decide
+        if within(residual_norm) && residual_norm < last_residual {
+            let next = Progress {
+                last_step: last_step * residual_norm / last_residual,
+                ..progress
+            };
+            if newton.convergence.verdict(&next) == Verdict::Converged {
+                observer.iteration(&it);
+                return Ok(report(
+                    &it,
+                    Stop::NextStepBelowTolerance,
+                    (shifted_iterations, cut_iterations, factorizations),
+                    gross,
+                    negative,
+                ));
+            }
+        }
         // the round-off floor: iterations that no longer reduce a residual
         // this small
         if since_best >= STALLED && residual_norm <= floor {
             observer.iteration(&it);
-            at_floor(iteration, residual_norm, gross)?;
+            let Some(at) =
+                at_measured_floor(problem, x, &g, (gross, floor), &mut trial, &mut g_trial)
+            else {
+                return Err(SolveError::Stagnated {
+                    iteration,
+                    residual: residual_norm,
+                    floor: measured_floor(problem, x, &g, gross, &mut trial, &mut g_trial),
+                    stalled: since_best,
+                });
+            };
+            at_floor(iteration, residual_norm, at)?;
             return Ok(report(
                 &it,
                 Stop::RoundOffFloor,
@@ -580,10 +711,20 @@ where
                 Err(refused) => {
                     observer.iteration(&it);
                     let counts = (counts.0, counts.1, counts.2 + refused.factorizations);
-                    if residual_norm <= floor || within(residual_norm) {
-                        if !within(residual_norm) {
-                            at_floor(iteration, residual_norm, gross)?;
-                        }
+                    if within(residual_norm)
+                        || (residual_norm <= floor
+                            && at_measured_floor(
+                                problem,
+                                x,
+                                &g,
+                                (gross, floor),
+                                &mut trial,
+                                &mut g_trial,
+                            )
+                            .map(|at| at_floor(iteration, residual_norm, at))
+                            .transpose()?
+                            .is_some())
+                    {
                         let negative = newton.linear.negative_eigenvalues();
                         return Ok(report(&it, Stop::RoundOffFloor, counts, gross, negative));
                     }
@@ -692,10 +833,13 @@ where
             observer.iteration(&it);
             // no fraction decreases the energy: at the round-off floor (or
             // already within tolerance) that is the floor, not a failure
-            if residual_norm <= floor || within(residual_norm) {
-                if !within(residual_norm) {
-                    at_floor(iteration, residual_norm, gross)?;
-                }
+            if within(residual_norm)
+                || (residual_norm <= floor
+                    && at_measured_floor(problem, x, &g, (gross, floor), &mut trial, &mut g_trial)
+                        .map(|at| at_floor(iteration, residual_norm, at))
+                        .transpose()?
+                        .is_some())
+            {
                 return Ok(report(
                     &it,
                     Stop::RoundOffFloor,

@@ -36,4 +36,14 @@ pub trait Problem {
     fn force_scale(&self) -> Option<f64> {
         None
     }
+
+    /// The norm over the unknowns of the external loads — the forces that
+    /// do not depend on the state ([`crate::elements::Element::IS_LOAD`]):
+    /// what a stop at the round-off floor must resolve. `Some(0)` for a
+    /// problem driven by displacements alone; `None` (the default) if the
+    /// problem does not tell loads apart, and Newton then measures the
+    /// floor against the gross force.
+    fn load_scale(&self) -> Option<f64> {
+        None
+    }
 }

@@ -70,6 +70,14 @@ pub enum Stop {
     /// below what `f64` resolves. A floor above [`RESOLVED`](super::RESOLVED) of the gross
     /// force is not an equilibrium but [`SolveError::Unresolved`].
     RoundOffFloor,
+    /// `‖g‖₂` met its tolerance and the step test was not met by the last
+    /// step, but is by the next one, estimated from the residual's
+    /// contraction over the last step (`‖δ‖ ‖g_k‖ / ‖g_(k−1)‖`): the step
+    /// is not taken. Unlike a threshold on the residual alone, this does
+    /// not depend on the residual's round-off floor, which grows with the
+    /// coordinates (a model far from the origin would otherwise take an
+    /// iteration more than the same model at it).
+    NextStepBelowTolerance,
 }
 
 /// How a converged solve went.
@@ -185,6 +193,24 @@ pub enum SolveError {
     Cancelled {
         /// The iteration that was not started.
         iteration: usize,
+    },
+    /// `‖g‖₂` stopped falling far above the round-off floor: three
+    /// iterations did not halve it, where the floor measured there
+    /// ([`MEASURED_FLOOR`](super::MEASURED_FLOOR)) says a residual this
+    /// large is no round-off. The state is not an equilibrium.
+    #[error(
+        "Newton stagnated at iteration {iteration}: ‖g‖ = {residual:.3e} did not halve in {stalled} iterations, {:.1e} times the round-off floor measured there ({floor:.1e}), so this is no equilibrium; try newton.trust_region = true, or smaller load steps",
+        .residual / .floor
+    )]
+    Stagnated {
+        /// At which iteration.
+        iteration: usize,
+        /// The residual norm there.
+        residual: f64,
+        /// The measured floor.
+        floor: f64,
+        /// Iterations since `‖g‖₂` last halved.
+        stalled: usize,
     },
     /// The round-off floor lies above [`RESOLVED`](super::RESOLVED) of the gross force: the
     /// stiffness times the coordinates' round-off is of the order of the
