@@ -29,12 +29,17 @@ use crate::assembly::Assembler;
 use crate::dofs::{Constraints, DofMap};
 use crate::model::{ConnectivityError, ElementSet, Model, SetHandle, SetState, StateMismatch};
 use crate::solver::{
-    ConvergenceTest, FactorStorage, LineSearch, LinearSolver, ModePenalty, Newton, NewtonOptions,
-    NewtonReport, Observer, OrderingState, Penalised, PenalisedSolver, Problem, SoftModes,
-    SolveError, SparseCholesky, newton, soft_modes,
+    ConvergenceTest, FactorStorage, LineSearch, LinearSolver, Newton, NewtonOptions, NewtonReport,
+    Observer, OrderingState, Problem, SolveError, SparseCholesky, newton,
 };
 use faer::sparse::SymbolicSparseColMatRef;
 use monolayer_elements::Element;
+
+mod mechanisms;
+mod penalised;
+
+pub use mechanisms::MechanismReport;
+pub use penalised::{PenalisedReport, Polish};
 
 /// Why a system could not be set up, or a constraint value not changed.
 #[derive(Debug, thiserror::Error)]
@@ -336,15 +341,20 @@ impl System {
 
     /// Solves for equilibrium from the global state `u`: prescribed DOFs
     /// take their values ([`Constraints::prescribe`]), held ones keep the
-    /// values they have in `u`. On error `u` holds the last accepted
-    /// iterate.
+    /// values they have in `u`. A loaded structure its supports do not
+    /// hold is refused before any iteration ([`SolveError::Unsupported`]).
+    /// On error `u` holds the last accepted iterate.
     pub fn solve<O: Observer + ?Sized>(
         &mut self,
         u: &mut [f64],
         options: &NewtonOptions,
         observer: &mut O,
     ) -> Result<NewtonReport, SolveError> {
+        if let Some((name, value, why)) = options.first_invalid() {
+            return Err(SolveError::InvalidOption { name, value, why });
+        }
         let mut x = self.free_start(u)?;
+        self.check_supported(u, &options.tolerances)?;
         let mut problem = ModelProblem::new(&self.model, &self.assembler, u);
         let result = newton(&mut problem, &mut x, &mut self.linear, options, observer);
         self.assembler.free().scatter(&x, u);
@@ -367,65 +377,11 @@ impl System {
         O: Observer + ?Sized,
     {
         let mut x = self.free_start(u)?;
+        self.check_supported(u, &newton.convergence)?;
         let mut problem = ModelProblem::new(&self.model, &self.assembler, u);
         let result = newton.solve(&mut problem, &mut x, observer);
         self.assembler.free().scatter(&x, u);
         result
-    }
-
-    /// [`System::solve`] with the soft modes of the tangent at `u` — its
-    /// eigenvectors with eigenvalue below `penalty.threshold` — penalised
-    /// from `u` (MODEL.md §13, [`crate::solver::modes`]): for networks
-    /// with zero-energy modes (bars on a curved surface, mechanisms). The
-    /// modes are found once, at the start; with none, this is
-    /// [`System::solve`]. Returns Newton's report and the modes (with the
-    /// penalty's force at the solution in [`PenalisedReport`]).
-    pub fn solve_penalised<O: Observer + ?Sized>(
-        &mut self,
-        u: &mut [f64],
-        options: &NewtonOptions,
-        penalty: &ModePenalty,
-        observer: &mut O,
-    ) -> Result<PenalisedReport, SolveError> {
-        let mut x = self.free_start(u)?;
-        let mut problem = ModelProblem::new(&self.model, &self.assembler, u);
-        let mut g = vec![0.0; x.len()];
-        let mut values = vec![0.0; self.assembler.nnz()];
-        problem.residual_tangent(&x, &mut g, &mut values);
-        let modes = soft_modes(
-            problem.pattern(),
-            &values,
-            problem.diagonal(),
-            penalty.threshold,
-            penalty.max_modes,
-        )
-        .map_err(|e| SolveError::Modes(e.to_string()))?;
-        if modes.is_empty() {
-            let newton = newton(&mut problem, &mut x, &mut self.linear, options, observer);
-            self.assembler.free().scatter(&x, u);
-            return newton.map(|newton| PenalisedReport {
-                newton,
-                modes,
-                force: 0.0,
-                cg_iterations: 0,
-                truncated: 0,
-            });
-        }
-        let pattern = self.assembler.pattern();
-        let mut linear = PenalisedSolver::new(&mut self.linear, pattern, &modes, penalty.penalty);
-        let x0 = x.clone();
-        let mut penalised = Penalised::new(&mut problem, &modes, penalty.penalty, &x0);
-        let result = newton(&mut penalised, &mut x, &mut linear, options, observer);
-        let force = penalised.force_at(&x);
-        let (cg_iterations, truncated) = (linear.cg_iterations, linear.truncated);
-        self.assembler.free().scatter(&x, u);
-        result.map(|newton| PenalisedReport {
-            newton,
-            modes,
-            force,
-            cg_iterations,
-            truncated,
-        })
     }
 
     /// The global residual at `u`: zero (to tolerance) at free DOFs after a
@@ -654,23 +610,6 @@ impl System {
 /// about the cube root of `f64`'s epsilon, which balances the difference's
 /// truncation error against its round-off.
 const DIFFERENCE_STEP: f64 = 6e-6;
-
-/// What [`System::solve_penalised`] did.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PenalisedReport {
-    /// Newton's report.
-    pub newton: NewtonReport,
-    /// The soft modes penalised (none: a plain solve).
-    pub modes: SoftModes,
-    /// The penalty's force `‖p_r V Vᵀ (x − x₀)‖` at the solution: what
-    /// the solution departs from an equilibrium of the unpenalised energy.
-    pub force: f64,
-    /// Conjugate-gradient iterations over all Newton steps.
-    pub cg_iterations: usize,
-    /// Newton steps whose CG stopped at negative curvature (an indefinite
-    /// `K + p_r VVᵀ`: a descent direction, not the Newton step).
-    pub truncated: usize,
-}
 
 /// The model restricted to its free DOFs, as Newton sees it: a
 /// [`Problem`] for a solver of your own (or a benchmark's timed wrapper).

@@ -68,10 +68,9 @@ impl Body for Tissue<2> {
 /// every remodelling. Its networks have zero-energy modes (no bending
 /// stiffness); when its spec asks for the penalty (the default), a step is
 /// solved with the soft modes of the tangent at its start penalised
-/// ([`System::solve_penalised`]), then polished by plain Newton to the
-/// unpenalised equilibrium (kept penalised if polishing fails); a step
-/// the penalised solve cannot do is retried by plain, shifted Newton from
-/// its start.
+/// ([`System::solve_penalised`]), which polishes it to the unpenalised
+/// equilibrium (never keeps a penalised state); a step the penalised
+/// solve cannot do is retried by plain, shifted Newton from its start.
 impl Body for Tissue<3> {
     type Remodel = Remodel;
     type Saved = SavedTissue;
@@ -141,25 +140,9 @@ impl Body for Tissue<3> {
         };
         let start = state.to_vec();
         match system.solve_penalised(state, newton, penalty, &mut ()) {
-            Ok(penalised) => {
-                // polish: the unpenalised equilibrium from the penalised
-                // one (a step or two; the penalty's pull is gone)
-                let at = state.to_vec();
-                match system.solve(state, newton, &mut ()) {
-                    Ok(polished) => Ok(NewtonReport {
-                        iterations: penalised.newton.iterations + polished.iterations,
-                        shifted_iterations: penalised.newton.shifted_iterations
-                            + polished.shifted_iterations,
-                        cut_iterations: penalised.newton.cut_iterations + polished.cut_iterations,
-                        factorizations: penalised.newton.factorizations + polished.factorizations,
-                        ..polished
-                    }),
-                    Err(_) => {
-                        state.copy_from_slice(&at);
-                        Ok(penalised.newton)
-                    }
-                }
-            }
+            // polished to the unpenalised equilibrium inside (plain
+            // Newton, then the policy for mechanisms)
+            Ok(penalised) => Ok(penalised.newton),
             Err(error) => {
                 // a hard step: plain (shifted) Newton from the step's start
                 state.copy_from_slice(&start);

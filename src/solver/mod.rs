@@ -15,7 +15,9 @@ mod linear;
 pub mod modes;
 mod newton;
 mod problem;
+mod proximal;
 mod report;
+mod rigid;
 mod trust_region;
 
 pub use convergence::{ConvergenceTest, ForceScale, Progress, Tolerances, Verdict};
@@ -32,5 +34,7 @@ pub use newton::{
     newton,
 };
 pub use problem::Problem;
+pub use proximal::{PROXIMAL_SWEEPS, Proximal};
 pub use report::{Iteration, NewtonReport, Observer, SolveError, Stop};
+pub use rigid::{FreeRotation, RigidModes, component_name, free_rigid_modes};
 pub use trust_region::TrustRegion;

@@ -125,7 +125,7 @@ impl SoftModes {
 
 /// `y = K x` for the symmetric `K` whose lower triangle is `values` on the
 /// pattern `(col_ptr, row_idx)`.
-fn symmetric_product(
+pub(super) fn symmetric_product(
     col_ptr: &[usize],
     row_idx: &[usize],
     values: &[f64],

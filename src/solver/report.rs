@@ -201,4 +201,38 @@ pub enum SolveError {
         /// The gross force `‖Σ_e |g_e|‖₂`.
         gross: f64,
     },
+    /// A penalised solve ([`crate::system::System::solve_penalised`])
+    /// whose penalised state is not an equilibrium of the unpenalised
+    /// energy, and no polish from it reached one: the penalty is kept, so
+    /// the state is not reported as an equilibrium.
+    #[error(
+        "the penalised state is not an equilibrium: the unpenalised ‖g‖ = {residual:.3e} > {tolerance:.3e} with the penalty carrying {penalty_force:.3e}, and polishing it away failed ({polish}); the soft modes move too far for the penalty (a mechanism): try System::solve_mechanism, or smaller load steps"
+    )]
+    Unbalanced {
+        /// The unpenalised `‖g‖₂` at the penalised state.
+        residual: f64,
+        /// Its tolerance there.
+        tolerance: f64,
+        /// The penalty's force `‖p_r V Vᵀ (x − x₀)‖` there.
+        penalty_force: f64,
+        /// Why the last polish failed.
+        polish: String,
+    },
+    /// A loaded structure that its supports do not hold: the net load
+    /// along a rigid translation that no constraint and no element
+    /// resists is the same at every state, so no state is balanced.
+    #[error(
+        "unsupported structure: a net force of {force:.3e} along the free rigid translation ({direction}) that no support removes ({tolerance:.3e} allowed), the same at every state; free rigid modes: {free_modes}; hold or pin a node in that direction (BarNetworkN::hold / pin, or a support in the scene), or balance the loads"
+    )]
+    Unsupported {
+        /// `|Σ_i g_i · t|` over the nodes, the net force along `t`.
+        force: f64,
+        /// The translation `t`, e.g. "x" or "z".
+        direction: String,
+        /// The residual tolerance at the start (what the force along the
+        /// translation, per node-normalised mode, exceeds).
+        tolerance: f64,
+        /// Every rigid mode the constraints leave free, in words.
+        free_modes: String,
+    },
 }
