@@ -368,8 +368,12 @@ fn an_unbounded_energy_is_a_typed_error_not_a_panic() {
         max_iterations: 20,
         ..Default::default()
     };
+    // refused before any iteration: the load along the free x translation
+    // is the same at every state (issue 37)
     match sys.solve(&mut u, &options, &mut ()) {
-        Err(SolveError::NotConverged { .. }) | Err(SolveError::SingularTangent { .. }) => {}
+        Err(e @ SolveError::Unsupported { .. }) => {
+            assert!(e.to_string().contains("along x"), "{e}");
+        }
         other => panic!("expected a typed failure, got {other:?}"),
     }
     assert!(u.iter().all(|x| x.is_finite()));

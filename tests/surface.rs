@@ -208,6 +208,19 @@ fn s4_tangent_is_singular_and_the_mode_penalty_makes_newton_quadratic() {
             &mut log,
         )
         .unwrap();
+    // the log holds the penalised run, then the polish's (from its
+    // iteration 0): the penalised run is the one whose rate is measured
+    let polish = log
+        .iter()
+        .skip(1)
+        .position(|i| i.iteration == 0)
+        .map_or(log.len(), |p| p + 1);
+    assert!(
+        matches!(report.polish, monolayer::system::Polish::Plain { .. }) && polish < log.len(),
+        "{:?}",
+        report.polish
+    );
+    let log = log[..polish].to_vec();
     let order = convergence_order(&log);
     let reaction = system.reactions(&u).sum(&moved, 0);
     eprintln!(

@@ -137,7 +137,8 @@ impl<L: LinearSolver> LinearSolver for Proximal<L> {
         self.inner.solve_in_place(b);
         let mut rho = self.residual_of(b);
         for _ in 0..self.max_sweeps {
-            if !(rho > target) {
+            // converged (or a NaN: nothing to refine)
+            if rho <= target || rho.is_nan() {
                 break;
             }
             self.correction.copy_from_slice(&self.residual);
@@ -149,7 +150,7 @@ impl<L: LinearSolver> LinearSolver for Proximal<L> {
             let next = self.residual_of(&trial);
             self.trial = trial;
             // not halving: a null space or a negative curvature
-            if !(next <= 0.5 * rho) {
+            if next > 0.5 * rho || next.is_nan() {
                 break;
             }
             b.copy_from_slice(&self.trial);

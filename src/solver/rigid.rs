@@ -168,10 +168,14 @@ pub fn free_rigid_modes(
             let t = [null[(0, j)] / omega, null[(1, j)] / omega];
             // about q: v = (−(r_y − q_y), r_x − q_x), so t = (q_y, −q_x)
             let p = [-t[1], t[0]];
-            modes.rotations.push(FreeRotation {
-                axis: [0.0, 0.0, 1.0],
-                point: [centroid.x + scale * p[0], centroid.y + scale * p[1], 0.0],
-            });
+            let point = Vector3::new(centroid.x + scale * p[0], centroid.y + scale * p[1], 0.0);
+            let axis = [0.0, 0.0, 1.0];
+            if moves_a_node(n_nodes, &position, axis, point, scale) {
+                modes.rotations.push(FreeRotation {
+                    axis,
+                    point: [point.x, point.y, 0.0],
+                });
+            }
         }
         return modes;
     }
@@ -193,12 +197,29 @@ pub fn free_rigid_modes(
         // t = −a × p with p ⊥ a: p = a × t
         let p = a.cross(&t);
         let point = centroid + p * scale;
+        if !moves_a_node(n_nodes, &position, [a.x, a.y, a.z], point, scale) {
+            continue;
+        }
         modes.rotations.push(FreeRotation {
             axis: [a.x, a.y, a.z],
             point: [point.x, point.y, point.z],
         });
     }
     modes
+}
+
+/// Whether the rotation about `axis` through `point` moves any of the
+/// nodes (by more than 10⁻⁹ of their spread per radian): a single node,
+/// or nodes all on the axis, have no such mode.
+fn moves_a_node(
+    n_nodes: usize,
+    position: &impl Fn(usize) -> Vector3<f64>,
+    axis: [f64; 3],
+    point: Vector3<f64>,
+    scale: f64,
+) -> bool {
+    let a = Vector3::from(axis);
+    (0..n_nodes).any(|i| a.cross(&(position(i) - point)).norm() > 1e-9 * scale)
 }
 
 #[cfg(test)]

@@ -99,7 +99,8 @@ impl System {
         let net = |g: &[f64], k: usize| (0..nodes).map(|i| g[dim * i + k]).sum::<f64>();
         for &k in &modes.translations {
             let force = net(&g, k);
-            if !(force.abs() / (nodes as f64).sqrt() > tolerance) {
+            let per_mode = force.abs() / (nodes as f64).sqrt();
+            if per_mode <= tolerance || per_mode.is_nan() {
                 continue;
             }
             // does anything resist the translation? move by the model's size
