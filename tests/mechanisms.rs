@@ -349,3 +349,42 @@ fn an_unsupported_loaded_network_is_refused_before_any_iteration() {
         Err(e) => println!("free bar: {e} (not an unsupported structure)"),
     }
 }
+
+/// A plane pendulum — a bar pinned at one end, horizontal, loaded at the
+/// other — turns by −π/2 about its pin and hangs; held vertically at its
+/// free end, nothing turns.
+#[test]
+fn a_plane_pendulum_turns_about_its_pin() {
+    let pendulum = |held: bool| {
+        let mut net = BarNetwork::default();
+        net.node(2.0, 3.0);
+        net.node(3.0, 3.0);
+        net.bar(0, 1, 1.0).pin(0).load(1, [0.0, -1e-2]);
+        if held {
+            net.hold(1, 1);
+        }
+        net
+    };
+    let net = pendulum(false);
+    let mut system = net.system().unwrap();
+    let mut u = net.state();
+    let report = system
+        .solve_mechanism(&mut u, &NewtonOptions::default(), &mut ())
+        .unwrap();
+    assert_eq!(report.turned.len(), 1, "{report:?}");
+    assert!(
+        (report.turned[0] + std::f64::consts::FRAC_PI_2).abs() < 1e-12,
+        "{report:?}"
+    );
+    // it hangs straight down, stretched by the load: 1 + 0.01
+    assert!(
+        (u[2] - 2.0).abs() < 1e-12 && (u[3] - (3.0 - 1.01)).abs() < 1e-10,
+        "{u:?}"
+    );
+    let net = pendulum(true);
+    let mut system = net.system().unwrap();
+    let mut u = net.state();
+    assert!(system.free_rigid_modes(&u).is_empty());
+    assert!(system.align_free_rotations(&mut u).is_empty());
+    assert_eq!(u, net.state());
+}

@@ -167,3 +167,84 @@ impl<L: LinearSolver> LinearSolver for Proximal<L> {
         self.inner.negative_eigenvalues()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::SparseCholesky;
+    use faer::sparse::SymbolicSparseColMat;
+    use monolayer_elements::nalgebra::{DMatrix, DVector};
+
+    /// The free–free chain of `n` unit springs (singular: the constant
+    /// vector is its null space), lower triangle, CSC.
+    fn chain(n: usize) -> (SymbolicSparseColMat<usize>, Vec<f64>, Vec<usize>) {
+        let (mut col_ptr, mut row_idx, mut values, mut diagonal) =
+            (vec![0], vec![], vec![], vec![]);
+        for c in 0..n {
+            diagonal.push(row_idx.len());
+            row_idx.push(c);
+            values.push(if c == 0 || c == n - 1 { 1.0 } else { 2.0 });
+            if c + 1 < n {
+                row_idx.push(c + 1);
+                values.push(-1.0);
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        (pattern, values, diagonal)
+    }
+
+    /// On a consistent singular system (a right-hand side orthogonal to
+    /// the null space) the re-anchored shift gives, on the range of `K`,
+    /// the dense pseudo-inverse's solution to 1e-14, where the shifted
+    /// solve alone is 6.8e-8 off (the shift's pull, `μ / λ`); a
+    /// right-hand side along the null space stops the re-anchoring (the
+    /// linear residual no longer halves).
+    #[test]
+    fn the_re_anchored_shift_solves_a_consistent_singular_system() {
+        let n = 8;
+        let (pattern, values, diagonal) = chain(n);
+        let dense = DMatrix::from_fn(n, n, |r, c| {
+            if r == c {
+                if r == 0 || r == n - 1 { 1.0 } else { 2.0 }
+            } else if r.abs_diff(c) == 1 {
+                -1.0
+            } else {
+                0.0
+            }
+        });
+        let b: Vec<f64> = (0..n).map(|i| ((i * 5) % 7) as f64 - 3.0).collect();
+        let mean = b.iter().sum::<f64>() / n as f64;
+        let b: Vec<f64> = b.iter().map(|v| v - mean).collect();
+        let exact = dense.clone().pseudo_inverse(1e-12).unwrap() * DVector::from_column_slice(&b);
+        let solve = |sweeps: usize, rhs: &[f64]| {
+            let mut linear = Proximal::new(
+                SparseCholesky::new(pattern.as_ref()).unwrap(),
+                pattern.as_ref(),
+            );
+            linear.max_sweeps = sweeps;
+            let shift = linear.factorize(&values, &diagonal, true).unwrap();
+            assert!(shift > 0.0);
+            let mut x = rhs.to_vec();
+            linear.solve_in_place(&mut x);
+            (DVector::from_vec(x), linear.sweeps)
+        };
+        // on the range of K (the null-space component is b's round-off
+        // over μ, which no re-anchoring removes)
+        let error = |x: &DVector<f64>| {
+            let range = x.add_scalar(-x.mean());
+            (range - &exact).norm() / exact.norm()
+        };
+        let (shifted, _) = solve(0, &b);
+        let (refined, sweeps) = solve(60, &b);
+        assert!(error(&shifted) > 1e-8, "shifted {:e}", error(&shifted));
+        assert!(
+            error(&refined) < 1e-14,
+            "refined {:e} in {sweeps}",
+            error(&refined)
+        );
+        // along the null space: nothing to refine
+        let (_, sweeps) = solve(60, &vec![1.0; n]);
+        assert_eq!(sweeps, 0);
+    }
+}
