@@ -150,8 +150,8 @@ fn the_penalised_solve_of_the_hanging_sheet_is_an_equilibrium_or_an_error() {
         report.penalised_residual > 1e3 * report.residual,
         "{report:?}"
     );
-    // every polish stopped (an observer that cancels from the second
-    // Newton run on): the penalised state is left, as an error
+    // the polish stopped (an observer that cancels from the second Newton
+    // run on): the penalised state is left, as an error naming why
     struct SecondRunCancelled(usize);
     impl monolayer::solver::Observer for SecondRunCancelled {
         fn iteration(&mut self, it: &Iteration) {
@@ -175,7 +175,9 @@ fn the_penalised_solve_of_the_hanging_sheet_is_an_equilibrium_or_an_error() {
     println!("{text}");
     assert!(matches!(err, SolveError::Unbalanced { .. }), "{text}");
     assert!(
-        text.contains("not an equilibrium") && text.contains("try System::solve_mechanism"),
+        text.contains("not an equilibrium")
+            && text.contains("plain Newton: cancelled")
+            && text.contains("try System::solve_mechanism"),
         "{text}"
     );
     let SolveError::Unbalanced {
@@ -382,7 +384,7 @@ fn a_plane_pendulum_turns_about_its_pin() {
         "{u:?}"
     );
     let net = pendulum(true);
-    let mut system = net.system().unwrap();
+    let system = net.system().unwrap();
     let mut u = net.state();
     assert!(system.free_rigid_modes(&u).is_empty());
     assert!(system.align_free_rotations(&mut u).is_empty());

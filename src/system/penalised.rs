@@ -81,9 +81,9 @@ impl System {
     ///
     /// The penalised state is not an equilibrium of the energy (the
     /// penalty holds it), so it is polished: plain Newton with `options`
-    /// from it ([`Polish::Plain`]), and where that fails the policy for
-    /// mechanisms ([`System::solve_mechanism`], [`Polish::Mechanism`])
-    /// from it, then from the start.
+    /// from it ([`Polish::Plain`]), and where that fails (not cancelled)
+    /// the policy for mechanisms ([`System::solve_mechanism`],
+    /// [`Polish::Mechanism`]) from it, then from the start.
     /// The returned state always met Newton's test on the unpenalised
     /// residual ([`PenalisedReport::residual`]); where no polish does,
     /// the error is [`SolveError::Unbalanced`] (the unpenalised residual
@@ -185,8 +185,15 @@ impl System {
         };
         // then the policy for mechanisms, from the penalised state and
         // from the start
+        // (not after a cancellation: no new solve once asked to stop)
+        let cancelled = matches!(failed, SolveError::Cancelled { .. });
         let mut failed = format!("plain Newton: {failed}");
-        for (from, from_start) in [(&at, false), (&x0, true)] {
+        let retries: &[(&Vec<f64>, bool)] = if cancelled {
+            &[]
+        } else {
+            &[(&at, false), (&x0, true)]
+        };
+        for &(from, from_start) in retries {
             self.assembler.free().scatter(from, u);
             match self.solve_mechanism(u, options, observer) {
                 Ok(polished) => {
