@@ -9,7 +9,8 @@
 //!   automatic-differentiation scalar; residual and tangent by AD by default,
 //!   optionally by hand.
 //! * The element library: [`NodalBar`], [`VertexBar`], [`CellArea`],
-//!   [`XiPenalty`], [`NodalLoad`], [`PointSpring`], with bar constitutive
+//!   [`XiPenalty`], [`NodalLoad`], [`PointSpring`], [`FibreBend`] (the
+//!   angle between a fibre's bars), with bar constitutive
 //!   laws in [`law`]. Elements on nodes are generic over the dimension
 //!   `D` of the space (2 by default; [`NodalBar3`], [`VertexBar3`],
 //!   [`CellArea3`] in space), with geometric pieces in [`geometry`].
@@ -26,6 +27,7 @@ mod bar;
 mod cell_area;
 pub mod check;
 mod element;
+mod fibre_bend;
 pub mod geometry;
 pub mod law;
 mod load;
@@ -37,6 +39,7 @@ pub use ad::{MAX_DOFS, Scalar};
 pub use bar::{NodalBar, NodalBar3, NodalBarN};
 pub use cell_area::{CellArea, CellArea3, CellAreaN};
 pub use element::{Element, EvalPath};
+pub use fibre_bend::{FibreBend, FibreBendN};
 pub use geometry::{Vertex, Xi};
 pub use load::{NodalLoad, NodalLoad3, NodalLoadN, PointSpring, PointSpring3, PointSpringN};
 pub use nalgebra;
