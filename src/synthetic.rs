@@ -2,13 +2,17 @@
 //! every edge, vertex bars across every interior edge (barycentric
 //! vertices), an area penalty per interior node — the coupling of the
 //! hybrid tangent without the topology machinery, for benchmarks and
-//! solver tests at any size.
+//! solver tests at any size; and a seeded random fibre (Mikado) network
+//! under shear ([`mikado`]), the floppy hard case of Newton.
 
 use crate::dofs::{Constraints, DofMap};
 use crate::model::{ConnectivityError, ElementSet, Model};
 use monolayer_elements::law::Elastic;
 use monolayer_elements::{CellArea, NodalBar, Vertex, VertexBar, Xi};
 use std::collections::HashMap;
+
+#[cfg(feature = "simulator")]
+pub mod mikado;
 
 /// The grid of `m × m` unit squares, each split along its diagonal:
 /// `(m+1)²` nodes, `(m−1)²` cells. Returns the model, the initial state and
