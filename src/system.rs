@@ -29,9 +29,9 @@ use crate::assembly::Assembler;
 use crate::dofs::{Constraints, DofMap};
 use crate::model::{ConnectivityError, ElementSet, Model, SetHandle, SetState, StateMismatch};
 use crate::solver::{
-    ConvergenceTest, FactorStorage, LineSearch, LinearSolver, ModePenalty, Newton, NewtonOptions,
-    NewtonReport, Observer, OrderingState, Penalised, PenalisedSolver, Problem, SoftModes,
-    SolveError, SparseCholesky, newton, soft_modes,
+    ConvergenceTest, FactorStorage, Inertia, InertiaError, LineSearch, LinearSolver, ModePenalty,
+    Newton, NewtonOptions, NewtonReport, Observer, OrderingState, Penalised, PenalisedSolver,
+    Problem, SoftModes, SolveError, SparseCholesky, SparseLdlt, inertia, newton, soft_modes,
 };
 use faer::sparse::SymbolicSparseColMatRef;
 use monolayer_elements::Element;
@@ -647,6 +647,38 @@ impl System {
         let free = self.assembler.free();
         let residual = free.global().iter().map(|&d| g[d as usize]).collect();
         (t.to_csc(), residual)
+    }
+
+    /// The inertia of the tangent at `u` on the free DOFs
+    /// ([`crate::solver::inertia()`]): its eigenvalues below `−τ`, within
+    /// `±τ` (zero-energy modes: a floppy network, a mechanism) and above
+    /// `τ`, `τ` a rotation- and stiffness-scale-invariant 10⁻¹⁰ of the
+    /// largest node block, counted by two `LBLᵀ` factorisations (of
+    /// `K ± τI`) on a fresh analysis of the pattern.
+    pub fn inertia(&mut self, u: &[f64]) -> Result<Inertia, InertiaError> {
+        let mut g = vec![0.0; u.len()];
+        let mut values = vec![0.0; self.assembler.nnz()];
+        self.assembler
+            .assemble(&self.model, u, &mut g, None, Some(&mut values));
+        let dofs = self.model.dofs();
+        let global = self.assembler.free().global();
+        // a node's free components form its block; an extra DOF is one
+        let block: Vec<usize> = global
+            .iter()
+            .map(|&d| {
+                dofs.node_of(d as usize)
+                    .map_or(dofs.n_nodes() + d as usize, |(i, _)| i)
+            })
+            .collect();
+        let pattern = self.assembler.pattern();
+        let mut ldlt = SparseLdlt::new(pattern).map_err(InertiaError::Analysis)?;
+        inertia(
+            pattern,
+            &values,
+            self.assembler.diagonal(),
+            &block,
+            &mut ldlt,
+        )
     }
 }
 

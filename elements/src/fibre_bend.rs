@@ -7,102 +7,105 @@ use crate::ad::Scalar;
 use crate::element::Element;
 
 /// The bending of a fibre at its node `j` between the bars `i – j` and
-/// `j – k`, in `ℝ^D`, local DOFs `[x_i, x_j, x_k]` (`D` coordinates each).
+/// `j – k` in the plane, local DOFs `[x_i, y_i, x_j, y_j, x_k, y_k]`.
 ///
 /// With the bars' unit directions `â = (x_j − x_i)/‖x_j − x_i‖` and
-/// `b̂ = (x_k − x_j)/‖x_k − x_j‖` and `θ` the angle between them (0 for a
-/// straight fibre), the energy is
+/// `b̂ = (x_k − x_j)/‖x_k − x_j‖`, `θ` the signed angle from `â` to `b̂`
+/// (0 for a straight fibre) and `θ₀` its rest value, the energy is
 ///
 /// ```text
-/// W = κ (1 − cos θ) / ℓ̄ = κ ‖â − b̂‖² / (2 ℓ̄),
+/// W = κ (1 − cos(θ − θ₀)) / ℓ̄ = κ ‖R(θ₀) â − b̂‖² / (2 ℓ̄),
 /// ```
 ///
-/// `ℓ̄` the mean rest length of the two bars — the discrete elastica:
-/// `1 − cos θ = θ²/2 + O(θ⁴)`, so for small angles
-/// `W ≈ ½ κ (θ/ℓ̄)² ℓ̄`, a bending stiffness `κ` times the squared
-/// curvature `θ/ℓ̄` over the length `ℓ̄` the node stands for. Written as
-/// `‖â − b̂‖²` the energy has no cancellation (`1 − â·b̂` loses every digit
-/// below `θ ≈ 10⁻⁸`, which the trust region's decrease ratio would read as
-/// noise), and it is smooth wherever both bars have a length, straight
-/// fibres (`θ = 0`) included, where energy and residual vanish. It depends
-/// on the two directions only: invariant under translations, rotations and
-/// stretching of either bar.
+/// `R(θ₀)` the rotation by `θ₀` and `ℓ̄` the mean rest length of the two
+/// bars — the discrete elastica: `1 − cos φ = φ²/2 + O(φ⁴)`, so for small
+/// angles `W ≈ ½ κ ((θ − θ₀)/ℓ̄)² ℓ̄`, a bending stiffness `κ` times the
+/// squared change of curvature over the length `ℓ̄` the node stands for.
+/// Written as a squared distance the energy has no cancellation (`1 − cos`
+/// loses every digit below `|θ − θ₀| ≈ 10⁻⁸`, which the trust region's
+/// decrease ratio would read as noise), and it is smooth wherever both
+/// bars have a length, straight fibres included, where (with `θ₀ = 0`)
+/// energy and residual vanish; it is `2π`-periodic, so no branch of the
+/// angle is ever chosen. It depends on the two directions only: invariant
+/// under translations and rotations (a rotation commutes with `R(θ₀)` in
+/// the plane) and under stretching either bar. A rest angle lets a fibre
+/// with a kink (two crossings merged into one node) start stress-free.
 ///
-/// Residual and tangent come from AD of this energy (6 DOFs in the plane:
-/// 21 hyper-dual evaluations an element).
+/// Residual and tangent come from AD of this energy (6 DOFs: 21
+/// hyper-dual evaluations an element).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FibreBendN<const D: usize> {
+pub struct FibreBend {
     /// The bending stiffness `κ ≥ 0` (energy × length).
     pub kappa: f64,
     /// The mean rest length `ℓ̄ > 0` of the two bars.
     pub length: f64,
+    /// The rest angle `θ₀` (rad, from `â` to `b̂` counter-clockwise; 0 for
+    /// a fibre straight at rest).
+    pub rest_angle: f64,
 }
 
-/// The bending of a fibre in the plane.
-pub type FibreBend = FibreBendN<2>;
-
-impl<const D: usize> FibreBendN<D> {
+impl FibreBend {
     /// A bending element of stiffness `kappa` over the mean rest length
-    /// `length` (not validated: `kappa ≥ 0`, `length > 0` finite is the
-    /// caller's to ensure).
+    /// `length`, straight at rest (not validated: `kappa ≥ 0` and `length
+    /// > 0` finite are the caller's to ensure).
     pub fn new(kappa: f64, length: f64) -> Self {
-        Self { kappa, length }
-    }
-
-    /// The angle `θ ∈ [0, π]` between the two bars at the local state `u`.
-    pub fn angle(u: &[f64]) -> f64 {
-        let a: [f64; D] = std::array::from_fn(|c| u[D + c] - u[c]);
-        let b: [f64; D] = std::array::from_fn(|c| u[2 * D + c] - u[D + c]);
-        let dot: f64 = (0..D).map(|c| a[c] * b[c]).sum();
-        let na = a.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let nb = b.iter().map(|x| x * x).sum::<f64>().sqrt();
-        // ‖â − b̂‖ = 2 sin(θ/2), exact at small angles where acos is not
-        let d2: f64 = (0..D).map(|c| (a[c] / na - b[c] / nb).powi(2)).sum();
-        if dot >= 0.0 {
-            2.0 * (0.5 * d2.sqrt()).asin()
-        } else {
-            let s2: f64 = (0..D).map(|c| (a[c] / na + b[c] / nb).powi(2)).sum();
-            std::f64::consts::PI - 2.0 * (0.5 * s2.sqrt()).asin()
+        Self {
+            kappa,
+            length,
+            rest_angle: 0.0,
         }
     }
+
+    /// [`FibreBend::new`] with the rest angle of the local state `u`: the
+    /// element is stress-free there.
+    pub fn at_rest(kappa: f64, length: f64, u: &[f64]) -> Self {
+        Self {
+            kappa,
+            length,
+            rest_angle: Self::angle(u),
+        }
+    }
+
+    /// The signed angle `θ ∈ (−π, π]` from `â` to `b̂` at the local state
+    /// `u`.
+    pub fn angle(u: &[f64]) -> f64 {
+        let a = [u[2] - u[0], u[3] - u[1]];
+        let b = [u[4] - u[2], u[5] - u[3]];
+        (a[0] * b[1] - a[1] * b[0]).atan2(a[0] * b[0] + a[1] * b[1])
+    }
 }
 
-impl<const D: usize> Element for FibreBendN<D> {
+impl Element for FibreBend {
     fn name(&self) -> &'static str {
         "fibre_bend"
     }
 
     fn ndofs(&self) -> usize {
-        3 * D
+        6
     }
 
     fn energy<S: Scalar>(&self, u: &[S]) -> S {
-        let mut na = S::zero();
-        let mut nb = S::zero();
-        for c in 0..D {
-            let a = u[D + c] - u[c];
-            let b = u[2 * D + c] - u[D + c];
-            na += a * a;
-            nb += b * b;
-        }
-        let (na, nb) = (na.sqrt(), nb.sqrt());
-        let mut d2 = S::zero();
-        for c in 0..D {
-            let d = (u[D + c] - u[c]) / na - (u[2 * D + c] - u[D + c]) / nb;
-            d2 += d * d;
-        }
-        d2 * S::from(0.5 * self.kappa / self.length)
+        let a = [u[2] - u[0], u[3] - u[1]];
+        let b = [u[4] - u[2], u[5] - u[3]];
+        let na = (a[0] * a[0] + a[1] * a[1]).sqrt();
+        let nb = (b[0] * b[0] + b[1] * b[1]).sqrt();
+        let (s, c) = self.rest_angle.sin_cos();
+        let (s, c) = (S::from(s), S::from(c));
+        // R(θ₀) â − b̂
+        let d0 = (c * a[0] - s * a[1]) / na - b[0] / nb;
+        let d1 = (s * a[0] + c * a[1]) / na - b[1] / nb;
+        (d0 * d0 + d1 * d1) * S::from(0.5 * self.kappa / self.length)
     }
 
     fn save_state(&self, out: &mut Vec<f64>) {
-        out.extend_from_slice(&[self.kappa, self.length]);
+        out.extend_from_slice(&[self.kappa, self.length, self.rest_angle]);
     }
 
     fn restore_state(
         &mut self,
         from: &mut crate::state::StateReader<'_>,
     ) -> Result<(), crate::state::StateError> {
-        [self.kappa, self.length] = from.take_array("fibre bend")?;
+        [self.kappa, self.length, self.rest_angle] = from.take_array("fibre bend")?;
         Ok(())
     }
 }
@@ -147,7 +150,31 @@ mod tests {
             assert!((w / expected - 1.0).abs() < 1e-10, "θ = {theta}: {w}");
             let angle = FibreBend::angle(u);
             assert!((angle / theta - 1.0).abs() < 1e-10, "θ = {theta}: {angle}");
+            // with a rest angle: stress-free there, κ(1 − cos(θ − θ₀))/ℓ̄
+            let kinked = FibreBend::at_rest(1e-3, 0.9, u);
+            let (mut g, mut h) = ([0.0; 6], [0.0; 36]);
+            let w0 = kinked.evaluate(crate::EvalPath::Fast, u, &mut g, &mut h);
+            assert!(
+                w0 <= 1e-30 && g.iter().all(|x| x.abs() <= 1e-15),
+                "{w0} {g:?}"
+            );
+            let other = FibreBend {
+                rest_angle: theta - 0.3,
+                ..kinked
+            };
+            let expected = 1e-3 * 2.0 * 0.15f64.sin().powi(2) / 0.9;
+            let w = other.energy(u.as_slice());
+            assert!((w / expected - 1.0).abs() < 1e-9, "θ = {theta}: {w}");
         }
+        let kinked: Vec<FibreBend> = [-2.0, 0.5, 3.1]
+            .into_iter()
+            .map(|rest_angle| FibreBend { rest_angle, ..e })
+            .collect();
+        let report = check_states(
+            "fibre bend with a rest angle",
+            kinked.iter().zip(&states).map(|(e, u)| (e, u.as_slice())),
+        );
+        assert!(report.passes(&Bounds::default()), "{report}");
     }
 
     #[test]

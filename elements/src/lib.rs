@@ -39,7 +39,7 @@ pub use ad::{MAX_DOFS, Scalar};
 pub use bar::{NodalBar, NodalBar3, NodalBarN};
 pub use cell_area::{CellArea, CellArea3, CellAreaN};
 pub use element::{Element, EvalPath};
-pub use fibre_bend::{FibreBend, FibreBendN};
+pub use fibre_bend::FibreBend;
 pub use geometry::{Vertex, Xi};
 pub use load::{NodalLoad, NodalLoad3, NodalLoadN, PointSpring, PointSpring3, PointSpringN};
 pub use nalgebra;

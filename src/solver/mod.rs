@@ -7,9 +7,12 @@
 //! ([`LinearSolver`]: [`SparseCholesky`] by default, [`SparseLdlt`] for
 //! indefinite tangents), the line search ([`LineSearch`]: [`Armijo`] or
 //! [`FullStep`]) and the convergence test ([`ConvergenceTest`]:
-//! [`Tolerances`], relative to the gross force by default).
+//! [`Tolerances`], relative to the gross force by default). The inertia of
+//! a tangent ([`inertia()`]: its negative, zero and positive eigenvalues)
+//! tells a floppy or a saddle state from a minimum.
 
 mod convergence;
+pub mod inertia;
 mod line_search;
 mod linear;
 pub mod modes;
@@ -19,6 +22,7 @@ mod report;
 mod trust_region;
 
 pub use convergence::{ConvergenceTest, ForceScale, Progress, Tolerances, Verdict};
+pub use inertia::{Inertia, InertiaError, inertia};
 pub use line_search::{Armijo, FullStep, LineSearch, LineStart};
 pub use linear::{
     Factor, FactorStorage, Factorization, INHERITED_FILL_MAX, LinearOptions, LinearSolver,

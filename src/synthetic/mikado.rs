@@ -18,12 +18,14 @@
 //! merged into one node (a crossing next to another, or to a fibre's end):
 //! a bar of length `a` has axial stiffness `EA/a`, and a bend `κ/(ℓ̄a²)`,
 //! so one bar of 10⁻⁹ would spread the tangent's spectrum over 10⁹ more
-//! without changing the network's mechanics. Clusters of bars connected to
+//! without changing the network's mechanics (with the default 10⁻², the
+//! stiffest node block is about 10³ times a typical one). Clusters of bars connected to
 //! no clamped node are dropped: they carry nothing, and each would only add
 //! three rigid-body modes.
 
 use crate::dofs::{Constraints, DofMap};
 use crate::model::{ConnectivityError, ElementSet, Model};
+use crate::solver::{NewtonOptions, NewtonReport, SolveError};
 use crate::system::{SetupError, System};
 use monolayer_elements::law::Elastic;
 use monolayer_elements::{FibreBend, NodalBar};
@@ -48,7 +50,7 @@ pub struct MikadoOptions {
     /// The bending stiffness `κ` of [`FibreBend`] at every interior node of
     /// a fibre (default 0: stretching only).
     pub bending: f64,
-    /// Points of a fibre closer than this (in fibre lengths, default 10⁻³)
+    /// Points of a fibre closer than this (in fibre lengths, default 10⁻²)
     /// become one node.
     pub min_bar: f64,
     /// The shear of the last step: the top border moved by `shear · L`
@@ -66,7 +68,7 @@ impl Default for MikadoOptions {
             seed: 1,
             stiffness: 1.0,
             bending: 0.0,
-            min_bar: 1e-3,
+            min_bar: 1e-2,
             shear: 0.1,
             steps: 10,
         }
@@ -113,7 +115,8 @@ pub struct Mikado {
     pub nodes: Vec<[f64; 2]>,
     /// Bars `[i, j]`, each stress-free at the start.
     pub bars: Vec<[usize; 2]>,
-    /// Bends `[i, j, k]`: consecutive nodes along a fibre, `j` interior.
+    /// Bends `[i, j, k]`: consecutive nodes along a fibre, `j` interior
+    /// (stress-free at the start: straight, or at the kink a merge made).
     pub bends: Vec<[usize; 3]>,
     /// The clamped nodes of the bottom border `y = 0`, ascending.
     pub bottom: Vec<usize>,
@@ -454,12 +457,11 @@ impl Mikado {
             let mut bends = ElementSet::on("fibre bends", &dofs);
             for &[i, j, k] in &self.bends {
                 let mean = 0.5 * (length(i, j) + length(j, k));
-                bends.push_nodes(
-                    FibreBend::new(self.options.bending, mean),
-                    &dofs,
-                    &[i, j, k],
-                    &[],
-                )?;
+                let local: Vec<f64> = [i, j, k].iter().flat_map(|&n| self.nodes[n]).collect();
+                // stress-free at the start: straight, or kinked where two
+                // points of a fibre were merged
+                let bend = FibreBend::at_rest(self.options.bending, mean, &local);
+                bends.push_nodes(bend, &dofs, &[i, j, k], &[])?;
             }
             model.add(bends)?;
         }
@@ -468,6 +470,19 @@ impl Mikado {
             constraints.fix_node(i);
         }
         Ok((model, u, constraints))
+    }
+
+    /// Whether a cluster of bars joins the bottom border to the top one
+    /// (below connectivity percolation, `n ≈ 5.6 L²` fibres, none does:
+    /// the shear then moves the clusters on the top rigidly and stores no
+    /// energy).
+    pub fn spans(&self) -> bool {
+        let mut clusters = Classes((0..self.nodes.len()).collect());
+        for &[a, b] in &self.bars {
+            clusters.union(a, b);
+        }
+        let bottom: HashSet<usize> = self.bottom.iter().map(|&i| clusters.find(i)).collect();
+        self.top.iter().any(|&i| bottom.contains(&clusters.find(i)))
     }
 
     /// [`Mikado::model`] as a system, with its start.
@@ -487,6 +502,47 @@ impl Mikado {
             system.prescribe(d, self.nodes[i][0] + dx)?;
         }
         Ok(())
+    }
+}
+
+/// One shear step of [`Mikado::run`]: Newton's report or why it failed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShearStep {
+    /// The step, 1 to [`MikadoOptions::steps`].
+    pub step: usize,
+    /// How its solve ended.
+    pub outcome: Result<NewtonReport, SolveError>,
+}
+
+impl Mikado {
+    /// Shears `system` (made by [`Mikado::system`]) from `u` step by step
+    /// with `options`, each step from the last one's state, committing each
+    /// converged one. A step that ends at the round-off floor of a floppy
+    /// network ([`SolveError::Unresolved`]: the forces left below what
+    /// `f64` resolves, the network relaxed through its zero modes) is
+    /// committed and the shear goes on; after any other failure it stops
+    /// (the state at the last accepted iterate).
+    pub fn run(
+        &self,
+        system: &mut System,
+        u: &mut [f64],
+        options: &NewtonOptions,
+    ) -> Result<Vec<ShearStep>, SetupError> {
+        let mut steps = Vec::with_capacity(self.options.steps);
+        for step in 1..=self.options.steps {
+            self.shear(system, step)?;
+            let outcome = system.solve(u, options, &mut ());
+            let failed =
+                matches!(outcome, Err(ref e) if !matches!(e, SolveError::Unresolved { .. }));
+            if !failed {
+                system.commit(u);
+            }
+            steps.push(ShearStep { step, outcome });
+            if failed {
+                break;
+            }
+        }
+        Ok(steps)
     }
 }
 
