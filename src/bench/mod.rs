@@ -17,7 +17,10 @@
 //!   process per size (the binary re-launches itself: the benchmarks live
 //!   in the `monolayer` binary, not in the library);
 //! * [`equilibrium`] — time to equilibrium of a pre-stressed vertex model,
-//!   Newton against argmin's L-BFGS in the same child process.
+//!   Newton against argmin's L-BFGS in the same child process;
+//! * `hard_cases` — `--hard`: Newton's hard cases (a sheared Mikado
+//!   network, a hanging sheet, S5 on tilted planes), the line search
+//!   against the trust region.
 //!
 //! The report's sections are rendered in `accuracy_report.rs`,
 //! `solver_report.rs`, `scaling_report.rs` and `source_report.rs`; this
@@ -28,6 +31,7 @@ mod accuracy_report;
 pub mod driver;
 pub mod elements;
 pub mod equilibrium;
+mod hard_cases;
 pub mod scaling;
 mod scaling_report;
 pub mod scenes;
@@ -42,6 +46,7 @@ use source_report::*;
 use three_d::section_3d;
 
 pub use elements::*;
+pub use hard_cases::hard_report;
 
 use monolayer::output::plot_series;
 use monolayer::scenes::wound::WoundHealing;

@@ -277,6 +277,12 @@ enum Command {
         /// networks, areas and remodelling; best of 3, --quick: of 2).
         #[arg(long, conflicts_with = "out")]
         table: bool,
+        /// Only the hard cases of Newton: a sheared Mikado network (10³ and
+        /// 10⁵ bars, with and without bending), a sheet hanging from two
+        /// corners (20×20, 50×50) and S5 on tilted planes, the line search
+        /// against the trust region (--quick: 10³ bars and 20×20 only).
+        #[arg(long, conflicts_with_all = ["table", "out", "equilibrium"])]
+        hard: bool,
         /// Internal: solve one size of the time-to-equilibrium table in
         /// this process and print it as JSON.
         #[arg(long, hide = true)]
@@ -409,6 +415,7 @@ pub(crate) fn main() -> ExitCode {
             remodel_check,
             equilibrium,
             table,
+            hard,
             equilibrium_size,
             newton_only,
         } => match (scaling_size, equilibrium_size) {
@@ -422,6 +429,7 @@ pub(crate) fn main() -> ExitCode {
                 print_quietly(&crate::bench::equilibrium_report(quick, million))
             }
             (None, None) if table => print_quietly(&crate::bench::table_report(quick)),
+            (None, None) if hard => print_quietly(&crate::bench::hard_report(quick)),
             (None, None) => bench(quick, million, out),
         },
         Command::Validate {
