@@ -133,3 +133,40 @@ fn a_mikado_network_with_bending_is_sheared_by_the_trust_region_in_thirty_iterat
     println!("line search: {line_search:?}");
     inertia_matches_dense(&mut system, &u, 110);
 }
+
+/// The inertia's threshold and counts are invariant under a rigid rotation
+/// of the geometry and follow a uniform scaling of the stiffness: the
+/// unsheared network with bending, rotated by 0.7 rad and translated by
+/// (10³, −500), has the same counts and τ to 1e-9 (the rest lengths of
+/// bars down to 10⁻² carry the translated coordinates' round-off, 10⁻¹³
+/// of 10³); with EA and κ × 10³, the same counts and τ × 10³ to 1e-12.
+#[test]
+fn the_inertia_is_invariant_under_rotation_and_stiffness_scale() {
+    let net = network(1e-3);
+    let (mut system, u) = net.system().unwrap();
+    let plain = system.inertia(&u).unwrap();
+    assert!(plain.zero > 0 && plain.negative == 0, "{plain:?}");
+    let mut moved = net.clone();
+    let (s, c) = 0.7f64.sin_cos();
+    for p in &mut moved.nodes {
+        *p = [c * p[0] - s * p[1] + 1e3, s * p[0] + c * p[1] - 500.0];
+    }
+    let (mut system, u) = moved.system().unwrap();
+    let rotated = system.inertia(&u).unwrap();
+    assert_eq!(
+        (rotated.negative, rotated.zero, rotated.positive),
+        (plain.negative, plain.zero, plain.positive)
+    );
+    let gap = (rotated.tolerance / plain.tolerance - 1.0).abs();
+    assert!(gap <= 1e-9, "τ {} → {}", plain.tolerance, rotated.tolerance);
+    let mut stiff = net.clone();
+    stiff.options.stiffness *= 1e3;
+    stiff.options.bending *= 1e3;
+    let (mut system, u) = stiff.system().unwrap();
+    let scaled = system.inertia(&u).unwrap();
+    assert_eq!(
+        (scaled.negative, scaled.zero, scaled.positive),
+        (plain.negative, plain.zero, plain.positive)
+    );
+    assert!((scaled.tolerance / plain.tolerance / 1e3 - 1.0).abs() <= 1e-12);
+}

@@ -6,7 +6,7 @@
 //!
 //! * the sheared Mikado network ([`monolayer::synthetic::mikado`]): 500
 //!   fibres in a box of side 10 (1 464 bars, the network of tests/mikado.rs)
-//!   and 4 000 (95 817 bars), stretching only and with bending κ = 10⁻³,
+//!   and 4 000 (70 486 bars), stretching only and with bending κ = 10⁻³,
 //!   10 % shear in 10 steps; the zero modes of the last state
 //!   ([`monolayer::system::System::inertia`]);
 //! * the triangulated sheet of `NodalBar3` bars pinned at two adjacent
@@ -101,8 +101,17 @@ fn mikado_rows(fibres: usize, kappa: f64, rows: &mut Vec<Row>) -> Result<(), Str
                     floppy += 1;
                     *iteration
                 }
-                Err(SolveError::NotConverged { iterations, .. }) => {
-                    failure = Some(format!("step {}: not converged", s.step));
+                Err(SolveError::NotConverged {
+                    iterations,
+                    residual,
+                    tolerance,
+                    ..
+                }) => {
+                    failure = Some(format!(
+                        "step {}: not converged, ‖g‖ = {residual:.2e} > {tolerance:.2e}, E = {:.2e}",
+                        s.step,
+                        system.energy(&u)
+                    ));
                     *iterations
                 }
                 Err(e) => {

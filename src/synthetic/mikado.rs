@@ -178,13 +178,15 @@ fn clip(p: [f64; 2], q: [f64; 2], side: f64) -> Option<(f64, f64)> {
 
 impl Mikado {
     /// The number of fibres that gives about `bars` bars in a box of side
-    /// `side` (in fibre lengths) well above percolation: `n` unit fibres of
-    /// density `ρ = n/L²` cross `2ρ/π` others each on average (clipping
-    /// aside), so they make `n (1 + 2n/(πL²))` bars; solved for `n`. (At
-    /// `L = 10`: 3 886 fibres for 10⁵ bars, where 4 000 make 95 817 — the
-    /// clipped fibres are shorter. Near the percolation threshold,
-    /// `n ≈ 5.6 L²`, most unclamped clusters are dropped and the network
-    /// has far fewer bars: 330 fibres, 10³ bars by the formula, keep 195.)
+    /// `side` (in fibre lengths) well above percolation, before merging:
+    /// `n` unit fibres of density `ρ = n/L²` cross `2ρ/π` others each on
+    /// average (clipping aside), so they make `n (1 + 2n/(πL²))` bars;
+    /// solved for `n`. (At `L = 10`: 3 886 fibres for 10⁵ bars. Merging
+    /// points closer than [`MikadoOptions::min_bar`] takes the bars shorter
+    /// than it: with the default 10⁻², 4 000 fibres keep 70 486 bars, with
+    /// 10⁻³ 95 817. Near the percolation threshold, `n ≈ 5.6 L²`, most
+    /// unclamped clusters are dropped and far fewer bars are kept: 330
+    /// fibres, 10³ bars by the formula, keep about 200.)
     pub fn fibres_for_bars(bars: usize, side: f64) -> usize {
         let a = 2.0 / (std::f64::consts::PI * side * side);
         let n = ((1.0 + 4.0 * a * bars as f64).sqrt() - 1.0) / (2.0 * a);
