@@ -513,13 +513,13 @@ fn a_sweep_runs_its_points_and_shards_collect_to_the_same_table() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `bench --table` and `bench --equilibrium` print one table: asked to
+/// `bench --table`, `bench --equilibrium` and `bench --hard` print one table: asked to
 /// write a report file too, they refuse (naming the conflict) instead of
 /// ignoring `--out`.
 #[test]
 fn a_single_bench_table_refuses_out() {
     let file = std::env::temp_dir().join(format!("monolayer-bench-{}.md", std::process::id()));
-    for only in ["--table", "--equilibrium"] {
+    for only in ["--table", "--equilibrium", "--hard"] {
         let out = monolayer(&["bench", only, "--quick", "--out", &file.to_string_lossy()]);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{only}: {stderr}");
