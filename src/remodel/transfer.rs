@@ -72,9 +72,11 @@ fn distance<const D: usize>(p: [f64; D], q: [f64; D]) -> f64 {
 
 /// Re-triangulates the nodes at their positions in `u` (the converged state
 /// of `old` with its model `old_model`, history committed) and carries the
-/// state over. Returns `None` when the topology did not change. On a
-/// surface in space the triangulation is that of the current positions'
-/// embedding (re-embedded at every remodelling, oriented like the last).
+/// state over. Returns `None` when the topology did not change, or when
+/// the new one would split the tissue into more pieces than it has (see
+/// [`pieces`]). On a surface in space the triangulation is that of the
+/// current positions' embedding (re-embedded at every remodelling,
+/// oriented like the last).
 pub fn remesh<const D: usize>(
     old: &Tissue<D>,
     old_model: &Model,
@@ -93,9 +95,46 @@ pub fn remesh<const D: usize>(
     else {
         return Ok(None);
     };
+    // a re-triangulation that tears the tissue apart is no neighbour
+    // change: the step keeps its topology
+    if pieces(&topology, n) > pieces(&old.topology, n) {
+        return Ok(None);
+    }
     let mut r = remesh_onto(old, old_model, u, topology, policy)?;
     r.tissue.planar = planar;
     Ok(Some(r))
+}
+
+/// The connected pieces of `topology`'s triangles over `n` nodes
+/// (triangles sharing a node are connected; a node in no triangle is a
+/// piece of its own). A sheet stretched far along one direction has every
+/// triangle of low quality, and the boundary filter (MODEL.md §7, `q <
+/// tol_r` peeled from the boundary inwards) can eat through it: `s4-keep`
+/// with seed 4, re-triangulated after step 99 (`u_x = 19.8`, 2.8 × its
+/// length), kept 33 of its 208 triangles, in 77 pieces of its 132 nodes;
+/// the bars lost carried most of the energy (7.8 → 0.16), the pieces
+/// parted under the grips in step 100, and its remodelling could not embed
+/// them. [`remesh`] refuses such a topology (`s4-keep`, seeds 1–5: 3, 0,
+/// 0, 2 and 2 refusals).
+fn pieces(topology: &Topology, n: usize) -> usize {
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for t in topology.triangles() {
+        for k in 1..3 {
+            let (a, b) = (
+                root(&mut parent, t[0] as usize),
+                root(&mut parent, t[k] as usize),
+            );
+            parent[a] = b;
+        }
+    }
+    (0..n).filter(|&i| root(&mut parent, i) == i).count()
 }
 
 /// [`remesh`] onto a changed `topology` already computed from the nodes'

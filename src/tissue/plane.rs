@@ -26,7 +26,7 @@ pub(crate) fn planar_points<const D: usize>(
                         normalisation: spec.embedding_normalisation,
                         ..MlleOptions::default()
                     };
-                    mlle::mlle(points, spec.embedding_neighbours, &options)?
+                    embedding(points, spec.embedding_neighbours, &options)?
                 }
             };
             if let Some(old) = previous.filter(|o| o.len() == planar.len()) {
@@ -58,6 +58,38 @@ pub(crate) fn planar_points<const D: usize>(
         }),
     }
 }
+
+/// The MLLE embedding of `points` with `k` neighbours, or — where the
+/// `k`-nearest-neighbour graph falls apart — with the fewest more that
+/// connect it (`k + 2`, `k + 4`, … at most [`MAX_EXTRA_NEIGHBOURS`]
+/// more). A sheet stretched far along one direction has its nearest
+/// neighbours along the other: `s4-keep` with seed 4 after step 99
+/// (`u_x = 19.8`, 2.8 × its length; Newton limited to 50 iterations), its
+/// 8-nearest-neighbour graph splits into 68 and 64 nodes, and 14
+/// neighbours connect it. A connected graph is embedded with `k` itself,
+/// as before.
+fn embedding<const D: usize>(
+    points: &[[f64; D]],
+    k: usize,
+    options: &MlleOptions,
+) -> Result<Vec<[f64; 2]>, mlle::EmbeddingError> {
+    let mut with = k;
+    loop {
+        match mlle::mlle(points, with, options) {
+            Err(mlle::EmbeddingError::DisconnectedNeighbourhoodGraph { .. })
+                if with + 2 <= k + MAX_EXTRA_NEIGHBOURS && with + 2 < points.len() =>
+            {
+                with += 2
+            }
+            // the first error is the one to report
+            Err(_) if with > k => return mlle::mlle(points, k, options),
+            result => return result,
+        }
+    }
+}
+
+/// The most neighbours [`embedding`] adds to connect the graph.
+const MAX_EXTRA_NEIGHBOURS: usize = 8;
 
 /// Points in space that lie in one plane (to `1e-12` of their extent) in
 /// orthonormal coordinates of that plane: the exact isometric embedding,
