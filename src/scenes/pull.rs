@@ -7,8 +7,23 @@
 use super::stretch::{Stretch, Surface};
 use crate::pipeline::Remodel;
 use crate::remodel::RestPolicy;
+use crate::solver::NewtonOptions;
 use crate::tissue::{Network, TissueSpec};
 use monolayer_elements::law::Material;
+
+/// The Newton iterations an S4 step may take. Bars on a curved surface
+/// have no bending stiffness: the sheet pulled to `u_x = 20` (2.8 × its
+/// length) passes through mechanisms, where Newton converges linearly,
+/// thousands of times more slowly than elsewhere — `s4-keep` with seed 1
+/// needs 520 iterations in step 98 (183 penalised, then 337 to polish the
+/// unpenalised equilibrium along a soft direction whose force is 2.4e-8),
+/// seeds 4 and 5 up to 134 and 189 in a step. With the 50 of the other
+/// scenes those steps failed (seed 1 at step 98 with ‖g‖ = 1.7e-3, seed 5
+/// at step 92) or left a penalised state that is not an equilibrium
+/// (seed 4, step 99: `E_D` = 3.7e-3), from which the sheet snapped (energy
+/// 27.9 → 7.8) and tore. The default seed's steps take at most 50, so its
+/// series is unchanged.
+pub const S4_MAX_ITERATIONS: usize = 1000;
 
 /// The two materials of S3.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -80,11 +95,17 @@ impl Stretch {
     /// 132 nodes): the triangulation from the nodes' MLLE embedding
     /// (re-embedded at every remodelling), the networks' zero-energy modes
     /// penalised, `X = 0` held and `X = 11` pulled to `u_x = 20` with
-    /// `u_y = u_z = 0`; M1 or M2, `policy` as in [`Stretch::s3`].
+    /// `u_y = u_z = 0`; M1 or M2, `policy` as in [`Stretch::s3`]. Newton
+    /// is given [`S4_MAX_ITERATIONS`] iterations.
     pub fn s4(material: S3Material, policy: Option<RestPolicy>) -> Self {
+        let s3 = Self::s3(material, policy);
         Stretch {
             surface: Surface::HalfCylinder,
-            ..Self::s3(material, policy)
+            newton: NewtonOptions {
+                max_iterations: S4_MAX_ITERATIONS,
+                ..s3.newton.clone()
+            },
+            ..s3
         }
     }
 
