@@ -50,3 +50,36 @@ fn s4_keep_seeds_4_and_5_run_to_an_equilibrium() {
         s4_keep_runs_to_an_equilibrium(seed);
     }
 }
+
+/// Table 4.2's vertex-only, remodelled, `λ_A > 0` cell (MODEL.md §12b.8:
+/// the nodal network inhibited, `k_D = 10⁻⁶ k_V`; S5 re-triangulated with
+/// refresh and the full consistent map, cells keeping their pressure, 200
+/// iterations, as `monolayer bench --table` runs it). It failed at step 44
+/// (‖g‖ = 7.1e-6 after 200 iterations; with `k_D = 0`, step 28 or 37):
+/// its re-triangulations split the tissue in two pieces (nodes or patches
+/// sharing no triangle with the rest, held by nothing), and the run now
+/// keeps its topology at those 21 re-triangulations. Measured: 60 steps, 243 iterations, no cut,
+/// final reaction 2.255600.
+#[test]
+fn table_4_2_vertex_only_remodelled_cell_with_areas_runs_to_the_end() {
+    use monolayer::pipeline::Remodel;
+    use monolayer::remodel::{MapNetworks, MapVariant};
+    use monolayer::scenes::stretch::run_stretch;
+    use monolayer::tissue::AreaTransfer;
+    let mut scene = Stretch::s5(1e-6, 1.0, 5.0);
+    scene.newton.max_iterations = 200;
+    scene.remodel = Some(Remodel {
+        policy: RestPolicy::Refresh,
+        map: Some((MapNetworks::Full, MapVariant::Consistent)),
+    });
+    scene.spec.area_transfer = AreaTransfer::KeepPressure;
+    let run = run_stretch(&scene).unwrap();
+    assert_eq!(run.steps.len(), 60);
+    let cuts: u32 = run.steps.iter().map(|s| s.cuts).sum();
+    assert_eq!(cuts, 0);
+    let reaction = run.steps.last().unwrap().reaction;
+    assert!(
+        (reaction / 2.2556 - 1.0).abs() < 1e-2,
+        "final reaction {reaction}"
+    );
+}
