@@ -9,9 +9,9 @@ use monolayer::scenes::pull::S3Material;
 use monolayer::scenes::stretch::{Stretch, run_surface_stretch};
 
 /// `s4-keep` at `seed`: asserts it runs its 100 steps, that every step's
-/// nodal equilibrium measure `E_D` is at round-off (≤ 1e-12; measured
-/// 1.7e-14 to 4.8e-14 at seeds 1–5, where a penalised state kept as
-/// converged had 3.7e-3). (The run's final state is not checked: it is
+/// nodal equilibrium measure `E_D` meets the solver's absolute 1e-10
+/// (measured up to 1.6e-11 at seeds 1–5, since Newton may stop on the
+/// estimated next step; a penalised state kept as converged had 3.7e-3). (The run's final state is not checked: it is
 /// the last step's equilibrium carried onto the topology of the
 /// remodelling after it, whose new bars keep `L_0` and pull.)
 fn s4_keep_runs_to_an_equilibrium(seed: u64) {
@@ -23,7 +23,7 @@ fn s4_keep_runs_to_an_equilibrium(seed: u64) {
     assert_eq!(run.steps.len(), 100, "seed {seed}");
     for s in &run.steps {
         assert!(
-            s.e_nodal <= 1e-12,
+            s.e_nodal <= 1e-10,
             "seed {seed}, step {}: E_D = {:.3e}",
             s.step,
             s.e_nodal
