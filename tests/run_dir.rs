@@ -337,11 +337,12 @@ fn a_time_limit_or_an_unwritable_output_stops_the_run_after_its_step() {
         ..RunOptions::default()
     };
     let err = run_scene_into("s5", &s5_steps(10), &dir, &mut (), |_| {}, &limited).unwrap_err();
-    assert!(matches!(err, RunError::TimeLimit { step: 1, .. }), "{err}");
+    // honoured within step 1 (between its Newton iterations): no step done
+    assert!(matches!(err, RunError::TimeLimit { step: 0, .. }), "{err}");
     let m = manifest(&dir);
-    assert_eq!((m.status.as_str(), m.failed_at_step), ("failed", Some(1)));
+    assert_eq!((m.status.as_str(), m.failed_at_step), ("failed", Some(0)));
     assert!(m.cause.unwrap().contains("time limit"));
-    assert_eq!(frames(&dir), 1);
+    assert_eq!(frames(&dir), 0);
     // frame 3 cannot be written (a folder stands in its place): the run
     // stops after step 3 and says why
     std::fs::create_dir_all(dir.join("frame_000003_cells.vtu")).unwrap();

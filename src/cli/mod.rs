@@ -92,8 +92,10 @@ enum Command {
         /// are left alone).
         #[arg(long)]
         force: bool,
-        /// Stop after the step that passes this many seconds (the folder
-        /// stays consistent; its manifest says failed).
+        /// Stop once this many seconds have passed: checked after every
+        /// step and between Newton iterations and cut sub-steps (the step
+        /// in progress abandoned; the folder holds the steps before it;
+        /// its manifest says failed, at the time limit).
         #[arg(long, value_name = "SECONDS")]
         time_limit: Option<f64>,
         /// The memory (GB) the scene may be estimated to need (default:
@@ -126,7 +128,8 @@ enum Command {
         /// included). Without it, a complete run has nothing to continue.
         #[arg(long, default_value_t = 0)]
         extend: usize,
-        /// Stop after the step that passes this many seconds.
+        /// Stop once this many seconds have passed (checked between
+        /// steps, Newton iterations and cut sub-steps, as `run` does).
         #[arg(long, value_name = "SECONDS")]
         time_limit: Option<f64>,
         /// The memory (GB) the scene may be estimated to need.

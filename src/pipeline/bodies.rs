@@ -5,7 +5,7 @@ use super::{AddSets, Body, Remodel, Remodelled, SceneError};
 use crate::model::Model;
 use crate::output::Frame;
 use crate::remodel::{EquilibriumMap, remesh};
-use crate::solver::{NewtonOptions, NewtonReport, SolveError};
+use crate::solver::{NewtonOptions, NewtonReport, Observer, SolveError};
 use crate::system::System;
 use crate::tissue::Tissue;
 use crate::tissue::saved::SavedTissue;
@@ -135,17 +135,18 @@ impl Body for Tissue<3> {
         system: &mut System,
         state: &mut [f64],
         newton: &NewtonOptions,
+        cancel: &mut dyn Observer,
     ) -> Result<NewtonReport, SolveError> {
         let Some(penalty) = &self.spec.mode_penalty else {
-            return system.solve(state, newton, &mut ());
+            return system.solve(state, newton, cancel);
         };
         let start = state.to_vec();
-        match system.solve_penalised(state, newton, penalty, &mut ()) {
+        match system.solve_penalised(state, newton, penalty, cancel) {
             Ok(penalised) => {
                 // polish: the unpenalised equilibrium from the penalised
                 // one (a step or two; the penalty's pull is gone)
                 let at = state.to_vec();
-                match system.solve(state, newton, &mut ()) {
+                match system.solve(state, newton, cancel) {
                     Ok(polished) => Ok(NewtonReport {
                         iterations: penalised.newton.iterations + polished.iterations,
                         shifted_iterations: penalised.newton.shifted_iterations
@@ -154,16 +155,22 @@ impl Body for Tissue<3> {
                         factorizations: penalised.newton.factorizations + polished.factorizations,
                         ..polished
                     }),
+                    // abandoned: not the step the uncancelled run makes
+                    Err(cancelled @ SolveError::Cancelled { .. }) => Err(cancelled),
                     Err(_) => {
                         state.copy_from_slice(&at);
                         Ok(penalised.newton)
                     }
                 }
             }
+            Err(cancelled @ SolveError::Cancelled { .. }) => Err(cancelled),
             Err(error) => {
                 // a hard step: plain (shifted) Newton from the step's start
                 state.copy_from_slice(&start);
-                system.solve(state, newton, &mut ()).map_err(|_| error)
+                system.solve(state, newton, cancel).map_err(|e| match e {
+                    SolveError::Cancelled { .. } => e,
+                    _ => error,
+                })
             }
         }
     }

@@ -33,7 +33,7 @@ use crate::dofs::{Constraints, DofMap};
 use crate::model::{Model, SetState};
 use crate::output::Frame;
 use crate::remodel::{EquilibriumMap, MapReport};
-use crate::solver::{NewtonOptions, NewtonReport, OrderingState, SolveError};
+use crate::solver::{Iteration, NewtonOptions, NewtonReport, Observer, OrderingState, SolveError};
 use crate::system::System;
 use crate::tissue::Tissue;
 use std::ops::ControlFlow;
@@ -104,14 +104,17 @@ pub trait Body: Sized {
     }
 
     /// The solve stage: Newton on `system` from `state` (a body whose
-    /// networks have zero-energy modes penalises them here).
+    /// networks have zero-energy modes penalises them here), `cancel`
+    /// asked between its iterations ([`Observer::cancelled`]) by every
+    /// Newton solve the stage makes.
     fn solve(
         &self,
         system: &mut System,
         state: &mut [f64],
         newton: &NewtonOptions,
+        cancel: &mut dyn Observer,
     ) -> Result<NewtonReport, SolveError> {
-        system.solve(state, newton, &mut ())
+        system.solve(state, newton, cancel)
     }
 }
 
@@ -239,6 +242,32 @@ pub trait Hooks<B = Tissue> {
     ) -> ControlFlow<()> {
         let _ = (step, tissue, system, state);
         ControlFlow::Continue(())
+    }
+
+    /// Whether to abandon step `step` now: asked between its Newton
+    /// iterations and before each sub-step of a cut step, so that a
+    /// deadline or an interrupt need not wait for a long step. `true` ends
+    /// the run after step `step − 1`, its last completed one: the abandoned
+    /// step leaves no row and the state goes back to its start (a cut
+    /// step's committed first half stays in the elements' history; the
+    /// run's outputs are of the completed steps only). A run's first step
+    /// abandoned ends it with [`SceneError::Solve`] carrying
+    /// [`SolveError::Cancelled`]. Default: never.
+    fn cancelled(&mut self, step: usize) -> bool {
+        let _ = step;
+        false
+    }
+}
+
+/// The [`Observer`] of a step's Newton solves: iterations unseen, its
+/// [`Observer::cancelled`] the hooks' [`Hooks::cancelled`].
+struct Cancel<'a>(&'a mut dyn FnMut() -> bool);
+
+impl Observer for Cancel<'_> {
+    fn iteration(&mut self, _: &Iteration) {}
+
+    fn cancelled(&mut self) -> bool {
+        (self.0)()
     }
 }
 
@@ -550,8 +579,20 @@ where
         // 2. load and solve
         let dt = sim.tissue.time_step();
         let t = Instant::now();
-        let solved = solve_step(protocol, &mut sim, step, dt)
-            .map_err(|source| SceneError::Solve { step, source })?;
+        // the step's start: what an abandoned step goes back to
+        let start = sim.state.clone();
+        let mut asked = || hooks.cancelled(step);
+        let solved = match solve_step(protocol, &mut sim, step, dt, &mut Cancel(&mut asked)) {
+            Ok(solved) => solved,
+            // abandoned: the run ends after the step before (its first
+            // step abandoned: an error, a run needs a step)
+            Err(SolveError::Cancelled { .. }) if !rows.is_empty() => {
+                sim.state = start;
+                solve_seconds += t.elapsed().as_secs_f64();
+                break;
+            }
+            Err(source) => return Err(SceneError::Solve { step, source }),
+        };
         solve_seconds += t.elapsed().as_secs_f64();
         // 3. record
         let mut record = protocol.record(step, &sim, &solved);
@@ -751,12 +792,16 @@ fn carried_over(previous: &[f64], old: &DofMap, new: &DofMap, state: &[f64]) -> 
 /// retried from the step's start as two halves, each a full step of the
 /// laws with its own commit, recursively, at most [`Protocol::max_cuts`]
 /// halvings deep. The last (sub-)step is left uncommitted, as a plain step
-/// is: the pipeline records, then commits.
+/// is: the pipeline records, then commits. `cancel` is asked between
+/// Newton iterations and before every sub-step of a cut
+/// ([`Observer::cancelled`]): `true` ends the step with
+/// [`SolveError::Cancelled`], never retried.
 pub fn solve_step<P: Protocol + ?Sized>(
     protocol: &mut P,
     sim: &mut Simulation<P::Body>,
     step: usize,
     dt: f64,
+    cancel: &mut dyn Observer,
 ) -> Result<Solved, SolveError> {
     let mut solved = Solved::default();
     let span = protocol.span(step);
@@ -775,6 +820,7 @@ pub fn solve_step<P: Protocol + ?Sized>(
         0,
         start.as_deref(),
         &mut solved,
+        cancel,
     );
     solved.factorizations = factorized(sim) - before;
     advanced?;
@@ -802,7 +848,13 @@ fn advance<P: Protocol + ?Sized>(
     depth: u32,
     start: Option<&[f64]>,
     solved: &mut Solved,
+    cancel: &mut dyn Observer,
 ) -> Result<(), SolveError> {
+    // a sub-step of a cut: the deadline is asked before it starts (a step
+    // cut 30 deep has up to 2³⁰ of them)
+    if depth > 0 && cancel.cancelled() {
+        return Err(SolveError::Cancelled { iteration: 0 });
+    }
     protocol.load(step, span.1, sim);
     if depth == 0
         && protocol.predictor()
@@ -816,7 +868,10 @@ fn advance<P: Protocol + ?Sized>(
         }
     }
     let newton = protocol.newton().clone();
-    let error = match sim.tissue.solve(&mut sim.system, &mut sim.state, &newton) {
+    let error = match sim
+        .tissue
+        .solve(&mut sim.system, &mut sim.state, &newton, cancel)
+    {
         Ok(report) => {
             solved.iterations += report.iterations;
             return Ok(());
@@ -847,6 +902,7 @@ fn advance<P: Protocol + ?Sized>(
         depth + 1,
         Some(start),
         solved,
+        cancel,
     )?;
     sim.system.commit(&sim.state);
     sim.system.set_time_step(half);
@@ -860,5 +916,6 @@ fn advance<P: Protocol + ?Sized>(
         depth + 1,
         halfway.as_deref(),
         solved,
+        cancel,
     )
 }

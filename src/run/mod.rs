@@ -118,15 +118,18 @@ pub enum RunError {
     /// An option of the run is out of its range.
     #[error("{0}")]
     BadOption(String),
-    /// The run passed its time limit.
+    /// The run passed its time limit (checked after every step and, within
+    /// a step, between Newton iterations and cut sub-steps).
     #[error(
-        "time limit of {seconds} s reached after step {step}: the folder holds every step up to it"
+        "time limit of {seconds} s reached after step {step}: the folder holds every step up to it{resume}"
     )]
     TimeLimit {
         /// The limit (s).
         seconds: f64,
         /// The last step completed.
         step: usize,
+        /// How to continue it (a run that writes checkpoints), or empty.
+        resume: String,
     },
 }
 
@@ -442,12 +445,37 @@ fn run_in(
             )),
         },
     };
-    match (stop.stopped(), &result) {
-        (Some((StopReason::Interrupted, step)), Ok(_)) => {
+    // stopped after a step, or within one (the first step of this process
+    // abandoned: a cancelled solve)
+    let stopped_within = matches!(
+        &result,
+        Err(RunError::Scene(SceneError::Solve {
+            source: crate::solver::SolveError::Cancelled { .. },
+            ..
+        }))
+    );
+    match stop.stopped() {
+        Some((StopReason::Interrupted, step)) if result.is_ok() || stopped_within => {
             result = Err(RunError::Interrupted { step })
         }
-        (Some((StopReason::TimeLimit(seconds), step)), Ok(_)) => {
-            result = Err(RunError::TimeLimit { seconds, step })
+        Some((StopReason::TimeLimit(seconds), step)) if result.is_ok() || stopped_within => {
+            let resume = stop
+                .checkpoints
+                .as_ref()
+                .map(|c| step - step % c.0)
+                .filter(|&at| at > 0)
+                .map(|at| {
+                    format!(
+                        "; `monolayer resume {}` continues it from the checkpoint of step {at}",
+                        out.display()
+                    )
+                })
+                .unwrap_or_default();
+            result = Err(RunError::TimeLimit {
+                seconds,
+                step,
+                resume,
+            })
         }
         _ => {}
     }

@@ -1,5 +1,7 @@
 //! What ends a run after its current step (an interruption, the time
-//! limit, an output that failed), checked through the user's hooks.
+//! limit, an output that failed), checked through the user's hooks: after
+//! every step, and within a step between Newton iterations and cut
+//! sub-steps ([`Hooks::cancelled`]).
 
 use super::RunOptions;
 use crate::model::Model;
@@ -87,6 +89,12 @@ macro_rules! guarded_hooks {
                 model: &mut Model,
             ) -> Result<(), HookError> {
                 Hooks::<$body>::add_elements(self.hooks, tissue, state, model)
+            }
+
+            fn cancelled(&mut self, step: usize) -> bool {
+                // within step `step`: the run ends after the one before
+                Hooks::<$body>::cancelled(self.hooks, step)
+                    || self.stop.check(step.saturating_sub(1)).is_break()
             }
 
             fn after_step(
