@@ -868,3 +868,42 @@ fn the_python_check_finds_the_binary_through_cargo() {
     }
     let _ = std::fs::remove_dir_all(&elsewhere);
 }
+
+/// A loading that breaks every bar: the run fails at the step whose
+/// remodelling left no element, naming the key to lower (the audit's
+/// `s4 --set loading.stretch=1e20` ran 99 more steps of nothing, rc 0,
+/// `complete`).
+#[test]
+fn a_run_fails_at_the_step_that_leaves_no_element() {
+    for (scene, key, step) in [
+        ("s4", "loading.stretch", 1),
+        ("s3-keep", "loading.stretch", 2),
+        ("s1-remodel", "force.total", 1),
+    ] {
+        let dir = scratch(&format!("emptied-{scene}"));
+        let out = monolayer(&[
+            "run",
+            scene,
+            "--set",
+            &format!("{key}=1e20"),
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{scene}: {stderr}");
+        assert!(
+            stderr.contains(&format!("step {step} left the tissue without any element"))
+                && stderr.contains(&format!("lower {key} (= 1e20)")),
+            "{scene}: {stderr}"
+        );
+        let manifest: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
+        assert_eq!(manifest["status"], "failed", "{scene}");
+        assert_eq!(manifest["failed_at_step"], step, "{scene}");
+        // the series stops before the emptied step's row
+        let rows = std::fs::read_to_string(dir.join("series.csv"))
+            .map_or(0, |t| t.lines().count().saturating_sub(1));
+        assert_eq!(rows, step - 1, "{scene}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -118,6 +118,15 @@ pub enum RunError {
     /// An option of the run is out of its range.
     #[error("{0}")]
     BadOption(String),
+    /// A step left the tissue without any element (or the scene has none
+    /// to start with): the steps after it would simulate nothing.
+    #[error("{what}")]
+    Emptied {
+        /// The step that emptied it (0: the start).
+        step: usize,
+        /// What happened, naming the scene key to change.
+        what: String,
+    },
     /// The run passed its time limit (checked after every step and, within
     /// a step, between Newton iterations and cut sub-steps).
     #[error(
@@ -137,9 +146,8 @@ impl RunError {
     /// The step a failed run stopped at, when the error knows it.
     pub fn step(&self) -> Option<usize> {
         match self {
-            RunError::Scene(SceneError::Solve { step, .. } | SceneError::Map { step, .. }) => {
-                Some(*step)
-            }
+            RunError::Scene(SceneError::Solve { step, .. } | SceneError::Map { step, .. })
+            | RunError::Emptied { step, .. } => Some(*step),
             _ => None,
         }
     }
@@ -430,7 +438,18 @@ fn run_in(
             })
         })?;
     }
-    let mut guarded = Guarded { hooks, stop: &stop };
+    let load_key = match scene {
+        Scene::Stretch(s) => format!("loading.stretch (= {:?})", s.stretch),
+        Scene::Extension(e) => format!("force.total (= {:?})", e.force),
+        Scene::Aggregate(a) => format!("force.total (= {:?})", a.force),
+        Scene::Wound(_) => "the wound's loading (wound.ring_factor, wound.ablated_cells)".into(),
+    };
+    let mut guarded = Guarded {
+        hooks,
+        stop: &stop,
+        load_key,
+        step: resume.as_ref().map_or(0, |c| c.step),
+    };
     let hooks: &mut dyn SceneHooks = &mut guarded;
     let p = progress;
     let r = resume;
@@ -455,6 +474,12 @@ fn run_in(
         }))
     );
     match stop.stopped() {
+        Some((StopReason::Emptied, step)) => {
+            if let Err(RunError::Scene(SceneError::Hook(what))) = &result {
+                let what = what.to_string();
+                result = Err(RunError::Emptied { step, what })
+            }
+        }
         Some((StopReason::Interrupted, step)) if result.is_ok() || stopped_within => {
             result = Err(RunError::Interrupted { step })
         }

@@ -19,7 +19,7 @@ pub(super) struct Stop {
     started: Instant,
     pub(super) output_failed: AtomicBool,
     /// Why the run stopped, and after which step.
-    stopped: std::sync::Mutex<Option<(StopReason, usize)>>,
+    pub(super) stopped: std::sync::Mutex<Option<(StopReason, usize)>>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -27,6 +27,9 @@ pub(super) enum StopReason {
     Interrupted,
     TimeLimit(f64),
     OutputFailed,
+    /// A step left the tissue without an element (its remodelling or an
+    /// ablation removed them all): the run fails there.
+    Emptied,
 }
 
 impl Stop {
@@ -77,6 +80,37 @@ impl Stop {
 pub(super) struct Guarded<'a> {
     pub(super) hooks: &'a mut dyn SceneHooks,
     pub(super) stop: &'a Stop,
+    /// The scene key whose value drives the loading (`loading.stretch`,
+    /// `force.total`, …) with its value: what an emptied tissue names.
+    pub(super) load_key: String,
+    /// The last step completed (0 before the first).
+    pub(super) step: usize,
+}
+
+impl Guarded<'_> {
+    /// An error when `model`, a model the scene just built for its tissue
+    /// (at the start, an ablation or a remodelling after step
+    /// `self.step`), holds no element: the runs after it would be steps of
+    /// nothing (zero reaction, energy and iterations) under a `complete`
+    /// manifest.
+    fn not_empty(&self, model: &Model) -> Result<(), HookError> {
+        if model.n_elements() > 0 {
+            return Ok(());
+        }
+        let after = self.step;
+        if let Ok(mut s) = self.stop.stopped.lock() {
+            *s = Some((StopReason::Emptied, after));
+        }
+        let key = &self.load_key;
+        Err(if after == 0 {
+            format!("the scene's tissue has no element (at the start): nothing to simulate; check its geometry and {key}").into()
+        } else {
+            format!(
+                "step {after} left the tissue without any element (its remodelling removed every bar and cell): the loading is too large for the tissue — lower {key}"
+            )
+            .into()
+        })
+    }
 }
 
 macro_rules! guarded_hooks {
@@ -88,6 +122,8 @@ macro_rules! guarded_hooks {
                 state: &[f64],
                 model: &mut Model,
             ) -> Result<(), HookError> {
+                // the scene's own sets only: the user's may be empty
+                self.not_empty(model)?;
                 Hooks::<$body>::add_elements(self.hooks, tissue, state, model)
             }
 
@@ -104,6 +140,7 @@ macro_rules! guarded_hooks {
                 system: &crate::system::System,
                 state: &[f64],
             ) -> ControlFlow<()> {
+                self.step = step;
                 Hooks::<$body>::after_step(self.hooks, step, tissue, system, state)?;
                 self.stop.check(step)
             }
