@@ -432,3 +432,81 @@ fn a_damaged_checkpoint_is_refused_or_resumes_to_the_same_run() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+/// Issue 39, point 6: a run killed after its last checkpoint, at its last
+/// step, before its pictures, summary and manifest: `resume` writes its
+/// end — manifest, summary and pictures bitwise those of the whole run
+/// (S5: a fixed topology of elastic laws, whose final frame the checkpoint
+/// gives back exactly).
+#[test]
+fn a_run_killed_after_its_last_checkpoint_is_finished_by_resume() {
+    let (a, b) = (scratch("end-a"), scratch("end-b"));
+    let (sa, sb) = (a.to_str().unwrap(), b.to_str().unwrap());
+    ok(&monolayer(&[
+        "run",
+        "s5",
+        "--checkpoint-every",
+        "1",
+        "--out",
+        sa,
+    ]));
+    std::fs::create_dir_all(&b).unwrap();
+    for entry in std::fs::read_dir(&a).unwrap() {
+        let name = entry.unwrap().file_name();
+        std::fs::copy(a.join(&name), b.join(&name)).unwrap();
+    }
+    let end = [
+        "manifest.json",
+        "summary.json",
+        "reaction.png",
+        "energies.png",
+    ];
+    for name in end.iter().chain(&["tissue_final.png"]) {
+        std::fs::remove_file(b.join(name)).unwrap();
+    }
+    ok(&monolayer(&["resume", sb]));
+    same_outputs(&a, &b);
+    for name in [
+        "manifest.json",
+        "reaction.png",
+        "energies.png",
+        "tissue_final.png",
+    ] {
+        assert_eq!(read(&a.join(name)), read(&b.join(name)), "{name}");
+    }
+    // complete now: nothing more to continue
+    let out = monolayer(&["resume", sb]);
+    assert!(!out.status.success());
+    let _ = (std::fs::remove_dir_all(&a), std::fs::remove_dir_all(&b));
+}
+
+/// Issue 39, point 7: a resume over frames deleted before the checkpoint's
+/// step is refused, naming a missing file, the folder unchanged — never a
+/// `complete` manifest with `frames.pvd` listing files that are not there.
+#[test]
+fn a_resume_over_deleted_frames_is_refused() {
+    let dir = scratch("deleted-frames");
+    let s = dir.to_str().unwrap();
+    ok(&monolayer(&[
+        "run",
+        "s5",
+        "--checkpoint-every",
+        "20",
+        "--out",
+        s,
+    ]));
+    // the checkpoint is of step 60; a multiblock and a piece of another go
+    std::fs::remove_file(dir.join("frame_000012.vtm")).unwrap();
+    std::fs::remove_file(dir.join("frame_000030_cells.vtu")).unwrap();
+    std::fs::remove_file(dir.join("manifest.json")).unwrap();
+    let before = files(&dir);
+    let out = monolayer(&["resume", s]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("2 file(s) of the frames up to the checkpoint's step 60 are missing (frame_000012.vtm, …)"),
+        "{err}"
+    );
+    assert_eq!(files(&dir), before, "the folder is unchanged");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -559,9 +559,11 @@ where
     let first = match saved {
         Some(saved) => {
             let step = saved.step;
-            if step >= steps {
+            // a checkpoint of the last step: no step to run, the run's
+            // end (its outputs) from it
+            if step > steps {
                 return Err(SceneError::Checkpoint(format!(
-                    "the checkpoint is of step {step}, the scene has {steps} steps: nothing to continue"
+                    "the checkpoint is of step {step}, the scene has {steps} steps: it is of a longer run"
                 )));
             }
             sim = restore(protocol, hooks, &sim.tissue, saved)?;

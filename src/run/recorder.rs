@@ -179,6 +179,50 @@ impl<'a> Recorder<'a> {
         series.row_with(&values)
     }
 
+    /// Whether a picture shows step `step`.
+    fn pictured(&self, step: usize) -> bool {
+        self.pictures.iter().any(|p| p.0 == step)
+    }
+
+    /// Draws the pictures of step `step` from its `frame`, which becomes
+    /// the last frame.
+    fn draw_step_pictures(&mut self, step: usize, frame: Frame) {
+        let pictures: Vec<(&'static str, String)> = self
+            .pictures
+            .iter()
+            .filter(|p| p.0 == step)
+            .map(|p| (p.1, p.2.clone()))
+            .collect();
+        for (stem, title) in pictures {
+            let drawn = draw_tissue(self.out, stem, self.stop.options.formats, &frame, &title);
+            self.keep(drawn);
+        }
+        self.last_frame = Some(frame);
+    }
+
+    /// A resume from a checkpoint of the run's last step (a run killed
+    /// after it, before its pictures, summary and manifest): no step runs,
+    /// so the last frame — what the final pictures show — is drawn from
+    /// the state the checkpoint kept, `time` being the last row's, and the
+    /// pictures of that step are drawn again. That state is the one after
+    /// the step's commit and remodelling (the frame in the folder is of it
+    /// before them: the same for a fixed topology of elastic laws). Does
+    /// nothing when a step ran.
+    pub(super) fn ended_at_checkpoint<B: Body>(
+        &mut self,
+        tissue: &B,
+        system: &System,
+        state: &[f64],
+        last_row: Option<(usize, f64)>,
+    ) {
+        let (Some((step, time)), None, None) = (last_row, &self.last_frame, &self.failure) else {
+            return;
+        };
+        let mut frame = B::frame(tissue, system.model(), state, time);
+        with_supports(&mut frame, system.reactions(state));
+        self.draw_step_pictures(step, frame);
+    }
+
     pub(super) fn finish(mut self) -> Result<Option<Frame>, RunError> {
         if let Some(series) = self.series.take() {
             let done = series.finish().map(|_| ());
@@ -211,24 +255,14 @@ impl<R: SeriesRow + serde::Serialize, B: Body> StepObserver<R, B> for Recorder<'
         let mut frame = B::frame(tissue, system.model(), state, record.time());
         with_supports(&mut frame, system.reactions_from(&g));
         let step = record.step();
-        let pictures: Vec<(&'static str, String)> = self
-            .pictures
-            .iter()
-            .filter(|p| p.0 == step)
-            .map(|p| (p.1, p.2.clone()))
-            .collect();
         let every = self.stop.options.frames_every.unwrap_or(1);
-        if step.is_multiple_of(every) || step >= self.total || !pictures.is_empty() {
+        if step.is_multiple_of(every) || step >= self.total || self.pictured(step) {
             let written = self
                 .pvd
                 .write_frame(PvdWriter::frame_name("frame", step), &frame);
             self.keep(written.map(|_| ()));
         }
-        for (stem, title) in pictures {
-            let drawn = draw_tissue(self.out, stem, self.stop.options.formats, &frame, &title);
-            self.keep(drawn);
-        }
-        self.last_frame = Some(frame);
+        self.draw_step_pictures(step, frame);
     }
 
     fn completed(&mut self, record: &R) {

@@ -29,6 +29,18 @@ pub fn resume_run(
     let scene = resumed_scene(out, &checkpoint, extend)?;
     let name = checkpoint.scene.clone();
     let template = preflight(&name, &scene, out, options)?;
+    let missing = missing_frames(out, &checkpoint.frames);
+    if let Some(first) = missing.first() {
+        return Err(RunError::Resume(format!(
+            "{}: {} file(s) of the frames up to the checkpoint's step {} are missing ({first}{}): a resume cannot write them again, and frames.pvd would list them; put them back, or run the scene again from the start (`monolayer run {} --out {} --force`; nothing was changed)",
+            out.display(),
+            missing.len(),
+            checkpoint.step,
+            if missing.len() > 1 { ", …" } else { "" },
+            out.join(output::SCENE_FILE).display(),
+            out.display(),
+        )));
+    }
     let dir = RunDir::resume(out, &name, &format!("{scene:?}"), checkpoint.step)?;
     run_in(
         &name,
@@ -40,6 +52,29 @@ pub fn resume_run(
         options,
         Some(checkpoint),
     )
+}
+
+/// The files of the frames a checkpoint's collection lists (`frames`, up
+/// to its step) missing from `out`: each multiblock, and each piece its
+/// `file="…"` names, in order.
+fn missing_frames(out: &Path, frames: &[(f64, String)]) -> Vec<String> {
+    let mut missing = Vec::new();
+    for (_, file) in frames {
+        let Ok(text) = std::fs::read_to_string(out.join(file)) else {
+            missing.push(file.clone());
+            continue;
+        };
+        let pieces = text
+            .split("file=\"")
+            .skip(1)
+            .filter_map(|rest| rest.split('"').next());
+        missing.extend(
+            pieces
+                .filter(|piece| !out.join(piece).is_file())
+                .map(str::to_string),
+        );
+    }
+    missing
 }
 
 /// The steps of a scene's last phase, the ones `resume --extend` adds to
@@ -128,7 +163,9 @@ fn resumed_scene(out: &Path, checkpoint: &Checkpoint, extend: usize) -> Result<S
         }
         None => {}
     }
-    if checkpoint.step >= scene.steps() {
+    // a checkpoint of the last step of a run not complete (killed after
+    // it): the resume writes its end
+    if checkpoint.step > scene.steps() {
         return refuse(format!(
             "the checkpoint is of step {}, the scene has {} steps: nothing to continue (--extend N adds N steps)",
             checkpoint.step,

@@ -1,6 +1,7 @@
 //! The runner of each scene kind: its protocol run through the recorder,
 //! then its pictures and its summary.
 
+use super::columns::SeriesRow;
 use super::pictures::{draw_energies, draw_pictures, draw_tissue};
 use super::recorder::Recorder;
 use super::stop::Stop;
@@ -17,6 +18,12 @@ use std::time::Instant;
 /// The frame files of a run, as the summary lists them: a multiblock per
 /// step and its pieces (`frame_000012.vtm`, `frame_000012_cells.vtu`, …).
 const FRAME_FILES: &str = "frame_*.vtm, frame_*_*.vtu";
+
+/// The step and time of the last of `rows` (a resume's rows from its
+/// checkpoint).
+fn last_row<R: SeriesRow>(rows: &[R]) -> Option<(usize, f64)> {
+    rows.last().map(|r| (r.step(), r.time()))
+}
 
 /// The stretch scene `scene`, labelled `name`: `reaction.png` and
 /// `tissue_final.png` (cells coloured by area change) besides the series,
@@ -36,11 +43,13 @@ pub(super) fn run_stretch_scene(
     let (mut steps, (done, stages)) = if scene.surface.is_plane() {
         let (rows, saved) = r.resume(resume)?;
         let run = pipeline::run_from(&mut StretchProtocol::<2>::new(scene), hooks, r, saved)?;
+        r.ended_at_checkpoint(&run.tissue, &run.system, &run.state, last_row(&rows));
         let stages = StageTimes::of(&run);
         (rows, (run.steps, stages))
     } else {
         let (rows, saved) = r.resume(resume)?;
         let run = pipeline::run_from(&mut StretchProtocol::<3>::new(scene), hooks, r, saved)?;
+        r.ended_at_checkpoint(&run.tissue, &run.system, &run.state, last_row(&rows));
         let stages = StageTimes::of(&run);
         (rows, (run.steps, stages))
     };
@@ -161,6 +170,7 @@ pub(super) fn run_wound_scene(
     }
     let (mut rows, saved) = recorder.resume(resume)?;
     let mut run = pipeline::run_from(&mut WoundProtocol::new(scene), hooks, &mut recorder, saved)?;
+    recorder.ended_at_checkpoint(&run.tissue, &run.system, &run.state, last_row(&rows));
     rows.append(&mut run.steps);
     run.steps = rows;
     recorder.finish()?;
@@ -266,6 +276,7 @@ pub(super) fn run_extension_scene(
     let (mut steps, saved) = recorder.resume(resume)?;
     let protocol = &mut ExtensionProtocol::new(scene);
     let run = pipeline::run_from(protocol, hooks, &mut recorder, saved)?;
+    recorder.ended_at_checkpoint(&run.tissue, &run.system, &run.state, last_row(&steps));
     let stages = StageTimes::of(&run);
     steps.extend(run.steps);
     recorder.finish()?;
