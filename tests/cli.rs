@@ -907,3 +907,56 @@ fn a_run_fails_at_the_step_that_leaves_no_element() {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+/// Issue 39, point 17: a run with `--set` and no `--out` goes to
+/// `out/<scene>-<first 8 hex of its scene hash>`, never over the plain
+/// run's `out/<scene>`.
+#[test]
+fn an_override_run_without_out_gets_a_folder_of_its_own() {
+    let cwd = scratch("override-out");
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+            .args(args)
+            .current_dir(&cwd)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let manifest = |dir: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap()
+    };
+    run(&["run", "s5", "--set", "loading.steps=30"]);
+    let plain = cwd.join("out/s5");
+    run(&["run", "s5", "--set", "loading.steps=30"]);
+    run(&["run", "s5"]);
+    let series = std::fs::read(plain.join("series.csv")).unwrap();
+    run(&["run", "s5", "--set", "loading.steps=20"]);
+    assert_eq!(std::fs::read(plain.join("series.csv")).unwrap(), series);
+    let mut folders: Vec<String> = std::fs::read_dir(cwd.join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    folders.sort();
+    assert_eq!(folders.len(), 3, "{folders:?}");
+    for name in folders.iter().filter(|n| *n != "s5") {
+        let m = manifest(&cwd.join("out").join(name));
+        let hash = m["scene_hash"].as_str().unwrap();
+        assert_eq!(name, &format!("s5-{}", &hash[..8]));
+        assert_eq!(m["status"], "complete");
+    }
+    let rows = |name: &str| {
+        std::fs::read_to_string(cwd.join("out").join(name).join("series.csv"))
+            .unwrap()
+            .lines()
+            .count()
+            - 1
+    };
+    let mut steps: Vec<usize> = folders.iter().map(|n| rows(n)).collect();
+    steps.sort();
+    assert_eq!(steps, [20, 30, 60]);
+    let _ = std::fs::remove_dir_all(&cwd);
+}

@@ -85,7 +85,9 @@ enum Command {
         /// with a file of that name here (`./s7` is the file); a name
         /// ending in .toml or holding a `/` is always a file.
         scene: Option<String>,
-        /// Output folder (default: out/<scene>).
+        /// Output folder (default: out/<scene>; with --set or --seed,
+        /// out/<scene>-<the first 8 hex digits of the scene's hash>, the
+        /// manifest's scene_hash: never the plain run's folder).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Run in a folder that holds files no monolayer run wrote (they

@@ -43,10 +43,23 @@ pub(super) fn run(
         return truss();
     }
     let (label, loaded) = scene_of(scene, keys)?;
-    let out = out.unwrap_or_else(|| PathBuf::from("out").join(&label));
+    let out = out.unwrap_or_else(|| default_out(&label, &loaded, keys));
     execute(&label, &out, force, flags, |progress, options| {
         monolayer::run::run_scene_into(&label, &loaded, &out, &mut (), progress, options)
     })
+}
+
+/// Where a run without `--out` goes: `out/<label>`; a run with overrides
+/// (`--set`, `--seed`) to a folder of its own, never over the plain
+/// run's: `out/<label>-<the first 8 hex digits of the scene's hash>` (its
+/// manifest's `scene_hash`), one folder per distinct scene.
+fn default_out(label: &str, scene: &monolayer::scenes::Scene, keys: &SceneKeys) -> PathBuf {
+    let out = PathBuf::from("out");
+    if keys.set.is_empty() && keys.seed.is_none() {
+        return out.join(label);
+    }
+    let hash = monolayer::output::run_dir::fnv1a(&format!("{scene:?}"));
+    out.join(format!("{label}-{}", &hash[..hash.len().min(8)]))
 }
 
 pub(super) fn resume(
