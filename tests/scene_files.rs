@@ -347,6 +347,8 @@ fn overrides_are_checked_like_written_keys() {
         panic!("not a stretch")
     };
     assert_eq!((s.spec.dt, s.seed), (0.5, 7));
+    // the ramp keeps its duration: 60 steps of Δt = 1 are 120 of 0.5
+    assert_eq!((s.steps, s.hold_steps), (120, 0));
     let r = s.remodel.unwrap();
     assert_eq!(
         (r.policy, r.map),
@@ -859,4 +861,83 @@ fn the_trust_region_is_a_scene_key() {
     );
     let back = monolayer::scene_file::parse_with(&text, "t.toml", &[]).unwrap();
     assert_eq!(back, Scene::Stretch(s));
+}
+
+/// Issue 39, point 18 (the lead's decision): phases are lengths of
+/// physical time. `--set tissue.dt` keeps every phase's duration — its
+/// steps rescaled, unless set too — so the wound-area ratio at the end is
+/// the same protocol's; a phase that is not a whole number of the new
+/// steps is an error naming it, its duration and Δt; a scene at its own Δt
+/// is the built-in, bit for bit.
+#[test]
+fn a_time_step_override_keeps_the_phases_physical_times() {
+    use monolayer::run::{builtin, builtin_with};
+    use monolayer::scene_file::Override;
+    let set = |a: &str| Override::parse(a).unwrap();
+    let wound = |overrides: &[Override]| match builtin_with("s7-fixed", overrides).unwrap() {
+        Scene::Wound(w) => w,
+        _ => panic!("not a wound"),
+    };
+    let base = wound(&[]);
+    assert_eq!(
+        (
+            base.spec.dt,
+            base.contract_steps,
+            base.ring_delay,
+            base.heal_steps
+        ),
+        (0.05, 50, 12, 40)
+    );
+    let half = wound(&[set("tissue.dt=0.025")]);
+    assert_eq!(
+        (half.contract_steps, half.ring_delay, half.heal_steps),
+        (100, 24, 80)
+    );
+    assert_eq!(half.steps() as f64 * 0.025, base.steps() as f64 * 0.05);
+    // a phase set too is taken as written
+    let set_too = wound(&[set("wound.heal_steps=7"), set("tissue.dt=0.0125")]);
+    assert_eq!(
+        (
+            set_too.contract_steps,
+            set_too.ring_delay,
+            set_too.heal_steps
+        ),
+        (200, 48, 7)
+    );
+    // at its own Δt: the built-in scene itself
+    let same = builtin_with("s7-fixed", &[set("tissue.dt=0.05")]).unwrap();
+    assert_eq!(
+        format!("{same:?}"),
+        format!("{:?}", builtin("s7-fixed").unwrap())
+    );
+    // 2.5 T of contraction is no whole number of steps of 0.03
+    let e = builtin_with("s7-fixed", &[set("tissue.dt=0.03")])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("--set tissue.dt=0.03")
+            && e.contains("`wound.contract_steps` lasts 2.5 (50 steps of Δt = 0.05)")
+            && e.contains("83.3333 steps of Δt = 0.03"),
+        "{e}"
+    );
+    // the protocol's r_A at the end, at Δt and Δt / 2 (fixed topology:
+    // it converges in Δt; counting steps, Δt / 2 ran half the time)
+    let final_ratio = |overrides: &[Override], name: &str| {
+        let dir = std::env::temp_dir().join(format!("monolayer-dt-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let scene = builtin_with("s7-fixed", overrides).unwrap();
+        let summary =
+            monolayer::run::run_scene_with_hooks("s7-fixed", &scene, &dir, &mut (), |_| {})
+                .unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        summary.final_wound_ratio.unwrap()
+    };
+    let (r1, r2) = (
+        final_ratio(&[], "a"),
+        final_ratio(&[set("tissue.dt=0.025")], "b"),
+    );
+    assert!(
+        (r1 - r2).abs() < 5e-4,
+        "r_A {r1} at Δt = 0.05, {r2} at 0.025"
+    );
 }

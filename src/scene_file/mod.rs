@@ -223,7 +223,106 @@ pub fn parse_with(
 
 /// [`parse_with`] of a file in folder `dir` (a relative `geometry.nodes`
 /// is relative to it).
+///
+/// Phases are lengths of physical time: an override of `tissue.dt` keeps
+/// each phase's duration (its steps × the Δt of the scene before the
+/// override), its steps rescaled ([`phases_kept`]) unless overridden too.
 fn parse_in(
+    text: &str,
+    origin: &str,
+    overrides: &[Override],
+    dir: &Path,
+) -> Result<Scene, SceneFileError> {
+    let is_dt = |o: &Override| o.table == "tissue" && o.name == "dt";
+    let Some(dt_set) = overrides.iter().rposition(is_dt) else {
+        return parse_exactly(text, origin, overrides, dir);
+    };
+    let others: Vec<Override> = overrides.iter().filter(|o| !is_dt(o)).cloned().collect();
+    let before = parse_exactly(text, origin, &others, dir)?;
+    let after = parse_exactly(text, origin, overrides, dir)?;
+    let kept = phases_kept(&before, &after, overrides, &overrides[dt_set])?;
+    if kept.is_empty() {
+        return Ok(after);
+    }
+    let all: Vec<Override> = overrides.iter().cloned().chain(kept).collect();
+    parse_exactly(text, origin, &all, dir)
+}
+
+/// The phases of a scene as step-count keys: `(table, key, steps)`.
+fn phases(scene: &Scene) -> Vec<(&'static str, &'static str, usize)> {
+    match scene {
+        Scene::Stretch(s) => vec![
+            ("loading", "steps", s.steps),
+            ("loading", "hold_steps", s.hold_steps),
+        ],
+        Scene::Wound(w) => vec![
+            ("wound", "contract_steps", w.contract_steps),
+            ("wound", "ring_delay", w.ring_delay),
+            ("wound", "heal_steps", w.heal_steps),
+        ],
+        Scene::Extension(_) | Scene::Aggregate(_) => Vec::new(),
+    }
+}
+
+/// The time step of a scene's laws (none for the force scenes, whose laws
+/// have no time).
+fn time_step(scene: &Scene) -> Option<f64> {
+    match scene {
+        Scene::Stretch(s) => Some(s.spec.dt),
+        Scene::Wound(w) => Some(w.spec.dt),
+        Scene::Extension(_) | Scene::Aggregate(_) => None,
+    }
+}
+
+/// The overrides that keep the phases of `before` (the scene without the
+/// `tissue.dt` override `dt_set`) as long in time in `after` (with it):
+/// each phase's steps times `Δt_before / Δt_after`, for every phase whose
+/// steps are not overridden themselves. An error, naming the phase, its
+/// duration and the new Δt, when that is not a whole number of steps (to
+/// 1e-9 relative: `50 × 0.05 / 0.025` is 100).
+fn phases_kept(
+    before: &Scene,
+    after: &Scene,
+    overrides: &[Override],
+    dt_set: &Override,
+) -> Result<Vec<Override>, SceneFileError> {
+    let (Some(old), Some(new)) = (time_step(before), time_step(after)) else {
+        return Ok(Vec::new());
+    };
+    if old == new {
+        return Ok(Vec::new());
+    }
+    let mut kept = Vec::new();
+    for (table, name, steps) in phases(before) {
+        if overrides.iter().any(|o| o.table == table && o.name == name) {
+            continue;
+        }
+        let exact = steps as f64 * old / new;
+        let whole = exact.round();
+        if (exact - whole).abs() > 1e-9 * exact.max(1.0) || !(whole < 1e15) {
+            return Err(SceneFileError::Invalid {
+                origin: dt_set.to_string(),
+                key: dt_set.key(),
+                line: 0,
+                message: format!(
+                    "phases keep their duration when tissue.dt changes: `{table}.{name}` lasts {} ({steps} steps of Δt = {old}), {exact:.4} steps of Δt = {new}, not a whole number; choose a Δt that divides it, or set {table}.{name} too",
+                    steps as f64 * old
+                ),
+            });
+        }
+        if whole as usize != steps {
+            kept.push(Override {
+                table: table.into(),
+                name: name.into(),
+                value: format!("{}", whole as usize),
+            });
+        }
+    }
+    Ok(kept)
+}
+
+/// [`parse_in`] with the overrides applied as they are (no phase kept).
+fn parse_exactly(
     text: &str,
     origin: &str,
     overrides: &[Override],
