@@ -92,17 +92,27 @@ fn a_folder_in_use_or_holding_other_files_is_refused_before_step_1() {
     let dir = scratch("refused");
     std::fs::create_dir_all(&dir).unwrap();
     let scene = s5_steps(2);
-    // another live run (this process) holds it
-    std::fs::write(dir.join(LOCK_FILE), format!("{}\n", std::process::id())).unwrap();
+    // another live run holds it (its flock on the lock file)
+    let holder = monolayer::output::RunDir::open(&dir, "s5", "", false).unwrap();
     let mut started = false;
     let err = run_scene_with_hooks("s5", &scene, &dir, &mut (), |_| started = true).unwrap_err();
     assert!(
         matches!(err, RunError::Dir(RunDirError::Locked { .. })),
         "{err}"
     );
-    assert!(err.to_string().contains("in use by another run"), "{err}");
+    let pid = std::process::id();
+    assert!(
+        err.to_string()
+            .contains(&format!("in use by another run (process {pid})")),
+        "{err}"
+    );
     assert!(!started);
-    std::fs::remove_file(dir.join(LOCK_FILE)).unwrap();
+    drop(holder);
+    assert!(!dir.join(LOCK_FILE).exists(), "released");
+    // a lock file naming a live process but locked by none (a run killed,
+    // its pid reused) is free
+    std::fs::write(dir.join(LOCK_FILE), format!("{pid}\n")).unwrap();
+    run_scene_with_hooks("s5", &scene, &dir, &mut (), |_| {}).unwrap();
     // a lock left by a dead process is taken over
     std::fs::write(dir.join(LOCK_FILE), "4194304\n").unwrap();
     run_scene_with_hooks("s5", &scene, &dir, &mut (), |_| {}).unwrap();
@@ -713,14 +723,10 @@ fn simultaneous_starts_in_a_new_folder_are_one_run_and_refusals_in_use() {
     simultaneous_starts(false, 20);
 }
 
-/// Open (issue 39, point 14): two runs taking over a dead run's lock at
-/// once can still both hold the folder — one renames away the lock the
-/// other has just made, and cannot give it back when a third run made
-/// one meanwhile (seen in 1 of 20 rounds, not in every run of the suite).
-/// The fix is a lock the kernel releases with its process (`flock`), not
-/// a lock file taken over by name.
+/// Issue 39, point 14: runs taking over a dead run's lock at once — the
+/// lock an `flock` the kernel released with the dead process, so there is
+/// nothing to take over by name: one holds the folder.
 #[test]
-#[ignore = "known race in taking over a dead run's lock (issue 39, point 14)"]
 fn simultaneous_starts_over_a_dead_runs_lock_are_one_run_and_refusals_in_use() {
     simultaneous_starts(true, 20);
 }

@@ -1,8 +1,9 @@
 //! A run's output folder as a transaction.
 //!
 //! * **Ownership.** A run takes its folder with [`RunDir::open`]: it
-//!   refuses a folder another live run holds (a lock file with that run's
-//!   process id, made whole in one step: never seen empty) and one holding
+//!   refuses a folder another live run holds (an `flock` on the lock file,
+//!   which holds that run's process id: the kernel releases it with the
+//!   process, however it ends, so a dead run's lock is simply free) and one holding
 //!   any file that is not the run's before it (unless forced, and then
 //!   those files are left alone). The files of the run before it are those
 //!   its manifest lists (with the manifest and a `scene.toml` a run wrote),
@@ -25,7 +26,7 @@ use super::{OutputError, io_error};
 // what every writer of the output folder uses; its path of before
 pub use super::write_atomically;
 use std::fs::OpenOptions;
-use std::io::Write;
+use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
 /// The manifest's file name.
@@ -37,7 +38,7 @@ pub const LOCK_FILE: &str = ".monolayer.lock";
 #[derive(Debug, thiserror::Error)]
 pub enum RunDirError {
     /// Another run (alive) holds the folder.
-    #[error("{}: in use by another run (process {pid}); wait for it, or use another folder", .path.display())]
+    #[error("{}: in use by another run{}; wait for it, or use another folder", .path.display(), holder(*.pid))]
     Locked {
         /// The folder.
         path: PathBuf,
@@ -55,6 +56,16 @@ pub enum RunDirError {
     /// The folder cannot be created, read or written.
     #[error(transparent)]
     Io(#[from] OutputError),
+}
+
+/// " (process N)", or nothing when the lock names none yet (a run that
+/// has just taken it).
+fn holder(pid: u32) -> String {
+    if pid == 0 {
+        String::new()
+    } else {
+        format!(" (process {pid})")
+    }
 }
 
 /// How a run ended.
@@ -109,6 +120,9 @@ pub struct RunDir {
     /// The files not the previous run's that a forced run left alone, as
     /// they were then ([`stamp`]): not this run's unless it rewrote them.
     kept: Vec<(String, Option<(std::time::SystemTime, u64)>)>,
+    /// The lock file, `flock`ed while the run holds the folder (released
+    /// by the kernel when the process ends, however it ends).
+    lock: Option<std::fs::File>,
 }
 
 /// When a file was last written, and its length.
@@ -169,34 +183,6 @@ fn lock_pid(text: &str) -> u32 {
     text.trim().parse::<u32>().unwrap_or(0)
 }
 
-/// A suffix no other run or thread uses at the same time.
-fn unique_suffix() -> String {
-    static COUNT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let k = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    format!("{}-{k}", std::process::id())
-}
-
-/// Creates the lock at `lock` holding this process's id, whole or not at
-/// all: written under a name of its own, then linked to `lock` (which
-/// fails if it exists). Where the file system has no hard links, the lock
-/// is created, then written.
-fn create_lock(lock: &Path) -> std::io::Result<()> {
-    let pid = format!("{}\n", std::process::id());
-    let mut draft = lock.as_os_str().to_owned();
-    draft.push(format!(".new-{}", unique_suffix()));
-    let draft = PathBuf::from(draft);
-    std::fs::write(&draft, &pid)?;
-    let linked = std::fs::hard_link(&draft, lock);
-    let _ = std::fs::remove_file(&draft);
-    match linked {
-        Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => {
-            let mut file = OpenOptions::new().write(true).create_new(true).open(lock)?;
-            file.write_all(pid.as_bytes())
-        }
-        other => other,
-    }
-}
-
 fn process_alive(pid: u32) -> bool {
     pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists()
 }
@@ -213,10 +199,9 @@ impl RunDir {
     ) -> Result<Self, RunDirError> {
         // a run that ended without a manifest left its lock (its process
         // gone): its files are those of our names
-        let killed = path.join(LOCK_FILE).is_file();
-        let mut taken = Self::lock(path, scene, parameters)?;
-        if let Err(e) = taken.clear(force, killed) {
-            let _ = std::fs::remove_file(path.join(LOCK_FILE));
+        let (mut taken, previous) = Self::lock(path, scene, parameters)?;
+        if let Err(e) = taken.clear(force, !previous.trim().is_empty()) {
+            taken.give_back(&previous);
             return Err(e);
         }
         Ok(taken)
@@ -234,7 +219,7 @@ impl RunDir {
         parameters: &str,
         step: usize,
     ) -> Result<Self, RunDirError> {
-        let taken = Self::lock(path, scene, parameters)?;
+        let (mut taken, previous) = Self::lock(path, scene, parameters)?;
         let later_frame = |name: &str| {
             name.strip_prefix("frame_")
                 .and_then(|n| n.get(..6))
@@ -261,15 +246,35 @@ impl RunDir {
         for name in doomed {
             let file = path.join(&name);
             if let Err(e) = std::fs::remove_file(&file) {
-                let _ = std::fs::remove_file(path.join(LOCK_FILE));
+                taken.give_back(&previous);
                 return Err(io_error(&file, e).into());
             }
         }
         Ok(taken)
     }
 
-    /// Creates `path` if need be and takes its lock.
-    fn lock(path: &Path, scene: &str, parameters: &str) -> Result<Self, RunDirError> {
+    /// A folder taken but refused (files not the run's, one that cannot be
+    /// removed): released as it was found — the lock file back to what the
+    /// run before left in it (a killed run's pid: its files stay its), or
+    /// gone when it held nothing.
+    fn give_back(&mut self, previous: &str) {
+        let lock = self.path.join(LOCK_FILE);
+        if previous.trim().is_empty() {
+            let _ = std::fs::remove_file(&lock);
+        } else if let Some(file) = &self.lock {
+            let _ = file
+                .set_len(0)
+                .and_then(|()| (&*file).seek(std::io::SeekFrom::Start(0)))
+                .and_then(|_| (&*file).write_all(previous.as_bytes()));
+        }
+        // released: no manifest to write, nothing for the drop to do
+        self.lock = None;
+    }
+
+    /// Creates `path` if need be and takes its lock; with what the lock
+    /// file held before (a run that ended without a manifest, killed, left
+    /// its pid there; empty otherwise).
+    fn lock(path: &Path, scene: &str, parameters: &str) -> Result<(Self, String), RunDirError> {
         if path.exists() && !path.is_dir() {
             return Err(io_error(
                 path,
@@ -283,49 +288,53 @@ impl RunDir {
             path: path.to_path_buf(),
             pid,
         };
-        // a live run's lock refuses; a dead one's is taken over. Runs
-        // starting at once race here: each step either wins or sees the
-        // folder in use (a lock is never seen empty, one taken over is
-        // looked at before it is removed)
-        for _ in 0..8 {
-            match create_lock(&lock) {
-                Ok(()) => {
-                    return Ok(Self {
-                        path: path.to_path_buf(),
-                        scene: scene.to_string(),
-                        hash: fnv1a(parameters),
-                        kept: Vec::new(),
-                    });
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
-                Err(e) => return Err(io_error(&lock, e).into()),
-            }
-            let text = match std::fs::read_to_string(&lock) {
-                Ok(text) => text,
-                // released meanwhile: try again
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
-                Err(e) => return Err(io_error(&lock, e).into()),
-            };
-            let pid = lock_pid(&text);
-            if pid != 0 && process_alive(pid) {
-                return Err(locked(pid));
-            }
-            // take the dead run's lock away under a name of our own, and
-            // give it back if it was no longer that one (another run took
-            // it over first)
-            let away = path.join(format!("{LOCK_FILE}.stale-{}", unique_suffix()));
-            match std::fs::rename(&lock, &away) {
+        // the lock is an `flock` on the lock file, which the kernel
+        // releases with its process: a dead run's is free, a live run's
+        // refuses. The file a finishing run unlinks (holding it) may have
+        // been opened by a run starting meanwhile, which then locks a file
+        // no longer in the folder: it tries again on the folder's one
+        for _ in 0..64 {
+            let file = OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&lock)
+                .map_err(|e| io_error(&lock, e))?;
+            match rustix::fs::flock(&file, rustix::fs::FlockOperation::NonBlockingLockExclusive) {
                 Ok(()) => {}
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
-                Err(e) => return Err(io_error(&lock, e).into()),
+                Err(e) if e == rustix::io::Errno::WOULDBLOCK => {
+                    let text = std::fs::read_to_string(&lock).unwrap_or_default();
+                    return Err(locked(lock_pid(&text)));
+                }
+                Err(e) => return Err(io_error(&lock, e.into()).into()),
             }
-            let taken = std::fs::read_to_string(&away).unwrap_or_default();
-            if taken != text {
-                let _ = std::fs::hard_link(&away, &lock);
-                let _ = std::fs::remove_file(&away);
-                return Err(locked(lock_pid(&taken)));
+            let same = match (rustix::fs::fstat(&file), rustix::fs::stat(&lock)) {
+                (Ok(held), Ok(named)) => held.st_dev == named.st_dev && held.st_ino == named.st_ino,
+                _ => false,
+            };
+            if !same {
+                continue;
             }
-            std::fs::remove_file(&away).map_err(|e| io_error(&away, e))?;
+            // a run that ended without a manifest (killed) left its pid
+            let mut previous = String::new();
+            let _ = (&file).read_to_string(&mut previous);
+            let pid = format!("{}\n", std::process::id());
+            (&file)
+                .set_len(0)
+                .and_then(|()| (&file).seek(std::io::SeekFrom::Start(0)))
+                .and_then(|_| (&file).write_all(pid.as_bytes()))
+                .map_err(|e| io_error(&lock, e))?;
+            return Ok((
+                Self {
+                    path: path.to_path_buf(),
+                    scene: scene.to_string(),
+                    hash: fnv1a(parameters),
+                    kept: Vec::new(),
+                    lock: Some(file),
+                },
+                previous,
+            ));
         }
         Err(locked(0))
     }
@@ -408,7 +417,7 @@ impl RunDir {
     /// — every file of this program's names now in the folder, but those
     /// a forced run left alone and did not rewrite — and releases the
     /// folder.
-    pub fn finish(self, status: &Status) -> Result<Manifest, OutputError> {
+    pub fn finish(mut self, status: &Status) -> Result<Manifest, OutputError> {
         let left_alone = |name: &str| {
             self.kept
                 .iter()
@@ -439,7 +448,10 @@ impl RunDir {
         };
         let path = self.path.join(MANIFEST_FILE);
         write_atomically(&path, |tmp| super::write_summary_json(tmp, &manifest))?;
+        // unlinked while locked, then released (a run that opened it
+        // meanwhile sees it is no longer the folder's and tries again)
         let _ = std::fs::remove_file(self.path.join(LOCK_FILE));
+        self.lock = None;
         Ok(manifest)
     }
 }
@@ -450,12 +462,9 @@ impl Drop for RunDir {
     /// the next run there refuses its files, but a `scene.toml` it wrote,
     /// unless forced).
     fn drop(&mut self) {
-        let lock = self.path.join(LOCK_FILE);
-        if let Ok(text) = std::fs::read_to_string(&lock)
-            && text.trim() == std::process::id().to_string()
-            && !self.path.join(MANIFEST_FILE).exists()
-        {
-            let _ = std::fs::remove_file(&lock);
+        // still held (not finished, not given back): unlinked while locked
+        if self.lock.take().is_some() && !self.path.join(MANIFEST_FILE).exists() {
+            let _ = std::fs::remove_file(self.path.join(LOCK_FILE));
         }
     }
 }
