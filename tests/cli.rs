@@ -604,7 +604,7 @@ fn a_sweep_reports_every_point_truly() {
     assert!(rows[2].starts_with("1,x,2,failed,"), "{table}");
     let manifest =
         std::fs::read_to_string(out.join("geometry.grid=x,loading.steps=2/manifest.json")).unwrap();
-    assert!(manifest.contains("expected i64"), "{manifest}");
+    assert!(manifest.contains("expected a whole number"), "{manifest}");
     let collected = monolayer(&["sweep", "--collect", &out.to_string_lossy()]);
     let err = String::from_utf8_lossy(&collected.stderr);
     assert!(
@@ -959,4 +959,16 @@ fn an_override_run_without_out_gets_a_folder_of_its_own() {
     steps.sort();
     assert_eq!(steps, [20, 30, 60]);
     let _ = std::fs::remove_dir_all(&cwd);
+}
+
+/// Issue 39, point 20: `--help` does not call the program planar (S2 is a
+/// 3D aggregate, S4 a surface).
+#[test]
+fn the_help_says_what_the_program_models() {
+    let out = monolayer(&["--help"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("3D cell aggregates") && !text.contains("planar cell monolayers"),
+        "{text}"
+    );
 }

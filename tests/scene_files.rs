@@ -941,3 +941,59 @@ fn a_time_step_override_keeps_the_phases_physical_times() {
         "r_A {r1} at Δt = 0.05, {r2} at 0.025"
     );
 }
+
+/// Issue 39, point 20: the small ones — every error names its source (the
+/// `--set`, not a line of the template; the key of a force scene's
+/// stiffness), speaks no Rust (`expected f64`), and a device named as the
+/// nodes file is refused unread.
+#[test]
+fn small_errors_name_their_source_in_plain_words() {
+    use monolayer::run::builtin_with;
+    use monolayer::scene_file::{Override, parse};
+    let set = |a: &str| Override::parse(a).unwrap();
+    let error = |name: &str, o: &str| builtin_with(name, &[set(o)]).unwrap_err().to_string();
+    let e = error("s5", "geometry.grid=100000");
+    assert!(
+        e.contains("(--set geometry.grid=100000): `geometry.grid`") && !e.contains("line"),
+        "{e}"
+    );
+    let e = error("s2", "tissue.nodal[0].k=0");
+    assert!(
+        e.contains("`tissue.nodal[0].k`") && e.contains("stiffness must be > 0"),
+        "{e}"
+    );
+    let e = error("s5", "loading.stretch=\"a\"");
+    assert!(e.contains("expected a number") && !e.contains("f64"), "{e}");
+    let e = error("s5", "loading.steps=1.5");
+    assert!(
+        e.contains("expected a whole number") && !e.contains("i64"),
+        "{e}"
+    );
+    if std::path::Path::new("/dev/zero").exists() {
+        let text: String = monolayer::run::template("s5")
+            .unwrap()
+            .unwrap()
+            .lines()
+            .filter(|l| {
+                !["amplitude", "seed", "lattice"]
+                    .iter()
+                    .any(|k| l.starts_with(k))
+            })
+            .map(|l| {
+                if l.starts_with("grid =") {
+                    "nodes = \"/dev/zero\"".to_string()
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let started = std::time::Instant::now();
+        let e = parse(&text, "zero.toml").unwrap_err().to_string();
+        assert!(started.elapsed().as_secs_f64() < 1.0);
+        assert!(
+            e.contains("`geometry.nodes`") && e.contains("/dev/zero is not a regular file"),
+            "{e}"
+        );
+    }
+}

@@ -33,7 +33,7 @@ use sweep::sweep;
 #[command(
     name = "monolayer",
     version,
-    about = "Hybrid cell-centred/vertex model of planar cell monolayers"
+    about = "Hybrid cell-centred/vertex model of cell monolayers (in the plane and on surfaces) and 3D cell aggregates"
 )]
 struct Cli {
     #[command(subcommand)]

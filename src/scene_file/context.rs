@@ -132,7 +132,7 @@ impl Context<'_> {
     /// A deserialisation or syntax error of the toml crate, with the key
     /// recovered from its span.
     pub(super) fn toml_error(&self, e: &toml::de::Error) -> SceneFileError {
-        let message = e.message().trim().to_string();
+        let message = plain_types(e.message().trim());
         let Some(span) = e.span() else {
             return self.error("", 1, message);
         };
@@ -152,6 +152,24 @@ impl Context<'_> {
         }
         self.error(&key, self.line_of(start), message)
     }
+}
+
+/// A parser's message in a user's words: Rust's type names (`expected
+/// f64`) as what a scene file writes.
+fn plain_types(message: &str) -> String {
+    let mut plain = message.to_string();
+    for (rust, words) in [
+        ("f64", "a number"),
+        ("f32", "a number"),
+        ("i64", "a whole number"),
+        ("u64", "a whole number ≥ 0"),
+        ("usize", "a whole number ≥ 0"),
+        ("u32", "a whole number ≥ 0"),
+        ("a boolean", "true or false"),
+    ] {
+        plain = plain.replace(&format!("expected {rust}"), &format!("expected {words}"));
+    }
+    plain
 }
 
 fn floor_char_boundary(text: &str, offset: usize) -> usize {

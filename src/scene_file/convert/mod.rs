@@ -15,6 +15,11 @@ use crate::scenes::wound::WoundHealing;
 use crate::scenes::{MAX_STEPS, Scene};
 use crate::solver::{ForceScale, NewtonOptions};
 use crate::tissue::points::{Centres, centres_from_csv};
+
+/// The largest file of cell centres read (bytes): 4·10⁶ centres of two
+/// numbers, comments and blank lines allowed generously (250 bytes a
+/// centre).
+const MAX_NODES_FILE_BYTES: u64 = 1_000_000_000;
 use crate::tissue::{AreaTransfer, Branch, Network, Relaxed, TissueSpec};
 use crate::topology::tetra::DEFAULT_TOL_Q;
 use monolayer_elements::law::Material;
@@ -350,14 +355,16 @@ impl File {
             ));
         }
         if nodes.is_none_or(|n| n > MAX_GRID_NODES) {
-            return Err(cx.error(
-                "geometry.grid",
-                cx.table_line("geometry"),
-                format!(
-                    "a grid of {grid} × {} squares has more than {MAX_GRID_NODES} nodes",
-                    grid_y.unwrap_or(grid)
-                ),
-            ));
+            let message = format!(
+                "a grid of {grid} × {} squares has more than {MAX_GRID_NODES} nodes",
+                grid_y.unwrap_or(grid)
+            );
+            // the key's own line, or the --set that gave it
+            return Err(match (&g.grid_y, &g.grid) {
+                (Some(y), _) if grid_y.unwrap_or(0) > grid => cx.at("geometry.grid_y", y, message),
+                (_, Some(v)) => cx.at("geometry.grid", v, message),
+                _ => cx.error("geometry.grid", cx.table_line("geometry"), message),
+            });
         }
 
         if let Some(f) = &self.force {
@@ -392,6 +399,16 @@ impl File {
                     &f.total,
                     "an extension scene is cell-centred: one elastic [[tissue.nodal]] branch, \
                      no [[tissue.vertex]], no area penalty",
+                ));
+            }
+            // its one bar law carries the force: a stiffness of 0 holds none
+            if let Some(k) = self.tissue.nodal.first().and_then(|b| b.k.as_ref())
+                && !(spec.nodal.branches[0].k > 0.0)
+            {
+                return Err(cx.at(
+                    "tissue.nodal[0].k",
+                    k,
+                    "a [force] scene's bars carry its force: their stiffness must be > 0",
                 ));
             }
             let re = match (&self.remodel, &remodel) {
@@ -657,6 +674,30 @@ impl File {
                     ));
                 }
                 let path = cx.dir.join(v.get_ref());
+                // a device or a pipe (`/dev/zero`) would be read until memory
+                // runs out, and a file far larger than the most centres a
+                // scene takes holds too many: both refused unread
+                if let Ok(meta) = std::fs::metadata(&path) {
+                    if !meta.is_file() {
+                        return Err(cx.at(
+                            "geometry.nodes",
+                            v,
+                            format!("{} is not a regular file (a device, a pipe or a folder): name a CSV file of cell centres", path.display()),
+                        ));
+                    }
+                    if meta.len() > MAX_NODES_FILE_BYTES {
+                        return Err(cx.at(
+                            "geometry.nodes",
+                            v,
+                            format!(
+                                "{} has {:.1} GB, more than the {} GB a file of at most {MAX_GRID_NODES} centres needs",
+                                path.display(),
+                                meta.len() as f64 / 1e9,
+                                MAX_NODES_FILE_BYTES / 1_000_000_000
+                            ),
+                        ));
+                    }
+                }
                 let points = centres_from_csv(&path)
                     .map_err(|e| cx.at("geometry.nodes", v, e.to_string()))?;
                 let path = std::fs::canonicalize(&path).unwrap_or(path);
