@@ -972,3 +972,63 @@ fn the_help_says_what_the_program_models() {
         "{text}"
     );
 }
+
+/// Issue 39, point 10: the memory estimate counts the branches — each
+/// extra `[[tissue.nodal]]` branch an element per bar. S5 with 2 000 extra
+/// branches: `validate`'s estimate within 0.8–1.5× of the run's measured
+/// peak (0.18 GB; it was estimated at 0.00 GB).
+#[test]
+fn the_memory_estimate_counts_the_branches() {
+    let dir = scratch("branches");
+    let template = monolayer(&["template", "s5"]);
+    let mut text = String::from_utf8(template.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            if l.starts_with("steps = 60") {
+                "steps = 2"
+            } else {
+                l
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    for _ in 0..2000 {
+        text.push_str("\n[[tissue.nodal]]\nk = 0.0001\nlaw = \"elastic\"\n");
+    }
+    let file = dir.join("branches.toml");
+    std::fs::write(&file, text).unwrap();
+    let validated = monolayer(&["validate", file.to_str().unwrap()]);
+    let said = String::from_utf8_lossy(&validated.stdout).into_owned()
+        + &String::from_utf8_lossy(&validated.stderr);
+    let estimate: f64 = said
+        .split("estimated memory ")
+        .nth(1)
+        .and_then(|r| r.split(" GB").next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{said}"));
+    let out = dir.join("out");
+    let run = monolayer(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let Some(peak) = summary["peak_memory_bytes"].as_f64() else {
+        return; // a system that does not say
+    };
+    let ratio = estimate * 1e9 / peak;
+    assert!(
+        (0.8..=1.5).contains(&ratio),
+        "estimated {estimate} GB, measured {:.3} GB: ratio {ratio:.2}",
+        peak / 1e9
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

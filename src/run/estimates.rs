@@ -42,10 +42,35 @@ fn scene_nodes(scene: &Scene) -> usize {
     scene.kind().nodes()
 }
 
-/// The memory `scene` is estimated to need (bytes), from its size.
+/// The memory `scene` is estimated to need (bytes), from its size: its
+/// kind's bytes per node, and [`BRANCH_BYTES_PER_NODE`] per node for each
+/// branch of a network beyond its first (each is an element per bar).
 pub fn memory_estimate(scene: &Scene) -> f64 {
     let per_node = scene.kind().bytes_per_node();
-    scene_nodes(scene) as f64 * per_node
+    let branches = extra_branches(scene) as f64 * BRANCH_BYTES_PER_NODE;
+    scene_nodes(scene) as f64 * (per_node + branches)
+}
+
+/// Bytes per node of each `[[tissue.nodal]]` or `[[tissue.vertex]]`
+/// branch beyond its network's first: a bar element per bar (≈ 2.7 bars a
+/// node in a network) with its state, its tangent's scatter map and its
+/// assembly buffers, ≈ 270 bytes a bar — measured on S5 (121 nodes, 320
+/// nodal bars) with 2 000 and 8 000 extra nodal branches: 84 and 86 kB a
+/// branch, 0.18 and 0.70 GB in all (issue 39: 29 933 branches were
+/// estimated at 0.00 GB and took 2.56 GB).
+pub const BRANCH_BYTES_PER_NODE: f64 = 750.0;
+
+/// The branches of `scene`'s networks beyond each network's first.
+fn extra_branches(scene: &Scene) -> usize {
+    let spec = match scene {
+        Scene::Stretch(s) => &s.spec,
+        Scene::Wound(w) => &w.spec,
+        Scene::Extension(_) | Scene::Aggregate(_) => return 0,
+    };
+    [&spec.nodal, &spec.vertex]
+        .iter()
+        .map(|n| n.branches.len().saturating_sub(1))
+        .sum()
 }
 
 /// The memory available to a run (bytes): `MemAvailable` of
