@@ -89,7 +89,7 @@ pub(super) fn validate(
     let dry = monolayer::run::dry_run(&scene, max_memory_bytes(max_memory)?, frames_every)?;
     let (remodel, what) = (scene.kind().remodels(), scene.kind().describe());
     say!(
-        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; one Newton iteration {:.3} s here, so about {:.1} s at {} iterations a step, at most {:.0} Newton iterations a step (its cuts included)",
+        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; one Newton iteration {:.3} s here, so about {:.2} s ({} iterations a step{}, the frames and pictures), at most {:.0} Newton iterations a step (its cuts included)",
         dry.steps,
         if remodel { "on" } else { "off" },
         dry.nodes,
@@ -101,6 +101,7 @@ pub(super) fn validate(
         dry.iteration_seconds,
         dry.seconds,
         monolayer::run::TYPICAL_STEP_ITERATIONS,
+        if remodel { " and its remodelling" } else { "" },
         dry.step_iterations
     );
     Ok(())

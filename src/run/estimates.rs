@@ -32,8 +32,8 @@ pub struct DryRun {
     /// One Newton iteration at the initial state, timed on this machine
     /// (assembly, factorisation, solve; s).
     pub iteration_seconds: f64,
-    /// The run's estimated wall time: steps × [`TYPICAL_STEP_ITERATIONS`]
-    /// × an iteration (s; outputs and remodelling not counted).
+    /// The run's estimated wall time (s): its Newton iterations, its
+    /// remodelling, its frames and pictures.
     pub seconds: f64,
 }
 
@@ -196,14 +196,53 @@ pub fn dry_run(
         disk: disk_estimate(scene, every),
         step_iterations,
         iteration_seconds: iteration,
-        seconds: scene.steps() as f64 * TYPICAL_STEP_ITERATIONS * iteration,
+        seconds: time_estimate(scene, nodes, every, iteration),
     })
 }
 
 /// Newton iterations a step of the built-in scenes takes on average
-/// (docs/BENCHMARKS.md: S5 3.4, S7 2–3, S8 2; more with remodelling storms
-/// or cut steps) — the dry run's time estimate assumes this many.
+/// (docs/BENCHMARKS.md: S5 2, S7 remodelled 6.7, S7-large 4.9; more with
+/// remodelling storms or cut steps) — the dry run's time estimate assumes
+/// this many.
 pub const TYPICAL_STEP_ITERATIONS: f64 = 4.0;
+
+/// What remodelling adds to a step, in Newton iterations of the system
+/// timed at the initial state: the remodel stage (re-triangulation, map,
+/// new system) and the extra iterations of the steps after a topology
+/// change — S7 remodelled: 0.26 s of remodelling and 2.7 iterations a step
+/// more than [`TYPICAL_STEP_ITERATIONS`] over 102 steps, at the dry run's
+/// ≈ 0.3 ms an iteration, ≈ 12 (issue 38 measures the remodel stage alone
+/// at 6.6× an iteration on S5 at 10⁵ cells).
+pub const REMODEL_ITERATIONS: f64 = 10.0;
+
+/// The wall time of writing a frame, per node (s): building it, its
+/// pieces formatted and written — S5 (121 nodes) and S7-large (≈ 400
+/// nodes) measured 4.5 and 7.5 ms a frame on the reference machine,
+/// pictures included.
+pub const FRAME_SECONDS_PER_NODE: f64 = 20e-6;
+
+/// The pictures and summary a run draws at its end (s): ≈ 0.1 s on the
+/// reference machine for the built-in scenes.
+pub const PICTURE_SECONDS: f64 = 0.1;
+
+/// A run's estimated wall time (s): its steps' Newton iterations
+/// ([`TYPICAL_STEP_ITERATIONS`], plus [`REMODEL_ITERATIONS`] when it
+/// remodels) at `iteration` s each, its frames (one every `every` steps,
+/// [`FRAME_SECONDS_PER_NODE`]) and its pictures ([`PICTURE_SECONDS`]).
+/// Within 2× of the measured run for S5, S7 and S7-large on the
+/// reference machine (issue 39: measured/estimated 0.83, 1.45, 1.2).
+fn time_estimate(scene: &Scene, nodes: usize, every: usize, iteration: f64) -> f64 {
+    let steps = scene.steps() as f64;
+    let remodel = if scene.kind().remodels() {
+        REMODEL_ITERATIONS
+    } else {
+        0.0
+    };
+    let frames = frames_written(scene.steps(), every) as f64;
+    steps * (TYPICAL_STEP_ITERATIONS + remodel) * iteration
+        + frames * nodes as f64 * FRAME_SECONDS_PER_NODE
+        + PICTURE_SECONDS
+}
 
 /// The wall time of one Newton iteration of `system` at `u`, measured:
 /// the tangent assembled, factorised (shifted if not positive definite)
