@@ -320,8 +320,7 @@ impl RunDir {
             let mut previous = String::new();
             let _ = (&file).read_to_string(&mut previous);
             let pid = format!("{}\n", std::process::id());
-            (&file)
-                .set_len(0)
+            file.set_len(0)
                 .and_then(|()| (&file).seek(std::io::SeekFrom::Start(0)))
                 .and_then(|_| (&file).write_all(pid.as_bytes()))
                 .map_err(|e| io_error(&lock, e))?;

@@ -299,7 +299,7 @@ fn phases_kept(
         }
         let exact = steps as f64 * old / new;
         let whole = exact.round();
-        if (exact - whole).abs() > 1e-9 * exact.max(1.0) || !(whole < 1e15) {
+        if (exact - whole).abs() > 1e-9 * exact.max(1.0) || !whole.is_finite() || whole >= 1e15 {
             return Err(SceneFileError::Invalid {
                 origin: dt_set.to_string(),
                 key: dt_set.key(),

@@ -403,7 +403,7 @@ impl File {
             }
             // its one bar law carries the force: a stiffness of 0 holds none
             if let Some(k) = self.tissue.nodal.first().and_then(|b| b.k.as_ref())
-                && !(spec.nodal.branches[0].k > 0.0)
+                && spec.nodal.branches[0].k.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
             {
                 return Err(cx.at(
                     "tissue.nodal[0].k",
