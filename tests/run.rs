@@ -362,9 +362,14 @@ fn the_dry_run_estimates_the_time_from_a_measured_iteration() {
     let scene = Scene::Stretch(s5.clone());
     let small = dry_run(&scene, None, None).unwrap();
     assert!(small.iteration_seconds > 0.0 && small.iteration_seconds < 1.0);
-    assert_eq!(
-        small.seconds,
-        60.0 * TYPICAL_STEP_ITERATIONS * small.iteration_seconds
+    // no remodelling: the iterations, 60 frames of 121 nodes, the pictures
+    let expected = 60.0 * TYPICAL_STEP_ITERATIONS * small.iteration_seconds
+        + 60.0 * 121.0 * monolayer::run::FRAME_SECONDS_PER_NODE
+        + monolayer::run::PICTURE_SECONDS;
+    assert!(
+        (small.seconds - expected).abs() <= 1e-12 * expected,
+        "{} vs {expected}",
+        small.seconds
     );
     // its disk estimate is that of a run with the frame interval asked
     let thinned = dry_run(&scene, None, Some(10)).unwrap();
@@ -402,9 +407,20 @@ fn every_builtin_kind_counts_the_nodes_its_dry_run_builds() {
         let dry = dry_run(&scene, None, None).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(kind.nodes(), dry.nodes, "{name}");
         assert_eq!(kind.steps(), dry.steps, "{name}");
+        // each network's branches beyond its first: a bar element per bar
+        let extra = match &scene {
+            Scene::Stretch(s) => Some(&s.spec),
+            Scene::Wound(w) => Some(&w.spec),
+            _ => None,
+        }
+        .map_or(0, |spec| {
+            spec.nodal.branches.len().saturating_sub(1)
+                + spec.vertex.branches.len().saturating_sub(1)
+        });
         assert_eq!(
             monolayer::run::memory_estimate(&scene),
-            kind.nodes() as f64 * kind.bytes_per_node(),
+            kind.nodes() as f64
+                * (kind.bytes_per_node() + extra as f64 * monolayer::run::BRANCH_BYTES_PER_NODE),
             "{name}"
         );
         assert!(kind.validate().is_ok(), "{name}");

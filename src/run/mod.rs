@@ -18,7 +18,8 @@ mod stop;
 
 pub use columns::{COLUMN_DOCS, columns_markdown};
 pub use estimates::{
-    DryRun, TYPICAL_STEP_ITERATIONS, disk_available, disk_estimate, dry_run, memory_available,
+    BRANCH_BYTES_PER_NODE, DryRun, FRAME_SECONDS_PER_NODE, PICTURE_SECONDS, REMODEL_ITERATIONS,
+    TYPICAL_STEP_ITERATIONS, disk_available, disk_estimate, dry_run, memory_available,
     memory_estimate,
 };
 pub use registry::{
