@@ -200,8 +200,8 @@ impl RunDir {
         // a run that ended without a manifest left its lock (its process
         // gone): its files are those of our names
         let (mut taken, previous) = Self::lock(path, scene, parameters)?;
-        if let Err(e) = taken.clear(force, !previous.trim().is_empty()) {
-            taken.give_back(&previous);
+        if let Err(e) = taken.clear(force, previous.is_some()) {
+            taken.give_back(previous.as_deref());
             return Err(e);
         }
         Ok(taken)
@@ -246,7 +246,7 @@ impl RunDir {
         for name in doomed {
             let file = path.join(&name);
             if let Err(e) = std::fs::remove_file(&file) {
-                taken.give_back(&previous);
+                taken.give_back(previous.as_deref());
                 return Err(io_error(&file, e).into());
             }
         }
@@ -256,12 +256,15 @@ impl RunDir {
     /// A folder taken but refused (files not the run's, one that cannot be
     /// removed): released as it was found — the lock file back to what the
     /// run before left in it (a killed run's pid: its files stay its), or
-    /// gone when it held nothing.
-    fn give_back(&mut self, previous: &str) {
+    /// gone when there was none.
+    fn give_back(&mut self, previous: Option<&str>) {
         let lock = self.path.join(LOCK_FILE);
-        if previous.trim().is_empty() {
+        let Some(previous) = previous else {
             let _ = std::fs::remove_file(&lock);
-        } else if let Some(file) = &self.lock {
+            self.lock = None;
+            return;
+        };
+        if let Some(file) = &self.lock {
             let _ = file
                 .set_len(0)
                 .and_then(|()| (&*file).seek(std::io::SeekFrom::Start(0)))
@@ -272,9 +275,14 @@ impl RunDir {
     }
 
     /// Creates `path` if need be and takes its lock; with what the lock
-    /// file held before (a run that ended without a manifest, killed, left
-    /// its pid there; empty otherwise).
-    fn lock(path: &Path, scene: &str, parameters: &str) -> Result<(Self, String), RunDirError> {
+    /// file held when it was there already (a run that ended without a
+    /// manifest, killed, left it — with its pid, or empty if killed as it
+    /// took it); `None` when this run made it.
+    fn lock(
+        path: &Path,
+        scene: &str,
+        parameters: &str,
+    ) -> Result<(Self, Option<String>), RunDirError> {
         if path.exists() && !path.is_dir() {
             return Err(io_error(
                 path,
@@ -294,13 +302,23 @@ impl RunDir {
         // been opened by a run starting meanwhile, which then locks a file
         // no longer in the folder: it tries again on the folder's one
         for _ in 0..64 {
-            let file = OpenOptions::new()
+            let (file, existed) = match OpenOptions::new()
                 .read(true)
                 .write(true)
-                .create(true)
-                .truncate(false)
+                .create_new(true)
                 .open(&lock)
-                .map_err(|e| io_error(&lock, e))?;
+            {
+                Ok(file) => (file, false),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    match OpenOptions::new().read(true).write(true).open(&lock) {
+                        Ok(file) => (file, true),
+                        // unlinked meanwhile (a run finished): again
+                        Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+                        Err(e) => return Err(io_error(&lock, e).into()),
+                    }
+                }
+                Err(e) => return Err(io_error(&lock, e).into()),
+            };
             match rustix::fs::flock(&file, rustix::fs::FlockOperation::NonBlockingLockExclusive) {
                 Ok(()) => {}
                 Err(e) if e == rustix::io::Errno::WOULDBLOCK => {
@@ -319,10 +337,13 @@ impl RunDir {
             // a run that ended without a manifest (killed) left its pid
             let mut previous = String::new();
             let _ = (&file).read_to_string(&mut previous);
+            // written over, then cut to length: never empty once it held a
+            // pid (a run killed here leaves a lock that still says killed)
             let pid = format!("{}\n", std::process::id());
-            file.set_len(0)
-                .and_then(|()| (&file).seek(std::io::SeekFrom::Start(0)))
+            (&file)
+                .seek(std::io::SeekFrom::Start(0))
                 .and_then(|_| (&file).write_all(pid.as_bytes()))
+                .and_then(|()| file.set_len(pid.len() as u64))
                 .map_err(|e| io_error(&lock, e))?;
             return Ok((
                 Self {
@@ -332,7 +353,7 @@ impl RunDir {
                     kept: Vec::new(),
                     lock: Some(file),
                 },
-                previous,
+                existed.then_some(previous),
             ));
         }
         Err(locked(0))
