@@ -604,7 +604,7 @@ fn a_sweep_reports_every_point_truly() {
     assert!(rows[2].starts_with("1,x,2,failed,"), "{table}");
     let manifest =
         std::fs::read_to_string(out.join("geometry.grid=x,loading.steps=2/manifest.json")).unwrap();
-    assert!(manifest.contains("expected i64"), "{manifest}");
+    assert!(manifest.contains("expected a whole number"), "{manifest}");
     let collected = monolayer(&["sweep", "--collect", &out.to_string_lossy()]);
     let err = String::from_utf8_lossy(&collected.stderr);
     assert!(
@@ -867,4 +867,168 @@ fn the_python_check_finds_the_binary_through_cargo() {
         assert!(text.contains("release-binary"), "{script}");
     }
     let _ = std::fs::remove_dir_all(&elsewhere);
+}
+
+/// A loading that breaks every bar: the run fails at the step whose
+/// remodelling left no element, naming the key to lower (the audit's
+/// `s4 --set loading.stretch=1e20` ran 99 more steps of nothing, rc 0,
+/// `complete`).
+#[test]
+fn a_run_fails_at_the_step_that_leaves_no_element() {
+    for (scene, key, step) in [
+        ("s4", "loading.stretch", 1),
+        ("s3-keep", "loading.stretch", 2),
+        ("s1-remodel", "force.total", 1),
+    ] {
+        let dir = scratch(&format!("emptied-{scene}"));
+        let out = monolayer(&[
+            "run",
+            scene,
+            "--set",
+            &format!("{key}=1e20"),
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{scene}: {stderr}");
+        assert!(
+            stderr.contains(&format!("step {step} left the tissue without any element"))
+                && stderr.contains(&format!("lower {key} (= 1e20)")),
+            "{scene}: {stderr}"
+        );
+        let manifest: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
+        assert_eq!(manifest["status"], "failed", "{scene}");
+        assert_eq!(manifest["failed_at_step"], step, "{scene}");
+        // the series stops before the emptied step's row
+        let rows = std::fs::read_to_string(dir.join("series.csv"))
+            .map_or(0, |t| t.lines().count().saturating_sub(1));
+        assert_eq!(rows, step - 1, "{scene}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// Issue 39, point 17: a run with `--set` and no `--out` goes to
+/// `out/<scene>-<first 8 hex of its scene hash>`, never over the plain
+/// run's `out/<scene>`.
+#[test]
+fn an_override_run_without_out_gets_a_folder_of_its_own() {
+    let cwd = scratch("override-out");
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_monolayer"))
+            .args(args)
+            .current_dir(&cwd)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let manifest = |dir: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap()
+    };
+    run(&["run", "s5", "--set", "loading.steps=30"]);
+    let plain = cwd.join("out/s5");
+    run(&["run", "s5", "--set", "loading.steps=30"]);
+    run(&["run", "s5"]);
+    let series = std::fs::read(plain.join("series.csv")).unwrap();
+    run(&["run", "s5", "--set", "loading.steps=20"]);
+    assert_eq!(std::fs::read(plain.join("series.csv")).unwrap(), series);
+    let mut folders: Vec<String> = std::fs::read_dir(cwd.join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    folders.sort();
+    assert_eq!(folders.len(), 3, "{folders:?}");
+    for name in folders.iter().filter(|n| *n != "s5") {
+        let m = manifest(&cwd.join("out").join(name));
+        let hash = m["scene_hash"].as_str().unwrap();
+        assert_eq!(name, &format!("s5-{}", &hash[..8]));
+        assert_eq!(m["status"], "complete");
+    }
+    let rows = |name: &str| {
+        std::fs::read_to_string(cwd.join("out").join(name).join("series.csv"))
+            .unwrap()
+            .lines()
+            .count()
+            - 1
+    };
+    let mut steps: Vec<usize> = folders.iter().map(|n| rows(n)).collect();
+    steps.sort();
+    assert_eq!(steps, [20, 30, 60]);
+    let _ = std::fs::remove_dir_all(&cwd);
+}
+
+/// Issue 39, point 20: `--help` does not call the program planar (S2 is a
+/// 3D aggregate, S4 a surface).
+#[test]
+fn the_help_says_what_the_program_models() {
+    let out = monolayer(&["--help"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("3D cell aggregates") && !text.contains("planar cell monolayers"),
+        "{text}"
+    );
+}
+
+/// Issue 39, point 10: the memory estimate counts the branches — each
+/// extra `[[tissue.nodal]]` branch an element per bar. S5 with 2 000 extra
+/// branches: `validate`'s estimate within 0.8–1.5× of the run's measured
+/// peak (0.18 GB; it was estimated at 0.00 GB).
+#[test]
+fn the_memory_estimate_counts_the_branches() {
+    let dir = scratch("branches");
+    let template = monolayer(&["template", "s5"]);
+    let mut text = String::from_utf8(template.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            if l.starts_with("steps = 60") {
+                "steps = 2"
+            } else {
+                l
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    for _ in 0..2000 {
+        text.push_str("\n[[tissue.nodal]]\nk = 0.0001\nlaw = \"elastic\"\n");
+    }
+    let file = dir.join("branches.toml");
+    std::fs::write(&file, text).unwrap();
+    let validated = monolayer(&["validate", file.to_str().unwrap()]);
+    let said = String::from_utf8_lossy(&validated.stdout).into_owned()
+        + &String::from_utf8_lossy(&validated.stderr);
+    let estimate: f64 = said
+        .split("estimated memory ")
+        .nth(1)
+        .and_then(|r| r.split(" GB").next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{said}"));
+    let out = dir.join("out");
+    let run = monolayer(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let Some(peak) = summary["peak_memory_bytes"].as_f64() else {
+        return; // a system that does not say
+    };
+    let ratio = estimate * 1e9 / peak;
+    assert!(
+        (0.8..=1.5).contains(&ratio),
+        "estimated {estimate} GB, measured {:.3} GB: ratio {ratio:.2}",
+        peak / 1e9
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -33,7 +33,7 @@ use sweep::sweep;
 #[command(
     name = "monolayer",
     version,
-    about = "Hybrid cell-centred/vertex model of planar cell monolayers"
+    about = "Hybrid cell-centred/vertex model of cell monolayers (in the plane and on surfaces) and 3D cell aggregates"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -85,15 +85,19 @@ enum Command {
         /// with a file of that name here (`./s7` is the file); a name
         /// ending in .toml or holding a `/` is always a file.
         scene: Option<String>,
-        /// Output folder (default: out/<scene>).
+        /// Output folder (default: out/<scene>; with --set or --seed,
+        /// out/<scene>-<the first 8 hex digits of the scene's hash>, the
+        /// manifest's scene_hash: never the plain run's folder).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Run in a folder that holds files no monolayer run wrote (they
         /// are left alone).
         #[arg(long)]
         force: bool,
-        /// Stop after the step that passes this many seconds (the folder
-        /// stays consistent; its manifest says failed).
+        /// Stop once this many seconds have passed: checked after every
+        /// step and between Newton iterations and cut sub-steps (the step
+        /// in progress abandoned; the folder holds the steps before it;
+        /// its manifest says failed, at the time limit).
         #[arg(long, value_name = "SECONDS")]
         time_limit: Option<f64>,
         /// The memory (GB) the scene may be estimated to need (default:
@@ -126,7 +130,8 @@ enum Command {
         /// included). Without it, a complete run has nothing to continue.
         #[arg(long, default_value_t = 0)]
         extend: usize,
-        /// Stop after the step that passes this many seconds.
+        /// Stop once this many seconds have passed (checked between
+        /// steps, Newton iterations and cut sub-steps, as `run` does).
         #[arg(long, value_name = "SECONDS")]
         time_limit: Option<f64>,
         /// The memory (GB) the scene may be estimated to need.

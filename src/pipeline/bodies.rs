@@ -5,7 +5,7 @@ use super::{AddSets, Body, Remodel, Remodelled, SceneError};
 use crate::model::Model;
 use crate::output::Frame;
 use crate::remodel::{EquilibriumMap, remesh};
-use crate::solver::{NewtonOptions, NewtonReport, SolveError};
+use crate::solver::{NewtonOptions, NewtonReport, Observer, SolveError};
 use crate::system::System;
 use crate::tissue::Tissue;
 use crate::tissue::saved::SavedTissue;
@@ -134,19 +134,25 @@ impl Body for Tissue<3> {
         system: &mut System,
         state: &mut [f64],
         newton: &NewtonOptions,
+        cancel: &mut dyn Observer,
     ) -> Result<NewtonReport, SolveError> {
         let Some(penalty) = &self.spec.mode_penalty else {
-            return system.solve(state, newton, &mut ());
+            return system.solve(state, newton, cancel);
         };
         let start = state.to_vec();
-        match system.solve_penalised(state, newton, penalty, &mut ()) {
+        match system.solve_penalised(state, newton, penalty, cancel) {
             // polished to the unpenalised equilibrium inside (plain
             // Newton, then the policy for mechanisms)
             Ok(penalised) => Ok(penalised.newton),
+            // abandoned: not the step the uncancelled run makes
+            Err(cancelled @ SolveError::Cancelled { .. }) => Err(cancelled),
             Err(error) => {
                 // a hard step: plain (shifted) Newton from the step's start
                 state.copy_from_slice(&start);
-                system.solve(state, newton, &mut ()).map_err(|_| error)
+                system.solve(state, newton, cancel).map_err(|e| match e {
+                    SolveError::Cancelled { .. } => e,
+                    _ => error,
+                })
             }
         }
     }

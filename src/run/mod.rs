@@ -18,7 +18,8 @@ mod stop;
 
 pub use columns::{COLUMN_DOCS, columns_markdown};
 pub use estimates::{
-    DryRun, TYPICAL_STEP_ITERATIONS, disk_available, disk_estimate, dry_run, memory_available,
+    BRANCH_BYTES_PER_NODE, DryRun, FRAME_SECONDS_PER_NODE, PICTURE_SECONDS, REMODEL_ITERATIONS,
+    TYPICAL_STEP_ITERATIONS, disk_available, disk_estimate, dry_run, memory_available,
     memory_estimate,
 };
 pub use registry::{
@@ -118,15 +119,27 @@ pub enum RunError {
     /// An option of the run is out of its range.
     #[error("{0}")]
     BadOption(String),
-    /// The run passed its time limit.
+    /// A step left the tissue without any element (or the scene has none
+    /// to start with): the steps after it would simulate nothing.
+    #[error("{what}")]
+    Emptied {
+        /// The step that emptied it (0: the start).
+        step: usize,
+        /// What happened, naming the scene key to change.
+        what: String,
+    },
+    /// The run passed its time limit (checked after every step and, within
+    /// a step, between Newton iterations and cut sub-steps).
     #[error(
-        "time limit of {seconds} s reached after step {step}: the folder holds every step up to it"
+        "time limit of {seconds} s reached after step {step}: the folder holds every step up to it{resume}"
     )]
     TimeLimit {
         /// The limit (s).
         seconds: f64,
         /// The last step completed.
         step: usize,
+        /// How to continue it (a run that writes checkpoints), or empty.
+        resume: String,
     },
 }
 
@@ -134,9 +147,8 @@ impl RunError {
     /// The step a failed run stopped at, when the error knows it.
     pub fn step(&self) -> Option<usize> {
         match self {
-            RunError::Scene(SceneError::Solve { step, .. } | SceneError::Map { step, .. }) => {
-                Some(*step)
-            }
+            RunError::Scene(SceneError::Solve { step, .. } | SceneError::Map { step, .. })
+            | RunError::Emptied { step, .. } => Some(*step),
             _ => None,
         }
     }
@@ -427,7 +439,18 @@ fn run_in(
             })
         })?;
     }
-    let mut guarded = Guarded { hooks, stop: &stop };
+    let load_key = match scene {
+        Scene::Stretch(s) => format!("loading.stretch (= {:?})", s.stretch),
+        Scene::Extension(e) => format!("force.total (= {:?})", e.force),
+        Scene::Aggregate(a) => format!("force.total (= {:?})", a.force),
+        Scene::Wound(_) => "the wound's loading (wound.ring_factor, wound.ablated_cells)".into(),
+    };
+    let mut guarded = Guarded {
+        hooks,
+        stop: &stop,
+        load_key,
+        step: resume.as_ref().map_or(0, |c| c.step),
+    };
     let hooks: &mut dyn SceneHooks = &mut guarded;
     let p = progress;
     let r = resume;
@@ -442,12 +465,43 @@ fn run_in(
             )),
         },
     };
-    match (stop.stopped(), &result) {
-        (Some((StopReason::Interrupted, step)), Ok(_)) => {
+    // stopped after a step, or within one (the first step of this process
+    // abandoned: a cancelled solve)
+    let stopped_within = matches!(
+        &result,
+        Err(RunError::Scene(SceneError::Solve {
+            source: crate::solver::SolveError::Cancelled { .. },
+            ..
+        }))
+    );
+    match stop.stopped() {
+        Some((StopReason::Emptied, step)) => {
+            if let Err(RunError::Scene(SceneError::Hook(what))) = &result {
+                let what = what.to_string();
+                result = Err(RunError::Emptied { step, what })
+            }
+        }
+        Some((StopReason::Interrupted, step)) if result.is_ok() || stopped_within => {
             result = Err(RunError::Interrupted { step })
         }
-        (Some((StopReason::TimeLimit(seconds), step)), Ok(_)) => {
-            result = Err(RunError::TimeLimit { seconds, step })
+        Some((StopReason::TimeLimit(seconds), step)) if result.is_ok() || stopped_within => {
+            let resume = stop
+                .checkpoints
+                .as_ref()
+                .map(|c| step - step % c.0)
+                .filter(|&at| at > 0)
+                .map(|at| {
+                    format!(
+                        "; `monolayer resume {}` continues it from the checkpoint of step {at}",
+                        out.display()
+                    )
+                })
+                .unwrap_or_default();
+            result = Err(RunError::TimeLimit {
+                seconds,
+                step,
+                resume,
+            })
         }
         _ => {}
     }
