@@ -872,11 +872,11 @@ fn the_python_check_finds_the_binary_through_cargo() {
 /// A loading that breaks every bar: the run fails at the step whose
 /// remodelling left no element, naming the key to lower (the audit's
 /// `s4 --set loading.stretch=1e20` ran 99 more steps of nothing, rc 0,
-/// `complete`).
+/// `complete`; S4 now keeps its topology where a re-triangulation would
+/// tear the sheet, so it no longer empties).
 #[test]
 fn a_run_fails_at_the_step_that_leaves_no_element() {
     for (scene, key, step) in [
-        ("s4", "loading.stretch", 1),
         ("s3-keep", "loading.stretch", 2),
         ("s1-remodel", "force.total", 1),
     ] {
