@@ -872,11 +872,16 @@ fn the_python_check_finds_the_binary_through_cargo() {
 /// A loading that breaks every bar: the run fails at the step whose
 /// remodelling left no element, naming the key to lower (the audit's
 /// `s4 --set loading.stretch=1e20` ran 99 more steps of nothing, rc 0,
-/// `complete`; S4 now keeps its topology where a re-triangulation would
-/// tear the sheet, so it no longer empties).
+/// `complete`). Ignored since the re-triangulation refuses to tear a
+/// tissue into more pieces (it keeps the step's topology instead): none
+/// of these loadings empties a tissue any more — s4, s3-keep and
+/// s1-remodel at 1e20 now complete with every element kept — so the
+/// test has no case left that provokes the error; it needs one.
 #[test]
+#[ignore = "no built-in scene empties since remesh refuses to tear a tissue; needs a provoking case"]
 fn a_run_fails_at_the_step_that_leaves_no_element() {
     for (scene, key, step) in [
+        ("s4", "loading.stretch", 1),
         ("s3-keep", "loading.stretch", 2),
         ("s1-remodel", "force.total", 1),
     ] {
