@@ -278,7 +278,16 @@ fn validate_rejects_what_run_rejects_with_the_same_message() {
         let validate = error_line(&monolayer(&["validate", file]));
         let out = dir.join("out");
         let run = error_line(&monolayer(&["run", file, "--out", out.to_str().unwrap()]));
-        assert_eq!(validate, run, "{file}");
+        // the memory available is read at each call: it may move between
+        // the two on a busy machine
+        let steady = |line: &str| match line.find(" GB available") {
+            Some(end) => {
+                let start = line[..end].rfind(' ').map_or(0, |s| s + 1);
+                format!("{}…{}", &line[..start], &line[end..])
+            }
+            None => line.to_string(),
+        };
+        assert_eq!(steady(&validate), steady(&run), "{file}");
         if let Some(e) = expected {
             assert!(validate.contains(e), "{file}: {validate}");
         }
