@@ -74,7 +74,7 @@ fn distance<const D: usize>(p: [f64; D], q: [f64; D]) -> f64 {
 /// of `old` with its model `old_model`, history committed) and carries the
 /// state over. Returns `None` when the topology did not change, or when
 /// the new one would split the tissue into more pieces than it has (see
-/// [`pieces`]). On a surface in space the triangulation is that of the
+/// `pieces`). On a surface in space the triangulation is that of the
 /// current positions' embedding (re-embedded at every remodelling,
 /// oriented like the last).
 pub fn remesh<const D: usize>(

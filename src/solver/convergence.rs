@@ -17,13 +17,19 @@
 //! `10⁴ ε (‖Σ_e |g_e|‖₂ + ‖diag K‖₂ max|x_i|)` ([`super::ROUND_OFF`]:
 //! the forces summed, and the coordinates' round-off turned into force by
 //! the stiffness), three iterations in a row that do not halve the
-//! smallest `‖g‖` seen mean the residual is round-off; Newton stops there
+//! smallest `‖g‖` seen mean the residual may be round-off — it is, if it
+//! lies within [`super::MEASURED_FLOOR`] of the floor measured there
+//! (one residual at coordinates moved by an ulp), or every force lies
+//! within the estimate (a stress-free state); otherwise Newton has
+//! stagnated ([`super::SolveError::Stagnated`]). At the floor Newton stops
 //! and says so ([`super::Stop::RoundOffFloor`]) instead of running to its
-//! iteration limit — provided the residual there is within
-//! [`super::RESOLVED`] (10⁻⁴) of the gross force; a floor above that
-//! (a stiffness of 10¹⁵ on coordinates of order 1 turns their round-off
-//! into forces of 0.2) is [`super::SolveError::Unresolved`], not an
-//! equilibrium.
+//! iteration limit — provided the floor hides nothing the problem asks to
+//! resolve: the residual lies within [`super::RESOLVED`] (10⁻⁴) of the
+//! external loads ([`super::Problem::load_scale`]), or, with no loads, of
+//! the gross force unless every force lies within the floor. A floor above
+//! the loads (a stiffness of 10¹⁵ on coordinates of order 1 turns their
+//! round-off into forces of 0.2, above a load of 0.1) is
+//! [`super::SolveError::Unresolved`], not an equilibrium.
 
 /// What a convergence test sees at an iterate.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -222,12 +222,10 @@ fn at_measured_floor<P: Problem + ?Sized>(
     (residual <= MEASURED_FLOOR * measured).then_some(floor)
 }
 
-/// A residual that stalls within this many measured floors
-/// ([`measured_floor`]) is round-off: Newton stops there
+/// A residual that stalls within this many measured floors (one residual
+/// at coordinates moved by an ulp) is round-off: Newton stops there
 /// ([`Stop::RoundOffFloor`]). A residual that stalls above it has
-/// stagnated ([`SolveError::Stagnated`]). A balanced residual within one
-/// measured floor ends the solve whatever the step test
-/// ([`Stop::BalancedToRoundOff`]).
+/// stagnated ([`SolveError::Stagnated`]).
 pub const MEASURED_FLOOR: f64 = 10.0;
 
 /// The residual's round-off at `x`, measured: `‖g(x̃) − g(x)‖₂ + ε

@@ -129,7 +129,7 @@ impl System {
     /// `θ* = atan2(B, A)`, exact however far it is (the hanging sheet
     /// turns by −π/2 about its pins' axis). The turn is kept when the
     /// energy there falls below the start's (by more than its round-off)
-    /// and meets the fit to [`SINUSOID`] of its amplitude — an element that
+    /// and meets the fit to `SINUSOID` of its amplitude — an element that
     /// resists the rotation, or a load that follows it, breaks the fit and
     /// the state is left as it was. Constrained DOFs keep their values
     /// (they lie on the axis). Several free axes (a single pin in space)
