@@ -314,3 +314,42 @@ impl BarNetwork {
         t
     }
 }
+
+impl BarNetwork3 {
+    /// A square sheet of `n × n` nodes (spacing 1/(n−1)), triangulated
+    /// with one diagonal per square of bars of stiffness 1, pinned at the
+    /// adjacent corners (0, 0) and (1, 0), each node loaded by
+    /// `weight / n²` downwards: flat and horizontal, where its tangent is
+    /// singular out of the plane and the load is all out of it — a
+    /// mechanism (a free rotation about the pins) for the solvers' hard
+    /// cases. Node `(i, j)` is `j n + i`.
+    pub fn hanging_sheet(n: usize, weight: f64) -> Self {
+        let mut net = Self::default();
+        let h = 1.0 / (n - 1) as f64;
+        for j in 0..n {
+            for i in 0..n {
+                net.add_node([i as f64 * h, j as f64 * h, 0.0]);
+            }
+        }
+        let id = |i: usize, j: usize| j * n + i;
+        for j in 0..n {
+            for i in 0..n {
+                if i + 1 < n {
+                    net.bar(id(i, j), id(i + 1, j), 1.0);
+                }
+                if j + 1 < n {
+                    net.bar(id(i, j), id(i, j + 1), 1.0);
+                }
+                if i + 1 < n && j + 1 < n {
+                    net.bar(id(i, j), id(i + 1, j + 1), 1.0);
+                }
+            }
+        }
+        net.pin(id(0, 0)).pin(id(n - 1, 0));
+        let w = weight / (n * n) as f64;
+        for node in 0..n * n {
+            net.load(node, [0.0, 0.0, -w]);
+        }
+        net
+    }
+}

@@ -9,41 +9,6 @@ use monolayer::prelude::*;
 use monolayer::scenes::stretch::{Stretch, Surface, run_surface_stretch};
 use monolayer::solver::TrustRegion;
 
-/// A square sheet of `n × n` nodes (spacing 1/(n−1)), triangulated with
-/// one diagonal per square, pinned at the adjacent corners (0, 0) and
-/// (1, 0), each node loaded by `weight / n²` downwards: flat and
-/// horizontal at the start, where its tangent is singular out of the
-/// plane and the load is all out of it.
-fn hanging_sheet(n: usize, weight: f64) -> BarNetwork3 {
-    let mut net = BarNetwork3::default();
-    let h = 1.0 / (n - 1) as f64;
-    for j in 0..n {
-        for i in 0..n {
-            net.add_node([i as f64 * h, j as f64 * h, 0.0]);
-        }
-    }
-    let id = |i: usize, j: usize| j * n + i;
-    for j in 0..n {
-        for i in 0..n {
-            if i + 1 < n {
-                net.bar(id(i, j), id(i + 1, j), 1.0);
-            }
-            if j + 1 < n {
-                net.bar(id(i, j), id(i, j + 1), 1.0);
-            }
-            if i + 1 < n && j + 1 < n {
-                net.bar(id(i, j), id(i + 1, j + 1), 1.0);
-            }
-        }
-    }
-    net.pin(id(0, 0)).pin(id(n - 1, 0));
-    let w = weight / (n * n) as f64;
-    for node in 0..n * n {
-        net.load(node, [0.0, 0.0, -w]);
-    }
-    net
-}
-
 /// `|Σ R_z| / W − 1` at `u`: the pins' vertical reactions against the
 /// weight they carry.
 fn reaction_error(n: usize, system: &System, u: &[f64], weight: f64) -> f64 {
@@ -59,7 +24,7 @@ fn reaction_error(n: usize, system: &System, u: &[f64], weight: f64) -> f64 {
 #[test]
 fn a_sheet_hanging_from_two_corners_reaches_its_equilibrium() {
     let (n, weight) = (20, 1e-2);
-    let net = hanging_sheet(n, weight);
+    let net = BarNetwork3::hanging_sheet(n, weight);
     let mut system = net.system().unwrap();
     let mut u = net.state();
     let options = NewtonOptions {
@@ -107,7 +72,7 @@ fn s5_on_tilted_planes_gives_one_result_with_the_trust_region() {
 /// iteration, naming the parameter.
 #[test]
 fn trust_region_parameters_out_of_range_are_refused() {
-    let net = hanging_sheet(3, 1e-2);
+    let net = BarNetwork3::hanging_sheet(3, 1e-2);
     let mut system = net.system().unwrap();
     for (bad, name) in [
         (

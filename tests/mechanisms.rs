@@ -12,40 +12,6 @@ use monolayer::prelude::*;
 use monolayer::solver::{Iteration, ModePenalty, SolveError, Tolerances};
 use monolayer::system::Polish;
 
-/// A square sheet of `n × n` nodes (spacing 1/(n−1)), triangulated with
-/// one diagonal per square, pinned at the adjacent corners (0, 0) and
-/// (1, 0), each node loaded by `weight / n²` downwards: flat and
-/// horizontal at the start (as in tests/hard_cases.rs).
-fn hanging_sheet(n: usize, weight: f64) -> BarNetwork3 {
-    let mut net = BarNetwork3::default();
-    let h = 1.0 / (n - 1) as f64;
-    for j in 0..n {
-        for i in 0..n {
-            net.add_node([i as f64 * h, j as f64 * h, 0.0]);
-        }
-    }
-    let id = |i: usize, j: usize| j * n + i;
-    for j in 0..n {
-        for i in 0..n {
-            if i + 1 < n {
-                net.bar(id(i, j), id(i + 1, j), 1.0);
-            }
-            if j + 1 < n {
-                net.bar(id(i, j), id(i, j + 1), 1.0);
-            }
-            if i + 1 < n && j + 1 < n {
-                net.bar(id(i, j), id(i + 1, j + 1), 1.0);
-            }
-        }
-    }
-    net.pin(id(0, 0)).pin(id(n - 1, 0));
-    let w = weight / (n * n) as f64;
-    for node in 0..n * n {
-        net.load(node, [0.0, 0.0, -w]);
-    }
-    net
-}
-
 /// `|Σ R_z| / W − 1` at `u`: the pins' vertical reactions against the
 /// weight they carry.
 fn reaction_error(n: usize, system: &System, u: &[f64], weight: f64) -> f64 {
@@ -79,7 +45,7 @@ fn tight() -> NewtonOptions {
 fn the_hanging_sheet_converges_from_flat_with_the_policy_for_mechanisms() {
     for n in [20, 50] {
         let weight = 1e-2;
-        let net = hanging_sheet(n, weight);
+        let net = BarNetwork3::hanging_sheet(n, weight);
         let mut system = net.system().unwrap();
         let mut u = net.state();
         let clock = std::time::Instant::now();
@@ -118,7 +84,7 @@ fn the_hanging_sheet_converges_from_flat_with_the_policy_for_mechanisms() {
 #[test]
 fn the_penalised_solve_of_the_hanging_sheet_is_an_equilibrium_or_an_error() {
     let (n, weight) = (20, 1e-2);
-    let net = hanging_sheet(n, weight);
+    let net = BarNetwork3::hanging_sheet(n, weight);
     let mut system = net.system().unwrap();
     let mut u = net.state();
     let options = NewtonOptions {
@@ -216,7 +182,7 @@ fn moved(p: [f64; 3]) -> [f64; 3] {
 /// rotated, through the moved pins (to 1e-9).
 #[test]
 fn the_free_rigid_modes_follow_the_geometry() {
-    let plain = hanging_sheet(5, 1e-2);
+    let plain = BarNetwork3::hanging_sheet(5, 1e-2);
     let mut turned = plain.clone();
     for x in &mut turned.nodes {
         *x = moved([x.x, x.y, x.z]).into();

@@ -150,42 +150,9 @@ fn mikado_rows(fibres: usize, kappa: f64, rows: &mut Vec<Row>) -> Result<(), Str
     Ok(())
 }
 
-/// The sheet of `n × n` nodes of tests/hard_cases.rs: spacing 1/(n−1),
-/// one diagonal per square, pinned at (0, 0) and (1, 0), each node loaded
-/// by `SHEET_WEIGHT / n²` downwards.
-fn hanging_sheet(n: usize) -> BarNetwork3 {
-    let mut net = BarNetwork3::default();
-    let h = 1.0 / (n - 1) as f64;
-    for j in 0..n {
-        for i in 0..n {
-            net.add_node([i as f64 * h, j as f64 * h, 0.0]);
-        }
-    }
-    let id = |i: usize, j: usize| j * n + i;
-    for j in 0..n {
-        for i in 0..n {
-            if i + 1 < n {
-                net.bar(id(i, j), id(i + 1, j), 1.0);
-            }
-            if j + 1 < n {
-                net.bar(id(i, j), id(i, j + 1), 1.0);
-            }
-            if i + 1 < n && j + 1 < n {
-                net.bar(id(i, j), id(i + 1, j + 1), 1.0);
-            }
-        }
-    }
-    net.pin(id(0, 0)).pin(id(n - 1, 0));
-    let w = SHEET_WEIGHT / (n * n) as f64;
-    for node in 0..n * n {
-        net.load(node, [0.0, 0.0, -w]);
-    }
-    net
-}
-
 /// The hanging sheet of `n × n` nodes, both policies.
 fn sheet_rows(n: usize, rows: &mut Vec<Row>) -> Result<(), String> {
-    let net = hanging_sheet(n);
+    let net = BarNetwork3::hanging_sheet(n, SHEET_WEIGHT);
     let case = format!("hanging sheet {n}×{n}");
     let old = NewtonOptions {
         max_iterations: SHEET_ITERATIONS,
