@@ -29,7 +29,7 @@
 //! with its local DOFs ([`Tissue::cell_ring`]). Their energies appear in
 //! every row's [`crate::tissue::Energies::other`], by set name.
 
-use crate::dofs::{Constraints, DofMap};
+use crate::dofs::Constraints;
 use crate::model::{Model, SetState};
 use crate::output::Frame;
 use crate::remodel::{EquilibriumMap, MapReport};
@@ -42,9 +42,13 @@ use std::time::Instant;
 mod bodies;
 mod error;
 mod export_hook;
+mod remodel_stage;
+mod solve_stage;
 mod tissue_remodel;
 
 pub use error::{HookError, SceneError};
+use remodel_stage::remodel_stage;
+pub use solve_stage::{PREDICTOR_HISTORY, solve_step};
 pub use tissue_remodel::Remodel;
 
 /// What a scene simulates: a planar tissue ([`Tissue`]), a monolayer on a
@@ -709,215 +713,4 @@ fn restore<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
         previous: saved.previous,
         mapper: EquilibriumMap::with_orderings(saved.map),
     })
-}
-
-/// The remodel stage: re-triangulate the current positions, carry the
-/// state over, add the hooks' and protocol's sets, map the rest lengths
-/// ([`Remodel::after_step_with`] for a tissue), rebuild the system. `None` when the
-/// topology did not change.
-fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
-    protocol: &mut P,
-    hooks: &mut H,
-    sim: &mut Simulation<P::Body>,
-    remodel: &<P::Body as Body>::Remodel,
-    step: usize,
-) -> Result<Option<Remodelling>, SceneError> {
-    let mut add = |tissue: &P::Body, state: &[f64], model: &mut Model| {
-        hooks
-            .add_elements(tissue, state, model)
-            .map_err(SceneError::Hook)?;
-        protocol.add_elements(tissue, state, model)
-    };
-    // one factor's storage goes round: the system's, done with once
-    // remodelling starts, to the map's Gram factors, then to the new system
-    sim.mapper.lend_storage(sim.system.take_factor_storage());
-    let Some(r) = sim.tissue.remodel(
-        remodel,
-        sim.system.model(),
-        &sim.state,
-        step,
-        &mut sim.mapper,
-        &mut add,
-    )?
-    else {
-        // nothing changed: the system keeps its storage (its next
-        // factorisation refills it)
-        sim.system.give_factor_storage(sim.mapper.take_storage());
-        return Ok(None);
-    };
-    let constraints = protocol.constraints(&r.tissue);
-    let old = *sim.system.model().dofs();
-    let t = Instant::now();
-    let storage = sim.mapper.take_storage();
-    sim.system = System::rebuilt_in(r.model, constraints, &sim.system, storage)?;
-    let rebuild_seconds = t.elapsed().as_secs_f64();
-    let new = *sim.system.model().dofs();
-    let previous = std::mem::take(&mut sim.previous)
-        .iter()
-        .map(|p| carried_over(p, &old, &new, &r.state))
-        .collect::<Option<Vec<_>>>()
-        .unwrap_or_default();
-    (sim.tissue, sim.state, sim.previous) = (r.tissue, r.state, previous);
-    Ok(Some(Remodelling {
-        nodal_events: r.nodal_events,
-        nodal_born: r.nodal_born,
-        vertex_events: r.vertex_events,
-        map: r.map,
-        map_seconds: r.map_seconds,
-        rebuild_seconds,
-    }))
-}
-
-/// A previous equilibrium of the predictor after a topology change, in the
-/// new DOF layout: the nodes stay (a remodelling changes bars, cells and
-/// vertices, not nodes, and carries the nodes' DOFs over), so their DOFs
-/// keep their previous values; the other DOFs (the `ξ` of relaxed
-/// vertices, whose triangles may be new) take their values in the new
-/// `state`, as if they had not moved, and are not extrapolated. `None`
-/// when the nodes differ. The predictor still keeps its state only when it
-/// lowers the energy ([`System::predict_extrapolated`]).
-fn carried_over(previous: &[f64], old: &DofMap, new: &DofMap, state: &[f64]) -> Option<Vec<f64>> {
-    if old.n_nodes() != new.n_nodes() || old.dim() != new.dim() || previous.len() != old.len() {
-        return None;
-    }
-    let mut carried = state.to_vec();
-    for (d, value) in carried.iter_mut().enumerate() {
-        if let Some((i, c)) = new.node_of(d) {
-            *value = previous[old.node(i, c)];
-        }
-    }
-    Some(carried)
-}
-
-/// The load-and-solve stage of step `step` with time step `dt`: the
-/// loading at the end of [`Protocol::span`], Newton; a failed solve is
-/// retried from the step's start as two halves, each a full step of the
-/// laws with its own commit, recursively, at most [`Protocol::max_cuts`]
-/// halvings deep. The last (sub-)step is left uncommitted, as a plain step
-/// is: the pipeline records, then commits. `cancel` is asked between
-/// Newton iterations and before every sub-step of a cut
-/// ([`Observer::cancelled`]): `true` ends the step with
-/// [`SolveError::Cancelled`], never retried.
-pub fn solve_step<P: Protocol + ?Sized>(
-    protocol: &mut P,
-    sim: &mut Simulation<P::Body>,
-    step: usize,
-    dt: f64,
-    cancel: &mut dyn Observer,
-) -> Result<Solved, SolveError> {
-    let mut solved = Solved::default();
-    let span = protocol.span(step);
-    // the step's start: what a cut step restarts from, and the newest
-    // equilibrium the next step's predictor extrapolates from
-    let predictor = protocol.predictor();
-    let start = (predictor || protocol.max_cuts() > 0).then(|| sim.state.clone());
-    let factorized = |sim: &Simulation<P::Body>| sim.system.linear().stats().factorizations;
-    let before = factorized(sim);
-    let advanced = advance(
-        protocol,
-        sim,
-        step,
-        span,
-        dt,
-        0,
-        start.as_deref(),
-        &mut solved,
-        cancel,
-    );
-    solved.factorizations = factorized(sim) - before;
-    advanced?;
-    if let Some(start) = start.filter(|_| predictor) {
-        sim.previous.insert(0, start);
-        sim.previous.truncate(PREDICTOR_HISTORY);
-    }
-    Ok(solved)
-}
-
-/// How many equilibria the load-step predictor keeps besides the step's
-/// start ([`System::predict_extrapolated`]): two, for a quadratic in the
-/// grips' progress.
-pub const PREDICTOR_HISTORY: usize = 2;
-
-/// One (sub-)step from the state `start` (the current one, when a cut or
-/// the predictor needs it).
-#[allow(clippy::too_many_arguments)]
-fn advance<P: Protocol + ?Sized>(
-    protocol: &mut P,
-    sim: &mut Simulation<P::Body>,
-    step: usize,
-    span: (f64, f64),
-    dt: f64,
-    depth: u32,
-    start: Option<&[f64]>,
-    solved: &mut Solved,
-    cancel: &mut dyn Observer,
-) -> Result<(), SolveError> {
-    // a sub-step of a cut: the deadline is asked before it starts (a step
-    // cut 30 deep has up to 2³⁰ of them)
-    if depth > 0 && cancel.cancelled() {
-        return Err(SolveError::Cancelled { iteration: 0 });
-    }
-    protocol.load(step, span.1, sim);
-    if depth == 0
-        && protocol.predictor()
-        && let Some(start) = start
-    {
-        if sim.previous.is_empty() {
-            sim.system.predict_linear(start, &mut sim.state);
-        } else {
-            sim.system
-                .predict_extrapolated(&sim.previous, start, &mut sim.state);
-        }
-    }
-    let newton = protocol.newton().clone();
-    let error = match sim
-        .tissue
-        .solve(&mut sim.system, &mut sim.state, &newton, cancel)
-    {
-        Ok(report) => {
-            solved.iterations += report.iterations;
-            return Ok(());
-        }
-        Err(e) => e,
-    };
-    let recoverable = !matches!(
-        error,
-        SolveError::PatternMismatch
-            | SolveError::InvalidOption { .. }
-            | SolveError::StateLength { .. }
-            | SolveError::Cancelled { .. }
-    );
-    let Some(start) = start.filter(|_| recoverable && depth < protocol.max_cuts()) else {
-        return Err(error);
-    };
-    sim.state.copy_from_slice(start);
-    solved.cuts += 1;
-    let (mid, half) = (0.5 * (span.0 + span.1), 0.5 * dt);
-    sim.system.set_time_step(half);
-    // the first half starts where this step did
-    advance(
-        protocol,
-        sim,
-        step,
-        (span.0, mid),
-        half,
-        depth + 1,
-        Some(start),
-        solved,
-        cancel,
-    )?;
-    sim.system.commit(&sim.state);
-    sim.system.set_time_step(half);
-    let halfway = (depth + 1 < protocol.max_cuts()).then(|| sim.state.clone());
-    advance(
-        protocol,
-        sim,
-        step,
-        (mid, span.1),
-        half,
-        depth + 1,
-        halfway.as_deref(),
-        solved,
-        cancel,
-    )
 }
