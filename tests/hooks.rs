@@ -129,13 +129,17 @@ fn a_zero_perimeter_element_leaves_the_run_bit_for_bit() {
     let hooked = run_stretch_with_hooks(&scene, &mut hook, &mut ()).unwrap();
     let events: usize = plain.steps.iter().map(|s| s.nodal_events).sum();
     assert!(events >= 10, "the scene must remodel: {events} events");
-    assert_eq!(
-        hook.built,
-        1 + plain
-            .steps
-            .iter()
-            .filter(|s| s.nodal_events + s.vertex_events > 0)
-            .count()
+    // one model at the start, one per remodelling: a step whose events
+    // fall inside it remodels at each (at most 16 inside, one after)
+    let remodelled = plain
+        .steps
+        .iter()
+        .filter(|s| s.nodal_events + s.vertex_events > 0)
+        .count();
+    assert!(
+        (1 + remodelled..=1 + 17 * remodelled).contains(&hook.built),
+        "{} models for {remodelled} remodelled steps",
+        hook.built
     );
     assert_eq!(hook.checked, plain.steps.len());
     assert_eq!(plain.steps.len(), hooked.steps.len());

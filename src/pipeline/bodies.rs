@@ -4,11 +4,11 @@
 use super::{AddSets, Body, Remodel, Remodelled, SceneError};
 use crate::model::Model;
 use crate::output::Frame;
-use crate::remodel::{EquilibriumMap, remesh};
+use crate::remodel::{EquilibriumMap, remesh, retriangulated};
 use crate::solver::{NewtonOptions, NewtonReport, Observer, SolveError};
 use crate::system::System;
-use crate::tissue::Tissue;
 use crate::tissue::saved::SavedTissue;
+use crate::tissue::{RemodelEvents, Tissue};
 
 /// What a 3D aggregate cannot do yet.
 const CHECKPOINTS: &str = "checkpoints of a 3D aggregate (its tetrahedralisation is not saved yet)";
@@ -39,6 +39,13 @@ impl Body for Tissue<2> {
 
     fn frame(&self, model: &Model, u: &[f64], time: f64) -> Frame {
         Tissue::frame(self, model, u, time)
+    }
+
+    fn topology_changes_at(&self, u: &[f64]) -> Result<Option<bool>, SceneError> {
+        Ok(match self.spec.remodel_events {
+            RemodelEvents::InStep => Some(retriangulated(self, u)?.is_some()),
+            RemodelEvents::PerStep => None,
+        })
     }
 
     fn inadmissible(&self, u: &[f64]) -> Option<String> {

@@ -41,6 +41,7 @@ use std::time::Instant;
 
 mod bodies;
 mod error;
+mod events;
 mod export_hook;
 mod remodel_stage;
 mod solve_stage;
@@ -98,6 +99,16 @@ pub trait Body: Sized {
         mapper: &mut EquilibriumMap,
         add: &mut AddSets<'_, Self>,
     ) -> Result<Option<Remodelled<Self>>, SceneError>;
+
+    /// Whether remodelling would change the topology at the state `u`
+    /// (an equilibrium or a point on the straight path to one): what a
+    /// step asks to find the events of its motion and remodel there
+    /// ([`events`]). `None` (the default): the body remodels once after
+    /// every step.
+    fn topology_changes_at(&self, u: &[f64]) -> Result<Option<bool>, SceneError> {
+        let _ = u;
+        Ok(None)
+    }
 
     /// What makes the converged state `u` inadmissible, if the body's
     /// spec asks that it fail the run (a tissue's inverted triangles or
@@ -203,6 +214,27 @@ pub struct Remodelling {
     /// Wall time of the new system: pattern, scatter map, ordering
     /// inherited or redone, symbolic analysis (s).
     pub rebuild_seconds: f64,
+}
+
+impl Remodelling {
+    /// `later` added to the remodellings of a step so far (`into`): the
+    /// events summed, the bars born in order, the map with the largest
+    /// error after it (the one a row should own up to), the times summed.
+    fn absorb(into: &mut Option<Remodelling>, later: Remodelling) {
+        let Some(r) = into else {
+            *into = Some(later);
+            return;
+        };
+        r.nodal_events += later.nodal_events;
+        r.nodal_born.extend(later.nodal_born);
+        r.vertex_events += later.vertex_events;
+        r.map = match (r.map.take(), later.map) {
+            (Some(a), Some(b)) => Some(if b.error_after > a.error_after { b } else { a }),
+            (a, b) => a.or(b),
+        };
+        r.map_seconds += later.map_seconds;
+        r.rebuild_seconds += later.rebuild_seconds;
+    }
 }
 
 /// Where the remodel stage's wall time went over a run (s): the three
@@ -588,7 +620,7 @@ where
         // the step's start: what an abandoned step goes back to
         let start = sim.state.clone();
         let mut asked = || hooks.cancelled(step);
-        let solved = match solve_step(protocol, &mut sim, step, dt, &mut Cancel(&mut asked)) {
+        let mut solved = match solve_step(protocol, &mut sim, step, dt, &mut Cancel(&mut asked)) {
             Ok(solved) => solved,
             // abandoned: the run ends after the step before (its first
             // step abandoned: an error, a run needs a step)
@@ -600,6 +632,27 @@ where
             Err(source) => return Err(SceneError::Solve { step, source }),
         };
         solve_seconds += t.elapsed().as_secs_f64();
+        // the topology events inside the step
+        let mut remodelled: Option<Remodelling> = None;
+        if let Some(remodel) = protocol.remodel().filter(|_| solved.cuts == 0) {
+            let events = events::remodel_inside_step(
+                protocol,
+                hooks,
+                &mut sim,
+                &remodel,
+                step,
+                dt,
+                &start,
+                &mut solved,
+            )?;
+            solve_seconds += events.solve_seconds;
+            remodel_seconds += events.remodel_seconds;
+            for r in events.remodellings {
+                times.map_seconds += r.map_seconds;
+                times.rebuild_seconds += r.rebuild_seconds;
+                Remodelling::absorb(&mut remodelled, r);
+            }
+        }
         // 3. record
         let mut record = protocol.record(step, &sim, &solved);
         observer.converged(&sim.tissue, &sim.system, &sim.state, &record);
@@ -609,12 +662,15 @@ where
         let flow = hooks.after_step(step, &sim.tissue, &sim.system, &sim.state);
         // 4. commit
         sim.system.commit(&sim.state);
-        if solved.cuts > 0 {
+        if solved.cuts > 0 || remodelled.is_some() {
             // the last sub-step ran (and was committed) with a fraction of
             // Δt; the next step has the full one
             sim.system.set_time_step(dt);
         }
         if flow.is_break() {
+            if let Some(r) = &remodelled {
+                protocol.remodelled(&mut record, r);
+            }
             observer.completed(&record);
             rows.push(record);
             break;
@@ -623,12 +679,15 @@ where
         if let Some(remodel) = protocol.remodel() {
             let t = Instant::now();
             if let Some(r) = remodel_stage(protocol, hooks, &mut sim, &remodel, step)? {
-                protocol.remodelled(&mut record, &r);
-                remodelled_steps += 1;
                 times.map_seconds += r.map_seconds;
                 times.rebuild_seconds += r.rebuild_seconds;
+                Remodelling::absorb(&mut remodelled, r);
             }
             remodel_seconds += t.elapsed().as_secs_f64();
+        }
+        if let Some(r) = &remodelled {
+            protocol.remodelled(&mut record, r);
+            remodelled_steps += 1;
         }
         observer.completed(&record);
         rows.push(record);

@@ -73,7 +73,12 @@ pub(super) fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
 /// `state`, as if they had not moved, and are not extrapolated. `None`
 /// when the nodes differ. The predictor still keeps its state only when it
 /// lowers the energy ([`System::predict_extrapolated`]).
-fn carried_over(previous: &[f64], old: &DofMap, new: &DofMap, state: &[f64]) -> Option<Vec<f64>> {
+pub(super) fn carried_over(
+    previous: &[f64],
+    old: &DofMap,
+    new: &DofMap,
+    state: &[f64],
+) -> Option<Vec<f64>> {
     if old.n_nodes() != new.n_nodes() || old.dim() != new.dim() || previous.len() != old.len() {
         return None;
     }

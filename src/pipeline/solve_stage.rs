@@ -35,6 +35,7 @@ pub fn solve_step<P: Protocol + ?Sized>(
         span,
         dt,
         0,
+        predictor,
         start.as_deref(),
         &mut solved,
         cancel,
@@ -53,16 +54,20 @@ pub fn solve_step<P: Protocol + ?Sized>(
 /// grips' progress.
 pub const PREDICTOR_HISTORY: usize = 2;
 
-/// One (sub-)step from the state `start` (the current one, when a cut or
-/// the predictor needs it).
+/// One (sub-)step over `span` from the state `start` (the current one,
+/// when a cut or the predictor needs it), `depth` halvings into a cut step;
+/// `predict`: the load-step predictor guesses its end first (a whole step
+/// only: the predictor's history is one of whole steps). The system's time
+/// step is the caller's (`dt` is what a cut halves).
 #[allow(clippy::too_many_arguments)]
-fn advance<P: Protocol + ?Sized>(
+pub(super) fn advance<P: Protocol + ?Sized>(
     protocol: &mut P,
     sim: &mut Simulation<P::Body>,
     step: usize,
     span: (f64, f64),
     dt: f64,
     depth: u32,
+    predict: bool,
     start: Option<&[f64]>,
     solved: &mut Solved,
     cancel: &mut dyn Observer,
@@ -73,10 +78,7 @@ fn advance<P: Protocol + ?Sized>(
         return Err(SolveError::Cancelled { iteration: 0 });
     }
     protocol.load(step, span.1, sim);
-    if depth == 0
-        && protocol.predictor()
-        && let Some(start) = start
-    {
+    if predict && let Some(start) = start {
         if sim.previous.is_empty() {
             sim.system.predict_linear(start, &mut sim.state);
         } else {
@@ -117,6 +119,7 @@ fn advance<P: Protocol + ?Sized>(
         (span.0, mid),
         half,
         depth + 1,
+        false,
         Some(start),
         solved,
         cancel,
@@ -131,6 +134,7 @@ fn advance<P: Protocol + ?Sized>(
         (mid, span.1),
         half,
         depth + 1,
+        false,
         halfway.as_deref(),
         solved,
         cancel,

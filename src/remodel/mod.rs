@@ -11,4 +11,4 @@ pub use epm::{
     Criterion, EquilibriumMap, MapNetworks, MapReport, MapTargets, MapVariant, Prior,
     Regularisation, map_rest_lengths,
 };
-pub use transfer::{Remeshed, RestPolicy, rebuild, remesh, remesh_onto};
+pub use transfer::{Remeshed, RestPolicy, rebuild, remesh, remesh_onto, retriangulated};

@@ -83,6 +83,25 @@ pub fn remesh<const D: usize>(
     u: &[f64],
     policy: RestPolicy,
 ) -> Result<Option<Remeshed<D>>, TissueError> {
+    let Some((topology, planar)) = retriangulated(old, u)? else {
+        return Ok(None);
+    };
+    let mut r = remesh_onto(old, old_model, u, topology, policy)?;
+    r.tissue.planar = planar;
+    Ok(Some(r))
+}
+
+/// A new topology and the planar points it was built from.
+pub type Retriangulated = (Topology, Vec<[f64; 2]>);
+
+/// The topology [`remesh`] would give `old` at the state `u`, with the
+/// planar points it came from; `None` when it is `old`'s own (nothing
+/// changed, or the change would tear the tissue apart). It is what a step
+/// asks along its path to find where the topology first changes.
+pub fn retriangulated<const D: usize>(
+    old: &Tissue<D>,
+    u: &[f64],
+) -> Result<Option<Retriangulated>, TissueError> {
     let n = old.nodes.len();
     let positions: Vec<[f64; D]> = (0..n).map(|i| old.node_position(u, i)).collect();
     let planar = planar_points(&positions, &old.spec, Some(&old.planar))?;
@@ -100,9 +119,7 @@ pub fn remesh<const D: usize>(
     if pieces(&topology, n) > pieces(&old.topology, n) {
         return Ok(None);
     }
-    let mut r = remesh_onto(old, old_model, u, topology, policy)?;
-    r.tissue.planar = planar;
-    Ok(Some(r))
+    Ok(Some((topology, planar)))
 }
 
 /// The connected pieces of `topology`'s triangles over `n` nodes

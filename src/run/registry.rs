@@ -37,6 +37,10 @@ pub const SCENES: &[(&str, &str)] = &[
         "S7 on the 20×20 grid (361 cells, 7 ablated), fixed topology",
     ),
     (
+        "s7-large-remodel",
+        "S7 on the 20×20 grid (361 cells, 7 ablated), remodelled, split EPM",
+    ),
+    (
         "s5",
         "S5 hybrid stretch: 81 cells, k_D = 10 k_V, λ_A = 5 max(k), 30 % in 60 steps, fixed topology",
     ),
@@ -117,6 +121,7 @@ pub fn builtin(name: &str) -> Option<Scene> {
         "s7-full" => Some(WoundHealing::s7(10, 5, wound_remodel(MapNetworks::Full))),
         "s7-fixed" => Some(WoundHealing::s7(10, 5, None)),
         "s7-large" => Some(WoundHealing::s7(20, 7, None)),
+        "s7-large-remodel" => Some(WoundHealing::s7(20, 7, wound_remodel(MapNetworks::Split))),
         _ => None,
     };
     match (wound, name) {

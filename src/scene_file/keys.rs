@@ -302,6 +302,15 @@ pub fn keys() -> Vec<Key> {
         ),
         key!(
             "tissue",
+            "remodel_events",
+            "string",
+            "in-step, per-step",
+            || "in-step".into(),
+            "",
+            "when a remodelled topology changes: in-step, where the motion changes it (the step is split at the event, remodelled there and continued; results converge in Δt), or per-step, once after every step (the source's)"
+        ),
+        key!(
+            "tissue",
             "area_transfer",
             "string",
             "keep-reference, keep-pressure",

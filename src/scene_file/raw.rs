@@ -46,6 +46,7 @@ pub(super) struct TissueRaw {
     pub(super) vertex_prestrain: Option<F>,
     pub(super) flip_hysteresis: Option<F>,
     pub(super) area_transfer: Option<S>,
+    pub(super) remodel_events: Option<S>,
     pub(super) xi_bound: Option<bool>,
     pub(super) fail_on_inversion: Option<bool>,
     #[serde(default)]

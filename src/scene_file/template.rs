@@ -5,7 +5,8 @@
 //! gives the scene back (a test checks it for every built-in scene).
 
 use super::convert::{
-    AREA_TRANSFERS, CRITERIA, MAPS, POLICIES, PRIORS, REGULARISATIONS, RELAXED, relaxed_of,
+    AREA_TRANSFERS, CRITERIA, MAPS, POLICIES, PRIORS, REGULARISATIONS, RELAXED, REMODEL_EVENTS,
+    relaxed_of,
 };
 use super::keys::{Key, find, keys};
 use crate::pipeline::Remodel;
@@ -189,6 +190,10 @@ impl TemplateWriter for Writer {
         self.float("theta", spec.theta);
         self.float("vertex_prestrain", spec.vertex_prestrain);
         self.float("flip_hysteresis", spec.flip_hysteresis);
+        self.string(
+            "remodel_events",
+            name_of(REMODEL_EVENTS, &spec.remodel_events),
+        );
         self.string(
             "area_transfer",
             name_of(AREA_TRANSFERS, &spec.area_transfer),

@@ -14,6 +14,6 @@ pub use builder::{Tissue, TissueSets};
 pub use measures::Energies;
 pub(crate) use plane::planar_points;
 pub use spec::{
-    AreaTransfer, Branch, Network, Relaxed, TissueError, TissueLaw, TissueSpec, Wound, WoundPart,
-    XI_BOUND_FACTOR, XI_MARGIN, sets,
+    AreaTransfer, Branch, Network, Relaxed, RemodelEvents, TissueError, TissueLaw, TissueSpec,
+    Wound, WoundPart, XI_BOUND_FACTOR, XI_MARGIN, sets,
 };

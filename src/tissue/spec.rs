@@ -119,6 +119,20 @@ pub enum AreaTransfer {
     KeepPressure,
 }
 
+/// When a remodelled tissue's topology changes (MODEL.md §12b.9).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RemodelEvents {
+    /// At the events of the motion: a step whose end state has another
+    /// topology is split where the straight path from its start first
+    /// changes it, remodelled there and continued on the new topology, so
+    /// the flip rate follows the motion and not the step.
+    #[default]
+    InStep,
+    /// Once after every converged step (the source's): the tissue moves a
+    /// whole step on the topology of its start.
+    PerStep,
+}
+
 /// An ablation (spec §8b): the ablated cells (nodes), what happens to the
 /// wound interior, and the contractility of the wound ring.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -197,6 +211,9 @@ pub struct TissueSpec {
     /// edges until their opposite angles exceed `π` by more than it (see
     /// [`Topology::build_with_hysteresis`](crate::topology::Topology::build_with_hysteresis)).
     pub flip_hysteresis: f64,
+    /// When remodelling changes the topology: inside the step at the
+    /// events of the motion, or once after it.
+    pub remodel_events: RemodelEvents,
     /// What a cell's reference area does when remodelling changes its ring.
     pub area_transfer: AreaTransfer,
     /// Initial strain of the vertex bars: rest lengths `l0/(1 + ε0)`
@@ -253,6 +270,7 @@ impl Default for TissueSpec {
             xi_penalty: 1.0,
             tol_r: 0.54,
             flip_hysteresis: 0.0,
+            remodel_events: RemodelEvents::InStep,
             area_transfer: AreaTransfer::KeepReference,
             vertex_prestrain: 0.0,
             dt: 1.0,

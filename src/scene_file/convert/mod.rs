@@ -20,7 +20,7 @@ use crate::tissue::points::{Centres, centres_from_csv};
 /// numbers, comments and blank lines allowed generously (250 bytes a
 /// centre).
 const MAX_NODES_FILE_BYTES: u64 = 1_000_000_000;
-use crate::tissue::{AreaTransfer, Branch, Network, Relaxed, TissueSpec};
+use crate::tissue::{AreaTransfer, Branch, Network, Relaxed, RemodelEvents, TissueSpec};
 use crate::topology::tetra::DEFAULT_TOL_Q;
 use monolayer_elements::law::Material;
 use toml::Spanned;
@@ -39,6 +39,12 @@ pub(super) const LATTICES: &[(&str, bool)] = &[("square", false), ("hexagonal", 
 pub(super) const AREA_TRANSFERS: &[(&str, AreaTransfer)] = &[
     ("keep-reference", AreaTransfer::KeepReference),
     ("keep-pressure", AreaTransfer::KeepPressure),
+];
+
+/// `tissue.remodel_events`: when a remodelled topology changes.
+pub(super) const REMODEL_EVENTS: &[(&str, RemodelEvents)] = &[
+    ("in-step", RemodelEvents::InStep),
+    ("per-step", RemodelEvents::PerStep),
 ];
 
 /// `geometry.surface`: plane, half-cylinder, tilted plane (its angle is
@@ -238,6 +244,10 @@ impl File {
             Some(v) => cx.choice("tissue.area_transfer", v, AREA_TRANSFERS)?,
             None => d.area_transfer,
         };
+        let remodel_events = match &t.remodel_events {
+            Some(v) => cx.choice("tissue.remodel_events", v, REMODEL_EVENTS)?,
+            None => d.remodel_events,
+        };
         let spec = TissueSpec {
             nodal: network("nodal", &t.nodal)?,
             vertex: network("vertex", &t.vertex)?,
@@ -249,6 +259,7 @@ impl File {
             dt,
             theta,
             flip_hysteresis,
+            remodel_events,
             area_transfer,
             xi_bound: t.xi_bound.unwrap_or(d.xi_bound),
             fail_on_inversion: t.fail_on_inversion.unwrap_or(d.fail_on_inversion),
