@@ -48,14 +48,21 @@ impl Body for Tissue<2> {
         })
     }
 
-    fn inadmissible(&self, u: &[f64]) -> Option<String> {
-        if !self.spec.fail_on_inversion {
+    fn inadmissible(&self, u: &[f64], remodelled: bool) -> Option<String> {
+        let why = if self.spec.fail_on_inversion {
+            "tissue.fail_on_inversion = true"
+        } else if remodelled && self.spec.remodel_events == RemodelEvents::InStep {
+            "a remodelled tissue is never accepted folded (MODEL.md §12b.10): a smaller \
+             tissue.dt splits the step nearer its events; tissue.remodel_events = \"per-step\" \
+             runs on and reports the folds"
+        } else {
             return None;
-        }
+        };
         let triangles = self.inverted_triangles(u).unwrap_or(0);
         let cells = self.nonpositive_cells(u).unwrap_or(0);
-        (triangles + cells > 0)
-            .then(|| format!("{triangles} nodal triangles inverted, {cells} cells with area ≤ 0"))
+        (triangles + cells > 0).then(|| {
+            format!("{triangles} nodal triangles inverted, {cells} cells with area ≤ 0 ({why})")
+        })
     }
 
     fn remodel(

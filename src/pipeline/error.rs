@@ -40,7 +40,7 @@ pub enum SceneError {
     Aggregate(#[from] crate::aggregate::AggregateError),
     /// A converged step left the tissue inverted and the scene asks that
     /// this fail the run (`tissue.fail_on_inversion`).
-    #[error("step {step}: {what} (tissue.fail_on_inversion = true)")]
+    #[error("step {step}: {what}")]
     Inverted {
         /// The step.
         step: usize,

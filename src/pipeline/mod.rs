@@ -110,11 +110,13 @@ pub trait Body: Sized {
         Ok(None)
     }
 
-    /// What makes the converged state `u` inadmissible, if the body's
-    /// spec asks that it fail the run (a tissue's inverted triangles or
-    /// cells); `None`: admissible, or not checked.
-    fn inadmissible(&self, u: &[f64]) -> Option<String> {
-        let _ = u;
+    /// What makes the converged state `u` inadmissible, with why it fails
+    /// the run: a tissue's inverted triangles or cells, when its spec asks
+    /// so or it is `remodelled` with its events inside the step (no folded
+    /// state is an equilibrium of the model, MODEL.md §12b.10); `None`:
+    /// admissible, or not checked.
+    fn inadmissible(&self, u: &[f64], remodelled: bool) -> Option<String> {
+        let _ = (u, remodelled);
         None
     }
 
@@ -656,7 +658,10 @@ where
         // 3. record
         let mut record = protocol.record(step, &sim, &solved);
         observer.converged(&sim.tissue, &sim.system, &sim.state, &record);
-        if let Some(what) = sim.tissue.inadmissible(&sim.state) {
+        if let Some(what) = sim
+            .tissue
+            .inadmissible(&sim.state, protocol.remodel().is_some())
+        {
             return Err(SceneError::Inverted { step, what });
         }
         let flow = hooks.after_step(step, &sim.tissue, &sim.system, &sim.state);
