@@ -57,6 +57,7 @@ fn every_builtin_scene_writes_outputs_that_parse() {
                     "tissue_final.png",
                 ],
             ),
+            Scene::Custom(_) => panic!("{name}: a built-in scene of a registered kind"),
         };
         // the series: header and one row per step, every required cell a number
         let csv = std::fs::read_to_string(out.join("series.csv")).unwrap();

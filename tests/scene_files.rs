@@ -104,6 +104,7 @@ fn every_example_runs_a_short_version() {
                 assert!(last.wound_ratio.is_finite() && last.ring_tension > 0.0);
                 continue;
             }
+            Scene::Custom(_) => panic!("{}: a scene of a registered kind", path.display()),
         };
         scene.stretch *= scene.steps.min(3) as f64 / scene.steps as f64;
         scene.steps = scene.steps.min(3);

@@ -386,7 +386,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Columns => print_quietly(&monolayer::run::columns_markdown()),
         Command::ExportTangent { scene, step, out } => export_tangent(&scene, step, out),
         Command::Scenes => print_quietly(
-            &monolayer::run::SCENES
+            &monolayer::run::all_scenes()
                 .iter()
                 .chain(EXTRA_SCENES)
                 .map(|(name, what)| format!("{name:12} {what}\n"))

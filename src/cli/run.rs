@@ -171,12 +171,11 @@ fn report(
         summary.newton_iterations,
         summary.factorizations,
         summary.remodelling_events,
-        match summary.final_wound_ratio {
-            Some(r) => format!("final wound-area ratio r_A = {:.2} %", 100.0 * r),
-            None => format!(
-                "final reaction {:.6}",
-                summary.final_reaction.unwrap_or(f64::NAN)
-            ),
+        match (summary.final_wound_ratio, summary.final_reaction) {
+            (Some(r), _) => format!("final wound-area ratio r_A = {:.2} %", 100.0 * r),
+            (None, Some(r)) => format!("final reaction {r:.6}"),
+            // a kind of its own: its numbers are its series' columns
+            (None, None) => "its values in series.csv".into(),
         }
     );
     say!(

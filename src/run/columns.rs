@@ -13,9 +13,11 @@ use crate::tissue::Energies;
 /// between the two.
 pub(super) trait SeriesRow {
     /// Columns that hold a finite value in every row.
-    const REQUIRED: &'static [&'static str];
+    fn required(&self) -> &[&'static str];
     /// Columns that may be empty.
-    const OPTIONAL: &'static [&'static str];
+    fn optional(&self) -> &[&'static str] {
+        &[]
+    }
     /// The values, required then optional.
     fn values(&self) -> Vec<Option<f64>>;
     /// The row's energies, if the scene records them.
@@ -216,35 +218,39 @@ pub(super) fn energy_column(set: &str) -> String {
 }
 
 impl SeriesRow for StretchStep {
-    const REQUIRED: &'static [&'static str] = &[
-        "step",
-        "time",
-        "u_x",
-        "reaction",
-        "energy_nodal",
-        "energy_vertex",
-        "energy_area",
-        "energy_xi",
-        "newton_iterations",
-        "factorizations",
-        "e_nodal",
-        "e_vertex",
-        "max_area_change",
-        "mean_area_change",
-        "nodal_events",
-        "vertex_events",
-        "nodal_born_axial",
-        "nodal_born_transversal",
-        "cuts",
-    ];
-    const OPTIONAL: &'static [&'static str] = &[
-        "map_error_before",
-        "map_error_after",
-        "map_weight",
-        "min_barycentric",
-        "inverted_triangles",
-        "nonpositive_cells",
-    ];
+    fn required(&self) -> &[&'static str] {
+        &[
+            "step",
+            "time",
+            "u_x",
+            "reaction",
+            "energy_nodal",
+            "energy_vertex",
+            "energy_area",
+            "energy_xi",
+            "newton_iterations",
+            "factorizations",
+            "e_nodal",
+            "e_vertex",
+            "max_area_change",
+            "mean_area_change",
+            "nodal_events",
+            "vertex_events",
+            "nodal_born_axial",
+            "nodal_born_transversal",
+            "cuts",
+        ]
+    }
+    fn optional(&self) -> &[&'static str] {
+        &[
+            "map_error_before",
+            "map_error_after",
+            "map_weight",
+            "min_barycentric",
+            "inverted_triangles",
+            "nonpositive_cells",
+        ]
+    }
 
     fn values(&self) -> Vec<Option<f64>> {
         let e = &self.energies;
@@ -299,31 +305,35 @@ impl SeriesRow for StretchStep {
 }
 
 impl SeriesRow for WoundStep {
-    const REQUIRED: &'static [&'static str] = &[
-        "step",
-        "time",
-        "phase",
-        "wound_area",
-        "ring_tension",
-        "energy_nodal",
-        "energy_vertex",
-        "energy_area",
-        "energy_xi",
-        "newton_iterations",
-        "factorizations",
-        "e_nodal",
-        "e_vertex",
-        "remodelling_events",
-        "inverted_triangles",
-        "nonpositive_cells",
-    ];
-    const OPTIONAL: &'static [&'static str] = &[
-        "wound_ratio",
-        "map_error_before",
-        "map_error_after",
-        "map_weight",
-        "min_barycentric",
-    ];
+    fn required(&self) -> &[&'static str] {
+        &[
+            "step",
+            "time",
+            "phase",
+            "wound_area",
+            "ring_tension",
+            "energy_nodal",
+            "energy_vertex",
+            "energy_area",
+            "energy_xi",
+            "newton_iterations",
+            "factorizations",
+            "e_nodal",
+            "e_vertex",
+            "remodelling_events",
+            "inverted_triangles",
+            "nonpositive_cells",
+        ]
+    }
+    fn optional(&self) -> &[&'static str] {
+        &[
+            "wound_ratio",
+            "map_error_before",
+            "map_error_after",
+            "map_weight",
+            "min_barycentric",
+        ]
+    }
 
     fn values(&self) -> Vec<Option<f64>> {
         let e = &self.energies;
@@ -375,15 +385,16 @@ impl SeriesRow for WoundStep {
 }
 
 impl SeriesRow for ExtensionStep {
-    const REQUIRED: &'static [&'static str] = &[
-        "step",
-        "force",
-        "displacement",
-        "nodal_events",
-        "newton_iterations",
-        "factorizations",
-    ];
-    const OPTIONAL: &'static [&'static str] = &[];
+    fn required(&self) -> &[&'static str] {
+        &[
+            "step",
+            "force",
+            "displacement",
+            "nodal_events",
+            "newton_iterations",
+            "factorizations",
+        ]
+    }
 
     fn values(&self) -> Vec<Option<f64>> {
         [
@@ -414,17 +425,18 @@ impl SeriesRow for ExtensionStep {
 }
 
 impl SeriesRow for AggregateStep {
-    const REQUIRED: &'static [&'static str] = &[
-        "step",
-        "force",
-        "displacement",
-        "reaction",
-        "nodal_events",
-        "bars",
-        "newton_iterations",
-        "factorizations",
-    ];
-    const OPTIONAL: &'static [&'static str] = &[];
+    fn required(&self) -> &[&'static str] {
+        &[
+            "step",
+            "force",
+            "displacement",
+            "reaction",
+            "nodal_events",
+            "bars",
+            "newton_iterations",
+            "factorizations",
+        ]
+    }
 
     fn values(&self) -> Vec<Option<f64>> {
         [
@@ -453,5 +465,39 @@ impl SeriesRow for AggregateStep {
     /// The frames of S2 are timed by the force.
     fn time(&self) -> f64 {
         self.force
+    }
+}
+
+/// A row of a kind outside the library ([`crate::scenes::kind::Row`]) with
+/// its columns: `step`, the kind's, `newton_iterations`, `factorizations`.
+pub(super) struct KindRow<'a> {
+    pub(super) row: &'a crate::scenes::kind::Row,
+    pub(super) columns: &'a [&'static str],
+}
+
+impl SeriesRow for KindRow<'_> {
+    fn required(&self) -> &[&'static str] {
+        self.columns
+    }
+
+    fn values(&self) -> Vec<Option<f64>> {
+        let r = self.row;
+        std::iter::once(r.step as f64)
+            .chain(r.values.iter().copied())
+            .chain([r.iterations as f64, r.factorizations as f64])
+            .map(Some)
+            .collect()
+    }
+
+    fn step(&self) -> usize {
+        self.row.step
+    }
+
+    fn iterations(&self) -> usize {
+        self.row.iterations
+    }
+
+    fn time(&self) -> f64 {
+        self.row.time
     }
 }

@@ -62,10 +62,8 @@ pub const BRANCH_BYTES_PER_NODE: f64 = 750.0;
 
 /// The branches of `scene`'s networks beyond each network's first.
 fn extra_branches(scene: &Scene) -> usize {
-    let spec = match scene {
-        Scene::Stretch(s) => &s.spec,
-        Scene::Wound(w) => &w.spec,
-        Scene::Extension(_) | Scene::Aggregate(_) => return 0,
+    let Some(spec) = scene.kind().tissue_spec() else {
+        return 0;
     };
     [&spec.nodal, &spec.vertex]
         .iter()

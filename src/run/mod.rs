@@ -23,7 +23,8 @@ pub use estimates::{
     memory_estimate,
 };
 pub use registry::{
-    DEFAULT_SCENE, SCENES, builtin, builtin_with, names_scene_file, scene, scene_of, template,
+    DEFAULT_SCENE, SCENES, all_scenes, builtin, builtin_with, names_scene_file, scene, scene_of,
+    template,
 };
 pub use resume::resume_run;
 
@@ -34,7 +35,7 @@ use crate::pipeline::{self, SceneHooks};
 use crate::scenes::Scene;
 use columns::SeriesRow;
 use estimates::{check_disk, check_memory};
-use runners::{run_aggregate_scene, run_extension_scene, run_stretch_scene, run_wound_scene};
+use runners::Folder;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -58,7 +59,7 @@ pub struct StepProgress {
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// No such scene.
-    #[error("unknown scene '{0}' (known: {known})", known = SCENES.iter().map(|s| s.0).collect::<Vec<_>>().join(", "))]
+    #[error("unknown scene '{0}' (known: {known})", known = all_scenes().iter().map(|s| s.0).collect::<Vec<_>>().join(", "))]
     UnknownScene(String),
     /// The output folder could not be made.
     #[error("cannot create output folder {}: {source}", .path.display())]
@@ -439,32 +440,29 @@ fn run_in(
             })
         })?;
     }
-    let load_key = match scene {
-        Scene::Stretch(s) => format!("loading.stretch (= {:?})", s.stretch),
-        Scene::Extension(e) => format!("force.total (= {:?})", e.force),
-        Scene::Aggregate(a) => format!("force.total (= {:?})", a.force),
-        Scene::Wound(_) => "the wound's loading (wound.ring_factor, wound.ablated_cells)".into(),
-    };
     let mut guarded = Guarded {
         hooks,
         stop: &stop,
-        load_key,
+        load_key: scene.kind().load_key(),
         step: resume.as_ref().map_or(0, |c| c.step),
     };
-    let hooks: &mut dyn SceneHooks = &mut guarded;
-    let p = progress;
-    let r = resume;
-    let mut result = match scene {
-        Scene::Stretch(s) => run_stretch_scene(&stop, name, s, out, hooks, p, r),
-        Scene::Wound(w) => run_wound_scene(&stop, name, w, out, hooks, p, r),
-        Scene::Extension(e) => run_extension_scene(&stop, name, e, out, hooks, p, r),
-        Scene::Aggregate(a) => match r {
-            None => run_aggregate_scene(&stop, name, a, out, hooks, p),
-            Some(_) => Err(RunError::Resume(
-                crate::scenes::aggregate::NO_CHECKPOINTS.into(),
-            )),
-        },
+    // the kind names its runner
+    let mut folder = Folder {
+        stop: &stop,
+        name,
+        out,
+        steps: scene.steps(),
+        hooks: &mut guarded,
+        progress,
+        resume,
+        result: None,
     };
+    scene.kind().run_in(&mut folder);
+    let mut result = folder.result.unwrap_or_else(|| {
+        Err(RunError::BadOption(format!(
+            "the kind of scene '{name}' named no runner (its SceneKind::run_in calls none of the RunFolder's)"
+        )))
+    });
     // stopped after a step, or within one (the first step of this process
     // abandoned: a cancelled solve)
     let stopped_within = matches!(

@@ -122,7 +122,7 @@ impl<'a> Recorder<'a> {
 
     /// Keeps the first error of an output written during the run (and
     /// stops the run after this step: what follows could not be written).
-    fn keep(&mut self, result: Result<(), output::OutputError>) {
+    pub(super) fn keep(&mut self, result: Result<(), output::OutputError>) {
         if let (Err(e), None) = (result, &self.failure) {
             self.failure = Some(e);
             self.stop.output_failed.store(true, Ordering::Relaxed);
@@ -131,7 +131,7 @@ impl<'a> Recorder<'a> {
 
     /// The series (created at the first row: its header names the model's
     /// other sets).
-    fn row<R: SeriesRow>(&mut self, record: &R) -> Result<(), output::OutputError> {
+    pub(super) fn row<R: SeriesRow>(&mut self, record: &R) -> Result<(), output::OutputError> {
         let other = record.energies().map_or(&[][..], |e| &e.other[..]);
         if self.series.is_none() {
             let typed = |c: Column| {
@@ -143,7 +143,8 @@ impl<'a> Recorder<'a> {
                     c
                 }
             };
-            let columns: Vec<Column> = R::REQUIRED
+            let columns: Vec<Column> = record
+                .required()
                 .iter()
                 .map(|&c| typed(Column::required(c)))
                 .chain(
@@ -151,7 +152,12 @@ impl<'a> Recorder<'a> {
                         .iter()
                         .map(|(name, _)| Column::required(energy_column(name))),
                 )
-                .chain(R::OPTIONAL.iter().map(|&c| typed(Column::optional(c))))
+                .chain(
+                    record
+                        .optional()
+                        .iter()
+                        .map(|&c| typed(Column::optional(c))),
+                )
                 .collect();
             self.series = Some(SeriesWriter::create(
                 self.out.join(output::SERIES_FILE),
@@ -162,11 +168,11 @@ impl<'a> Recorder<'a> {
             return Ok(());
         };
         let mut values = record.values();
-        let at = R::REQUIRED.len();
+        let at = record.required().len();
         // the energy of each set of the first row's model, by name (a set
         // missing from this step's model: an error, not a wrong column)
         let extra: Vec<Option<f64>> = series.columns()
-            [at..at + (series.columns().len() - at - R::OPTIONAL.len())]
+            [at..at + (series.columns().len() - at - record.optional().len())]
             .iter()
             .map(|c| {
                 other
@@ -223,6 +229,48 @@ impl<'a> Recorder<'a> {
         self.draw_step_pictures(step, frame);
     }
 
+    /// A converged `(step, iterations)` at `state` of `system`: the
+    /// progress shown, its `frame` written (when due) and its pictures
+    /// drawn.
+    pub(super) fn step_converged(
+        &mut self,
+        system: &System,
+        state: &[f64],
+        (step, iterations): (usize, usize),
+        frame: impl FnOnce() -> Frame,
+    ) {
+        // one residual: its free part's norm for the progress, its fixed
+        // part the supports' reactions
+        let g = system.residual(state);
+        let free = system.assembler().free();
+        let mut x = vec![0.0; free.len()];
+        free.gather(&g, &mut x);
+        (self.progress)(&StepProgress {
+            step,
+            total: self.total,
+            iterations,
+            residual: x.iter().map(|v| v * v).sum::<f64>().sqrt(),
+        });
+        if self.failure.is_some() {
+            return;
+        }
+        let mut frame = frame();
+        with_supports(&mut frame, system.reactions_from(&g));
+        let every = self.stop.options.frames_every.unwrap_or(1);
+        if step.is_multiple_of(every) || step >= self.total || self.pictured(step) {
+            let written = self
+                .pvd
+                .write_frame(PvdWriter::frame_name("frame", step), &frame);
+            self.keep(written.map(|_| ()));
+        }
+        self.draw_step_pictures(step, frame);
+    }
+
+    /// Whether an output failed (later ones are skipped).
+    pub(super) fn failed(&self) -> bool {
+        self.failure.is_some()
+    }
+
     pub(super) fn finish(mut self) -> Result<Option<Frame>, RunError> {
         if let Some(series) = self.series.take() {
             let done = series.finish().map(|_| ());
@@ -237,32 +285,8 @@ impl<'a> Recorder<'a> {
 
 impl<R: SeriesRow + serde::Serialize, B: Body> StepObserver<R, B> for Recorder<'_> {
     fn converged(&mut self, tissue: &B, system: &System, state: &[f64], record: &R) {
-        // one residual: its free part's norm for the progress, its fixed
-        // part the supports' reactions
-        let g = system.residual(state);
-        let free = system.assembler().free();
-        let mut x = vec![0.0; free.len()];
-        free.gather(&g, &mut x);
-        (self.progress)(&StepProgress {
-            step: record.step(),
-            total: self.total,
-            iterations: record.iterations(),
-            residual: x.iter().map(|v| v * v).sum::<f64>().sqrt(),
-        });
-        if self.failure.is_some() {
-            return;
-        }
-        let mut frame = B::frame(tissue, system.model(), state, record.time());
-        with_supports(&mut frame, system.reactions_from(&g));
-        let step = record.step();
-        let every = self.stop.options.frames_every.unwrap_or(1);
-        if step.is_multiple_of(every) || step >= self.total || self.pictured(step) {
-            let written = self
-                .pvd
-                .write_frame(PvdWriter::frame_name("frame", step), &frame);
-            self.keep(written.map(|_| ()));
-        }
-        self.draw_step_pictures(step, frame);
+        let frame = || B::frame(tissue, system.model(), state, record.time());
+        self.step_converged(system, state, (record.step(), record.iterations()), frame);
     }
 
     fn completed(&mut self, record: &R) {

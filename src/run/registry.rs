@@ -99,10 +99,19 @@ pub const SCENES: &[(&str, &str)] = &[
     ),
 ];
 
+/// The built-in scenes and those of the kinds registered in this process
+/// ([`crate::scenes::kind::register`]): name and what it is.
+pub fn all_scenes() -> Vec<(&'static str, &'static str)> {
+    let registered = crate::scenes::kind::registered();
+    let theirs = registered.iter().flat_map(|k| k.scenes().iter().copied());
+    SCENES.iter().copied().chain(theirs).collect()
+}
+
 /// The scene `monolayer run` runs when none is named.
 pub const DEFAULT_SCENE: &str = "s7";
 
-/// The built-in scene a name stands for, of either kind.
+/// The built-in scene a name stands for, of any kind (a registered kind's
+/// too).
 pub fn builtin(name: &str) -> Option<Scene> {
     // the wound ring's vertex network has near-mechanisms: its maps are
     // regularised (docs/STABILITY.md, "The map's regularisation")
@@ -125,7 +134,10 @@ pub fn builtin(name: &str) -> Option<Scene> {
         (None, "s1-remodel") => Some(Scene::Extension(Extension::s1(true))),
         (None, "s2") => Some(Scene::Aggregate(AggregateExtension::s2(false))),
         (None, "s2-remodel") => Some(Scene::Aggregate(AggregateExtension::s2(true))),
-        _ => scene(name).map(Scene::Stretch),
+        _ => scene(name).map(Scene::Stretch).or_else(|| {
+            let kinds = crate::scenes::kind::registered();
+            kinds.iter().find_map(|k| k.scene(name)).map(Scene::Custom)
+        }),
     }
 }
 
@@ -133,7 +145,10 @@ pub fn builtin(name: &str) -> Option<Scene> {
 /// what `monolayer template` prints, headed by the scene's description.
 pub fn template(name: &str) -> Option<Result<String, crate::scene_file::TemplateError>> {
     let scene = builtin(name)?;
-    let what = SCENES.iter().find(|s| s.0 == name).map_or("", |s| s.1);
+    let what = all_scenes()
+        .into_iter()
+        .find(|s| s.0 == name)
+        .map_or("", |s| s.1);
     Some(crate::scene_file::template(
         &scene,
         &format!("{name}: {what}\nWritten by `monolayer template {name}`."),

@@ -80,7 +80,7 @@ fn missing_frames(out: &Path, frames: &[(f64, String)]) -> Vec<String> {
 /// The steps of a scene's last phase, the ones `resume --extend` adds to
 /// ([`crate::scenes::kind::SceneKind::last_phase`]).
 fn last_phase(scene: &mut Scene) -> Option<&mut usize> {
-    scene.kind_mut().last_phase()
+    scene.last_phase()
 }
 
 /// The scene a resume of the run in `out` from `checkpoint` runs: the

@@ -1,19 +1,180 @@
 //! The runner of each scene kind: its protocol run through the recorder,
-//! then its pictures and its summary.
+//! then its pictures and its summary. A kind names its runner through the
+//! run folder ([`Folder`], the [`RunFolder`] its `SceneKind::run_in`
+//! sees); a kind outside the library runs through [`RunFolder::rows`].
 
-use super::columns::SeriesRow;
+use super::columns::{KindRow, SeriesRow};
 use super::pictures::{draw_energies, draw_pictures, draw_tissue};
 use super::recorder::Recorder;
 use super::stop::Stop;
 use super::{Inversions, RunError, RunSummary, StageTimes, StepProgress, process_peak_memory};
 use crate::output::{self, Checkpoint, Colouring, TissueFigure, write_summary_json};
 use crate::pipeline::{self, SceneHooks};
+use crate::scenes::RunFolder;
 use crate::scenes::aggregate::{AggregateExtension, run_aggregate_with_hooks};
 use crate::scenes::extension::{Extension, ExtensionProtocol};
+use crate::scenes::kind::{Row, RowObserver};
 use crate::scenes::stretch::{Stretch, StretchProtocol, StretchStep, Surface};
 use crate::scenes::wound::{WoundHealing, WoundProtocol};
 use std::path::Path;
 use std::time::Instant;
+
+/// A run folder taken for a run, as a kind sees it: the kind calls its
+/// runner, which leaves the run's result here.
+pub(super) struct Folder<'a> {
+    pub(super) stop: &'a Stop,
+    pub(super) name: &'a str,
+    pub(super) out: &'a Path,
+    /// The scene's steps in all.
+    pub(super) steps: usize,
+    pub(super) hooks: &'a mut dyn SceneHooks,
+    pub(super) progress: &'a mut dyn FnMut(&StepProgress),
+    /// The checkpoint the run continues from.
+    pub(super) resume: Option<Checkpoint>,
+    /// What the runner the kind called returned.
+    pub(super) result: Option<Result<RunSummary, RunError>>,
+}
+
+impl RunFolder for Folder<'_> {
+    fn stretch(&mut self, scene: &Stretch) {
+        let (stop, name, out, resume) = (self.stop, self.name, self.out, self.resume.take());
+        let run = run_stretch_scene(stop, name, scene, out, self.hooks, self.progress, resume);
+        self.result = Some(run);
+    }
+
+    fn wound(&mut self, scene: &WoundHealing) {
+        let (stop, name, out, resume) = (self.stop, self.name, self.out, self.resume.take());
+        let run = run_wound_scene(stop, name, scene, out, self.hooks, self.progress, resume);
+        self.result = Some(run);
+    }
+
+    fn extension(&mut self, scene: &Extension) {
+        let (stop, name, out, resume) = (self.stop, self.name, self.out, self.resume.take());
+        let run = run_extension_scene(stop, name, scene, out, self.hooks, self.progress, resume);
+        self.result = Some(run);
+    }
+
+    fn aggregate(&mut self, scene: &AggregateExtension) {
+        self.result = Some(match self.resume {
+            None => run_aggregate_scene(
+                self.stop,
+                self.name,
+                scene,
+                self.out,
+                self.hooks,
+                self.progress,
+            ),
+            Some(_) => Err(RunError::Resume(
+                crate::scenes::aggregate::NO_CHECKPOINTS.into(),
+            )),
+        });
+    }
+
+    fn rows(
+        &mut self,
+        columns: &'static [&'static str],
+        run: &mut dyn FnMut(
+            &mut dyn SceneHooks,
+            &mut dyn RowObserver,
+        ) -> Result<Vec<Row>, crate::pipeline::SceneError>,
+    ) {
+        self.result = Some(
+            if self.resume.is_some() || self.stop.checkpoints.is_some() {
+                Err(RunError::Resume(format!(
+                    "scene '{}' is of a kind registered outside the library, whose runs write no checkpoints: run it without --checkpoint-every",
+                    self.name
+                )))
+            } else {
+                run_kind_scene(self, columns, run)
+            },
+        );
+    }
+}
+
+/// The recorder as a kind outside the library sees it: its rows written
+/// under `step`, the kind's columns, `newton_iterations` and
+/// `factorizations`.
+struct KindRecorder<'r, 'a> {
+    recorder: &'r mut Recorder<'a>,
+    columns: Vec<&'static str>,
+}
+
+impl RowObserver for KindRecorder<'_, '_> {
+    fn converged(
+        &mut self,
+        frame: output::Frame,
+        system: &crate::system::System,
+        state: &[f64],
+        row: &Row,
+    ) {
+        let at = (row.step, row.iterations);
+        self.recorder.step_converged(system, state, at, || frame);
+    }
+
+    fn completed(&mut self, row: &Row) {
+        if !self.recorder.failed() {
+            let columns = &self.columns;
+            let written = self.recorder.row(&KindRow { row, columns });
+            self.recorder.keep(written);
+        }
+    }
+}
+
+/// A scene of a kind outside the library run by `run` into `folder`: the
+/// series (its `columns`), summary, frames and `tissue_final.png`.
+fn run_kind_scene(
+    folder: &mut Folder<'_>,
+    columns: &'static [&'static str],
+    run: &mut dyn FnMut(
+        &mut dyn SceneHooks,
+        &mut dyn RowObserver,
+    ) -> Result<Vec<Row>, crate::pipeline::SceneError>,
+) -> Result<RunSummary, RunError> {
+    let (stop, name, out) = (folder.stop, folder.name, folder.out);
+    let started = Instant::now();
+    let mut recorder = Recorder::create(out, folder.steps, folder.progress, stop)?;
+    let all = std::iter::once("step")
+        .chain(columns.iter().copied())
+        .chain(["newton_iterations", "factorizations"])
+        .collect();
+    let mut observer = KindRecorder {
+        recorder: &mut recorder,
+        columns: all,
+    };
+    let rows = run(folder.hooks, &mut observer)?;
+    let last_frame = recorder.finish()?;
+    let formats = stop.options.formats;
+    if let Some(frame) = &last_frame {
+        let title = format!("Scene {name}: final state");
+        draw_tissue(out, "tissue_final", formats, frame, &title)?;
+    }
+    let summary = RunSummary {
+        scene: name.to_string(),
+        steps: rows.len(),
+        seconds: started.elapsed().as_secs_f64(),
+        peak_memory_bytes: process_peak_memory(),
+        stages: StageTimes::default(),
+        newton_iterations: rows.iter().map(|r| r.iterations).sum(),
+        factorizations: rows.iter().map(|r| r.factorizations).sum(),
+        final_reaction: None,
+        final_wound_ratio: None,
+        healing_ring_tension: None,
+        remodelling_events: 0,
+        inversions: None,
+        files: [
+            output::SERIES_FILE,
+            output::SUMMARY_FILE,
+            output::PVD_FILE,
+            FRAME_FILES,
+        ]
+        .into_iter()
+        .map(String::from)
+        .chain(formats.files("tissue_final"))
+        .collect(),
+    };
+    write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
+    Ok(summary)
+}
 
 /// The frame files of a run, as the summary lists them: a multiblock per
 /// step and its pieces (`frame_000012.vtm`, `frame_000012_cells.vtu`, …).

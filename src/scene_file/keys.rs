@@ -415,6 +415,18 @@ pub fn keys() -> Vec<Key> {
         key!("newton", "trust_region", "bool", "true, false", || "false".into(), "",
             "a trust region instead of the line search: steps (K + μI) p = −g with μ driven by the ratio of actual to predicted decrease, measured against tr K / n (rotation- and stiffness-scale-invariant), saddles left along negative curvature; for mechanisms, buckling and sheets tilted in space (the line search and keep_factorization are then unused)"),
     ]);
+    // the keys of the kinds registered in this process
+    for kind in crate::scenes::kind::registered() {
+        keys.extend(kind.keys().iter().map(|k| Key {
+            table: kind.table(),
+            name: k.name,
+            kind: k.kind,
+            range: k.range,
+            default: k.default,
+            unit: k.unit,
+            meaning: k.meaning,
+        }));
+    }
     keys
 }
 
@@ -432,10 +444,12 @@ pub fn markdown() -> String {
          elements).\n\n",
     );
     out += &format!("**Units.** {UNITS}\n");
-    for (table, what) in TABLES {
+    let registered = crate::scenes::kind::registered();
+    let theirs = registered.iter().map(|k| (k.table(), k.what()));
+    for (table, what) in TABLES.iter().copied().chain(theirs) {
         out += &format!("\n## [{table}]\n\n{what}.\n\n");
         out += "| key | type | values | default | unit | meaning |\n|---|---|---|---|---|---|\n";
-        for k in keys.iter().filter(|k| k.table == *table) {
+        for k in keys.iter().filter(|k| k.table == table) {
             out += &format!(
                 "| `{}` | {} | {} | {} | {} | {} |\n",
                 k.name,

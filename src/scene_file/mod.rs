@@ -64,6 +64,7 @@
 
 mod context;
 mod convert;
+mod custom;
 pub mod keys;
 mod lines;
 mod overrides;
@@ -248,32 +249,6 @@ fn parse_in(
     parse_exactly(text, origin, &all, dir)
 }
 
-/// The phases of a scene as step-count keys: `(table, key, steps)`.
-fn phases(scene: &Scene) -> Vec<(&'static str, &'static str, usize)> {
-    match scene {
-        Scene::Stretch(s) => vec![
-            ("loading", "steps", s.steps),
-            ("loading", "hold_steps", s.hold_steps),
-        ],
-        Scene::Wound(w) => vec![
-            ("wound", "contract_steps", w.contract_steps),
-            ("wound", "ring_delay", w.ring_delay),
-            ("wound", "heal_steps", w.heal_steps),
-        ],
-        Scene::Extension(_) | Scene::Aggregate(_) => Vec::new(),
-    }
-}
-
-/// The time step of a scene's laws (none for the force scenes, whose laws
-/// have no time).
-fn time_step(scene: &Scene) -> Option<f64> {
-    match scene {
-        Scene::Stretch(s) => Some(s.spec.dt),
-        Scene::Wound(w) => Some(w.spec.dt),
-        Scene::Extension(_) | Scene::Aggregate(_) => None,
-    }
-}
-
 /// The overrides that keep the phases of `before` (the scene without the
 /// `tissue.dt` override `dt_set`) as long in time in `after` (with it):
 /// each phase's steps times `Δt_before / Δt_after`, for every phase whose
@@ -286,14 +261,14 @@ fn phases_kept(
     overrides: &[Override],
     dt_set: &Override,
 ) -> Result<Vec<Override>, SceneFileError> {
-    let (Some(old), Some(new)) = (time_step(before), time_step(after)) else {
+    let (Some(old), Some(new)) = (before.kind().time_step(), after.kind().time_step()) else {
         return Ok(Vec::new());
     };
     if old == new {
         return Ok(Vec::new());
     }
     let mut kept = Vec::new();
-    for (table, name, steps) in phases(before) {
+    for (table, name, steps) in before.kind().phases() {
         if overrides.iter().any(|o| o.table == table && o.name == name) {
             continue;
         }
@@ -340,6 +315,9 @@ fn parse_exactly(
         overrides,
         dir,
     };
+    if let Some(kind) = custom::kind_of(&edited) {
+        return custom::read(&cx, kind);
+    }
     let file: File = toml::from_str(&edited)
         .map_err(|e| second_scene_table(&cx).unwrap_or_else(|| cx.toml_error(&e)))?;
     file.into_scene(&cx)

@@ -339,4 +339,12 @@ impl super::kind::SceneKind for AggregateExtension {
     fn no_checkpoints(&self) -> Option<&'static str> {
         Some(NO_CHECKPOINTS)
     }
+
+    fn load_key(&self) -> String {
+        format!("force.total (= {:?})", self.force)
+    }
+
+    fn run_in(&self, folder: &mut dyn super::RunFolder) {
+        folder.aggregate(self)
+    }
 }

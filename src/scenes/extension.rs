@@ -298,4 +298,12 @@ impl super::kind::SceneKind for Extension {
         }
         Ok(())
     }
+
+    fn load_key(&self) -> String {
+        format!("force.total (= {:?})", self.force)
+    }
+
+    fn run_in(&self, folder: &mut dyn super::RunFolder) {
+        folder.extension(self)
+    }
 }

@@ -5,11 +5,18 @@
 //! kind.
 //!
 //! The trait is object-safe: [`super::Scene::kind`] hands any scene's kind
-//! out as `&dyn SceneKind`. It holds the questions the scenes layer can
-//! answer; what needs the layers above (the scene file's tables, a run
-//! folder's outputs) is asked of [`super::Scene`] by those layers.
+//! out as `&dyn SceneKind`. What needs the layers above is asked through
+//! interfaces those layers implement: a scene file is written through a
+//! [`TemplateWriter`] and read through a [`TableReader`], a run folder is
+//! filled through a [`super::RunFolder`] (a kind names its runner there).
+//!
+//! A kind outside the library (docs/CONTRIBUTING.md, `examples/ring.rs`)
+//! is a [`super::Scene::Custom`]: it registers a [`KindEntry`] once
+//! ([`register`]) — its scene-file table and keys, its built-in scenes —
+//! and the scene file, `template`, `keys` and `run` find it there.
 
-use crate::pipeline::{self, Protocol, Remodel, SceneError, SceneHooks};
+use crate::output::Frame;
+use crate::pipeline::{self, Body, Hooks, Protocol, Remodel, SceneError, SceneHooks, StepObserver};
 use crate::remodel::RestPolicy;
 use crate::solver::NewtonOptions;
 use crate::system::System;
@@ -42,7 +49,7 @@ pub struct Prepared {
 }
 
 /// What the simulator needs to know of a kind of scene.
-pub trait SceneKind: std::fmt::Debug {
+pub trait SceneKind: std::fmt::Debug + Send + Sync {
     /// The scene-file table that makes a scene of this kind (`loading`:
     /// a stretch; `wound`; `force`: an extension or an aggregate).
     fn table(&self) -> &'static str;
@@ -95,6 +102,187 @@ pub trait SceneKind: std::fmt::Debug {
     fn no_checkpoints(&self) -> Option<&'static str> {
         None
     }
+
+    /// The scene key whose value drives the loading, with its value
+    /// (`loading.stretch (= 0.3)`): what the error of a tissue emptied by
+    /// its loading names.
+    fn load_key(&self) -> String;
+
+    /// The phases of the scene as its step-count keys, `(table, key,
+    /// steps)`: what keeps its duration in time when `tissue.dt` is
+    /// overridden (none: a scene whose laws have no time).
+    fn phases(&self) -> Vec<(&'static str, &'static str, usize)> {
+        Vec::new()
+    }
+
+    /// The time step of the scene's laws (`None`: its laws have no time).
+    fn time_step(&self) -> Option<f64> {
+        None
+    }
+
+    /// The tissue's parameters, for a scene with a `[tissue]` of
+    /// networks (the memory estimate counts their branches).
+    fn tissue_spec(&self) -> Option<&TissueSpec> {
+        None
+    }
+
+    /// Runs the scene into a run folder: the kind names its runner, `folder`
+    /// runs it ([`super::RunFolder::rows`] for a kind of its own).
+    fn run_in(&self, folder: &mut dyn super::RunFolder);
+}
+
+/// One step of a kind outside the library as a row of `series.csv`: its
+/// values, in the order of the columns the kind names
+/// ([`super::RunFolder::rows`]), all finite.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Row {
+    /// Step, 1-based.
+    pub step: usize,
+    /// The frame's time (or load parameter).
+    pub time: f64,
+    /// Newton iterations of the step.
+    pub iterations: usize,
+    /// Numeric factorisations Newton attempted in the step.
+    pub factorizations: usize,
+    /// The values of the kind's columns.
+    pub values: Vec<f64>,
+}
+
+/// What a run folder does with the rows of a kind outside the library
+/// (the recorder of `crate::run`): a frame and the progress after every
+/// converged step, a line of `series.csv` after its remodelling.
+pub trait RowObserver {
+    /// A converged step: its frame, system, state and row.
+    fn converged(&mut self, frame: Frame, system: &System, state: &[f64], row: &Row);
+    /// The step's complete row.
+    fn completed(&mut self, row: &Row);
+}
+
+/// Runs `protocol` with the user's `hooks`, showing `observer` every step
+/// as the [`Row`] `row` makes of its record: what a kind of its own calls
+/// in [`super::RunFolder::rows`]. Returns the rows.
+pub fn run_rows<P>(
+    mut protocol: P,
+    hooks: &mut dyn SceneHooks,
+    observer: &mut dyn RowObserver,
+    row: impl Fn(&P::Record) -> Row,
+) -> Result<Vec<Row>, SceneError>
+where
+    P: Protocol,
+    for<'h> dyn SceneHooks + 'h: Hooks<P::Body>,
+{
+    struct Rows<'a, F> {
+        observer: &'a mut dyn RowObserver,
+        row: F,
+        rows: Vec<Row>,
+    }
+    impl<R, B: Body, F: Fn(&R) -> Row> StepObserver<R, B> for Rows<'_, F> {
+        fn converged(&mut self, body: &B, system: &System, state: &[f64], record: &R) {
+            let row = (self.row)(record);
+            let frame = body.frame(system.model(), state, row.time);
+            self.observer.converged(frame, system, state, &row);
+        }
+        fn completed(&mut self, record: &R) {
+            let row = (self.row)(record);
+            self.observer.completed(&row);
+            self.rows.push(row);
+        }
+    }
+    let mut rows = Rows {
+        observer,
+        row,
+        rows: Vec::new(),
+    };
+    pipeline::run(&mut protocol, hooks, &mut rows)?;
+    Ok(rows.rows)
+}
+
+/// One key of a kind's own scene-file table, documented as
+/// `monolayer keys` prints it and `monolayer template` comments it.
+#[derive(Clone, Copy, Debug)]
+pub struct KeyDoc {
+    /// Its name in the table.
+    pub name: &'static str,
+    /// TOML type: `integer`, `float`, `string`, `bool`.
+    pub kind: &'static str,
+    /// The values accepted.
+    pub range: &'static str,
+    /// Its value when absent (`None`: required).
+    pub default: Option<fn() -> String>,
+    /// Its unit (`E/ℓ`; empty for a dimensionless value).
+    pub unit: &'static str,
+    /// What it means.
+    pub meaning: &'static str,
+}
+
+/// Why a kind's table could not be read: the scene file's error (naming
+/// the file, the key and its line), carried through the kind.
+#[derive(Debug)]
+pub struct ReadError(pub Box<dyn std::error::Error + Send + Sync>);
+
+/// The values of a kind's own table in a scene file, as the scene file
+/// reads them (`crate::scene_file`): every error names the key and its
+/// line; a key the kind does not read is refused after it.
+pub trait TableReader {
+    /// The float `key`, finite and `ok` (`expected` says what is), or
+    /// `default` when absent (`None`: required).
+    fn float(
+        &mut self,
+        key: &str,
+        default: Option<f64>,
+        ok: &dyn Fn(f64) -> bool,
+        expected: &str,
+    ) -> Result<f64, ReadError>;
+    /// The integer `key`, at least `min`, or `default` when absent
+    /// (`None`: required).
+    fn count(&mut self, key: &str, default: Option<usize>, min: usize) -> Result<usize, ReadError>;
+}
+
+/// A scene kind outside the library, registered once ([`register`]): the
+/// scene file's table that makes it, its keys, and its built-in scenes.
+pub trait KindEntry: Sync {
+    /// The table that makes a scene of the kind (`ring`).
+    fn table(&self) -> &'static str;
+    /// What a scene of the kind is, for `monolayer keys`.
+    fn what(&self) -> &'static str;
+    /// The keys of its table.
+    fn keys(&self) -> &'static [KeyDoc];
+    /// Reads a scene of the kind from its table.
+    fn read(&self, table: &mut dyn TableReader) -> Result<super::Custom, ReadError>;
+    /// Its built-in scenes: name and what it is (`monolayer scenes`).
+    fn scenes(&self) -> &'static [(&'static str, &'static str)];
+    /// The built-in scene `name` (one of [`KindEntry::scenes`]).
+    fn scene(&self, name: &str) -> Option<super::Custom>;
+}
+
+static KINDS: std::sync::RwLock<Vec<&'static dyn KindEntry>> = std::sync::RwLock::new(Vec::new());
+
+/// Registers `entry` for this process: its table is read from scene
+/// files, its keys are in `monolayer keys`, its scenes are built-in names.
+/// An error when its table is one of the built-in kinds' or already
+/// registered.
+pub fn register(entry: &'static dyn KindEntry) -> Result<(), String> {
+    let table = entry.table();
+    if [
+        "geometry", "tissue", "loading", "wound", "force", "remodel", "newton",
+    ]
+    .contains(&table)
+    {
+        return Err(format!("[{table}] is a table of the built-in scene files"));
+    }
+    let mut kinds = KINDS.write().map_err(|_| "the registry is poisoned")?;
+    if kinds.iter().any(|k| k.table() == table) {
+        return Err(format!(
+            "a kind with the table [{table}] is registered already"
+        ));
+    }
+    kinds.push(entry);
+    Ok(())
+}
+
+/// The kinds registered in this process ([`register`]).
+pub fn registered() -> Vec<&'static dyn KindEntry> {
+    KINDS.read().map(|k| k.clone()).unwrap_or_default()
 }
 
 /// [`SceneKind::prepare`] of a scene run by `protocol`, whose body has

@@ -12,8 +12,9 @@ pub mod wound;
 /// already takes days): beyond it a count is a typo or an overflow.
 pub const MAX_STEPS: usize = 10_000_000;
 
-/// A scene of either protocol: what a scene file or a built-in name
-/// stands for.
+/// A scene of any kind: what a scene file or a built-in name stands for.
+/// The library's kinds are variants; a kind registered from outside it
+/// ([`kind::register`]) is a [`Scene::Custom`].
 #[derive(Clone, Debug, PartialEq)]
 pub enum Scene {
     /// A stretch or hold of a tissue between grips.
@@ -24,7 +25,62 @@ pub enum Scene {
     Extension(extension::Extension),
     /// A 3D cell aggregate under a ramped end force (S2).
     Aggregate(aggregate::AggregateExtension),
+    /// A scene of a kind registered from outside the library.
+    Custom(Custom),
 }
+
+/// A scene of a kind registered from outside the library
+/// ([`kind::KindEntry`]): its parameters behind the trait. Two are equal
+/// when their `Debug` texts are (what a run folder's scene hash compares).
+#[derive(Clone)]
+pub struct Custom(pub std::sync::Arc<dyn kind::SceneKind>);
+
+impl Custom {
+    /// The scene `kind`.
+    pub fn new(kind: impl kind::SceneKind + 'static) -> Self {
+        Custom(std::sync::Arc::new(kind))
+    }
+}
+
+impl std::fmt::Debug for Custom {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl PartialEq for Custom {
+    fn eq(&self, other: &Self) -> bool {
+        format!("{self:?}") == format!("{other:?}")
+    }
+}
+
+/// A run folder, as a kind's [`kind::SceneKind::run_in`] sees it: the
+/// runner of each of the library's kinds (`crate::run` writes its series,
+/// pictures and summary), and [`RunFolder::rows`] for a kind of its own.
+pub trait RunFolder {
+    /// Runs a stretch scene.
+    fn stretch(&mut self, scene: &stretch::Stretch);
+    /// Runs a wound-healing scene.
+    fn wound(&mut self, scene: &wound::WoundHealing);
+    /// Runs an extension scene (S1).
+    fn extension(&mut self, scene: &extension::Extension);
+    /// Runs an aggregate scene (S2).
+    fn aggregate(&mut self, scene: &aggregate::AggregateExtension);
+    /// Runs a kind of its own: `run` runs its protocol with the hooks
+    /// given, showing the observer every step ([`kind::run_rows`]); the
+    /// folder writes the frames, `series.csv` with `columns` after `step`
+    /// (a row's values), a picture of the final tissue and the summary.
+    fn rows(
+        &mut self,
+        columns: &'static [&'static str],
+        run: &mut dyn FnMut(
+            &mut dyn SceneHooks,
+            &mut dyn kind::RowObserver,
+        ) -> Result<Vec<kind::Row>, crate::pipeline::SceneError>,
+    );
+}
+
+use crate::pipeline::SceneHooks;
 
 impl Scene {
     /// The scene's kind: what the simulator asks of it.
@@ -34,17 +90,20 @@ impl Scene {
             Scene::Wound(w) => w,
             Scene::Extension(e) => e,
             Scene::Aggregate(a) => a,
+            Scene::Custom(c) => &*c.0,
         }
     }
 
-    /// [`Scene::kind`], to change (`resume --extend` lengthens its last
-    /// phase).
-    pub fn kind_mut(&mut self) -> &mut dyn kind::SceneKind {
+    /// The steps of the scene's last phase, to lengthen (`resume --extend`;
+    /// [`kind::SceneKind::last_phase`]); a custom scene shared with another
+    /// copy has none to change.
+    pub fn last_phase(&mut self) -> Option<&mut usize> {
         match self {
-            Scene::Stretch(s) => s,
-            Scene::Wound(w) => w,
-            Scene::Extension(e) => e,
-            Scene::Aggregate(a) => a,
+            Scene::Stretch(s) => kind::SceneKind::last_phase(s),
+            Scene::Wound(w) => kind::SceneKind::last_phase(w),
+            Scene::Extension(e) => kind::SceneKind::last_phase(e),
+            Scene::Aggregate(a) => kind::SceneKind::last_phase(a),
+            Scene::Custom(c) => std::sync::Arc::get_mut(&mut c.0)?.last_phase(),
         }
     }
 

@@ -735,4 +735,25 @@ impl super::kind::SceneKind for Stretch {
     fn last_phase(&mut self) -> Option<&mut usize> {
         Some(&mut self.hold_steps)
     }
+
+    fn load_key(&self) -> String {
+        format!("loading.stretch (= {:?})", self.stretch)
+    }
+
+    fn phases(&self) -> Vec<(&'static str, &'static str, usize)> {
+        let (steps, hold) = (self.steps, self.hold_steps);
+        vec![("loading", "steps", steps), ("loading", "hold_steps", hold)]
+    }
+
+    fn time_step(&self) -> Option<f64> {
+        Some(self.spec.dt)
+    }
+
+    fn tissue_spec(&self) -> Option<&crate::tissue::TissueSpec> {
+        Some(&self.spec)
+    }
+
+    fn run_in(&self, folder: &mut dyn super::RunFolder) {
+        folder.stretch(self)
+    }
 }

@@ -718,4 +718,34 @@ impl super::kind::SceneKind for WoundHealing {
     fn last_phase(&mut self) -> Option<&mut usize> {
         Some(&mut self.heal_steps)
     }
+
+    fn load_key(&self) -> String {
+        "the wound's loading (wound.ring_factor, wound.ablated_cells)".into()
+    }
+
+    fn phases(&self) -> Vec<(&'static str, &'static str, usize)> {
+        let w = (
+            "wound",
+            self.contract_steps,
+            self.ring_delay,
+            self.heal_steps,
+        );
+        vec![
+            (w.0, "contract_steps", w.1),
+            (w.0, "ring_delay", w.2),
+            (w.0, "heal_steps", w.3),
+        ]
+    }
+
+    fn time_step(&self) -> Option<f64> {
+        Some(self.spec.dt)
+    }
+
+    fn tissue_spec(&self) -> Option<&TissueSpec> {
+        Some(&self.spec)
+    }
+
+    fn run_in(&self, folder: &mut dyn super::RunFolder) {
+        folder.wound(self)
+    }
 }
