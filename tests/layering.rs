@@ -429,9 +429,9 @@ fn layer(module: &ModPath) -> usize {
         .unwrap_or_else(|| panic!("module {name} is in no layer of LAYERS: add it"))
 }
 
-/// The violations of (a) and (b) in the checkout at `root`, and the number
-/// of imports read (file to file).
-fn violations(root: &Path) -> (Vec<String>, Vec<String>, usize) {
+/// The violations of (a) and (b) in the checkout at `root`, and the
+/// imports read (file to file).
+fn violations(root: &Path) -> (Vec<String>, Vec<String>, Vec<(String, String)>) {
     let mut tree = Tree::default();
     tree.read(root, "src/lib.rs", vec!["monolayer".into()]);
     tree.read(root, "src/main.rs", vec!["main".into()]);
@@ -481,11 +481,11 @@ fn violations(root: &Path) -> (Vec<String>, Vec<String>, usize) {
             ));
         }
     }
-    // the reader reads: a scene imports the pipeline
-    let known = ("src/scenes/stretch.rs", "src/pipeline/mod.rs");
-    let pair = |&(f, t): &(usize, usize)| (files[f].0.as_str(), files[t].0.as_str());
-    assert!(edges.keys().any(|e| pair(e) == known), "{known:?} not read");
-    (against, circles.into_iter().collect(), edges.len())
+    let read = edges
+        .keys()
+        .map(|&(f, t)| (files[f].0.clone(), files[t].0.clone()))
+        .collect();
+    (against, circles.into_iter().collect(), read)
 }
 
 #[test]
@@ -493,11 +493,79 @@ fn no_import_runs_against_the_layering_and_no_two_files_import_each_other() {
     let root = std::env::var_os("LAYERING_ROOT")
         .map_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")), PathBuf::from);
     let (against, circles, imports) = violations(&root);
-    assert!(imports > 300, "only {imports} imports read");
+    assert!(imports.len() > 300, "only {} imports read", imports.len());
+    // the reader reads: a scene imports the pipeline
+    let known = ("src/scenes/stretch.rs", "src/pipeline/mod.rs");
+    let pair = |(a, b): &(String, String)| (a.as_str(), b.as_str()) == known;
+    assert!(imports.iter().any(pair), "{known:?} not read");
     assert!(
         against.is_empty() && circles.is_empty(),
         "imports against the layering (LAYERS):\n  {}\ntwo-file circles:\n  {}",
         against.join("\n  "),
         circles.join("\n  ")
+    );
+}
+
+/// The checker finds what it looks for: in a checkout of five files, two
+/// files of one module that import each other (a two-file circle, through
+/// a `use` and a path in code) and a module that imports from a layer
+/// above; a module's own file and its submodule's importing each other
+/// are not a circle.
+#[test]
+fn the_checker_finds_a_two_file_circle_and_an_import_up() {
+    let root = std::env::temp_dir().join(format!("monolayer-layering-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let files = [
+        ("src/lib.rs", "pub mod pipeline;\npub mod scenes;\n"),
+        ("src/main.rs", "fn main() {}\n"),
+        ("elements/src/lib.rs", "pub struct E;\n"),
+        (
+            "src/scenes/mod.rs",
+            "pub mod a;\npub mod b;\nuse a::A;\npub struct S;\n",
+        ),
+        (
+            "src/scenes/a.rs",
+            "use super::S;\npub struct A;\nfn f() -> super::b::B { todo!() }\n",
+        ),
+        (
+            "src/scenes/b.rs",
+            "use crate::scenes::a::A; // a comment naming crate::pipeline\npub struct B;\n",
+        ),
+        (
+            "src/pipeline/mod.rs",
+            "use crate::scenes::S;\nuse monolayer_elements::E;\npub struct P;\n",
+        ),
+    ];
+    for (path, text) in files {
+        let path = root.join(path);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, text).unwrap();
+    }
+    let (against, circles, imports) = violations(&root);
+    std::fs::remove_dir_all(&root).unwrap();
+    assert_eq!(
+        circles,
+        ["src/scenes/a.rs <-> src/scenes/b.rs"],
+        "{imports:?}"
+    );
+    assert_eq!(against.len(), 1, "{against:?}");
+    assert!(
+        against[0]
+            .starts_with("src/pipeline/mod.rs:1 (pipeline) imports src/scenes/mod.rs (scenes)"),
+        "{against:?}"
+    );
+    // the module's file and its parts see each other: read, not a circle
+    let read = |a: &str, b: &str| {
+        imports
+            .iter()
+            .any(|e| (e.0.as_str(), e.1.as_str()) == (a, b))
+    };
+    assert!(
+        read("src/scenes/mod.rs", "src/scenes/a.rs")
+            && read("src/scenes/a.rs", "src/scenes/mod.rs")
+    );
+    assert!(
+        read("src/pipeline/mod.rs", "elements/src/lib.rs"),
+        "{imports:?}"
     );
 }
