@@ -45,7 +45,7 @@ pub struct Ring {
 impl Ring {
     /// The built-in `ring`: 12 cells at radius 3, `k = 1`, pulled by 0.1
     /// in 10 steps (ε = 0.15).
-    pub fn ring() -> Self {
+    pub fn builtin() -> Self {
         Ring {
             cells: 12,
             radius: 3.0,
@@ -404,6 +404,6 @@ impl KindEntry for RingKind {
     }
 
     fn scene(&self, name: &str) -> Option<Custom> {
-        (name == "ring").then(|| Custom::new(Ring::ring()))
+        (name == "ring").then(|| Custom::new(Ring::builtin()))
     }
 }

@@ -13,7 +13,7 @@ use crate::pipeline::{self, SceneHooks};
 use crate::scenes::RunFolder;
 use crate::scenes::aggregate::{AggregateExtension, run_aggregate_with_hooks};
 use crate::scenes::extension::{Extension, ExtensionProtocol};
-use crate::scenes::kind::{Row, RowObserver};
+use crate::scenes::kind::{Row, RowObserver, RunRows};
 use crate::scenes::stretch::{Stretch, StretchProtocol, StretchStep, Surface};
 use crate::scenes::wound::{WoundHealing, WoundProtocol};
 use std::path::Path;
@@ -70,14 +70,7 @@ impl RunFolder for Folder<'_> {
         });
     }
 
-    fn rows(
-        &mut self,
-        columns: &'static [&'static str],
-        run: &mut dyn FnMut(
-            &mut dyn SceneHooks,
-            &mut dyn RowObserver,
-        ) -> Result<Vec<Row>, crate::pipeline::SceneError>,
-    ) {
+    fn rows(&mut self, columns: &'static [&'static str], run: &mut RunRows<'_>) {
         self.result = Some(
             if self.resume.is_some() || self.stop.checkpoints.is_some() {
                 Err(RunError::Resume(format!(
@@ -125,10 +118,7 @@ impl RowObserver for KindRecorder<'_, '_> {
 fn run_kind_scene(
     folder: &mut Folder<'_>,
     columns: &'static [&'static str],
-    run: &mut dyn FnMut(
-        &mut dyn SceneHooks,
-        &mut dyn RowObserver,
-    ) -> Result<Vec<Row>, crate::pipeline::SceneError>,
+    run: &mut RunRows<'_>,
 ) -> Result<RunSummary, RunError> {
     let (stop, name, out) = (folder.stop, folder.name, folder.out);
     let started = Instant::now();

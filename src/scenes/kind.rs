@@ -148,6 +148,11 @@ pub struct Row {
     pub values: Vec<f64>,
 }
 
+/// What a kind of its own gives [`super::RunFolder::rows`]: its run, with
+/// the hooks and the observer the folder passes ([`run_rows`]).
+pub type RunRows<'a> =
+    dyn FnMut(&mut dyn SceneHooks, &mut dyn RowObserver) -> Result<Vec<Row>, SceneError> + 'a;
+
 /// What a run folder does with the rows of a kind outside the library
 /// (the recorder of `crate::run`): a frame and the progress after every
 /// converged step, a line of `series.csv` after its remodelling.

@@ -70,17 +70,8 @@ pub trait RunFolder {
     /// given, showing the observer every step ([`kind::run_rows`]); the
     /// folder writes the frames, `series.csv` with `columns` after `step`
     /// (a row's values), a picture of the final tissue and the summary.
-    fn rows(
-        &mut self,
-        columns: &'static [&'static str],
-        run: &mut dyn FnMut(
-            &mut dyn SceneHooks,
-            &mut dyn kind::RowObserver,
-        ) -> Result<Vec<kind::Row>, crate::pipeline::SceneError>,
-    );
+    fn rows(&mut self, columns: &'static [&'static str], run: &mut kind::RunRows<'_>);
 }
-
-use crate::pipeline::SceneHooks;
 
 impl Scene {
     /// The scene's kind: what the simulator asks of it.
