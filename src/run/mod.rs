@@ -236,13 +236,27 @@ impl StageTimes {
     /// Of a finished pipeline run.
     fn of<R: SeriesRow, B>(run: &pipeline::Run<R, B>) -> Self {
         let iterations: usize = run.steps.iter().map(|s| s.iterations()).sum();
+        let (seconds, remodelled) = (
+            (run.solve_seconds, run.remodel_seconds),
+            run.remodelled_steps,
+        );
+        Self::from_parts(seconds, iterations, (remodelled, run.remodel_times))
+    }
+
+    /// Of `(solve, remodel)` seconds, the Newton iterations, and the steps
+    /// that remodelled with the times of their remodelling.
+    fn from_parts(
+        (solve_seconds, remodel_seconds): (f64, f64),
+        iterations: usize,
+        (remodelled_steps, remodel_times): (usize, pipeline::RemodelTimes),
+    ) -> Self {
         let per = |seconds: f64, count: usize| (count > 0).then(|| seconds / count as f64);
         Self {
-            solve_seconds: run.solve_seconds,
-            remodel_seconds: run.remodel_seconds,
-            seconds_per_iteration: per(run.solve_seconds, iterations),
-            seconds_per_remodelled_step: per(run.remodel_seconds, run.remodelled_steps),
-            remodel_stages: (run.remodelled_steps > 0).then_some(run.remodel_times),
+            solve_seconds,
+            remodel_seconds,
+            seconds_per_iteration: per(solve_seconds, iterations),
+            seconds_per_remodelled_step: per(remodel_seconds, remodelled_steps),
+            remodel_stages: (remodelled_steps > 0).then_some(remodel_times),
         }
     }
 }

@@ -131,7 +131,8 @@ fn run_kind_scene(
         recorder: &mut recorder,
         columns: all,
     };
-    let rows = run(folder.hooks, &mut observer)?;
+    let run = run(folder.hooks, &mut observer)?;
+    let rows = &run.rows;
     let last_frame = recorder.finish()?;
     let formats = stop.options.formats;
     if let Some(frame) = &last_frame {
@@ -143,7 +144,11 @@ fn run_kind_scene(
         steps: rows.len(),
         seconds: started.elapsed().as_secs_f64(),
         peak_memory_bytes: process_peak_memory(),
-        stages: StageTimes::default(),
+        stages: StageTimes::from_parts(
+            (run.solve_seconds, run.remodel_seconds),
+            rows.iter().map(|r| r.iterations).sum(),
+            (run.remodelled_steps, run.remodel_times),
+        ),
         newton_iterations: rows.iter().map(|r| r.iterations).sum(),
         factorizations: rows.iter().map(|r| r.factorizations).sum(),
         final_reaction: None,

@@ -151,7 +151,23 @@ pub struct Row {
 /// What a kind of its own gives [`super::RunFolder::rows`]: its run, with
 /// the hooks and the observer the folder passes ([`run_rows`]).
 pub type RunRows<'a> =
-    dyn FnMut(&mut dyn SceneHooks, &mut dyn RowObserver) -> Result<Vec<Row>, SceneError> + 'a;
+    dyn FnMut(&mut dyn SceneHooks, &mut dyn RowObserver) -> Result<Rows, SceneError> + 'a;
+
+/// A finished run of a kind of its own ([`run_rows`]): its rows and where
+/// its wall time went.
+#[derive(Clone, Debug)]
+pub struct Rows {
+    /// One row per step.
+    pub rows: Vec<Row>,
+    /// Loading and solving (s).
+    pub solve_seconds: f64,
+    /// Remodelling (s).
+    pub remodel_seconds: f64,
+    /// The remodelling by part.
+    pub remodel_times: pipeline::RemodelTimes,
+    /// The steps whose remodelling changed the topology.
+    pub remodelled_steps: usize,
+}
 
 /// What a run folder does with the rows of a kind outside the library
 /// (the recorder of `crate::run`): a frame and the progress after every
@@ -165,23 +181,23 @@ pub trait RowObserver {
 
 /// Runs `protocol` with the user's `hooks`, showing `observer` every step
 /// as the [`Row`] `row` makes of its record: what a kind of its own calls
-/// in [`super::RunFolder::rows`]. Returns the rows.
+/// in [`super::RunFolder::rows`]. Returns the rows and the run's times.
 pub fn run_rows<P>(
     mut protocol: P,
     hooks: &mut dyn SceneHooks,
     observer: &mut dyn RowObserver,
     row: impl Fn(&P::Record) -> Row,
-) -> Result<Vec<Row>, SceneError>
+) -> Result<Rows, SceneError>
 where
     P: Protocol,
     for<'h> dyn SceneHooks + 'h: Hooks<P::Body>,
 {
-    struct Rows<'a, F> {
+    struct Observed<'a, F> {
         observer: &'a mut dyn RowObserver,
         row: F,
         rows: Vec<Row>,
     }
-    impl<R, B: Body, F: Fn(&R) -> Row> StepObserver<R, B> for Rows<'_, F> {
+    impl<R, B: Body, F: Fn(&R) -> Row> StepObserver<R, B> for Observed<'_, F> {
         fn converged(&mut self, body: &B, system: &System, state: &[f64], record: &R) {
             let row = (self.row)(record);
             let frame = body.frame(system.model(), state, row.time);
@@ -193,13 +209,19 @@ where
             self.rows.push(row);
         }
     }
-    let mut rows = Rows {
+    let mut rows = Observed {
         observer,
         row,
         rows: Vec::new(),
     };
-    pipeline::run(&mut protocol, hooks, &mut rows)?;
-    Ok(rows.rows)
+    let run = pipeline::run(&mut protocol, hooks, &mut rows)?;
+    Ok(Rows {
+        rows: rows.rows,
+        solve_seconds: run.solve_seconds,
+        remodel_seconds: run.remodel_seconds,
+        remodel_times: run.remodel_times,
+        remodelled_steps: run.remodelled_steps,
+    })
 }
 
 /// One key of a kind's own scene-file table, documented as
