@@ -40,6 +40,7 @@ fn scene(k_nodal: f64, areas: f64, networks: MapNetworks, hysteresis: f64) -> St
         remodel: Some(Remodel {
             policy: RestPolicy::Refresh,
             map: Some((networks, MapVariant::Consistent)),
+            scope: Default::default(),
         }),
         ..Stretch::s5(k_nodal, 0.1 / k_nodal, areas)
     };

@@ -58,6 +58,7 @@ fn relaxed_vertices_stay_inside_their_triangles() {
             MapNetworks::Split,
             MapVariant::Regularised(Regularisation::WOUND),
         )),
+        scope: Default::default(),
     });
     for (label, w) in [
         ("S7 fixed", WoundHealing::s7(10, 5, None)),

@@ -116,6 +116,7 @@ fn remodelled_s5() -> Stretch {
     scene.remodel = Some(Remodel {
         policy: RestPolicy::Refresh,
         map: Some((MapNetworks::Full, MapVariant::Consistent)),
+        scope: Default::default(),
     });
     scene.spec.area_transfer = AreaTransfer::KeepPressure;
     scene

@@ -128,6 +128,7 @@ fn s5_variable_topology_epm_keeps_equilibrium_and_the_reaction() {
         scene.remodel = Some(Remodel {
             policy: RestPolicy::Refresh,
             map: Some((networks, MapVariant::Consistent)),
+            scope: Default::default(),
         });
         let run = run_stretch(&scene).unwrap();
         let events: usize = run
@@ -196,6 +197,7 @@ fn s5_stiff_vertex_network_full_epm_vs_refresh() {
         scene.remodel = Some(Remodel {
             policy: RestPolicy::Refresh,
             map,
+            scope: Default::default(),
         });
         let run = run_stretch(&scene).unwrap();
         run.steps

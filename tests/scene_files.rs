@@ -27,6 +27,7 @@ fn examples_equal_the_built_in_scenes() {
             remodel: Some(Remodel {
                 policy: RestPolicy::Refresh,
                 map: Some((MapNetworks::Full, MapVariant::Consistent)),
+                scope: Default::default(),
             }),
             ..Stretch::s5(1.0, 0.1, 0.0)
         }

@@ -759,6 +759,7 @@ fn remodelling_storm_stays_finite() {
     let remodel = Remodel {
         policy: RestPolicy::Refresh,
         map: Some((MapNetworks::Full, MapVariant::Consistent)),
+        scope: Default::default(),
     };
     let mut tissue = Tissue::new(perturbed_grid(6, 0.4, 3), spec).unwrap();
     let mut model = tissue.build_model().unwrap();

@@ -71,6 +71,7 @@ fn table_4_2_vertex_only_remodelled_cell_with_areas_runs_to_the_end() {
     scene.remodel = Some(Remodel {
         policy: RestPolicy::Refresh,
         map: Some((MapNetworks::Full, MapVariant::Consistent)),
+        scope: Default::default(),
     });
     scene.spec.area_transfer = AreaTransfer::KeepPressure;
     let run = run_stretch(&scene).unwrap();

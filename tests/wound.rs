@@ -127,6 +127,7 @@ fn s7_remodelled_with_full_and_split_maps() {
             let remodel = Remodel {
                 policy: RestPolicy::Refresh,
                 map: Some((networks, MapVariant::Regularised(Regularisation::WOUND))),
+                scope: Default::default(),
             };
             let mut scene = WoundHealing::s7(10, 5, Some(remodel));
             scene.seed = seed;

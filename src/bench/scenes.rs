@@ -355,6 +355,7 @@ pub fn epm(
             scene.remodel = Some(Remodel {
                 policy: RestPolicy::Refresh,
                 map,
+                scope: Default::default(),
             });
             let (_, run) = best_run(&scene, repeats)?;
             let reports: Vec<_> = run.steps.iter().filter_map(|s| s.map.as_ref()).collect();
@@ -432,6 +433,7 @@ pub fn table_4_2(repeats: usize) -> Vec<Result<Table42Cell, String>> {
                 scene.remodel = Some(Remodel {
                     policy: RestPolicy::Refresh,
                     map: Some((MapNetworks::Full, MapVariant::Consistent)),
+                    scope: Default::default(),
                 });
                 // cells keep their pressure across a neighbour change (with
                 // their reference area kept, the jump of the ring's area

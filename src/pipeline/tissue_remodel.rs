@@ -5,7 +5,10 @@
 
 use super::{Remodelled, SceneError};
 use crate::model::Model;
-use crate::remodel::{EquilibriumMap, MapNetworks, MapTargets, MapVariant, RestPolicy, remesh};
+use crate::remodel::{
+    EquilibriumMap, MapNetworks, MapScope, MapTargets, MapVariant, RestPolicy, changed_nodes,
+    remesh,
+};
 use crate::tissue::Tissue;
 
 /// Remodelling after every converged step.
@@ -15,6 +18,8 @@ pub struct Remodel {
     pub policy: RestPolicy,
     /// The Equilibrium-Preserving Map to run, if any.
     pub map: Option<(MapNetworks, MapVariant)>,
+    /// Which bars the map changes: all, or those around the changes.
+    pub scope: MapScope,
 }
 
 impl Remodel {
@@ -55,13 +60,15 @@ impl Remodel {
                 let targets = MapTargets::record(tissue, model, u);
                 Some(
                     mapper
-                        .map(
+                        .map_in(
                             &r.tissue.sets,
                             &mut r.model,
                             &r.state,
                             &targets,
                             networks,
                             variant,
+                            self.scope,
+                            &changed_nodes(&r.diff),
                         )
                         .map_err(|source| SceneError::Map { step, source })?,
                 )

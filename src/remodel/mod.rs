@@ -8,7 +8,7 @@ pub mod ltensor;
 mod transfer;
 
 pub use epm::{
-    Criterion, EquilibriumMap, MapNetworks, MapReport, MapTargets, MapVariant, Prior,
-    Regularisation, map_rest_lengths,
+    Criterion, EquilibriumMap, MapNetworks, MapReport, MapScope, MapTargets, MapVariant, Prior,
+    Regularisation, changed_nodes, map_rest_lengths,
 };
 pub use transfer::{Remeshed, RestPolicy, rebuild, remesh, remesh_onto};

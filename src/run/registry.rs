@@ -110,6 +110,7 @@ pub fn builtin(name: &str) -> Option<Scene> {
         Some(Remodel {
             policy: RestPolicy::Refresh,
             map: Some((networks, MapVariant::Regularised(Regularisation::WOUND))),
+            scope: Default::default(),
         })
     };
     let wound = match name {
@@ -195,6 +196,7 @@ pub fn scene(name: &str) -> Option<Stretch> {
         Some(Remodel {
             policy: RestPolicy::Refresh,
             map: Some((networks, MapVariant::Consistent)),
+            scope: Default::default(),
         })
     };
     Some(match name {

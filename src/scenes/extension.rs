@@ -141,6 +141,7 @@ impl Protocol for ExtensionProtocol<'_> {
         self.scene.remodel.then_some(Remodel {
             policy: RestPolicy::Refresh,
             map: None,
+            scope: Default::default(),
         })
     }
 

@@ -83,7 +83,11 @@ impl Stretch {
             stretch: S3_PULL / grid as f64,
             steps: S3_STEPS,
             hold_steps: hold,
-            remodel: policy.map(|policy| Remodel { policy, map: None }),
+            remodel: policy.map(|policy| Remodel {
+                policy,
+                map: None,
+                scope: Default::default(),
+            }),
             ..Self::s5(1.0, 0.0, 0.0)
         }
     }

@@ -2,7 +2,7 @@
 //! the transferred forces, bounded at the largest compression any rest
 //! length gives by an active set; and the source's published formulation.
 
-use super::columns::{Column, force_residual};
+use super::columns::{Column, force_residual, imbalance};
 use super::gram::{Gram, solve_normal_equations};
 use super::regularisation::{Prior, Regularisation, Sample};
 use super::{MapError, MapVariant};
@@ -19,6 +19,8 @@ pub(super) struct Forces {
     pub consistent: bool,
     /// The regularised map: the relative weight `a` its criterion chose.
     pub weight: Option<f64>,
+    /// `‖c − B f‖` over all DOFs: the imbalance the bars' forces leave.
+    pub imbalance: f64,
 }
 
 /// One mapping problem: bars `cols` match `target` (over all DOFs).
@@ -120,6 +122,7 @@ pub(super) fn solve_forces(
                 rests,
                 consistent,
                 weight,
+                imbalance: imbalance(cols, &f, target),
             })
         }
         MapVariant::Source => {
@@ -170,6 +173,7 @@ pub(super) fn solve_forces(
                 rests,
                 consistent,
                 weight: None,
+                imbalance: imbalance(cols, &f, target),
             })
         }
     }

@@ -28,16 +28,18 @@ pub(super) struct Column {
     pub law: TissueLaw,
 }
 
-/// The columns of the bars of the networks asked for (`nodal`, `vertex`)
-/// at the state `u`. Fails for a network of several branches or a law
-/// without a rest length.
-pub(super) fn columns(
+/// Every bar of the networks asked for (`nodal`, `vertex`) at the state
+/// `u`, visited with its network, index, DOFs, length, length gradient and
+/// law. Fails for a network of several branches or a law without a rest
+/// length.
+fn for_each_bar(
     model: &Model,
     sets: &TissueSets,
     u: &[f64],
     nodal: bool,
     vertex: bool,
-) -> Result<Vec<Column>, MapError> {
+    mut visit: impl FnMut(Net, usize, &[u32], f64, &[f64], &TissueLaw),
+) -> Result<(), MapError> {
     let single = |n: usize, what: &str| {
         if n > 1 {
             Err(MapError::Unsupported(format!(
@@ -47,17 +49,66 @@ pub(super) fn columns(
             Ok(())
         }
     };
-    let mut cols = Vec::new();
+    let rest_law = |net: Net, law: &TissueLaw| {
+        if law.committed_rest().is_none() {
+            return Err(MapError::Unsupported(format!(
+                "the {} network has a {} law",
+                if net == Net::Nodal { "nodal" } else { "vertex" },
+                law.name()
+            )));
+        }
+        Ok(())
+    };
     let mut local = [0.0; MAX_DOFS];
     let mut ds = [0.0; MAX_DOFS];
-    let mut push =
-        |net: Net, index: usize, dofs: &[u32], length: f64, ds: &[f64], law: &TissueLaw| {
-            if law.committed_rest().is_none() {
-                return Err(MapError::Unsupported(format!(
-                    "the {} network has a {} law",
-                    if net == Net::Nodal { "nodal" } else { "vertex" },
-                    law.name()
-                )));
+    if nodal && let Some(&h) = sets.nodal.first() {
+        single(sets.nodal.len(), "nodal")?;
+        let set = &model[h];
+        for (k, bar) in set.elements().iter().enumerate() {
+            rest_law(Net::Nodal, &bar.law)?;
+            let (l, e) = NodalBar::<TissueLaw>::length(set.gather(k, u, &mut local));
+            let grad = [e[0], e[1], -e[0], -e[1]];
+            visit(Net::Nodal, k, set.element_dofs(k), l, &grad, &bar.law);
+        }
+    }
+    if vertex && let Some(&h) = sets.vertex.first() {
+        single(sets.vertex.len(), "vertex")?;
+        let set = &model[h];
+        for (k, bar) in set.elements().iter().enumerate() {
+            rest_law(Net::Vertex, &bar.law)?;
+            let local = set.gather(k, u, &mut local);
+            let n = local.len();
+            ds[..n].fill(0.0);
+            let (l, _) =
+                segment_length_gradient::<2>(&bar.ends[0], &bar.ends[1], local, &mut ds[..n]);
+            visit(Net::Vertex, k, set.element_dofs(k), l, &ds[..n], &bar.law);
+        }
+    }
+    Ok(())
+}
+
+/// The columns of the bars of the networks asked for (`nodal`, `vertex`)
+/// at the state `u` that `keep` accepts (by network and index; every bar
+/// for a global map). Fails for a network of several branches or a law
+/// without a rest length.
+pub(super) fn columns(
+    model: &Model,
+    sets: &TissueSets,
+    u: &[f64],
+    nodal: bool,
+    vertex: bool,
+    keep: &dyn Fn(Net, usize) -> bool,
+) -> Result<Vec<Column>, MapError> {
+    let mut cols = Vec::new();
+    for_each_bar(
+        model,
+        sets,
+        u,
+        nodal,
+        vertex,
+        |net, index, dofs, length, ds, law| {
+            if !keep(net, index) {
+                return;
             }
             // (an element reads each DOF once: the model rejects repeats)
             let rows = dofs
@@ -72,36 +123,62 @@ pub(super) fn columns(
                 rows,
                 law: law.clone(),
             });
-            Ok(())
-        };
+        },
+    )?;
+    Ok(cols)
+}
+
+/// `B_h f_h`: the nodal forces of the bars of the networks asked for that
+/// `keep` rejects (a local map's held bars), each at the force the map's
+/// columns start from (its static tension at the current length; see
+/// `solve_forces`), over all DOFs (`ndofs` of them). A local map's bars
+/// match the target less these.
+pub(super) fn held_forces(
+    model: &Model,
+    sets: &TissueSets,
+    u: &[f64],
+    nodal: bool,
+    vertex: bool,
+    keep: &dyn Fn(Net, usize) -> bool,
+) -> Result<Vec<f64>, MapError> {
+    let mut g = vec![0.0; u.len()];
+    for_each_bar(
+        model,
+        sets,
+        u,
+        nodal,
+        vertex,
+        |net, index, dofs, length, ds, law| {
+            if keep(net, index) {
+                return;
+            }
+            let f = law.static_tension(length).unwrap_or(0.0);
+            for (&d, &v) in dofs.iter().zip(ds) {
+                g[d as usize] += v * f;
+            }
+        },
+    )?;
+    Ok(g)
+}
+
+/// The DOFs of every bar of the networks asked for, per network (nodal,
+/// vertex) by bar index — what a local map walks its rings over.
+pub(super) fn bar_dofs<'a>(
+    model: &'a Model,
+    sets: &TissueSets,
+    nodal: bool,
+    vertex: bool,
+) -> [Vec<&'a [u32]>; 2] {
+    let mut dofs: [Vec<&'a [u32]>; 2] = Default::default();
     if nodal && let Some(&h) = sets.nodal.first() {
-        single(sets.nodal.len(), "nodal")?;
-        let set = &model[h];
-        for (k, bar) in set.elements().iter().enumerate() {
-            let (l, e) = NodalBar::<TissueLaw>::length(set.gather(k, u, &mut local));
-            push(
-                Net::Nodal,
-                k,
-                set.element_dofs(k),
-                l,
-                &[e[0], e[1], -e[0], -e[1]],
-                &bar.law,
-            )?;
-        }
+        let s = &model[h];
+        dofs[0] = (0..s.len()).map(|k| s.element_dofs(k)).collect();
     }
     if vertex && let Some(&h) = sets.vertex.first() {
-        single(sets.vertex.len(), "vertex")?;
-        let set = &model[h];
-        for (k, bar) in set.elements().iter().enumerate() {
-            let local = set.gather(k, u, &mut local);
-            let n = local.len();
-            ds[..n].fill(0.0);
-            let (l, _) =
-                segment_length_gradient::<2>(&bar.ends[0], &bar.ends[1], local, &mut ds[..n]);
-            push(Net::Vertex, k, set.element_dofs(k), l, &ds[..n], &bar.law)?;
-        }
+        let s = &model[h];
+        dofs[1] = (0..s.len()).map(|k| s.element_dofs(k)).collect();
     }
-    Ok(cols)
+    dofs
 }
 
 /// Relative residual `‖B f − c‖ / max(‖c‖, 1)` of bar forces `f`, over the
@@ -124,6 +201,17 @@ pub(super) fn force_residual(cols: &[Column], f: &[f64], target: &[f64]) -> f64 
         .map(|(ri, _)| ri * ri)
         .sum();
     num.sqrt() / super::norm(target).max(1.0)
+}
+
+/// `‖c − B f‖` of bar forces `f` against `target`, over all DOFs.
+pub(super) fn imbalance(cols: &[Column], f: &[f64], target: &[f64]) -> f64 {
+    let mut r = target.to_vec();
+    for (c, &fc) in cols.iter().zip(f) {
+        for &(row, v) in &c.rows {
+            r[row] -= v * fc;
+        }
+    }
+    super::norm(&r)
 }
 
 /// Puts `law` on bar `index` of the first branch of network `net`.

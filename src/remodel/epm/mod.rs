@@ -48,16 +48,19 @@
 mod active_set;
 mod columns;
 mod gram;
+mod local;
 mod regularisation;
 
+pub use local::{MapScope, changed_nodes};
 pub use regularisation::{Criterion, Prior, Regularisation};
 
 use crate::assembly::residual_of;
 use crate::model::Model;
 use crate::solver::{FactorStorage, OrderingState};
 use crate::tissue::{Tissue, TissueLaw, TissueSets};
-use active_set::solve_forces;
-use columns::{Net, columns, set_law};
+#[cfg(test)]
+use columns::columns;
+use columns::{Net, bar_dofs, set_law};
 
 /// Which bars one mapping problem holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -169,6 +172,15 @@ pub struct MapReport {
     /// the source's map, also no rest length non-positive. Only then is
     /// `error_after` at round-off level.
     pub feasible: bool,
+    /// Local map ([`MapScope::Local`]): the bars held at their transferred
+    /// rest lengths (0 for a global map).
+    #[serde(default)]
+    pub held: usize,
+    /// Local map: the most rings a problem took (its rings grow while its
+    /// bars cannot match the target); `None` when a problem was solved
+    /// over all its bars, or for a global map.
+    #[serde(default)]
+    pub rings: Option<usize>,
 }
 
 /// Why a map could not be computed.
@@ -275,10 +287,45 @@ impl EquilibriumMap {
         networks: MapNetworks,
         variant: MapVariant,
     ) -> Result<MapReport, MapError> {
+        self.map_in(
+            sets,
+            model,
+            u,
+            targets,
+            networks,
+            variant,
+            MapScope::Global,
+            &[],
+        )
+    }
+
+    /// [`EquilibriumMap::map`] over the bars `scope` says: a local map
+    /// ([`MapScope::Local`]) changes only the bars within its rings of the
+    /// `changed` nodes ([`changed_nodes`]) and of every DOF whose
+    /// transferred force is off its target, and holds the others. A
+    /// global map inherits its orderings; a local one analyses its small
+    /// Gram matrices afresh and leaves the inherited orderings alone.
+    #[allow(clippy::too_many_arguments)]
+    pub fn map_in(
+        &mut self,
+        sets: &TissueSets,
+        model: &mut Model,
+        u: &[f64],
+        targets: &MapTargets,
+        networks: MapNetworks,
+        variant: MapVariant,
+        scope: MapScope,
+        changed: &[usize],
+    ) -> Result<MapReport, MapError> {
         if let MapVariant::Regularised(r) = variant {
             r.criterion.validate().map_err(MapError::Parameter)?;
         }
-        let grams = &mut self.grams;
+        scope.validate().map_err(MapError::Parameter)?;
+        let mut fresh: [Option<OrderingState>; 3] = Default::default();
+        let grams = match scope {
+            MapScope::Global => &mut self.grams,
+            MapScope::Local { .. } => &mut fresh,
+        };
         let n = u.len();
         let pad = |v: &[f64]| {
             let mut t = v.to_vec();
@@ -303,9 +350,50 @@ impl EquilibriumMap {
                 .collect();
             (nodal, vertex, all)
         };
-        let error_before = relative(&networks_residual(model).2, &total);
+        let (nodal_before, vertex_before, all_before) = networks_residual(model);
+        let error_before = relative(&all_before, &total);
         // both networks together carry the total less what is not mapped
         let full_target: Vec<f64> = total.iter().zip(&fixed).map(|(a, b)| a - b).collect();
+        // a local map: the seeds (the changed nodes, and every DOF whose
+        // transferred force is off its target) and the bars around them
+        let local = match scope {
+            MapScope::Global => None,
+            MapScope::Local { rings } => {
+                let node_dofs = targets.nodal.len();
+                let tol = local::SEED_TOL * norm(&total).max(1.0);
+                let off = |a: &[f64], b: &[f64]| -> Vec<usize> {
+                    a.iter()
+                        .zip(b)
+                        .enumerate()
+                        .filter(|(_, (x, y))| (*x - *y).abs() > tol)
+                        .map(|(d, _)| d)
+                        .collect()
+                };
+                // off the total, and off each network's own target (a
+                // split map's problems)
+                let mut seeds = off(&all_before, &total);
+                if networks != MapNetworks::Full {
+                    let rest_now: Vec<f64> = vertex_before
+                        .iter()
+                        .zip(&fixed)
+                        .map(|(a, b)| a + b)
+                        .collect();
+                    seeds.extend(off(&nodal_before, &pad(&targets.nodal)));
+                    seeds.extend(off(&rest_now, &pad(&targets.rest)));
+                }
+                // (the map is planar: 2 DOFs per node, first)
+                seeds.extend(
+                    changed
+                        .iter()
+                        .flat_map(|&i| [2 * i, 2 * i + 1])
+                        .filter(|&d| d < node_dofs),
+                );
+                let incidence =
+                    local::Incidence::new(bar_dofs(model, sets, true, true), n, node_dofs);
+                Some((incidence, seeds, rings))
+            }
+        };
+        let local = local.as_ref().map(|(i, s, r)| (i, &s[..], *r));
         let problems: Vec<(bool, bool, Vec<f64>)> = match networks {
             MapNetworks::Full => vec![(true, true, full_target.clone())],
             // the vertex network first: what it cannot carry goes to the nodal
@@ -342,23 +430,24 @@ impl EquilibriumMap {
         let mut presolved = std::collections::VecDeque::new();
         if networks == MapNetworks::Split {
             debug_assert!(matches!(problems[..], [(false, true, _), (true, false, _)]));
-            let vertex_cols = columns(model, sets, u, false, true)?;
-            let nodal_cols = columns(model, sets, u, true, false)?;
             let [_, vertex_gram, nodal_gram] = &mut *grams;
             let storage = &mut self.storage;
             let mut spare = FactorStorage::default();
-            let solve = |cols: &[columns::Column],
+            let model = &*model;
+            let solve = |nodal: bool,
                          target: &[f64],
                          gram: &mut Option<OrderingState>,
                          storage: &mut FactorStorage| {
-                (!cols.is_empty()).then(|| solve_forces(cols, target, variant, gram, storage))
+                local::solve_scoped(
+                    local, model, sets, u, nodal, !nodal, target, variant, gram, storage,
+                )
             };
-            let (vertex_forces, nodal_forces) = rayon::join(
-                || solve(&vertex_cols, &problems[0].2, vertex_gram, storage),
-                || solve(&nodal_cols, &problems[1].2, nodal_gram, &mut spare),
+            let (vertex_solved, nodal_solved) = rayon::join(
+                || solve(false, &problems[0].2, vertex_gram, storage),
+                || solve(true, &problems[1].2, nodal_gram, &mut spare),
             );
-            presolved.push_back((vertex_cols, vertex_forces));
-            presolved.push_back((nodal_cols, nodal_forces));
+            presolved.push_back(vertex_solved?);
+            presolved.push_back(nodal_solved?);
         }
         let mut problems = std::collections::VecDeque::from(problems);
         let mut correction = false;
@@ -366,22 +455,32 @@ impl EquilibriumMap {
             if let (true, false, Some(extra), true) = (nodal, vertex, &unmatched, balanced) {
                 target.iter_mut().zip(extra).for_each(|(t, e)| *t += e);
             }
-            let (cols, solved) = match presolved.pop_front() {
-                Some(done) => done,
-                None => (columns(model, sets, u, nodal, vertex)?, None),
+            let kind = match (nodal, vertex) {
+                (true, true) => 0,
+                (false, true) => 1,
+                _ => 2,
             };
-            if !cols.is_empty() {
-                let kind = match (nodal, vertex) {
-                    (true, true) => 0,
-                    (false, true) => 1,
-                    _ => 2,
-                };
-                let forces = match solved {
-                    Some(forces) => forces?,
-                    None => {
-                        solve_forces(&cols, &target, variant, &mut grams[kind], &mut self.storage)?
-                    }
-                };
+            let solved = match presolved.pop_front() {
+                Some(done) => done,
+                None => local::solve_scoped(
+                    local,
+                    model,
+                    sets,
+                    u,
+                    nodal,
+                    vertex,
+                    &target,
+                    variant,
+                    &mut grams[kind],
+                    &mut self.storage,
+                )?,
+            };
+            if let Some(forces) = solved.forces {
+                let cols = solved.cols;
+                if !correction {
+                    report.held += solved.held;
+                    report.rings = report.rings.max(solved.rings);
+                }
                 if !correction {
                     report.feasible &= forces.consistent;
                     report.bars += cols.len();
@@ -472,7 +571,7 @@ mod tests {
         let mut tissue = Tissue::new(points, scene.spec.clone()).unwrap();
         let model = tissue.build_model().unwrap();
         let u = tissue.initial_state();
-        let cols = columns(&model, &tissue.sets, &u, true, true).unwrap();
+        let cols = columns(&model, &tissue.sets, &u, true, true, &|_, _| true).unwrap();
         assert!(
             cols.iter().any(|c| c.rows.len() == 8),
             "vertex bars over 4 nodes"
@@ -546,7 +645,8 @@ mod tests {
                 variant,
             )
             .unwrap();
-            let cols = columns(&r.model, &r.tissue.sets, &r.state, true, true).unwrap();
+            let cols =
+                columns(&r.model, &r.tissue.sets, &r.state, true, true, &|_, _| true).unwrap();
             let rests: Vec<f64> = cols
                 .iter()
                 .map(|c| c.law.committed_rest().unwrap())
@@ -644,7 +744,8 @@ mod tests {
             if kept {
                 assert_eq!(state.inherited, shear > 0.3);
             }
-            let cols = columns(&r.model, &r.tissue.sets, &r.state, true, true).unwrap();
+            let cols =
+                columns(&r.model, &r.tissue.sets, &r.state, true, true, &|_, _| true).unwrap();
             rests.push(
                 cols.iter()
                     .map(|c| c.law.committed_rest().unwrap())

@@ -418,6 +418,7 @@ impl File {
                     Some(Remodel {
                         policy: RestPolicy::Refresh,
                         map: None,
+                        ..
                     }),
                 ) => true,
                 (Some(r), _) => {
@@ -433,7 +434,12 @@ impl File {
                 let nz = cx.count("geometry.grid_z", v, 1)?;
                 let policy = match (&self.remodel, &remodel) {
                     (None, _) => None,
-                    (Some(_), Some(Remodel { policy, map: None })) => Some(*policy),
+                    (
+                        Some(_),
+                        Some(Remodel {
+                            policy, map: None, ..
+                        }),
+                    ) => Some(*policy),
                     (Some(r), _) => {
                         return Err(cx.at(
                             "remodel.map",

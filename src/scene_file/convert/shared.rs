@@ -70,6 +70,7 @@ impl RemodelRaw {
         Ok(Remodel {
             policy: cx.choice("remodel.policy", &self.policy, POLICIES)?,
             map,
+            scope: Default::default(),
         })
     }
 }
