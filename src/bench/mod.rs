@@ -18,6 +18,8 @@
 //!   in the `monolayer` binary, not in the library);
 //! * [`equilibrium`] — time to equilibrium of a pre-stressed vertex model,
 //!   Newton against argmin's L-BFGS in the same child process;
+//! * `local_map` — `--local-map`: the local Equilibrium-Preserving Map
+//!   against the global one, 10³ to 10⁵ cells;
 //! * `hard_cases` — `--hard`: Newton's hard cases (a sheared Mikado
 //!   network, a hanging sheet, S5 on tilted planes), the line search
 //!   against the trust region.
@@ -32,6 +34,7 @@ pub mod driver;
 pub mod elements;
 pub mod equilibrium;
 mod hard_cases;
+mod local_map;
 pub mod scaling;
 mod scaling_report;
 pub mod scenes;
@@ -47,6 +50,7 @@ use three_d::section_3d;
 
 pub use elements::*;
 pub use hard_cases::hard_report;
+pub use local_map::local_map_report;
 
 use monolayer::output::plot_series;
 use monolayer::scenes::wound::WoundHealing;

@@ -288,6 +288,12 @@ enum Command {
         /// against the trust region (--quick: 10³ bars and 20×20 only).
         #[arg(long, conflicts_with_all = ["table", "out", "equilibrium"])]
         hard: bool,
+        /// Only the local Equilibrium-Preserving Map against the global
+        /// one on S5 remodelled: bar-force differences and times at 1–4
+        /// rings, and the remodelling step against a Newton iteration, at
+        /// 10³, 10⁴ and 10⁵ cells (--quick: 10³ and 10⁴).
+        #[arg(long, conflicts_with_all = ["table", "out", "equilibrium", "hard"])]
+        local_map: bool,
         /// Internal: solve one size of the time-to-equilibrium table in
         /// this process and print it as JSON.
         #[arg(long, hide = true)]
@@ -421,6 +427,7 @@ pub(crate) fn main() -> ExitCode {
             equilibrium,
             table,
             hard,
+            local_map,
             equilibrium_size,
             newton_only,
         } => match (scaling_size, equilibrium_size) {
@@ -435,6 +442,7 @@ pub(crate) fn main() -> ExitCode {
             }
             (None, None) if table => print_quietly(&crate::bench::table_report(quick)),
             (None, None) if hard => print_quietly(&crate::bench::hard_report(quick)),
+            (None, None) if local_map => print_quietly(&crate::bench::local_map_report(quick)),
             (None, None) => bench(quick, million, out),
         },
         Command::Validate {

@@ -9,6 +9,6 @@ mod transfer;
 
 pub use epm::{
     Criterion, EquilibriumMap, MapNetworks, MapReport, MapScope, MapTargets, MapVariant, Prior,
-    Regularisation, changed_nodes, map_rest_lengths,
+    Regularisation, bar_forces, changed_nodes, map_rest_lengths,
 };
 pub use transfer::{Remeshed, RestPolicy, rebuild, remesh, remesh_onto};

@@ -104,6 +104,8 @@ pub(super) struct RemodelRaw {
     pub(super) regularisation: Option<S>,
     pub(super) discrepancy: Option<F>,
     pub(super) prior: Option<S>,
+    pub(super) map_scope: Option<S>,
+    pub(super) map_rings: Option<I>,
 }
 
 #[derive(Deserialize)]

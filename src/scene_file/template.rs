@@ -9,7 +9,7 @@ use super::convert::{
 };
 use super::keys::{Key, find, keys};
 use crate::pipeline::Remodel;
-use crate::remodel::{Criterion, MapVariant, Prior, Regularisation, RestPolicy};
+use crate::remodel::{Criterion, MapScope, MapVariant, Prior, Regularisation, RestPolicy};
 use crate::scenes::Scene;
 use crate::scenes::kind::TemplateWriter;
 use crate::solver::{Armijo, ForceScale, NewtonOptions};
@@ -245,6 +245,11 @@ impl TemplateWriter for Writer {
                 let quoted = format!("\"{}\"", name_of(PRIORS, &prior));
                 self.line("prior", quoted, prior == Prior::Forces);
             }
+        }
+        // a global map (the default) writes no key
+        if let MapScope::Local { rings } = r.scope {
+            self.string("map_scope", "local");
+            self.int("map_rings", rings);
         }
     }
 

@@ -225,6 +225,16 @@ pub fn map_rest_lengths(
     EquilibriumMap::default().map(sets, model, u, targets, networks, variant)
 }
 
+/// The static force `k(l/L − 1)/L` of every bar of the first nodal and
+/// vertex branches at the state `u`, nodal bars first — what two maps of
+/// the same input are compared by (`monolayer bench --local-map`).
+pub fn bar_forces(sets: &TissueSets, model: &Model, u: &[f64]) -> Result<Vec<f64>, MapError> {
+    Ok(columns::columns(model, sets, u, true, true, &|_, _| true)?
+        .iter()
+        .map(|c| c.law.static_tension(c.length).unwrap_or(0.0))
+        .collect())
+}
+
 /// The map for a run that remodels again and again: each mapping problem
 /// (full, nodal network, vertex network) keeps the ordering of its last
 /// Gram analysis, and the next map of that kind inherits it

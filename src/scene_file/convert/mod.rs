@@ -7,7 +7,7 @@ use super::context::Context;
 use super::raw::{BranchRaw, File};
 use super::{MAX_CUTS_LIMIT, SceneFileError};
 use crate::pipeline::Remodel;
-use crate::remodel::{Criterion, MapNetworks, MapVariant, Prior, RestPolicy};
+use crate::remodel::{Criterion, MapNetworks, MapScope, MapVariant, Prior, RestPolicy};
 use crate::scenes::aggregate::AggregateExtension;
 use crate::scenes::extension::Extension;
 use crate::scenes::stretch::{DEFAULT_MAX_CUTS, MAX_GRID_NODES, Stretch, Surface};
@@ -68,6 +68,11 @@ pub(super) const MAPS: &[(&str, Map)] = &[
         Some((MapNetworks::Split, MapVariant::Source)),
     ),
 ];
+
+/// `remodel.map_scope`: every bar, or those around the changes (their
+/// rings `remodel.map_rings`).
+pub(super) const SCOPES: &[(&str, MapScope)] =
+    &[("global", MapScope::Global), ("local", MapScope::LOCAL)];
 
 /// `remodel.regularisation`: none, or the criterion (the discrepancy
 /// principle's factor is `remodel.discrepancy`).

@@ -3,10 +3,10 @@
 //! — apart from the conversion of the file as a whole.
 
 use super::{
-    CRITERIA, DEFAULT_DISCREPANCY, LAWS, LawName, MAPS, POLICIES, PRIORS, REGULARISATIONS,
+    CRITERIA, DEFAULT_DISCREPANCY, LAWS, LawName, MAPS, POLICIES, PRIORS, REGULARISATIONS, SCOPES,
 };
 use crate::pipeline::Remodel;
-use crate::remodel::{Criterion, MapVariant, Prior, Regularisation};
+use crate::remodel::{Criterion, MapScope, MapVariant, Prior, Regularisation};
 use crate::scene_file::SceneFileError;
 use crate::scene_file::context::Context;
 use crate::scene_file::raw::{BranchRaw, F, NewtonRaw, RemodelRaw};
@@ -67,10 +67,34 @@ impl RemodelRaw {
                 }
             }
         }
+        let scope = match &self.map_scope {
+            Some(v) => cx.choice("remodel.map_scope", v, SCOPES)?,
+            None => MapScope::Global,
+        };
+        let scope = match (scope, &self.map_rings) {
+            (MapScope::Local { .. }, Some(v)) => MapScope::Local {
+                rings: cx.count("remodel.map_rings", v, 1)?,
+            },
+            (MapScope::Global, Some(v)) => {
+                return Err(cx.at(
+                    "remodel.map_rings",
+                    v,
+                    "applies with map_scope = \"local\" only",
+                ));
+            }
+            (scope, None) => scope,
+        };
+        if let (Some(v), MapScope::Local { .. }, None) = (&self.map_scope, scope, map) {
+            return Err(cx.at(
+                "remodel.map_scope",
+                v,
+                "a local map needs a map: set remodel.map (full, split, …) or leave map_scope out",
+            ));
+        }
         Ok(Remodel {
             policy: cx.choice("remodel.policy", &self.policy, POLICIES)?,
             map,
-            scope: Default::default(),
+            scope,
         })
     }
 }
