@@ -211,3 +211,52 @@ fn s7_local_map_matches_the_global_one() {
     run_wound_with_hooks(&scene, &mut compare, &mut ()).unwrap();
     compare.check("s7, 900 cells", 10);
 }
+
+/// The scene-file keys: `remodel.map_scope = "local"` with its rings runs
+/// the local map through the pipeline (S5 remodelled at 81 cells: every
+/// remodelled step's map error at most 1e-8, some bars held); a misplaced
+/// or out-of-range key is an error naming it.
+#[test]
+fn the_scene_file_runs_the_local_map() {
+    use monolayer::run::builtin_with;
+    use monolayer::scene_file::Override;
+    use monolayer::scenes::Scene;
+    let set = |args: &[&str]| {
+        let overrides: Vec<Override> = args.iter().map(|a| Override::parse(a).unwrap()).collect();
+        builtin_with("s5-remodel", &overrides)
+    };
+    let Ok(Scene::Stretch(scene)) = set(&["remodel.map_scope=local", "remodel.map_rings=3"]) else {
+        panic!("s5-remodel with a local map");
+    };
+    assert_eq!(
+        scene.remodel.as_ref().map(|r| r.scope),
+        Some(MapScope::Local { rings: 3 })
+    );
+    let run = monolayer::scenes::stretch::run_stretch(&scene).unwrap();
+    let maps: Vec<&MapReport> = run.steps.iter().filter_map(|s| s.map.as_ref()).collect();
+    assert!(maps.len() >= 5, "{} maps", maps.len());
+    for m in &maps {
+        assert!(m.error_after <= 1e-8, "{m:?}");
+    }
+    assert!(maps.iter().any(|m| m.held > 0), "no bar held");
+    // the default scope is global, the default rings MapScope::DEFAULT_RINGS
+    let Ok(Scene::Stretch(plain)) = set(&["remodel.map_scope=local"]) else {
+        panic!("s5-remodel with a local map");
+    };
+    assert_eq!(plain.remodel.unwrap().scope, MapScope::LOCAL);
+    for (args, key) in [
+        (&["remodel.map_rings=2"][..], "map_rings"),
+        (
+            &["remodel.map_scope=local", "remodel.map_rings=0"][..],
+            "map_rings",
+        ),
+        (&["remodel.map_scope=nearby"][..], "map_scope"),
+        (
+            &["remodel.map_scope=local", "remodel.map=none"][..],
+            "map_scope",
+        ),
+    ] {
+        let e = set(args).map(|_| ()).unwrap_err().to_string();
+        assert!(e.contains(key), "{args:?}: {e}");
+    }
+}

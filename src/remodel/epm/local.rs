@@ -44,10 +44,15 @@ pub enum MapScope {
 }
 
 impl MapScope {
-    /// The local map's rings when none are given: at 2 rings its bar
-    /// forces are within 1 % of the global map's and its equilibrium error
-    /// at the global map's on S5 and S7 remodelled (`monolayer bench
-    /// --local-map`).
+    /// The local map's rings when none are given. On the first
+    /// remodelled step of S5 remodelled at 10³, 10⁴ and 10⁵ cells
+    /// (`monolayer bench --local-map`, 2026-12-25) both maps match the
+    /// forces to round-off (relative error 2·10⁻¹⁵–2·10⁻¹⁴), and the bar
+    /// forces differ from the global map's by 0.27–0.57 % RMS, 6–12 % at
+    /// most, of the mean bar force (1 ring: 0.6–1.2 %, 23–41 %; 4 rings:
+    /// 0.12–0.25 %, 2–4 %); the map's time hardly grows with the rings
+    /// (at 10⁵ cells 0.35 s at 1 ring, 0.47 s at 2, 0.68 s at 4, against
+    /// 7.2 s for the global map on a loaded machine).
     pub const DEFAULT_RINGS: usize = 2;
 
     /// The local scope with [`MapScope::DEFAULT_RINGS`].
