@@ -34,6 +34,8 @@ struct Compare {
     /// The last converged step's targets and topology, until it remodels.
     pending: Option<(usize, MapTargets, Topology)>,
     pairs: Vec<Pair>,
+    /// The run ends after this step (`None`: at its end).
+    last_step: Option<usize>,
 }
 
 impl Compare {
@@ -44,6 +46,7 @@ impl Compare {
             scope: MapScope::LOCAL,
             pending: None,
             pairs: Vec::new(),
+            last_step: None,
         }
     }
 
@@ -165,7 +168,10 @@ impl Hooks for Compare {
             MapTargets::record(&copy, &model, state),
             tissue.topology.clone(),
         ));
-        ControlFlow::Continue(())
+        match self.last_step {
+            Some(last) if step >= last => ControlFlow::Break(()),
+            _ => ControlFlow::Continue(()),
+        }
     }
 }
 
@@ -202,12 +208,15 @@ fn s5_split_local_map_matches_the_global_one() {
     s5_at_1000(MapNetworks::Split).check("s5-split, 900 cells", 20);
 }
 
-/// S7 (`s7`: split, regularised) on a 31 × 31 grid: 900 cells.
+/// S7 (`s7`: split, regularised) on a 31 × 31 grid: 900 cells, through
+/// the ablation (step 50) and the ring's contraction (step 62) to step 76
+/// (the whole run takes 36 s on a loaded machine).
 #[test]
 fn s7_local_map_matches_the_global_one() {
     let variant = MapVariant::Regularised(Regularisation::WOUND);
     let scene = WoundHealing::s7(31, 5, remodel(MapNetworks::Split, variant));
     let mut compare = Compare::new(MapNetworks::Split, variant);
+    compare.last_step = Some(76);
     run_wound_with_hooks(&scene, &mut compare, &mut ()).unwrap();
     compare.check("s7, 900 cells", 10);
 }

@@ -334,14 +334,14 @@ pub(super) fn solve_scoped(
         // an imbalance that twice the rings no longer lower by PLATEAU is
         // what no bar can carry (the global map leaves it too)
         let left = |s: &Scoped| s.forces.as_ref().map_or(f64::INFINITY, |f| f.imbalance);
-        if let Some(before) = last.take() {
-            if left(&this) >= (1.0 - PLATEAU) * left(&before) {
-                return Ok(if left(&this) <= left(&before) {
-                    this
-                } else {
-                    before
-                });
-            }
+        if let Some(before) = last.take()
+            && left(&this) >= (1.0 - PLATEAU) * left(&before)
+        {
+            return Ok(if left(&this) <= left(&before) {
+                this
+            } else {
+                before
+            });
         }
         last = Some(this);
         rings *= 2;
