@@ -7,7 +7,7 @@ use super::context::Context;
 use super::raw::{BranchRaw, File};
 use super::{MAX_CUTS_LIMIT, SceneFileError};
 use crate::pipeline::Remodel;
-use crate::remodel::{Criterion, MapNetworks, MapVariant, Prior, RestPolicy};
+use crate::remodel::{Criterion, MapNetworks, MapScope, MapVariant, Prior, RestPolicy};
 use crate::scenes::aggregate::AggregateExtension;
 use crate::scenes::extension::Extension;
 use crate::scenes::stretch::{DEFAULT_MAX_CUTS, MAX_GRID_NODES, Stretch, Surface};
@@ -74,6 +74,11 @@ pub(super) const MAPS: &[(&str, Map)] = &[
         Some((MapNetworks::Split, MapVariant::Source)),
     ),
 ];
+
+/// `remodel.map_scope`: every bar, or those around the changes (their
+/// rings `remodel.map_rings`).
+pub(super) const SCOPES: &[(&str, MapScope)] =
+    &[("global", MapScope::Global), ("local", MapScope::LOCAL)];
 
 /// `remodel.regularisation`: none, or the criterion (the discrepancy
 /// principle's factor is `remodel.discrepancy`).
@@ -429,6 +434,7 @@ impl File {
                     Some(Remodel {
                         policy: RestPolicy::Refresh,
                         map: None,
+                        ..
                     }),
                 ) => true,
                 (Some(r), _) => {
@@ -444,7 +450,12 @@ impl File {
                 let nz = cx.count("geometry.grid_z", v, 1)?;
                 let policy = match (&self.remodel, &remodel) {
                     (None, _) => None,
-                    (Some(_), Some(Remodel { policy, map: None })) => Some(*policy),
+                    (
+                        Some(_),
+                        Some(Remodel {
+                            policy, map: None, ..
+                        }),
+                    ) => Some(*policy),
                     (Some(r), _) => {
                         return Err(cx.at(
                             "remodel.map",
