@@ -392,10 +392,14 @@ struct Unfiltered {
 /// closure of its exposed faces: with one exposed face, its opposite
 /// vertex must be interior; with two, no other tetrahedron may hold their
 /// common edge and the edge of the other two faces must be interior; with
-/// three, no other tetrahedron may hold their common vertex (which then
-/// becomes isolated); the last tetrahedron is never removed. So the kept
-/// complex is always a ball bounded by a closed 2-manifold (a sphere).
-/// Refused removals are retried after later removals around them.
+/// three, never (another tetrahedron at their common vertex makes a pinch;
+/// none would cut the vertex off); the last tetrahedron is never removed.
+/// Refused removals are retried after later removals around them. Where
+/// the rule would have cut a node off, the filter is run again with the
+/// node's best-shaped Delaunay tetrahedron (highest `q`) kept
+/// ([`Tetrahedra::attaching_count`] counts those). So the kept complex is
+/// always a ball bounded by a closed 2-manifold (a sphere), and every node
+/// is in a kept tetrahedron.
 #[derive(Clone, Debug)]
 pub struct Tetrahedra {
     n_nodes: usize,
@@ -408,6 +412,7 @@ pub struct Tetrahedra {
     isolated: Vec<bool>,
     removed: usize,
     blocked: usize,
+    attaching: usize,
     unfiltered: Arc<Unfiltered>,
 }
 
@@ -431,7 +436,7 @@ impl Tetrahedra {
             return Err(Delaunay3Error::InvalidTolerance { tol });
         }
         let (tets, nbrs) = delaunay_with_neighbours(points)?;
-        let outcome = filter::peel(points, &tets, &nbrs, tol, true);
+        let outcome = filter::filter(points, &tets, &nbrs, tol);
         let n_nodes = points.len();
         // the hull of the full tetrahedralisation, for the unchanged test
         let mut hull = Vec::new();
@@ -508,6 +513,7 @@ impl Tetrahedra {
             isolated,
             removed: outcome.removed,
             blocked: outcome.blocked,
+            attaching: outcome.attaching,
             unfiltered: Arc::new(unfiltered),
         })
     }
@@ -580,8 +586,9 @@ impl Tetrahedra {
             .collect()
     }
 
-    /// The nodes no kept tetrahedron touches (removed with a filtered
-    /// tetrahedron), ascending.
+    /// The nodes no kept tetrahedron touches, ascending: empty, since the
+    /// filter keeps the last tetrahedron at every node (type docs) and
+    /// every point is a vertex of the Delaunay tetrahedralisation.
     pub fn isolated_nodes(&self) -> Vec<u32> {
         (0u32..)
             .zip(&self.isolated)
@@ -599,6 +606,15 @@ impl Tetrahedra {
     /// then retried, counts each time).
     pub fn blocked_count(&self) -> usize {
         self.blocked
+    }
+
+    /// How many tetrahedra the filter kept to attach a node the quality
+    /// rule would have cut off (type docs): each such node's best-shaped
+    /// Delaunay tetrahedron (one per node, fewer when nodes share it). 0
+    /// on the undeformed perturbed lattices at [`DEFAULT_TOL_Q`]; S2 at
+    /// force 20 needs up to a few per step.
+    pub fn attaching_count(&self) -> usize {
+        self.attaching
     }
 
     /// Edges born and died from `self` to `newer`.
@@ -623,6 +639,6 @@ impl Tetrahedra {
             return false;
         }
         check::still_delaunay(points, &u.tets, &u.neighbours, &u.hull, &u.hull_adj)
-            && filter::peel(points, &u.tets, &u.neighbours, self.tol, true).keep == u.keep
+            && filter::filter(points, &u.tets, &u.neighbours, self.tol).keep == u.keep
     }
 }

@@ -18,13 +18,33 @@
 //!   boundary meet along `e`: a pinched edge), and `e'` must not be on
 //!   `∂K`;
 //! * `k = 3` (the exposed faces share vertex `v`): no other tetrahedron
-//!   may hold `v` (then `v` becomes an isolated node);
+//!   may hold `v` — and then removing `t` would cut `v` off (no bar would
+//!   hold it), so it is never removed (below);
 //! * `k = 4`: `t` is all that is left; it is kept, so the result is never
 //!   empty.
 //!
 //! Removals that fail the test are skipped (counted in
 //! [`PeelOutcome::blocked`]) and retried after any later removal around
-//! them. On perturbed lattices at the default tolerance the plain rule
+//! them.
+//!
+//! # No node cut off
+//!
+//! Only a `k = 3` removal can leave a node in no kept tetrahedron (with
+//! `k = 1` or `2` the kept face neighbours of `t` hold all four of its
+//! vertices), and [`peel`] never makes it. The tetrahedron left at such a
+//! node is whatever the lowest-quality-first order reached last, often a
+//! flat sliver (S2 at force 20: `q` from 0.0008 to 0.06) that holds the
+//! node by three nearly coplanar bars — a near-mechanism. So [`filter`]
+//! runs the peel again with, for every node the first run would have cut
+//! off, the best-shaped tetrahedron of its Delaunay star (highest `q`,
+//! ties by index) protected from removal, and repeats while a run cuts
+//! off a node without one (at most [`MAX_ROUNDS`] runs; a node cut off in
+//! the last keeps its sliver). Protection only refuses removals, so the
+//! result is still a 3-ball; one tetrahedron per node (fewer when nodes
+//! share their best one) is the fewest that attaches them. The tetrahedra
+//! kept so are counted in [`PeelOutcome::attaching`]. Where no node would
+//! be cut off (every undeformed perturbed lattice at the default
+//! tolerance), the first run is the outcome, unchanged. On perturbed lattices at the default tolerance the plain rule
 //! happens to give a ball too, but at lower tolerances or larger
 //! perturbations it often does not (the quality study in the docs counts
 //! it), while the guarded filter always does (checked by
@@ -111,6 +131,67 @@ pub(super) struct PeelOutcome {
     pub blocked: usize,
     /// The removed tetrahedra in the order of removal.
     pub order: Vec<u32>,
+    /// The nodes whose last tetrahedron the quality rule asked to remove
+    /// (a `k = 3` removal refused because it would cut the node off),
+    /// ascending, unique.
+    pub cut_off: Vec<u32>,
+    /// Tetrahedra kept to attach a node ([`filter`]): those protected as a
+    /// cut-off node's best-shaped one, plus one for each node of
+    /// [`Self::cut_off`] in the last run.
+    pub attaching: usize,
+}
+
+/// The most peels [`filter`] runs (module docs): the first, and one per
+/// round of protections.
+pub(super) const MAX_ROUNDS: usize = 4;
+
+/// The guarded peel (module docs) that never leaves a node outside every
+/// kept tetrahedron and attaches each node it would have cut off by its
+/// best-shaped tetrahedron: [`peel`] re-run with protections. Identical
+/// to `peel(…, true, &[])` where that cuts no node off.
+pub(super) fn filter(
+    points: &[[f64; 3]],
+    tets: &[[u32; 4]],
+    neighbours: &[[u32; 4]],
+    tol: f64,
+) -> PeelOutcome {
+    let mut out = peel(points, tets, neighbours, tol, true, &[]);
+    if out.cut_off.is_empty() {
+        return out;
+    }
+    let n_nodes = tets
+        .iter()
+        .flatten()
+        .map(|&v| v as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let stars = Csr::stars(n_nodes, tets);
+    let q_of = |t: u32| {
+        let p = |i: u32| points.get(i as usize).copied().unwrap_or([f64::NAN; 3]);
+        quality(tets[t as usize].map(p))
+    };
+    let mut protected = vec![false; tets.len()];
+    for _ in 1..MAX_ROUNDS {
+        if out.cut_off.is_empty() {
+            break;
+        }
+        for &v in &out.cut_off {
+            // the highest quality, the lowest index among equals
+            let best = stars.of(v).iter().copied().fold(None, |best, t| {
+                let q = q_of(t);
+                match best {
+                    Some((_, bq)) if bq >= q => best,
+                    _ => Some((t, q)),
+                }
+            });
+            if let Some((t, _)) = best {
+                protected[t as usize] = true;
+            }
+        }
+        out = peel(points, tets, neighbours, tol, true, &protected);
+    }
+    out.attaching = protected.iter().filter(|&&p| p).count() + out.cut_off.len();
+    out
 }
 
 /// A list per node (compressed rows: node `v`'s entries are
@@ -205,13 +286,18 @@ fn others(i: usize, j: usize) -> [usize; 2] {
 /// those with a face on the current boundary, quality below `tol`, and
 /// (with `guard`) whose removal keeps the complex a 3-ball (module docs).
 /// `neighbours[t][k]` is across the face opposite vertex `k`, `NO_TET` on
-/// the hull. Without `guard` it is the plain rule, for comparison.
+/// the hull. Without `guard` it is the plain rule, for comparison (it
+/// cuts nodes off). With it, a removal that would cut a node off is never
+/// made (the node goes to [`PeelOutcome::cut_off`]), and the tetrahedra
+/// marked in `protected` (which may be shorter than `tets`: the rest
+/// unmarked) are never removed.
 pub(super) fn peel(
     points: &[[f64; 3]],
     tets: &[[u32; 4]],
     neighbours: &[[u32; 4]],
     tol: f64,
     guard: bool,
+    protected: &[bool],
 ) -> PeelOutcome {
     let n_tets = tets.len();
     let mut keep = vec![true; n_tets];
@@ -240,6 +326,8 @@ pub(super) fn peel(
             removed: 0,
             blocked: 0,
             order: Vec::new(),
+            cut_off: Vec::new(),
+            attaching: 0,
         };
     }
     let n_nodes = tets
@@ -275,9 +363,10 @@ pub(super) fn peel(
     let mut order = Vec::new();
     // refused by the guard, waiting for a change around them
     let mut waiting = vec![false; n_tets];
+    let mut cut_off = Vec::new();
     while let Some(Reverse((_, t))) = heap.pop() {
         let ti = t as usize;
-        if !keep[ti] {
+        if !keep[ti] || (guard && protected.get(ti) == Some(&true)) {
             continue;
         }
         let tet = tets[ti];
@@ -312,9 +401,15 @@ pub(super) fn peel(
             }
             _ => {
                 // three exposed faces share the fourth vertex, which must be
-                // in no other tetrahedron
+                // in no other tetrahedron (else a pinch) — but then it would
+                // be cut off, so t is kept (module docs); the vertex's use
+                // never rises again, so neither case ever allows it
                 let m = 6 - exposed[0] - exposed[1] - exposed[2];
-                vertex_use.get(tet[m] as usize) == Some(&1)
+                if vertex_use.get(tet[m] as usize) == Some(&1) {
+                    cut_off.push(tet[m]);
+                    continue;
+                }
+                false
             }
         };
         if !removable {
@@ -352,10 +447,14 @@ pub(super) fn peel(
             }
         }
     }
+    cut_off.sort_unstable();
+    cut_off.dedup();
     PeelOutcome {
         keep,
         removed,
         blocked,
         order,
+        attaching: cut_off.len(),
+        cut_off,
     }
 }

@@ -691,6 +691,76 @@ fn filtered_complex_is_a_ball_even_for_aggressive_tolerances() {
 }
 
 #[test]
+fn the_filter_never_cuts_a_node_off() {
+    // aggressive tolerances peel deep enough that the guarded peel alone
+    // would leave nodes in no tetrahedron; the filter attaches each by
+    // the best-shaped tetrahedron of its Delaunay star and stays a ball
+    let mut inputs = vec![random_points(1000, 4), lattice(8, 8, 8, 0.3, 3)];
+    inputs.extend((0..4).map(|s| lattice(5, 5, 9, 0.25, s)));
+    let (mut cut, mut cases) = (0, 0);
+    for pts in &inputs {
+        let (tets, nbrs) = delaunay_with_neighbours(pts).unwrap();
+        let stars = super::filter::Csr::stars(pts.len(), &tets);
+        let q = |t: u32| tet_quality(tets[t as usize].map(|v| pts[v as usize]));
+        for tol in [0.5, 0.8, 1.0] {
+            let first = super::filter::peel(pts, &tets, &nbrs, tol, true, &[]);
+            let topo = Tetrahedra::build(pts, tol).unwrap();
+            assert!(topo.isolated_nodes().is_empty(), "tol {tol}");
+            check_delaunay(pts, topo.tetrahedra()).unwrap();
+            assert_eq!(
+                topo.removed_count() + topo.tetrahedra().len(),
+                topo.unfiltered().len()
+            );
+            if first.cut_off.is_empty() {
+                assert_eq!(topo.attaching_count(), 0);
+                continue;
+            }
+            cases += 1;
+            cut += first.cut_off.len();
+            let mut best_tets = Vec::new();
+            for &v in &first.cut_off {
+                let star = stars.of(v);
+                let best = star
+                    .iter()
+                    .copied()
+                    .max_by(|&a, &b| q(a).total_cmp(&q(b)).then(b.cmp(&a)))
+                    .unwrap();
+                // kept, and no tetrahedron at v is better shaped
+                assert!(
+                    topo.tetrahedra()
+                        .binary_search(&tets[best as usize])
+                        .is_ok()
+                );
+                assert!(star.iter().all(|&t| q(t) <= q(best)));
+                best_tets.push(best);
+            }
+            best_tets.sort_unstable();
+            best_tets.dedup();
+            // one per node at most, and each of them counted
+            assert!(topo.attaching_count() >= best_tets.len());
+            assert!(topo.attaching_count() <= pts.len());
+        }
+    }
+    eprintln!("{cut} nodes the guarded peel alone cuts off, in {cases} of 18 cases");
+    assert!(cases >= 3 && cut >= 10, "{cases} cases, {cut} nodes");
+}
+
+#[test]
+fn the_filter_is_the_plain_guarded_peel_where_no_node_is_cut_off() {
+    // the default tolerance on perturbed lattices: identical outcomes
+    for seed in 0..10 {
+        let pts = lattice(5, 5, 9, 0.1, seed);
+        let (tets, nbrs) = delaunay_with_neighbours(&pts).unwrap();
+        let first = super::filter::peel(&pts, &tets, &nbrs, DEFAULT_TOL_Q, true, &[]);
+        assert!(first.cut_off.is_empty());
+        assert_eq!(
+            super::filter::filter(&pts, &tets, &nbrs, DEFAULT_TOL_Q),
+            first
+        );
+    }
+}
+
+#[test]
 fn the_guard_matters() {
     // without the guard the plain rule can pinch the complex; count how
     // often over random and perturbed inputs, with the tolerance high
@@ -700,7 +770,7 @@ fn the_guard_matters() {
     for seed in 0..20 {
         for pts in [random_points(300, seed), lattice(5, 5, 9, 0.25, seed)] {
             let (tets, nbrs) = delaunay_with_neighbours(&pts).unwrap();
-            let plain = super::filter::peel(&pts, &tets, &nbrs, 0.6, false);
+            let plain = super::filter::peel(&pts, &tets, &nbrs, 0.6, false, &[]);
             let kept: Vec<[u32; 4]> = tets
                 .iter()
                 .zip(&plain.keep)
@@ -710,7 +780,7 @@ fn the_guard_matters() {
             if check_ball(&kept).is_err() {
                 pinched += 1;
             }
-            let guarded = super::filter::peel(&pts, &tets, &nbrs, 0.6, true);
+            let guarded = super::filter::peel(&pts, &tets, &nbrs, 0.6, true, &[]);
             blocked += guarded.blocked;
             let kept: Vec<[u32; 4]> = tets
                 .iter()
@@ -842,7 +912,7 @@ fn quality_study() {
                 qs[class].push(q);
             }
             for (r, &tol) in tols.iter().enumerate() {
-                let out = super::filter::peel(&pts, &tets, &nbrs, tol, true);
+                let out = super::filter::filter(&pts, &tets, &nbrs, tol);
                 let removed_proper = (0..tets.len())
                     .filter(|&t| !out.keep[t] && !sliver[t])
                     .count();
@@ -893,7 +963,7 @@ fn quality_study() {
                 row[4] += isolated;
                 row[5] += out.blocked;
                 row[6] += usize::from(!ball);
-                let plain = super::filter::peel(&pts, &tets, &nbrs, tol, false);
+                let plain = super::filter::peel(&pts, &tets, &nbrs, tol, false, &[]);
                 let kept_plain: Vec<[u32; 4]> = tets
                     .iter()
                     .zip(&plain.keep)
