@@ -156,6 +156,11 @@ pub const COLUMN_DOCS: &[(&str, &str, &str)] = &[
     ),
     ("bars", "—", "3D aggregates: the bars after the step"),
     (
+        "attaching_tets",
+        "—",
+        "3D aggregates: tetrahedra of the step's tetrahedralisation the sliver filter kept to attach a node it would have cut off (each such node's best-shaped Delaunay tetrahedron)",
+    ),
+    (
         "map_error_before",
         "—",
         "the Equilibrium-Preserving Map's relative force error `‖g − r‖ / max(‖r‖, 1)` on the new topology before mapping (empty: no map ran)",
@@ -205,6 +210,7 @@ pub(super) const COUNT_COLUMNS: &[&str] = &[
     "nodal_born_transversal",
     "cuts",
     "bars",
+    "attaching_tets",
     "inverted_triangles",
     "nonpositive_cells",
 ];
@@ -421,6 +427,7 @@ impl SeriesRow for AggregateStep {
         "reaction",
         "nodal_events",
         "bars",
+        "attaching_tets",
         "newton_iterations",
         "factorizations",
     ];
@@ -434,6 +441,7 @@ impl SeriesRow for AggregateStep {
             self.reaction,
             self.events as f64,
             self.bars as f64,
+            self.attaching as f64,
             self.iterations as f64,
             self.factorizations as f64,
         ]

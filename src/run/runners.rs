@@ -400,6 +400,10 @@ pub(super) fn run_aggregate_scene(
             output::DEFAULT_PLOT_SIZE,
         )
     })?;
+    let compared = match scene.remodel {
+        Some(_) => frozen_against_dynamic(name, scene, &run.steps, out, formats)?,
+        None => Vec::new(),
+    };
     let summary = RunSummary {
         scene: name.to_string(),
         steps: run.steps.len(),
@@ -425,8 +429,47 @@ pub(super) fn run_aggregate_scene(
                 .iter()
                 .flat_map(|s| formats.files(s)),
         )
+        .chain(compared)
         .collect(),
     };
     write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
     Ok(summary)
+}
+
+/// The remodelled aggregate's displacement curve against that of the same
+/// scene on a frozen topology (run here), as the source's Fig. 4.2:
+/// `frozen_dynamic.png`, the legend giving the final ratio; its files.
+fn frozen_against_dynamic(
+    name: &str,
+    scene: &AggregateExtension,
+    steps: &[crate::scenes::aggregate::AggregateStep],
+    out: &Path,
+    formats: crate::output::ImageFormats,
+) -> Result<Vec<String>, RunError> {
+    let frozen = crate::scenes::aggregate::run_aggregate(&scene.frozen())?;
+    let curve = |s: &[crate::scenes::aggregate::AggregateStep]| {
+        s.iter()
+            .map(|s| (s.force, s.displacement))
+            .collect::<Vec<_>>()
+    };
+    let (dynamic, frozen) = (curve(steps), curve(&frozen.steps));
+    let ratio = crate::scenes::aggregate::final_ratio(&dynamic, &frozen);
+    let label = match ratio {
+        Some(r) => format!("Delaunay-updated (final: {r:.3} × frozen)"),
+        None => "Delaunay-updated".to_string(),
+    };
+    draw_pictures(out, "frozen_dynamic", formats, |path| {
+        output::plot_series(
+            path,
+            &format!("Scene {name}: displacement vs force, frozen vs Delaunay-updated (Fig. 4.2)"),
+            "total end force (E/ℓ)",
+            "mean x displacement of the loaded face (ℓ)",
+            &[
+                ("frozen", frozen.clone()),
+                (label.as_str(), dynamic.clone()),
+            ],
+            output::DEFAULT_PLOT_SIZE,
+        )
+    })?;
+    Ok(formats.files("frozen_dynamic"))
 }

@@ -57,6 +57,15 @@ impl AggregateExtension {
         }
     }
 
+    /// The same scene on a frozen topology: the reference of the source's
+    /// Fig. 4.2 for a remodelled one.
+    pub fn frozen(&self) -> Self {
+        Self {
+            remodel: None,
+            ..self.clone()
+        }
+    }
+
     /// Checks the parameters the aggregate does not.
     pub fn validate(&self) -> Result<(), SceneError> {
         let bad = |name, value: f64, why| Err(SceneError::Parameter { name, value, why });
@@ -103,6 +112,12 @@ pub struct AggregateStep {
     pub events: usize,
     /// Bars after the step.
     pub bars: usize,
+    /// Tetrahedra of the complex the step was solved on that the hull
+    /// filter kept to attach a node its quality rule would have cut off
+    /// (each such node's best-shaped Delaunay tetrahedron:
+    /// [`Tetrahedra::attaching_count`](crate::topology::tetra::Tetrahedra::attaching_count)).
+    #[serde(default)]
+    pub attaching: usize,
     /// Newton iterations of the step.
     pub iterations: usize,
     /// Numeric factorisations Newton attempted in the step
@@ -237,6 +252,7 @@ impl Protocol for AggregateProtocol<'_> {
             reaction: reactions.sum(&self.clamped, 0),
             events: 0,
             bars: sim.tissue.tetrahedra.edges().len(),
+            attaching: sim.tissue.tetrahedra.attaching_count(),
             iterations: solved.iterations,
             factorizations: solved.factorizations,
         }
@@ -245,6 +261,18 @@ impl Protocol for AggregateProtocol<'_> {
     fn remodelled(&self, record: &mut AggregateStep, r: &Remodelling) {
         record.events = r.nodal_events;
     }
+}
+
+/// The final displacement of a remodelled run over that of the frozen run
+/// of the same ramp (curves of `(force, displacement)` points, as the
+/// source's Fig. 4.2 compares them): `None` when either is empty, their
+/// final forces differ (a run stopped early) or the frozen displacement
+/// is 0.
+pub fn final_ratio(dynamic: &[(f64, f64)], frozen: &[(f64, f64)]) -> Option<f64> {
+    let (&(fd, d), &(ff, f)) = (dynamic.last()?, frozen.last()?);
+    (fd == ff && f != 0.0)
+        .then(|| d / f)
+        .filter(|r| r.is_finite())
 }
 
 /// A finished S2 run.
