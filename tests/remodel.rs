@@ -256,10 +256,12 @@ fn s1_frozen_is_linear_and_neighbour_changes_make_the_slope_jump() {
         .map(|(k, w)| (k, (w[1] - w[0]).abs()))
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .unwrap();
-    // d[k] is the increment into step k + 2; the topology changed after step k + 1 or k + 2
+    // d[k] is the increment into step k + 2, d[k + 1] into step k + 3; the
+    // topology changed after step k + 1 or k + 2, or inside step k + 3
+    // (events inside a step are recorded in it)
     let step = k + 2;
     assert!(
-        events.iter().any(|&e| e + 1 == step || e == step),
+        events.iter().any(|&e| e + 1 == step || e == step || e == step + 1),
         "largest slope jump at step {step}, events at {events:?}"
     );
     let (f_end, d_end) = (
@@ -306,15 +308,16 @@ fn s3_elastic_remodelling_caps_the_reaction_and_its_drops_follow_neighbour_chang
         let remodelled = events.iter().filter(|&&e| e > 0.0).count();
         assert!(run.steps.iter().all(|s| s.vertex_events == 0));
         let max = max_reaction(&run);
-        // ΔR of step n, against the events of the remodelling after step n − 1
-        // (the topology step n is solved on)
+        // ΔR of step n, against the events of the remodelling after step
+        // n − 1 (the topology step n starts on) and inside step n (recorded
+        // in it)
         let d: Vec<f64> = run
             .steps
             .windows(2)
             .map(|w| w[1].reaction - w[0].reaction)
             .collect();
-        let before = &events[..d.len()];
-        let r = pearson(&d, before);
+        let before: Vec<f64> = events.windows(2).map(|w| w[0] + w[1]).collect();
+        let r = pearson(&d, &before);
         let mean = d.iter().sum::<f64>() / d.len() as f64;
         let mut by_jump: Vec<usize> = (0..d.len()).collect();
         by_jump.sort_by(|&a, &b| (d[b] - mean).abs().total_cmp(&(d[a] - mean).abs()));
@@ -412,6 +415,9 @@ fn cells_born_by_remodelling_have_a_reference_area() {
         "tissue.vertex[0].k=1.0",
         "tissue.area_penalty=5.0",
         "tissue.area_transfer=keep-pressure",
+        // the source's update once per step: with the events inside the
+        // step, this tissue folds at step 8 and is refused (MODEL.md §12b.10)
+        "tissue.remodel_events=\"per-step\"",
         "newton.max_iterations=200",
         "loading.steps=20",
         "loading.stretch=0.1",
