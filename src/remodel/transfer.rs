@@ -1,12 +1,13 @@
 //! Re-triangulation between converged steps and the transfer of state to
 //! the new topology: surviving bars keep their law and history, relaxed
 //! vertices their ξ, cells their reference area; new bars get rest lengths
-//! by a policy.
+//! by a policy; new wound-edge vertices are placed on the wound's previous
+//! outline (the source's §6.1).
 
 use super::ltensor::LTensors;
 use crate::model::Model;
 use crate::tissue::planar_points;
-use crate::tissue::{AreaTransfer, Relaxed, Tissue, TissueError};
+use crate::tissue::{AreaTransfer, Relaxed, Tissue, TissueError, WoundEdgeMapping};
 use crate::topology::{Topology, TopologyDiff};
 use monolayer_elements::nalgebra::SVector;
 use std::collections::HashMap;
@@ -38,6 +39,9 @@ pub struct Remeshed<const D: usize = 2> {
     pub nodal_events: usize,
     /// Vertex bars born + died.
     pub vertex_events: usize,
+    /// How the relaxed wound-edge vertices of new triangles were placed on
+    /// the wound's previous outline (all zero without a wound).
+    pub wound_edge: WoundEdgeMapping,
 }
 
 /// A vertex bar's identity: its two triangles (sorted node triples), in order.
@@ -169,7 +173,11 @@ pub fn remesh_onto<const D: usize>(
 /// Carries the state of `old` (model `old_model`, converged state `u`) over
 /// to `tissue` — a new topology, or the same one with another spec (an
 /// ablation relaxing more vertices): node positions, ξ of surviving
-/// relaxed vertices (barycentre for new ones), every surviving bar's law
+/// relaxed vertices, new relaxed vertices on the wound edge placed on the
+/// wound's outline in `old` (when `old` has a wound and is not folded: no
+/// inverted nodal triangle, no cell of area ≤ 0; see
+/// [`Tissue::place_new_wound_edge_vertices`]), other new ones at the
+/// barycentre, every surviving bar's law
 /// and history (new bars by `policy`), ξ-penalties braking from the
 /// carried-over ξ, cells' reference areas by node.
 pub fn rebuild<const D: usize>(
@@ -184,14 +192,32 @@ pub fn rebuild<const D: usize>(
     // state: node positions; ξ of surviving relaxed vertices, barycentres otherwise
     let mut state = u[..old.dofs.dim() * n].to_vec();
     state.resize(tissue.dofs.len(), 1.0 / 3.0);
+    let mut new_vertices = Vec::new();
     for (t, tri) in tissue.topology.triangles().iter().enumerate() {
-        if let (Some(d), Some(k)) = (tissue.xi_dof[t], old.topology.find_triangle(*tri))
-            && let Some(dk) = old.xi_dof[k]
-        {
-            state[d] = u[dk];
-            state[d + 1] = u[dk + 1];
+        let Some(d) = tissue.xi_dof[t] else { continue };
+        match old.topology.find_triangle(*tri).and_then(|k| old.xi_dof[k]) {
+            Some(dk) => {
+                state[d] = u[dk];
+                state[d + 1] = u[dk + 1];
+            }
+            None => new_vertices.push(t),
         }
     }
+    // new wound-edge vertices on the outline the wound had, unless that
+    // state was folded: then the outline crosses itself and bounds no
+    // wound (S7 remodelled without this guard: s7-full's projected
+    // vertices from folded states end in 38 inverted triangles and Newton
+    // fails at step 86), and they start at the barycentre as before
+    let folded =
+        || old.inverted_triangles(u).unwrap_or(0) + old.nonpositive_cells(u).unwrap_or(0) > 0;
+    let outline = (!new_vertices.is_empty())
+        .then(|| old.wound_outline(u))
+        .flatten()
+        .filter(|_| !folded());
+    let wound_edge = match outline {
+        Some(outline) => tissue.place_new_wound_edge_vertices(&mut state, new_vertices, &outline),
+        None => WoundEdgeMapping::default(),
+    };
     let mut tissue = tissue;
     if tissue.spec.area_transfer == AreaTransfer::KeepPressure {
         keep_area_pressure(old, u, &mut tissue, &state);
@@ -216,6 +242,7 @@ pub fn rebuild<const D: usize>(
         diff,
         nodal_events,
         vertex_events,
+        wound_edge,
     })
 }
 
