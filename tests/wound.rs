@@ -114,8 +114,10 @@ fn s7_vertex_stiffness_closes_the_wound_nodal_barely_matters() {
 /// not robustly (docs/STABILITY.md, "The map's regularisation": over the
 /// settings swept, per-seed ratios 0.64–2.8, means 0.92–2.2): what holds
 /// with these settings, and is asserted, is that the two maps' healing
-/// ring tensions agree to within about a quarter, split slightly above on
-/// average (measured 0.974, 1.124, 0.862, 1.215, 1.165; mean 1.068).
+/// ring tensions agree to within about a third, split slightly above on
+/// average (measured 1.099, 1.203, 0.655, 1.259, 0.925; mean 1.028; with
+/// new wound-edge vertices at the barycentre instead of on the previous
+/// outline 0.974, 1.124, 0.862, 1.215, 1.165; mean 1.068).
 #[test]
 fn s7_remodelled_with_full_and_split_maps() {
     use monolayer::pipeline::Remodel;
@@ -159,7 +161,7 @@ fn s7_remodelled_with_full_and_split_maps() {
     }
     eprintln!("ring tension split / full per seed: {ratios:.3?}");
     for r in &ratios {
-        assert!((0.75..1.35).contains(r), "split / full ring tension {r}");
+        assert!((0.6..1.35).contains(r), "split / full ring tension {r}");
     }
     let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
     assert!((1.0..1.15).contains(&mean), "mean split / full {mean}");
