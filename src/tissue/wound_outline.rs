@@ -149,7 +149,8 @@ impl Barycentric {
             .iter()
             .map(|e| e.norm_squared())
             .fold(0.0, f64::max);
-        if !(m.determinant().abs() > 1e-12 * longest) {
+        let area = m.determinant().abs();
+        if area.is_nan() || area <= 1e-12 * longest {
             return None;
         }
         Some(Self {
@@ -283,5 +284,69 @@ impl<const D: usize> Tissue<D> {
             })
             .sum();
         sum / edges.len() as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit_triangle() -> Barycentric {
+        let corners = [
+            Point::new(0.0, 0.0),
+            Point::new(1.0, 0.0),
+            Point::new(0.0, 1.0),
+        ];
+        Barycentric::new(corners).unwrap()
+    }
+
+    fn outline(segments: &[[[f64; 2]; 2]]) -> WoundOutline {
+        WoundOutline {
+            segments: segments.iter().map(|s| s.map(Point::from)).collect(),
+        }
+    }
+
+    #[test]
+    fn a_crossing_outline_takes_its_point_nearest_the_barycentre() {
+        let t = unit_triangle();
+        let g = Point::new(1.0 / 3.0, 1.0 / 3.0);
+        let o = outline(&[[[0.5, -1.0], [0.5, 2.0]], [[0.5, 2.0], [3.0, 2.0]]]);
+        let p = o.nearest_within(&t, XI_MARGIN, g).unwrap();
+        assert!((p - Point::new(0.5, 1.0 / 3.0)).norm() < 1e-15, "{p}");
+        let [l1, l2, l3] = t.coordinates(p);
+        assert!(
+            (l1 - 1.0 / 6.0).abs() < 1e-15 && (l2 - 0.5).abs() < 1e-15,
+            "{l1} {l2}"
+        );
+        assert!((l3 - 1.0 / 3.0).abs() < 1e-15);
+        assert!(o.distance([p.x, p.y]) < 1e-15);
+        assert!((o.length() - 5.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn an_outline_through_the_margin_only_is_clamped() {
+        let t = unit_triangle();
+        let g = Point::new(1.0 / 3.0, 1.0 / 3.0);
+        // along the edge λ3 = 0.005 < XI_MARGIN: inside the triangle, not
+        // in the admissible region
+        let o = outline(&[[[-1.0, 0.005], [2.0, 0.005]]]);
+        assert!(o.nearest_within(&t, XI_MARGIN, g).is_none());
+        assert!(o.nearest_within(&t, 0.0, g).is_some());
+        // a miss: the outline's point nearest g, (2, 1/3), clamped to the
+        // admissible corner λ2 = 1 − 2 δ
+        let o = outline(&[[[2.0, 0.0], [2.0, 1.0]]]);
+        assert!(o.nearest_within(&t, XI_MARGIN, g).is_none());
+        let q = o.nearest(g).unwrap();
+        let p = t.clamp(q, XI_MARGIN);
+        let corner = Point::new(1.0 - 2.0 * XI_MARGIN, XI_MARGIN);
+        assert!((p - corner).norm() < 1e-15, "{p}");
+        assert!(
+            Barycentric::new([
+                Point::new(0.0, 0.0),
+                Point::new(1.0, 1.0),
+                Point::new(2.0, 2.0)
+            ])
+            .is_none()
+        );
     }
 }
