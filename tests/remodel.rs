@@ -261,7 +261,9 @@ fn s1_frozen_is_linear_and_neighbour_changes_make_the_slope_jump() {
     // (events inside a step are recorded in it)
     let step = k + 2;
     assert!(
-        events.iter().any(|&e| e + 1 == step || e == step || e == step + 1),
+        events
+            .iter()
+            .any(|&e| e + 1 == step || e == step || e == step + 1),
         "largest slope jump at step {step}, events at {events:?}"
     );
     let (f_end, d_end) = (

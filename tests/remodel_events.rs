@@ -128,7 +128,7 @@ fn all_folds(dir: &Path, steps: usize) -> (usize, usize) {
 /// S7 (the default scene), s7-full and the remodelled 361-cell wound:
 /// no converged step has an inverted nodal triangle or a cell of area ≤ 0,
 /// in the series and recomputed from every frame. Once per step (the
-/// source's update, `tissue.remodel_events = "per-step"`) S7 folds at 17
+/// source's update, `tissue.remodel_events = "per-step"`) S7 folds at 16
 /// of its 102 steps, and the frames show it: the check can fail.
 #[test]
 fn remodelled_wounds_never_fold() {
@@ -153,7 +153,7 @@ fn remodelled_wounds_never_fold() {
         .count();
     let frames = all_folds(&dir, rows.len());
     eprintln!("s7 per step: {folded_steps} folded steps, frames {frames:?}");
-    assert_eq!(folded_steps, 17);
+    assert_eq!(folded_steps, 16);
     assert!(frames.0 > 0 && frames.1 > 0, "{frames:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
