@@ -999,3 +999,22 @@ fn small_errors_name_their_source_in_plain_words() {
         );
     }
 }
+
+/// An extension or aggregate scene refuses a [newton] table (it solves
+/// with the scenes' own options, which the table would not change): the
+/// error names the table, where the options used to be ignored.
+#[test]
+fn a_force_scene_refuses_a_newton_table() {
+    for name in ["s1", "s2-remodel"] {
+        let text = monolayer::run::template(name).unwrap().unwrap();
+        assert!(monolayer::scene_file::parse(&text, name).is_ok());
+        let with = format!("{text}\n[newton]\nmax_iterations = 300\n");
+        let e = monolayer::scene_file::parse(&with, name)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("newton") && e.contains("[force] scene"),
+            "{name}: {e}"
+        );
+    }
+}

@@ -58,8 +58,13 @@ fn s4_keep_seeds_4_and_5_run_to_an_equilibrium() {
 /// (‖g‖ = 7.1e-6 after 200 iterations; with `k_D = 0`, step 28 or 37):
 /// its re-triangulations split the tissue in two pieces (nodes or patches
 /// sharing no triangle with the rest, held by nothing), and the run now
-/// keeps its topology at those 21 re-triangulations. Measured: 60 steps, 243 iterations, no cut,
-/// final reaction 2.255600.
+/// keeps its topology at those 21 re-triangulations. Measured once per
+/// step (the source's update, `RemodelEvents::PerStep`): 60 steps, 239
+/// iterations, no cut, no folded step, final reaction 2.255600. With the
+/// events inside the step (the default) the tissue is folded at the end of
+/// step 31 (36 nodal triangles inverted) and refused (MODEL.md §12b.10):
+/// the nearly floppy network reaches another branch after a change inside
+/// a step (docs/STABILITY.md).
 #[test]
 fn table_4_2_vertex_only_remodelled_cell_with_areas_runs_to_the_end() {
     use monolayer::pipeline::Remodel;
@@ -74,8 +79,22 @@ fn table_4_2_vertex_only_remodelled_cell_with_areas_runs_to_the_end() {
         scope: Default::default(),
     });
     scene.spec.area_transfer = AreaTransfer::KeepPressure;
+    let refused = run_stretch(&scene).err();
+    assert!(
+        matches!(
+            refused,
+            Some(monolayer::pipeline::SceneError::Inverted { .. })
+        ),
+        "{refused:?}"
+    );
+    scene.spec.remodel_events = monolayer::tissue::RemodelEvents::PerStep;
     let run = run_stretch(&scene).unwrap();
     assert_eq!(run.steps.len(), 60);
+    assert!(
+        run.steps
+            .iter()
+            .all(|s| s.inverted_triangles == Some(0) && s.nonpositive_cells == Some(0))
+    );
     let cuts: u32 = run.steps.iter().map(|s| s.cuts).sum();
     assert_eq!(cuts, 0);
     let reaction = run.steps.last().unwrap().reaction;

@@ -117,7 +117,10 @@ fn s7_vertex_stiffness_closes_the_wound_nodal_barely_matters() {
 /// ring tensions agree to within about a third, split slightly above on
 /// average (measured 1.099, 1.203, 0.655, 1.259, 0.925; mean 1.028; with
 /// new wound-edge vertices at the barycentre instead of on the previous
-/// outline 0.974, 1.124, 0.862, 1.215, 1.165; mean 1.068).
+/// outline 0.974, 1.124, 0.862, 1.215, 1.165; mean 1.068). Measured with
+/// the source's remodelling once per step: with the events inside the step
+/// (the default) seed 1's ratio is 1.95 and seed 3's split run fails at
+/// step 71 (Newton, 100 iterations; docs/STABILITY.md).
 #[test]
 fn s7_remodelled_with_full_and_split_maps() {
     use monolayer::pipeline::Remodel;
@@ -133,6 +136,7 @@ fn s7_remodelled_with_full_and_split_maps() {
             };
             let mut scene = WoundHealing::s7(10, 5, Some(remodel));
             scene.seed = seed;
+            scene.spec.remodel_events = monolayer::tissue::RemodelEvents::PerStep;
             let run = run(&scene);
             let label = format!("S7 {networks:?} map, seed {seed}");
             assert_recoil_then_closure(&run, &label);

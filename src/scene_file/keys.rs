@@ -62,7 +62,7 @@ pub const TABLES: &[(&str, &str)] = &[
     ("remodel", "optional; absent: a fixed topology"),
     (
         "newton",
-        "optional: the Newton solver of every step (defaults of `NewtonOptions::source()`)",
+        "optional, [loading] and [wound] scenes: the Newton solver of every step (defaults of `NewtonOptions::source()`; a [force] scene solves with `NewtonOptions::scenes()` and refuses the table)",
     ),
 ];
 

@@ -427,6 +427,17 @@ impl File {
                     "a [force] scene's bars carry its force: their stiffness must be > 0",
                 ));
             }
+            // extension scenes and aggregates solve with the scenes'
+            // Newton options; a [newton] table would be ignored
+            if self.newton.is_some() {
+                return Err(cx.error(
+                    "newton",
+                    cx.table_line("newton"),
+                    "a [force] scene (an extension or an aggregate) solves with its own Newton \
+                     options (50 iterations, the line search): remove the [newton] table or \
+                     --set newton.…",
+                ));
+            }
             let re = match (&self.remodel, &remodel) {
                 (None, _) => false,
                 (
