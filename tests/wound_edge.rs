@@ -163,10 +163,16 @@ impl Hooks for Hook<'_> {
 
 /// Runs the built-in scene `name` recording the outline at every step.
 fn record(name: &str) -> Record {
-    let Some(Scene::Wound(scene)) = builtin(name) else {
+    let Some(Scene::Wound(mut scene)) = builtin(name) else {
         panic!("{name} is a wound scene")
     };
     assert!(scene.remodel.is_some(), "{name} is remodelled");
+    // the hook compares a remodelling's new vertices with the outline of
+    // the last converged state the observer saw: the state remodelled only
+    // when the topology changes once after every step (inside a step, the
+    // state at an event is shown to no observer; the vertices are placed by
+    // the same transfer)
+    scene.spec.remodel_events = monolayer::tissue::RemodelEvents::PerStep;
     let record = RefCell::new(Record::default());
     let run = run_wound_with_hooks(&scene, &mut Hook(&record), &mut Observer(&record))
         .unwrap_or_else(|e| panic!("{name}: {e}"));
