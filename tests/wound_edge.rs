@@ -6,10 +6,13 @@
 //! folded one (an inverted nodal triangle or a cell of area ≤ 0, which
 //! item 2 of the issue removes) the outline crosses itself, bounds no
 //! wound, and the new vertices start at the barycentre. Measured on S7 remodelled (`monolayer run s7`) and
-//! its full-map variant, from inside the pipeline: the outline of every
-//! converged step ([`StepObserver::converged`], before the remodelling)
-//! against the tissue the remodelling hands back ([`Hooks::add_elements`],
-//! before the next solve).
+//! its full-map variant, from inside the pipeline: the outline of the
+//! state every remodelling starts from ([`Hooks::before_remodel`]: a
+//! step's end, or an event inside it) against the tissue the remodelling
+//! hands back ([`Hooks::add_elements`], before the next solve). Measured
+//! with the events inside the step: the largest jump over the motion
+//! around it is 0.155 (s7) and 0.103 (s7-full); with the new vertices at
+//! the barycentre 0.780 and 0.098.
 
 use monolayer::model::Model;
 use monolayer::pipeline::{HookError, Hooks, StepObserver};
@@ -99,6 +102,21 @@ impl StepObserver<WoundStep> for Observer<'_> {
 }
 
 impl Hooks for Hook<'_> {
+    /// The state a remodelling starts from (a step's end, or an event
+    /// inside it): the outline the new vertices must lie on.
+    fn before_remodel(&mut self, tissue: &Tissue, state: &[f64]) {
+        let mut r = self.0.borrow_mut();
+        if r.outline.is_none() {
+            // before the ablation: no wound
+            return;
+        }
+        r.outline = tissue.wound_outline(state);
+        r.folded = tissue.inverted_triangles(state).unwrap_or(0)
+            + tissue.nonpositive_cells(state).unwrap_or(0)
+            > 0;
+        r.relaxed = relaxed_triangles(tissue);
+    }
+
     fn add_elements(
         &mut self,
         tissue: &Tissue,
@@ -163,16 +181,11 @@ impl Hooks for Hook<'_> {
 
 /// Runs the built-in scene `name` recording the outline at every step.
 fn record(name: &str) -> Record {
-    let Some(Scene::Wound(mut scene)) = builtin(name) else {
+    let Some(Scene::Wound(scene)) = builtin(name) else {
         panic!("{name} is a wound scene")
     };
     assert!(scene.remodel.is_some(), "{name} is remodelled");
-    // the hook compares a remodelling's new vertices with the outline of
-    // the last converged state the observer saw: the state remodelled only
-    // when the topology changes once after every step (inside a step, the
-    // state at an event is shown to no observer; the vertices are placed by
-    // the same transfer)
-    scene.spec.remodel_events = monolayer::tissue::RemodelEvents::PerStep;
+
     let record = RefCell::new(Record::default());
     let run = run_wound_with_hooks(&scene, &mut Hook(&record), &mut Observer(&record))
         .unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -186,10 +199,15 @@ fn record(name: &str) -> Record {
 /// state lies on the previous outline to 1e-12 of the mean edge length,
 /// or — where the outline misses its triangle's admissible region (every
 /// barycentric coordinate ≥ the ξ bound's margin) — is clamped onto that
-/// region's boundary, at most 0.1 edge lengths off the outline. Measured:
-/// s7 4 changes from unfolded states (5 vertices on the outline, 4
-/// clamped, up to 0.077 off), s7-full 4 (7 on it, none clamped); the
-/// changes from folded states start their vertices at the barycentre.
+/// region's boundary, at most 0.1 edge lengths off the outline. The
+/// outline is the one at the state each remodelling starts from
+/// ([`Hooks::before_remodel`]: a step's end or an event inside it), and no
+/// remodelling starts from a folded state. Measured with the events inside
+/// the step: s7 5 changes (5 vertices on the outline, none clamped),
+/// s7-full 2 (2 on it); once per step (before the events inside the step)
+/// s7 had 4 changes from unfolded states (5 on the outline, 4 clamped, up
+/// to 0.077 off) and 14 from folded ones, which start their vertices at
+/// the barycentre.
 #[test]
 fn new_wound_edge_vertices_lie_on_the_previous_outline() {
     for name in ["s7", "s7-full"] {
@@ -207,7 +225,11 @@ fn new_wound_edge_vertices_lie_on_the_previous_outline() {
             folded.len(),
             folded.iter().map(|c| c.new_vertices).sum::<usize>(),
         );
-        assert!(unfolded.len() >= 3 && on >= 5, "{name}: {unfolded:?}");
+        assert!(unfolded.len() >= 2 && on >= 2, "{name}: {unfolded:?}");
+        assert!(
+            folded.is_empty(),
+            "{name}: remodelled from folded states: {folded:?}"
+        );
         for c in &unfolded {
             assert_eq!(c.on_outline + c.clamped, c.new_vertices, "{name}: {c:?}");
             assert!(

@@ -254,6 +254,16 @@ pub struct RemodelTimes {
 
 /// A user's extension of a scene whose body is `B`.
 pub trait Hooks<B = Tissue> {
+    /// The state a remodelling is about to start from: a converged,
+    /// committed state on the body's current topology — the end of a step,
+    /// or an event inside one ([`Body::topology_changes_at`]), which no
+    /// [`StepObserver`] sees. Called whether or not the topology then
+    /// changes; [`Hooks::add_elements`] follows when it does. Default:
+    /// nothing.
+    fn before_remodel(&mut self, tissue: &B, state: &[f64]) {
+        let _ = (tissue, state);
+    }
+
     /// Adds the user's element sets to `model`, the model the scene just
     /// built for `tissue` at the state `state` (at the start, after an
     /// ablation, after every remodelling): the sets follow every topology

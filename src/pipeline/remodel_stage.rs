@@ -19,6 +19,7 @@ pub(super) fn remodel_stage<P: Protocol + ?Sized, H: Hooks<P::Body> + ?Sized>(
     remodel: &<P::Body as Body>::Remodel,
     step: usize,
 ) -> Result<Option<Remodelling>, SceneError> {
+    hooks.before_remodel(&sim.tissue, &sim.state);
     let mut add = |tissue: &P::Body, state: &[f64], model: &mut Model| {
         hooks
             .add_elements(tissue, state, model)

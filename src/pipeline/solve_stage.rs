@@ -50,7 +50,7 @@ pub fn solve_step<P: Protocol + ?Sized>(
 }
 
 /// How many equilibria the load-step predictor keeps besides the step's
-/// start ([`System::predict_extrapolated`]): two, for a quadratic in the
+/// start ([`System::predict_extrapolated`](crate::system::System::predict_extrapolated)): two, for a quadratic in the
 /// grips' progress.
 pub const PREDICTOR_HISTORY: usize = 2;
 
