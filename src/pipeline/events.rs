@@ -8,10 +8,12 @@
 //! step is solved again to that fraction of its load and of `Δt`,
 //! committed, remodelled and mapped there, and the rest of the step is
 //! solved on the new topology — which may again meet an event. An event in
-//! the last [`EVENT_RESOLUTION`] of the step is left to the remodel stage
-//! after the step, as is everything once [`MAX_EVENTS_PER_STEP`] events
-//! have been taken. A step cut in halves by a failed solve remodels after
-//! it, as before.
+//! the last [`EVENT_RESOLUTION`] of the step is taken at that part's start.
+//! Once [`MAX_EVENTS_PER_STEP`] events have been taken, or when an event
+//! cannot be reached, the rest waits for the remodel stage after the step;
+//! a step whose end was found unchanged skips that stage (its check is
+//! the one made here). A step cut in halves by a failed solve remodels
+//! after it, as before.
 //!
 //! The event fraction is that of the straight path, not of the
 //! equilibrium path: the solve to it may stop short of the change (then
@@ -42,8 +44,11 @@ pub(super) struct StepEvents {
     pub remodellings: Vec<Remodelling>,
     /// Wall time of the solves to and after the events (s).
     pub solve_seconds: f64,
-    /// Wall time of the remodellings (s).
+    /// Wall time of the remodellings and of the checks for events (s).
     pub remodel_seconds: f64,
+    /// Whether the step's end was checked and keeps its topology: the
+    /// remodel stage after the step has nothing to do.
+    pub settled: bool,
 }
 
 /// The events of step `step` (time step `dt`) after its solve, from the
@@ -72,8 +77,13 @@ where
     let failed = |source: SolveError| SceneError::Solve { step, source };
     // the part of the step done (a fraction), and the state it ended at
     let (mut done, mut from) = (0.0, start.to_vec());
+    let newton = protocol.newton().clone();
     for _ in 0..MAX_EVENTS_PER_STEP {
-        if sim.tissue.topology_changes_at(&sim.state)? != Some(true) {
+        let t = Instant::now();
+        let changes = sim.tissue.topology_changes_at(&sim.state)?;
+        events.remodel_seconds += t.elapsed().as_secs_f64();
+        if changes != Some(true) {
+            events.settled = changes == Some(false);
             break;
         }
         let end = std::mem::take(&mut sim.state);
@@ -85,7 +95,6 @@ where
         sim.state = lerp(&from, &end, s);
         sim.system.set_time_step((at - done) * dt);
         let t = Instant::now();
-        let newton = protocol.newton().clone();
         protocol.load(step, time_at(at), sim);
         let mut asked = || hooks.cancelled(step);
         let reached = sim.tissue.solve(

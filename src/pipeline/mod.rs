@@ -258,8 +258,9 @@ pub trait Hooks<B = Tissue> {
     /// committed state on the body's current topology — the end of a step,
     /// or an event inside one ([`Body::topology_changes_at`]), which no
     /// [`StepObserver`] sees. Called whether or not the topology then
-    /// changes; [`Hooks::add_elements`] follows when it does. Default:
-    /// nothing.
+    /// changes (a step's end the search for events already found unchanged
+    /// is not tried again); [`Hooks::add_elements`] follows when it does.
+    /// Default: nothing.
     fn before_remodel(&mut self, tissue: &B, state: &[f64]) {
         let _ = (tissue, state);
     }
@@ -646,6 +647,7 @@ where
         solve_seconds += t.elapsed().as_secs_f64();
         // the topology events inside the step
         let mut remodelled: Option<Remodelling> = None;
+        let mut settled = false;
         if let Some(remodel) = protocol.remodel().filter(|_| solved.cuts == 0) {
             let events = events::remodel_inside_step(
                 protocol,
@@ -659,6 +661,7 @@ where
             )?;
             solve_seconds += events.solve_seconds;
             remodel_seconds += events.remodel_seconds;
+            settled = events.settled;
             for r in events.remodellings {
                 times.map_seconds += r.map_seconds;
                 times.rebuild_seconds += r.rebuild_seconds;
@@ -690,8 +693,8 @@ where
             rows.push(record);
             break;
         }
-        // 5. remodel
-        if let Some(remodel) = protocol.remodel() {
+        // 5. remodel (unless the events' check found the end unchanged)
+        if let Some(remodel) = protocol.remodel().filter(|_| !settled) {
             let t = Instant::now();
             if let Some(r) = remodel_stage(protocol, hooks, &mut sim, &remodel, step)? {
                 times.map_seconds += r.map_seconds;
