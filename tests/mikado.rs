@@ -101,17 +101,7 @@ fn inertia_matches_dense(system: &mut System, u: &[f64], zero: usize) -> Inertia
 /// eigenvalues say (below 3.3·10⁻¹², the next 2.4·10⁻²).
 #[test]
 fn a_floppy_mikado_network_ends_each_step_floppy_with_its_zero_modes_counted() {
-    let net = network(0.0);
-    let trust = NewtonOptions {
-        trust_region: Some(TrustRegion::default()),
-        ..NewtonOptions::default()
-    };
-    let (iterations, mut system, u) = shear(&net, &trust, 30);
-    println!("trust region: {iterations:?}");
-    assert!(system.energy(&u).abs() <= 1e-20, "{}", system.energy(&u));
-    let (line_search, _, _) = shear(&net, &NewtonOptions::default(), 30);
-    println!("line search: {line_search:?}");
-    inertia_matches_dense(&mut system, &u, 982);
+    sheared_stays_a_mechanism(0.0, 30, 982);
 }
 
 /// With bending κ = 10⁻³ the trust region ends each step in ≤ 30
@@ -121,7 +111,15 @@ fn a_floppy_mikado_network_ends_each_step_floppy_with_its_zero_modes_counted() {
 /// next at 2.8·10⁻⁶.
 #[test]
 fn a_mikado_network_with_bending_is_sheared_by_the_trust_region_in_thirty_iterations_a_step() {
-    let net = network(1e-3);
+    sheared_stays_a_mechanism(1e-3, 50, 110);
+}
+
+/// The network with bending `kappa` sheared by the trust region in ≤ 30
+/// iterations a step and by the line search in ≤ `line_search_limit`; the
+/// trust region's state a mechanism (energy ≤ 10⁻²⁰) with `zero_modes`
+/// zero modes, as the dense eigenvalues count them.
+fn sheared_stays_a_mechanism(kappa: f64, line_search_limit: usize, zero_modes: usize) {
+    let net = network(kappa);
     let trust = NewtonOptions {
         trust_region: Some(TrustRegion::default()),
         ..NewtonOptions::default()
@@ -129,9 +127,9 @@ fn a_mikado_network_with_bending_is_sheared_by_the_trust_region_in_thirty_iterat
     let (iterations, mut system, u) = shear(&net, &trust, 30);
     println!("trust region: {iterations:?}");
     assert!(system.energy(&u).abs() <= 1e-20, "{}", system.energy(&u));
-    let (line_search, _, _) = shear(&net, &NewtonOptions::default(), 50);
+    let (line_search, _, _) = shear(&net, &NewtonOptions::default(), line_search_limit);
     println!("line search: {line_search:?}");
-    inertia_matches_dense(&mut system, &u, 110);
+    inertia_matches_dense(&mut system, &u, zero_modes);
 }
 
 /// The inertia's threshold and counts are invariant under a rigid rotation
