@@ -15,6 +15,16 @@
 //! the one made here). A step cut in halves by a failed solve remodels
 //! after it, as before.
 //!
+//! Folds (MODEL.md §12b.10): an event whose solve ends folded is moved to
+//! half its fraction, up to [`FOLDED_RETRIES`] times; the rest of a step is
+//! solved from the event's state when the old end, carried over, is
+//! folded (from it Newton finds the new topology's folded equilibrium).
+//! Where the equilibrium at an event keeps its topology and the end is
+//! folded, the path jumps there (past a limit point of the old topology
+//! its equilibrium folds): the fold is undone from the folded end, as once
+//! per step, and the rest solved on the topology that undoes it. S7
+//! (`monolayer run s7`) meets that twice.
+//!
 //! The event fraction is that of the straight path, not of the
 //! equilibrium path: the solve to it may stop short of the change (then
 //! nothing remodels there and the search goes on from it) or beyond it.
@@ -37,6 +47,10 @@ pub const EVENT_RESOLUTION: f64 = 1.0 / 64.0;
 /// wait for the step's end.
 pub const MAX_EVENTS_PER_STEP: usize = 16;
 
+/// How often an event reached folded is moved to half its fraction of the
+/// part of the step left before it is taken folded.
+pub const FOLDED_RETRIES: usize = 4;
+
 /// What the events of a step did.
 #[derive(Default)]
 pub(super) struct StepEvents {
@@ -49,6 +63,9 @@ pub(super) struct StepEvents {
     /// Whether the step's end was checked and keeps its topology: the
     /// remodel stage after the step has nothing to do.
     pub settled: bool,
+    /// Whether the step was split at an event (its last part then ran with
+    /// a fraction of `Δt`).
+    pub split: bool,
 }
 
 /// The events of step `step` (time step `dt`) after its solve, from the
@@ -89,48 +106,76 @@ where
         let end = std::mem::take(&mut sim.state);
         // an event in the last part is taken at its start: the rest of
         // the step is then solved on the new topology
-        let s = first_change(&sim.tissue, &from, &end)?.min(1.0 - EVENT_RESOLUTION);
-        let at = done + s * (1.0 - done);
-        // to the event: the straight path's point as the first guess
-        sim.state = lerp(&from, &end, s);
-        sim.system.set_time_step((at - done) * dt);
-        let t = Instant::now();
-        protocol.load(step, time_at(at), sim);
-        let mut asked = || hooks.cancelled(step);
-        let reached = sim.tissue.solve(
-            &mut sim.system,
-            &mut sim.state,
-            &newton,
-            &mut Cancel(&mut asked),
-        );
-        events.solve_seconds += t.elapsed().as_secs_f64();
-        match reached {
-            Ok(report) => solved.iterations += report.iterations,
-            Err(cancelled @ SolveError::Cancelled { .. }) => return Err(failed(cancelled)),
-            // the event cannot be reached: the step ends as solved, and
-            // remodels after it
-            Err(_) => {
-                sim.state = end;
-                sim.system.set_time_step((1.0 - done) * dt);
-                protocol.load(step, span.1, sim);
-                break;
+        let mut s = first_change(&sim.tissue, &from, &end)?.min(1.0 - EVENT_RESOLUTION);
+        let mut retries = FOLDED_RETRIES;
+        let at = loop {
+            let at = done + s * (1.0 - done);
+            // to the event: the straight path's point as the first guess
+            sim.state = lerp(&from, &end, s);
+            sim.system.set_time_step((at - done) * dt);
+            let t = Instant::now();
+            protocol.load(step, time_at(at), sim);
+            let mut asked = || hooks.cancelled(step);
+            let reached = sim.tissue.solve(
+                &mut sim.system,
+                &mut sim.state,
+                &newton,
+                &mut Cancel(&mut asked),
+            );
+            events.solve_seconds += t.elapsed().as_secs_f64();
+            match reached {
+                Ok(report) => solved.iterations += report.iterations,
+                Err(cancelled @ SolveError::Cancelled { .. }) => return Err(failed(cancelled)),
+                // the event cannot be reached: the step ends as solved,
+                // and remodels after it
+                Err(_) => break None,
             }
-        }
+            // folded on the way (the equilibrium path folds before the
+            // straight one changes): the event is taken earlier
+            if retries > 0 && sim.tissue.inadmissible(&sim.state, true).is_some() {
+                (s, retries) = (0.5 * s, retries - 1);
+                continue;
+            }
+            break Some(at);
+        };
+        let Some(at) = at else {
+            sim.state = end;
+            sim.system.set_time_step((1.0 - done) * dt);
+            protocol.load(step, span.1, sim);
+            break;
+        };
+        events.split = true;
         sim.system.commit(&sim.state);
         let t = Instant::now();
         let old = *sim.system.model().dofs();
-        let remodelled = remodel_stage(protocol, hooks, sim, remodel, step)?;
+        let mut remodelled = remodel_stage(protocol, hooks, sim, remodel, step)?;
+        if remodelled.is_none() && sim.tissue.inadmissible(&end, true).is_some() {
+            // the event's equilibrium keeps its topology and the end is
+            // folded: the path jumps (past a limit point of the old
+            // topology its equilibrium folds); the fold is undone from the
+            // folded end (as once per step), and the rest of the step is
+            // solved on the topology that undoes it
+            let reached = std::mem::replace(&mut sim.state, end.clone());
+            remodelled = remodel_stage(protocol, hooks, sim, remodel, step)?;
+            if remodelled.is_none() {
+                sim.state = reached;
+            }
+        }
         events.remodel_seconds += t.elapsed().as_secs_f64();
         // the rest of the step, on the new topology, from its old end (the
-        // nodes carried over; a topology change is local)
+        // nodes carried over; a topology change is local) — unless that
+        // end is folded: from it Newton finds the new topology's folded
+        // equilibrium, from the event's state it does not
         (done, from) = (at, sim.state.clone());
-        if let Some(r) = remodelled {
-            events.remodellings.push(r);
-            if let Some(guess) = carried_over(&end, &old, sim.system.model().dofs(), &from) {
-                sim.state = guess;
+        let guess = match remodelled {
+            Some(r) => {
+                events.remodellings.push(r);
+                carried_over(&end, &old, sim.system.model().dofs(), &from)
             }
-        } else {
-            sim.state.copy_from_slice(&end);
+            None => Some(end),
+        };
+        if let Some(guess) = guess.filter(|g| sim.tissue.inadmissible(g, true).is_none()) {
+            sim.state = guess;
         }
         let rest = (1.0 - done) * dt;
         sim.system.set_time_step(rest);

@@ -647,7 +647,7 @@ where
         solve_seconds += t.elapsed().as_secs_f64();
         // the topology events inside the step
         let mut remodelled: Option<Remodelling> = None;
-        let mut settled = false;
+        let (mut settled, mut split) = (false, false);
         if let Some(remodel) = protocol.remodel().filter(|_| solved.cuts == 0) {
             let events = events::remodel_inside_step(
                 protocol,
@@ -661,7 +661,7 @@ where
             )?;
             solve_seconds += events.solve_seconds;
             remodel_seconds += events.remodel_seconds;
-            settled = events.settled;
+            (settled, split) = (events.settled, events.split);
             for r in events.remodellings {
                 times.map_seconds += r.map_seconds;
                 times.rebuild_seconds += r.rebuild_seconds;
@@ -680,7 +680,7 @@ where
         let flow = hooks.after_step(step, &sim.tissue, &sim.system, &sim.state);
         // 4. commit
         sim.system.commit(&sim.state);
-        if solved.cuts > 0 || remodelled.is_some() {
+        if solved.cuts > 0 || split || remodelled.is_some() {
             // the last sub-step ran (and was committed) with a fraction of
             // Δt; the next step has the full one
             sim.system.set_time_step(dt);
