@@ -412,7 +412,7 @@ pub struct Outcome {
 /// then collected ([`collect`]). A point that fails is an outcome, not an
 /// error: its folder's manifest says why — also for a point refused before
 /// its run (its scene invalid, too large), whose folder holds just that
-/// manifest ([`record_refusal`]).
+/// manifest (`record_refusal`).
 pub fn run(
     sweep: &Sweep,
     out: &Path,

@@ -103,7 +103,7 @@ pub trait Body: Sized {
     /// Whether remodelling would change the topology at the state `u`
     /// (an equilibrium or a point on the straight path to one): what a
     /// step asks to find the events of its motion and remodel there
-    /// ([`events`]). `None` (the default): the body remodels once after
+    /// (`pipeline/events.rs`). `None` (the default): the body remodels once after
     /// every step.
     fn topology_changes_at(&self, u: &[f64]) -> Result<Option<bool>, SceneError> {
         let _ = u;

@@ -169,7 +169,7 @@ pub(super) fn check_memory(scene: &Scene, limit: Option<f64>) -> Result<f64, Run
 /// its parameters, the memory it needs against what is available (or
 /// `max_memory` bytes), the tissue built and filtered (an empty one is an
 /// error), its model and the system (pattern, ordering, symbolic
-/// analysis) — with the same errors as [`run_scene`], and no step solved.
+/// analysis) — with the same errors as [`run_scene`](super::run_scene), and no step solved.
 /// The disk estimate counts the frames of a run with
 /// [`RunOptions::frames_every`] = `frames_every`.
 pub fn dry_run(

@@ -2,10 +2,10 @@
 //! ParaView frames and the pictures a user looks at (spec §11).
 //!
 //! This module holds what a run is (its options, errors and summary) and
-//! its entry points; the built-in scenes ([`registry`]), the outputs
-//! written as it goes ([`recorder`], [`columns`], [`pictures`]), the
-//! estimates and dry run ([`estimates`]), resuming ([`resume`]) and the
-//! per-kind runners ([`runners`]) have files of their own.
+//! its entry points; the built-in scenes (`registry.rs`), the outputs
+//! written as it goes (`recorder.rs`, `columns.rs`, `pictures.rs`), the
+//! estimates and dry run (`estimates.rs`), resuming (`resume.rs`) and the
+//! per-kind runners (`runners.rs`) have files of their own.
 
 mod columns;
 mod estimates;
@@ -386,7 +386,7 @@ pub fn run_scene_into(
 
 /// Every check a run of `scene` into `out` makes before it takes the
 /// folder (memory, the scene, disk, checkpoints): a refused run changes
-/// nothing. Returns the scene as a scene file ([`scene_template`]).
+/// nothing. Returns the scene as a scene file (`scene_template`).
 pub fn preflight(
     name: &str,
     scene: &Scene,

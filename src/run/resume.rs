@@ -11,7 +11,7 @@ use std::path::Path;
 /// (`checkpoint.cbor`, written with [`RunOptions::checkpoint_every`]),
 /// `extend` steps longer than the folder's scene (added to the last phase:
 /// a stretch's hold, a wound's healing) — a failed, killed or finished
-/// run. What cannot be resumed ([`resumed_scene`]) is refused before the
+/// run. What cannot be resumed (`resumed_scene`) is refused before the
 /// folder is touched. The folder is taken back ([`RunDir::resume`]): the
 /// frames after the checkpoint's step go, the series and the collection
 /// are rewritten from the checkpoint, and the steps after it run as the

@@ -78,10 +78,10 @@
 //!
 //! # Files
 //!
-//! [`neighbours`] finds the `k` nearest neighbours and checks them
-//! (duplicates, connectivity); [`local`] solves the local Gram eigenproblems
-//! and builds each point's block `Ŵ_i Ŵ_iᵀ` (steps 2–5); [`alignment`]
-//! assembles them into the sparse `Φ` (step 6); [`eigen`] finds its bottom
+//! `neighbours.rs` finds the `k` nearest neighbours and checks them
+//! (duplicates, connectivity); `local.rs` solves the local Gram eigenproblems
+//! and builds each point's block `Ŵ_i Ŵ_iᵀ` (steps 2–5); `alignment.rs`
+//! assembles them into the sparse `Φ` (step 6); `eigen.rs` finds its bottom
 //! eigenvectors (step 7). This file holds the options, the errors and the
 //! entry points.
 
