@@ -569,3 +569,69 @@ fn the_checker_finds_a_two_file_circle_and_an_import_up() {
         "{imports:?}"
     );
 }
+
+/// docs/ARCHITECTURE.md's table of what each module of `src/` imports
+/// from the others is the one read here: a row per top-level module
+/// (in the table's order), its imports in name order.
+#[test]
+fn architecture_md_lists_the_imports_of_every_module() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let (_, _, imports) = violations(&root);
+    let module = |file: &str| match file.strip_prefix("src/") {
+        None => "elements".to_string(),
+        Some(rest) => rest
+            .split('/')
+            .next()
+            .unwrap_or(rest)
+            .trim_end_matches(".rs")
+            .to_string(),
+    };
+    let mut edges: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for (a, b) in &imports {
+        let (from, to) = (module(a), module(b));
+        if from != to && from != "main" && from != "elements" {
+            edges.entry(from).or_default().insert(to);
+        }
+    }
+    let doc = std::fs::read_to_string(root.join("docs/ARCHITECTURE.md")).unwrap();
+    let table = doc
+        .split_once("<!-- imports: ")
+        .and_then(|(_, rest)| rest.split_once("<!-- /imports -->"))
+        .map_or("", |(t, _)| t);
+    let rows: Vec<(String, String)> = table
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split_once("` | "))
+        .map(|(m, rest)| (m.to_string(), rest.trim_end_matches(" |").to_string()))
+        .collect();
+    let listed: BTreeSet<&String> = rows.iter().map(|(m, _)| m).collect();
+    let row = |m: &str| match edges.get(m) {
+        Some(to) => to
+            .iter()
+            .map(|t| format!("`{t}`"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        None => "— (std and outside crates only)".to_string(),
+    };
+    let mut stale: Vec<String> = rows
+        .iter()
+        .filter(|(m, imports)| *imports != row(m))
+        .map(|(m, _)| format!("| `{m}` | {} |", row(m)))
+        .collect();
+    stale.extend(
+        edges
+            .keys()
+            .filter(|m| !listed.contains(m))
+            .map(|m| format!("| `{m}` | {} | (a row to add)", row(m))),
+    );
+    assert!(
+        rows.len() >= 20,
+        "only {} rows read in docs/ARCHITECTURE.md",
+        rows.len()
+    );
+    assert!(
+        stale.is_empty(),
+        "docs/ARCHITECTURE.md's import table is stale; its rows should read:\n{}",
+        stale.join("\n")
+    );
+}
