@@ -595,7 +595,7 @@ fn pulled_network<const D: usize>(
 /// The default convergence test (relative to the gross force) is met at
 /// scale: a 10⁵-bar random spring network in the plane and a 10⁴-bar one
 /// in space converge with default options — where an absolute 1e-10 runs
-/// into the residual's round-off (README, "Framework").
+/// into the residual's round-off (docs/FRAMEWORK.md, "Writing an element").
 #[test]
 fn large_random_networks_converge_with_default_options() {
     use monolayer::topology::Topology;

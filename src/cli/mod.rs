@@ -179,7 +179,7 @@ enum Command {
         scene: String,
     },
     /// Print every column a run's `series.csv` may have, with its unit and
-    /// meaning, as a Markdown table (the README's table).
+    /// meaning, as a Markdown table (docs/USER_GUIDE.md's table).
     Columns,
     /// Print every key of the scene-file format as Markdown (type, values,
     /// default, unit, meaning): the text of docs/SCENES.md.

@@ -34,7 +34,7 @@ pub(super) trait SeriesRow {
 
 /// Every column a scene's `series.csv` may have: name, unit (see
 /// [`crate::scene_file::keys::UNITS`]; `—` for a pure number), meaning.
-/// `monolayer columns` prints it; the README's table is that text (a test
+/// `monolayer columns` prints it; docs/USER_GUIDE.md's table is that text (a test
 /// checks both, and that every column a scene writes is here).
 pub const COLUMN_DOCS: &[(&str, &str, &str)] = &[
     ("step", "—", "step number, 1-based (integer)"),
