@@ -158,7 +158,7 @@ fn every_command_of_the_readme_runs_here_or_in_ci() {
         assert_eq!(manifest["status"], "complete", "{folder}");
     }
     // the default run, as the README tells it: 102 steps, the wound recoils
-    // to ≈ 143 % of its area and closes to ≈ 14 %
+    // to ≈ 143 % of its area and closes to ≈ 3.5 %
     let s7 = dir.join("out/s7");
     let series = read(&s7.join("series.csv"));
     let header: Vec<&str> = series.lines().next().unwrap().split(',').collect();
@@ -176,8 +176,8 @@ fn every_command_of_the_readme_runs_here_or_in_ci() {
         "recoil to {peak}, the README says ≈ 143 %"
     );
     assert!(
-        (0.12..0.16).contains(&last),
-        "closed to {last}, the README says ≈ 14 %"
+        (0.03..0.04).contains(&last),
+        "closed to {last}, the README says ≈ 3.5 %"
     );
     // its picture: the file the default run writes, at its size
     let image = "docs/images/s7_tissue_ring.png";

@@ -15,15 +15,13 @@
 //! the one made here). A step cut in halves by a failed solve remodels
 //! after it, as before.
 //!
-//! Folds (MODEL.md §12b.10): an event whose solve ends folded is moved to
-//! half its fraction, up to [`FOLDED_RETRIES`] times; the rest of a step is
-//! solved from the event's state when the old end, carried over, is
+//! Folds (MODEL.md §12b.10): the rest of a step is solved from the event's state when the old end, carried over, is
 //! folded (from it Newton finds the new topology's folded equilibrium).
 //! Where the equilibrium at an event keeps its topology and the end is
 //! folded, the path jumps there (past a limit point of the old topology
 //! its equilibrium folds): the fold is undone from the folded end, as once
 //! per step, and the rest solved on the topology that undoes it. S7
-//! (`monolayer run s7`) meets that twice.
+//! (`monolayer run s7`) meets that three times.
 //!
 //! The event fraction is that of the straight path, not of the
 //! equilibrium path: the solve to it may stop short of the change (then
@@ -46,10 +44,6 @@ pub const EVENT_RESOLUTION: f64 = 1.0 / 64.0;
 /// Most events one step takes inside it (each one more solve); the rest
 /// wait for the step's end.
 pub const MAX_EVENTS_PER_STEP: usize = 16;
-
-/// How often an event reached folded is moved to half its fraction of the
-/// part of the step left before it is taken folded.
-pub const FOLDED_RETRIES: usize = 4;
 
 /// What the events of a step did.
 #[derive(Default)]
@@ -106,44 +100,33 @@ where
         let end = std::mem::take(&mut sim.state);
         // an event in the last part is taken at its start: the rest of
         // the step is then solved on the new topology
-        let mut s = first_change(&sim.tissue, &from, &end)?.min(1.0 - EVENT_RESOLUTION);
-        let mut retries = FOLDED_RETRIES;
-        let at = loop {
-            let at = done + s * (1.0 - done);
-            // to the event: the straight path's point as the first guess
-            sim.state = lerp(&from, &end, s);
-            sim.system.set_time_step((at - done) * dt);
-            let t = Instant::now();
-            protocol.load(step, time_at(at), sim);
-            let mut asked = || hooks.cancelled(step);
-            let reached = sim.tissue.solve(
-                &mut sim.system,
-                &mut sim.state,
-                &newton,
-                &mut Cancel(&mut asked),
-            );
-            events.solve_seconds += t.elapsed().as_secs_f64();
-            match reached {
-                Ok(report) => solved.iterations += report.iterations,
-                Err(cancelled @ SolveError::Cancelled { .. }) => return Err(failed(cancelled)),
-                // the event cannot be reached: the step ends as solved,
-                // and remodels after it
-                Err(_) => break None,
+        let s = first_change(&sim.tissue, &from, &end)?.min(1.0 - EVENT_RESOLUTION);
+        let at = done + s * (1.0 - done);
+        // to the event: the straight path's point as the first guess
+        sim.state = lerp(&from, &end, s);
+        sim.system.set_time_step((at - done) * dt);
+        let t = Instant::now();
+        protocol.load(step, time_at(at), sim);
+        let mut asked = || hooks.cancelled(step);
+        let reached = sim.tissue.solve(
+            &mut sim.system,
+            &mut sim.state,
+            &newton,
+            &mut Cancel(&mut asked),
+        );
+        events.solve_seconds += t.elapsed().as_secs_f64();
+        match reached {
+            Ok(report) => solved.iterations += report.iterations,
+            Err(cancelled @ SolveError::Cancelled { .. }) => return Err(failed(cancelled)),
+            // the event cannot be reached: the step ends as solved, and
+            // remodels after it
+            Err(_) => {
+                sim.state = end;
+                sim.system.set_time_step((1.0 - done) * dt);
+                protocol.load(step, span.1, sim);
+                break;
             }
-            // folded on the way (the equilibrium path folds before the
-            // straight one changes): the event is taken earlier
-            if retries > 0 && sim.tissue.inadmissible(&sim.state, true).is_some() {
-                (s, retries) = (0.5 * s, retries - 1);
-                continue;
-            }
-            break Some(at);
-        };
-        let Some(at) = at else {
-            sim.state = end;
-            sim.system.set_time_step((1.0 - done) * dt);
-            protocol.load(step, span.1, sim);
-            break;
-        };
+        }
         events.split = true;
         sim.system.commit(&sim.state);
         let t = Instant::now();

@@ -11,8 +11,8 @@ if not blocks:
 scope = {}
 for block in blocks:
     exec(compile(block, sys.argv[1], "exec"), scope)
-# the README's run: S7's 102 steps, its wound closed to about 14 %
+# the README's run: S7's 102 steps, its wound closed to about 3.5 %
 r = scope["r"]
 assert len(r.series) == 102, len(r.series)
-assert 0.12 < r.summary["final_wound_ratio"] < 0.16, r.summary["final_wound_ratio"]
+assert 0.03 < r.summary["final_wound_ratio"] < 0.04, r.summary["final_wound_ratio"]
 print(f"README: {len(blocks)} Python block(s) run")
