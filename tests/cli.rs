@@ -878,48 +878,79 @@ fn the_python_check_finds_the_binary_through_cargo() {
     let _ = std::fs::remove_dir_all(&elsewhere);
 }
 
-/// A loading that breaks every bar: the run fails at the step whose
-/// remodelling left no element, naming the key to lower (the audit's
-/// `s4 --set loading.stretch=1e20` ran 99 more steps of nothing, rc 0,
-/// `complete`). Ignored since the re-triangulation refuses to tear a
-/// tissue into more pieces (it keeps the step's topology instead): none
-/// of these loadings empties a tissue any more — s4, s3-keep and
-/// s1-remodel at 1e20 now complete with every element kept — so the
-/// test has no case left that provokes the error; it needs one.
+/// Issue 39, point 11: a run fails at the step whose remodelling leaves
+/// no element, naming the step and the key to lower (the audit's `s4 --set
+/// loading.stretch=1e20` ran 99 more steps of nothing, rc 0, `complete`).
+/// No built-in scene empties any more (the re-triangulation refuses to
+/// tear a tissue into more pieces), but a tissue held by its cells' areas
+/// alone does: a 2 × 2 grid has one cell (its one interior node), and the
+/// stretch re-triangulates it until that node is on the boundary — no
+/// cell, no element, in one piece. With its events inside the step that
+/// happens in step 2, once per step at the end of step 4; the series stops
+/// before that step's row. The same tissue on a 1 × 1 grid has no cell to
+/// start with: `validate` refuses it as the run does.
 #[test]
-#[ignore = "no built-in scene empties since remesh refuses to tear a tissue; needs a provoking case"]
 fn a_run_fails_at_the_step_that_leaves_no_element() {
-    for (scene, key, step) in [
-        ("s4", "loading.stretch", 1),
-        ("s3-keep", "loading.stretch", 2),
-        ("s1-remodel", "force.total", 1),
-    ] {
-        let dir = scratch(&format!("emptied-{scene}"));
+    let dir = scratch("emptied");
+    let scene = dir.join("one-cell.toml");
+    std::fs::write(
+        &scene,
+        "[geometry]\ngrid = 2\namplitude = 0.1\nseed = 1\n\n[tissue]\narea_penalty = 1.0\n\n\
+         [loading]\nstretch = 3.0\nsteps = 60\n\n[remodel]\npolicy = \"refresh\"\nmap = \"none\"\n",
+    )
+    .unwrap();
+    let scene = scene.to_str().unwrap();
+    for (events, step) in [("in-step", 2), ("per-step", 4)] {
+        let out_dir = dir.join(events);
+        let set = format!("tissue.remodel_events={events}");
         let out = monolayer(&[
             "run",
             scene,
             "--set",
-            &format!("{key}=1e20"),
+            &set,
             "--out",
-            dir.to_str().unwrap(),
+            out_dir.to_str().unwrap(),
         ]);
         let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(1), "{scene}: {stderr}");
+        assert_eq!(out.status.code(), Some(1), "{events}: {stderr}");
         assert!(
             stderr.contains(&format!("step {step} left the tissue without any element"))
-                && stderr.contains(&format!("lower {key} (= 1e20)")),
-            "{scene}: {stderr}"
+                && stderr.contains("lower loading.stretch (= 3.0)"),
+            "{events}: {stderr}"
         );
         let manifest: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
-        assert_eq!(manifest["status"], "failed", "{scene}");
-        assert_eq!(manifest["failed_at_step"], step, "{scene}");
+            serde_json::from_slice(&std::fs::read(out_dir.join("manifest.json")).unwrap()).unwrap();
+        assert_eq!(manifest["status"], "failed", "{events}");
+        assert_eq!(manifest["failed_at_step"], step, "{events}");
+        let cause = manifest["cause"].as_str().unwrap();
+        assert!(cause.contains("lower loading.stretch (= 3.0)"), "{cause}");
         // the series stops before the emptied step's row
-        let rows = std::fs::read_to_string(dir.join("series.csv"))
-            .map_or(0, |t| t.lines().count().saturating_sub(1));
-        assert_eq!(rows, step - 1, "{scene}");
-        let _ = std::fs::remove_dir_all(&dir);
+        let series = std::fs::read_to_string(out_dir.join("series.csv")).unwrap();
+        let rows = series.lines().count() - 1;
+        assert_eq!(rows, step - 1, "{events}: {series}");
     }
+    // no cell at the start: the dry run refuses it with the run's words
+    let empty = ["--set", "geometry.grid=1"];
+    let out_dir = dir.join("start");
+    let run = monolayer(
+        &[
+            &["run", scene][..],
+            &empty,
+            &["--out", out_dir.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    let validate = monolayer(&[&["validate", scene][..], &empty].concat());
+    for out in [&run, &validate] {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stderr}");
+        assert!(
+            stderr.contains("the scene's tissue has no element (at the start)")
+                && stderr.contains("loading.stretch (= 3.0)"),
+            "{stderr}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Issue 39, point 17: a run with `--set` and no `--out` goes to

@@ -180,6 +180,11 @@ pub fn dry_run(
     let memory = check_memory(scene, max_memory)?;
     let every = frames_interval(frames_every)?;
     let prepared = scene.kind().prepare()?;
+    if prepared.system.model().n_elements() == 0 {
+        // what the run says before its first step
+        let what = super::stop::empty_at_start(&scene.kind().load_key());
+        return Err(RunError::Emptied { step: 0, what });
+    }
     let iteration = iteration_seconds(&prepared.system, &prepared.state)?;
     let (nodes, system) = (prepared.nodes, prepared.system);
     let step_iterations = prepared.step_iterations;

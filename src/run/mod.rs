@@ -459,6 +459,8 @@ fn run_in(
         stop: &stop,
         load_key: scene.kind().load_key(),
         step: resume.as_ref().map_or(0, |c| c.step),
+        step_end: Vec::new(),
+        remodelling: None,
     };
     // the kind names its runner
     let mut folder = Folder {

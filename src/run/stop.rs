@@ -85,37 +85,82 @@ pub(super) struct Guarded<'a> {
     pub(super) load_key: String,
     /// The last step completed (0 before the first).
     pub(super) step: usize,
+    /// The state the last completed step ended at (empty before the
+    /// first): a remodelling that starts from it is that step's own, one
+    /// from any other state an event inside the next step.
+    pub(super) step_end: Vec<f64>,
+    /// Where the remodelling under way started ([`Hooks::before_remodel`];
+    /// `None` before the first).
+    pub(super) remodelling: Option<Remodelling>,
+}
+
+/// What a run or a dry run of a scene whose tissue has no element to
+/// start with says (`load_key`: [`Guarded::load_key`]).
+pub(super) fn empty_at_start(load_key: &str) -> String {
+    format!(
+        "the scene's tissue has no element (at the start): nothing to simulate; check its geometry and {load_key}"
+    )
+}
+
+/// Where a remodelling starts from, as [`Guarded`] tells it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Remodelling {
+    /// The end of the last completed step (the remodel stage after it).
+    StepEnd,
+    /// A topology event inside the step after it (`tissue.remodel_events
+    /// = "in-step"`).
+    InStep,
 }
 
 impl Guarded<'_> {
     /// An error when `model`, a model the scene just built for its tissue
-    /// (at the start, an ablation or a remodelling after step
-    /// `self.step`), holds no element: the runs after it would be steps of
-    /// nothing (zero reaction, energy and iterations) under a `complete`
-    /// manifest.
+    /// (at the start, an ablation or a remodelling), holds no element: the
+    /// runs after it would be steps of nothing (zero reaction, energy and
+    /// iterations) under a `complete` manifest. The step it names is the
+    /// one the emptying belongs to: the last completed one when its own
+    /// remodelling emptied the tissue (its row, solved on the tissue
+    /// before, is kept), the next one when an event inside it did (no row).
     fn not_empty(&self, model: &Model) -> Result<(), HookError> {
         if model.n_elements() > 0 {
             return Ok(());
         }
-        let after = self.step;
-        if let Ok(mut s) = self.stop.stopped.lock() {
-            *s = Some((StopReason::Emptied, after));
-        }
         let key = &self.load_key;
-        Err(if after == 0 {
-            format!("the scene's tissue has no element (at the start): nothing to simulate; check its geometry and {key}").into()
-        } else {
-            format!(
-                "step {after} left the tissue without any element (its remodelling removed every bar and cell): the loading is too large for the tissue — lower {key}"
-            )
-            .into()
-        })
+        let (step, what) = match self.remodelling {
+            None if self.step == 0 => (0, empty_at_start(key)),
+            Some(Remodelling::InStep) => {
+                let step = self.step + 1;
+                let what = format!(
+                    "step {step} left the tissue without any element (its remodelling at a topology event inside the step removed every bar and cell): the loading is too large for the tissue — lower {key}, or give the tissue more cells"
+                );
+                (step, what)
+            }
+            _ => {
+                let step = self.step;
+                let what = format!(
+                    "step {step} left the tissue without any element (its remodelling removed every bar and cell): the loading is too large for the tissue — lower {key}, or give the tissue more cells"
+                );
+                (step, what)
+            }
+        };
+        if let Ok(mut s) = self.stop.stopped.lock() {
+            *s = Some((StopReason::Emptied, step));
+        }
+        Err(what.into())
     }
 }
 
 macro_rules! guarded_hooks {
     ($body:ty) => {
         impl Hooks<$body> for Guarded<'_> {
+            fn before_remodel(&mut self, tissue: &$body, state: &[f64]) {
+                self.remodelling = Some(if state == self.step_end.as_slice() {
+                    Remodelling::StepEnd
+                } else {
+                    Remodelling::InStep
+                });
+                Hooks::<$body>::before_remodel(self.hooks, tissue, state)
+            }
+
             fn add_elements(
                 &mut self,
                 tissue: &$body,
@@ -141,6 +186,8 @@ macro_rules! guarded_hooks {
                 state: &[f64],
             ) -> ControlFlow<()> {
                 self.step = step;
+                self.step_end.clear();
+                self.step_end.extend_from_slice(state);
                 Hooks::<$body>::after_step(self.hooks, step, tissue, system, state)?;
                 self.stop.check(step)
             }
