@@ -351,27 +351,87 @@ fn a_wound_frame_reads_back_piece_by_piece() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// The dry run's time estimate: one Newton iteration measured on the
-/// scene's own system, times the steps and the typical iterations a step;
-/// a tissue 50 times larger measures a longer iteration.
+/// The dry run's time estimate (issue 39, point 16), from measured
+/// pieces: the set-up and one Newton iteration timed, the first steps
+/// solved for real (their median step and frame), and for a remodelled
+/// scene the expected events, each a solve more and two iterations of
+/// remodelling. Its structure, not its timings: the sum of its pieces, the
+/// remodelling term in a remodelled scene only, the probe bounded to a
+/// tenth of the run and cleaned up, the fallback of a scene too short to
+/// probe, and a tissue 50 times larger estimated longer in every piece.
 #[test]
 fn the_dry_run_estimates_the_time_from_a_measured_iteration() {
-    use monolayer::run::{TYPICAL_STEP_ITERATIONS, dry_run};
+    use monolayer::run::{
+        EVENT_REMODEL_ITERATIONS, EVENT_STEPS, EVENTS_PER_STEP, FRAME_SECONDS_PER_NODE,
+        PICTURE_SECONDS, PROBE_STEPS, TYPICAL_STEP_ITERATIONS, builtin_with, dry_run,
+    };
+    use monolayer::scene_file::Override;
     let Some(Scene::Stretch(mut s5)) = builtin("s5") else {
         panic!("s5 is a stretch")
     };
     let scene = Scene::Stretch(s5.clone());
     let small = dry_run(&scene, None, None).unwrap();
     assert!(small.iteration_seconds > 0.0 && small.iteration_seconds < 1.0);
-    // no remodelling: the iterations, 60 frames of 121 nodes, the pictures
-    let expected = 60.0 * TYPICAL_STEP_ITERATIONS * small.iteration_seconds
-        + 60.0 * 121.0 * monolayer::run::FRAME_SECONDS_PER_NODE
-        + monolayer::run::PICTURE_SECONDS;
+    // 60 steps: at least 3 probed, at most a tenth
+    assert!(
+        (PROBE_STEPS..=6).contains(&small.probed_steps),
+        "{}",
+        small.probed_steps
+    );
+    assert!(small.step_seconds > 0.0 && small.frame_seconds > 0.0);
+    // no remodelling: the set-up, 60 steps and 60 frames, the pictures
+    assert_eq!(small.remodel_seconds, 0.0);
+    let expected = small.setup_seconds
+        + 60.0 * small.step_seconds
+        + 60.0 * small.frame_seconds
+        + PICTURE_SECONDS;
     assert!(
         (small.seconds - expected).abs() <= 1e-12 * expected,
         "{} vs {expected}",
         small.seconds
     );
+    // the probe's scratch folders are gone
+    let prefix = format!("monolayer-dry-run-{}-", std::process::id());
+    let left = std::fs::read_dir(std::env::temp_dir())
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .count();
+    assert_eq!(left, 0);
+    // a remodelled scene adds its expected events: 4 a step, each a
+    // step's solve and 2 iterations more
+    let remodelled = dry_run(&builtin("s5-remodel").unwrap(), None, None).unwrap();
+    let events = 60.0 * EVENTS_PER_STEP;
+    let remodel = events
+        * (EVENT_STEPS * remodelled.step_seconds
+            + EVENT_REMODEL_ITERATIONS * remodelled.iteration_seconds);
+    assert_eq!(
+        (EVENTS_PER_STEP, EVENT_STEPS, EVENT_REMODEL_ITERATIONS),
+        (4.0, 1.0, 2.0)
+    );
+    assert!(
+        (remodelled.remodel_seconds - remodel).abs() <= 1e-12 * remodel && remodel > 0.0,
+        "{} vs {remodel}",
+        remodelled.remodel_seconds
+    );
+    let rest = remodelled.setup_seconds
+        + 60.0 * (remodelled.step_seconds + remodelled.frame_seconds)
+        + PICTURE_SECONDS;
+    assert!(
+        (remodelled.seconds - rest - remodel).abs() <= 1e-12 * remodelled.seconds,
+        "{} vs {rest} + {remodel}",
+        remodelled.seconds
+    );
+    // too short to probe (10 steps < 30): the measured iteration times 4
+    // a step, a frame by its nodes
+    let short = builtin_with("s5", &[Override::parse("loading.steps=10").unwrap()]).unwrap();
+    let short = dry_run(&short, None, None).unwrap();
+    assert_eq!(short.probed_steps, 0);
+    assert_eq!(
+        short.step_seconds,
+        TYPICAL_STEP_ITERATIONS * short.iteration_seconds
+    );
+    assert_eq!(short.frame_seconds, 121.0 * FRAME_SECONDS_PER_NODE);
     // its disk estimate is that of a run with the frame interval asked
     let thinned = dry_run(&scene, None, Some(10)).unwrap();
     assert_eq!(thinned.disk, monolayer::run::disk_estimate(&scene, 10));
@@ -382,17 +442,26 @@ fn the_dry_run_estimates_the_time_from_a_measured_iteration() {
         thinned.disk,
         small.disk
     );
+    // and its time that of the frames written: 60 / 10 + 1, and 3 pictured
+    assert_eq!(thinned.seconds, thinned.seconds_of(10));
     let err = dry_run(&scene, None, Some(0)).unwrap_err();
     assert!(err.to_string().contains("--frames-every"), "{err}");
+    // 54 times the nodes: every measured piece longer
     s5.grid = 80;
     let large = dry_run(&Scene::Stretch(s5), None, None).unwrap();
     assert!(large.nodes > 50 * small.nodes);
-    assert!(
-        large.iteration_seconds > 2.0 * small.iteration_seconds,
-        "{} s vs {} s",
-        large.iteration_seconds,
-        small.iteration_seconds
-    );
+    for (what, l, s) in [
+        (
+            "iteration",
+            large.iteration_seconds,
+            small.iteration_seconds,
+        ),
+        ("step", large.step_seconds, small.step_seconds),
+        ("frame", large.frame_seconds, small.frame_seconds),
+        ("run", large.seconds, small.seconds),
+    ] {
+        assert!(l > 2.0 * s, "{what}: {l} s vs {s} s");
+    }
 }
 
 /// Each kind's answers ([`monolayer::scenes::kind::SceneKind`]) agree with

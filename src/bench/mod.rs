@@ -20,6 +20,8 @@
 //!   Newton against argmin's L-BFGS in the same child process;
 //! * `local_map` — `--local-map`: the local Equilibrium-Preserving Map
 //!   against the global one, 10³ to 10⁵ cells;
+//! * `time_estimates` — `--estimates`: `validate`'s time estimate
+//!   against the measured run (S5, S7, S7-large, S5 at 10⁴ cells);
 //! * `hard_cases` — `--hard`: Newton's hard cases (a sheared Mikado
 //!   network, a hanging sheet, S5 on tilted planes), the line search
 //!   against the trust region.
@@ -41,6 +43,7 @@ pub mod scenes;
 mod solver_report;
 mod source_report;
 mod three_d;
+mod time_estimates;
 
 use accuracy_report::*;
 use scaling_report::*;
@@ -51,6 +54,7 @@ use three_d::section_3d;
 pub use elements::*;
 pub use hard_cases::hard_report;
 pub use local_map::local_map_report;
+pub use time_estimates::estimates_report;
 
 use monolayer::output::plot_series;
 use monolayer::scenes::wound::WoundHealing;

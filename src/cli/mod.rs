@@ -294,6 +294,11 @@ enum Command {
         /// 10³, 10⁴ and 10⁵ cells (--quick: 10³ and 10⁴).
         #[arg(long, conflicts_with_all = ["table", "out", "equilibrium", "hard"])]
         local_map: bool,
+        /// Only `validate`'s time estimate against the measured run: S5,
+        /// S7, S7-large and S5 at 10⁴ cells, each dry-run then run in this
+        /// process (about a minute).
+        #[arg(long, conflicts_with_all = ["table", "out", "equilibrium", "hard", "local_map"])]
+        estimates: bool,
         /// Internal: solve one size of the time-to-equilibrium table in
         /// this process and print it as JSON.
         #[arg(long, hide = true)]
@@ -428,6 +433,7 @@ pub(crate) fn main() -> ExitCode {
             table,
             hard,
             local_map,
+            estimates,
             equilibrium_size,
             newton_only,
         } => match (scaling_size, equilibrium_size) {
@@ -443,6 +449,7 @@ pub(crate) fn main() -> ExitCode {
             (None, None) if table => print_quietly(&crate::bench::table_report(quick)),
             (None, None) if hard => print_quietly(&crate::bench::hard_report(quick)),
             (None, None) if local_map => print_quietly(&crate::bench::local_map_report(quick)),
+            (None, None) if estimates => print_quietly(&crate::bench::estimates_report()),
             (None, None) => bench(quick, million, out),
         },
         Command::Validate {

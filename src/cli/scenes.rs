@@ -88,8 +88,28 @@ pub(super) fn validate(
     let (_, scene) = scene_of(file, keys)?;
     let dry = monolayer::run::dry_run(&scene, max_memory_bytes(max_memory)?, frames_every)?;
     let (remodel, what) = (scene.kind().remodels(), scene.kind().describe());
+    let step = if dry.probed_steps > 0 {
+        format!(
+            "{} steps solved here, {:.4} s a step and {:.4} s a frame",
+            dry.probed_steps, dry.step_seconds, dry.frame_seconds
+        )
+    } else {
+        format!(
+            "{} iterations a step",
+            monolayer::run::TYPICAL_STEP_ITERATIONS
+        )
+    };
+    let remodelling = if remodel {
+        format!(
+            ", remodelling {:.2} s ({} events a step expected)",
+            dry.remodel_seconds,
+            monolayer::run::EVENTS_PER_STEP
+        )
+    } else {
+        String::new()
+    };
     say!(
-        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; one Newton iteration {:.3} s here, so about {:.2} s ({} iterations a step{}, the frames and pictures), at most {:.0} Newton iterations a step (its cuts included)",
+        "{file}: ok — {} steps, {what}, remodelling {}; {} nodes, {} unknowns, nnz(K) {}, nnz(L) {}, estimated memory {:.2} GB, outputs {:.2} GB; one Newton iteration {:.2} ms here, {step}, so about {:.2} s (set-up {:.2} s, steps {:.2} s{remodelling}, the frames and pictures), at most {:.0} Newton iterations a step (its cuts included)",
         dry.steps,
         if remodel { "on" } else { "off" },
         dry.nodes,
@@ -98,10 +118,10 @@ pub(super) fn validate(
         dry.factor_nnz,
         dry.memory / 1e9,
         dry.disk / 1e9,
-        dry.iteration_seconds,
+        dry.iteration_seconds * 1e3,
         dry.seconds,
-        monolayer::run::TYPICAL_STEP_ITERATIONS,
-        if remodel { " and its remodelling" } else { "" },
+        dry.setup_seconds,
+        dry.steps as f64 * dry.step_seconds,
         dry.step_iterations
     );
     Ok(())

@@ -32,8 +32,28 @@ pub struct DryRun {
     /// One Newton iteration at the initial state, timed on this machine
     /// (assembly, factorisation, solve; s).
     pub iteration_seconds: f64,
-    /// The run's estimated wall time (s): its Newton iterations, its
-    /// remodelling, its frames and pictures.
+    /// The scene's set-up timed on this machine (s): its tissue, model
+    /// and system built, what a run does before its first step.
+    pub setup_seconds: f64,
+    /// The steps the dry run solved for real to time a step (at least
+    /// [`PROBE_STEPS`]; 0 for a scene of fewer than [`PROBE_MIN_STEPS`]
+    /// steps or one whose first steps fail).
+    pub probed_steps: usize,
+    /// One step's wall time (s): the median of the probed steps after the
+    /// first, as the run solves them (their Newton iterations,
+    /// factorisations kept or not, predictor, the check for topology
+    /// events); without a probe
+    /// [`TYPICAL_STEP_ITERATIONS`] × `iteration_seconds`.
+    pub step_seconds: f64,
+    /// One frame's wall time (s): the median of the probed steps' frames
+    /// after the first, written as the run writes them; without a probe
+    /// [`FRAME_SECONDS_PER_NODE`] × `nodes`.
+    pub frame_seconds: f64,
+    /// The remodelling the run is estimated to spend (s; 0 on a fixed
+    /// topology): [`remodel_estimate`] of the step and the iteration.
+    pub remodel_seconds: f64,
+    /// The run's estimated wall time (s): its set-up, its steps, its
+    /// remodelling, its frames and pictures ([`DryRun::seconds_of`]).
     pub seconds: f64,
 }
 
@@ -167,11 +187,17 @@ pub(super) fn check_memory(scene: &Scene, limit: Option<f64>) -> Result<f64, Run
 
 /// A dry run of `scene`: every check a run makes before its first step —
 /// its parameters, the memory it needs against what is available (or
-/// `max_memory` bytes), the tissue built and filtered (an empty one is an
-/// error), its model and the system (pattern, ordering, symbolic
-/// analysis) — with the same errors as [`run_scene`], and no step solved.
-/// The disk estimate counts the frames of a run with
-/// [`RunOptions::frames_every`] = `frames_every`.
+/// `max_memory` bytes), the tissue built and filtered (an empty one, or
+/// one with no element, is an error), its model and the system (pattern,
+/// ordering, symbolic analysis) — with the same errors as [`run_scene`],
+/// and its time estimated from measured pieces: the set-up timed, one
+/// Newton iteration timed, and the first steps of a scene of at least
+/// [`PROBE_MIN_STEPS`] steps solved for real (at most a tenth of them,
+/// about [`PROBE_SECONDS`]; no output of the run's, their frames written
+/// to a scratch folder and timed). The disk estimate counts the frames of
+/// a run with [`RunOptions::frames_every`] = `frames_every`.
+///
+/// [`run_scene`]: super::run_scene
 pub fn dry_run(
     scene: &Scene,
     max_memory: Option<f64>,
@@ -179,17 +205,25 @@ pub fn dry_run(
 ) -> Result<DryRun, RunError> {
     let memory = check_memory(scene, max_memory)?;
     let every = frames_interval(frames_every)?;
+    let started = Instant::now();
     let prepared = scene.kind().prepare()?;
+    let setup = started.elapsed().as_secs_f64();
     if prepared.system.model().n_elements() == 0 {
         // what the run says before its first step
         let what = super::stop::empty_at_start(&scene.kind().load_key());
         return Err(RunError::Emptied { step: 0, what });
     }
     let iteration = iteration_seconds(&prepared.system, &prepared.state)?;
-    let (nodes, system) = (prepared.nodes, prepared.system);
-    let step_iterations = prepared.step_iterations;
-    let stats = system.linear().stats();
-    Ok(DryRun {
+    let (nodes, step_iterations) = (prepared.nodes, prepared.step_iterations);
+    let stats = prepared.system.linear().stats();
+    // the probe builds its own: not both at once
+    drop(prepared);
+    let probe = probe_steps(scene);
+    let (probed_steps, step, frame) = match probe {
+        Some(p) => (p.steps, p.step, p.frame),
+        None => (0, TYPICAL_STEP_ITERATIONS * iteration, None),
+    };
+    let mut dry = DryRun {
         steps: scene.steps(),
         nodes,
         unknowns: stats.n,
@@ -199,27 +233,187 @@ pub fn dry_run(
         disk: disk_estimate(scene, every),
         step_iterations,
         iteration_seconds: iteration,
-        seconds: time_estimate(scene, nodes, every, iteration),
+        setup_seconds: setup,
+        probed_steps,
+        step_seconds: step,
+        frame_seconds: frame.unwrap_or(nodes as f64 * FRAME_SECONDS_PER_NODE),
+        remodel_seconds: 0.0,
+        seconds: 0.0,
+    };
+    if scene.kind().remodels() {
+        dry.remodel_seconds = remodel_estimate(scene.steps(), step, iteration);
+    }
+    dry.seconds = dry.seconds_of(frames_written(scene.steps(), every));
+    Ok(dry)
+}
+
+impl DryRun {
+    /// The run's estimated wall time (s) when it writes `frames` frames:
+    /// `setup + steps × step + remodel + frames × frame +`
+    /// [`PICTURE_SECONDS`].
+    pub fn seconds_of(&self, frames: usize) -> f64 {
+        self.setup_seconds
+            + self.steps as f64 * self.step_seconds
+            + self.remodel_seconds
+            + frames as f64 * self.frame_seconds
+            + PICTURE_SECONDS
+    }
+}
+
+/// The fewest steps the dry run solves for real, to time a step as the
+/// run solves it: the first is not timed (it pays for the predictor's
+/// first factorisation and cold caches).
+pub const PROBE_STEPS: usize = 3;
+
+/// The fewest steps a scene needs for the dry run to solve
+/// [`PROBE_STEPS`] of them: at most a tenth of its run.
+pub const PROBE_MIN_STEPS: usize = 30;
+
+/// The wall time after which the probe stops adding steps (s): it solves
+/// [`PROBE_STEPS`], then more while it has taken less than this, up to a
+/// tenth of the run (on a shared machine one step's time varies by 2×).
+pub const PROBE_SECONDS: f64 = 0.5;
+
+/// The hooks of the dry run's probe: every step's wall time, and a
+/// frame of each written as the run writes it (its residual and
+/// reactions, the frame built and written with `frames.pvd`) into a
+/// scratch folder, timed apart; the run ended after `steps`, or after
+/// [`PROBE_STEPS`] once [`PROBE_SECONDS`] have passed.
+struct Probe {
+    started: Instant,
+    /// When the step under way started (the last frame written).
+    step_started: Instant,
+    steps: usize,
+    step_seconds: Vec<f64>,
+    frame_seconds: Vec<f64>,
+    pvd: crate::output::PvdWriter,
+}
+
+impl<B: crate::pipeline::Body> crate::pipeline::Hooks<B> for Probe {
+    fn after_step(
+        &mut self,
+        step: usize,
+        tissue: &B,
+        system: &System,
+        state: &[f64],
+    ) -> std::ops::ControlFlow<()> {
+        self.step_seconds
+            .push(self.step_started.elapsed().as_secs_f64());
+        let writing = Instant::now();
+        let g = system.residual(state);
+        let mut frame = tissue.frame(system.model(), state, step as f64);
+        super::recorder::with_supports(&mut frame, system.reactions_from(&g));
+        let name = crate::output::PvdWriter::frame_name("frame", step);
+        if self.pvd.write_frame(name, &frame).is_ok() {
+            self.frame_seconds.push(writing.elapsed().as_secs_f64());
+        }
+        self.step_started = Instant::now();
+        let (done, now) = (
+            self.step_seconds.len(),
+            self.started.elapsed().as_secs_f64(),
+        );
+        if (done >= PROBE_STEPS && now >= PROBE_SECONDS) || done >= self.steps {
+            std::ops::ControlFlow::Break(())
+        } else {
+            std::ops::ControlFlow::Continue(())
+        }
+    }
+}
+
+/// The median of `times` after the first (which pays for cold caches and
+/// the predictor's first factorisation); `None` with fewer than two.
+fn median_after_first(times: &[f64]) -> Option<f64> {
+    let mut rest = times.get(1..).filter(|r| !r.is_empty())?.to_vec();
+    rest.sort_by(f64::total_cmp);
+    Some(rest[rest.len() / 2])
+}
+
+/// What the probe measured: the steps solved, one step's and one frame's
+/// wall time (s; the medians after the first).
+struct Probed {
+    steps: usize,
+    step: f64,
+    frame: Option<f64>,
+}
+
+/// `scene` solved for real with no output of the run's (built again from
+/// its start) for [`PROBE_STEPS`] steps or more (see [`PROBE_SECONDS`]),
+/// at most a tenth of its steps, a frame of each written into a scratch
+/// folder that is removed after. `None` for a scene of fewer than
+/// [`PROBE_MIN_STEPS`] steps, or when its first steps do not solve (the
+/// run will say why; the estimate falls back on the measured iteration).
+fn probe_steps(scene: &Scene) -> Option<Probed> {
+    if scene.steps() < PROBE_MIN_STEPS {
+        return None;
+    }
+    static PROBES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let scratch =
+        std::env::temp_dir().join(format!("monolayer-dry-run-{}-{n}", std::process::id()));
+    let frames = std::fs::create_dir_all(&scratch).is_ok();
+    let mut probe = Probe {
+        started: Instant::now(),
+        step_started: Instant::now(),
+        steps: scene.steps() / 10,
+        step_seconds: Vec::new(),
+        frame_seconds: Vec::new(),
+        pvd: crate::output::PvdWriter::new(scratch.join(crate::output::PVD_FILE)),
+    };
+    let solved = scene.kind().run_with_hooks(&mut probe);
+    let _ = std::fs::remove_dir_all(&scratch);
+    solved.ok()?;
+    Some(Probed {
+        steps: probe.step_seconds.len(),
+        step: median_after_first(&probe.step_seconds)?,
+        frame: median_after_first(&probe.frame_seconds).filter(|_| frames),
     })
+}
+
+/// Topology events a remodelled step takes on average, expected: what
+/// the first steps cannot show (a wound remodels once its ring contracts,
+/// after step 62 of 102). Measured on the built-in remodelled scenes
+/// (events / steps, 2026-12-25): S7 582 / 102 = 5.7, S7-large-remodel
+/// 590 / 102 = 5.8, S4 500 / 100 = 5.0, S3 454 / 100 = 4.5, S5-split
+/// 70 / 60 = 1.2, S7-full 114 / 102 = 1.1, S5-remodel 62 / 60 = 1.0,
+/// S3-keep 1 117 / 100 = 11, S1-remodel 4 / 80 = 0.05: the median, 4.5,
+/// rounded down. A wound's events are on its edge, not in proportion to
+/// its cells (S7 and S7-large-remodel have 81 and 361).
+pub const EVENTS_PER_STEP: f64 = 4.0;
+
+/// What an event solves again, in steps of the probe: the step is split
+/// at the event into two solves, each converging in about a step's Newton
+/// iterations (their count hardly depends on how far the load moves), so
+/// one solve more. An upper bound: the run's solve time beyond `steps ×
+/// step`, over its events, measured 0.7 steps an event on S7, 0.55 on
+/// S3, 0.5 on S4 and 0.3 on S7-large-remodel (the predictor and the
+/// factorisation kept shorten the solves after an event).
+pub const EVENT_STEPS: f64 = 1.0;
+
+/// What an event's re-triangulation, map and new system cost, in Newton
+/// iterations timed at the initial state (the run's remodelling seconds
+/// over its events, over the dry run's iteration, measured 2026-12-25):
+/// S7 0.44 ms / 0.20 ms = 2.2, S7-large-remodel 2.1 / 1.11 = 1.9,
+/// S7-full 0.75 / 0.14 = 5.3, S4 0.30 / 0.12 = 2.5, S3-keep 2.3, S3 1.4,
+/// S5-split 1.6, S5-remodel 1.5: about 2.
+pub const EVENT_REMODEL_ITERATIONS: f64 = 2.0;
+
+/// The remodelling of a run of `steps` steps of `step` s each, at
+/// `iteration` s a Newton iteration: [`EVENTS_PER_STEP`] events a step,
+/// each [`EVENT_STEPS`] of a step solved again and
+/// [`EVENT_REMODEL_ITERATIONS`] iterations' worth of remodelling.
+pub fn remodel_estimate(steps: usize, step: f64, iteration: f64) -> f64 {
+    steps as f64 * EVENTS_PER_STEP * (EVENT_STEPS * step + EVENT_REMODEL_ITERATIONS * iteration)
 }
 
 /// Newton iterations a step of the built-in scenes takes on average
 /// (docs/BENCHMARKS.md: S5 2, S7 remodelled 6.7, S7-large 4.9; more with
-/// remodelling storms or cut steps) — the dry run's time estimate assumes
-/// this many.
+/// remodelling storms or cut steps) — what the dry run's time estimate
+/// assumes for a scene too short to probe ([`PROBE_MIN_STEPS`]).
 pub const TYPICAL_STEP_ITERATIONS: f64 = 4.0;
 
-/// What remodelling adds to a step, in Newton iterations of the system
-/// timed at the initial state: the remodel stage (re-triangulation, map,
-/// new system) and the extra iterations of the steps after a topology
-/// change — S7 remodelled: 0.26 s of remodelling and 2.7 iterations a step
-/// more than [`TYPICAL_STEP_ITERATIONS`] over 102 steps, at the dry run's
-/// ≈ 0.3 ms an iteration, ≈ 12 (issue 38 measures the remodel stage alone
-/// at 6.6× an iteration on S5 at 10⁵ cells).
-pub const REMODEL_ITERATIONS: f64 = 10.0;
-
-/// The wall time of writing a frame, per node (s): building it, its
-/// pieces formatted and written — S5 (121 nodes) and S7-large (≈ 400
+/// The wall time of writing a frame, per node (s), for a scene too short
+/// to probe ([`PROBE_MIN_STEPS`]; a probe times its frames): building it,
+/// its pieces formatted and written — S5 (121 nodes) and S7-large (≈ 400
 /// nodes) measured 4.5 and 7.5 ms a frame on the reference machine,
 /// pictures included.
 pub const FRAME_SECONDS_PER_NODE: f64 = 20e-6;
@@ -227,25 +421,6 @@ pub const FRAME_SECONDS_PER_NODE: f64 = 20e-6;
 /// The pictures and summary a run draws at its end (s): ≈ 0.1 s on the
 /// reference machine for the built-in scenes.
 pub const PICTURE_SECONDS: f64 = 0.1;
-
-/// A run's estimated wall time (s): its steps' Newton iterations
-/// ([`TYPICAL_STEP_ITERATIONS`], plus [`REMODEL_ITERATIONS`] when it
-/// remodels) at `iteration` s each, its frames (one every `every` steps,
-/// [`FRAME_SECONDS_PER_NODE`]) and its pictures ([`PICTURE_SECONDS`]).
-/// Within 2× of the measured run for S5, S7 and S7-large on the
-/// reference machine (issue 39: measured/estimated 0.83, 1.45, 1.2).
-fn time_estimate(scene: &Scene, nodes: usize, every: usize, iteration: f64) -> f64 {
-    let steps = scene.steps() as f64;
-    let remodel = if scene.kind().remodels() {
-        REMODEL_ITERATIONS
-    } else {
-        0.0
-    };
-    let frames = frames_written(scene.steps(), every) as f64;
-    steps * (TYPICAL_STEP_ITERATIONS + remodel) * iteration
-        + frames * nodes as f64 * FRAME_SECONDS_PER_NODE
-        + PICTURE_SECONDS
-}
 
 /// The wall time of one Newton iteration of `system` at `u`, measured:
 /// the tangent assembled, factorised (shifted if not positive definite)

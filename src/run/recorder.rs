@@ -342,7 +342,7 @@ impl<R: SeriesRow + serde::Serialize, B: Body> StepObserver<R, B> for Recorder<'
 /// Adds to `frame` the supports of `system` at state `u`: the nodes with a
 /// constrained component and their reaction vectors (`reaction`, the
 /// residual there: the force the tissue exerts on the support).
-fn with_supports(frame: &mut Frame, reactions: crate::system::Reactions) {
+pub(super) fn with_supports(frame: &mut Frame, reactions: crate::system::Reactions) {
     let supports = reactions.by_node();
     let lift = |r: &[f64]| std::array::from_fn(|k| r.get(k).copied().unwrap_or(0.0));
     let reactions: Vec<[f64; 3]> = supports.iter().map(|(_, r)| lift(r)).collect();
