@@ -74,7 +74,7 @@ fn today() -> String {
 pub fn estimates_report() -> String {
     let mut s = String::new();
     let command = "cargo run --release -- bench --estimates";
-    let _ = writeln!(s, "## validate's time estimate against the measured run\n");
+    let _ = writeln!(s, "## validate's time estimate\n");
     let _ = writeln!(
         s,
         "_Reproduce: `{command}` · machine: {} · {} · each case's dry run, then its run \
