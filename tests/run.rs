@@ -432,6 +432,16 @@ fn the_dry_run_estimates_the_time_from_a_measured_iteration() {
         TYPICAL_STEP_ITERATIONS * short.iteration_seconds
     );
     assert_eq!(short.frame_seconds, 121.0 * FRAME_SECONDS_PER_NODE);
+    // a step that never ends (the audit's 1 iteration and 30 cuts: up to
+    // 2³¹ solves) is abandoned after 0.5 s and a little: the same fallback
+    let sets = ["newton.max_iterations=1", "loading.max_cuts=30"];
+    let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    let stuck = dry_run(&builtin_with("s5", &sets).unwrap(), None, None).unwrap();
+    assert_eq!(stuck.probed_steps, 0);
+    assert_eq!(
+        stuck.step_seconds,
+        TYPICAL_STEP_ITERATIONS * stuck.iteration_seconds
+    );
     // its disk estimate is that of a run with the frame interval asked
     let thinned = dry_run(&scene, None, Some(10)).unwrap();
     assert_eq!(thinned.disk, monolayer::run::disk_estimate(&scene, 10));

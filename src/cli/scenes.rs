@@ -93,9 +93,14 @@ pub(super) fn validate(
             "{} steps solved here, {:.4} s a step and {:.4} s a frame",
             dry.probed_steps, dry.step_seconds, dry.frame_seconds
         )
+    } else if dry.steps >= monolayer::run::PROBE_MIN_STEPS {
+        format!(
+            "its first steps not solved here (too slow or failed: {} iterations a step assumed)",
+            monolayer::run::TYPICAL_STEP_ITERATIONS
+        )
     } else {
         format!(
-            "{} iterations a step",
+            "{} iterations a step (too few steps to solve some here)",
             monolayer::run::TYPICAL_STEP_ITERATIONS
         )
     };

@@ -218,7 +218,7 @@ pub fn dry_run(
     let stats = prepared.system.linear().stats();
     // the probe builds its own: not both at once
     drop(prepared);
-    let probe = probe_steps(scene);
+    let probe = probe_steps(scene, probe_limit(setup, iteration));
     let (probed_steps, step, frame) = match probe {
         Some(p) => (p.steps, p.step, p.frame),
         None => (0, TYPICAL_STEP_ITERATIONS * iteration, None),
@@ -274,6 +274,15 @@ pub const PROBE_MIN_STEPS: usize = 30;
 /// tenth of the run (on a shared machine one step's time varies by 2×).
 pub const PROBE_SECONDS: f64 = 0.5;
 
+/// The wall time after which the probe abandons the step under way (s):
+/// [`PROBE_SECONDS`] and 20 times the set-up and an iteration — so that a
+/// step that takes far longer than its iterations should (cut over and
+/// over: `newton.max_iterations = 1`, `loading.max_cuts = 30`) cannot hold
+/// `validate` up; the estimate then falls back on the measured iteration.
+fn probe_limit(setup: f64, iteration: f64) -> f64 {
+    PROBE_SECONDS + 20.0 * (setup + iteration)
+}
+
 /// The hooks of the dry run's probe: every step's wall time, and a
 /// frame of each written as the run writes it (its residual and
 /// reactions, the frame built and written with `frames.pvd`) into a
@@ -284,12 +293,18 @@ struct Probe {
     /// When the step under way started (the last frame written).
     step_started: Instant,
     steps: usize,
+    /// The wall time after which a step under way is abandoned (s).
+    limit: f64,
     step_seconds: Vec<f64>,
     frame_seconds: Vec<f64>,
     pvd: crate::output::PvdWriter,
 }
 
 impl<B: crate::pipeline::Body> crate::pipeline::Hooks<B> for Probe {
+    fn cancelled(&mut self, _: usize) -> bool {
+        self.started.elapsed().as_secs_f64() > self.limit
+    }
+
     fn after_step(
         &mut self,
         step: usize,
@@ -339,10 +354,11 @@ struct Probed {
 /// `scene` solved for real with no output of the run's (built again from
 /// its start) for [`PROBE_STEPS`] steps or more (see [`PROBE_SECONDS`]),
 /// at most a tenth of its steps, a frame of each written into a scratch
-/// folder that is removed after. `None` for a scene of fewer than
+/// folder that is removed after; a step under way after `limit` s is
+/// abandoned. `None` for a scene of fewer than
 /// [`PROBE_MIN_STEPS`] steps, or when its first steps do not solve (the
 /// run will say why; the estimate falls back on the measured iteration).
-fn probe_steps(scene: &Scene) -> Option<Probed> {
+fn probe_steps(scene: &Scene, limit: f64) -> Option<Probed> {
     if scene.steps() < PROBE_MIN_STEPS {
         return None;
     }
@@ -355,6 +371,7 @@ fn probe_steps(scene: &Scene) -> Option<Probed> {
         started: Instant::now(),
         step_started: Instant::now(),
         steps: scene.steps() / 10,
+        limit,
         step_seconds: Vec::new(),
         frame_seconds: Vec::new(),
         pvd: crate::output::PvdWriter::new(scratch.join(crate::output::PVD_FILE)),
