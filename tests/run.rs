@@ -372,7 +372,7 @@ fn the_dry_run_estimates_the_time_from_a_measured_iteration() {
     let scene = Scene::Stretch(s5.clone());
     let small = dry_run(&scene, None, None).unwrap();
     assert!(small.iteration_seconds > 0.0 && small.iteration_seconds < 1.0);
-    // 60 steps: at least 3 probed, at most a tenth
+    // 60 steps: at least 4 probed, at most a tenth
     assert!(
         (PROBE_STEPS..=6).contains(&small.probed_steps),
         "{}",
@@ -422,7 +422,7 @@ fn the_dry_run_estimates_the_time_from_a_measured_iteration() {
         "{} vs {rest} + {remodel}",
         remodelled.seconds
     );
-    // too short to probe (10 steps < 30): the measured iteration times 4
+    // too short to probe (10 steps < 40): the measured iteration times 4
     // a step, a frame by its nodes
     let short = builtin_with("s5", &[Override::parse("loading.steps=10").unwrap()]).unwrap();
     let short = dry_run(&short, None, None).unwrap();

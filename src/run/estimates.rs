@@ -40,13 +40,13 @@ pub struct DryRun {
     /// steps or one whose first steps fail).
     pub probed_steps: usize,
     /// One step's wall time (s): the median of the probed steps after the
-    /// first, as the run solves them (their Newton iterations,
+    /// warm-up ([`PROBE_SKIPPED`]), as the run solves them (their Newton iterations,
     /// factorisations kept or not, predictor, the check for topology
     /// events); without a probe
     /// [`TYPICAL_STEP_ITERATIONS`] × `iteration_seconds`.
     pub step_seconds: f64,
     /// One frame's wall time (s): the median of the probed steps' frames
-    /// after the first, written as the run writes them; without a probe
+    /// after the warm-up, written as the run writes them; without a probe
     /// [`FRAME_SECONDS_PER_NODE`] × `nodes`.
     pub frame_seconds: f64,
     /// The remodelling the run is estimated to spend (s; 0 on a fixed
@@ -260,14 +260,20 @@ impl DryRun {
     }
 }
 
+/// The first steps of the probe left untimed: the predictor's warm-up
+/// (step 1 from the linearised response, step 2 along a secant; from step
+/// 3 on the quadratic of [`crate::pipeline::PREDICTOR_HISTORY`] + 1
+/// equilibria, what the run's later steps start from — S5 at 10⁴ cells:
+/// 3, 3 and then 2 iterations a step), and cold caches.
+pub const PROBE_SKIPPED: usize = crate::pipeline::PREDICTOR_HISTORY;
+
 /// The fewest steps the dry run solves for real, to time a step as the
-/// run solves it: the first is not timed (it pays for the predictor's
-/// first factorisation and cold caches).
-pub const PROBE_STEPS: usize = 3;
+/// run solves it: [`PROBE_SKIPPED`] and two timed.
+pub const PROBE_STEPS: usize = PROBE_SKIPPED + 2;
 
 /// The fewest steps a scene needs for the dry run to solve
 /// [`PROBE_STEPS`] of them: at most a tenth of its run.
-pub const PROBE_MIN_STEPS: usize = 30;
+pub const PROBE_MIN_STEPS: usize = 10 * PROBE_STEPS;
 
 /// The wall time after which the probe stops adding steps (s): it solves
 /// [`PROBE_STEPS`], then more while it has taken less than this, up to a
@@ -297,7 +303,9 @@ struct Probe {
     limit: f64,
     step_seconds: Vec<f64>,
     frame_seconds: Vec<f64>,
-    pvd: crate::output::PvdWriter,
+    /// The scratch folder the frames are written to, one at a time (each
+    /// removed once timed); `None`: no frame written.
+    scratch: Option<std::path::PathBuf>,
 }
 
 impl<B: crate::pipeline::Body> crate::pipeline::Hooks<B> for Probe {
@@ -318,9 +326,16 @@ impl<B: crate::pipeline::Body> crate::pipeline::Hooks<B> for Probe {
         let g = system.residual(state);
         let mut frame = tissue.frame(system.model(), state, step as f64);
         super::recorder::with_supports(&mut frame, system.reactions_from(&g));
-        let name = crate::output::PvdWriter::frame_name("frame", step);
-        if self.pvd.write_frame(name, &frame).is_ok() {
-            self.frame_seconds.push(writing.elapsed().as_secs_f64());
+        if let Some(scratch) = &self.scratch {
+            let dir = scratch.join(step.to_string());
+            let mut pvd = crate::output::PvdWriter::new(dir.join(crate::output::PVD_FILE));
+            let name = crate::output::PvdWriter::frame_name("frame", step);
+            let written =
+                std::fs::create_dir_all(&dir).is_ok() && pvd.write_frame(name, &frame).is_ok();
+            if written {
+                self.frame_seconds.push(writing.elapsed().as_secs_f64());
+            }
+            let _ = std::fs::remove_dir_all(&dir);
         }
         self.step_started = Instant::now();
         let (done, now) = (
@@ -335,16 +350,19 @@ impl<B: crate::pipeline::Body> crate::pipeline::Hooks<B> for Probe {
     }
 }
 
-/// The median of `times` after the first (which pays for cold caches and
-/// the predictor's first factorisation); `None` with fewer than two.
-fn median_after_first(times: &[f64]) -> Option<f64> {
-    let mut rest = times.get(1..).filter(|r| !r.is_empty())?.to_vec();
+/// The median of `times` after the first [`PROBE_SKIPPED`]; `None`
+/// without one.
+fn median_after_warm_up(times: &[f64]) -> Option<f64> {
+    let mut rest = times
+        .get(PROBE_SKIPPED..)
+        .filter(|r| !r.is_empty())?
+        .to_vec();
     rest.sort_by(f64::total_cmp);
     Some(rest[rest.len() / 2])
 }
 
 /// What the probe measured: the steps solved, one step's and one frame's
-/// wall time (s; the medians after the first).
+/// wall time (s; the medians after the warm-up, [`PROBE_SKIPPED`]).
 struct Probed {
     steps: usize,
     step: f64,
@@ -354,7 +372,8 @@ struct Probed {
 /// `scene` solved for real with no output of the run's (built again from
 /// its start) for [`PROBE_STEPS`] steps or more (see [`PROBE_SECONDS`]),
 /// at most a tenth of its steps, a frame of each written into a scratch
-/// folder that is removed after; a step under way after `limit` s is
+/// folder (one on disk at a time, where the temporary folder has room for
+/// four) that is removed after; a step under way after `limit` s is
 /// abandoned. `None` for a scene of fewer than
 /// [`PROBE_MIN_STEPS`] steps, or when its first steps do not solve (the
 /// run will say why; the estimate falls back on the measured iteration).
@@ -366,7 +385,10 @@ fn probe_steps(scene: &Scene, limit: f64) -> Option<Probed> {
     let n = PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let scratch =
         std::env::temp_dir().join(format!("monolayer-dry-run-{}-{n}", std::process::id()));
-    let frames = std::fs::create_dir_all(&scratch).is_ok();
+    // one frame on disk at a time, where there is room for a few
+    let room = disk_available(&std::env::temp_dir())
+        .is_some_and(|free| free > 4.0 * scene_nodes(scene) as f64 * FRAME_BYTES_PER_NODE);
+    let frames = room && std::fs::create_dir_all(&scratch).is_ok();
     let mut probe = Probe {
         started: Instant::now(),
         step_started: Instant::now(),
@@ -374,15 +396,15 @@ fn probe_steps(scene: &Scene, limit: f64) -> Option<Probed> {
         limit,
         step_seconds: Vec::new(),
         frame_seconds: Vec::new(),
-        pvd: crate::output::PvdWriter::new(scratch.join(crate::output::PVD_FILE)),
+        scratch: frames.then(|| scratch.clone()),
     };
     let solved = scene.kind().run_with_hooks(&mut probe);
     let _ = std::fs::remove_dir_all(&scratch);
     solved.ok()?;
     Some(Probed {
         steps: probe.step_seconds.len(),
-        step: median_after_first(&probe.step_seconds)?,
-        frame: median_after_first(&probe.frame_seconds).filter(|_| frames),
+        step: median_after_warm_up(&probe.step_seconds)?,
+        frame: median_after_warm_up(&probe.frame_seconds),
     })
 }
 

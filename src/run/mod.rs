@@ -19,8 +19,8 @@ mod stop;
 pub use columns::{COLUMN_DOCS, columns_markdown};
 pub use estimates::{
     BRANCH_BYTES_PER_NODE, DryRun, EVENT_REMODEL_ITERATIONS, EVENT_STEPS, EVENTS_PER_STEP,
-    FRAME_SECONDS_PER_NODE, PICTURE_SECONDS, PROBE_MIN_STEPS, PROBE_SECONDS, PROBE_STEPS,
-    TYPICAL_STEP_ITERATIONS, disk_available, disk_estimate, dry_run, memory_available,
+    FRAME_SECONDS_PER_NODE, PICTURE_SECONDS, PROBE_MIN_STEPS, PROBE_SECONDS, PROBE_SKIPPED,
+    PROBE_STEPS, TYPICAL_STEP_ITERATIONS, disk_available, disk_estimate, dry_run, memory_available,
     memory_estimate, remodel_estimate,
 };
 pub use registry::{
