@@ -18,9 +18,10 @@ mod stop;
 
 pub use columns::{COLUMN_DOCS, columns_markdown};
 pub use estimates::{
-    BRANCH_BYTES_PER_NODE, DryRun, FRAME_SECONDS_PER_NODE, PICTURE_SECONDS, REMODEL_ITERATIONS,
-    TYPICAL_STEP_ITERATIONS, disk_available, disk_estimate, dry_run, memory_available,
-    memory_estimate,
+    BRANCH_BYTES_PER_NODE, DryRun, EVENT_REMODEL_ITERATIONS, EVENT_STEPS, EVENTS_PER_STEP,
+    FRAME_SECONDS_PER_NODE, PICTURE_SECONDS, PROBE_MIN_STEPS, PROBE_SECONDS, PROBE_SKIPPED,
+    PROBE_STEPS, TYPICAL_STEP_ITERATIONS, disk_available, disk_estimate, dry_run, memory_available,
+    memory_estimate, remodel_estimate,
 };
 pub use registry::{
     DEFAULT_SCENE, SCENES, all_scenes, builtin, builtin_with, names_scene_file, scene, scene_of,
@@ -459,6 +460,8 @@ fn run_in(
         stop: &stop,
         load_key: scene.kind().load_key(),
         step: resume.as_ref().map_or(0, |c| c.step),
+        step_end: Vec::new(),
+        remodelling: None,
     };
     // the kind names its runner
     let mut folder = Folder {
