@@ -43,29 +43,66 @@ fn a_sheet_hanging_from_two_corners_reaches_its_equilibrium() {
 }
 
 /// S5's stretch on planes through the x axis tilted by 0, 0.3, 0.7 and
-/// π/2: the physics is the same at every tilt, and with the trust region
-/// so is the result — every tilt runs, and the reactions agree to 1e-10
-/// (the line search stops at step 1 on the tilts 0.3 and 0.7).
+/// π/2 (issue 37, acceptance (c)): the physics is the same at every tilt,
+/// and with the trust region so is the solve. The flat state of step 1
+/// is a saddle in space (the sheet is compressed across and buckles out
+/// of its plane, λ_min = −1.5e-2 of the tangent's mean diagonal 2.4),
+/// whose gradient has no component out of the plane — none at tilt 0,
+/// round-off at the others; each tilt leaves it by the same step along
+/// negative curvature (the hard case) and the four runs take the same
+/// iterations at every step, none cut (measured: 17, 6, 4, 4, 3, 3, 3, 3,
+/// 3, 2 at every tilt), with the energies and reactions equal to 1e-10
+/// relative with the residual tolerance at 1e-12 (measured: 1e-14).
+/// Before, step 1 took 39, 36, 34 and 31 iterations, cut once at 0 and
+/// π/2: the tilted runs buckled by round-off while the others converged
+/// linearly to the flat saddle.
 #[test]
 fn s5_on_tilted_planes_gives_one_result_with_the_trust_region() {
-    let mut reactions = Vec::new();
+    let mut runs = Vec::new();
     for angle in [0.0, 0.3, 0.7, std::f64::consts::FRAC_PI_2] {
         let mut scene = Stretch::s5(1.0, 0.1, 5.0);
         scene.surface = Surface::TiltedPlane { angle };
         scene.newton.trust_region = Some(TrustRegion::default());
+        scene.newton.tolerances.residual = Some(1e-12);
         (scene.steps, scene.stretch) = (10, 0.05);
         let run = run_surface_stretch(&scene).unwrap_or_else(|e| panic!("tilt {angle}: {e}"));
-        reactions.push(run.steps.last().unwrap().reaction);
-        let its: Vec<usize> = run.steps.iter().map(|s| s.iterations).collect();
-        println!(
-            "tilt {angle}: {its:?} {:.15}",
-            run.steps.last().unwrap().energies.total()
-        );
+        assert_eq!(run.steps.len(), 10, "tilt {angle}");
+        runs.push((angle, run));
     }
-    for r in &reactions[1..] {
-        let gap = (r / reactions[0] - 1.0).abs();
-        assert!(gap <= 1e-10, "reactions {reactions:?}");
+    let (_, flat) = &runs[0];
+    for (angle, run) in &runs {
+        for (a, b) in flat.steps.iter().zip(&run.steps) {
+            assert_eq!(b.cuts, 0, "tilt {angle}, step {}: cut", b.step);
+            assert!(
+                a.iterations.abs_diff(b.iterations) <= 1,
+                "step {}: {} iterations at tilt 0, {} at tilt {angle}",
+                a.step,
+                a.iterations,
+                b.iterations
+            );
+            let (ea, eb) = (a.energies.total(), b.energies.total());
+            assert!(
+                (eb / ea - 1.0).abs() <= 1e-10,
+                "step {}: energies {ea} at tilt 0 and {eb} at tilt {angle}",
+                a.step
+            );
+            assert!(
+                (b.reaction / a.reaction - 1.0).abs() <= 1e-10,
+                "step {}: reactions {} and {}",
+                a.step,
+                a.reaction,
+                b.reaction
+            );
+        }
     }
+    // the buckled sheet, not the flat saddle: step 1's energy lies 20 %
+    // below the flat equilibrium's (2.704e-3, the plane's S5 with both
+    // ends held)
+    let first = flat.steps[0].energies.total();
+    assert!(
+        (first / 2.150832e-3 - 1.0).abs() <= 1e-5,
+        "step 1: W = {first}"
+    );
 }
 
 /// A trust region's parameters out of range are refused before any

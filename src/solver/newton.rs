@@ -11,8 +11,9 @@ use super::problem::Problem;
 use super::report::{Iteration, NewtonReport, Observer, SolveError, Stop};
 use super::trust_region::{self, Radius, TrustRegion};
 
-/// Steps along negative curvature at most in one solve (each from a
-/// state that met the convergence test at a saddle).
+/// Steps along negative curvature at most in one solve from states that
+/// met the convergence test at a saddle (and one more from its start, in
+/// the trust region's hard case).
 const MAX_ESCAPES: usize = 20;
 
 /// The options of the default Newton ([`newton`], [`crate::system::System::solve`]).
@@ -576,27 +577,40 @@ where
         let g_tol = newton.convergence.residual_tolerance(&progress);
         let within = |r: f64| g_tol.is_finite() && r <= g_tol;
         let converged = newton.convergence.verdict(&progress) == Verdict::Converged;
-        // with a trust region, a balanced state met on an indefinite
-        // tangent is left along negative curvature if it is a saddle
+        // with a trust region, a state met on an indefinite tangent is left
+        // along negative curvature if it is a saddle: a balanced one, or a
+        // start whose gradient has no component along that curvature (the
+        // hard case: a symmetry of the start, which every shifted step
+        // keeps, so that they converge to the saddle instead of leaving it)
+        let balanced = converged || within(1e3 * residual_norm);
+        let check = if balanced {
+            escapes < MAX_ESCAPES
+        } else {
+            iteration == 0
+        };
         if let Some(tr) = &newton.trust_region
-            && (converged || within(1e3 * residual_norm))
             && radius.indefinite
-            && escapes < MAX_ESCAPES
+            && check
             && iteration < newton.max_iterations
         {
-            escapes += 1;
+            let leave = if balanced {
+                escapes += 1;
+                trust_region::Leave::Balanced
+            } else {
+                trust_region::Leave::HardCase
+            };
             radius.indefinite = false;
             let escaped = trust_region::escape(
                 tr,
                 problem,
                 &mut newton.linear,
                 x,
-                energy,
-                &g,
+                (energy, &g),
                 &values,
                 &mut trial,
                 &mut scratch,
                 &mut factorizations,
+                leave,
             );
             if let Some(step) = escaped {
                 (it.step_norm, it.step_length) = (step.step_norm, 1.0);

@@ -22,6 +22,22 @@
 //! (A shift measured against `max|K_ii|`, the line search's fallback, is
 //! not: the largest diagonal entry of a rotated tangent is another one.)
 //!
+//! **Symmetric saddles** are invariant too. A sheet flat in a plane and
+//! compressed across it has negative curvature out of its plane and no
+//! gradient there: in the plane `z = 0` exactly none, on a tilted plane
+//! round-off — which the shifted steps amplify by `μ / (μ + λ_min) > 1`
+//! an iteration, so that the same physics converged to the flat saddle at
+//! one tilt and buckled at another (S5 stretched on tilted planes: 31–39
+//! iterations in step 1, a cut step at 0 and π/2). Where the tangent is
+//! indefinite and the gradient has no component along its lowest
+//! eigenvector (the *hard case* of the trust-region subproblem, Moré &
+//! Sorensen 1983; Nocedal & Wright §4.3), Newton first steps along that
+//! eigenvector ([`escape`]), resolved tightly enough that the step does
+//! not depend on the coordinates it is computed in: every tilt then
+//! leaves the saddle by the same step, rotated, and S5 takes the same
+//! iterations at every step on planes tilted by 0, 0.3, 0.7 and π/2
+//! (tests/hard_cases.rs).
+//!
 //! The predicted decrease needs no product with `K`: with
 //! `(K + μ I) p = −g`, the model's decrease `−gᵀp − ½ pᵀK p` is
 //! `½ (−gᵀp + μ ‖p‖²)`.
@@ -268,33 +284,74 @@ fn shift_until_definite<L: LinearSolver>(
     None
 }
 
-/// Escapes from a saddle: at a state that meets the convergence test but
-/// whose tangent is not positive semi-definite (the flat state of a sheet
-/// under compression, an unstable symmetric branch), a step along a
-/// direction of negative curvature that lowers the energy, left in
-/// `trial`; `None` at a minimum (a positive-definite tangent, or one whose
-/// most negative curvature is round-off: a zero-energy mode).
+/// Where [`escape`] may leave from: a balanced state (one that met the
+/// convergence test), or a solve's start whose gradient has no component
+/// along the direction of negative curvature (the trust region's *hard
+/// case*, Moré & Sorensen 1983: the shifted steps `(K + μ I) p = −g`
+/// then have none either — a symmetry of the start, which every shifted
+/// step keeps — and converge to the saddle instead of leaving it). Only
+/// the start is checked: a sheared Mikado network with bending (tests/
+/// mikado.rs) meets such states inside its solves by the dozen, and
+/// leaving each cost it up to 33 iterations a step where 30 are asked.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Leave {
+    /// A state that met the convergence test.
+    Balanced,
+    /// A solve's start whose gradient `g` makes `|gᵀd| ≤ HARD_CASE ‖g‖`
+    /// with the unit direction `d` of negative curvature.
+    HardCase,
+}
+
+/// The gradient's largest component along the unit direction of negative
+/// curvature, relative to `‖g‖`, at which a state that is not balanced is
+/// still the trust region's hard case ([`Leave::HardCase`]). A sheet
+/// flat in a plane and compressed across (S5 stretched on a tilted plane)
+/// has no gradient out of its plane: measured at the start of S5's first
+/// step, `|gᵀd| / ‖g‖` is 1.1e-18 in the plane `z = 0`, 2.3e-9 and
+/// 8.9e-9 on planes tilted by 0.3 and 0.7 (round-off, amplified by the
+/// near-singular tangent of the stress-free state the step's predictor
+/// solved with); the states of that run that are not the hard case lie at
+/// 0.09 and 0.26.
+pub(super) const HARD_CASE: f64 = 1e-6;
+
+/// Escapes from a saddle: at a state that meets the convergence test
+/// ([`Leave::Balanced`]) or a start that Newton's shifted steps cannot
+/// leave ([`Leave::HardCase`]) but whose tangent is not positive semi-definite
+/// (the flat state of a sheet under compression, an unstable symmetric
+/// branch), a step along a direction of negative curvature that lowers
+/// the energy, left in `trial`; `None` at a minimum (a positive-definite
+/// tangent, or one whose most negative curvature is round-off: a
+/// zero-energy mode), or where the gradient has a component along it
+/// beyond [`HARD_CASE`] (the shifted steps then leave by themselves).
 ///
-/// The direction is the tangent's lowest eigenvector, by inverse iteration
-/// with `K + μ̂ I` for the first shift `μ̂` that makes it positive definite
-/// (its lowest eigenvalue then dominates); it is kept when its Rayleigh
-/// quotient `λ = dᵀK d` is below `−10⁻⁸ tr K / n`, pointed downhill
-/// (`gᵀd ≤ 0`), and followed by doubling `τ` in `x + τ d` from the length
-/// whose predicted decrease `½ |λ| τ²` clears the energy's round-off, while
-/// the energy falls. The factorisations it makes are added to
-/// `factorizations`.
+/// The direction is the tangent's lowest eigenvector, by inverse
+/// iteration with `K + μ̂ I`: first for the first shift `μ̂` of
+/// `tr.initial · tr K / n · 4^k` that makes it positive definite (its
+/// lowest eigenvalue then dominates), until the Rayleigh quotient
+/// `λ = dᵀK d` settles; then `μ̂` is bisected [`REFINE`] times between
+/// `−λ` (not positive definite: `λ` lies above the lowest eigenvalue) and
+/// the working shift, which brings it close above `−λ_min`, and the
+/// iteration resumes until `‖K d − λ d‖ ≤ 10⁻¹⁰ tr K / n` — so that the
+/// direction does not depend on the iteration's start vector (which is
+/// fixed in the DOFs' coordinates, not in the geometry's): the escapes
+/// from S5's flat state on planes of different tilts are one escape,
+/// rotated. It is kept when `λ` is below `−10⁻⁸ tr K / n`, pointed
+/// downhill (`gᵀd ≤ 0`), and followed by doubling `τ` in `x + τ d` from
+/// the length whose predicted decrease `½ |λ| τ²` clears the energy's
+/// round-off, while the energy falls. The factorisations it makes are
+/// added to `factorizations`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn escape<P: Problem + ?Sized, L: LinearSolver>(
     tr: &TrustRegion,
     problem: &mut P,
     linear: &mut L,
     x: &[f64],
-    energy: f64,
-    g: &[f64],
+    (energy, g): (f64, &[f64]),
     values: &[f64],
     trial: &mut [f64],
     scratch: &mut Scratch,
     factorizations: &mut usize,
+    leave: Leave,
 ) -> Option<NegativeCurvature> {
     let Scratch { shifted, diagonal } = scratch;
     diagonal.clear();
@@ -305,34 +362,62 @@ pub(super) fn escape<P: Problem + ?Sized, L: LinearSolver>(
     }
     let scale = scale(values, diagonal);
     let first = tr.initial * scale;
-    shift_until_definite(linear, values, diagonal, first, shifted, factorizations)?;
+    let working = shift_until_definite(linear, values, diagonal, first, shifted, factorizations)?;
     let n = x.len();
     // a start with a component on every eigenvector, whatever the geometry
     let mut d: Vec<f64> = (0..n)
         .map(|i| 1.0 + ((i * 7919) % 13) as f64 / 13.0)
         .collect();
     let mut kd = vec![0.0; n];
-    let mut lambda = f64::INFINITY;
-    for _ in 0..INVERSE_ITERATIONS {
-        linear.solve_in_place(&mut d);
-        let norm = d.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(norm.is_finite() && norm > 0.0) {
-            return None;
-        }
-        d.iter_mut().for_each(|v| *v /= norm);
-        kd.iter_mut().for_each(|v| *v = 0.0);
-        super::linear::subtract_symmetric_product(problem.pattern(), values, &d, &mut kd);
-        let next: f64 = -d.iter().zip(&kd).map(|(a, b)| a * b).sum::<f64>();
-        let settled = (next - lambda).abs() <= 1e-6 * next.abs();
-        lambda = next;
-        if settled {
-            break;
+    let pattern = problem.pattern();
+    let settled =
+        |lambda: f64, next: f64, _: &[f64], _: &[f64]| (next - lambda).abs() <= 1e-6 * next.abs();
+    let lambda = inverse_iteration(linear, pattern, values, &mut d, &mut kd, settled)?;
+    if lambda >= -1e-8 * scale {
+        return None;
+    }
+    // the shift brought close above −λ_min: K + (−λ) I is not positive
+    // definite (λ ≥ λ_min), K + working I is
+    let (mut lo, mut hi) = (-lambda, working);
+    let mut holds_hi = true;
+    for _ in 0..REFINE {
+        let mid = 0.5 * (lo + hi);
+        shift_into(shifted, values, diagonal, mid);
+        *factorizations += 1;
+        holds_hi = linear.factorize_definite(shifted, diagonal);
+        if holds_hi {
+            hi = mid;
+        } else {
+            lo = mid;
         }
     }
-    if lambda.is_nan() || lambda >= -1e-8 * scale {
+    if !holds_hi {
+        shift_into(shifted, values, diagonal, hi);
+        *factorizations += 1;
+        if !linear.factorize_definite(shifted, diagonal) {
+            return None;
+        }
+    }
+    let resolved = |_: f64, next: f64, d: &[f64], kd: &[f64]| {
+        // kd holds −K d
+        let r2: f64 = d
+            .iter()
+            .zip(kd)
+            .map(|(a, b)| (-b - next * a) * (-b - next * a))
+            .sum();
+        r2.sqrt() <= 1e-10 * scale
+    };
+    let lambda = inverse_iteration(linear, pattern, values, &mut d, &mut kd, resolved)?;
+    if lambda >= -1e-8 * scale {
         return None;
     }
     let downhill: f64 = g.iter().zip(&d).map(|(a, b)| a * b).sum();
+    if leave == Leave::HardCase {
+        let g_norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if downhill.abs() > HARD_CASE * g_norm {
+            return None;
+        }
+    }
     if downhill > 0.0 {
         d.iter_mut().for_each(|v| *v = -*v);
     }
@@ -353,6 +438,44 @@ pub(super) fn escape<P: Problem + ?Sized, L: LinearSolver>(
     }
     step_to(trial, x, &d, best);
     Some(NegativeCurvature { step_norm: best })
+}
+
+/// Bisections of the inverse iteration's shift in [`escape`]: the shift
+/// ends within `2⁻⁸` of its first bracket above `−λ_min`.
+const REFINE: usize = 8;
+
+/// Inverse iteration on the factorisation `linear` holds (of `K + μ̂ I`,
+/// `K` the lower-triangle `values` on `pattern`) from `d`, normalised at
+/// every iteration, until `done(λ_last, λ, d, −K d)` or
+/// [`INVERSE_ITERATIONS`]: the Rayleigh quotient `λ = dᵀK d` of the unit
+/// `d` it leaves, `kd` holding `−K d`; `None` if `d` vanished or stopped
+/// being finite.
+fn inverse_iteration<L: LinearSolver>(
+    linear: &mut L,
+    pattern: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
+    values: &[f64],
+    d: &mut [f64],
+    kd: &mut [f64],
+    done: impl Fn(f64, f64, &[f64], &[f64]) -> bool,
+) -> Option<f64> {
+    let mut lambda = f64::INFINITY;
+    for _ in 0..INVERSE_ITERATIONS {
+        linear.solve_in_place(d);
+        let norm = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(norm.is_finite() && norm > 0.0) {
+            return None;
+        }
+        d.iter_mut().for_each(|v| *v /= norm);
+        kd.iter_mut().for_each(|v| *v = 0.0);
+        super::linear::subtract_symmetric_product(pattern, values, d, kd);
+        let next: f64 = -d.iter().zip(kd.iter()).map(|(a, b)| a * b).sum::<f64>();
+        let stop = done(lambda, next, d, kd);
+        lambda = next;
+        if stop {
+            break;
+        }
+    }
+    (!lambda.is_nan()).then_some(lambda)
 }
 
 /// Inverse iterations at most in [`escape`].
