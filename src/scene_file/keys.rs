@@ -408,7 +408,7 @@ pub fn keys() -> Vec<Key> {
             || newton().tolerances.step.map_or("1e-10".into(), |r| format!("{r:e}")), "",
             "the last step ‖δ‖ ≤ step_tol · length_scale"),
         key!("newton", "force_scale", "float", "> 0; not with relative = true", || "1.0".into(), "E/ℓ",
-            "the fixed force scale of the residual test"),
+            "the fixed force scale of the residual test, ‖g‖ ≤ residual_tol · force_scale: 1 (the source's unit stiffness) in every built-in scene; a scene with every stiffness × c sets c and keeps every Newton iteration (docs/STABILITY.md)"),
         key!("newton", "relative", "bool", "true, false", || "false (true with geometry.nodes)".into(), "",
             "true: the force scale is the gross force ‖Σ|g_e|‖ of the state (the default for a file of centres, whose unit is its own, unless force_scale is given)"),
         key!("newton", "length_scale", "float", "> 0", || newton().tolerances.length_scale.to_string(), "ℓ",
