@@ -655,6 +655,9 @@ pub struct ModelProblem<'a> {
     gross: Vec<f64>,
     force_scale: Option<f64>,
     load_scale: f64,
+    /// [`Problem::units`]: `None` unless node coordinates and extra DOFs
+    /// are both free.
+    units: Option<Vec<usize>>,
 }
 
 impl<'a> ModelProblem<'a> {
@@ -671,6 +674,18 @@ impl<'a> ModelProblem<'a> {
         } else {
             0.0
         };
+        // the unknowns' units: a node's coordinate (0) or an extra DOF
+        // (1); kept only when both are free
+        let dofs = model.dofs();
+        let units: Vec<usize> = assembler
+            .free()
+            .global()
+            .iter()
+            .map(|&d| usize::from(dofs.node_of(d as usize).is_none()))
+            .collect();
+        let mixed = units
+            .first()
+            .is_some_and(|&f| units.iter().any(|&k| k != f));
         Self {
             model,
             assembler,
@@ -679,6 +694,7 @@ impl<'a> ModelProblem<'a> {
             gross: vec![0.0; u.len()],
             force_scale: None,
             load_scale,
+            units: mixed.then_some(units),
         }
     }
 
@@ -739,5 +755,9 @@ impl Problem for ModelProblem<'_> {
 
     fn load_scale(&self) -> Option<f64> {
         Some(self.load_scale)
+    }
+
+    fn units(&self) -> Option<&[usize]> {
+        self.units.as_deref()
     }
 }

@@ -2,11 +2,15 @@
 //! place gives the same iterations and the same state.
 
 use monolayer::pipeline::StepObserver;
+use monolayer::prelude::NewtonOptions;
 use monolayer::prelude::System;
 use monolayer::scenes::stretch::{
     Stretch, StretchRun, StretchStep, run_stretch, run_stretch_with_hooks,
 };
-use monolayer::solver::ForceScale;
+use monolayer::solver::{
+    ConvergenceTest, ForceScale, Iteration, Newton, Problem, Progress, SparseCholesky, TrustRegion,
+    Verdict,
+};
 use monolayer::tissue::Tissue;
 use monolayer::tissue::points::{Centres, rectangle_grid};
 use std::sync::Arc;
@@ -130,4 +134,139 @@ fn s5_with_every_stiffness_scaled_takes_the_same_iterations_to_the_same_state() 
             a.step
         );
     }
+}
+
+/// A length `x` and a dimensionless `ξ` (a relaxed vertex's coordinate)
+/// in the length unit `ell`: `W = (u² − 1)² + (ξ − u/2)² + ξ⁴/4 − u/5`
+/// with `u = x / ell` — the same energy in every unit, indefinite at the
+/// start `u = 0.1` (`∂²W/∂u² < 0`), so that the trust region shifts.
+struct Mixed {
+    ell: f64,
+    pattern: faer::sparse::SymbolicSparseColMat<usize>,
+    units: Option<Vec<usize>>,
+}
+
+impl Mixed {
+    fn new(ell: f64, with_units: bool) -> Self {
+        let pattern = faer::sparse::SymbolicSparseColMat::new_checked(
+            2,
+            2,
+            vec![0, 2, 3],
+            None,
+            vec![0, 1, 1],
+        );
+        Self {
+            ell,
+            pattern,
+            units: with_units.then(|| vec![0, 1]),
+        }
+    }
+}
+
+impl Problem for Mixed {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn pattern(&self) -> faer::sparse::SymbolicSparseColMatRef<'_, usize> {
+        self.pattern.as_ref()
+    }
+    fn diagonal(&self) -> &[usize] {
+        &[0, 2]
+    }
+    fn energy(&mut self, x: &[f64]) -> f64 {
+        let (u, xi) = (x[0] / self.ell, x[1]);
+        (u * u - 1.0).powi(2) + (xi - 0.5 * u).powi(2) + 0.25 * xi.powi(4) - 0.2 * u
+    }
+    fn residual(&mut self, x: &[f64], g: &mut [f64]) -> f64 {
+        let (u, xi) = (x[0] / self.ell, x[1]);
+        g[0] = (4.0 * u * (u * u - 1.0) - (xi - 0.5 * u) - 0.2) / self.ell;
+        g[1] = 2.0 * (xi - 0.5 * u) + xi.powi(3);
+        self.energy(x)
+    }
+    fn residual_tangent(&mut self, x: &[f64], g: &mut [f64], values: &mut [f64]) -> f64 {
+        let (u, xi) = (x[0] / self.ell, x[1]);
+        values[0] = (12.0 * u * u - 4.0 + 0.5) / (self.ell * self.ell);
+        values[1] = -1.0 / self.ell;
+        values[2] = 2.0 + 3.0 * xi * xi;
+        self.residual(x, g)
+    }
+    fn units(&self) -> Option<&[usize]> {
+        self.units.as_deref()
+    }
+}
+
+/// Converged after 12 iterations, whatever the state: the iterates, not a
+/// tolerance (whose norm would mix the units), are compared.
+struct Twelve;
+
+impl ConvergenceTest for Twelve {
+    fn verdict(&self, p: &Progress) -> Verdict {
+        if p.iteration >= 12 {
+            Verdict::Converged
+        } else {
+            Verdict::Continue
+        }
+    }
+    fn residual_tolerance(&self, _: &Progress) -> f64 {
+        f64::INFINITY
+    }
+    fn unmet(&self, _: &Progress) -> String {
+        "fewer than 12 iterations".into()
+    }
+}
+
+/// The energies of the trust region's iterates on [`Mixed`] in the length
+/// unit `ell`, and its last state as `(u, ξ)`.
+fn mixed_iterates(ell: f64, with_units: bool) -> (Vec<f64>, [f64; 2]) {
+    let mut problem = Mixed::new(ell, with_units);
+    let linear = SparseCholesky::new(problem.pattern()).unwrap();
+    let options = NewtonOptions {
+        trust_region: Some(TrustRegion::default()),
+        ..NewtonOptions::default()
+    };
+    let mut newton = Newton::from_options(linear, &options).with_convergence(Twelve);
+    let mut x = [0.1 * ell, 0.0];
+    let mut energies = Vec::new();
+    newton
+        .solve(&mut problem, &mut x, &mut |it: &Iteration| {
+            energies.push(it.energy)
+        })
+        .unwrap();
+    (energies, [x[0] / ell, x[1]])
+}
+
+/// The trust region's shift is measured on each unit's own diagonal
+/// ([`Problem::units`]): a length unit 1 000 times smaller (`x` in 10³
+/// times larger numbers, its stiffness 10⁶ times smaller) gives the same
+/// iterates — the energies at each of the 12 iterations to 1e-12, the
+/// state `(x / ℓ, ξ)` to 1e-12. With one `μ I` over both (the problem
+/// telling no units) the unit weighs the shift: the energies part by
+/// more than 1e-3 (measured: 0.17).
+#[test]
+fn the_trust_region_steps_do_not_depend_on_the_length_unit() {
+    let (plain, end) = mixed_iterates(1.0, true);
+    let (small, small_end) = mixed_iterates(1e3, true);
+    assert_eq!(plain.len(), small.len());
+    for (k, (a, b)) in plain.iter().zip(&small).enumerate() {
+        assert!(
+            (a - b).abs() <= 1e-12 * a.abs().max(1.0),
+            "iteration {k}: W = {a} and {b}"
+        );
+    }
+    for (a, b) in end.iter().zip(&small_end) {
+        assert!((a - b).abs() <= 1e-12, "states {end:?} and {small_end:?}");
+    }
+    // the iterates moved: the start is not where they end
+    assert!((end[0] - 0.1).abs() > 0.5, "{end:?}");
+    let (mixed, _) = mixed_iterates(1e3, false);
+    let apart = plain
+        .iter()
+        .zip(&mixed)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        apart > 1e-3,
+        "one μI over both units: energies {apart:.3e} apart"
+    );
+    println!("one μI: energies {apart:.3e} apart");
 }

@@ -370,6 +370,10 @@ impl<P: Problem + ?Sized> Problem for Penalised<'_, P> {
     fn load_scale(&self) -> Option<f64> {
         self.inner.load_scale()
     }
+
+    fn units(&self) -> Option<&[usize]> {
+        self.inner.units()
+    }
 }
 
 /// Solves `(K + p_r V Vᵀ) δx = b` without forming it: `K + δI` factorised

@@ -46,4 +46,14 @@ pub trait Problem {
     fn load_scale(&self) -> Option<f64> {
         None
     }
+
+    /// Which unknowns share a unit, when they do not all: `units()[i]`
+    /// labels unknown `i` (equal labels, one unit — a node's coordinates,
+    /// lengths; an extra DOF such as a relaxed vertex's barycentric `ξ`,
+    /// dimensionless). The trust region measures its shift on each unit's
+    /// own diagonal ([`crate::solver::TrustRegion`]), so that its steps
+    /// do not depend on the length unit. `None` (the default): one unit.
+    fn units(&self) -> Option<&[usize]> {
+        None
+    }
 }

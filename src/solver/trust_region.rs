@@ -22,6 +22,14 @@
 //! (A shift measured against `max|K_ii|`, the line search's fallback, is
 //! not: the largest diagonal entry of a rotated tangent is another one.)
 //!
+//! **Units.** Where the unknowns mix units — node coordinates (lengths)
+//! and relaxed vertices' barycentric `ξ` (dimensionless) — one `μ I`
+//! would weigh them by the length unit: the shift is `μ_rel D` instead,
+//! `D` each unit's own mean diagonal ([`super::Problem::units`]), which a
+//! change of the length unit scales as it scales the tangent, so that the
+//! steps in the new unit are the old ones converted (tests/invariance.rs).
+//! With one unit `D = (tr K / n) I`, the shift above.
+//!
 //! **Symmetric saddles** are invariant too. A sheet flat in a plane and
 //! compressed across it has negative curvature out of its plane and no
 //! gradient there: in the plane `z = 0` exactly none, on a tilted plane
@@ -132,6 +140,9 @@ pub(super) struct Scratch {
     shifted: Vec<f64>,
     /// The problem's diagonal positions.
     diagonal: Vec<usize>,
+    /// The shift's weight on each unknown: its unit's mean diagonal
+    /// ([`weights`]); empty for a problem of one unit.
+    weights: Vec<f64>,
 }
 
 /// An accepted trust-region step.
@@ -174,6 +185,38 @@ fn scale(values: &[f64], diagonal: &[usize]) -> f64 {
     }
 }
 
+/// The mean diagonal of each unit's unknowns ([`Problem::units`]; [`scale`]
+/// over them alone) into `weights`, one per unknown: the shift of a trial
+/// is `μ_rel` times it, so that a change of the length unit (which scales
+/// the coordinates' diagonal by its inverse square and leaves that of a
+/// dimensionless `ξ` as it is) scales the shift with it. Empty for a
+/// problem of one unit (the shift is then `μ_rel tr K / n`).
+fn weights(values: &[f64], diagonal: &[usize], units: Option<&[usize]>, weights: &mut Vec<f64>) {
+    weights.clear();
+    let Some(units) = units else {
+        return;
+    };
+    let count = units.iter().max().map_or(0, |&m| m + 1);
+    let mut sums = vec![(0.0f64, 0.0f64, 0usize); count];
+    for (&p, &k) in diagonal.iter().zip(units) {
+        sums[k].0 += values[p];
+        sums[k].1 += values[p].abs();
+        sums[k].2 += 1;
+    }
+    let means: Vec<f64> = sums
+        .iter()
+        .map(|&(sum, abs, n)| {
+            let n = n.max(1) as f64;
+            if sum / n > 0.0 && (sum / n).is_finite() {
+                sum / n
+            } else {
+                abs.max(f64::MIN_POSITIVE) / n
+            }
+        })
+        .collect();
+    weights.extend(units.iter().map(|&k| means[k]));
+}
+
 /// Chooses and takes one trust-region step from `x` (energy `energy`,
 /// gradient `g`, tangent `values`): on success `trial` holds the accepted
 /// iterate and `delta` its step.
@@ -191,17 +234,30 @@ pub(super) fn step<P: Problem + ?Sized, L: LinearSolver>(
     trial: &mut [f64],
     scratch: &mut Scratch,
 ) -> Result<Accepted, Refused> {
-    let Scratch { shifted, diagonal } = scratch;
+    let Scratch {
+        shifted,
+        diagonal,
+        weights: unit_scale,
+    } = scratch;
     diagonal.clear();
     diagonal.extend_from_slice(problem.diagonal());
     let scale = scale(values, diagonal);
+    weights(values, diagonal, problem.units(), unit_scale);
     let slack = 10.0 * f64::EPSILON * energy.abs();
     let mut factorizations = 0;
     let (mut cut, mut any_definite) = (false, false);
     radius.indefinite = false;
     for _ in 0..tr.max_trials {
         let mu = radius.relative * scale;
-        shift_into(shifted, values, diagonal, mu);
+        if unit_scale.is_empty() {
+            shift_into(shifted, values, diagonal, mu);
+        } else {
+            shifted.clear();
+            shifted.extend_from_slice(values);
+            for (&p, &w) in diagonal.iter().zip(unit_scale.iter()) {
+                shifted[p] += radius.relative * w;
+            }
+        }
         factorizations += 1;
         if !linear.factorize_definite(shifted, diagonal) {
             radius.indefinite = true;
@@ -215,7 +271,18 @@ pub(super) fn step<P: Problem + ?Sized, L: LinearSolver>(
         linear.solve_in_place(delta);
         let step_norm = delta.iter().map(|d| d * d).sum::<f64>().sqrt();
         let slope: f64 = g.iter().zip(delta.iter()).map(|(a, b)| a * b).sum();
-        let predicted = 0.5 * (-slope + mu * step_norm * step_norm);
+        // ½ (−gᵀp + pᵀ(μ D) p), D = I or the units' diagonals
+        let shifted_square = if unit_scale.is_empty() {
+            mu * step_norm * step_norm
+        } else {
+            let weighted: f64 = delta
+                .iter()
+                .zip(unit_scale.iter())
+                .map(|(d, w)| w * d * d)
+                .sum();
+            radius.relative * weighted
+        };
+        let predicted = 0.5 * (-slope + shifted_square);
         step_to(trial, x, delta, 1.0);
         let e = problem.energy(trial);
         let usable = step_norm.is_finite() && predicted.is_finite() && e.is_finite();
@@ -353,7 +420,9 @@ pub(super) fn escape<P: Problem + ?Sized, L: LinearSolver>(
     factorizations: &mut usize,
     leave: Leave,
 ) -> Option<NegativeCurvature> {
-    let Scratch { shifted, diagonal } = scratch;
+    let Scratch {
+        shifted, diagonal, ..
+    } = scratch;
     diagonal.clear();
     diagonal.extend_from_slice(problem.diagonal());
     *factorizations += 1;
