@@ -96,7 +96,7 @@ fn inertia_matches_dense(system: &mut System, u: &[f64], zero: usize) -> Inertia
 
 /// Stretching only: the shear is taken by zero modes (energy ≤ 10⁻²⁰ at
 /// every step) and the trust region ends each step floppy in ≤ 30
-/// iterations (measured 15–17; the line search 11–12, every iteration
+/// iterations (measured 16–18; the line search 11–12, every iteration
 /// shifted); the sheared state has 982 zero modes, as the dense
 /// eigenvalues say (below 3.3·10⁻¹², the next 2.4·10⁻²).
 #[test]
@@ -105,8 +105,10 @@ fn a_floppy_mikado_network_ends_each_step_floppy_with_its_zero_modes_counted() {
 }
 
 /// With bending κ = 10⁻³ the trust region ends each step in ≤ 30
-/// iterations (measured 27–28; the line search takes 38–43, so it is
-/// held to its 50 only), the network still a mechanism (energy ≤ 10⁻²⁰)
+/// iterations (measured 28–30: at the limit on two steps, since a solve
+/// starting indefinite with a gradient that misses the lowest eigenvector
+/// first steps along it; the line search takes 38–43, so it is held to
+/// its 50 only), the network still a mechanism (energy ≤ 10⁻²⁰)
 /// with 110 zero modes, the dense eigenvalues below 1.7·10⁻¹⁴ and the
 /// next at 2.8·10⁻⁶.
 #[test]
