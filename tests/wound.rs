@@ -254,7 +254,7 @@ fn bad_wound_parameters_are_errors() {
 }
 
 /// On the fixed topology `r_A` is converged in the time step (docs/
-/// STABILITY.md, "The jumps of the wound-area ratio"): halving `Δt` (the
+/// STABILITY.md, "The wound-area ratio `r_A` against `Δt`"): halving `Δt` (the
 /// step counts doubled, the physical times the same) moves it by less
 /// than 0.5 % of the unwounded area at t = 3.0, 3.5 and 4.0, and never
 /// jumps by 10 % in a step.

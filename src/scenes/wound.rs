@@ -35,8 +35,9 @@
 //! **Remodelled variants.** They run through, recoil and close like the
 //! fixed topology. The source's claim that the split map keeps the
 //! wound-ring tension and the full map smears it does not hold robustly
-//! here: over 5 seeds the split / full ratio of the mean ring tension while
-//! healing is 0.81–1.31 (mean 1.02; docs/STABILITY.md). Most maps are not
+//! here: over 5 seeds, remodelled once per step, the split / full ratio of
+//! the mean ring tension while healing is 0.66–1.26 (mean 1.03;
+//! `tests/wound.rs`, docs/STABILITY.md). Most maps are not
 //! exact (mean relative equilibrium error ≈ 0.6 → 0.4): the new topology's
 //! bars cannot carry every old nodal force with positive rest lengths.
 
