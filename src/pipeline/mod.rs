@@ -680,9 +680,10 @@ where
         let flow = hooks.after_step(step, &sim.tissue, &sim.system, &sim.state);
         // 4. commit
         sim.system.commit(&sim.state);
-        if solved.cuts > 0 || split || remodelled.is_some() {
+        if solved.cuts > 0 || split {
             // the last sub-step ran (and was committed) with a fraction of
-            // Δt; the next step has the full one
+            // Δt (a cut, or the rest after an event: every remodelling so
+            // far was at one); the next step has the full one
             sim.system.set_time_step(dt);
         }
         if flow.is_break() {

@@ -241,13 +241,7 @@ fn check_ball_dense(tets: &[[u32; 4]]) -> Result<Adjacency, String> {
         i = j;
     }
     // vertices, and the link of each vertex: a sphere or a disk
-    let n_nodes = tets
-        .iter()
-        .flatten()
-        .map(|&v| v as usize + 1)
-        .max()
-        .unwrap_or(0);
-    let stars = super::filter::Csr::stars(n_nodes, tets);
+    let (n_nodes, stars) = super::filter::Csr::node_stars(tets);
     let mut on_boundary = vec![false; n_nodes];
     let mut boundary_tris: Vec<[u32; 3]> = Vec::new();
     for (t, tet) in tets.iter().enumerate() {

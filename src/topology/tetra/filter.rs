@@ -159,13 +159,7 @@ pub(super) fn filter(
     if out.cut_off.is_empty() {
         return out;
     }
-    let n_nodes = tets
-        .iter()
-        .flatten()
-        .map(|&v| v as usize + 1)
-        .max()
-        .unwrap_or(0);
-    let stars = Csr::stars(n_nodes, tets);
+    let (_, stars) = Csr::node_stars(tets);
     let q_of = |t: u32| {
         let p = |i: u32| points.get(i as usize).copied().unwrap_or([f64::NAN; 3]);
         quality(tets[t as usize].map(p))
@@ -224,6 +218,18 @@ impl Csr {
             }
         }
         Csr { start, list }
+    }
+
+    /// The nodes `tets` uses (one past the largest index) and the
+    /// tetrahedra around each of them ([`Csr::stars`]).
+    pub fn node_stars(tets: &[[u32; 4]]) -> (usize, Self) {
+        let n_nodes = tets
+            .iter()
+            .flatten()
+            .map(|&v| v as usize + 1)
+            .max()
+            .unwrap_or(0);
+        (n_nodes, Self::stars(n_nodes, tets))
     }
 
     /// The tetrahedra around each node, ascending.
@@ -330,13 +336,7 @@ pub(super) fn peel(
             attaching: 0,
         };
     }
-    let n_nodes = tets
-        .iter()
-        .flatten()
-        .map(|&v| v as usize + 1)
-        .max()
-        .unwrap_or(0);
-    let stars = Csr::stars(n_nodes, tets);
+    let (n_nodes, stars) = Csr::node_stars(tets);
     let mut vertex_use: Vec<u32> = (0..n_nodes)
         .map(|v| stars.of(v as u32).len() as u32)
         .collect();
