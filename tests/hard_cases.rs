@@ -44,25 +44,27 @@ fn a_sheet_hanging_from_two_corners_reaches_its_equilibrium() {
 
 /// S5's stretch on planes through the x axis tilted by 0, 0.3, 0.7 and
 /// π/2 (issue 37, acceptance (c)): the physics is the same at every tilt,
-/// and with the trust region so is the solve. The flat state of step 1
-/// is a saddle in space (the sheet is compressed across and buckles out
-/// of its plane, λ_min = −1.5e-2 of the tangent's mean diagonal 2.4),
-/// whose gradient has no component out of the plane — none at tilt 0,
-/// round-off at the others; each tilt leaves it by the same step along
-/// negative curvature (the hard case) and the four runs take the same
-/// iterations at every step, none cut (measured: 17, 6, 4, 4, 3, 3, 3, 3,
-/// 3, 2 at every tilt), with the energies and reactions equal to 1e-10
-/// relative with the residual tolerance at 1e-12 (measured: 1e-14).
-/// Before, step 1 took 39, 36, 34 and 31 iterations, cut once at 0 and
-/// π/2: the tilted runs buckled by round-off while the others converged
+/// and so is the solve, with the line search (the default) and with the
+/// trust region. The flat state of step 1 is a saddle in space (the sheet
+/// is compressed across and buckles out of its plane, λ_min = −1.5e-2 of
+/// the tangent's mean diagonal 2.4), whose gradient has no component out
+/// of the plane — none at tilt 0, round-off at the others; each tilt
+/// leaves it by the same step along negative curvature (the hard case)
+/// and the four runs take the same iterations at every step, none cut
+/// (measured with the trust region: 17, 6, 4, 4, 3, 3, 3, 3, 3, 2 at
+/// every tilt; with the line search 18, 6, 4, 3, 3, 3, 3, 2, 2, 2), with
+/// the energies and reactions equal to 1e-10 relative with the residual
+/// tolerance at 1e-12 (measured: 1e-14). Before, step 1 took 39, 36, 34
+/// and 31 iterations with the trust region and 46, 43 and 45 with the
+/// line search, which stagnated at tilt 0.3 (1.2e3 factorisations at
+/// 0.7): the tilted runs buckled by round-off while the others converged
 /// linearly to the flat saddle.
-#[test]
-fn s5_on_tilted_planes_gives_one_result_with_the_trust_region() {
+fn s5_on_tilted_planes_gives_one_result(trust_region: Option<TrustRegion>) {
     let mut runs = Vec::new();
     for angle in [0.0, 0.3, 0.7, std::f64::consts::FRAC_PI_2] {
         let mut scene = Stretch::s5(1.0, 0.1, 5.0);
         scene.surface = Surface::TiltedPlane { angle };
-        scene.newton.trust_region = Some(TrustRegion::default());
+        scene.newton.trust_region = trust_region;
         scene.newton.tolerances.residual = Some(1e-12);
         (scene.steps, scene.stretch) = (10, 0.05);
         let run = run_surface_stretch(&scene).unwrap_or_else(|e| panic!("tilt {angle}: {e}"));
@@ -103,6 +105,16 @@ fn s5_on_tilted_planes_gives_one_result_with_the_trust_region() {
         (first / 2.150832e-3 - 1.0).abs() <= 1e-5,
         "step 1: W = {first}"
     );
+}
+
+#[test]
+fn s5_on_tilted_planes_gives_one_result_with_the_line_search() {
+    s5_on_tilted_planes_gives_one_result(None);
+}
+
+#[test]
+fn s5_on_tilted_planes_gives_one_result_with_the_trust_region() {
+    s5_on_tilted_planes_gives_one_result(Some(TrustRegion::default()));
 }
 
 /// A trust region's parameters out of range are refused before any

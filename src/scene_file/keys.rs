@@ -426,7 +426,7 @@ pub fn keys() -> Vec<Key> {
         key!("newton", "keep_factorization_from", "integer", "≥ 0", || "0".into(), "unknowns",
             "modified Newton only from this many unknowns, full Newton below (the built-in scenes: 5000, docs/BENCHMARKS.md §11); 0: at every size"),
         key!("newton", "trust_region", "bool", "true, false", || "false".into(), "",
-            "a trust region instead of the line search: steps (K + μI) p = −g with μ driven by the ratio of actual to predicted decrease, measured against tr K / n (rotation- and stiffness-scale-invariant), saddles left along negative curvature; for mechanisms, buckling and sheets tilted in space (the line search and keep_factorization are then unused)"),
+            "a trust region instead of the line search: steps (K + μI) p = −g with μ driven by the ratio of actual to predicted decrease, measured against tr K / n (rotation- and stiffness-scale-invariant), saddles left along negative curvature; for mechanisms and buckling (the line search leaves only a start in the hard case, such as S5's flat sheet on a tilted plane, along negative curvature; the line search and keep_factorization are then unused)"),
     ]);
     // the keys of the kinds registered in this process
     for kind in crate::scenes::kind::registered() {

@@ -45,7 +45,10 @@ pub struct NewtonOptions {
     /// with `μ` driven by the ratio of actual to predicted decrease
     /// ([`TrustRegion`]; rotation- and stiffness-scale-invariant, for
     /// indefinite and singular tangents). `None` (default): the line
-    /// search with a shifted tangent. With a trust region every trial is
+    /// search with a shifted tangent, which leaves a start in the hard
+    /// case (an indefinite tangent, a gradient with no component along its
+    /// lowest eigenvector) along that eigenvector as the trust region
+    /// does. With a trust region every trial is
     /// factorised afresh: `keep_factorization` is not used.
     pub trust_region: Option<TrustRegion>,
 }
@@ -805,6 +808,46 @@ where
             factorizations += 1;
             kept = keep.is_some();
             kept_shift = it.shift;
+            // the line search's start on an indefinite tangent: the hard
+            // case (a gradient with no component along the negative
+            // curvature, a symmetry of the start) is left along it as the
+            // trust region leaves it, since every shifted step keeps the
+            // symmetry and its path to the saddle depends on round-off;
+            // checked only where the start needed a shift, so a definite
+            // start costs nothing more
+            if iteration == 0
+                && it.shift > 0.0
+                && trust_region::may_be_hard_case(
+                    &mut newton.linear,
+                    problem.pattern(),
+                    &values,
+                    problem.diagonal(),
+                    &g,
+                )
+            {
+                // the linear solver no longer holds this iteration's factor
+                kept = false;
+                let escaped = trust_region::escape(
+                    &TrustRegion::default(),
+                    problem,
+                    &mut newton.linear,
+                    x,
+                    (energy, &g),
+                    &values,
+                    &mut trial,
+                    &mut scratch,
+                    &mut factorizations,
+                    trust_region::Leave::HardCase,
+                );
+                if let Some(step) = escaped {
+                    (it.step_norm, it.step_length) = (step.step_norm, 1.0);
+                    observer.iteration(&it);
+                    x.copy_from_slice(&trial);
+                    (last_step, last_residual) = (step.step_norm, residual_norm);
+                    (best, since_best) = (f64::INFINITY, 0);
+                    continue;
+                }
+            }
         }
         if !step_norm.is_finite() {
             return Err(SolveError::NonFinite {

@@ -525,7 +525,7 @@ fn inverse_iteration<L: LinearSolver>(
     values: &[f64],
     d: &mut [f64],
     kd: &mut [f64],
-    done: impl Fn(f64, f64, &[f64], &[f64]) -> bool,
+    mut done: impl FnMut(f64, f64, &[f64], &[f64]) -> bool,
 ) -> Option<f64> {
     let mut lambda = f64::INFINITY;
     for _ in 0..INVERSE_ITERATIONS {
@@ -546,6 +546,64 @@ fn inverse_iteration<L: LinearSolver>(
     }
     (!lambda.is_nan()).then_some(lambda)
 }
+
+/// Whether a start may be [`Leave::HardCase`], judged with the
+/// factorisation of `K + μ I` the linear solver holds (the line search's
+/// shifted tangent), so that it costs solves and no factorisation:
+/// inverse iterations from [`escape`]'s start vector, until the Rayleigh
+/// quotient settles to 10⁻⁸ (or [`SCREEN_ITERATIONS`]), or to 10⁻⁴ with
+/// the gradient's part along the direction reached still above 10⁻² `‖g‖`
+/// (a direction not yet converged carries other eigenvectors, by a part
+/// of order the square root of the quotient's error). `false` when that
+/// part ends above [`SCREEN`] `‖g‖`: measured, S5's flat start on tilted
+/// planes has 4·10⁻¹⁷ – 6·10⁻⁹ (the hard case), S7's indefinite starts
+/// (remodelled, 81 cells) 5·10⁻⁴ and more. `false` too when the quotient
+/// reached, an upper bound of the lowest eigenvalue, is above
+/// −[`SCREEN_CURVATURE`] `tr K / n`. `true` asks for the full [`escape`],
+/// which decides with [`HARD_CASE`].
+pub(super) fn may_be_hard_case<L: LinearSolver>(
+    linear: &mut L,
+    pattern: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
+    values: &[f64],
+    diagonal: &[usize],
+    g: &[f64],
+) -> bool {
+    let n = g.len();
+    let g_norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let along = |d: &[f64]| g.iter().zip(d).map(|(a, b)| a * b).sum::<f64>().abs() / g_norm;
+    let mut d: Vec<f64> = (0..n)
+        .map(|i| 1.0 + ((i * 7919) % 13) as f64 / 13.0)
+        .collect();
+    let mut kd = vec![0.0; n];
+    let mut steps = 0;
+    let settled = |lambda: f64, next: f64, d: &[f64], _: &[f64]| {
+        steps += 1;
+        let change = (next - lambda).abs();
+        steps >= SCREEN_ITERATIONS
+            || change <= 1e-8 * next.abs()
+            || (change <= 1e-4 * next.abs() && along(d) > 1e-2)
+    };
+    if g_norm.is_nan() || g_norm <= 0.0 {
+        return true;
+    }
+    let Some(lambda) = inverse_iteration(linear, pattern, values, &mut d, &mut kd, settled) else {
+        return true;
+    };
+    lambda < -SCREEN_CURVATURE * scale(values, diagonal) && along(&d) <= SCREEN
+}
+
+/// Inverse iterations at most in [`may_be_hard_case`].
+const SCREEN_ITERATIONS: usize = 50;
+
+/// The gradient's part along [`may_be_hard_case`]'s direction, relative to
+/// `‖g‖`, above which a start is not the hard case (10² [`HARD_CASE`]).
+const SCREEN: f64 = 1e-4;
+
+/// The curvature, relative to `tr K / n`, above which [`may_be_hard_case`]
+/// leaves a start to the shifted steps (10² times [`escape`]'s threshold
+/// of negative curvature): s4-keep's step 98 starts on a zero mode
+/// resolved at −1.4·10⁻⁸ that the full escape finds above its threshold.
+const SCREEN_CURVATURE: f64 = 1e-6;
 
 /// Inverse iterations at most in [`escape`].
 const INVERSE_ITERATIONS: usize = 50;
