@@ -319,7 +319,7 @@ fn a_wound_frame_reads_back_piece_by_piece() {
     let cells = arrays(&read("cells").data.cell);
     field(&cells, "area_change");
     let ablated = field(&cells, "ablated");
-    assert!(ablated.3 && field(&cells, "cell").3, "integers");
+    assert!(ablated.3 && field(&cells, "cell_id").3, "integers");
     assert_eq!(ablated.2.iter().sum::<f64>(), 5.0);
     let ring = field(&arrays(&read("vertex_bars").data.cell), "wound_ring");
     let ring_bars = ring.2.iter().sum::<f64>();

@@ -33,6 +33,7 @@ from pathlib import Path
 from . import _native
 from ._errors import ConvergenceError, MonolayerError, NetworkError, RunError, SceneError
 from ._network import Network, Solution
+from ._open import open
 from ._results import Frame, RunResult, read_series
 
 __version__ = _native.__version__
@@ -50,6 +51,7 @@ __all__ = [
     "Solution",
     "columns",
     "keys",
+    "open",
     "read_series",
     "run",
     "scene_file",
@@ -275,7 +277,8 @@ def run(
                                          formats=formats, frames_every=frames_every)
         summary = json.loads(summary_text)
         series = read_series(folder / "series.csv", as_frame=as_frame)
-        times = dict(zip(_column(series, "step"), _column(series, "time")))
+        # a scene with a load parameter instead of a time (s2: force) has no time column
+        times = dict(zip(_column(series, "step"), _column(series, "time"))) if "time" in series else {}
         kept = [Frame(f, times.get(f["step"])) for f in kept]
     finally:
         if temporary:

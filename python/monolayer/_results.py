@@ -65,10 +65,18 @@ class Frame:
     vertex-index arrays (each cell's polygon, counter-clockwise),
     ``tetrahedra`` (t, 4) for a 3D aggregate. The dicts
     ``nodal_bar_fields`` / ``vertex_bar_fields`` (``rest_length``,
-    ``strain``, ``tension``), ``cell_fields`` (``area_change`` = A/A0 − 1,
-    ``cell``, and ``ablated`` in a wound), ``vertex_fields`` (``relaxed``)
-    and ``node_fields`` (``node``, ``displacement`` (n, 3)) hold one value
-    per element. ``step`` and ``time`` say when.
+    ``strain``, ``tension``), ``cell_fields`` (``cell_id`` = the cell's
+    node, ``open`` = 1 where its ring is open at this step, ``area``,
+    ``area_change`` = A/A0 − 1, and ``ablated`` in a wound),
+    ``vertex_fields`` (``relaxed``) and ``node_fields`` (``node``,
+    ``displacement`` (n, 3)) hold one value per element — the arrays the
+    run's ParaView frame of the step holds. ``step`` and ``time`` say
+    when; :meth:`tables` gives it as DataFrames.
+
+    The cells are one per node that is or has been a cell centre, in node
+    order: a cell keeps its row (and ``cell_id``) through remodelling, a
+    ring open at this step is a row with ``open`` = 1 and ``area`` =
+    ``area_change`` = 0 whose polygon is what is left of the ring.
     """
 
     def __init__(self, data, time):
@@ -88,6 +96,15 @@ class Frame:
             "node_fields",
         ):
             setattr(self, key, data[key])
+
+    def tables(self):
+        """This frame as :class:`monolayer._open.FrameTables` — the tables
+        ``monolayer.open(out).frame(step)`` reads from the run's files
+        (cells with area, perimeter, centroid, neighbours; nodal and vertex
+        edges with length; vertices; nodes), built the same way."""
+        from ._open import FrameTables
+
+        return FrameTables._of_live(self)
 
     def __repr__(self):
         return (

@@ -351,7 +351,7 @@ pub const VORONOI_OFFSET: f64 = 0.5;
 impl Aggregate {
     /// The aggregate in state `u` as a frame: the nodes, the bars (`rest`,
     /// `strain`, `tension` of the first branch), the tetrahedra, and the
-    /// cells as Voronoi regions (each face a polygon, `cell` its node) —
+    /// cells as Voronoi regions (each face a polygon, `cell_id` its node) —
     /// when they can be computed; a frame without cells otherwise.
     pub fn frame(&self, model: &Model, u: &[f64], time: f64) -> crate::output::Frame {
         use crate::output::{Field, Frame};
@@ -384,7 +384,7 @@ impl Aggregate {
             ],
             vertices: cells.vertices,
             cells: cells.faces,
-            cell_fields: vec![Field::integer("cell", ids)],
+            cell_fields: vec![Field::integer("cell_id", ids)],
             node_fields: vec![
                 Field::integer("node", 0..displacement.len() as i32),
                 Field::flag("boundary", boundary),

@@ -90,7 +90,8 @@ pub struct Frame {
     /// Vertex bars as pairs of vertex indices.
     pub vertex_bars: Vec<[u32; 2]>,
     /// Each cell's polygon as vertex indices, counter-clockwise, at least
-    /// three.
+    /// three — unless the cell field `open` flags the cell (an open ring:
+    /// the polygon of what is left of it, possibly fewer, even none).
     pub cells: Vec<Vec<u32>>,
     /// Tetrahedra of nodes (a 3D aggregate's connectivity), as node
     /// indices.
@@ -176,8 +177,11 @@ pub enum FrameError {
         /// The number of nodes or vertices.
         count: usize,
     },
-    /// A cell polygon has fewer than three vertices.
-    #[error("cell {cell} has {vertices} vertices (a polygon needs at least 3)")]
+    /// A cell polygon has fewer than three vertices, and is not flagged
+    /// `open`.
+    #[error(
+        "cell {cell} has {vertices} vertices (a polygon needs at least 3, unless the cell field `open` flags it)"
+    )]
     DegenerateCell {
         /// The cell.
         cell: usize,
@@ -188,7 +192,8 @@ pub enum FrameError {
 
 impl Frame {
     /// Checks that the frame can be written: finite time, coordinates and
-    /// field values; indices in range; polygons of at least three vertices;
+    /// field values; indices in range; polygons of at least three vertices
+    /// (but those the cell field `open` flags);
     /// one value per element in every field (three for a vector), integral
     /// values in integer fields; distinct field names within each list.
     pub fn validate(&self) -> Result<(), FrameError> {
@@ -208,8 +213,10 @@ impl Frame {
             &self.vertex_bars,
             self.vertices.len(),
         )?;
+        let open = self.cell_field("open").map(|f| f.values.as_slice());
         for (c, cell) in self.cells.iter().enumerate() {
-            if cell.len() < 3 {
+            let is_open = open.and_then(|o| o.get(c)).is_some_and(|&v| v != 0.0);
+            if cell.len() < 3 && !is_open {
                 return Err(FrameError::DegenerateCell {
                     cell: c,
                     vertices: cell.len(),
@@ -384,6 +391,17 @@ mod tests {
                 vertices: 2
             })
         );
+
+        // an open ring may be shorter
+        let mut f = square();
+        f.cells.push(vec![0, 1]);
+        f.cell_fields.push(Field::flag("open", [false, true]));
+        f.validate().unwrap();
+        f.cell_fields[0].values[1] = 0.0;
+        assert!(matches!(
+            f.validate(),
+            Err(FrameError::DegenerateCell { cell: 1, .. })
+        ));
 
         let mut f = square();
         f.vertices[2][1] = f64::NAN;

@@ -5,6 +5,7 @@ use super::builder::Tissue;
 use super::spec::{TissueLaw, WoundPart};
 use crate::model::Model;
 use crate::output::{Field, Frame};
+use crate::topology::{NO_TRIANGLE, Topology};
 use monolayer_elements::law::BarLaw;
 
 /// A point of the frame: in space, `z = 0` for a planar tissue.
@@ -16,12 +17,25 @@ impl<const D: usize> Tissue<D> {
     /// The frame of state `u` at `time`: nodes, nodal bars, vertices (one per
     /// triangle), vertex bars, cell polygons; fields `rest_length`,
     /// `strain` and `tension` per bar (first branch; 0 for a law without a
-    /// rest length), `area_change` (`A/A0 − 1`) and `cell` (node id) per
-    /// cell, `relaxed` (0/1) per vertex, `node` (id) and `displacement`
-    /// (position − initial position) per node. A wounded tissue adds the
-    /// flags `ablated` per cell and per nodal bar (an end ablated) and
-    /// `wound_ring` per vertex bar (between an ablated and an intact cell:
-    /// the wound's outline).
+    /// rest length), `relaxed` (0/1) per vertex, `node` (id) and
+    /// `displacement` (position − initial position) per node. A wounded
+    /// tissue adds the flags `ablated` per cell and per nodal bar (an end
+    /// ablated) and `wound_ring` per vertex bar (between an ablated and an
+    /// intact cell: the wound's outline).
+    ///
+    /// The cells are the tissue's cells, not the topology's: one per node
+    /// that is or has been a cell centre (a finite [`Tissue::area0`]), in
+    /// node order, so that a cell keeps its row while its node lives. Their
+    /// fields: `cell_id` (the node), `open` (0/1), `area` (the model's cell
+    /// area, signed in the plane, as the area elements see it) and
+    /// `area_change` (`A/A0 − 1`). A cell whose ring is open at this step —
+    /// its node on the boundary, e.g. after the boundary filter peeled a
+    /// flattened triangle between it and the clamped edge (S7 per-step:
+    /// cell 64 at steps 84–92) — is the polygon of its triangles' vertices
+    /// in their order around the node (counter-clockwise, from the
+    /// boundary; fans one after the other; none for an isolated node),
+    /// flagged `open` = 1, with `area` and `area_change` 0: it has no area
+    /// element then, and a frame holds no NaN.
     pub fn frame(&self, model: &Model, u: &[f64], time: f64) -> Frame {
         let n = self.nodes.len();
         let nodes: Vec<[f64; D]> = (0..n).map(|i| self.node_position(u, i)).collect();
@@ -34,11 +48,13 @@ impl<const D: usize> Tissue<D> {
             .interior_edges()
             .map(|e| e.triangles)
             .collect();
-        let cells: Vec<Vec<u32>> = self
-            .topology
-            .cells()
+        let rows = self.cell_rows();
+        let cells: Vec<Vec<u32>> = rows
             .iter()
-            .map(|c| c.ring.clone())
+            .map(|r| match r {
+                CellRow::Closed(c) => self.topology.cells()[*c].ring.clone(),
+                CellRow::Open(node) => open_fans(&self.topology, *node),
+            })
             .collect();
         let dist =
             |p: [f64; D], q: [f64; D]| (0..D).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>().sqrt();
@@ -77,26 +93,38 @@ impl<const D: usize> Tissue<D> {
             .vertex
             .first()
             .map(|&h| model[h].elements().iter().map(|e| e.law.clone()).collect());
-        let areas = self.cell_areas(u);
+        let closed_areas = self.cell_areas(u);
+        let cell_nodes: Vec<u32> = rows.iter().map(|r| r.node(self)).collect();
+        let areas: Vec<f64> = rows
+            .iter()
+            .map(|r| match r {
+                CellRow::Closed(c) => closed_areas[*c],
+                CellRow::Open(_) => 0.0,
+            })
+            .collect();
         let change = areas
             .iter()
-            .zip(self.topology.cells())
-            .map(|(a, c)| {
-                let a0 = self.area0[c.node as usize];
-                if a0.is_finite() && a0 > 0.0 {
+            .zip(&rows)
+            .zip(&cell_nodes)
+            .map(|((a, r), &node)| {
+                let a0 = self.area0[node as usize];
+                if matches!(r, CellRow::Closed(_)) && a0.is_finite() && a0 > 0.0 {
                     a / a0 - 1.0
                 } else {
                     0.0
                 }
             })
             .collect();
-        let ids = self.topology.cells().iter().map(|c| c.node as i32);
+        let ids = cell_nodes.iter().map(|&c| c as i32);
+        let open = rows.iter().map(|r| matches!(r, CellRow::Open(_)));
         let relaxed = self.xi_dof.iter().map(Option::is_some);
         let mut nodal_bar_fields = Vec::new();
         let mut vertex_bar_fields = Vec::new();
         let mut cell_fields = vec![
             Field::new("area_change", change),
-            Field::integer("cell", ids),
+            Field::integer("cell_id", ids),
+            Field::flag("open", open),
+            Field::new("area", areas),
         ];
         if nodal_laws.is_some() {
             nodal_bar_fields = bar_fields(nodal_laws, nodal_lengths);
@@ -105,10 +133,9 @@ impl<const D: usize> Tissue<D> {
             vertex_bar_fields = bar_fields(vertex_laws, vertex_lengths);
         }
         if !self.spec.wound.ablated.is_empty() {
-            let cells = self.topology.cells().iter();
             cell_fields.push(Field::flag(
                 "ablated",
-                cells.map(|c| self.is_ablated(c.node)),
+                cell_nodes.iter().map(|&c| self.is_ablated(c)),
             ));
             let edges = self.topology.edges().iter();
             nodal_bar_fields.push(Field::flag(
@@ -160,4 +187,77 @@ impl<const D: usize> Tissue<D> {
             ..Frame::default()
         }
     }
+}
+
+/// A row of a frame's cells: a cell of the topology (its index in
+/// [`Topology::cells`]) or a node whose ring is open.
+enum CellRow {
+    Closed(usize),
+    Open(u32),
+}
+
+impl CellRow {
+    fn node<const D: usize>(&self, tissue: &Tissue<D>) -> u32 {
+        match self {
+            CellRow::Closed(c) => tissue.topology.cells()[*c].node,
+            CellRow::Open(node) => *node,
+        }
+    }
+}
+
+impl<const D: usize> Tissue<D> {
+    /// The rows of a frame's cells, in node order: every cell of the
+    /// topology, and every other node that has been a cell (a finite
+    /// reference area) as an open one.
+    fn cell_rows(&self) -> Vec<CellRow> {
+        let cells = self.topology.cells();
+        let mut rows = Vec::with_capacity(cells.len());
+        let mut next = 0;
+        for node in 0..self.nodes.len() as u32 {
+            if cells.get(next).is_some_and(|c| c.node == node) {
+                rows.push(CellRow::Closed(next));
+                next += 1;
+            } else if self.area0.get(node as usize).is_some_and(|a| a.is_finite()) {
+                rows.push(CellRow::Open(node));
+            }
+        }
+        rows
+    }
+}
+
+/// The triangles around `node`, counter-clockwise: each fan from the
+/// triangle after a boundary edge to the one before the next, the fans in
+/// the order of their smallest triangle; empty for an isolated node. For
+/// an interior node, its closed ring from its smallest triangle.
+fn open_fans(topology: &Topology, node: u32) -> Vec<u32> {
+    let (triangles, neighbours) = (topology.triangles(), topology.neighbours());
+    let corner = |t: u32| triangles[t as usize].iter().position(|&x| x == node);
+    // across local edge k (node → p): the triangle before, clockwise;
+    // across local edge k + 2 (q → node): the one after
+    let step = |t: u32, ahead: bool| {
+        corner(t).map_or(NO_TRIANGLE, |k| {
+            neighbours[t as usize][if ahead { (k + 2) % 3 } else { k }]
+        })
+    };
+    let mut left: Vec<u32> = (0u32..)
+        .zip(triangles)
+        .filter(|(_, tri)| tri.contains(&node))
+        .map(|(t, _)| t)
+        .collect();
+    let mut ring = Vec::with_capacity(left.len());
+    while let Some(&first) = left.first() {
+        let mut start = first;
+        let mut back = step(start, false);
+        while back != NO_TRIANGLE && back != first && left.contains(&back) {
+            start = back;
+            back = step(start, false);
+        }
+        let mut t = start;
+        while t != NO_TRIANGLE && left.contains(&t) {
+            ring.push(t);
+            left.retain(|&x| x != t);
+            t = step(t, true);
+        }
+    }
+    ring
 }

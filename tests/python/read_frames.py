@@ -21,7 +21,7 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-INTEGER = {"node", "cell", "ablated", "wound_ring", "relaxed", "boundary"}
+INTEGER = {"node", "cell_id", "open", "ablated", "wound_ring", "relaxed", "boundary"}
 
 
 def main(binary: str) -> None:
