@@ -302,8 +302,11 @@ fn a_wound_frame_reads_back_piece_by_piece() {
                     "{name}.{array}: padded"
                 );
                 assert!(values.iter().all(|v| v.is_finite()), "{name}.{array}");
+                // flags that are 0 everywhere in a legitimate frame: no
+                // relaxed vertex, no open ring (S7's last step has none)
                 assert!(
-                    values.iter().any(|&v| v != 0.0) || array == "relaxed",
+                    values.iter().any(|&v| v != 0.0)
+                        || ["relaxed", "open"].contains(&array.as_str()),
                     "{name}.{array}: all zero, a placeholder"
                 );
             }

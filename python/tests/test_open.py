@@ -81,10 +81,11 @@ def test_s7_opened_equals_the_live_frames(tmp_path):
 
 
 def test_every_cell_of_s7_is_a_row_at_every_step(tmp_path):
-    # remodelled per step (the events not inside the step), the boundary
-    # filter peels the flattened triangle (64, 65, 76) between intact cell
-    # 64 and the clamped edge at step 84: node 64 is on the boundary, its
-    # ring open, for eight of the next nine steps
+    # remodelled per step (the events not inside the step), S7's step 84
+    # re-triangulates edge 65–75 to 64–76, and the boundary filter peels the
+    # new boundary triangle (64, 65, 76) (q = 2r/R = 0.509 < tol_R = 0.54):
+    # intact cell 64's node is on the boundary, its ring open, at steps
+    # 84–90 and 92
     out = tmp_path / "s7"
     live = monolayer.run("s7", out=out, progress=False, frames=[84],
                          overrides={"tissue.remodel_events": "per-step"})

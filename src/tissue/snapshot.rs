@@ -31,7 +31,7 @@ impl<const D: usize> Tissue<D> {
     /// `area_change` (`A/A0 − 1`). A cell whose ring is open at this step —
     /// its node on the boundary, e.g. after the boundary filter peeled a
     /// flattened triangle between it and the clamped edge (S7 per-step:
-    /// cell 64 at steps 84–92) — is the polygon of its triangles' vertices
+    /// cell 64 at steps 84–90 and 92) — is the polygon of its triangles' vertices
     /// in their order around the node (counter-clockwise, from the
     /// boundary; fans one after the other; none for an isolated node),
     /// flagged `open` = 1, with `area` and `area_change` 0: it has no area
@@ -260,4 +260,82 @@ fn open_fans(topology: &Topology, node: u32) -> Vec<u32> {
         }
     }
     ring
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tissue::points::perturbed_grid;
+    use crate::tissue::{Network, TissueSpec};
+
+    /// Nodes 0 (a corner) and 1 (on the bottom edge) of a 10 × 10 grid
+    /// given a reference area, as cells whose rings opened: they are rows
+    /// of the frame, flagged open, their polygons their fans.
+    #[test]
+    fn a_cell_whose_ring_is_open_keeps_its_row() {
+        let spec = TissueSpec {
+            nodal: Network::elastic(1.0),
+            vertex: Network::elastic(0.5),
+            ..Default::default()
+        };
+        let mut tissue = Tissue::new(perturbed_grid(10, 0.1, 1), spec).unwrap();
+        let model = tissue.build_model().unwrap();
+        let u = tissue.initial_state();
+        let closed = tissue.frame(&model, &u, 0.0);
+        assert_eq!(closed.cells.len(), 81);
+        tissue.area0[0] = 1.0;
+        tissue.area0[1] = 1.0;
+        let f = tissue.frame(&model, &u, 0.0);
+        f.validate().unwrap();
+        assert_eq!(f.cells.len(), 83);
+        let field = |name: &str| f.cell_field(name).unwrap().values.clone();
+        let (ids, open, area) = (field("cell_id"), field("open"), field("area"));
+        assert_eq!(ids[..3], [0.0, 1.0, 12.0]);
+        assert_eq!(open.iter().sum::<f64>(), 2.0);
+        assert_eq!((open[0], open[1], open[2]), (1.0, 1.0, 0.0));
+        assert_eq!((area[0], area[1]), (0.0, 0.0));
+        assert_eq!(field("area_change")[..2], [0.0, 0.0]);
+        // the closed rows are the cells of before, unchanged
+        assert_eq!(f.cells[2..], closed.cells[..]);
+        assert_eq!(area[2..], closed.cell_field("area").unwrap().values[..]);
+        // node 1's fan: every triangle around it once, each the next
+        // counter-clockwise, from the one after a boundary edge
+        let tris = tissue.topology.triangles();
+        let around: Vec<u32> = (0u32..)
+            .zip(tris)
+            .filter(|(_, t)| t.contains(&1))
+            .map(|(t, _)| t)
+            .collect();
+        let fan = &f.cells[1];
+        let mut sorted = fan.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, around);
+        assert!(fan.len() >= 2, "{fan:?}");
+        let next_of = |t: u32| {
+            let tri = tris[t as usize];
+            let k = tri.iter().position(|&x| x == 1).unwrap();
+            tri[(k + 2) % 3]
+        };
+        let before_of = |t: u32| {
+            let tri = tris[t as usize];
+            let k = tri.iter().position(|&x| x == 1).unwrap();
+            tri[(k + 1) % 3]
+        };
+        for w in fan.windows(2) {
+            assert_eq!(next_of(w[0]), before_of(w[1]), "{fan:?}");
+        }
+        let first_edge = tissue.topology.find_edge(1, before_of(fan[0])).unwrap();
+        let last_edge = tissue
+            .topology
+            .find_edge(1, next_of(fan[fan.len() - 1]))
+            .unwrap();
+        for e in [first_edge, last_edge] {
+            assert!(!tissue.topology.edges()[e].is_interior());
+        }
+        // and it is written
+        let dir = std::env::temp_dir().join(format!("monolayer-open-ring-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        crate::output::write_vtm(dir.join("f.vtm"), &f).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
