@@ -69,7 +69,10 @@ def _data_array(element, path, header, order):
     ``k`` components)."""
     kind = element.get("type")
     if kind not in _DTYPES:
-        raise OpenError(f"{path}: DataArray {element.get('Name')!r} has type {kind!r}, which no monolayer writer writes", path=path)
+        raise OpenError(
+            f"{path}: DataArray {element.get('Name')!r} has type {kind!r}, which no monolayer writer writes",
+            path=path,
+        )
     dtype = np.dtype(_DTYPES[kind]).newbyteorder(order)
     text = (element.text or "").strip()
     encoding = element.get("format", "ascii")
@@ -87,10 +90,18 @@ def _data_array(element, path, header, order):
             count = int(np.frombuffer(base64.b64decode(text[:head])[:size], dtype=header)[0])
             body = base64.b64decode(text[head:])
             if count != len(body):
-                raise OpenError(f"{path}: DataArray {element.get('Name')!r} says {count} bytes but holds {len(body)}: the file is truncated; run the scene again", path=path)
+                raise OpenError(
+                    f"{path}: DataArray {element.get('Name')!r} says {count} bytes but holds {len(body)}: the "
+                    "file is truncated; run the scene again",
+                    path=path,
+                )
         values = np.frombuffer(body, dtype=dtype).astype(dtype.newbyteorder("="))
     else:
-        raise OpenError(f"{path}: DataArray {element.get('Name')!r} is stored as {encoding!r}; monolayer writes binary or ascii arrays only", path=path)
+        raise OpenError(
+            f"{path}: DataArray {element.get('Name')!r} is stored as {encoding!r}; monolayer writes binary or "
+            "ascii arrays only",
+            path=path,
+        )
     components = int(element.get("NumberOfComponents", "1"))
     return values.reshape(-1, components) if components > 1 else values
 
@@ -106,9 +117,15 @@ def read_vtu(path):
     try:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as e:
-        raise OpenError(f"{path}: not a readable VTK XML file ({e}); the run may have been killed while writing it", path=path) from None
+        raise OpenError(
+            f"{path}: not a readable VTK XML file ({e}); the run may have been killed while writing it", path=path
+        ) from None
     if root.get("compressor"):
-        raise OpenError(f"{path}: compressed ({root.get('compressor')}); monolayer writes uncompressed frames — re-save it uncompressed in ParaView", path=path)
+        raise OpenError(
+            f"{path}: compressed ({root.get('compressor')}); monolayer writes uncompressed frames — re-save it "
+            "uncompressed in ParaView",
+            path=path,
+        )
     order = "<" if root.get("byte_order", "LittleEndian") == "LittleEndian" else ">"
     header = np.dtype(_DTYPES.get(root.get("header_type", "UInt32"), "u4")).newbyteorder(order)
     piece = root.find("UnstructuredGrid/Piece")
@@ -125,7 +142,11 @@ def read_vtu(path):
     cells = arrays("Cells")
     n_points = int(piece.get("NumberOfPoints", "0"))
     return {
-        "points": _data_array(points, path, header, order).reshape(-1, 3) if points is not None else np.zeros((n_points, 3)),
+        "points": (
+            _data_array(points, path, header, order).reshape(-1, 3)
+            if points is not None
+            else np.zeros((n_points, 3))
+        ),
         "connectivity": cells.get("connectivity", np.zeros(0, dtype=np.int64)).astype(np.int64),
         "offsets": cells.get("offsets", np.zeros(0, dtype=np.int64)).astype(np.int64),
         "types": cells.get("types", np.zeros(0, dtype=np.uint8)),
@@ -200,7 +221,10 @@ def _cell_table(connectivity, offsets, vertices, nodes, fields, space):
         area = vector[:, 2] if not space else np.sqrt((vector**2).sum(axis=1))
         area = np.where(opened, 0.0, area)
     with np.errstate(invalid="ignore", divide="ignore"):
-        centroid = np.stack([np.bincount(owner, weights=p[:, k], minlength=n) for k in range(3)], axis=1) / np.maximum(counts, 1)[:, None]
+        centroid = (
+            np.stack([np.bincount(owner, weights=p[:, k], minlength=n) for k in range(3)], axis=1)
+            / np.maximum(counts, 1)[:, None]
+        )
     empty = counts == 0
     if empty.any() and nodes is not None and len(nodes):
         centroid[empty] = np.asarray(nodes, dtype=float).reshape(-1, 3)[ids[empty]]
@@ -232,7 +256,9 @@ def _neighbours(connectivity, owner, following, real, ids, n, space):
     if space:
         faces = {}
         starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]]) if len(owner) else []
-        for c, polygon in zip(owner[starts] if len(owner) else [], np.split(connectivity, starts[1:]) if len(owner) else []):
+        for c, polygon in zip(
+            owner[starts] if len(owner) else [], np.split(connectivity, starts[1:]) if len(owner) else []
+        ):
             faces.setdefault(frozenset(polygon.tolist()), []).append(int(c))
         for members in faces.values():
             for c in members:
@@ -291,10 +317,19 @@ class FrameTables:
         self.tetrahedra = np.asarray(geometry.get("tetrahedra", np.zeros((0, 4))), dtype=np.int64).reshape(-1, 4)
         self.nodes = _point_table(geometry["nodes"], geometry["node_fields"], "node")
         self.vertices = _point_table(geometry["vertices"], geometry["vertex_fields"], "vertex")
-        self.nodal_edges = _edge_table(geometry["nodal_bars"], geometry["nodes"], geometry["nodal_bar_fields"], "nodal_edge")
-        self.vertex_edges = _edge_table(geometry["vertex_bars"], geometry["vertices"], geometry["vertex_bar_fields"], "vertex_edge")
+        self.nodal_edges = _edge_table(
+            geometry["nodal_bars"], geometry["nodes"], geometry["nodal_bar_fields"], "nodal_edge"
+        )
+        self.vertex_edges = _edge_table(
+            geometry["vertex_bars"], geometry["vertices"], geometry["vertex_bar_fields"], "vertex_edge"
+        )
         self.cells = _cell_table(
-            geometry["connectivity"], geometry["offsets"], geometry["vertices"], geometry["nodes"], geometry["cell_fields"], space
+            geometry["connectivity"],
+            geometry["offsets"],
+            geometry["vertices"],
+            geometry["nodes"],
+            geometry["cell_fields"],
+            space,
         )
         supports = geometry.get("supports")
         self.supports = None
@@ -313,7 +348,11 @@ class FrameTables:
             "nodal_bars": frame.nodal_bars,
             "vertex_bars": frame.vertex_bars,
             "tetrahedra": frame.tetrahedra,
-            "connectivity": np.concatenate([np.asarray(c, dtype=np.int64) for c in frame.cells]) if counts else np.zeros(0, dtype=np.int64),
+            "connectivity": (
+                np.concatenate([np.asarray(c, dtype=np.int64) for c in frame.cells])
+                if counts
+                else np.zeros(0, dtype=np.int64)
+            ),
             "offsets": np.cumsum(counts, dtype=np.int64),
             "node_fields": frame.node_fields,
             "vertex_fields": frame.vertex_fields,
@@ -391,7 +430,10 @@ class Run:
     def frame(self, step):
         """The :class:`FrameTables` of step ``step``, read from its files."""
         if step not in self._frames:
-            raise KeyError(f"{self.path}: no frame of step {step} (framed steps: {_span(self.steps)}; a run keeps every step's frame unless frames_every= thinned them)")
+            raise KeyError(
+                f"{self.path}: no frame of step {step} (framed steps: {_span(self.steps)}; a run keeps every "
+                "step's frame unless frames_every= thinned them)"
+            )
         time, file = self._frames[step]
         vtm = self.path / file
         try:
@@ -399,7 +441,13 @@ class Run:
         except OSError as e:
             raise OpenError(f"{vtm}: {e}", path=vtm) from None
         pieces = {name: read_vtu(vtm.parent / blocks[name]) for name in _PIECES if name in blocks}
-        empty = {"points": np.zeros((0, 3)), "connectivity": np.zeros(0, dtype=np.int64), "offsets": np.zeros(0, dtype=np.int64), "point_data": {}, "cell_data": {}}
+        empty = {
+            "points": np.zeros((0, 3)),
+            "connectivity": np.zeros(0, dtype=np.int64),
+            "offsets": np.zeros(0, dtype=np.int64),
+            "point_data": {},
+            "cell_data": {},
+        }
 
         def piece(name):
             return pieces.get(name, empty)
@@ -428,7 +476,10 @@ class Run:
             "cell_fields": piece("cells")["cell_data"],
         }
         if "supports" in pieces:
-            geometry["supports"] = {"points": pieces["supports"]["points"], "fields": pieces["supports"]["point_data"]}
+            geometry["supports"] = {
+                "points": pieces["supports"]["points"],
+                "fields": pieces["supports"]["point_data"],
+            }
         return FrameTables(step, time, geometry)
 
     def frames(self):
@@ -471,7 +522,10 @@ class Sweep:
                 self.missing.append(name)
 
     def __repr__(self):
-        return f"Sweep({str(self.path)!r}, base={self.base!r}, keys={self.keys}, points={len(self.points)}, missing={len(self.missing)})"
+        return (
+            f"Sweep({str(self.path)!r}, base={self.base!r}, keys={self.keys}, "
+            f"points={len(self.points)}, missing={len(self.missing)})"
+        )
 
 
 def _span(steps):
@@ -501,13 +555,18 @@ def open(run_dir):  # noqa: A001 - monolayer.open, as the issue names it
     """
     path = Path(run_dir)
     if not path.is_dir():
-        raise OpenError(f"{path}: no such folder; pass the folder a run or a sweep wrote (run(..., out=...), monolayer run --out)", path=path)
+        raise OpenError(
+            f"{path}: no such folder; pass the folder a run or a sweep wrote (run(..., out=...), monolayer run "
+            "--out)",
+            path=path,
+        )
     sweep = _read_json(path / "sweep.json", "sweep's description")
     if sweep is not None:
         return Sweep(path, sweep)
     if any((path / f).is_file() for f in ("manifest.json", "series.csv", "frames.pvd")):
         return Run(path)
     raise OpenError(
-        f"{path}: neither a run folder (no manifest.json, series.csv or frames.pvd) nor a sweep folder (no sweep.json); pass the folder a run or a sweep wrote",
+        f"{path}: neither a run folder (no manifest.json, series.csv or frames.pvd) nor a sweep folder (no "
+        "sweep.json); pass the folder a run or a sweep wrote",
         path=path,
     )

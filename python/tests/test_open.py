@@ -87,8 +87,7 @@ def test_every_cell_of_s7_is_a_row_at_every_step(tmp_path):
     # intact cell 64's node is on the boundary, its ring open, at steps
     # 84–90 and 92
     out = tmp_path / "s7"
-    live = monolayer.run("s7", out=out, progress=False, frames=[84],
-                         overrides={"tissue.remodel_events": "per-step"})
+    live = monolayer.run("s7", out=out, progress=False, frames=[84], overrides={"tissue.remodel_events": "per-step"})
     opened = check_run(out, live, [84])
     ids, seen_open = None, []
     for f in opened.frames():
@@ -114,8 +113,7 @@ def test_every_cell_of_s7_is_a_row_at_every_step(tmp_path):
 
 def test_s5_remodel_opened_equals_the_live_frames(tmp_path):
     out = tmp_path / "s5r"
-    live = monolayer.run("s5-remodel", out=out, progress=False, frames=[6, 12],
-                         overrides={"loading.steps": 12})
+    live = monolayer.run("s5-remodel", out=out, progress=False, frames=[6, 12], overrides={"loading.steps": 12})
     opened = check_run(out, live, [6, 12])
     assert len(opened.frame(12).cells) == 81
     assert opened.frame(12).supports is not None
@@ -138,7 +136,9 @@ def test_s2_aggregate_opened_equals_the_live_frames(tmp_path):
     assert len(shared) > len(faces) / 2
     # a face and its twin: the same area, each the other's neighbour
     twin = shared.iloc[0]
-    other = faces[(faces["cell_id"] == twin["neighbours"][0]) & faces["neighbours"].map(lambda n: twin["cell_id"] in n)]
+    other = faces[
+        (faces["cell_id"] == twin["neighbours"][0]) & faces["neighbours"].map(lambda n: twin["cell_id"] in n)
+    ]
     assert np.isclose(other["area"], twin["area"], rtol=1e-12).any()
 
 
@@ -146,16 +146,22 @@ def test_a_sweep_folder_opens_as_its_points(cli, tmp_path):
     sweep = tmp_path / "sweep.toml"
     sweep.write_text('base = "s5"\n[keys]\n"loading.steps" = [6]\n"tissue.vertex[0].k" = [0.5, 1.0]\n')
     out = tmp_path / "swept"
-    p = subprocess.run([str(cli), "sweep", str(sweep), "--out", str(out), "--jobs", "1"], capture_output=True, text=True)
+    p = subprocess.run(
+        [str(cli), "sweep", str(sweep), "--out", str(out), "--jobs", "1"], capture_output=True, text=True
+    )
     assert p.returncode == 0, p.stderr
     opened = monolayer.open(out)
     assert isinstance(opened, monolayer._open.Sweep) and opened.missing == []
     assert opened.base == "s5" and opened.keys == ["loading.steps", "tissue.vertex[0].k"]
     assert list(opened.table["point"]) == [0, 1]
-    assert list(opened.points) == ["loading.steps=6,tissue.vertex[0].k=0.5", "loading.steps=6,tissue.vertex[0].k=1.0"]
+    assert list(opened.points) == [
+        "loading.steps=6,tissue.vertex[0].k=0.5",
+        "loading.steps=6,tissue.vertex[0].k=1.0",
+    ]
     for (name, run), k, row in zip(opened.points.items(), (0.5, 1.0), opened.table.itertuples()):
-        live = monolayer.run("s5", progress=False, frames=[3, 6],
-                             overrides={"loading.steps": 6, "tissue.vertex[0].k": k})
+        live = monolayer.run(
+            "s5", progress=False, frames=[3, 6], overrides={"loading.steps": 6, "tissue.vertex[0].k": k}
+        )
         assert row.final_reaction == run.summary["final_reaction"] == live.summary["final_reaction"]
         for step in (3, 6):
             assert_tables_equal(run.frame(step), live.frame(step).tables())
@@ -208,3 +214,7 @@ def test_bad_folders_are_named(tmp_path):
     with pytest.raises(monolayer.MonolayerError, match="frame_000002_cells.vtu"):
         monolayer.open(out).frame(2)
     assert len(monolayer.open(out).frame(1).cells) == 81
+    # no manifest yet: a run in progress, or killed
+    (out / "manifest.json").unlink()
+    opened = monolayer.open(out)
+    assert opened.state == "unfinished" and opened.manifest is None and len(opened.series) == 2
