@@ -286,9 +286,9 @@ class FrameTables:
         Geometry: ``area`` (the model's cell area where the frame has it —
         signed in the plane — else the polygon's), ``perimeter`` (its
         sides' lengths; an open ring's closing side, which is no side of
-        the tissue, excluded),
-        centroid ``x``, ``y``, ``z`` (the mean of its vertices; the node's
-        position for an empty one), ``vertex_count``, ``neighbours`` (the
+        the tissue, excluded), centroid ``x``, ``y``, ``z`` (the mean of
+        its vertices; the node's position for an empty one),
+        ``vertex_count``, ``neighbours`` (the
         sorted ``cell_id`` of the cells sharing a side with it; for a 3D
         aggregate, whose rows are Voronoi faces, the region across the
         face). Then every cell array of the frame (``area_change``,
@@ -302,12 +302,15 @@ class FrameTables:
         ``node``, ``displacement_x`` / ``_y`` / ``_z``, ``boundary``).
     ``supports``
         The supported nodes (``node``) with their arrays (``reaction_x``
-        …), or ``None``.
+        …) as the run's files hold them; ``None`` without supports, and for
+        a live frame (``run(..., frames=...)`` keeps no reactions).
     ``tetrahedra``
         A 3D aggregate's tetrahedra, ``(t, 4)`` node indices.
 
     Vector arrays are split into ``_x``, ``_y``, ``_z`` columns, so every
-    column is one number per row. ``step`` and ``time`` say when.
+    column is one number per row. ``step`` and ``time`` say when (the
+    time ``frames.pvd`` gives the frame; a scene without a time gives its
+    load parameter there, e.g. S2's force).
     """
 
     def __init__(self, step, time, geometry):

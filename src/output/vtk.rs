@@ -155,8 +155,10 @@ pub fn piece_file(vtm: &Path, piece: &str) -> PathBuf {
 /// written, by name. The pieces are written in parallel.
 ///
 /// Integer fields are `Int32` arrays, real fields `Float64`, vectors
-/// `Float64` with three components; arrays are base64-encoded binary, so
-/// values read back exactly. The frame is validated first
+/// `Float64` with three components; arrays are base64-encoded binary
+/// (a `UInt64` byte count, then the little-endian values; uncompressed), so
+/// values read back exactly — `monolayer.open` in the Python package reads
+/// this layout with its own small reader (`python/monolayer/_open.py`). The frame is validated first
 /// ([`Frame::validate`]): nothing non-finite is written. Every file is
 /// written under a temporary name and renamed into place, the `.vtm`
 /// last: a `.vtm` on disk has all its pieces.
