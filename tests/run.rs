@@ -302,8 +302,11 @@ fn a_wound_frame_reads_back_piece_by_piece() {
                     "{name}.{array}: padded"
                 );
                 assert!(values.iter().all(|v| v.is_finite()), "{name}.{array}");
+                // flags that are 0 everywhere in a legitimate frame: no
+                // relaxed vertex, no open ring (S7's last step has none)
                 assert!(
-                    values.iter().any(|&v| v != 0.0) || array == "relaxed",
+                    values.iter().any(|&v| v != 0.0)
+                        || ["relaxed", "open"].contains(&array.as_str()),
                     "{name}.{array}: all zero, a placeholder"
                 );
             }
@@ -319,7 +322,7 @@ fn a_wound_frame_reads_back_piece_by_piece() {
     let cells = arrays(&read("cells").data.cell);
     field(&cells, "area_change");
     let ablated = field(&cells, "ablated");
-    assert!(ablated.3 && field(&cells, "cell").3, "integers");
+    assert!(ablated.3 && field(&cells, "cell_id").3, "integers");
     assert_eq!(ablated.2.iter().sum::<f64>(), 5.0);
     let ring = field(&arrays(&read("vertex_bars").data.cell), "wound_ring");
     let ring_bars = ring.2.iter().sum::<f64>();
