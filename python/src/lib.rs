@@ -14,6 +14,7 @@ use pyo3::types::PyDict;
 mod network;
 mod scenes;
 mod series;
+mod sweep;
 
 /// Raises the package's exception `class` (of `monolayer._errors`) with
 /// `message` and the keyword attributes `attrs`.
@@ -55,5 +56,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     scenes::register(m)?;
     series::register(m)?;
     network::register(m)?;
+    sweep::register(m)?;
     Ok(())
 }
