@@ -1,8 +1,8 @@
 """Parameter sweeps whose points run on any ``concurrent.futures.Executor``.
 
 This module exists so that a sweep reaches the engines Python users scale
-out on — a ``dask.distributed`` client (``client.get_executor()``), Ray's
-executor, loky, a ``ProcessPoolExecutor`` — with no scheduler of ours, and
+out on — a ``dask.distributed`` client (``client.get_executor()``), loky,
+a ``ProcessPoolExecutor``, an executor over Ray — with no scheduler of ours, and
 still gives the very table ``monolayer sweep`` writes. Only the scheduling
 is Python's: the points are the command line's (keys sorted by name, the
 last key fastest in a grid), each runs as the command line's shard
@@ -75,8 +75,9 @@ def sweep(base=None, keys=None, executor=None, *, mode="grid", file=None, out=No
     executor
         ``None``: the points run one after another in this process. Else any
         ``concurrent.futures.Executor``: ``client.get_executor()`` of a
-        ``dask.distributed`` client, Ray's ``RayExecutor``, loky's
-        ``get_reusable_executor()``, a ``ProcessPoolExecutor``. Each point is
+        ``dask.distributed`` client (tested on a two-process
+        ``LocalCluster``), loky's ``get_reusable_executor()``, a
+        ``ProcessPoolExecutor`` (tested), an executor over Ray. Each point is
         one task (a picklable call of :mod:`monolayer` on the worker), so
         workers need the package installed and ``out`` on a file system
         they share.
