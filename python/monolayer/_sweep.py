@@ -107,7 +107,7 @@ def sweep(base=None, keys=None, executor=None, *, mode="grid", file=None, out=No
             text = path.read_text(encoding="utf-8")
         except OSError as e:
             raise SceneError(f"{path}: cannot read the sweep file ({e.strerror or e}); check the path") from None
-        origin, directory = str(path), str(path.parent)
+        origin, directory = str(path), str(path.resolve().parent)
     else:
         if base is None or keys is None:
             raise SceneError("sweep: give base and keys (or file=, a sweep file)")
@@ -141,7 +141,6 @@ def _sweep_into(text, origin, directory, folder, points, executor, threads, prog
     """Runs ``points`` into ``folder`` and returns the collected table (see
     :func:`sweep`)."""
     folder = folder.resolve()
-    folder.mkdir(parents=True, exist_ok=True)
     count, started = len(points), time.monotonic()
     names = {index: name for index, name, _ in points}
     calls = [(text, origin, directory, str(folder), index, count, threads) for index, _, _ in points]
