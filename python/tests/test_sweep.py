@@ -54,9 +54,12 @@ def test_a_dask_cluster_gives_the_serial_table_bit_for_bit(serial, tmp_path):
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster, distributed.Client(cluster) as client:
-        spread = monolayer.sweep("s5", KEYS, executor=client.get_executor(), out=tmp_path / "dask", progress=False)
-        # each point ran in a worker process, not here
-        assert len(client.scheduler_info()["workers"]) == 2
+        with distributed.get_task_stream(client) as stream:
+            spread = monolayer.sweep("s5", KEYS, executor=client.get_executor(), out=tmp_path / "dask", progress=False)
+        workers = set(client.scheduler_info()["workers"])
+    # each point was one task of the cluster's two worker processes, not run here
+    assert len(workers) == 2 and len(stream.data) == 4, stream.data
+    assert {t["worker"] for t in stream.data} <= workers
     assert (tmp_path / "dask" / "sweep.csv").read_bytes() == (out / "sweep.csv").read_bytes()
     pd.testing.assert_frame_equal(spread, table, check_exact=True)
 
