@@ -35,6 +35,7 @@ from ._errors import ConvergenceError, MonolayerError, NetworkError, RunError, S
 from ._network import Network, Solution
 from ._open import open
 from ._results import Frame, RunResult, read_series
+from ._sweep import sweep
 
 __version__ = _native.__version__
 
