@@ -17,6 +17,13 @@ Bar networks::
     net.add_loads(loaded, forces)
     sol = net.solve()                        # positions, reactions, tensions
 
+Run folders and sweeps::
+
+    run = monolayer.open("out/s7")           # any run folder: series, frames
+    run.frame(84).cells                      # a DataFrame per cell, by cell_id
+    monolayer.sweep("s5", {"tissue.nodal[0].k": [0.5, 1.0]},
+                    executor=client.get_executor())   # sweep.csv's table
+
 Runs are the command line's ``monolayer run``: the same scene files, keys
 (``monolayer.keys()``), outputs and error messages; results equal the
 command line's bit for bit.
@@ -57,6 +64,7 @@ __all__ = [
     "run",
     "scene_file",
     "scenes",
+    "sweep",
     "template",
     "validate",
 ]
