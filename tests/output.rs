@@ -740,6 +740,7 @@ fn a_tissue_figure_marks_the_wound_and_colours_each_network() {
             field: "wound_ring",
             legend: "wound ring",
         }),
+        excluded: None,
     };
     let path = dir.join("wound.png");
     let view = plot_tissue(&path, &frame, &figure, (1000, 700)).unwrap();

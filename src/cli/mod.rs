@@ -23,7 +23,7 @@ use check::check_tangents;
 use clap::{Parser, Subcommand};
 use monolayer::elements::check::Bounds;
 use monolayer::run::DEFAULT_SCENE;
-use run::{RunFlags, resume, run};
+use run::{PictureFlags, RunFlags, resume, run};
 use scenes::{EXTRA_SCENES, export_tangent, template, validate};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -116,6 +116,8 @@ enum Command {
         /// cell and frame.
         #[arg(long, value_name = "N")]
         frames_every: Option<usize>,
+        #[command(flatten)]
+        pictures: PictureFlags,
         #[command(flatten)]
         keys: SceneKeys,
     },
@@ -341,6 +343,7 @@ pub(crate) fn main() -> ExitCode {
         format: None,
         checkpoint_every: None,
         frames_every: None,
+        pictures: PictureFlags::default(),
         keys: SceneKeys::default(),
     }) {
         Command::Run {
@@ -352,6 +355,7 @@ pub(crate) fn main() -> ExitCode {
             format,
             checkpoint_every,
             frames_every,
+            pictures,
             keys,
         } => run(
             scene.as_deref().unwrap_or(DEFAULT_SCENE),
@@ -363,6 +367,7 @@ pub(crate) fn main() -> ExitCode {
                 format,
                 checkpoint_every,
                 frames_every,
+                pictures,
             },
             &keys,
         ),
@@ -383,6 +388,7 @@ pub(crate) fn main() -> ExitCode {
                 format,
                 checkpoint_every,
                 frames_every,
+                pictures: PictureFlags::default(),
             },
         ),
         Command::Template { scene } => template(&scene),

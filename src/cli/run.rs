@@ -13,6 +13,78 @@ pub(super) struct RunFlags {
     pub(super) format: Option<String>,
     pub(super) checkpoint_every: Option<usize>,
     pub(super) frames_every: Option<usize>,
+    pub(super) pictures: PictureFlags,
+}
+
+/// What `run` draws its pictures as (`monolayer::run::PictureOptions`).
+#[derive(clap::Args, Clone, Debug, Default)]
+pub(super) struct PictureFlags {
+    /// Also picture the tissue at these steps, comma-separated
+    /// (`--picture-steps 1,50,100`): tissue_step_000050.png, … in the
+    /// colour ranges the scene's own pictures share.
+    #[arg(long, value_name = "STEPS", value_delimiter = ',')]
+    picture_steps: Vec<usize>,
+    /// Fix the colour bar of a quantity of the tissue pictures:
+    /// area_change, tension (both bar networks), nodal_bars.tension or
+    /// vertex_bars.tension (`--clim tension=-1:3`; repeatable). Default:
+    /// the range of the pictured steps, ablated cells left out, symmetric
+    /// about 0.
+    #[arg(long, value_name = "QUANTITY=LO:HI")]
+    clim: Vec<String>,
+    /// The pictures' size: screen (1200 × 800 pixels, the default),
+    /// paper (a one-column figure: 85 mm at 300 dpi, texts ≥ 7 pt) or
+    /// paper-wide (two columns, 178 mm).
+    #[arg(long, value_name = "STYLE")]
+    style: Option<String>,
+    /// The minutes one time unit T of the scene stands for: the series
+    /// pictures' time axis in minutes, the conversion in its title.
+    #[arg(long, value_name = "MINUTES")]
+    minutes_per_unit: Option<f64>,
+}
+
+impl PictureFlags {
+    /// The first of them given, if any.
+    fn given(&self) -> Option<&'static str> {
+        [
+            ("--picture-steps", !self.picture_steps.is_empty()),
+            ("--clim", !self.clim.is_empty()),
+            ("--style", self.style.is_some()),
+            ("--minutes-per-unit", self.minutes_per_unit.is_some()),
+        ]
+        .into_iter()
+        .find_map(|(flag, given)| given.then_some(flag))
+    }
+
+    /// The options they give; an error naming the flag and the cause.
+    fn options(&self) -> Result<monolayer::run::PictureOptions, String> {
+        use monolayer::run::{ColourLimit, PictureStyle};
+        let limits = self
+            .clim
+            .iter()
+            .map(|text| ColourLimit::parse(text).map_err(|e| format!("--clim {e}")))
+            .collect::<Result<_, _>>()?;
+        let style = self
+            .style
+            .as_deref()
+            .map(PictureStyle::parse)
+            .transpose()
+            .map_err(|e| format!("--style: {e}"))?
+            .unwrap_or_default();
+        if let Some(m) = self
+            .minutes_per_unit
+            .filter(|m| !(m.is_finite() && *m > 0.0))
+        {
+            return Err(format!(
+                "--minutes-per-unit {m}: expected a number of minutes > 0"
+            ));
+        }
+        Ok(monolayer::run::PictureOptions {
+            steps: self.picture_steps.clone(),
+            limits,
+            style,
+            minutes_per_unit: self.minutes_per_unit,
+        })
+    }
 }
 
 pub(super) fn run(
@@ -31,6 +103,10 @@ pub(super) fn run(
             ("--format", flags.format.is_some()),
             ("--checkpoint-every", flags.checkpoint_every.is_some()),
             ("--frames-every", flags.frames_every.is_some()),
+            (
+                flags.pictures.given().unwrap_or("--picture-steps"),
+                flags.pictures.given().is_some(),
+            ),
             ("--set", !keys.set.is_empty()),
             ("--seed", keys.seed.is_some()),
         ];
@@ -98,6 +174,7 @@ fn execute(
     let max_memory = max_memory_bytes(flags.max_memory)?;
     let formats = monolayer::output::ImageFormats::parse(flags.format.as_deref().unwrap_or("png"))
         .map_err(|e| format!("--format: {e}"))?;
+    let pictures = flags.pictures.options()?;
     // SIGINT, and as it SIGTERM (what schedulers send first) and SIGHUP
     // (ctrlc's `termination`): finish the step in progress, write a consistent folder; a
     // second one ends the process at once — unless it comes within
@@ -153,6 +230,7 @@ fn execute(
         max_disk: None,
         checkpoint_every: flags.checkpoint_every,
         frames_every: flags.frames_every,
+        pictures,
     };
     let summary = go(&mut progress, &options);
     bar.finish_and_clear();

@@ -36,8 +36,9 @@ use std::path::{Path, PathBuf};
 pub use checkpoint::{CHECKPOINT_FILE, Checkpoint, CheckpointError};
 pub use frame::{Field, FieldKind, Frame, FrameError};
 pub use plot::{
-    Colouring, DEFAULT_PLOT_SIZE, Mark, TissueFigure, TissueView, plot_frame, plot_series,
-    plot_series_with_events, plot_tissue,
+    Canvas, Colouring, DEFAULT_PLOT_SIZE, Mark, ONE_COLUMN_MM, PAPER_DPI, TWO_COLUMN_MM,
+    TissueFigure, TissueView, colour_range, plot_frame, plot_series, plot_series_with_events,
+    plot_tissue,
 };
 pub use run_dir::{LOCK_FILE, MANIFEST_FILE, Manifest, RunDir, RunDirError, Status};
 pub(crate) use series::quote;

@@ -23,6 +23,10 @@ pub use estimates::{
     PROBE_STEPS, TYPICAL_STEP_ITERATIONS, disk_available, disk_estimate, dry_run, memory_available,
     memory_estimate, remodel_estimate,
 };
+pub use pictures::{
+    COLOURED_QUANTITIES, ColourLimit, FigureLimits, PictureOptions, PictureStyle, shared_limits,
+    tissue_figure,
+};
 pub use registry::{
     DEFAULT_SCENE, SCENES, all_scenes, builtin, builtin_with, names_scene_file, scene, scene_of,
     template,
@@ -353,6 +357,8 @@ pub struct RunOptions {
     /// the last step, and at the steps the pictures show); `None`: after
     /// every step. At 10⁵ cells a frame is ~75 MB.
     pub frames_every: Option<usize>,
+    /// The pictures: extra pictured steps, colour limits, size, time unit.
+    pub pictures: PictureOptions,
 }
 
 /// [`run_scene_with_hooks`] with the folder taken as a transaction
@@ -395,6 +401,10 @@ pub fn preflight(
     options: &RunOptions,
 ) -> Result<Option<String>, RunError> {
     check_memory(scene, options.max_memory)?;
+    options
+        .pictures
+        .check(scene.steps())
+        .map_err(RunError::BadOption)?;
     // the disk estimate multiplies steps: only of a valid scene
     scene.validate()?;
     check_disk(scene, out, options)?;
@@ -522,6 +532,12 @@ fn run_in(
     }
     if let (Ok(summary), Some(_)) = (&mut result, &scene_file) {
         summary.files.insert(0, output::SCENE_FILE.to_string());
+    }
+    // the steps pictured at the user's request (`--picture-steps`)
+    if let Ok(summary) = &mut result {
+        let extra = options.pictures.steps.iter();
+        let files = extra.flat_map(|k| options.formats.files(&format!("tissue_step_{k:06}")));
+        summary.files.extend(files);
     }
     let status = match &result {
         Ok(_) => Status::Complete,

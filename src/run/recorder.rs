@@ -2,7 +2,7 @@
 //! steps, the series, checkpoints), as the pipeline's step observer.
 
 use super::columns::{COUNT_COLUMNS, SeriesRow, energy_column};
-use super::pictures::draw_tissue;
+use super::pictures::{FigureLimits, draw_tissue, shared_limits};
 use super::stop::Stop;
 use super::{RunError, StepProgress};
 use crate::output::Checkpoint;
@@ -18,13 +18,22 @@ use std::sync::atomic::Ordering;
 /// that stops early keeps every finished step. The first write error is
 /// kept, later outputs skipped, and the error returned by
 /// [`Recorder::finish`].
+///
+/// A picture is drawn at its step in the colour ranges of its own frame
+/// (a killed run keeps it), and drawn again at the end of the run — or
+/// where it failed ([`Recorder::redraw_pictures`]) — in ranges shared by
+/// all the pictures this process drew: one colour bar per quantity across
+/// the stages.
 pub(super) struct Recorder<'a> {
     out: &'a Path,
     pvd: PvdWriter,
     series: Option<SeriesWriter>,
     failure: Option<output::OutputError>,
     /// Pictures: (step, file stem, title) of the tissue at that step.
-    pub(super) pictures: Vec<(usize, &'static str, String)>,
+    pub(super) pictures: Vec<(usize, String, String)>,
+    /// The pictures drawn so far: (file stem, title, frame), for drawing
+    /// them again in shared colour ranges.
+    drawn: Vec<(String, String, Frame)>,
     last_frame: Option<Frame>,
     total: usize,
     progress: &'a mut dyn FnMut(&StepProgress),
@@ -62,7 +71,14 @@ impl<'a> Recorder<'a> {
             pvd: PvdWriter::new(out.join(output::PVD_FILE)),
             series: None,
             failure: None,
-            pictures: Vec::new(),
+            pictures: stop
+                .options
+                .pictures
+                .steps
+                .iter()
+                .map(|&k| (k, format!("tissue_step_{k:06}"), String::new()))
+                .collect(),
+            drawn: Vec::new(),
             last_frame: None,
             total,
             progress,
@@ -190,20 +206,60 @@ impl<'a> Recorder<'a> {
         self.pictures.iter().any(|p| p.0 == step)
     }
 
-    /// Draws the pictures of step `step` from its `frame`, which becomes
-    /// the last frame.
+    /// Draws the pictures of step `step` from its `frame` (in its own
+    /// colour ranges), which becomes the last frame. A picture without a
+    /// title (`--picture-steps`) is titled by its step and time.
     fn draw_step_pictures(&mut self, step: usize, frame: Frame) {
-        let pictures: Vec<(&'static str, String)> = self
+        let pictures: Vec<(String, String)> = self
             .pictures
             .iter()
             .filter(|p| p.0 == step)
-            .map(|p| (p.1, p.2.clone()))
+            .map(|p| (p.1.clone(), p.2.clone()))
             .collect();
+        let own = FigureLimits::default();
         for (stem, title) in pictures {
-            let drawn = draw_tissue(self.out, stem, self.stop.options.formats, &frame, &title);
+            let title = if title.is_empty() {
+                format!("step {step} (t = {})", frame.time)
+            } else {
+                title
+            };
+            let how = (self.stop.options.formats, &self.stop.options.pictures);
+            let drawn = draw_tissue(self.out, &stem, how, &frame, &title, &own);
             self.keep(drawn);
+            self.drawn.push((stem, title, frame.clone()));
         }
         self.last_frame = Some(frame);
+    }
+
+    /// Draws the pictures drawn so far again, in the colour ranges of all
+    /// of them and of the last frame ([`shared_limits`]): the end of a
+    /// run, or where it failed. Returns those ranges (each picture's own
+    /// when none was drawn, or after a write error) — those of a final
+    /// picture the runner draws from the last frame.
+    pub(super) fn redraw_pictures(&mut self) -> FigureLimits {
+        if self.drawn.is_empty() || self.failure.is_some() {
+            return FigureLimits::default();
+        }
+        let frames: Vec<&Frame> = self
+            .drawn
+            .iter()
+            .map(|d| &d.2)
+            .chain(self.last_frame.as_ref())
+            .collect();
+        let limits = match shared_limits(&frames) {
+            Ok(limits) => limits,
+            Err(what) => {
+                let path = self.out.join(&self.drawn[0].0);
+                self.keep(Err(output::OutputError::Invalid { path, what }));
+                return FigureLimits::default();
+            }
+        };
+        let how = (self.stop.options.formats, &self.stop.options.pictures);
+        let redrawn = self.drawn.iter().try_for_each(|(stem, title, frame)| {
+            draw_tissue(self.out, stem, how, frame, title, &limits)
+        });
+        self.keep(redrawn);
+        limits
     }
 
     /// A resume from a checkpoint of the run's last step (a run killed
@@ -271,14 +327,18 @@ impl<'a> Recorder<'a> {
         self.failure.is_some()
     }
 
-    pub(super) fn finish(mut self) -> Result<Option<Frame>, RunError> {
+    /// Ends the outputs: the pictures drawn again in shared colour ranges
+    /// ([`Recorder::redraw_pictures`]), the series closed. Returns the
+    /// last frame with those ranges, or the first write error.
+    pub(super) fn finish(mut self) -> Result<(Option<Frame>, FigureLimits), RunError> {
+        let limits = self.redraw_pictures();
         if let Some(series) = self.series.take() {
             let done = series.finish().map(|_| ());
             self.keep(done);
         }
         match self.failure {
             Some(e) => Err(e.into()),
-            None => Ok(self.last_frame),
+            None => Ok((self.last_frame, limits)),
         }
     }
 }
@@ -351,4 +411,32 @@ pub(super) fn with_supports(frame: &mut Frame, reactions: crate::system::Reactio
         output::Field::integer("node", frame.supports.iter().map(|&i| i as i32)),
         output::Field::vectors("reaction", &reactions),
     ];
+}
+
+/// A recorder that also keeps the rows it is told of: what a runner draws
+/// its series pictures from when the run fails midway (the pipeline's
+/// error carries no rows).
+pub(super) struct Keeping<'r, 'a, R> {
+    pub(super) recorder: &'r mut Recorder<'a>,
+    /// The completed rows, in order.
+    pub(super) rows: Vec<R>,
+}
+
+impl<R: SeriesRow + serde::Serialize + Clone, B: Body> StepObserver<R, B> for Keeping<'_, '_, R> {
+    fn converged(&mut self, tissue: &B, system: &System, state: &[f64], record: &R) {
+        StepObserver::<R, B>::converged(self.recorder, tissue, system, state, record);
+    }
+
+    fn completed(&mut self, record: &R) {
+        self.rows.push(record.clone());
+        StepObserver::<R, B>::completed(self.recorder, record);
+    }
+
+    fn checkpoint_wanted(&self, step: usize) -> bool {
+        StepObserver::<R, B>::checkpoint_wanted(self.recorder, step)
+    }
+
+    fn checkpoint(&mut self, saved: SavedSimulation<B::Saved>) {
+        StepObserver::<R, B>::checkpoint(self.recorder, saved);
+    }
 }

@@ -5,7 +5,7 @@
 
 use super::columns::{KindRow, SeriesRow};
 use super::pictures::{draw_energies, draw_pictures, draw_tissue};
-use super::recorder::Recorder;
+use super::recorder::{Keeping, Recorder};
 use super::stop::Stop;
 use super::{Inversions, RunError, RunSummary, StageTimes, StepProgress, process_peak_memory};
 use crate::output::{self, Checkpoint, Colouring, TissueFigure, write_summary_json};
@@ -15,7 +15,7 @@ use crate::scenes::aggregate::{AggregateExtension, run_aggregate_with_hooks};
 use crate::scenes::extension::{Extension, ExtensionProtocol};
 use crate::scenes::kind::{Row, RowObserver, RunRows};
 use crate::scenes::stretch::{Stretch, StretchProtocol, StretchStep, Surface};
-use crate::scenes::wound::{WoundHealing, WoundProtocol};
+use crate::scenes::wound::{WoundHealing, WoundProtocol, WoundStep};
 use std::path::Path;
 use std::time::Instant;
 
@@ -133,11 +133,12 @@ fn run_kind_scene(
     };
     let run = run(folder.hooks, &mut observer)?;
     let rows = &run.rows;
-    let last_frame = recorder.finish()?;
+    let (last_frame, limits) = recorder.finish()?;
     let formats = stop.options.formats;
     if let Some(frame) = &last_frame {
         let title = format!("Scene {name}: final state");
-        draw_tissue(out, "tissue_final", formats, frame, &title)?;
+        let how = (formats, &stop.options.pictures);
+        draw_tissue(out, "tissue_final", how, frame, &title, &limits)?;
     }
     let summary = RunSummary {
         scene: name.to_string(),
@@ -210,7 +211,7 @@ pub(super) fn run_stretch_scene(
         (rows, (run.steps, stages))
     };
     steps.extend(done);
-    let last_frame = recorder.finish()?;
+    let (last_frame, limits) = recorder.finish()?;
     let surface = match scene.surface {
         Surface::Plane => "",
         Surface::HalfCylinder => " (half-cylinder, projected on the x–y plane)",
@@ -226,18 +227,20 @@ pub(super) fn run_stretch_scene(
         })
         .collect();
     let held = scene.hold_steps > 0;
-    let x_label = if held {
-        format!("time t (T; Δt = {})", scene.spec.dt)
+    let (minutes, x_label) = if held {
+        stop.options.pictures.time_axis(scene.spec.dt)
     } else {
-        "extension u_x (ℓ)".to_string()
+        (1.0, "extension u_x (ℓ)".to_string())
     };
+    let points: Vec<(f64, f64)> = points.into_iter().map(|(x, y)| (minutes * x, y)).collect();
     // a held scene: the end of the ramp is an event
     let ramp_end = steps
         .get(scene.steps.wrapping_sub(1))
         .filter(|_| held)
-        .map(|s| (s.time, "stretch held"));
+        .map(|s| (minutes * s.time, "stretch held"));
     let events: Vec<(f64, &str)> = ramp_end.into_iter().collect();
     let formats = stop.options.formats;
+    let canvas = stop.options.pictures.style.series();
     draw_pictures(out, "reaction", formats, |path| {
         output::plot_series_with_events(
             path,
@@ -246,15 +249,16 @@ pub(super) fn run_stretch_scene(
             "reaction R_x (E/ℓ)",
             &[("R_x", points.clone())],
             &events,
-            output::DEFAULT_PLOT_SIZE,
+            canvas,
         )
     })?;
-    let x = |s: &StretchStep| if held { s.time } else { s.u_x };
+    let x = |s: &StretchStep| if held { minutes * s.time } else { s.u_x };
     let energies = steps.iter().map(|s| (x(s), &s.energies));
-    draw_energies(out, name, formats, &x_label, energies, &events)?;
+    draw_energies(out, name, (formats, canvas), &x_label, energies, &events)?;
     if let Some(frame) = &last_frame {
         let title = format!("Scene {name}: final state{surface}");
-        draw_tissue(out, "tissue_final", formats, frame, &title)?;
+        let how = (formats, &stop.options.pictures);
+        draw_tissue(out, "tissue_final", how, frame, &title, &limits)?;
     }
     let summary = RunSummary {
         scene: name.to_string(),
@@ -322,57 +326,33 @@ pub(super) fn run_wound_scene(
             "{name}, step {at} (t = {}, {what})",
             output::step_time(at, dt)
         );
-        recorder.pictures.push((at, file, title));
+        recorder.pictures.push((at, file.to_string(), title));
     }
     let (mut rows, saved) = recorder.resume(resume)?;
-    let mut run = pipeline::run_from(&mut WoundProtocol::new(scene), hooks, &mut recorder, saved)?;
+    let mut keeping = Keeping {
+        recorder: &mut recorder,
+        rows: Vec::new(),
+    };
+    let ran = pipeline::run_from(&mut WoundProtocol::new(scene), hooks, &mut keeping, saved);
+    let mut run = match ran {
+        Ok(run) => run,
+        Err(e) => {
+            // a failed run: its pictures from the steps it has (best
+            // effort: the run's own error is the one to report)
+            rows.append(&mut keeping.rows);
+            recorder.redraw_pictures();
+            let e = RunError::from(e);
+            let failed = Some(e.step().unwrap_or(rows.len() + 1));
+            let _ = draw_wound_series((stop, name, failed), scene, out, &rows);
+            return Err(e);
+        }
+    };
     recorder.ended_at_checkpoint(&run.tissue, &run.system, &run.state, last_row(&rows));
     rows.append(&mut run.steps);
     run.steps = rows;
     recorder.finish()?;
-    // r_A = 100 % at the ablation itself (the end of the contraction phase)
-    let ablated_at = run.steps.iter().rfind(|s| s.phase == 0).map(|s| s.time);
-    let ratio: Vec<(f64, f64)> = ablated_at
-        .map(|t| (t, 100.0))
-        .into_iter()
-        .chain(
-            run.steps
-                .iter()
-                .filter(|s| s.wound_ratio.is_finite())
-                .map(|s| (s.time, 100.0 * s.wound_ratio)),
-        )
-        .collect();
-    let ring_start = run
-        .steps
-        .iter()
-        .find(|s| s.phase == 2)
-        .map(|s| s.time)
-        .unwrap_or(f64::NAN);
-    let ring_label = format!("ring contractility ×{}", scene.ring_factor);
-    let events: Vec<(f64, &str)> = [
-        ablated_at.map(|t| (t, "ablation")),
-        ring_start
-            .is_finite()
-            .then_some((ring_start, ring_label.as_str())),
-    ]
-    .into_iter()
-    .flatten()
-    .collect();
-    let x_label = format!("time t (T; Δt = {})", scene.spec.dt);
+    draw_wound_series((stop, name, None), scene, out, &run.steps)?;
     let formats = stop.options.formats;
-    draw_pictures(out, "wound_ratio", formats, |path| {
-        output::plot_series_with_events(
-            path,
-            &format!("Scene {name}: wound area after ablation"),
-            &x_label,
-            "wound-area ratio r_A = A_wound / A_wound(ablation) (%)",
-            &[("r_A", ratio.clone())],
-            &events,
-            output::DEFAULT_PLOT_SIZE,
-        )
-    })?;
-    let energies = run.steps.iter().map(|s| (s.time, &s.energies));
-    draw_energies(out, name, formats, &x_label, energies, &events)?;
     let summary = RunSummary {
         scene: name.to_string(),
         steps: run.steps.len(),
@@ -414,6 +394,68 @@ pub(super) fn run_wound_scene(
     Ok(summary)
 }
 
+/// `wound_ratio.png` (`r_A` over time, from 100 % at the ablation) and
+/// `energies.png` of the wound scene `scene`'s `steps` (all of a run, or
+/// those a failed run completed), the ablation and the ring's start
+/// marked; the time in `T` or in minutes ([`PictureOptions::time_axis`]).
+/// A run that `failed` at a step says so in the titles.
+///
+/// [`PictureOptions::time_axis`]: super::PictureOptions::time_axis
+fn draw_wound_series(
+    (stop, name, failed): (&Stop, &str, Option<usize>),
+    scene: &WoundHealing,
+    out: &Path,
+    steps: &[WoundStep],
+) -> Result<(), output::OutputError> {
+    let (minutes, x_label) = stop.options.pictures.time_axis(scene.spec.dt);
+    // r_A = 100 % at the ablation itself (the end of the contraction phase)
+    let ablated_at = steps
+        .iter()
+        .rfind(|s| s.phase == 0)
+        .map(|s| minutes * s.time);
+    let ratio: Vec<(f64, f64)> = ablated_at
+        .map(|t| (t, 100.0))
+        .into_iter()
+        .chain(
+            steps
+                .iter()
+                .filter(|s| s.wound_ratio.is_finite())
+                .map(|s| (minutes * s.time, 100.0 * s.wound_ratio)),
+        )
+        .collect();
+    let ring_start = steps
+        .iter()
+        .find(|s| s.phase == 2)
+        .map(|s| minutes * s.time);
+    let ring_label = format!("ring contractility ×{}", scene.ring_factor);
+    let events: Vec<(f64, &str)> = [
+        ablated_at.map(|t| (t, "ablation")),
+        ring_start.map(|t| (t, ring_label.as_str())),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let formats = stop.options.formats;
+    let canvas = stop.options.pictures.style.series();
+    let name = match failed {
+        Some(step) => format!("{name} (failed at step {step})"),
+        None => name.to_string(),
+    };
+    draw_pictures(out, "wound_ratio", formats, |path| {
+        output::plot_series_with_events(
+            path,
+            &format!("Scene {name}: wound area after ablation"),
+            &x_label,
+            "r_A = A_wound / A_wound(ablation) (%)",
+            &[("r_A", ratio.clone())],
+            &events,
+            canvas,
+        )
+    })?;
+    let energies = steps.iter().map(|s| (minutes * s.time, &s.energies));
+    draw_energies(out, &name, (formats, canvas), &x_label, energies, &events)
+}
+
 /// The extension scene `scene` (S1), labelled `name`: the series (step,
 /// total force, mean displacement of the loaded side, neighbour changes,
 /// Newton iterations), summary, frames (timed by the force) and
@@ -436,6 +478,7 @@ pub(super) fn run_extension_scene(
     let stages = StageTimes::of(&run);
     steps.extend(run.steps);
     recorder.finish()?;
+    let canvas = stop.options.pictures.style.series();
     let points: Vec<(f64, f64)> = steps.iter().map(|s| (s.displacement, s.force)).collect();
     draw_pictures(out, "force_displacement", stop.options.formats, |path| {
         output::plot_series(
@@ -451,7 +494,7 @@ pub(super) fn run_extension_scene(
             "mean x displacement of the loaded side (ℓ)",
             "total end force (E/ℓ)",
             &[("F", points.clone())],
-            output::DEFAULT_PLOT_SIZE,
+            canvas,
         )
     })?;
     let summary = RunSummary {
@@ -500,6 +543,7 @@ pub(super) fn run_aggregate_scene(
     let run = run_aggregate_with_hooks(scene, hooks, &mut recorder)?;
     recorder.finish()?;
     let formats = stop.options.formats;
+    let canvas = stop.options.pictures.style.series();
     let top = run
         .tissue
         .top_view(run.system.model(), &run.state, run.steps.len() as f64);
@@ -513,7 +557,7 @@ pub(super) fn run_aggregate_scene(
         ..TissueFigure::default()
     };
     draw_pictures(out, "aggregate_final", formats, |path| {
-        output::plot_tissue(path, &top, &figure, output::DEFAULT_PLOT_SIZE).map(|_| ())
+        output::plot_tissue(path, &top, &figure, stop.options.pictures.style.tissue()).map(|_| ())
     })?;
     let s1 = crate::scenes::extension::run_extension(&Extension::s1(scene.remodel.is_some()))?;
     // the force as a fraction of the final force: the ramp's fraction,
@@ -553,11 +597,11 @@ pub(super) fn run_aggregate_scene(
             "force / final force",
             "mean x displacement of the loaded side (ℓ)",
             &[("S2 (3D)", s2.clone()), ("S1 (2D)", s1.clone())],
-            output::DEFAULT_PLOT_SIZE,
+            canvas,
         )
     })?;
     let compared = match scene.remodel {
-        Some(_) => frozen_against_dynamic(name, scene, &run.steps, out, formats)?,
+        Some(_) => frozen_against_dynamic(name, scene, &run.steps, out, (formats, canvas))?,
         None => Vec::new(),
     };
     let summary = RunSummary {
@@ -600,7 +644,7 @@ fn frozen_against_dynamic(
     scene: &AggregateExtension,
     steps: &[crate::scenes::aggregate::AggregateStep],
     out: &Path,
-    formats: crate::output::ImageFormats,
+    (formats, canvas): (crate::output::ImageFormats, output::Canvas),
 ) -> Result<Vec<String>, RunError> {
     let frozen = crate::scenes::aggregate::run_aggregate(&scene.frozen())?;
     let curve = |s: &[crate::scenes::aggregate::AggregateStep]| {
@@ -624,7 +668,7 @@ fn frozen_against_dynamic(
                 ("frozen", frozen.clone()),
                 (label.as_str(), dynamic.clone()),
             ],
-            output::DEFAULT_PLOT_SIZE,
+            canvas,
         )
     })?;
     Ok(formats.files("frozen_dynamic"))

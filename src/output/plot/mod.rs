@@ -9,7 +9,7 @@ mod colour;
 mod series;
 mod tissue;
 
-pub use colour::Colouring;
+pub use colour::{Colouring, colour_range};
 pub use series::{plot_series, plot_series_with_events};
 pub use tissue::{Mark, TissueFigure, TissueView, plot_frame, plot_tissue};
 
@@ -24,6 +24,59 @@ use std::sync::OnceLock;
 /// The default picture size in pixels (width, height).
 pub const DEFAULT_PLOT_SIZE: (u32, u32) = (1200, 800);
 
+/// The print resolution of paper figures (dots per inch).
+pub const PAPER_DPI: f64 = 300.0;
+
+/// The width of a one-column figure (mm), as most journals set it.
+pub const ONE_COLUMN_MM: f64 = 85.0;
+
+/// The width of a two-column figure (mm).
+pub const TWO_COLUMN_MM: f64 = 178.0;
+
+/// A picture's size in pixels, and the resolution it is printed at: a
+/// picture for the screen (`dpi: None`) sizes its texts from its pixels,
+/// one for print in points (texts ≥ 7 pt, lines ≥ 0.5 pt at `dpi`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Canvas {
+    /// Width and height (pixels).
+    pub size: (u32, u32),
+    /// The print resolution (dots per inch), `None`: for the screen.
+    pub dpi: Option<f64>,
+}
+
+impl From<(u32, u32)> for Canvas {
+    fn from(size: (u32, u32)) -> Self {
+        Self { size, dpi: None }
+    }
+}
+
+impl Canvas {
+    /// A picture printed `width_mm` × `height_mm` at `dpi`.
+    pub fn print(width_mm: f64, height_mm: f64, dpi: f64) -> Self {
+        let px = |mm: f64| (mm / 25.4 * dpi).round() as u32;
+        Self {
+            size: (px(width_mm), px(height_mm)),
+            dpi: Some(dpi),
+        }
+    }
+
+    /// The size (em) of tick labels and legends at print size (points;
+    /// `None` for the screen).
+    pub fn label_points(&self) -> Option<f64> {
+        let l = Layout::of(*self);
+        self.dpi.map(|dpi| l.label / EM * 72.0 / dpi)
+    }
+
+    /// The thinnest line drawn (pixels).
+    pub fn thinnest_line(&self) -> u32 {
+        Layout::of(*self).line
+    }
+}
+
+/// Plotters draws a font of size `s` (pixels) with an em of `s / 1.24`:
+/// a text of `p` points is a font of size `1.24 p` points.
+const EM: f64 = 1.24;
+
 /// Smallest and largest accepted width or height, in pixels.
 const SIZE_LIMITS: (u32, u32) = (64, 16384);
 
@@ -34,19 +87,28 @@ pub(crate) type DrawResult = Result<(), Box<dyn Error>>;
 
 /// Something drawn on a drawing area of any backend.
 pub(crate) trait Scene {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, l: Layout) -> DrawResult
     where
         DB::ErrorType: 'static;
 }
 
 /// Creates the file at `path`, draws `scene` on the backend its extension
 /// names, and writes it; a file left half-written by an error is removed.
-pub(crate) fn render(path: &Path, size: (u32, u32), scene: &impl Scene) -> Result<(), OutputError> {
+pub(crate) fn render(path: &Path, canvas: Canvas, scene: &impl Scene) -> Result<(), OutputError> {
+    let size = canvas.size;
     let invalid = |what: String| OutputError::Invalid {
         path: path.to_path_buf(),
         what,
     };
     let (lo, hi) = SIZE_LIMITS;
+    if let Some(dpi) = canvas
+        .dpi
+        .filter(|d| !(d.is_finite() && (36.0..=2400.0).contains(d)))
+    {
+        return Err(invalid(format!(
+            "print resolution {dpi} dpi is outside 36..=2400"
+        )));
+    }
     if !(lo..=hi).contains(&size.0) || !(lo..=hi).contains(&size.1) {
         return Err(invalid(format!(
             "picture size {}×{} is outside {lo}..={hi} pixels",
@@ -70,6 +132,7 @@ pub(crate) fn render(path: &Path, size: (u32, u32), scene: &impl Scene) -> Resul
         path: path.to_path_buf(),
         message: message.clone(),
     })?;
+    let layout = Layout::of(canvas);
     // drawn under a temporary name and renamed into place: a killed run
     // never leaves half a picture
     super::write_atomically(path, |tmp| {
@@ -78,10 +141,10 @@ pub(crate) fn render(path: &Path, size: (u32, u32), scene: &impl Scene) -> Resul
         std::fs::File::create(tmp).map_err(|e| io_error(path, e))?;
         let drawn = if svg {
             let root = SVGBackend::new(tmp, size).into_drawing_area();
-            scene.draw(&root).and_then(|()| Ok(root.present()?))
+            scene.draw(&root, layout).and_then(|()| Ok(root.present()?))
         } else {
             let root = BitMapBackend::new(tmp, size).into_drawing_area();
-            scene.draw(&root).and_then(|()| Ok(root.present()?))
+            scene.draw(&root, layout).and_then(|()| Ok(root.present()?))
         };
         drawn.map_err(|e| OutputError::Plot {
             path: path.to_path_buf(),
@@ -100,23 +163,44 @@ fn fonts() -> &'static Result<(), String> {
     })
 }
 
-/// Sizes of texts and margins, from the picture's size.
-#[derive(Clone, Copy)]
+/// Sizes of texts, margins and the thinnest line (pixels): from the
+/// picture's size on the screen, in points for print.
+#[derive(Clone, Copy, Debug)]
 pub(crate) struct Layout {
     pub(crate) title: f64,
     pub(crate) label: f64,
     pub(crate) desc: f64,
     pub(crate) margin: u32,
+    /// The thinnest line (pixels): 1 on the screen, 0.5 pt in print.
+    pub(crate) line: u32,
 }
 
 impl Layout {
-    pub(crate) fn of(dim: (u32, u32)) -> Self {
-        let s = f64::from(dim.0.min(dim.1));
-        Layout {
-            title: (s / 24.0).clamp(14.0, 56.0),
-            label: (s / 42.0).clamp(11.0, 32.0),
-            desc: (s / 34.0).clamp(12.0, 40.0),
-            margin: (s / 40.0).clamp(4.0, 40.0) as u32,
+    pub(crate) fn of(canvas: Canvas) -> Self {
+        let dim = canvas.size;
+        match canvas.dpi {
+            // print: 8.5 pt titles, 7 pt ticks and legends, 7.5 pt axis
+            // titles (ems), 1.5 mm margins
+            Some(dpi) => {
+                let pt = dpi / 72.0;
+                Layout {
+                    title: 8.5 * EM * pt,
+                    label: 7.0 * EM * pt,
+                    desc: 7.5 * EM * pt,
+                    margin: (1.5 / 25.4 * dpi).round() as u32,
+                    line: (0.5 * pt).round().max(1.0) as u32,
+                }
+            }
+            None => {
+                let s = f64::from(dim.0.min(dim.1));
+                Layout {
+                    title: (s / 24.0).clamp(14.0, 56.0),
+                    label: (s / 42.0).clamp(11.0, 32.0),
+                    desc: (s / 34.0).clamp(12.0, 40.0),
+                    margin: (s / 40.0).clamp(4.0, 40.0) as u32,
+                    line: 1,
+                }
+            }
         }
     }
 }
@@ -207,5 +291,14 @@ mod tests {
         assert_eq!(f(&1e6), "1.0e6");
         assert_eq!(short(0.123456), "0.1235");
         assert_eq!(short(2.0), "2");
+    }
+
+    #[test]
+    fn a_one_column_print_is_85_mm_at_300_dpi_with_7_pt_labels() {
+        let c = Canvas::print(ONE_COLUMN_MM, 70.0, PAPER_DPI);
+        assert_eq!(c.size, (1004, 827));
+        assert_abs_diff_eq!(c.label_points().unwrap(), 7.0, epsilon = 1e-12);
+        assert_eq!(c.thinnest_line(), 2, "0.5 pt at 300 dpi");
+        assert_eq!(Canvas::from((1200, 800)).label_points(), None);
     }
 }

@@ -1,6 +1,6 @@
 //! Time series as lines with a legend, their events as dashed lines.
 
-use super::{DrawResult, FONT, Layout, Scene, render, span, tick_format, widen};
+use super::{Canvas, DrawResult, FONT, Layout, Scene, render, span, tick_format, widen};
 use crate::output::OutputError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -36,7 +36,7 @@ pub fn plot_series<S: AsRef<str>>(
     x_label: &str,
     y_label: &str,
     series: &[(S, Vec<(f64, f64)>)],
-    size: (u32, u32),
+    size: impl Into<Canvas>,
 ) -> Result<(), OutputError> {
     plot_series_with_events(path, title, x_label, y_label, series, &[], size)
 }
@@ -51,7 +51,7 @@ pub fn plot_series_with_events<S: AsRef<str>>(
     y_label: &str,
     series: &[(S, Vec<(f64, f64)>)],
     events: &[(f64, &str)],
-    size: (u32, u32),
+    size: impl Into<Canvas>,
 ) -> Result<(), OutputError> {
     let path = path.as_ref();
     let invalid = |what: String| OutputError::Invalid {
@@ -96,7 +96,7 @@ pub fn plot_series_with_events<S: AsRef<str>>(
         y: (y0, y1),
         empty,
     };
-    render(path, size, &scene)
+    render(path, size.into(), &scene)
 }
 
 struct SeriesScene<'a> {
@@ -111,11 +111,10 @@ struct SeriesScene<'a> {
 }
 
 impl Scene for SeriesScene<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, l: Layout) -> DrawResult
     where
         DB::ErrorType: 'static,
     {
-        let l = Layout::of(root.dim_in_pixel());
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(root)
             .caption(
@@ -141,7 +140,7 @@ impl Scene for SeriesScene<'_> {
             .light_line_style(RGBColor(238, 238, 238).stroke_width(1))
             .axis_style(BLACK.stroke_width(1))
             .draw()?;
-        let width = (l.label / 7.0).clamp(1.0, 4.0) as u32;
+        let width = ((l.label / 7.0).clamp(1.0, 4.0) as u32).max(l.line);
         let event = RGBColor(110, 110, 110);
         for &(x, label) in self.events {
             chart.draw_series(DashedLineSeries::new(

@@ -1,9 +1,10 @@
 //! A frame as a tissue: cells and each network's bars coloured by fields
-//! of their own with their colour bars, flagged cells hatched, flagged bars
+//! of their own with their colour bars (stacked in one narrow column),
+//! flagged cells hatched and left out of the colour range, flagged bars
 //! outlined, a scale bar.
 
 use super::colour::{ColourMap, ColourScale, Colouring, GREYS, VIRIDIS};
-use super::{DrawResult, FONT, Layout, Scene, render, short, span, tick_format, widen};
+use super::{Canvas, DrawResult, FONT, Layout, Scene, render, short, span, tick_format, widen};
 use crate::output::OutputError;
 use crate::output::frame::{Field, Frame};
 use plotters::coord::Shift;
@@ -22,7 +23,7 @@ pub fn plot_frame(
     frame: &Frame,
     field: Option<&str>,
     title: &str,
-    size: (u32, u32),
+    size: impl Into<Canvas>,
 ) -> Result<(), OutputError> {
     let figure = TissueFigure {
         title,
@@ -47,6 +48,11 @@ pub struct TissueFigure<'a> {
     pub vertex_bars: Option<Colouring<'a>>,
     /// A cell flag: the cells where it is 1 are hatched (e.g. `ablated`).
     pub hatched: Option<Mark<'a>>,
+    /// A cell flag: the cells where it is 1 are left out of the cells'
+    /// colour scale — they set no limit, and are filled a neutral grey
+    /// (e.g. `ablated`: a wound's cells, whose area change would wash out
+    /// the intact cells').
+    pub excluded: Option<&'a str>,
     /// A vertex-bar flag: the bars where it is 1 are outlined in magenta
     /// under their own colour (e.g. `wound_ring`).
     pub outlined: Option<Mark<'a>>,
@@ -61,6 +67,10 @@ pub struct TissueView {
     /// Pixels per data unit (the same in `x` and `y`; `y` points down on
     /// the picture).
     scale: f64,
+    /// The widths of the vertex and of the nodal bars (pixels).
+    bar_widths: (u32, u32),
+    /// The width of the column of colour bars (pixels; 0 without one).
+    colour_bars: u32,
 }
 
 impl TissueView {
@@ -75,6 +85,19 @@ impl TissueView {
     /// Pixels per data unit.
     pub fn scale(&self) -> f64 {
         self.scale
+    }
+
+    /// The line widths of the vertex bars and of the nodal bars (pixels):
+    /// from the bars' length on the picture, at least 2 and 1 pixels on
+    /// the screen, 0.75 and 0.5 pt in print.
+    pub fn bar_widths(&self) -> (u32, u32) {
+        self.bar_widths
+    }
+
+    /// The width of the column the colour bars are stacked in (pixels; 0
+    /// when nothing is coloured).
+    pub fn colour_bars_width(&self) -> u32 {
+        self.colour_bars
     }
 }
 
@@ -99,27 +122,38 @@ pub fn plot_tissue<'a>(
     path: impl AsRef<Path>,
     frame: &'a Frame,
     figure: &TissueFigure<'a>,
-    size: (u32, u32),
+    size: impl Into<Canvas>,
 ) -> Result<TissueView, OutputError> {
     let path = path.as_ref();
     frame.validate().map_err(|source| OutputError::Frame {
         path: path.to_path_buf(),
         source,
     })?;
-    let cells = colour_scale(path, &frame.cell_fields, figure.cells, "cells", &VIRIDIS)?;
+    let excluded = figure
+        .excluded
+        .map(|name| find_field(path, &frame.cell_fields, name, "cells"))
+        .transpose()?
+        .map(|f| f.values.as_slice());
+    let cells = colour_scale(
+        path,
+        &frame.cell_fields,
+        figure.cells,
+        ("cells", &VIRIDIS),
+        excluded,
+    )?;
     let nodal = colour_scale(
         path,
         &frame.nodal_bar_fields,
         figure.nodal_bars,
-        "nodal bars",
-        &GREYS,
+        ("nodal bars", &GREYS),
+        None,
     )?;
     let vertex = colour_scale(
         path,
         &frame.vertex_bar_fields,
         figure.vertex_bars,
-        "vertex bars",
-        &VIRIDIS,
+        ("vertex bars", &VIRIDIS),
+        None,
     )?;
     let flags = |fields: &'a [Field], mark: Option<Mark<'a>>, elements| {
         mark.map(|m| find_field(path, fields, m.field, elements).map(|f| (m, f.values.as_slice())))
@@ -137,10 +171,12 @@ pub fn plot_tissue<'a>(
         outlined,
         view: std::cell::Cell::new(None),
     };
-    render(path, size, &scene)?;
+    render(path, size.into(), &scene)?;
     Ok(scene.view.get().unwrap_or(TissueView {
         origin: (0.0, 0.0),
         scale: 1.0,
+        bar_widths: (1, 1),
+        colour_bars: 0,
     }))
 }
 
@@ -163,19 +199,21 @@ fn find_field<'a>(
         })
 }
 
-/// The colour scale of `how` over `fields` (`None` when not coloured).
+/// The colour scale of `how` over `fields` of `elements` (`None` when not
+/// coloured), on `sequential` unless centred, the elements flagged in
+/// `excluded` left out.
 fn colour_scale<'a>(
     path: &Path,
     fields: &'a [Field],
     how: Option<Colouring<'a>>,
-    elements: &'static str,
-    sequential: &'static ColourMap,
+    (elements, sequential): (&'static str, &'static ColourMap),
+    excluded: Option<&'a [f64]>,
 ) -> Result<Option<ColourScale<'a>>, OutputError> {
     let Some(how) = how else {
         return Ok(None);
     };
     let field = find_field(path, fields, how.field, elements)?;
-    ColourScale::new(field, how, sequential)
+    ColourScale::new(field, how, sequential, excluded)
         .map(Some)
         .map_err(|what| OutputError::Invalid {
             path: path.to_path_buf(),
@@ -214,11 +252,10 @@ const HATCH: RGBColor = RGBColor(60, 60, 60);
 const OUTLINE: RGBColor = RGBColor(255, 0, 255);
 
 impl Scene for FrameScene<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, l: Layout) -> DrawResult
     where
         DB::ErrorType: 'static,
     {
-        let l = Layout::of(root.dim_in_pixel());
         root.fill(&WHITE)?;
         let marks: Vec<(bool, &str)> = [
             self.hatched.map(|(m, _)| (true, m.legend)),
@@ -238,19 +275,32 @@ impl Scene for FrameScene<'_> {
                 .pos(Pos::new(HPos::Center, VPos::Center)),
         ))?;
         if !marks.is_empty() {
-            draw_legend(&top, &marks, (l.title * 2.3) as i32, l)?;
+            // the hatched cells' swatch grey when they are left out of
+            // the colour scale, as they are drawn
+            let fill = match &self.cells {
+                Some(s) if s.excluded.is_some() => super::colour::EXCLUDED_FILL,
+                _ => WHITE,
+            };
+            draw_legend(&top, &marks, ((l.title * 2.3) as i32, fill), l)?;
         }
         let scales: Vec<&ColourScale<'_>> = [&self.cells, &self.nodal, &self.vertex]
             .into_iter()
             .flatten()
             .collect();
-        let (w, _) = body.dim_in_pixel();
-        let bar_w = ((l.label * 8.5) as u32).clamp(40, w / 6);
-        let bars_w = bar_w * scales.len() as u32;
-        let (tissue, mut bars) = body.split_horizontally(w - bars_w);
-        self.draw_tissue(&tissue, l)?;
+        // one narrow column (5.5 label sizes, at most a fifth of the
+        // width: 9 % of a 1200 × 800 picture, 20 % of a one-column paper
+        // figure) holds the colour bars, one above the other
+        let (w, h) = body.dim_in_pixel();
+        let column = if scales.is_empty() {
+            0
+        } else {
+            ((l.label * 5.5) as u32).clamp(60.min(w / 5), w / 5)
+        };
+        let (tissue, mut bars) = body.split_horizontally(w - column);
+        self.draw_tissue(&tissue, l, column)?;
+        let each = h / (scales.len() as u32).max(1);
         for scale in scales {
-            let (bar, rest) = bars.split_horizontally(bar_w);
+            let (bar, rest) = bars.split_vertically(each);
             draw_colour_bar(&bar, scale, l)?;
             bars = rest;
         }
@@ -263,7 +313,7 @@ impl Scene for FrameScene<'_> {
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     marks: &[(bool, &str)],
-    y: i32,
+    (y, fill): (i32, RGBColor),
     l: Layout,
 ) -> DrawResult
 where
@@ -287,7 +337,7 @@ where
     for (&(hatch, text), width) in marks.iter().zip(widths) {
         let (x0, y0, x1, y1) = (x, y - swatch / 2, x + swatch, y + swatch / 2);
         if hatch {
-            area.draw(&Rectangle::new([(x0, y0), (x1, y1)], WHITE.filled()))?;
+            area.draw(&Rectangle::new([(x0, y0), (x1, y1)], fill.filled()))?;
             let square = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)];
             for segment in hatching(&square.map(|(a, b)| (f64::from(a), f64::from(b))), 5.0) {
                 area.draw(&PathElement::new(segment.to_vec(), HATCH.stroke_width(1)))?;
@@ -358,10 +408,13 @@ fn scale_bar_length(extent: f64) -> f64 {
 }
 
 impl FrameScene<'_> {
+    /// Draws the tissue on `area` (`column`: the colour bars' width, for
+    /// the view).
     fn draw_tissue<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, Shift>,
         l: Layout,
+        column: u32,
     ) -> DrawResult
     where
         DB::ErrorType: 'static,
@@ -383,12 +436,12 @@ impl FrameScene<'_> {
             .max(1e-12);
         let (cx, cy) = (0.5 * (xs.0 + xs.1), 0.5 * (ys.0 + ys.1));
         let origin = (m + 0.5 * aw - scale * cx, m + 0.5 * ah + scale * cy);
-        let local = TissueView { origin, scale };
-        let (bx, by) = area.get_base_pixel();
-        self.view.set(Some(TissueView {
-            origin: (origin.0 + f64::from(bx), origin.1 + f64::from(by)),
+        let local = TissueView {
+            origin,
             scale,
-        }));
+            bar_widths: (1, 1),
+            colour_bars: column,
+        };
         let px = |p: [f64; 3]| local.pixel(p[0], p[1]);
         let pxf = |p: [f64; 3]| (origin.0 + scale * p[0], origin.1 - scale * p[1]);
 
@@ -407,13 +460,22 @@ impl FrameScene<'_> {
         }
         typical.sort_by(f64::total_cmp);
         let typical = typical.get(typical.len() / 2).copied().unwrap_or(40.0);
-        let vertex_w = (typical / 14.0).clamp(1.0, 4.0).round() as u32;
+        // at least 2 and 1 pixels on the screen, 0.75 and 0.5 pt in print
+        // (`l.line`: 1 pixel, 0.5 pt), so that 361 cells stay readable
+        let vertex_w =
+            ((typical / 14.0).clamp(1.0, 4.0).round() as u32).max(l.line + l.line / 2 + 1);
         let nodal_w = if self.nodal.is_some() {
-            (vertex_w / 2).max(1)
+            (vertex_w / 2).max(l.line)
         } else {
-            1
+            l.line
         };
-        let node_r = (typical / 22.0).clamp(1.0, 3.0).round() as i32;
+        let node_r = ((typical / 22.0).clamp(1.0, 3.0).round() as i32).max(l.line as i32);
+        let (bx, by) = area.get_base_pixel();
+        self.view.set(Some(TissueView {
+            origin: (origin.0 + f64::from(bx), origin.1 + f64::from(by)),
+            bar_widths: (vertex_w, nodal_w),
+            ..local
+        }));
 
         for (c, cell) in f.cells.iter().enumerate() {
             let fill = self.cells.as_ref().map_or(PLAIN_FILL, |s| s.of(c));
@@ -465,7 +527,7 @@ impl FrameScene<'_> {
         let x1 = x0 + (length * scale).round() as i32;
         area.draw(&PathElement::new(
             vec![(x0, y), (x1, y)],
-            BLACK.stroke_width(3),
+            BLACK.stroke_width(3.max(2 * l.line)),
         ))?;
         area.draw(&Text::new(
             format!("{} ℓ", short(length)),
@@ -476,8 +538,10 @@ impl FrameScene<'_> {
     }
 }
 
-/// A vertical colour bar of `scale`: its label above (wrapped to the
-/// area), its ticks on the right, its min and max below.
+/// A vertical colour bar of `scale` filling `area`: its label above
+/// (wrapped to the area), its ticks on the right, the range of the values
+/// it colours (a shared or centred scale spans more) marked by two black
+/// triangles on its left edge.
 fn draw_colour_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     scale: &ColourScale<'_>,
@@ -488,16 +552,16 @@ where
 {
     let (w, _) = area.dim_in_pixel();
     let font = (FONT, l.label).into_font();
-    let lines = wrap(area, scale.label, &font, w.saturating_sub(l.margin))?;
-    let line_h = (l.label * 1.3) as u32;
-    let caption_h = l.margin + line_h * lines.len() as u32;
+    let lines = wrap(area, scale.label, &font, w.saturating_sub(l.margin / 2))?;
+    let line_h = (l.label * 1.25) as u32;
+    let caption_h = l.margin / 2 + line_h * lines.len() as u32;
     let (caption, body) = area.split_vertically(caption_h);
     for (k, line) in lines.iter().enumerate() {
         caption.draw(&Text::new(
             line.as_str(),
             (
                 (w / 2) as i32,
-                (l.margin + line_h * k as u32 + line_h / 2) as i32,
+                (l.margin / 2 + line_h * k as u32 + line_h / 2) as i32,
             ),
             TextStyle::from(font.clone()).pos(Pos::new(HPos::Center, VPos::Center)),
         ))?;
@@ -507,20 +571,23 @@ where
     let mut chart = ChartBuilder::on(&body)
         .margin_top(l.margin / 2)
         .margin_bottom(l.margin)
-        .margin_right(l.margin / 2)
-        .x_label_area_size((l.label * 3.6) as u32)
-        .right_y_label_area_size((l.label * 5.0) as u32)
+        .margin_left(l.margin / 2)
+        .margin_right(l.margin / 4)
+        .right_y_label_area_size((l.label * 3.3) as u32)
         .build_cartesian_2d(0.0..1.0, lo..hi)?;
     let fy = tick_format(lo, hi);
+    // as many ticks as fit without their labels touching (3 to 6)
+    let (_, bar_h) = chart.plotting_area().dim_in_pixel();
+    let ticks = ((f64::from(bar_h) / (l.label * 1.3)) as usize).clamp(3, 6);
     chart
         .configure_mesh()
         .disable_mesh()
         .disable_x_axis()
-        .y_labels(6)
+        .y_labels(ticks)
         .set_all_tick_mark_size((l.label * 0.4) as u32)
         .label_style((FONT, l.label))
         .y_label_formatter(&fy)
-        .axis_style(BLACK.stroke_width(1))
+        .axis_style(BLACK.stroke_width(l.line))
         .draw()?;
     let bands = 128;
     chart.draw_series((0..bands).map(|k| {
@@ -535,23 +602,16 @@ where
     }))?;
     chart.draw_series(std::iter::once(Rectangle::new(
         [(0.0, lo), (1.0, hi)],
-        BLACK.stroke_width(1),
+        BLACK.stroke_width(l.line),
     )))?;
-    // the values' own range (a centred scale spans more than they do)
-    let (vlo, vhi) = span(scale.values.iter().copied())?.unwrap_or((0.0, 0.0));
-    let (_, h) = body.dim_in_pixel();
-    let text = TextStyle::from(font).color(&BLACK);
-    let y_min = h as i32 - (l.label * 3.2) as i32;
-    body.draw(&Text::new(
-        format!("min {}", short(vlo)),
-        (l.margin as i32, y_min),
-        text.clone(),
-    ))?;
-    body.draw(&Text::new(
-        format!("max {}", short(vhi)),
-        (l.margin as i32, y_min + (l.label * 1.4) as i32),
-        text,
-    ))?;
+    // the values' own range: a triangle pointing in at each end
+    if let Some((vlo, vhi)) = scale.own_range()?.filter(|_| !uniform) {
+        let d = 0.04 * (hi - lo);
+        for v in [vlo, vhi].map(|v| v.clamp(lo, hi)) {
+            let corners = vec![(0.0, v - d), (0.0, v + d), (0.35, v)];
+            chart.draw_series(std::iter::once(Polygon::new(corners, BLACK.filled())))?;
+        }
+    }
     Ok(())
 }
 
