@@ -34,6 +34,7 @@ from . import _native
 from ._errors import ConvergenceError, MonolayerError, NetworkError, RunError, SceneError
 from ._network import Network, Solution
 from ._results import Frame, RunResult, read_series
+from . import plot
 
 __version__ = _native.__version__
 
