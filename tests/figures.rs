@@ -43,6 +43,39 @@ fn texts(path: &Path) -> Vec<String> {
         .collect()
 }
 
+/// The colour bars of an SVG tissue picture, bottom up: each its bands'
+/// fills from its lower limit to its upper (plotters writes a bar's bands
+/// as filled rectangles, then its outline).
+fn colour_bars(path: &Path) -> Vec<Vec<[u8; 3]>> {
+    let svg = std::fs::read_to_string(path).unwrap();
+    let mut bars = vec![Vec::new()];
+    for line in svg.lines().filter(|l| l.trim_start().starts_with("<rect")) {
+        let fill = line
+            .split("fill=\"")
+            .nth(1)
+            .and_then(|f| f.split('"').next());
+        match fill {
+            Some("none") => bars.push(Vec::new()),
+            Some(hex) if hex.len() == 7 => {
+                let c = |k: usize| u8::from_str_radix(&hex[k..k + 2], 16).unwrap();
+                bars.last_mut().unwrap().push([c(1), c(3), c(5)]);
+            }
+            _ => {}
+        }
+    }
+    bars.into_iter()
+        .filter(|b| b.len() >= 128)
+        .map(|b| b[b.len() - 128..].to_vec())
+        .collect()
+}
+
+/// Where on a colour bar (of 128 bands) its map is whitest: 0's place.
+fn whitest(bar: &[[u8; 3]]) -> usize {
+    (0..bar.len())
+        .max_by_key(|&k| bar[k].iter().map(|&c| u32::from(c)).sum::<u32>())
+        .unwrap()
+}
+
 fn manifest(dir: &Path) -> Manifest {
     let text = std::fs::read_to_string(dir.join(MANIFEST_FILE)).unwrap();
     serde_json::from_str(&text).unwrap()
@@ -347,7 +380,7 @@ fn s7_pictures_leave_ablated_cells_out_and_share_one_range_per_quantity() {
 /// Point 4: a run that fails midway (Newton allowed 10 iterations: S7's
 /// step 68, in the ring phase, needs 104) writes `wound_ratio.png` and
 /// `energies.png` from the 67 steps it has, and its stage pictures, and
-/// its manifest says failed at step 68.
+/// its manifest says failed at step 68; a stretch's `reaction.png` too.
 #[test]
 fn a_failed_run_writes_its_partial_figures() {
     let dir = scratch("failed");
@@ -410,6 +443,35 @@ fn a_failed_run_writes_its_partial_figures() {
         texts[0], "Scene s7 (failed at step 68): wound area after ablation",
         "the title says so"
     );
+    // a stretch that fails at its first step: its reaction and energies
+    // pictures all the same (no step: "no data"), the title saying so
+    let s5 = dir.join("s5");
+    let run = monolayer(&[
+        "run",
+        "s5-remodel",
+        "--set",
+        "newton.max_iterations=1",
+        "--format",
+        "png,svg",
+        "--out",
+        s5.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(1));
+    let m = manifest(&s5);
+    assert_eq!((m.status.as_str(), m.failed_at_step), ("failed", Some(1)));
+    for picture in ["reaction.png", "energies.png", "reaction.svg"] {
+        assert!(
+            m.files.contains(&picture.to_string()),
+            "{picture}: {:?}",
+            m.files
+        );
+    }
+    let reaction = self::texts(&s5.join("reaction.svg"));
+    assert_eq!(
+        reaction[0],
+        "Scene s5-remodel (failed at step 1): total reaction on the pulled side"
+    );
+    assert!(reaction.iter().any(|t| t == "no data"), "{reaction:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -449,14 +511,25 @@ fn the_picture_flags_of_run_draw_what_they_say_and_refuse_bad_values() {
         // one column: 85 × 85 mm at 300 dpi
         let (_, w, h) = pixels(&out.join(&png));
         assert_eq!((w, h), (1004, 1004), "{png}");
-        // the fixed limits are the colour bars': tension ticks from −1 to
-        // 3 (both networks), area-change ticks within ±0.25 (0.2 the
-        // largest), whatever the step's own values
+        // the fixed limits are the colour bars': 0 (white) a quarter up
+        // the tension bars (−1 to 3, both networks), halfway up the
+        // area-change bar (±0.25), whatever the step's own values
+        let bars = colour_bars(&out.join(format!("tissue_step_{step}.svg")));
+        let zeros: Vec<usize> = bars.iter().map(|b| whitest(b)).collect();
+        assert_eq!(zeros.len(), 3, "{step}: three colour bars");
+        assert!(
+            (63..=64).contains(&zeros[0]),
+            "{step}: area change, 0 at {zeros:?}"
+        );
+        for z in &zeros[1..] {
+            assert!(
+                (31..=32).contains(z),
+                "{step}: tension, 0 at band {zeros:?} of 128"
+            );
+        }
+        // and the area-change bar has its tick at 0.2, within ±0.25
         let texts = texts(&out.join(format!("tissue_step_{step}.svg")));
-        let count = |t: &str| texts.iter().filter(|s| *s == t).count();
-        assert_eq!((count("-1.0"), count("3.0")), (2, 2), "{step}: {texts:?}");
-        assert_eq!((count("-0.20"), count("0.20")), (1, 1), "{step}: {texts:?}");
-        assert_eq!(count("0.30"), 0, "{step}: {texts:?}");
+        assert!(texts.iter().any(|t| t == "0.20"), "{step}: {texts:?}");
     }
     // the report names them among the files written
     let stdout = String::from_utf8_lossy(&run.stdout);

@@ -196,19 +196,39 @@ pub(super) fn run_stretch_scene(
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
     let mut recorder = Recorder::create(out, scene.steps + scene.hold_steps, progress, stop)?;
-    let r = &mut recorder;
-    let (mut steps, (done, stages)) = if scene.surface.is_plane() {
-        let (rows, saved) = r.resume(resume)?;
-        let run = pipeline::run_from(&mut StretchProtocol::<2>::new(scene), hooks, r, saved)?;
-        r.ended_at_checkpoint(&run.tissue, &run.system, &run.state, last_row(&rows));
-        let stages = StageTimes::of(&run);
-        (rows, (run.steps, stages))
+    let (mut steps, saved) = recorder.resume(resume)?;
+    let mut keeping = Keeping {
+        recorder: &mut recorder,
+        rows: Vec::new(),
+    };
+    let k = &mut keeping;
+    let ran = if scene.surface.is_plane() {
+        pipeline::run_from(&mut StretchProtocol::<2>::new(scene), hooks, k, saved).map(|run| {
+            k.recorder
+                .ended_at_checkpoint(&run.tissue, &run.system, &run.state, last_row(&steps));
+            let stages = StageTimes::of(&run);
+            (run.steps, stages)
+        })
     } else {
-        let (rows, saved) = r.resume(resume)?;
-        let run = pipeline::run_from(&mut StretchProtocol::<3>::new(scene), hooks, r, saved)?;
-        r.ended_at_checkpoint(&run.tissue, &run.system, &run.state, last_row(&rows));
-        let stages = StageTimes::of(&run);
-        (rows, (run.steps, stages))
+        pipeline::run_from(&mut StretchProtocol::<3>::new(scene), hooks, k, saved).map(|run| {
+            k.recorder
+                .ended_at_checkpoint(&run.tissue, &run.system, &run.state, last_row(&steps));
+            let stages = StageTimes::of(&run);
+            (run.steps, stages)
+        })
+    };
+    let (done, stages) = match ran {
+        Ok(done) => done,
+        Err(e) => {
+            // a failed run: its pictures from the steps it has (best
+            // effort: the run's own error is the one to report)
+            steps.append(&mut keeping.rows);
+            recorder.redraw_pictures();
+            let e = RunError::from(e);
+            let failed = Some(e.step().unwrap_or(steps.len() + 1));
+            let _ = draw_stretch_series((stop, name, failed), scene, out, &steps);
+            return Err(e);
+        }
     };
     steps.extend(done);
     let (last_frame, limits) = recorder.finish()?;
@@ -217,44 +237,8 @@ pub(super) fn run_stretch_scene(
         Surface::HalfCylinder => " (half-cylinder, projected on the x–y plane)",
         Surface::TiltedPlane { .. } => " (tilted plane, projected on the x–y plane)",
     };
-    let points: Vec<(f64, f64)> = steps
-        .iter()
-        .map(|s| {
-            (
-                if scene.hold_steps > 0 { s.time } else { s.u_x },
-                s.reaction,
-            )
-        })
-        .collect();
-    let held = scene.hold_steps > 0;
-    let (minutes, x_label) = if held {
-        stop.options.pictures.time_axis(scene.spec.dt)
-    } else {
-        (1.0, "extension u_x (ℓ)".to_string())
-    };
-    let points: Vec<(f64, f64)> = points.into_iter().map(|(x, y)| (minutes * x, y)).collect();
-    // a held scene: the end of the ramp is an event
-    let ramp_end = steps
-        .get(scene.steps.wrapping_sub(1))
-        .filter(|_| held)
-        .map(|s| (minutes * s.time, "stretch held"));
-    let events: Vec<(f64, &str)> = ramp_end.into_iter().collect();
+    draw_stretch_series((stop, name, None), scene, out, &steps)?;
     let formats = stop.options.formats;
-    let canvas = stop.options.pictures.style.series();
-    draw_pictures(out, "reaction", formats, |path| {
-        output::plot_series_with_events(
-            path,
-            &format!("Scene {name}: total reaction on the pulled side"),
-            &x_label,
-            "reaction R_x (E/ℓ)",
-            &[("R_x", points.clone())],
-            &events,
-            canvas,
-        )
-    })?;
-    let x = |s: &StretchStep| if held { minutes * s.time } else { s.u_x };
-    let energies = steps.iter().map(|s| (x(s), &s.energies));
-    draw_energies(out, name, (formats, canvas), &x_label, energies, &events)?;
     if let Some(frame) = &last_frame {
         let title = format!("Scene {name}: final state{surface}");
         let how = (formats, &stop.options.pictures);
@@ -296,6 +280,51 @@ pub(super) fn run_stretch_scene(
     };
     write_summary_json(out.join(output::SUMMARY_FILE), &summary)?;
     Ok(summary)
+}
+
+/// `reaction.png` (the reaction over the extension, or over time for a
+/// held scene, the end of the ramp marked) and `energies.png` of the
+/// stretch scene `scene`'s `steps` (all of a run, or those a failed run
+/// completed, its titles saying where it `failed`).
+fn draw_stretch_series(
+    (stop, name, failed): (&Stop, &str, Option<usize>),
+    scene: &Stretch,
+    out: &Path,
+    steps: &[StretchStep],
+) -> Result<(), output::OutputError> {
+    let held = scene.hold_steps > 0;
+    let (minutes, x_label) = if held {
+        stop.options.pictures.time_axis(scene.spec.dt)
+    } else {
+        (1.0, "extension u_x (ℓ)".to_string())
+    };
+    let x = |s: &StretchStep| if held { minutes * s.time } else { s.u_x };
+    let points: Vec<(f64, f64)> = steps.iter().map(|s| (x(s), s.reaction)).collect();
+    // a held scene: the end of the ramp is an event
+    let ramp_end = steps
+        .get(scene.steps.wrapping_sub(1))
+        .filter(|_| held)
+        .map(|s| (minutes * s.time, "stretch held"));
+    let events: Vec<(f64, &str)> = ramp_end.into_iter().collect();
+    let formats = stop.options.formats;
+    let canvas = stop.options.pictures.style.series();
+    let name = match failed {
+        Some(step) => format!("{name} (failed at step {step})"),
+        None => name.to_string(),
+    };
+    draw_pictures(out, "reaction", formats, |path| {
+        output::plot_series_with_events(
+            path,
+            &format!("Scene {name}: total reaction on the pulled side"),
+            &x_label,
+            "reaction R_x (E/ℓ)",
+            &[("R_x", points.clone())],
+            &events,
+            canvas,
+        )
+    })?;
+    let energies = steps.iter().map(|s| (x(s), &s.energies));
+    draw_energies(out, &name, (formats, canvas), &x_label, energies, &events)
 }
 
 /// The wound scene `scene`, labelled `name`: `wound_ratio.png` (`r_A` vs
