@@ -23,7 +23,7 @@ const PALETTE: [RGBColor; 10] = [
 
 /// Plots `series` — `(label, points)` pairs — as lines over one pair of
 /// axes, with a legend (series with an empty label get no entry), at `path`
-/// (`.png` or `.svg`) of `size` pixels.
+/// (`.png` or `.svg`) of `size` (pixels, or a [`Canvas`] for print).
 ///
 /// Axes span the data (the y-axis with a 5 % margin); a zero range is
 /// widened around its value, and a plot with no point at all is drawn with

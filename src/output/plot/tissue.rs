@@ -14,7 +14,7 @@ use std::error::Error;
 use std::path::Path;
 
 /// Draws `frame` as a tissue at `path` (`.png` or `.svg`) of `size`
-/// pixels, titled `title`, its cells filled by the cell field `field` on
+/// (pixels, or a [`Canvas`] for print), titled `title`, its cells filled by the cell field `field` on
 /// a sequential map with its colour bar (`None`: a plain fill), nodal bars
 /// light grey, vertex bars dark — [`plot_tissue`] with only the cells
 /// coloured.
@@ -111,10 +111,12 @@ pub struct Mark<'a> {
 }
 
 /// Draws `frame` as a tissue at `path` (`.png` or `.svg`) of `size`
-/// pixels as `figure` says: the tissue at equal scales with a scale bar
-/// (no axes), the colour bar of each coloured network beside it, the
-/// legend of the marks under the title. Returns where the tissue is on the
-/// picture.
+/// (pixels, or a [`Canvas`] for print: texts and lines in points) as
+/// `figure` says: the tissue at equal scales with a scale bar (no axes),
+/// the colour bar of each coloured network beside it, stacked in one
+/// column of 5.5 label sizes (at most a fifth of the width), the legend of
+/// the marks under the title. Returns where the tissue is on the picture,
+/// its bars' widths and the colour bars' column.
 ///
 /// The frame is validated first ([`Frame::validate`]); a field the frame
 /// does not have is an error naming those it has.
