@@ -21,6 +21,7 @@ Run folders and sweeps::
 
     run = monolayer.open("out/s7")           # any run folder: series, frames
     run.frame(84).cells                      # a DataFrame per cell, by cell_id
+    monolayer.plot.tissue(run.frame(84), cells="area_change", edges="tension")
     monolayer.sweep("s5", {"tissue.nodal[0].k": [0.5, 1.0]},
                     executor=client.get_executor())   # sweep.csv's table
 
@@ -43,6 +44,7 @@ from ._network import Network, Solution
 from ._open import open
 from ._results import Frame, RunResult, read_series
 from ._sweep import sweep
+from . import plot
 
 __version__ = _native.__version__
 
@@ -60,6 +62,7 @@ __all__ = [
     "columns",
     "keys",
     "open",
+    "plot",
     "read_series",
     "run",
     "scene_file",

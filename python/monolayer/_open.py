@@ -334,11 +334,37 @@ class FrameTables:
             geometry["cell_fields"],
             space,
         )
+        self._geometry = geometry
         supports = geometry.get("supports")
         self.supports = None
         if supports is not None:
             table = _point_table(supports["points"], supports["fields"], "support")
             self.supports = table
+
+    def arrays(self):
+        """This step as the numpy arrays of a live :class:`monolayer.Frame`
+        (what :func:`monolayer.plot.tissue` draws)."""
+        from ._results import Frame
+
+        g = self._geometry
+        ends = np.asarray(g["offsets"], dtype=np.int64)
+        starts = np.concatenate([[0], ends[:-1]]).astype(np.int64) if len(ends) else ends
+        connectivity = np.asarray(g["connectivity"], dtype=np.int64)
+        data = {
+            "step": self.step,
+            "nodes": np.asarray(g["nodes"]),
+            "nodal_bars": np.asarray(g["nodal_bars"]),
+            "vertices": np.asarray(g["vertices"]),
+            "vertex_bars": np.asarray(g["vertex_bars"]),
+            "tetrahedra": self.tetrahedra,
+            "cells": [connectivity[a:b] for a, b in zip(starts, ends)],
+            "nodal_bar_fields": g["nodal_bar_fields"],
+            "vertex_bar_fields": g["vertex_bar_fields"],
+            "cell_fields": g["cell_fields"],
+            "vertex_fields": g["vertex_fields"],
+            "node_fields": g["node_fields"],
+        }
+        return Frame(data, self.time)
 
     @classmethod
     def _of_live(cls, frame):
