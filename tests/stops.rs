@@ -5,7 +5,7 @@ use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
 use monolayer::elements::law::Material;
 use monolayer::network::{Bar, BarNetwork};
 use monolayer::prelude::*;
-use monolayer::solver::{Problem, SparseCholesky, newton};
+use monolayer::solver::{Problem, SparseCholesky, TrustRegion, newton};
 
 /// `W = ½ (x − 1)²` in one unknown, with a tangent `stiffness` that is
 /// wrong (the true one is 1): Newton's steps are `stiffness` times too
@@ -77,7 +77,26 @@ fn a_residual_that_stalls_far_above_its_measured_floor_is_stagnation() {
     }
     let text = error.to_string();
     assert!(
-        text.contains("stagnated") && text.contains("newton.trust_region"),
+        text.contains("stagnated") && text.contains("newton.trust_region = true"),
+        "{text}"
+    );
+    // with a trust region already, the next step it names is another
+    let options = NewtonOptions {
+        trust_region: Some(TrustRegion::default()),
+        ..NewtonOptions::default()
+    };
+    let mut x = vec![0.1];
+    let error = newton(&mut problem, &mut x, &mut linear, &options, &mut ()).unwrap_err();
+    let text = error.to_string();
+    assert!(
+        matches!(
+            error,
+            SolveError::Stagnated {
+                trust_region: true,
+                ..
+            }
+        ) && !text.contains("newton.trust_region")
+            && text.contains("smaller load steps"),
         "{text}"
     );
 }

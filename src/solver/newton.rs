@@ -679,6 +679,7 @@ where
                     residual: residual_norm,
                     floor: measured_floor(problem, x, &g, gross, &mut trial, &mut g_trial),
                     stalled: since_best,
+                    trust_region: newton.trust_region.is_some(),
                 });
             };
             at_floor(iteration, residual_norm, at)?;

@@ -199,8 +199,9 @@ pub enum SolveError {
     /// ([`MEASURED_FLOOR`](super::MEASURED_FLOOR)) says a residual this
     /// large is no round-off. The state is not an equilibrium.
     #[error(
-        "Newton stagnated at iteration {iteration}: ‖g‖ = {residual:.3e} did not halve in {stalled} iterations, {:.1e} times the round-off floor measured there ({floor:.1e}), so this is no equilibrium; try newton.trust_region = true, or smaller load steps",
-        .residual / .floor
+        "Newton stagnated at iteration {iteration}: ‖g‖ = {residual:.3e} did not halve in {stalled} iterations, {:.1e} times the round-off floor measured there ({floor:.1e}), so this is no equilibrium; try {}",
+        .residual / .floor,
+        if *.trust_region { "smaller load steps (more steps, or a smaller tissue.dt)" } else { "newton.trust_region = true, or smaller load steps" }
     )]
     Stagnated {
         /// At which iteration.
@@ -211,6 +212,9 @@ pub enum SolveError {
         floor: f64,
         /// Iterations since `‖g‖₂` last halved.
         stalled: usize,
+        /// Whether the solve had a trust region (the message then does
+        /// not propose one).
+        trust_region: bool,
     },
     /// The round-off floor lies above [`RESOLVED`](super::RESOLVED) of the gross force: the
     /// stiffness times the coordinates' round-off is of the order of the
