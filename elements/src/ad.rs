@@ -13,7 +13,7 @@
 //!   variable, a second-order dual number — costs a few nanoseconds, and
 //!   `g = ψ' ∇s`, `H = ψ'' ∇s ∇sᵀ + ψ' ∇²s` gives the rest.
 
-use num_dual::{Dual2_64, DualNum, HyperDual64};
+use num_dual::{Dual2_64, Dual64, DualNum, HyperDual64};
 
 /// The largest number of local DOFs an element may have (a cell area over a
 /// ring of 12 neighbours with every ring vertex relaxed has 2·13 + 2·12 = 50).
@@ -112,6 +112,76 @@ pub fn compose_in_place(dpsi: f64, d2psi: f64, g: &mut [f64], h: &mut [f64]) {
         }
     }
     g.iter_mut().for_each(|gi| *gi *= dpsi);
+}
+
+/// The most history values an element may carry for sensitivities
+/// ([`crate::Element::history_len`]).
+pub const MAX_HISTORY: usize = 8;
+
+/// The mixed derivatives `∂²W/∂u_i∂ε` (into `g_dot`, length `n`) and
+/// `∂W/∂ε` (returned) of an energy `energy(u, ε)` whose second argument is
+/// the dual unit of a parameter (and history) direction ([`crate::Seed`]):
+/// one hyper-dual evaluation per DOF, `eps1` on `u_i`, `eps2` the direction.
+/// Panics only if `u.len() > MAX_DOFS`, a programming error of the element.
+pub fn seeded_residual<F, E>(energy: F, u: &[f64], g_dot: &mut [f64]) -> Result<f64, E>
+where
+    F: Fn(&[HyperDual64], HyperDual64) -> Result<HyperDual64, E>,
+{
+    let n = u.len();
+    assert!(n <= MAX_DOFS, "element has {n} local DOFs, more than MAX_DOFS");
+    let dir = HyperDual64::new(0.0, 0.0, 1.0, 0.0);
+    let mut x = [HyperDual64::from_re(0.0); MAX_DOFS];
+    for (xi, &ui) in x.iter_mut().zip(u) {
+        *xi = HyperDual64::from_re(ui);
+    }
+    if n == 0 {
+        return Ok(energy(&x[..0], dir)?.eps2);
+    }
+    let mut dw = 0.0;
+    for i in 0..n {
+        x[i].eps1 = 1.0;
+        let r = energy(&x[..n], dir)?;
+        x[i].eps1 = 0.0;
+        g_dot[i] = r.eps1eps2;
+        dw = r.eps2;
+    }
+    Ok(dw)
+}
+
+/// For `W = ψ(s)` with a scalar piece `s`: `(ψ', ∂ψ/∂ε, ∂ψ'/∂ε)` at `s` of
+/// `psi(s, ε)` (ε the direction's dual unit), by one hyper-dual evaluation.
+pub fn seeded_scalar<F, E>(psi: F, s: f64) -> Result<(f64, f64, f64), E>
+where
+    F: Fn(HyperDual64, HyperDual64) -> Result<HyperDual64, E>,
+{
+    let r = psi(
+        HyperDual64::new(s, 1.0, 0.0, 0.0),
+        HyperDual64::new(0.0, 0.0, 1.0, 0.0),
+    )?;
+    Ok((r.eps1, r.eps2, r.eps1eps2))
+}
+
+/// The directional derivative of `out = f(u, ε)` (a vector of at most
+/// [`MAX_HISTORY`] values) along `u + ε u̇` and the direction ε: the
+/// derivative parts go into `out` (its length is the output's). One dual
+/// evaluation.
+pub fn seeded_directional<F, E>(f: F, u: &[f64], u_dot: &[f64], out: &mut [f64]) -> Result<(), E>
+where
+    F: Fn(&[Dual64], Dual64, &mut [Dual64]) -> Result<(), E>,
+{
+    let n = u.len();
+    assert!(n <= MAX_DOFS && out.len() <= MAX_HISTORY);
+    let mut x = [Dual64::from_re(0.0); MAX_DOFS];
+    for ((xi, &ui), &di) in x.iter_mut().zip(u).zip(u_dot) {
+        *xi = Dual64::new(ui, di);
+    }
+    let mut y = [Dual64::from_re(0.0); MAX_HISTORY];
+    let m = out.len();
+    f(&x[..n], Dual64::new(0.0, 1.0), &mut y[..m])?;
+    for (o, yi) in out.iter_mut().zip(&y[..m]) {
+        *o = yi.eps;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

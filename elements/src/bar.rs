@@ -1,9 +1,10 @@
 //! The nodal bar: a bar between two nodes (cell centres), in any dimension.
 
-use crate::ad::{Scalar, scalar_derivatives};
+use crate::ad::{Scalar, scalar_derivatives, seeded_scalar};
 use crate::element::Element;
 use crate::geometry::{length_and_direction, length_hessian};
 use crate::law::{BarLaw, Elastic};
+use crate::sensitivity::{Seed, SensitivityError};
 use nalgebra::SVector;
 
 /// A bar between two nodes in `ℝ^D`, local DOFs `[x_i, x_j]` (`D`
@@ -121,6 +122,52 @@ impl<L: BarLaw, const D: usize> Element for NodalBarN<L, D> {
 
     fn commit(&mut self, u: &[f64]) {
         self.law.commit(Self::length(u).0);
+    }
+
+    fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, u: &[S]) -> Result<S, SensitivityError> {
+        let d = SVector::<S, D>::from_fn(|k, _| u[k] - u[D + k]);
+        self.law.energy_with(seed, d.norm())
+    }
+
+    fn history_len(&self) -> usize {
+        self.law.history_len()
+    }
+
+    fn next_history_with<S: Scalar>(
+        &self,
+        seed: &Seed<'_, S>,
+        u: &[S],
+        out: &mut [S],
+    ) -> Result<(), SensitivityError> {
+        let d = SVector::<S, D>::from_fn(|k, _| u[k] - u[D + k]);
+        self.law.next_history_with(seed, d.norm(), out)
+    }
+
+    /// Through the length: `ġ = (∂ψ'/∂p) ∇l`, one hyper-dual evaluation of
+    /// the law.
+    fn residual_sensitivity(
+        &self,
+        param: Option<&str>,
+        history_dot: &[f64],
+        u: &[f64],
+        g_dot: &mut [f64],
+    ) -> Result<f64, SensitivityError> {
+        self.check_history_dot(history_dot)?;
+        let (l, e) = Self::length(u);
+        let (_, dw, ddw) = seeded_scalar(
+            |x, dir| {
+                let seed = Seed::new(param, dir, history_dot);
+                let w = self.law.energy_with(&seed, x)?;
+                seed.check(self.name())?;
+                Ok(w)
+            },
+            l,
+        )?;
+        for k in 0..D {
+            g_dot[k] = ddw * e[k];
+            g_dot[D + k] = -ddw * e[k];
+        }
+        Ok(dw)
     }
 
     fn set_time_step(&mut self, dt: f64) {

@@ -1,6 +1,7 @@
 //! The cell-area penalty: keeps a cell's area near its reference area.
 
-use crate::ad::{MAX_DOFS, Scalar, compose_in_place, scalar_derivatives};
+use crate::ad::{MAX_DOFS, Scalar, compose_in_place, scalar_derivatives, seeded_scalar};
+use crate::sensitivity::{Seed, SensitivityError};
 use crate::element::Element;
 use crate::geometry::{
     MAX_RING, Vertex, ring_area, ring_area_3d, ring_area_3d_derivatives, ring_area_derivatives,
@@ -149,6 +150,50 @@ impl<const D: usize> Element for CellAreaN<D> {
 
     fn energy<S: Scalar>(&self, u: &[S]) -> S {
         self.psi(self.area_of(u))
+    }
+
+    /// `½ λ_A (A − A0)²` with `λ_A` the parameter `"area_penalty"`.
+    fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, u: &[S]) -> Result<S, SensitivityError> {
+        let d = self.area_of(u) - self.area0;
+        Ok(d * d * seed.param("area_penalty", self.lambda) * 0.5)
+    }
+
+    /// In the plane through the area: `ġ = (∂ψ'/∂p) ∇A`.
+    fn residual_sensitivity(
+        &self,
+        param: Option<&str>,
+        history_dot: &[f64],
+        u: &[f64],
+        g_dot: &mut [f64],
+    ) -> Result<f64, SensitivityError> {
+        self.check_history_dot(history_dot)?;
+        if D != 2 {
+            return crate::ad::seeded_residual(
+                |x, dir| {
+                    let seed = Seed::new(param, dir, history_dot);
+                    let w = self.energy_with(&seed, x)?;
+                    seed.check(self.name())?;
+                    Ok(w)
+                },
+                u,
+                g_dot,
+            );
+        }
+        let g_dot = &mut g_dot[..self.ndofs];
+        g_dot.fill(0.0);
+        let a = ring_area_gradient(&self.ring, u, g_dot);
+        let (_, dw, ddw) = seeded_scalar(
+            |x, dir| {
+                let seed = Seed::new(param, dir, history_dot);
+                let d = x - self.area0;
+                let w = d * d * seed.param("area_penalty", self.lambda) * 0.5;
+                seed.check(self.name())?;
+                Ok(w)
+            },
+            a,
+        )?;
+        g_dot.iter_mut().for_each(|x| *x *= ddw);
+        Ok(dw)
     }
 
     fn evaluate_ad(&self, u: &[f64], g: &mut [f64], h: &mut [f64]) -> f64 {

@@ -1,6 +1,7 @@
 //! The element trait: one energy, its residual and its tangent.
 
 use crate::ad::{self, Scalar};
+use crate::sensitivity::{Seed, SensitivityError};
 
 /// Which derivation an evaluation uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -94,6 +95,115 @@ pub trait Element: Send + Sync {
         _from: &mut crate::state::StateReader<'_>,
     ) -> Result<(), crate::state::StateError> {
         Ok(())
+    }
+
+    /// The energy [`Element::energy`] with the element's scalar parameters
+    /// read through [`Seed::param`] (`seed.param("k", self.k)`) and its
+    /// history through [`Seed::history`], for parameter sensitivities
+    /// (`crate::sensitivity`): its residual's derivative `∂g/∂p` and the
+    /// energy's `∂W/∂p` then come from AD with the parameter as the dual
+    /// direction, with no hand code. It must equal [`Element::energy`] in
+    /// value. The default — an element that does not opt in — fails with
+    /// [`SensitivityError::NotDifferentiable`] naming the element: a run
+    /// asked for sensitivities refuses it rather than take a zero.
+    fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, u: &[S]) -> Result<S, SensitivityError> {
+        let _ = u;
+        Err(SensitivityError::NotDifferentiable {
+            element: self.name(),
+            parameter: seed.parameter().map(str::to_string),
+        })
+    }
+
+    /// How many history values [`Element::commit`] moves forward that the
+    /// energy depends on (a power-law bar's `L_n, l_n`: 2; at most
+    /// [`ad::MAX_HISTORY`]). Default: none.
+    fn history_len(&self) -> usize {
+        0
+    }
+
+    /// The history [`Element::commit`] would set at the converged state
+    /// `u`, written for any scalar (into `out`, [`Element::history_len`]
+    /// values, in the order [`Seed::history`] reads them): its tangent
+    /// `ḣ_(n+1)` comes from AD. Default: no history, nothing written.
+    fn next_history_with<S: Scalar>(
+        &self,
+        seed: &Seed<'_, S>,
+        u: &[S],
+        out: &mut [S],
+    ) -> Result<(), SensitivityError> {
+        let _ = (seed, u, out);
+        Ok(())
+    }
+
+    /// The residual's derivative along a parameter direction at `u`:
+    /// `ġ = ∂g/∂p + ∂g/∂h · ḣ` into `g_dot` (length `ndofs()`), `p` the
+    /// parameter `param` (none: the history alone moves) and `ḣ`
+    /// `history_dot` (empty, or [`Element::history_len`] values); returns
+    /// `∂W/∂p + ∂W/∂h · ḣ`. By default hyper-dual AD of
+    /// [`Element::energy_with`], one evaluation per DOF
+    /// ([`ad::seeded_residual`]); bars and areas compose through their
+    /// scalar piece.
+    fn residual_sensitivity(
+        &self,
+        param: Option<&str>,
+        history_dot: &[f64],
+        u: &[f64],
+        g_dot: &mut [f64],
+    ) -> Result<f64, SensitivityError> {
+        self.check_history_dot(history_dot)?;
+        ad::seeded_residual(
+            |x, dir| {
+                let seed = Seed::new(param, dir, history_dot);
+                let w = self.energy_with(&seed, x)?;
+                seed.check(self.name())?;
+                Ok(w)
+            },
+            u,
+            g_dot,
+        )
+    }
+
+    /// The tangent `ḣ_(n+1)` of the history the step commits at `u` (into
+    /// `out`, [`Element::history_len`] values) along the state's tangent
+    /// `u_dot` (`du/dp`), the parameter `param` and the history's tangent
+    /// `history_dot`: dual AD of [`Element::next_history_with`] — through
+    /// a local Newton by iterating it in dual arithmetic from its root.
+    fn history_sensitivity(
+        &self,
+        param: Option<&str>,
+        history_dot: &[f64],
+        u: &[f64],
+        u_dot: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SensitivityError> {
+        self.check_history_dot(history_dot)?;
+        let m = self.history_len();
+        if m == 0 {
+            return Ok(());
+        }
+        ad::seeded_directional(
+            |x, dir, y| {
+                let seed = Seed::new(param, dir, history_dot);
+                self.next_history_with(&seed, x, y)
+            },
+            u,
+            u_dot,
+            &mut out[..m],
+        )
+    }
+
+    /// `Ok` if `history_dot` is empty or of [`Element::history_len`].
+    fn check_history_dot(&self, history_dot: &[f64]) -> Result<(), SensitivityError> {
+        let m = self.history_len();
+        if history_dot.is_empty() || history_dot.len() == m {
+            Ok(())
+        } else {
+            Err(SensitivityError::HistoryLength {
+                element: self.name(),
+                expected: m,
+                given: history_dot.len(),
+            })
+        }
     }
 
     /// Energy, residual and tangent along the chosen path. `g` and `h` are

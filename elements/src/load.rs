@@ -2,6 +2,7 @@
 
 use crate::ad::Scalar;
 use crate::element::Element;
+use crate::sensitivity::{Seed, SensitivityError};
 use nalgebra::SVector;
 
 /// A constant force `F` on a node of `ℝ^D`: `W = −F·x`, local DOFs the
@@ -58,6 +59,11 @@ impl<const D: usize> Element for NodalLoadN<D> {
 
     fn name(&self) -> &'static str {
         "nodal_load"
+    }
+
+    /// No parameter, no history.
+    fn energy_with<S: Scalar>(&self, _seed: &Seed<'_, S>, u: &[S]) -> Result<S, SensitivityError> {
+        Ok(self.energy(u))
     }
 
     fn ndofs(&self) -> usize {
@@ -146,6 +152,12 @@ impl<const D: usize> Element for PointSpringN<D> {
 
     fn name(&self) -> &'static str {
         "point_spring"
+    }
+
+    /// `k` is the parameter `"k"`; no history.
+    fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, u: &[S]) -> Result<S, SensitivityError> {
+        let d = SVector::<S, D>::from_fn(|k, _| u[k] - self.anchor[k]);
+        Ok(d.norm_squared() * seed.param("k", self.k) * 0.5)
     }
 
     fn ndofs(&self) -> usize {

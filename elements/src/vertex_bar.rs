@@ -1,9 +1,10 @@
 //! The vertex bar: a piece of cell boundary between two vertices.
 
-use crate::ad::{MAX_DOFS, Scalar, compose_in_place, scalar_derivatives};
+use crate::ad::{MAX_DOFS, Scalar, compose_in_place, scalar_derivatives, seeded_scalar};
 use crate::element::Element;
 use crate::geometry::{Vertex, segment_length, segment_length_gradient};
 use crate::law::{BarLaw, Elastic};
+use crate::sensitivity::{Seed, SensitivityError};
 use nalgebra::SVector;
 
 /// A bar between two points `y_I`, `y_J` of `ℝ^D`, each a vertex
@@ -67,6 +68,12 @@ impl<L: BarLaw, const D: usize> VertexBarN<L, D> {
         (0..D).map(|k| (yi[k] - yj[k]).powi(2)).sum::<f64>().sqrt()
     }
 
+    /// The bar's length for any scalar.
+    fn length_of<S: Scalar>(&self, u: &[S]) -> S {
+        let [yi, yj] = [self.ends[0].position::<D, S>(u), self.ends[1].position(u)];
+        SVector::<S, D>::from_fn(|k, _| yi[k] - yj[k]).norm()
+    }
+
     #[inline]
     fn eval_with(
         &self,
@@ -110,6 +117,49 @@ impl<L: BarLaw, const D: usize> Element for VertexBarN<L, D> {
         let [yi, yj] = [self.ends[0].position::<D, S>(u), self.ends[1].position(u)];
         let d = SVector::<S, D>::from_fn(|k, _| yi[k] - yj[k]);
         self.law.energy(d.norm())
+    }
+
+    fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, u: &[S]) -> Result<S, SensitivityError> {
+        self.law.energy_with(seed, self.length_of(u))
+    }
+
+    fn history_len(&self) -> usize {
+        self.law.history_len()
+    }
+
+    fn next_history_with<S: Scalar>(
+        &self,
+        seed: &Seed<'_, S>,
+        u: &[S],
+        out: &mut [S],
+    ) -> Result<(), SensitivityError> {
+        self.law.next_history_with(seed, self.length_of(u), out)
+    }
+
+    /// Through the length: `ġ = (∂ψ'/∂p) ∇l`, one hyper-dual evaluation of
+    /// the law.
+    fn residual_sensitivity(
+        &self,
+        param: Option<&str>,
+        history_dot: &[f64],
+        u: &[f64],
+        g_dot: &mut [f64],
+    ) -> Result<f64, SensitivityError> {
+        self.check_history_dot(history_dot)?;
+        let g_dot = &mut g_dot[..self.ndofs];
+        g_dot.fill(0.0);
+        let (l, _) = segment_length_gradient::<D>(&self.ends[0], &self.ends[1], u, g_dot);
+        let (_, dw, ddw) = seeded_scalar(
+            |x, dir| {
+                let seed = Seed::new(param, dir, history_dot);
+                let w = self.law.energy_with(&seed, x)?;
+                seed.check(self.name())?;
+                Ok(w)
+            },
+            l,
+        )?;
+        g_dot.iter_mut().for_each(|x| *x *= ddw);
+        Ok(dw)
     }
 
     fn evaluate_residual(&self, u: &[f64], g: &mut [f64]) -> Option<f64> {

@@ -3,6 +3,7 @@
 
 use crate::ad::{Scalar, scalar_derivatives};
 use crate::element::Element;
+use crate::sensitivity::{Seed, SensitivityError};
 
 /// `W = ½ λ_ξ ‖ξ − ξ_prev‖²` over the two local DOFs `ξ = (ξ1, ξ2)`;
 /// `λ_ξ ≈ η/Δt` — plus, with a [bound](XiPenalty::with_bound), the
@@ -137,6 +138,34 @@ impl Element for XiPenalty {
     }
 
     /// The converged ξ becomes the reference of the next step.
+    /// `λ_ξ` is the parameter `"xi_penalty"`; the history is `ξ_prev`.
+    fn energy_with<D: Scalar>(&self, seed: &Seed<'_, D>, u: &[D]) -> Result<D, SensitivityError> {
+        let bound = if self.bound == 0.0 {
+            D::zero()
+        } else {
+            let [b0, b1, b2] = Self::barycentric(u);
+            self.phi(b0) + self.phi(b1) + self.phi(b2)
+        };
+        let lambda = seed.param("xi_penalty", self.lambda);
+        let (d0, d1) = (u[0] - seed.history(0, self.prev[0]), u[1] - seed.history(1, self.prev[1]));
+        Ok((d0 * d0 + d1 * d1) * lambda * 0.5 + bound)
+    }
+
+    /// `ξ_prev`.
+    fn history_len(&self) -> usize {
+        2
+    }
+
+    fn next_history_with<D: Scalar>(
+        &self,
+        _seed: &Seed<'_, D>,
+        u: &[D],
+        out: &mut [D],
+    ) -> Result<(), SensitivityError> {
+        out[..2].copy_from_slice(&u[..2]);
+        Ok(())
+    }
+
     fn commit(&mut self, u: &[f64]) {
         self.prev = [u[0], u[1]];
     }

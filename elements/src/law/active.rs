@@ -1,7 +1,11 @@
 //! The active (contractile) rest-length law.
 
-use super::{BarLaw, LawError, Validate, stored_dt, strain_energy, strain_energy_derivatives};
+use super::{
+    BarLaw, LawError, Validate, stored_dt, strain_energy, strain_energy_derivatives,
+    strain_energy_with,
+};
 use crate::ad::Scalar;
+use crate::sensitivity::{Seed, SensitivityError};
 
 /// Active, contractile bar: the rest length chases the current length,
 ///
@@ -114,6 +118,19 @@ impl Active {
     }
 }
 
+impl Active {
+    /// [`Active::update`] with `γ`, `ε_c` and the history `L_n, l_n` read
+    /// through `seed` (the sensitivities' path).
+    fn update_with<D: Scalar>(&self, seed: &Seed<'_, D>, l: D) -> D {
+        let th = self.theta;
+        let c = seed.param("gamma", self.gamma) * self.dt;
+        let h = seed.param("eps_c", self.eps_c) + 1.0;
+        let (rest, length) = (seed.history(0, self.rest), seed.history(1, self.length));
+        let known = rest * (-(c * h) * (1.0 - th) + 1.0) + c * (1.0 - th) * length;
+        (l * (c * th) + known) / (c * h * th + 1.0)
+    }
+}
+
 impl BarLaw for Active {
     crate::state::fields_state!(
         Active {
@@ -154,6 +171,27 @@ impl BarLaw for Active {
 
     fn rest_length(&self, l: f64) -> f64 {
         self.update(l)
+    }
+
+    fn energy_with<D: Scalar>(&self, seed: &Seed<'_, D>, l: D) -> Result<D, SensitivityError> {
+        let k = seed.param("k", self.k);
+        Ok(strain_energy_with(k, l, self.update_with(seed, l)))
+    }
+
+    /// `L_n, l_n`.
+    fn history_len(&self) -> usize {
+        2
+    }
+
+    fn next_history_with<D: Scalar>(
+        &self,
+        seed: &Seed<'_, D>,
+        l: D,
+        out: &mut [D],
+    ) -> Result<(), SensitivityError> {
+        out[0] = self.update_with(seed, l);
+        out[1] = l;
+        Ok(())
     }
 
     fn commit(&mut self, l: f64) {

@@ -3,6 +3,7 @@
 
 use super::{Active, BarLaw, Dashpot, Elastic, LawError, Maxwell, PowerLaw};
 use crate::ad::Scalar;
+use crate::sensitivity::{Seed, SensitivityError};
 
 /// Any built-in bar law (dispatch by `match`: one predictable branch per
 /// evaluation).
@@ -210,6 +211,23 @@ impl BarLaw for AnyLaw {
 
     fn rest_length(&self, l: f64) -> f64 {
         dispatch!(self, law => law.rest_length(l))
+    }
+
+    fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, l: S) -> Result<S, SensitivityError> {
+        dispatch!(self, law => law.energy_with(seed, l))
+    }
+
+    fn history_len(&self) -> usize {
+        dispatch!(self, law => law.history_len())
+    }
+
+    fn next_history_with<S: Scalar>(
+        &self,
+        seed: &Seed<'_, S>,
+        l: S,
+        out: &mut [S],
+    ) -> Result<(), SensitivityError> {
+        dispatch!(self, law => law.next_history_with(seed, l, out))
     }
 
     fn commit(&mut self, l: f64) {

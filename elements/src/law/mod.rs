@@ -60,6 +60,7 @@
 //! solver reports a typed non-finite error.
 
 use crate::ad::{Scalar, scalar_derivatives};
+use crate::sensitivity::{Seed, SensitivityError};
 use std::fmt;
 
 mod active;
@@ -105,6 +106,38 @@ pub trait BarLaw: Send + Sync {
         &mut self,
         from: &mut crate::state::StateReader<'_>,
     ) -> Result<(), crate::state::StateError>;
+
+    /// The energy [`BarLaw::energy`] with the law's parameters read through
+    /// `seed` ([`Seed::param`]: `"k"`, `"gamma"`, `"eps_c"`, `"n"`) and its
+    /// history through [`Seed::history`], for parameter sensitivities (see
+    /// [`crate::Element::energy_with`]). Default: the law does not opt in
+    /// ([`SensitivityError::NotDifferentiable`] naming it).
+    fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, l: S) -> Result<S, SensitivityError> {
+        let _ = l;
+        Err(SensitivityError::NotDifferentiable {
+            element: self.name(),
+            parameter: seed.parameter().map(str::to_string),
+        })
+    }
+
+    /// How many history values [`BarLaw::commit`] moves forward. Default:
+    /// none.
+    fn history_len(&self) -> usize {
+        0
+    }
+
+    /// The history [`BarLaw::commit`] would set at length `l`, for any
+    /// scalar (see [`crate::Element::next_history_with`]). Default:
+    /// nothing.
+    fn next_history_with<S: Scalar>(
+        &self,
+        seed: &Seed<'_, S>,
+        l: S,
+        out: &mut [S],
+    ) -> Result<(), SensitivityError> {
+        let _ = (seed, l, out);
+        Ok(())
+    }
 
     /// The bar force (tension) `t = dW/dl` at current length `l` — positive
     /// in tension — for output. By the hand derivatives where the law has
@@ -177,6 +210,11 @@ impl BarLaw for Elastic {
 
     fn rest_length(&self, _l: f64) -> f64 {
         self.rest
+    }
+
+    fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, l: S) -> Result<S, SensitivityError> {
+        let eps = l * self.rest.recip() - 1.0;
+        Ok(eps * eps * seed.param("k", self.k) * 0.5)
     }
 
     #[inline]
@@ -305,6 +343,18 @@ pub(crate) fn strain_energy<D: Scalar>(k: f64, l: D, rest: D) -> D {
     if rest.re() > 0.0 {
         let eps = l / rest - 1.0;
         eps * eps * (0.5 * k)
+    } else {
+        D::from(f64::NAN)
+    }
+}
+
+/// [`strain_energy`] with the stiffness a scalar too (the sensitivities'
+/// path).
+#[inline]
+pub(crate) fn strain_energy_with<D: Scalar>(k: D, l: D, rest: D) -> D {
+    if rest.re() > 0.0 {
+        let eps = l / rest - 1.0;
+        eps * eps * k * 0.5
     } else {
         D::from(f64::NAN)
     }

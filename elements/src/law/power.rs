@@ -1,7 +1,11 @@
 //! The power-law rest-length law and its held-bar closed form.
 
-use super::{BarLaw, LawError, Validate, stored_dt, strain_energy, strain_energy_derivatives};
+use super::{
+    BarLaw, LawError, Validate, stored_dt, strain_energy, strain_energy_derivatives,
+    strain_energy_with,
+};
 use crate::ad::Scalar;
+use crate::sensitivity::{Seed, SensitivityError};
 
 /// At most this many iterations of the local (safeguarded Newton) solve.
 const MAX_LOCAL_ITERATIONS: usize = 200;
@@ -225,6 +229,40 @@ impl PowerLaw {
     }
 }
 
+impl PowerLaw {
+    /// The rate `f(L, l) = γ L² s(l/L − 1 − ε_c)/l` for any scalar, `γ`,
+    /// `ε_c` and `n` read through `seed` (the sensitivities' path).
+    fn rate_with<D: Scalar>(&self, seed: &Seed<'_, D>, rest: D, l: D) -> D {
+        let z = l / rest - seed.param("eps_c", self.eps_c) - 1.0;
+        rest * rest / l * signed_pow_seeded(seed, z, self.n) * seed.param("gamma", self.gamma)
+    }
+
+    /// [`PowerLaw::update`] with the parameters and the history `L_n, l_n`
+    /// read through `seed`: the `f64` root, then two chord steps of the
+    /// local equation `R(L; l, p, L_n, l_n) = 0` in the scalar's arithmetic
+    /// with the real slope `J = ∂R/∂L` — the implicit-function theorem by
+    /// iteration: the first step makes the first-order parts
+    /// (`dL_(n+1)/dp` along the seed, `∂L_(n+1)/∂l`) exact, the second the
+    /// mixed one (`∂²L_(n+1)/∂l∂p`, which the residual's sensitivity needs).
+    fn update_with<D: Scalar>(&self, seed: &Seed<'_, D>, l: D) -> D {
+        let l0 = l.re();
+        let Ok(root) = self.solve_rest(l0) else {
+            return D::from(f64::NAN);
+        };
+        let (rest_n, length_n) = (seed.history(0, self.rest), seed.history(1, self.length));
+        let c = rest_n + self.rate_with(seed, rest_n, length_n) * ((1.0 - self.theta) * self.dt);
+        let kappa = self.theta * self.dt;
+        let (_, df) = self.rate_and_slope(root, l0);
+        let inv_slope = (1.0 - kappa * df).recip();
+        let mut rest = D::from(root);
+        for _ in 0..2 {
+            let r = rest - c - self.rate_with(seed, rest, l) * kappa;
+            rest -= r * inv_slope;
+        }
+        rest
+    }
+}
+
 impl BarLaw for PowerLaw {
     crate::state::fields_state!(PowerLaw {
         k,
@@ -255,6 +293,27 @@ impl BarLaw for PowerLaw {
 
     fn rest_length(&self, l: f64) -> f64 {
         self.solve_rest(l).unwrap_or(f64::NAN)
+    }
+
+    fn energy_with<D: Scalar>(&self, seed: &Seed<'_, D>, l: D) -> Result<D, SensitivityError> {
+        let k = seed.param("k", self.k);
+        Ok(strain_energy_with(k, l, self.update_with(seed, l)))
+    }
+
+    /// `L_n, l_n`.
+    fn history_len(&self) -> usize {
+        2
+    }
+
+    fn next_history_with<D: Scalar>(
+        &self,
+        seed: &Seed<'_, D>,
+        l: D,
+        out: &mut [D],
+    ) -> Result<(), SensitivityError> {
+        out[0] = self.update_with(seed, l);
+        out[1] = l;
+        Ok(())
     }
 
     fn commit(&mut self, l: f64) {
@@ -289,6 +348,21 @@ fn signed_pow_scalar<D: Scalar>(z: D, n: f64) -> D {
     let (s0, s1, s2) = signed_pow(z0, n);
     let dz = z - z0;
     dz * (dz * (0.5 * s2) + s1) + s0
+}
+
+/// `s(z)` with the exponent read through `seed`: [`signed_pow_scalar`]
+/// unless `n` is the parameter differentiated, then `sign(z) |z|^n` with
+/// `n` a scalar too (`∂s/∂n = s ln|z|`; 0 at `z = 0`).
+fn signed_pow_seeded<D: Scalar>(seed: &Seed<'_, D>, z: D, n: f64) -> D {
+    if !seed.is("n") {
+        return signed_pow_scalar(z, n);
+    }
+    let n = seed.param("n", n);
+    let z0 = z.re();
+    if z0 == 0.0 {
+        return D::zero();
+    }
+    (z * z0.signum()).powd(n) * z0.signum()
 }
 
 /// The held-bar relaxation the power law reproduces exactly:
