@@ -54,6 +54,8 @@ pub mod scene_file;
 #[cfg(feature = "simulator")]
 pub mod scenes;
 #[cfg(feature = "simulator")]
+pub mod sensitivity;
+#[cfg(feature = "simulator")]
 pub mod sweep;
 #[cfg(feature = "simulator")]
 pub mod tissue;

@@ -11,7 +11,9 @@
 //! downcasts that could fail at run time.
 
 use crate::dofs::DofMap;
-use monolayer_elements::{Element, EvalPath, MAX_DOFS, StateError, StateReader};
+use monolayer_elements::{
+    Element, EvalPath, MAX_DOFS, Param, SensitivityError, StateError, StateReader,
+};
 use std::any::Any;
 use std::marker::PhantomData;
 use std::ops::Range;
@@ -347,6 +349,40 @@ pub trait ElementGroup: Send + Sync {
     /// fails with its error.
     fn restore_state(&mut self, saved: &[f64]) -> Result<(), (usize, StateError)>;
 
+    /// History values of every element, one after the other (see
+    /// [`Element::history_len`]): the length of a history tangent.
+    fn history_len(&self) -> usize;
+
+    /// Adds every element's residual derivative along a parameter
+    /// direction ([`Element::residual_sensitivity`]: `param`, when the set
+    /// carries it, and the history tangent `history_dot`, laid out as
+    /// [`ElementGroup::history_len`] says, or empty for none) into the
+    /// global `g_dot`; returns the energy's derivative. The first element
+    /// that gives none fails with its error.
+    fn residual_sensitivity(
+        &self,
+        u: &[f64],
+        param: Option<Param<'_>>,
+        history_dot: &[f64],
+        g_dot: &mut [f64],
+    ) -> Result<f64, SensitivityError>;
+
+    /// Every element's next history tangent ([`Element::history_sensitivity`])
+    /// at `u` along `u_dot`, `param` and `history_dot`, into `out` (resized
+    /// to [`ElementGroup::history_len`]).
+    fn history_sensitivity(
+        &self,
+        u: &[f64],
+        u_dot: &[f64],
+        param: Option<Param<'_>>,
+        history_dot: &[f64],
+        out: &mut Vec<f64>,
+    ) -> Result<(), SensitivityError>;
+
+    /// Adds `H v` into `out` over every DOF the set reads (constrained
+    /// ones too): each element's tangent times its part of `v`.
+    fn tangent_times(&self, u: &[f64], v: &[f64], out: &mut [f64]);
+
     /// Assembles the elements in `range`: returns their energy, adds their
     /// residuals into the global `g` and, if `gross` is given, the
     /// magnitudes `|g_e|` of their contributions into it (the scale
@@ -424,6 +460,90 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
         match from.remaining() {
             0 => Ok(()),
             _ => Err((self.elements.len(), StateError::Short { what: "end" })),
+        }
+    }
+
+    fn history_len(&self) -> usize {
+        self.elements.iter().map(Element::history_len).sum()
+    }
+
+    fn residual_sensitivity(
+        &self,
+        u: &[f64],
+        param: Option<Param<'_>>,
+        history_dot: &[f64],
+        g_dot: &mut [f64],
+    ) -> Result<f64, SensitivityError> {
+        let mut local = [0.0; MAX_DOFS];
+        let mut gl = [0.0; MAX_DOFS];
+        let (mut w, mut at) = (0.0, 0);
+        for (k, e) in self.elements.iter().enumerate() {
+            let dofs = self.element_dofs(k);
+            let n = dofs.len();
+            let m = e.history_len();
+            let h = if history_dot.is_empty() {
+                &[][..]
+            } else {
+                &history_dot[at..at + m]
+            };
+            at += m;
+            w += e.residual_sensitivity(param, h, gather(dofs, u, &mut local), &mut gl[..n])?;
+            for (&d, &ga) in dofs.iter().zip(&gl[..n]) {
+                g_dot[d as usize] += ga;
+            }
+        }
+        Ok(w)
+    }
+
+    fn history_sensitivity(
+        &self,
+        u: &[f64],
+        u_dot: &[f64],
+        param: Option<Param<'_>>,
+        history_dot: &[f64],
+        out: &mut Vec<f64>,
+    ) -> Result<(), SensitivityError> {
+        out.clear();
+        out.resize(ElementGroup::history_len(self), 0.0);
+        let (mut local, mut local_dot) = ([0.0; MAX_DOFS], [0.0; MAX_DOFS]);
+        let mut at = 0;
+        for (k, e) in self.elements.iter().enumerate() {
+            let m = e.history_len();
+            if m == 0 {
+                continue;
+            }
+            let dofs = self.element_dofs(k);
+            let h = if history_dot.is_empty() {
+                &[][..]
+            } else {
+                &history_dot[at..at + m]
+            };
+            let x = gather(dofs, u, &mut local);
+            let x_dot = gather(dofs, u_dot, &mut local_dot);
+            e.history_sensitivity(param, h, x, x_dot, &mut out[at..at + m])?;
+            at += m;
+        }
+        Ok(())
+    }
+
+    fn tangent_times(&self, u: &[f64], v: &[f64], out: &mut [f64]) {
+        let (mut local, mut local_v) = ([0.0; MAX_DOFS], [0.0; MAX_DOFS]);
+        let mut gl = [0.0; MAX_DOFS];
+        let mut hl = [0.0; MAX_DOFS * MAX_DOFS];
+        for (k, e) in self.elements.iter().enumerate() {
+            let dofs = self.element_dofs(k);
+            let n = dofs.len();
+            gather(dofs, u, &mut local);
+            gather(dofs, v, &mut local_v);
+            e.evaluate(EvalPath::Fast, &local[..n], &mut gl[..n], &mut hl[..n * n]);
+            for (a, &d) in dofs.iter().enumerate() {
+                let row = &hl[a * n..a * n + n];
+                out[d as usize] += row
+                    .iter()
+                    .zip(&local_v[..n])
+                    .map(|(h, x)| h * x)
+                    .sum::<f64>();
+            }
         }
     }
 

@@ -71,6 +71,10 @@ const LAYERS: &[(&[&str], &str)] = &[
     ),
     (&["scenes"], "the scenes: protocols the pipeline runs"),
     (
+        &["sensitivity"],
+        "forward parameter sensitivities of a run: an observer of the scenes' pipeline",
+    ),
+    (
         &["scene_file", "run"],
         "the front end: scene files, the runner with its recorder and outputs",
     ),

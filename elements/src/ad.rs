@@ -128,7 +128,10 @@ where
     F: Fn(&[HyperDual64], HyperDual64) -> Result<HyperDual64, E>,
 {
     let n = u.len();
-    assert!(n <= MAX_DOFS, "element has {n} local DOFs, more than MAX_DOFS");
+    assert!(
+        n <= MAX_DOFS,
+        "element has {n} local DOFs, more than MAX_DOFS"
+    );
     let dir = HyperDual64::new(0.0, 0.0, 1.0, 0.0);
     let mut x = [HyperDual64::from_re(0.0); MAX_DOFS];
     for (xi, &ui) in x.iter_mut().zip(u) {

@@ -4,7 +4,7 @@ use crate::ad::{Scalar, scalar_derivatives, seeded_scalar};
 use crate::element::Element;
 use crate::geometry::{length_and_direction, length_hessian};
 use crate::law::{BarLaw, Elastic};
-use crate::sensitivity::{Seed, SensitivityError};
+use crate::sensitivity::{Param, Seed, SensitivityError};
 use nalgebra::SVector;
 
 /// A bar between two nodes in `ℝ^D`, local DOFs `[x_i, x_j]` (`D`
@@ -147,7 +147,7 @@ impl<L: BarLaw, const D: usize> Element for NodalBarN<L, D> {
     /// the law.
     fn residual_sensitivity(
         &self,
-        param: Option<&str>,
+        param: Option<Param<'_>>,
         history_dot: &[f64],
         u: &[f64],
         g_dot: &mut [f64],

@@ -1,12 +1,12 @@
 //! The cell-area penalty: keeps a cell's area near its reference area.
 
 use crate::ad::{MAX_DOFS, Scalar, compose_in_place, scalar_derivatives, seeded_scalar};
-use crate::sensitivity::{Seed, SensitivityError};
 use crate::element::Element;
 use crate::geometry::{
     MAX_RING, Vertex, ring_area, ring_area_3d, ring_area_3d_derivatives, ring_area_derivatives,
     ring_area_gradient,
 };
+use crate::sensitivity::{Param, Seed, SensitivityError};
 
 /// `W = ½ λ_A (A − A0)²` with `A` the area of the cell's ring of points:
 /// in the plane (`D = 2`, the default) the signed shoelace area of the
@@ -161,7 +161,7 @@ impl<const D: usize> Element for CellAreaN<D> {
     /// In the plane through the area: `ġ = (∂ψ'/∂p) ∇A`.
     fn residual_sensitivity(
         &self,
-        param: Option<&str>,
+        param: Option<Param<'_>>,
         history_dot: &[f64],
         u: &[f64],
         g_dot: &mut [f64],

@@ -1,7 +1,7 @@
 //! The element trait: one energy, its residual and its tangent.
 
 use crate::ad::{self, Scalar};
-use crate::sensitivity::{Seed, SensitivityError};
+use crate::sensitivity::{Param, Seed, SensitivityError};
 
 /// Which derivation an evaluation uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -145,7 +145,7 @@ pub trait Element: Send + Sync {
     /// scalar piece.
     fn residual_sensitivity(
         &self,
-        param: Option<&str>,
+        param: Option<Param<'_>>,
         history_dot: &[f64],
         u: &[f64],
         g_dot: &mut [f64],
@@ -170,7 +170,7 @@ pub trait Element: Send + Sync {
     /// a local Newton by iterating it in dual arithmetic from its root.
     fn history_sensitivity(
         &self,
-        param: Option<&str>,
+        param: Option<Param<'_>>,
         history_dot: &[f64],
         u: &[f64],
         u_dot: &[f64],

@@ -44,7 +44,7 @@ pub use fibre_bend::FibreBend;
 pub use geometry::{Vertex, Xi};
 pub use load::{NodalLoad, NodalLoad3, NodalLoadN, PointSpring, PointSpring3, PointSpringN};
 pub use nalgebra;
-pub use sensitivity::{Seed, SensitivityError};
+pub use sensitivity::{Param, Seed, SensitivityError};
 pub use state::{StateError, StateReader};
 pub use vertex_bar::{VertexBar, VertexBar3, VertexBarN};
 pub use xi_penalty::XiPenalty;

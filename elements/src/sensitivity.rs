@@ -26,12 +26,53 @@ use crate::ad::Scalar;
 use std::cell::Cell;
 use std::fmt;
 
+/// A parameter differentiated: the name an element reads it by
+/// ([`Seed::param`]) and the value its fields are proportional to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Param<'a> {
+    /// The name (`"k"`, `"eps_c"`, `"area_penalty"`, an element's own).
+    pub name: &'a str,
+    /// The scene's value `p` of the parameter, when the elements' fields
+    /// are proportional to it: a field of value `v` then moves by `v/p`
+    /// per unit of `p`, so a field the scene scaled (an ablated bar's
+    /// `k × 0.1`, a wound ring's `ε_c × 5`) keeps its factor. `None` (or
+    /// `p = 0`): every field moves by 1.
+    pub nominal: Option<f64>,
+}
+
+impl<'a> Param<'a> {
+    /// The parameter `name`, every field moving by 1 per unit.
+    pub fn unit(name: &'a str) -> Self {
+        Self {
+            name,
+            nominal: None,
+        }
+    }
+
+    /// The parameter `name` of scene value `p`, fields proportional to it.
+    pub fn proportional(name: &'a str, p: f64) -> Self {
+        Self {
+            name,
+            nominal: Some(p),
+        }
+    }
+
+    /// How much a field of value `v` moves per unit of the parameter.
+    #[inline]
+    pub fn coefficient(&self, v: f64) -> f64 {
+        match self.nominal {
+            Some(p) if p != 0.0 => v / p,
+            _ => 1.0,
+        }
+    }
+}
+
 /// The direction of one sensitivity evaluation, as an element's energy sees
 /// it: which parameter is differentiated (if this element carries it), the
 /// dual unit `dir` (real part 0, derivative 1), and the tangent `ḣ` of the
 /// element's history (empty: a constant history).
 pub struct Seed<'a, S> {
-    param: Option<&'a str>,
+    param: Option<Param<'a>>,
     dir: S,
     history: &'a [f64],
     used: Cell<bool>,
@@ -41,7 +82,7 @@ impl<'a, S: Scalar> Seed<'a, S> {
     /// A seed differentiating `param` (none: only the history moves) along
     /// the dual unit `dir`, the history's tangent `history` (`ḣ`, in the
     /// order of [`Element::next_history_with`](crate::Element::next_history_with)).
-    pub fn new(param: Option<&'a str>, dir: S, history: &'a [f64]) -> Self {
+    pub fn new(param: Option<Param<'a>>, dir: S, history: &'a [f64]) -> Self {
         Self {
             param,
             dir,
@@ -52,24 +93,26 @@ impl<'a, S: Scalar> Seed<'a, S> {
 
     /// The parameter differentiated, if any.
     pub fn parameter(&self) -> Option<&'a str> {
-        self.param
+        self.param.map(|p| p.name)
     }
 
     /// Whether `name` is the parameter differentiated.
     pub fn is(&self, name: &str) -> bool {
-        self.param == Some(name)
+        self.parameter() == Some(name)
     }
 
     /// The element's parameter `name` of value `value` as a scalar: `value
-    /// + ε` if it is the one differentiated (and the seed notes it was
-    /// read), the constant `value` otherwise.
+    /// + c ε` if it is the one differentiated (`c` its
+    /// [`Param::coefficient`]; the seed notes it was read), the constant
+    /// `value` otherwise.
     #[inline]
     pub fn param(&self, name: &str, value: f64) -> S {
-        if self.param == Some(name) {
-            self.used.set(true);
-            S::from(value) + self.dir
-        } else {
-            S::from(value)
+        match self.param {
+            Some(p) if p.name == name => {
+                self.used.set(true);
+                S::from(value) + self.dir * p.coefficient(value)
+            }
+            _ => S::from(value),
         }
     }
 
@@ -89,7 +132,7 @@ impl<'a, S: Scalar> Seed<'a, S> {
         match self.param {
             Some(p) if !self.used.get() => Err(SensitivityError::UnknownParameter {
                 element,
-                parameter: p.to_string(),
+                parameter: p.name.to_string(),
             }),
             _ => Ok(()),
         }
@@ -210,7 +253,7 @@ mod tests {
             let base = bar(p0, h0);
             let m = base.history_len();
             // directions: each parameter the law has, then each history value
-            let mut dirs: Vec<(Option<&str>, [f64; 4], [f64; 2])> = Vec::new();
+            let mut dirs: Vec<(Option<Param>, [f64; 4], [f64; 2])> = Vec::new();
             for (i, name) in NAMES.iter().enumerate().take(match kind {
                 0 => 1,
                 1 => 3,
@@ -218,7 +261,7 @@ mod tests {
             }) {
                 let mut dp = [0.0; 4];
                 dp[i] = 1.0;
-                dirs.push((Some(name), dp, [0.0; 2]));
+                dirs.push((Some(Param::unit(name)), dp, [0.0; 2]));
             }
             for j in 0..m {
                 let mut dh = [0.0; 2];
@@ -242,7 +285,9 @@ mod tests {
                         gd = vec![0.0; 4];
                         w_dot = base.residual_sensitivity(param, hdot, &u, &mut gd).unwrap();
                         let (gp, gm) = (residual(&bar(pp, hp), &u), residual(&bar(pm, hm), &u));
-                        fd_g = (0..4).map(|a| (gp[a] - gm[a]) / (2.0 * step)).collect::<Vec<_>>();
+                        fd_g = (0..4)
+                            .map(|a| (gp[a] - gm[a]) / (2.0 * step))
+                            .collect::<Vec<_>>();
                         fd_w = (bar(pp, hp).energy(&u) - bar(pm, hm).energy(&u)) / (2.0 * step);
                     } else {
                         let vb = vbar(p0, h0);
@@ -313,7 +358,7 @@ mod tests {
         let u = [0.0, 0.0, 1.1, 0.0, 1.0, 0.95, -0.05, 1.0];
         let mut gd = [0.0; 8];
         e(3.0)
-            .residual_sensitivity(Some("area_penalty"), &[], &u, &mut gd)
+            .residual_sensitivity(Some(Param::unit("area_penalty")), &[], &u, &mut gd)
             .unwrap();
         let (gp, gm) = (residual(&e(3.0 + 1e-6), &u), residual(&e(3.0 - 1e-6), &u));
         for a in 0..8 {
@@ -330,13 +375,13 @@ mod tests {
         let mut gd = [0.0; 4];
         let m = NodalBar::new(Maxwell::new(1.0, 2.0, 0.5, 0.1, 1.0).unwrap());
         let e = m
-            .residual_sensitivity(Some("k"), &[], &u, &mut gd)
+            .residual_sensitivity(Some(Param::unit("k")), &[], &u, &mut gd)
             .unwrap_err()
             .to_string();
         assert!(e.contains("`maxwell`") && e.contains("`k`"), "{e}");
         let b = NodalBar::new(Elastic::new(1.0, 1.0));
         let e = b
-            .residual_sensitivity(Some("gamma"), &[], &u, &mut gd)
+            .residual_sensitivity(Some(Param::unit("gamma")), &[], &u, &mut gd)
             .unwrap_err()
             .to_string();
         assert!(e.contains("`nodal_bar`") && e.contains("`gamma`"), "{e}");

@@ -4,7 +4,7 @@ use crate::ad::{MAX_DOFS, Scalar, compose_in_place, scalar_derivatives, seeded_s
 use crate::element::Element;
 use crate::geometry::{Vertex, segment_length, segment_length_gradient};
 use crate::law::{BarLaw, Elastic};
-use crate::sensitivity::{Seed, SensitivityError};
+use crate::sensitivity::{Param, Seed, SensitivityError};
 use nalgebra::SVector;
 
 /// A bar between two points `y_I`, `y_J` of `ℝ^D`, each a vertex
@@ -140,7 +140,7 @@ impl<L: BarLaw, const D: usize> Element for VertexBarN<L, D> {
     /// the law.
     fn residual_sensitivity(
         &self,
-        param: Option<&str>,
+        param: Option<Param<'_>>,
         history_dot: &[f64],
         u: &[f64],
         g_dot: &mut [f64],

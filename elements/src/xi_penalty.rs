@@ -147,7 +147,10 @@ impl Element for XiPenalty {
             self.phi(b0) + self.phi(b1) + self.phi(b2)
         };
         let lambda = seed.param("xi_penalty", self.lambda);
-        let (d0, d1) = (u[0] - seed.history(0, self.prev[0]), u[1] - seed.history(1, self.prev[1]));
+        let (d0, d1) = (
+            u[0] - seed.history(0, self.prev[0]),
+            u[1] - seed.history(1, self.prev[1]),
+        );
         Ok((d0 * d0 + d1 * d1) * lambda * 0.5 + bound)
     }
 
