@@ -12,10 +12,15 @@
 //! Newton tolerances 10⁻¹³, so that their own error (`O(h⁴)` truncation,
 //! round-off / h) stays below 10⁻⁷ of the derivative.
 
-use monolayer::pipeline::Hooks;
+use monolayer::elements::{Seed, SensitivityError};
+use monolayer::model::{ElementSet, Model};
+use monolayer::pipeline::{HookError, Hooks, Remodel};
+use monolayer::prelude::*;
+use monolayer::remodel::{MapNetworks, MapVariant, RestPolicy};
 use monolayer::scenes::Scene;
 use monolayer::scenes::stretch::{Stretch, StretchStep, run_stretch_with_hooks};
 use monolayer::sensitivity::{SensitivityTable, sensitivities};
+use monolayer::tissue::{AreaTransfer, Tissue};
 
 /// The column of a stretch step by its `series.csv` name.
 fn column(s: &StretchStep, c: &str) -> f64 {
@@ -242,4 +247,229 @@ fn set_power(net: &mut monolayer::tissue::Network, which: usize, p: f64) {
         }
         other => panic!("not a power law: {other:?}"),
     }
+}
+
+/// A user's perimeter contractility `½ Γ P²` (tests/hooks.rs's), opted in
+/// to sensitivities: its energy written once, `Γ` read through the seed —
+/// `d/dΓ` comes from AD, no derivative written by hand.
+struct Perimeter {
+    ring: Vec<Vertex>,
+    gamma: f64,
+    ndofs: usize,
+}
+
+impl Perimeter {
+    fn energy_in<S: Scalar>(&self, gamma: S, u: &[S]) -> S {
+        let m = self.ring.len();
+        let mut p = S::from(0.0);
+        for k in 0..m {
+            let (a, b) = (
+                self.ring[k].position::<2, S>(u),
+                self.ring[(k + 1) % m].position::<2, S>(u),
+            );
+            let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+            p += (dx * dx + dy * dy).sqrt();
+        }
+        p * p * gamma * 0.5
+    }
+}
+
+impl Element for Perimeter {
+    fn name(&self) -> &'static str {
+        "perimeter"
+    }
+    fn ndofs(&self) -> usize {
+        self.ndofs
+    }
+    fn energy<S: Scalar>(&self, u: &[S]) -> S {
+        self.energy_in(S::from(self.gamma), u)
+    }
+    fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, u: &[S]) -> Result<S, SensitivityError> {
+        Ok(self.energy_in(seed.param("Gamma", self.gamma), u))
+    }
+}
+
+/// The same element that does not opt in.
+struct PlainPerimeter(Perimeter);
+
+impl Element for PlainPerimeter {
+    fn name(&self) -> &'static str {
+        "plain_perimeter"
+    }
+    fn ndofs(&self) -> usize {
+        self.0.ndofs
+    }
+    fn energy<S: Scalar>(&self, u: &[S]) -> S {
+        self.0.energy(u)
+    }
+}
+
+/// Adds a perimeter element (opted in or not) on every cell.
+struct PerimeterHook {
+    gamma: f64,
+    opted_in: bool,
+}
+
+impl Hooks for PerimeterHook {
+    fn add_elements(
+        &mut self,
+        tissue: &Tissue,
+        _state: &[f64],
+        model: &mut Model,
+    ) -> Result<(), HookError> {
+        let cells = tissue.topology.cells();
+        let element = |c: &monolayer::topology::Cell| {
+            let (ring, nodes, xis) = tissue.cell_ring(c.node as usize);
+            let ndofs = ring.iter().map(Vertex::dof_extent::<2>).max().unwrap_or(0);
+            let e = Perimeter {
+                ring,
+                gamma: self.gamma,
+                ndofs,
+            };
+            (e, nodes, xis)
+        };
+        if self.opted_in {
+            let mut set = ElementSet::on("perimeter", &tissue.dofs);
+            for c in cells {
+                let (e, nodes, xis) = element(c);
+                set.push_nodes(e, &tissue.dofs, &nodes, &xis)?;
+            }
+            model.add(set)?;
+        } else {
+            let mut set = ElementSet::on("perimeter", &tissue.dofs);
+            for c in cells {
+                let (e, nodes, xis) = element(c);
+                set.push_nodes(PlainPerimeter(e), &tissue.dofs, &nodes, &xis)?;
+            }
+            model.add(set)?;
+        }
+        Ok(())
+    }
+}
+
+impl Hooks<Tissue<3>> for PerimeterHook {}
+impl Hooks<monolayer::aggregate::Aggregate> for PerimeterHook {}
+
+#[test]
+fn a_users_element_gets_its_parameters_sensitivity_from_ad() {
+    let base = s5_short();
+    let gamma = 0.01;
+    let mut hook = PerimeterHook {
+        gamma,
+        opted_in: true,
+    };
+    let t = sensitivities(
+        &Scene::Stretch(base.clone()),
+        "set[perimeter].Gamma,tissue.nodal[0].k",
+        &mut hook,
+    )
+    .expect("sensitivities");
+    assert!(
+        t.columns.iter().any(|c| c == "energy_perimeter"),
+        "{:?}",
+        t.columns
+    );
+    let b = &base;
+    let worst = check_against_fd(&t, "set[perimeter].Gamma", gamma, 1e-3, |g| {
+        (
+            b.clone(),
+            PerimeterHook {
+                gamma: g,
+                opted_in: true,
+            },
+        )
+    });
+    eprintln!("perimeter: largest error {worst:e} of the largest |d/dΓ|");
+    // the perimeter's own energy grows with Γ: ½ P² summed, ≈ 650 at the start
+    let d = t
+        .series("set[perimeter].Gamma", "energy_perimeter")
+        .unwrap();
+    assert!(d[0].unwrap() > 100.0, "{d:?}");
+}
+
+#[test]
+fn an_element_that_does_not_opt_in_is_refused_by_name() {
+    let mut hook = PerimeterHook {
+        gamma: 0.01,
+        opted_in: false,
+    };
+    let e = sensitivities(&Scene::Stretch(s5_short()), "tissue.nodal[0].k", &mut hook)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`plain_perimeter`") && e.contains("energy_with") && e.contains("'perimeter'"),
+        "{e}"
+    );
+    // a parameter no element reads, a key that is no parameter: named too
+    let mut hook = PerimeterHook {
+        gamma: 0.01,
+        opted_in: true,
+    };
+    let e = sensitivities(&Scene::Stretch(s5_short()), "set[perimeter].k", &mut hook)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`perimeter`") && e.contains("`k`"), "{e}");
+    let e = sensitivities(
+        &Scene::Stretch(s5_short()),
+        "tissue.nodal[0].gamma",
+        &mut (),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("no `gamma`"), "{e}");
+    let e = sensitivities(&Scene::Stretch(s5_short()), "set[nothing].k", &mut ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("'nothing'") && e.contains("'nodal bars'"), "{e}");
+}
+
+/// A remodelled S5: the derivatives stop at the first topology change,
+/// said in the table (and in `sensitivities.csv`'s `status`), and before
+/// it they are those of the fixed run.
+#[test]
+fn a_remodelled_run_says_where_its_sensitivities_stop() {
+    let mut scene = s5_short();
+    scene.stretch = 0.3;
+    scene.steps = 10;
+    scene.remodel = Some(Remodel {
+        policy: RestPolicy::Refresh,
+        map: Some((MapNetworks::Full, MapVariant::Consistent)),
+        scope: Default::default(),
+    });
+    scene.spec.area_transfer = AreaTransfer::KeepPressure;
+    let t = table(&scene, "tissue.nodal[0].k");
+    let why = t
+        .stopped
+        .as_deref()
+        .expect("a remodelling within 10 steps of 3 %");
+    assert!(why.contains("not computed"), "{why}");
+    let first = t
+        .rows
+        .iter()
+        .position(|r| r.derivatives.is_empty())
+        .expect("a row without derivatives");
+    assert!(first > 0, "the first step has derivatives");
+    assert!(t.rows[first..].iter().all(|r| r.derivatives.is_empty()));
+    let mut fixed = scene.clone();
+    fixed.remodel = None;
+    let f = table(&fixed, "tissue.nodal[0].k");
+    for (r, q) in t.rows[..first].iter().zip(&f.rows) {
+        for (a, b) in r.derivatives[0].iter().zip(&q.derivatives[0]) {
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs().max(1e-12),
+                "{a} vs fixed {b}"
+            );
+        }
+    }
+    let out = std::env::temp_dir().join(format!("sensitivities-{}.csv", std::process::id()));
+    t.write_csv(&out).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    std::fs::remove_file(&out).ok();
+    let last = text.lines().last().unwrap();
+    assert!(
+        last.contains("not computed: the model changed at step"),
+        "{last}"
+    );
+    assert!(!text.contains("NaN"), "{text}");
+    eprintln!("remodelled S5: derivatives for steps 1–{first}, then: {why}");
 }
