@@ -114,6 +114,9 @@ pub struct Tracker {
     /// The model's fingerprint (its sets, their elements' DOFs) the
     /// history tangents are laid out for.
     fingerprint: Option<u64>,
+    /// The fingerprint of the model the run starts with, when known: a
+    /// first step whose model differs (remodelled inside it) has none.
+    initial: Option<u64>,
     linear: Option<SparseCholesky>,
     stopped: Option<String>,
 }
@@ -151,9 +154,18 @@ impl Tracker {
                 })
                 .collect(),
             fingerprint: None,
+            initial: None,
             linear: None,
             stopped: None,
         }
+    }
+
+    /// The same, told the model the run starts with (its first step's
+    /// model must be that one: a first step remodelled inside has no
+    /// derivatives either).
+    pub fn starting_with(mut self, model: &Model) -> Self {
+        self.initial = Some(fingerprint(model));
+        self
     }
 
     /// The parameters, in order.
@@ -182,7 +194,7 @@ impl Tracker {
         }
         let model = system.model();
         let print = fingerprint(model);
-        match self.fingerprint {
+        match self.fingerprint.or(self.initial) {
             Some(f) if f != print => {
                 self.stopped = Some(format!(
                     "the model changed at step {step} (a remodelling or an ablation): \
@@ -190,8 +202,8 @@ impl Tracker {
                 ));
                 return Ok(None);
             }
-            Some(_) => {}
-            None => {
+            Some(_) if self.fingerprint.is_some() => {}
+            _ => {
                 self.fingerprint = Some(print);
                 let linear = SparseCholesky::new(system.assembler().pattern())
                     .map_err(|e| SensitivityRunError::Linear(e.to_string()))?;

@@ -14,9 +14,9 @@
 use super::observer::{ColumnDerivatives, SensitivityObserver, SensitivityTable};
 use super::{ParamSpec, SensitivityRunError, StepDerivatives, Tracker};
 use crate::model::SetHandle;
-use crate::pipeline::{Hooks, SceneError};
+use crate::pipeline::{self, Hooks, SceneError};
 use crate::scenes::Scene;
-use crate::scenes::stretch::{Stretch, grips, run_stretch_with_hooks};
+use crate::scenes::stretch::{Stretch, StretchProtocol, grips, run_stretch_with_hooks};
 use crate::system::System;
 use crate::tissue::Tissue;
 
@@ -80,7 +80,12 @@ fn stretch<H: Hooks + ?Sized>(
         right: None,
         names: None,
     };
-    let mut observer = SensitivityObserver::new(Tracker::new(params), columns);
+    // the model the run starts with: a first step remodelled inside is
+    // recognised by its model
+    let start = pipeline::prepare(&mut StretchProtocol::<2>::new(scene), hooks)?;
+    let tracker = Tracker::new(params).starting_with(start.system.model());
+    drop(start);
+    let mut observer = SensitivityObserver::new(tracker, columns);
     run_stretch_with_hooks(scene, hooks, &mut observer)?;
     Ok(observer.finish::<Tissue>()?)
 }
