@@ -15,6 +15,7 @@ mod benchmarks;
 mod check;
 mod run;
 mod scenes;
+mod sensitivity;
 mod sweep;
 mod truss;
 
@@ -197,6 +198,28 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Forward parameter sensitivities of a scene's run: d(column)/dp per
+    /// step for the series columns the scene differentiates (reaction,
+    /// energies), written as a CSV (docs/SENSITIVITY.md). Stretch scenes in
+    /// the plane (s5, s8); a remodelled run stops them at its first
+    /// topology change, said in the file's status column.
+    Sensitivity {
+        /// A built-in scene's name or a scene file, as for `run`.
+        scene: String,
+        /// The parameters, comma-separated: tissue.nodal[B].k|gamma|eps_c|n,
+        /// tissue.vertex[B].k|gamma|eps_c|n, tissue.area_penalty.
+        #[arg(long, value_name = "KEY[,KEY…]")]
+        params: String,
+        /// The CSV written (default: sensitivities-<scene>.csv here).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also time the plain run (the same pipeline, no sensitivities, no
+        /// outputs) and print the cost ratio.
+        #[arg(long)]
+        cost: bool,
+        #[command(flatten)]
+        keys: SceneKeys,
     },
     /// Check a scene (a file, or a built-in scene with overrides) without
     /// running it: a dry run, every check `run` makes before its first step.
@@ -458,6 +481,13 @@ pub(crate) fn main() -> ExitCode {
             frames_every,
             keys,
         } => validate(&file, max_memory, frames_every, &keys),
+        Command::Sensitivity {
+            scene,
+            params,
+            out,
+            cost,
+            keys,
+        } => sensitivity::sensitivity(&scene, &params, out, cost, &keys),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

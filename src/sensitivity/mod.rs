@@ -39,7 +39,7 @@ mod scenes;
 
 pub use observer::{ColumnDerivatives, SensitivityObserver, SensitivityRow, SensitivityTable};
 pub use params::{ParamSpec, SetSelector, parse_keys};
-pub use scenes::{SensitivityFailure, sensitivities};
+pub use scenes::{SensitivityFailure, plain_run_seconds, sensitivities};
 
 use crate::model::Model;
 use crate::solver::SparseCholesky;

@@ -70,6 +70,23 @@ pub fn sensitivities<H: Hooks + ?Sized>(
     }
 }
 
+/// The wall time (s) of `scene`'s plain run — the same pipeline, no
+/// sensitivities, no outputs: what [`sensitivities`]' cost compares to.
+pub fn plain_run_seconds(scene: &Scene) -> Result<f64, SensitivityFailure> {
+    let started = std::time::Instant::now();
+    match scene {
+        Scene::Stretch(s) if s.surface.is_plane() => {
+            run_stretch_with_hooks(s, &mut (), &mut ())?;
+        }
+        _ => {
+            return Err(SensitivityFailure::Unsupported(
+                "a plain run is timed for the scenes sensitivities support only".into(),
+            ));
+        }
+    }
+    Ok(started.elapsed().as_secs_f64())
+}
+
 fn stretch<H: Hooks + ?Sized>(
     scene: &Stretch,
     params: Vec<ParamSpec>,
