@@ -379,9 +379,10 @@ pub trait ElementGroup: Send + Sync {
         out: &mut Vec<f64>,
     ) -> Result<(), SensitivityError>;
 
-    /// Adds `H v` into `out` over every DOF the set reads (constrained
-    /// ones too): each element's tangent times its part of `v`.
-    fn tangent_times(&self, u: &[f64], v: &[f64], out: &mut [f64]);
+    /// Adds `H v` into `out` at the DOFs `rows` marks (constrained ones
+    /// too): each element's tangent times its part of `v`, for the
+    /// elements that read such a DOF only.
+    fn tangent_times(&self, u: &[f64], v: &[f64], rows: &[bool], out: &mut [f64]);
 
     /// Assembles the elements in `range`: returns their energy, adds their
     /// residuals into the global `g` and, if `gross` is given, the
@@ -526,17 +527,23 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
         Ok(())
     }
 
-    fn tangent_times(&self, u: &[f64], v: &[f64], out: &mut [f64]) {
+    fn tangent_times(&self, u: &[f64], v: &[f64], rows: &[bool], out: &mut [f64]) {
         let (mut local, mut local_v) = ([0.0; MAX_DOFS], [0.0; MAX_DOFS]);
         let mut gl = [0.0; MAX_DOFS];
         let mut hl = [0.0; MAX_DOFS * MAX_DOFS];
         for (k, e) in self.elements.iter().enumerate() {
             let dofs = self.element_dofs(k);
+            if !dofs.iter().any(|&d| rows[d as usize]) {
+                continue;
+            }
             let n = dofs.len();
             gather(dofs, u, &mut local);
             gather(dofs, v, &mut local_v);
             e.evaluate(EvalPath::Fast, &local[..n], &mut gl[..n], &mut hl[..n * n]);
             for (a, &d) in dofs.iter().enumerate() {
+                if !rows[d as usize] {
+                    continue;
+                }
                 let row = &hl[a * n..a * n + n];
                 out[d as usize] += row
                     .iter()

@@ -95,7 +95,8 @@ pub struct StepDerivatives {
     /// `du/dp` at every DOF (0 at constrained ones).
     pub u_dot: Vec<f64>,
     /// The residual's total derivative `dg/dp` at every DOF: the
-    /// reactions' derivative at constrained ones, ~0 at free ones.
+    /// reactions' derivative at constrained ones, 0 at free ones (where
+    /// equilibrium holds it).
     pub g_dot: Vec<f64>,
     /// `dW/dp` of each element set of the model, in its order.
     pub set_energy_dot: Vec<f64>,
@@ -119,6 +120,8 @@ pub struct Tracker {
     initial: Option<u64>,
     linear: Option<SparseCholesky>,
     stopped: Option<String>,
+    /// Whether every set was asked once whether it opts in.
+    checked: bool,
 }
 
 /// A fingerprint of a model's connectivity: its DOF count, its sets' names
@@ -157,6 +160,7 @@ impl Tracker {
             initial: None,
             linear: None,
             stopped: None,
+            checked: false,
         }
     }
 
@@ -234,6 +238,10 @@ impl Tracker {
             });
         }
         let free = assembler.free();
+        let mut constrained = vec![true; n];
+        free.global()
+            .iter()
+            .for_each(|&d| constrained[d as usize] = false);
         // each set's residual alone: for the energies' g_e · u̇_e
         let set_residuals: Vec<Vec<f64>> = model
             .groups()
@@ -257,12 +265,14 @@ impl Tracker {
                 let w = if moves {
                     grp.residual_sensitivity(u, param, h, &mut b)
                         .map_err(|source| element_error(&t.spec, grp.name(), source))?
-                } else {
+                } else if !self.checked {
                     // nothing of this set moves yet; still, a set that
                     // does not opt in is refused now, not at its first use
                     let mut scratch = vec![0.0; n];
                     grp.residual_sensitivity(u, None, &[], &mut scratch)
                         .map_err(|source| element_error(&t.spec, grp.name(), source))?;
+                    0.0
+                } else {
                     0.0
                 };
                 w_direct.push(w);
@@ -274,10 +284,12 @@ impl Tracker {
             factor.solve_in_place(&mut x);
             let mut u_dot = vec![0.0; n];
             free.scatter(&x, &mut u_dot);
-            // ġ = K_full u̇ + b at every DOF
+            // ġ = K_full u̇ + b at the constrained DOFs (the reactions'
+            // derivative; at the free ones K u̇ + b = 0 by construction)
             let mut g_dot = b;
+            free.global().iter().for_each(|&d| g_dot[d as usize] = 0.0);
             for grp in groups {
-                grp.tangent_times(u, &u_dot, &mut g_dot);
+                grp.tangent_times(u, &u_dot, &constrained, &mut g_dot);
             }
             let set_energy_dot = set_residuals
                 .iter()
@@ -307,6 +319,7 @@ impl Tracker {
                 set_energy_dot,
             });
         }
+        self.checked = true;
         Ok(Some(out))
     }
 }
