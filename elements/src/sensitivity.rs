@@ -367,6 +367,26 @@ mod tests {
         }
     }
 
+    /// A field the scene scaled keeps its factor: a bar of `k = 0.3` in a
+    /// network of `k = 3` (an ablated bar, `× 0.1`) moves by 0.1 per unit.
+    #[test]
+    fn a_proportional_parameter_keeps_the_fields_factor() {
+        let u = [1.3, 0.2, 0.0, 0.05];
+        let bar = NodalBar::new(Elastic::new(0.3, 1.0));
+        let (mut unit, mut prop) = ([0.0; 4], [0.0; 4]);
+        bar.residual_sensitivity(Some(Param::unit("k")), &[], &u, &mut unit)
+            .unwrap();
+        bar.residual_sensitivity(Some(Param::proportional("k", 3.0)), &[], &u, &mut prop)
+            .unwrap();
+        for a in 0..4 {
+            assert!(
+                (prop[a] - 0.1 * unit[a]).abs() <= 1e-15 * unit[a].abs(),
+                "{a}"
+            );
+        }
+        assert!(unit[0].abs() > 0.1);
+    }
+
     /// A law that does not opt in (Maxwell), a parameter an element does
     /// not have: errors naming them, never a zero.
     #[test]
