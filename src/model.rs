@@ -19,6 +19,8 @@ use std::marker::PhantomData;
 use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+mod sensitivity;
+
 /// A homogeneous set of elements with their global DOFs.
 #[derive(Clone, Debug)]
 pub struct ElementSet<E> {
@@ -465,7 +467,7 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
     }
 
     fn history_len(&self) -> usize {
-        self.elements.iter().map(Element::history_len).sum()
+        self.history_len_of()
     }
 
     fn residual_sensitivity(
@@ -475,25 +477,7 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
         history_dot: &[f64],
         g_dot: &mut [f64],
     ) -> Result<f64, SensitivityError> {
-        let mut local = [0.0; MAX_DOFS];
-        let mut gl = [0.0; MAX_DOFS];
-        let (mut w, mut at) = (0.0, 0);
-        for (k, e) in self.elements.iter().enumerate() {
-            let dofs = self.element_dofs(k);
-            let n = dofs.len();
-            let m = e.history_len();
-            let h = if history_dot.is_empty() {
-                &[][..]
-            } else {
-                &history_dot[at..at + m]
-            };
-            at += m;
-            w += e.residual_sensitivity(param, h, gather(dofs, u, &mut local), &mut gl[..n])?;
-            for (&d, &ga) in dofs.iter().zip(&gl[..n]) {
-                g_dot[d as usize] += ga;
-            }
-        }
-        Ok(w)
+        self.residual_sensitivity_of(u, param, history_dot, g_dot)
     }
 
     fn history_sensitivity(
@@ -504,54 +488,11 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
         history_dot: &[f64],
         out: &mut Vec<f64>,
     ) -> Result<(), SensitivityError> {
-        out.clear();
-        out.resize(ElementGroup::history_len(self), 0.0);
-        let (mut local, mut local_dot) = ([0.0; MAX_DOFS], [0.0; MAX_DOFS]);
-        let mut at = 0;
-        for (k, e) in self.elements.iter().enumerate() {
-            let m = e.history_len();
-            if m == 0 {
-                continue;
-            }
-            let dofs = self.element_dofs(k);
-            let h = if history_dot.is_empty() {
-                &[][..]
-            } else {
-                &history_dot[at..at + m]
-            };
-            let x = gather(dofs, u, &mut local);
-            let x_dot = gather(dofs, u_dot, &mut local_dot);
-            e.history_sensitivity(param, h, x, x_dot, &mut out[at..at + m])?;
-            at += m;
-        }
-        Ok(())
+        self.history_sensitivity_of(u, u_dot, param, history_dot, out)
     }
 
     fn tangent_times(&self, u: &[f64], v: &[f64], rows: &[bool], out: &mut [f64]) {
-        let (mut local, mut local_v) = ([0.0; MAX_DOFS], [0.0; MAX_DOFS]);
-        let mut gl = [0.0; MAX_DOFS];
-        let mut hl = [0.0; MAX_DOFS * MAX_DOFS];
-        for (k, e) in self.elements.iter().enumerate() {
-            let dofs = self.element_dofs(k);
-            if !dofs.iter().any(|&d| rows[d as usize]) {
-                continue;
-            }
-            let n = dofs.len();
-            gather(dofs, u, &mut local);
-            gather(dofs, v, &mut local_v);
-            e.evaluate(EvalPath::Fast, &local[..n], &mut gl[..n], &mut hl[..n * n]);
-            for (a, &d) in dofs.iter().enumerate() {
-                if !rows[d as usize] {
-                    continue;
-                }
-                let row = &hl[a * n..a * n + n];
-                out[d as usize] += row
-                    .iter()
-                    .zip(&local_v[..n])
-                    .map(|(h, x)| h * x)
-                    .sum::<f64>();
-            }
-        }
+        self.tangent_times_of(u, v, rows, out)
     }
 
     fn energy(&self, u: &[f64], range: Range<usize>) -> f64 {
