@@ -11,11 +11,15 @@
 //! downcasts that could fail at run time.
 
 use crate::dofs::DofMap;
-use monolayer_elements::{Element, EvalPath, MAX_DOFS, StateError, StateReader};
+use monolayer_elements::{
+    Element, EvalPath, MAX_DOFS, Param, SensitivityError, StateError, StateReader,
+};
 use std::any::Any;
 use std::marker::PhantomData;
 use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
+
+mod sensitivity;
 
 /// A homogeneous set of elements with their global DOFs.
 #[derive(Clone, Debug)]
@@ -347,6 +351,41 @@ pub trait ElementGroup: Send + Sync {
     /// fails with its error.
     fn restore_state(&mut self, saved: &[f64]) -> Result<(), (usize, StateError)>;
 
+    /// History values of every element, one after the other (see
+    /// [`Element::history_len`]): the length of a history tangent.
+    fn history_len(&self) -> usize;
+
+    /// Adds every element's residual derivative along a parameter
+    /// direction ([`Element::residual_sensitivity`]: `param`, when the set
+    /// carries it, and the history tangent `history_dot`, laid out as
+    /// [`ElementGroup::history_len`] says, or empty for none) into the
+    /// global `g_dot`; returns the energy's derivative. The first element
+    /// that gives none fails with its error.
+    fn residual_sensitivity(
+        &self,
+        u: &[f64],
+        param: Option<Param<'_>>,
+        history_dot: &[f64],
+        g_dot: &mut [f64],
+    ) -> Result<f64, SensitivityError>;
+
+    /// Every element's next history tangent ([`Element::history_sensitivity`])
+    /// at `u` along `u_dot`, `param` and `history_dot`, into `out` (resized
+    /// to [`ElementGroup::history_len`]).
+    fn history_sensitivity(
+        &self,
+        u: &[f64],
+        u_dot: &[f64],
+        param: Option<Param<'_>>,
+        history_dot: &[f64],
+        out: &mut Vec<f64>,
+    ) -> Result<(), SensitivityError>;
+
+    /// Adds `H v` into `out` at the DOFs `rows` marks (constrained ones
+    /// too): each element's tangent times its part of `v`, for the
+    /// elements that read such a DOF only.
+    fn tangent_times(&self, u: &[f64], v: &[f64], rows: &[bool], out: &mut [f64]);
+
     /// Assembles the elements in `range`: returns their energy, adds their
     /// residuals into the global `g` and, if `gross` is given, the
     /// magnitudes `|g_e|` of their contributions into it (the scale
@@ -425,6 +464,35 @@ impl<E: Element + 'static> ElementGroup for ElementSet<E> {
             0 => Ok(()),
             _ => Err((self.elements.len(), StateError::Short { what: "end" })),
         }
+    }
+
+    fn history_len(&self) -> usize {
+        self.history_len_of()
+    }
+
+    fn residual_sensitivity(
+        &self,
+        u: &[f64],
+        param: Option<Param<'_>>,
+        history_dot: &[f64],
+        g_dot: &mut [f64],
+    ) -> Result<f64, SensitivityError> {
+        self.residual_sensitivity_of(u, param, history_dot, g_dot)
+    }
+
+    fn history_sensitivity(
+        &self,
+        u: &[f64],
+        u_dot: &[f64],
+        param: Option<Param<'_>>,
+        history_dot: &[f64],
+        out: &mut Vec<f64>,
+    ) -> Result<(), SensitivityError> {
+        self.history_sensitivity_of(u, u_dot, param, history_dot, out)
+    }
+
+    fn tangent_times(&self, u: &[f64], v: &[f64], rows: &[bool], out: &mut [f64]) {
+        self.tangent_times_of(u, v, rows, out)
     }
 
     fn energy(&self, u: &[f64], range: Range<usize>) -> f64 {
