@@ -297,3 +297,56 @@ fn s7_fixed_wound_ratio_is_converged_in_the_time_step() {
         "{jump_coarse}, {jump_fine}"
     );
 }
+
+/// A wound anywhere (issue 40, item 4): `wound.centre_x`/`centre_y` put
+/// the disc of ablated cells off the centre. S7 remodelled (the default
+/// run) with the wound at (3, 6), three cells from the left boundary and
+/// four from the top: the five cells ablated are those whose nodes lie
+/// nearest that point, the run ends at step 102 with no step left inverted,
+/// and the wound recoils then closes (final `r_A` 15.6 % measured, 3.5 %
+/// for the central wound: the clamped boundary nearby holds it open).
+#[test]
+fn s7_with_an_off_centre_wound_runs_to_the_end() {
+    use monolayer::run::builtin_with;
+    use monolayer::scene_file::Override;
+    use monolayer::scenes::Scene;
+    let sets: Vec<Override> = ["wound.centre_x=3", "wound.centre_y=6"]
+        .iter()
+        .map(|s| Override::parse(s).unwrap())
+        .collect();
+    let Scene::Wound(scene) = builtin_with("s7", &sets).unwrap() else {
+        panic!("s7 is a wound scene");
+    };
+    assert_eq!(scene.centre, Some([3.0, 6.0]));
+    let run = run(&scene);
+    assert_eq!(run.steps.len(), 102);
+    let start = &run.tissue.nodes;
+    let d = |i: u32| {
+        let p = start[i as usize];
+        (p[0] - 3.0).hypot(p[1] - 6.0)
+    };
+    let farthest = run.ablated.iter().map(|&i| d(i)).fold(0.0, f64::max);
+    assert_eq!(run.ablated.len(), 5);
+    assert!(farthest < 1.6, "an ablated node {farthest} from (3, 6)");
+    let (recoil, closed) = (
+        run.steps
+            .iter()
+            .map(|s| s.wound_ratio)
+            .filter(|r| r.is_finite())
+            .fold(0.0, f64::max),
+        final_ratio(&run),
+    );
+    assert!(
+        recoil > 1.0 && closed < 0.3,
+        "r_A peaks at {recoil}, ends at {closed}"
+    );
+    assert!(
+        run.steps
+            .iter()
+            .all(|s| s.inverted_triangles == 0 && s.nonpositive_cells == 0),
+        "a step left the tissue inverted"
+    );
+    // the central wound's cells are others
+    let central = run_wound(&WoundHealing::s7(10, 5, None), &mut |_, _, _, _| {});
+    assert_ne!(central.unwrap().ablated, run.ablated);
+}

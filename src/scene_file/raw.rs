@@ -90,6 +90,8 @@ pub(super) struct ForceRaw {
 pub(super) struct WoundRaw {
     pub(super) contract_steps: I,
     pub(super) ablated_cells: I,
+    pub(super) centre_x: Option<F>,
+    pub(super) centre_y: Option<F>,
     pub(super) interior_stiffness: F,
     pub(super) ring_delay: I,
     pub(super) ring_factor: F,

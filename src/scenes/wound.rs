@@ -72,6 +72,10 @@ pub struct WoundHealing {
     pub contract_steps: usize,
     /// How many cells nearest the centre are ablated.
     pub ablated_cells: usize,
+    /// The wound's centre: the `ablated_cells` cells whose nodes lie
+    /// nearest it are ablated (a disc of cells anywhere in the tissue);
+    /// `None`, the centroid of the nodes (the source's central wound).
+    pub centre: Option<[f64; 2]>,
     /// Stiffness factor of the wound interior.
     pub interior_stiffness: f64,
     /// Steps after ablation before the ring contractility rises.
@@ -122,6 +126,7 @@ impl WoundHealing {
             },
             contract_steps: 50,
             ablated_cells,
+            centre: None,
             interior_stiffness: 0.1,
             ring_delay: 12,
             ring_factor: 5.0,
@@ -184,6 +189,11 @@ impl WoundHealing {
                 self.ablated_cells as f64,
                 "≥ 1 and fewer than the tissue's cells",
             );
+        }
+        if let Some(c) = self.centre
+            && let Some(bad_x) = c.iter().find(|x| !x.is_finite())
+        {
+            return bad("wound.centre_x", *bad_x, "finite (with wound.centre_y)");
         }
         if !(self.interior_stiffness.is_finite() && self.interior_stiffness >= 0.0) {
             return bad(
@@ -349,13 +359,14 @@ fn clamped_nodes(t: &Tissue, rows: usize) -> Vec<usize> {
     (0..clamped.len()).filter(|&i| clamped[i]).collect()
 }
 
-/// The `k` cells nearest the centroid of the nodes.
-fn central_cells(t: &Tissue, k: usize) -> Vec<u32> {
+/// The `k` cells nearest `centre`, by default the centroid of the nodes.
+fn central_cells(t: &Tissue, k: usize, centre: Option<[f64; 2]>) -> Vec<u32> {
     let n = t.nodes.len() as f64;
-    let c = t
-        .nodes
-        .iter()
-        .fold([0.0, 0.0], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n]);
+    let c = centre.unwrap_or_else(|| {
+        t.nodes
+            .iter()
+            .fold([0.0, 0.0], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n])
+    });
     let mut cells: Vec<u32> = t.topology.cells().iter().map(|c| c.node).collect();
     let d = |i: u32| {
         let p = t.nodes[i as usize];
@@ -474,7 +485,7 @@ impl Protocol for WoundProtocol<'_> {
                 },
             });
         }
-        self.ablated = central_cells(&tissue, scene.ablated_cells);
+        self.ablated = central_cells(&tissue, scene.ablated_cells, scene.centre);
         self.clamped = clamped_nodes(&tissue, scene.clamped_rows);
         Ok(tissue)
     }
@@ -706,6 +717,10 @@ impl super::kind::SceneKind for WoundHealing {
         w.table("wound");
         w.int("contract_steps", self.contract_steps);
         w.int("ablated_cells", self.ablated_cells);
+        if let Some([x, y]) = self.centre {
+            w.float("centre_x", x);
+            w.float("centre_y", y);
+        }
         w.float("interior_stiffness", self.interior_stiffness);
         w.int("ring_delay", self.ring_delay);
         w.float("ring_factor", self.ring_factor);

@@ -544,6 +544,27 @@ impl File {
                     spec,
                     contract_steps: cx.count("wound.contract_steps", &w.contract_steps, 0)?,
                     ablated_cells: cx.count("wound.ablated_cells", &w.ablated_cells, 1)?,
+                    centre: match (&w.centre_x, &w.centre_y) {
+                        (None, None) => None,
+                        (Some(x), Some(y)) => Some([
+                            cx.float("wound.centre_x", x, f64::is_finite, "finite")?,
+                            cx.float("wound.centre_y", y, f64::is_finite, "finite")?,
+                        ]),
+                        (Some(x), None) => {
+                            return Err(cx.at(
+                                "wound.centre_x",
+                                x,
+                                "wound.centre_x without wound.centre_y: give both (the wound's centre), or neither (the centroid of the nodes)",
+                            ));
+                        }
+                        (None, Some(y)) => {
+                            return Err(cx.at(
+                                "wound.centre_y",
+                                y,
+                                "wound.centre_y without wound.centre_x: give both (the wound's centre), or neither (the centroid of the nodes)",
+                            ));
+                        }
+                    },
                     interior_stiffness: cx.float(
                         "wound.interior_stiffness",
                         &w.interior_stiffness,
