@@ -12,6 +12,7 @@
 //! tells a floppy or a saddle state from a minimum.
 
 mod convergence;
+mod floor;
 pub mod inertia;
 mod line_search;
 mod linear;
@@ -24,6 +25,7 @@ mod rigid;
 mod trust_region;
 
 pub use convergence::{ConvergenceTest, ForceScale, Progress, Tolerances, Verdict};
+pub use floor::{MEASURED_FLOOR, RESOLVED, ROUND_OFF};
 pub use inertia::{Inertia, InertiaError, inertia};
 pub use line_search::{Armijo, FullStep, LineSearch, LineStart};
 pub use linear::{
@@ -33,10 +35,7 @@ pub use linear::{
     Threads, nested_dissection,
 };
 pub use modes::{ModeError, ModePenalty, Penalised, PenalisedSolver, SoftModes, soft_modes};
-pub use newton::{
-    MEASURED_FLOOR, MODIFIED_CONTRACTION, MODIFIED_FROM_UNKNOWNS, Newton, NewtonOptions, RESOLVED,
-    ROUND_OFF, newton,
-};
+pub use newton::{MODIFIED_CONTRACTION, MODIFIED_FROM_UNKNOWNS, Newton, NewtonOptions, newton};
 pub use problem::Problem;
 pub use proximal::{PROXIMAL_SWEEPS, Proximal};
 pub use report::{Iteration, NewtonReport, Observer, SolveError, Stop};
