@@ -156,10 +156,9 @@ impl<L: BarLaw, const D: usize> Element for NodalBarN<L, D> {
         let (l, e) = Self::length(u);
         let (_, dw, ddw) = seeded_scalar(
             |x, dir| {
-                let seed = Seed::new(param, dir, history_dot);
-                let w = self.law.energy_with(&seed, x)?;
-                seed.check(self.name())?;
-                Ok(w)
+                Seed::evaluate(param, dir, history_dot, self.name(), |s| {
+                    self.law.energy_with(s, x)
+                })
             },
             l,
         )?;

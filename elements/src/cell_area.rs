@@ -104,6 +104,13 @@ impl<const D: usize> CellAreaN<D> {
         d * d * (0.5 * self.lambda)
     }
 
+    /// [`Self::psi`] with `λ_A` read through `seed` (the parameter
+    /// `"area_penalty"`).
+    fn psi_with<S: Scalar>(&self, seed: &Seed<'_, S>, a: S) -> S {
+        let d = a - self.area0;
+        d * d * seed.param("area_penalty", self.lambda) * 0.5
+    }
+
     #[inline]
     fn eval_with(
         &self,
@@ -154,8 +161,7 @@ impl<const D: usize> Element for CellAreaN<D> {
 
     /// `½ λ_A (A − A0)²` with `λ_A` the parameter `"area_penalty"`.
     fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, u: &[S]) -> Result<S, SensitivityError> {
-        let d = self.area_of(u) - self.area0;
-        Ok(d * d * seed.param("area_penalty", self.lambda) * 0.5)
+        Ok(self.psi_with(seed, self.area_of(u)))
     }
 
     /// In the plane through the area: `ġ = (∂ψ'/∂p) ∇A`.
@@ -170,10 +176,9 @@ impl<const D: usize> Element for CellAreaN<D> {
         if D != 2 {
             return crate::ad::seeded_residual(
                 |x, dir| {
-                    let seed = Seed::new(param, dir, history_dot);
-                    let w = self.energy_with(&seed, x)?;
-                    seed.check(self.name())?;
-                    Ok(w)
+                    Seed::evaluate(param, dir, history_dot, self.name(), |s| {
+                        self.energy_with(s, x)
+                    })
                 },
                 u,
                 g_dot,
@@ -184,11 +189,9 @@ impl<const D: usize> Element for CellAreaN<D> {
         let a = ring_area_gradient(&self.ring, u, g_dot);
         let (_, dw, ddw) = seeded_scalar(
             |x, dir| {
-                let seed = Seed::new(param, dir, history_dot);
-                let d = x - self.area0;
-                let w = d * d * seed.param("area_penalty", self.lambda) * 0.5;
-                seed.check(self.name())?;
-                Ok(w)
+                Seed::evaluate(param, dir, history_dot, self.name(), |s| {
+                    Ok(self.psi_with(s, x))
+                })
             },
             a,
         )?;

@@ -153,10 +153,9 @@ pub trait Element: Send + Sync {
         self.check_history_dot(history_dot)?;
         ad::seeded_residual(
             |x, dir| {
-                let seed = Seed::new(param, dir, history_dot);
-                let w = self.energy_with(&seed, x)?;
-                seed.check(self.name())?;
-                Ok(w)
+                Seed::evaluate(param, dir, history_dot, self.name(), |s| {
+                    self.energy_with(s, x)
+                })
             },
             u,
             g_dot,

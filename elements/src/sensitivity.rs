@@ -91,6 +91,22 @@ impl<'a, S: Scalar> Seed<'a, S> {
         }
     }
 
+    /// `energy` of a new seed ([`Seed::new`]), checked to have read the
+    /// parameter ([`Seed::check`], naming `element`): what every element's
+    /// seeded evaluation does.
+    pub fn evaluate<T>(
+        param: Option<Param<'a>>,
+        dir: S,
+        history: &'a [f64],
+        element: &'static str,
+        energy: impl FnOnce(&Self) -> Result<T, SensitivityError>,
+    ) -> Result<T, SensitivityError> {
+        let seed = Self::new(param, dir, history);
+        let w = energy(&seed)?;
+        seed.check(element)?;
+        Ok(w)
+    }
+
     /// The parameter differentiated, if any.
     pub fn parameter(&self) -> Option<&'a str> {
         self.param.map(|p| p.name)

@@ -151,10 +151,9 @@ impl<L: BarLaw, const D: usize> Element for VertexBarN<L, D> {
         let (l, _) = segment_length_gradient::<D>(&self.ends[0], &self.ends[1], u, g_dot);
         let (_, dw, ddw) = seeded_scalar(
             |x, dir| {
-                let seed = Seed::new(param, dir, history_dot);
-                let w = self.law.energy_with(&seed, x)?;
-                seed.check(self.name())?;
-                Ok(w)
+                Seed::evaluate(param, dir, history_dot, self.name(), |s| {
+                    self.law.energy_with(s, x)
+                })
             },
             l,
         )?;
