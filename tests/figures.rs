@@ -531,9 +531,28 @@ fn the_picture_flags_of_run_draw_what_they_say_and_refuse_bad_values() {
         let texts = texts(&out.join(format!("tissue_step_{step}.svg")));
         assert!(texts.iter().any(|t| t == "0.20"), "{step}: {texts:?}");
     }
-    // the report names them among the files written
+    // the report names them among the files written, and so does
+    // summary.json, which lists the scene file too
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(stdout.contains("tissue_step_000050.svg"), "{stdout}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let listed: Vec<&str> = summary["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|f| f.as_str())
+        .collect();
+    for file in [
+        "scene.toml",
+        "tissue_step_000050.png",
+        "tissue_step_000100.svg",
+    ] {
+        assert!(
+            listed.contains(&file),
+            "{file} in summary.json's {listed:?}"
+        );
+    }
     let (_, w, h) = pixels(&out.join("wound_ratio.png"));
     assert_eq!((w, h), (1004, 709), "85 × 60 mm at 300 dpi");
     let (_, w, _) = pixels(&out.join("tissue_final.png"));

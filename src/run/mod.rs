@@ -530,14 +530,20 @@ fn run_in(
         }
         _ => {}
     }
-    if let (Ok(summary), Some(_)) = (&mut result, &scene_file) {
-        summary.files.insert(0, output::SCENE_FILE.to_string());
-    }
-    // the steps pictured at the user's request (`--picture-steps`)
+    // the files the runner's summary could not know: the scene file and
+    // the steps pictured at the user's request (`--picture-steps`), in
+    // summary.json as in the manifest
     if let Ok(summary) = &mut result {
+        let listed = summary.files.len();
+        if scene_file.is_some() {
+            summary.files.insert(0, output::SCENE_FILE.to_string());
+        }
         let extra = options.pictures.steps.iter();
         let files = extra.flat_map(|k| options.formats.files(&format!("tissue_step_{k:06}")));
         summary.files.extend(files);
+        if summary.files.len() != listed {
+            output::write_summary_json(out.join(output::SUMMARY_FILE), &*summary)?;
+        }
     }
     let status = match &result {
         Ok(_) => Status::Complete,
