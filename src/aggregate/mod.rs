@@ -14,7 +14,7 @@ use crate::model::{ConnectivityError, ElementSet, Model, SetHandle};
 use crate::remodel::RestPolicy;
 use crate::remodel::ltensor::LTensors;
 use crate::tissue::{Network, TissueLaw, sets};
-use crate::topology::tetra::{DEFAULT_TOL_Q, Delaunay3Error, EdgeDiff, Tetrahedra};
+use crate::topology::tetra::{DEFAULT_TOL_Q, Delaunay3Error, EdgeDiff, SliverMeasure, Tetrahedra};
 use monolayer_elements::NodalBarN;
 use monolayer_elements::law::{BarLaw, LawError};
 use monolayer_elements::nalgebra::Vector3;
@@ -26,6 +26,10 @@ pub struct AggregateSpec {
     pub nodal: Network,
     /// The hull filter's tolerance on `q = 3r/R` of tetrahedra.
     pub tol_q: f64,
+    /// Where a remesh measures the quality of a new tetrahedron for the
+    /// sliver rule (tetrahedra kept before are material and stay:
+    /// [`Tetrahedra::rebuild`]).
+    pub sliver: SliverQuality,
     /// Time step `Δt` of the laws that evolve in time.
     pub dt: f64,
     /// θ of the θ-scheme.
@@ -37,10 +41,23 @@ impl Default for AggregateSpec {
         Self {
             nodal: Network::elastic(1.0),
             tol_q: DEFAULT_TOL_Q,
+            sliver: SliverQuality::default(),
             dt: 1.0,
             theta: 0.5,
         }
     }
+}
+
+/// Where a remesh measures the quality `q = 3r/R` of a tetrahedron that
+/// was not kept before, for the hull filter's sliver rule
+/// ([`SliverMeasure`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SliverQuality {
+    /// On the current positions.
+    #[default]
+    Current,
+    /// On the nodes' initial positions [`Aggregate::nodes`].
+    Reference,
 }
 
 /// Why an aggregate could not be built.
@@ -215,13 +232,15 @@ impl Aggregate {
     }
 
     /// Re-tetrahedralises the positions of state `u` (model `model`,
-    /// history committed) and carries the state over: surviving bars keep
+    /// history committed; [`Tetrahedra::rebuild`]: the tetrahedra kept
+    /// before stay, new ones face the sliver rule measured as
+    /// [`AggregateSpec::sliver`] says) and carries the state over: surviving bars keep
     /// their law and history, new ones get rest lengths by `policy`
     /// (`Keep`: the distance of the ends in the initial configuration;
     /// `LTensor`: from the 3×3 L-tensors of their ends, the current length
     /// where a node's bars do not span space). `None` when the
     /// tetrahedralisation did not change (decided exactly, without
-    /// rebuilding, when it pays: [`Tetrahedra::is_still_delaunay`]).
+    /// rebuilding, when it pays: [`Tetrahedra::rebuild_is_unchanged`]).
     pub fn remesh(
         &self,
         model: &Model,
@@ -229,10 +248,14 @@ impl Aggregate {
         policy: RestPolicy,
     ) -> Result<Option<(Aggregate, Model, EdgeDiff)>, AggregateError> {
         let positions = self.positions(u);
-        if self.tetrahedra.is_still_delaunay(&positions) {
+        let measure = match self.spec.sliver {
+            SliverQuality::Current => SliverMeasure::Current,
+            SliverQuality::Reference => SliverMeasure::Reference(&self.nodes),
+        };
+        if self.tetrahedra.rebuild_is_unchanged(&positions, measure) {
             return Ok(None);
         }
-        let tetrahedra = Tetrahedra::build(&positions, self.spec.tol_q)?;
+        let tetrahedra = self.tetrahedra.rebuild(&positions, measure)?;
         let diff = self.tetrahedra.diff(&tetrahedra);
         if diff.is_empty() {
             return Ok(None);

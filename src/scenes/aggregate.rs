@@ -4,7 +4,7 @@
 //! the opposite face, on a frozen or a Delaunay-updated topology (the 3D
 //! counterpart of S1, [`super::extension`]).
 
-use crate::aggregate::{Aggregate, AggregateSpec, perturbed_lattice};
+use crate::aggregate::{Aggregate, AggregateSpec, SliverQuality, perturbed_lattice};
 use crate::dofs::Constraints;
 use crate::model::{ElementSet, Model, SetHandle};
 use crate::pipeline::{
@@ -37,6 +37,9 @@ pub struct AggregateExtension {
     pub remodel: Option<RestPolicy>,
     /// The hull filter's tolerance on `q = 3r/R`.
     pub tol_q: f64,
+    /// Where a remesh measures a new tetrahedron's quality for the sliver
+    /// rule ([`AggregateSpec::sliver`]).
+    pub sliver: SliverQuality,
 }
 
 impl AggregateExtension {
@@ -54,6 +57,7 @@ impl AggregateExtension {
             steps: 80,
             remodel: remodel.then_some(RestPolicy::Refresh),
             tol_q: DEFAULT_TOL_Q,
+            sliver: SliverQuality::default(),
         }
     }
 
@@ -170,6 +174,7 @@ impl Protocol for AggregateProtocol<'_> {
         let spec = AggregateSpec {
             nodal: Network::elastic(scene.k),
             tol_q: scene.tol_q,
+            sliver: scene.sliver,
             ..AggregateSpec::default()
         };
         let body = Aggregate::new(
@@ -343,6 +348,13 @@ impl super::kind::SceneKind for AggregateExtension {
             return Err(format!(
                 "a tetrahedron quality tolerance {} (a file has {DEFAULT_TOL_Q})",
                 self.tol_q
+            ));
+        }
+        if self.sliver != SliverQuality::default() {
+            return Err(format!(
+                "the sliver rule measured {:?} (a file has {:?})",
+                self.sliver,
+                SliverQuality::default()
             ));
         }
         let [nx, ny, nz] = self.lattice.map(|n| n.saturating_sub(1));

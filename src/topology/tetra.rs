@@ -158,6 +158,17 @@ pub enum Delaunay3Error {
         /// The tolerance given.
         tol: f64,
     },
+    /// The reference positions of [`SliverMeasure::Reference`] are not one
+    /// finite point per node.
+    #[error(
+        "the reference positions for the sliver rule are {reference} points for {points} nodes, or not finite: give each node's initial position"
+    )]
+    BadReference {
+        /// The nodes.
+        points: usize,
+        /// The reference positions given.
+        reference: usize,
+    },
     /// An invariant of the construction failed (a bug, not bad input).
     #[error("internal tetrahedralisation error: {0}")]
     Internal(String),
@@ -367,6 +378,44 @@ fn sorted_difference<T: Ord + Copy>(a: &[T], b: &[T]) -> (Vec<T>, Vec<T>) {
     (only_a, only_b)
 }
 
+/// Where [`Tetrahedra::rebuild`] measures the quality of a *new*
+/// tetrahedron (one whose nodes were not a kept tetrahedron before) for
+/// the sliver rule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SliverMeasure<'a> {
+    /// On the current positions, as [`Tetrahedra::build`].
+    Current,
+    /// On these positions of the nodes (one per node: the reference
+    /// configuration `X` of an aggregate).
+    Reference(&'a [[f64; 3]]),
+}
+
+/// The sorted node sets of `tets`, sorted (for [`persistent_in`]).
+fn node_sets(tets: &[[u32; 4]]) -> Vec<[u32; 4]> {
+    let mut sets: Vec<[u32; 4]> = tets
+        .iter()
+        .map(|t| {
+            let mut s = *t;
+            s.sort_unstable();
+            s
+        })
+        .collect();
+    sets.sort_unstable();
+    sets
+}
+
+/// Per tetrahedron of `tets`: whether its node set is one of `kept`
+/// (sorted node sets, [`node_sets`]).
+fn persistent_in(kept: &[[u32; 4]], tets: &[[u32; 4]]) -> Vec<bool> {
+    tets.iter()
+        .map(|t| {
+            let mut s = *t;
+            s.sort_unstable();
+            kept.binary_search(&s).is_ok()
+        })
+        .collect()
+}
+
 /// The Delaunay tetrahedralisation before filtering, kept to recognise an
 /// unchanged topology.
 #[derive(Debug)]
@@ -413,6 +462,7 @@ pub struct Tetrahedra {
     removed: usize,
     blocked: usize,
     attaching: usize,
+    persisted: usize,
     unfiltered: Arc<Unfiltered>,
 }
 
@@ -437,7 +487,69 @@ impl Tetrahedra {
         }
         let (tets, nbrs) = delaunay_with_neighbours(points)?;
         let outcome = filter::filter(points, &tets, &nbrs, tol);
-        let n_nodes = points.len();
+        Ok(Self::assemble(points.len(), tol, tets, nbrs, outcome))
+    }
+
+    /// The complex of the moved `points` after `self` (same nodes, same
+    /// tolerance): their Delaunay tetrahedralisation filtered as by
+    /// [`Tetrahedra::build`], except that a tetrahedron whose four nodes
+    /// form a kept tetrahedron of `self` is material and stays kept
+    /// whatever its quality, and the sliver rule measures the quality of
+    /// the others by `measure` (the filter's module docs, "Material
+    /// persists"). Still a ball, every node attached.
+    ///
+    /// Errors: those of [`Tetrahedra::build`], another number of points
+    /// than `self` has nodes ([`Delaunay3Error::Internal`]: a caller's
+    /// bug), and reference positions that are not one finite point per
+    /// node ([`Delaunay3Error::BadReference`]).
+    pub fn rebuild(
+        &self,
+        points: &[[f64; 3]],
+        measure: SliverMeasure<'_>,
+    ) -> Result<Self, Delaunay3Error> {
+        let reference = self.reference_of(points, measure)?;
+        let (tets, nbrs) = delaunay_with_neighbours(points)?;
+        let persistent = persistent_in(&node_sets(&self.tets), &tets);
+        let outcome = filter::filter_with(points, reference, &tets, &nbrs, self.tol, &persistent);
+        Ok(Self::assemble(points.len(), self.tol, tets, nbrs, outcome))
+    }
+
+    /// The positions `measure` names for `points` after `self`, checked.
+    fn reference_of<'a>(
+        &self,
+        points: &'a [[f64; 3]],
+        measure: SliverMeasure<'a>,
+    ) -> Result<&'a [[f64; 3]], Delaunay3Error> {
+        if points.len() != self.n_nodes {
+            return Err(Delaunay3Error::Internal(format!(
+                "a rebuild of a complex of {} nodes with {} points",
+                self.n_nodes,
+                points.len()
+            )));
+        }
+        match measure {
+            SliverMeasure::Current => Ok(points),
+            SliverMeasure::Reference(x) => {
+                let finite = x.iter().flatten().all(|c| c.is_finite());
+                if x.len() != points.len() || !finite {
+                    return Err(Delaunay3Error::BadReference {
+                        points: points.len(),
+                        reference: x.len(),
+                    });
+                }
+                Ok(x)
+            }
+        }
+    }
+
+    /// The complex from a tetrahedralisation and what the filter did.
+    fn assemble(
+        n_nodes: usize,
+        tol: f64,
+        tets: Vec<[u32; 4]>,
+        nbrs: Vec<[u32; 4]>,
+        outcome: filter::PeelOutcome,
+    ) -> Self {
         // the hull of the full tetrahedralisation, for the unchanged test
         let mut hull = Vec::new();
         for (tet, nb) in tets.iter().zip(&nbrs) {
@@ -502,7 +614,7 @@ impl Tetrahedra {
             hull,
             hull_adj,
         };
-        Ok(Tetrahedra {
+        Tetrahedra {
             n_nodes,
             tol,
             tets: kept_tets,
@@ -514,8 +626,9 @@ impl Tetrahedra {
             removed: outcome.removed,
             blocked: outcome.blocked,
             attaching: outcome.attaching,
+            persisted: outcome.persisted,
             unfiltered: Arc::new(unfiltered),
-        })
+        }
     }
 
     /// The number of nodes (= points given, isolated ones included).
@@ -617,6 +730,14 @@ impl Tetrahedra {
         self.attaching
     }
 
+    /// How many kept tetrahedra are material carried over from the
+    /// complex [`Tetrahedra::rebuild`] started from (their nodes were a
+    /// kept tetrahedron there), kept whatever their quality; 0 from
+    /// [`Tetrahedra::build`].
+    pub fn persisted_count(&self) -> usize {
+        self.persisted
+    }
+
     /// Edges born and died from `self` to `newer`.
     pub fn diff(&self, newer: &Tetrahedra) -> EdgeDiff {
         let (died, born) = sorted_difference(&self.edges, &newer.edges);
@@ -640,5 +761,26 @@ impl Tetrahedra {
         }
         check::still_delaunay(points, &u.tets, &u.neighbours, &u.hull, &u.hull_adj)
             && filter::filter(points, &u.tets, &u.neighbours, self.tol).keep == u.keep
+    }
+
+    /// Whether [`Tetrahedra::rebuild`] of the moved `points` by `measure`
+    /// would give exactly `self`, decided exactly without rebuilding (as
+    /// [`Tetrahedra::is_still_delaunay`]: the Delaunay tetrahedralisation
+    /// unchanged, and the filter re-run with `self`'s kept tetrahedra as
+    /// the material keeping the same ones). `false` on a tie, a wrong
+    /// count, a coordinate out of range or unusable reference positions.
+    /// `O(n log n)`.
+    pub fn rebuild_is_unchanged(&self, points: &[[f64; 3]], measure: SliverMeasure<'_>) -> bool {
+        let u = &self.unfiltered;
+        if check_range(points).is_err() {
+            return false;
+        }
+        let Ok(reference) = self.reference_of(points, measure) else {
+            return false;
+        };
+        check::still_delaunay(points, &u.tets, &u.neighbours, &u.hull, &u.hull_adj)
+            && filter::filter_with(points, reference, &u.tets, &u.neighbours, self.tol, &u.keep)
+                .keep
+                == u.keep
     }
 }

@@ -496,6 +496,7 @@ impl File {
                     steps: cx.count("force.steps", &f.steps, 1)?,
                     remodel: policy,
                     tol_q: DEFAULT_TOL_Q,
+                    sliver: Default::default(),
                 }));
             }
             return Ok(Scene::Extension(Extension {

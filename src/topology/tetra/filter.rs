@@ -50,6 +50,22 @@
 //! it), while the guarded filter always does (checked by
 //! [`super::check_ball`] in the tests).
 //!
+//! # Material persists
+//!
+//! The sliver rule exists to drop the flat tetrahedra the Delaunay
+//! tetrahedralisation of the *current* positions puts across the hull,
+//! not material because the material is stretched. When a remodelled
+//! aggregate is re-tetrahedralised ([`super::Tetrahedra::rebuild`]), a
+//! tetrahedron whose four nodes were a kept tetrahedron of the previous
+//! complex is material: [`filter_with`] never removes it, whatever its
+//! current quality (as a protected one above, so the result is still a
+//! ball). Only the new tetrahedra face the sliver rule, measured on the
+//! current positions or on the nodes' reference ones
+//! ([`super::SliverMeasure`]). Without this, S2 on the force-20 ramp
+//! peeled stretched material from step 66 on (bars 1 250 → 1 102 by
+//! step 78), softened, stretched more and ran away (displacement 74.8
+//! at step 78, frozen 4.1) until Newton failed at step 79.
+//!
 //! # Order
 //!
 //! With the guard the outcome can depend on the order of removals
@@ -139,6 +155,9 @@ pub(super) struct PeelOutcome {
     /// cut-off node's best-shaped one, plus one for each node of
     /// [`Self::cut_off`] in the last run.
     pub attaching: usize,
+    /// Tetrahedra kept as material ([`filter_with`]'s `persistent`): all
+    /// of them, since they are never removed.
+    pub persisted: usize,
 }
 
 /// The most peels [`filter`] runs (module docs): the first, and one per
@@ -155,7 +174,31 @@ pub(super) fn filter(
     neighbours: &[[u32; 4]],
     tol: f64,
 ) -> PeelOutcome {
-    let mut out = peel(points, tets, neighbours, tol, true, &[]);
+    filter_with(points, points, tets, neighbours, tol, &[])
+}
+
+/// [`filter`] of a remodelled complex (module docs, "Material
+/// persists"): the tetrahedra marked in `persistent` (which may be
+/// shorter than `tets`: the rest unmarked) are never removed, and the
+/// quality rule measures the others on `measure` (the current `points`,
+/// or the nodes' reference positions; same length). A cut-off node is
+/// attached by the tetrahedron of its star best shaped in `points` — the
+/// shape its bars have now. With `measure == points` and nothing
+/// persistent, [`filter`].
+pub(super) fn filter_with(
+    points: &[[f64; 3]],
+    measure: &[[f64; 3]],
+    tets: &[[u32; 4]],
+    neighbours: &[[u32; 4]],
+    tol: f64,
+    persistent: &[bool],
+) -> PeelOutcome {
+    let mut protected: Vec<bool> = (0..tets.len())
+        .map(|t| persistent.get(t) == Some(&true))
+        .collect();
+    let persisted = protected.iter().filter(|&&p| p).count();
+    let mut out = peel(measure, tets, neighbours, tol, true, &protected);
+    out.persisted = persisted;
     if out.cut_off.is_empty() {
         return out;
     }
@@ -164,7 +207,6 @@ pub(super) fn filter(
         let p = |i: u32| points.get(i as usize).copied().unwrap_or([f64::NAN; 3]);
         quality(tets[t as usize].map(p))
     };
-    let mut protected = vec![false; tets.len()];
     for _ in 1..MAX_ROUNDS {
         if out.cut_off.is_empty() {
             break;
@@ -182,9 +224,12 @@ pub(super) fn filter(
                 protected[t as usize] = true;
             }
         }
-        out = peel(points, tets, neighbours, tol, true, &protected);
+        out = peel(measure, tets, neighbours, tol, true, &protected);
     }
-    out.attaching = protected.iter().filter(|&&p| p).count() + out.cut_off.len();
+    // a node in a persistent tetrahedron is never cut off, so the
+    // protections beyond the persistent ones are all attaching
+    out.attaching = protected.iter().filter(|&&p| p).count() - persisted + out.cut_off.len();
+    out.persisted = persisted;
     out
 }
 
@@ -334,6 +379,7 @@ pub(super) fn peel(
             order: Vec::new(),
             cut_off: Vec::new(),
             attaching: 0,
+            persisted: 0,
         };
     }
     let (n_nodes, stars) = Csr::node_stars(tets);
@@ -456,5 +502,6 @@ pub(super) fn peel(
         order,
         attaching: cut_off.len(),
         cut_off,
+        persisted: 0,
     }
 }

@@ -873,6 +873,90 @@ fn unchanged_topology_fast_path() {
     assert!(!topo.is_still_delaunay(&grid));
 }
 
+/// The sorted node sets of `tets`, sorted.
+fn node_set_list(tets: &[[u32; 4]]) -> Vec<[u32; 4]> {
+    let mut v: Vec<[u32; 4]> = tets
+        .iter()
+        .map(|t| {
+            let mut s = *t;
+            s.sort_unstable();
+            s
+        })
+        .collect();
+    v.sort_unstable();
+    v
+}
+
+#[test]
+fn rebuild_keeps_the_material_the_plain_rule_peels() {
+    let mut provoked = 0;
+    for seed in 0..3 {
+        let pts = lattice(9, 5, 5, 0.1, seed);
+        let a = Tetrahedra::build(&pts, DEFAULT_TOL_Q).unwrap();
+        assert_eq!(a.persisted_count(), 0);
+        // the complex of unmoved points is its own rebuild, by either measure
+        for m in [SliverMeasure::Current, SliverMeasure::Reference(&pts)] {
+            assert!(a.rebuild_is_unchanged(&pts, m), "seed {seed}");
+            assert_eq!(a.rebuild(&pts, m).unwrap(), a);
+        }
+        // squashed to 0.45 across z: tetrahedra flatten, hull ones fall
+        // below the tolerance
+        let squashed: Vec<[f64; 3]> = pts.iter().map(|p| [p[0], p[1], 0.45 * p[2]]).collect();
+        let plain = node_set_list(Tetrahedra::build(&squashed, DEFAULT_TOL_Q).unwrap().tetrahedra());
+        let before = node_set_list(a.tetrahedra());
+        for m in [SliverMeasure::Current, SliverMeasure::Reference(&pts)] {
+            let b = a.rebuild(&squashed, m).unwrap();
+            check_ball(b.tetrahedra()).unwrap();
+            assert!(b.isolated_nodes().is_empty());
+            let kept = node_set_list(b.tetrahedra());
+            let material: Vec<[u32; 4]> = node_set_list(b.unfiltered())
+                .into_iter()
+                .filter(|t| before.binary_search(t).is_ok())
+                .collect();
+            assert!(material.len() > 100, "{}", material.len());
+            assert_eq!(b.persisted_count(), material.len());
+            assert!(material.iter().all(|t| kept.binary_search(t).is_ok()));
+            provoked += material
+                .iter()
+                .filter(|t| plain.binary_search(t).is_err())
+                .count();
+            assert!(!a.rebuild_is_unchanged(&squashed, m));
+        }
+        // tiny motions: the fast path agrees with a rebuild whenever it says yes
+        let mut rng = StdRng::seed_from_u64(seed);
+        for amp in [1e-9, 1e-6, 1e-3, 1e-2, 0.05] {
+            let moved: Vec<[f64; 3]> = pts
+                .iter()
+                .map(|p| p.map(|x| x + rng.random_range(-amp..amp)))
+                .collect();
+            for m in [SliverMeasure::Current, SliverMeasure::Reference(&pts)] {
+                if a.rebuild_is_unchanged(&moved, m) {
+                    assert_eq!(a.rebuild(&moved, m).unwrap(), a, "seed {seed}, amp {amp}");
+                } else {
+                    assert!(amp > 1e-6, "seed {seed}, amp {amp}: tiny motion refused");
+                }
+            }
+        }
+        // bad input: a caller's wrong count, unusable reference positions
+        assert!(matches!(
+            a.rebuild(&pts[1..], SliverMeasure::Current),
+            Err(Delaunay3Error::Internal(_))
+        ));
+        let mut nan = pts.clone();
+        nan[7][1] = f64::NAN;
+        for x in [&pts[1..], &nan[..]] {
+            let e = a.rebuild(&pts, SliverMeasure::Reference(x)).unwrap_err();
+            assert!(matches!(e, Delaunay3Error::BadReference { points: 225, .. }), "{e}");
+            assert!(e.to_string().contains("initial position"), "{e}");
+            assert!(!a.rebuild_is_unchanged(&pts, SliverMeasure::Reference(x)));
+        }
+        assert!(!a.rebuild_is_unchanged(&nan, SliverMeasure::Current));
+    }
+    // the squash makes the plain rule peel material the rebuild keeps
+    assert!(provoked > 0, "the squash peels no material: the test is void");
+    eprintln!("material tetrahedra the plain rule would peel (3 seeds, 2 measures): {provoked}");
+}
+
 #[test]
 #[ignore]
 fn quality_study() {
