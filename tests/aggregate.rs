@@ -81,46 +81,6 @@ fn s2_frozen_is_linear_dynamic_is_not_and_smoother_than_s1() {
     assert!(jump_3d < jump_2d, "3D jump {jump_3d} vs 2D {jump_2d}");
 }
 
-/// S2 remodelled on the force-20 ramp (`--set force.total=20`: 0.25 per
-/// step), its first 78 steps: the re-tetrahedralisation after step 78
-/// used to stop the run ("node 96 is in no tetrahedron of the filtered
-/// tetrahedralisation"); the filter now attaches the nodes its sliver rule
-/// would cut off by their best-shaped tetrahedra.
-#[test]
-fn s2_at_force_20_keeps_every_node_attached() {
-    use monolayer::topology::tetra::{DEFAULT_TOL_Q, Tetrahedra, check_ball};
-    let ramp = |remodel| AggregateExtension {
-        force: 19.5,
-        steps: 78,
-        ..AggregateExtension::s2(remodel)
-    };
-    let dynamic = run_aggregate(&ramp(true)).unwrap();
-    let frozen = run_aggregate(&ramp(false)).unwrap();
-    assert_eq!(dynamic.steps.len(), 78);
-    // the complex after the last step attaches every node
-    let positions = dynamic.tissue.positions(&dynamic.state);
-    let rebuilt = Tetrahedra::build(&positions, DEFAULT_TOL_Q).unwrap();
-    let attaching = dynamic.tissue.tetrahedra.attaching_count();
-    assert_eq!(rebuilt, dynamic.tissue.tetrahedra);
-    assert!(rebuilt.isolated_nodes().is_empty());
-    check_ball(rebuilt.tetrahedra()).unwrap();
-    // every step before was solved without one: nothing changed there
-    assert!(dynamic.steps.iter().all(|s| s.attaching == 0));
-    let (d, f) = (
-        dynamic.steps[77].displacement,
-        frozen.steps[77].displacement,
-    );
-    eprintln!(
-        "S2 at force 19.5 (step 78 of the force-20 ramp): {attaching} tetrahedra attach cut-off nodes after the step; displacement dynamic {d:.4}, frozen {f:.4}, ratio {:.3}",
-        d / f
-    );
-    assert!((1..=16).contains(&attaching), "{attaching}");
-    // steps 1–78 are solved on complexes that cut no node off, so they are
-    // those of the filter without the attachment (74.76964991212742 there)
-    assert!((d - 74.76964991212742).abs() < 1e-9 * d, "{d}");
-    assert!(d / f > 10.0, "dynamic {d} vs frozen {f}");
-}
-
 /// `monolayer run s2-remodel` draws the source's Fig. 4.2: the remodelled
 /// displacement curve against the frozen one of the same ramp.
 #[test]

@@ -902,7 +902,11 @@ fn rebuild_keeps_the_material_the_plain_rule_peels() {
         // squashed to 0.45 across z: tetrahedra flatten, hull ones fall
         // below the tolerance
         let squashed: Vec<[f64; 3]> = pts.iter().map(|p| [p[0], p[1], 0.45 * p[2]]).collect();
-        let plain = node_set_list(Tetrahedra::build(&squashed, DEFAULT_TOL_Q).unwrap().tetrahedra());
+        let plain = node_set_list(
+            Tetrahedra::build(&squashed, DEFAULT_TOL_Q)
+                .unwrap()
+                .tetrahedra(),
+        );
         let before = node_set_list(a.tetrahedra());
         for m in [SliverMeasure::Current, SliverMeasure::Reference(&pts)] {
             let b = a.rebuild(&squashed, m).unwrap();
@@ -946,14 +950,20 @@ fn rebuild_keeps_the_material_the_plain_rule_peels() {
         nan[7][1] = f64::NAN;
         for x in [&pts[1..], &nan[..]] {
             let e = a.rebuild(&pts, SliverMeasure::Reference(x)).unwrap_err();
-            assert!(matches!(e, Delaunay3Error::BadReference { points: 225, .. }), "{e}");
+            assert!(
+                matches!(e, Delaunay3Error::BadReference { points: 225, .. }),
+                "{e}"
+            );
             assert!(e.to_string().contains("initial position"), "{e}");
             assert!(!a.rebuild_is_unchanged(&pts, SliverMeasure::Reference(x)));
         }
         assert!(!a.rebuild_is_unchanged(&nan, SliverMeasure::Current));
     }
     // the squash makes the plain rule peel material the rebuild keeps
-    assert!(provoked > 0, "the squash peels no material: the test is void");
+    assert!(
+        provoked > 0,
+        "the squash peels no material: the test is void"
+    );
     eprintln!("material tetrahedra the plain rule would peel (3 seeds, 2 measures): {provoked}");
 }
 
