@@ -228,3 +228,67 @@ fn new_tetrahedra_are_measured_on_the_current_positions() {
     );
     assert!(lost[1].0 < -0.05 && lost[1].1 > 0.9, "{lost:?}");
 }
+
+/// Is the remodelled/frozen ratio physics or a runaway? Below force ≈ 16
+/// it is converged in the load step (1.203, 1.210, 1.214 at force 15 on
+/// ramps of 40, 80, 160 steps); beyond, the aggregate necks and flows
+/// (each re-tetrahedralisation births stress-free bars), by as much as it
+/// is re-tetrahedralised: at force 19 the ratio is 1.81, 2.33, 7.70, and
+/// the 160-step ramp runs away (length 113 at step 155 of 160, a node
+/// left only flat tetrahedra) until Newton fails at step 156. The final
+/// ratio at force 20 is a figure of the ramp's step, as the remodelled
+/// planar scenes were before their events moved inside the step.
+#[test]
+fn s2_flow_beyond_force_16_follows_the_load_step() {
+    #[derive(Default)]
+    struct Rows(Vec<AggregateStep>);
+    impl StepObserver<AggregateStep, Aggregate> for Rows {
+        fn completed(&mut self, row: &AggregateStep) {
+            self.0.push(*row);
+        }
+    }
+    let ramp = |steps, remodel| AggregateExtension {
+        force: 20.0,
+        steps,
+        ..AggregateExtension::s2(remodel)
+    };
+    let frozen = run_aggregate(&ramp(80, false)).unwrap().steps;
+    let frozen_at = |force: f64| {
+        frozen
+            .iter()
+            .find(|s| (s.force - force).abs() < 1e-9)
+            .unwrap()
+            .displacement
+    };
+    let mut ratios = Vec::new();
+    for steps in [40, 80, 160] {
+        let mut rows = Rows::default();
+        let run = run_aggregate_with_hooks(&ramp(steps, true), &mut (), &mut rows);
+        let at = |force: f64| {
+            rows.0
+                .iter()
+                .find(|s| (s.force - force).abs() < 1e-9)
+                .map(|s| s.displacement / frozen_at(force))
+        };
+        let (r15, r19) = (at(15.0).unwrap(), at(19.0).unwrap());
+        eprintln!(
+            "S2 remodelled, force 20 in {steps} steps: ratio to frozen {r15:.3} at force 15, {r19:.3} at force 19; {}",
+            match &run {
+                Ok(_) => "runs to the end".to_string(),
+                Err(e) => e.to_string(),
+            }
+        );
+        assert_eq!(run.is_ok(), steps <= 80, "{steps}");
+        ratios.push((r15, r19));
+    }
+    let r15 = ratios.iter().map(|r| r.0);
+    let (lo, hi) = (
+        r15.clone().fold(f64::INFINITY, f64::min),
+        r15.fold(0.0, f64::max),
+    );
+    assert!(lo > 1.15 && hi / lo < 1.02, "{ratios:?}");
+    assert!(
+        ratios[1].1 > 1.2 * ratios[0].1 && ratios[2].1 > 2.0 * ratios[1].1,
+        "{ratios:?}"
+    );
+}

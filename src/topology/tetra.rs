@@ -448,7 +448,9 @@ struct Unfiltered {
 /// node's best-shaped Delaunay tetrahedron (highest `q`) kept
 /// ([`Tetrahedra::attaching_count`] counts those). So the kept complex is
 /// always a ball bounded by a closed 2-manifold (a sphere), and every node
-/// is in a kept tetrahedron.
+/// is in a kept tetrahedron. A remodelled complex comes from
+/// [`Tetrahedra::rebuild`] of the one before: its material (tetrahedra
+/// kept before) is never peeled.
 #[derive(Clone, Debug)]
 pub struct Tetrahedra {
     n_nodes: usize,
@@ -724,8 +726,10 @@ impl Tetrahedra {
     /// How many tetrahedra the filter kept to attach a node the quality
     /// rule would have cut off (type docs): each such node's best-shaped
     /// Delaunay tetrahedron (one per node, fewer when nodes share it). 0
-    /// on the undeformed perturbed lattices at [`DEFAULT_TOL_Q`]; S2 at
-    /// force 20 needs up to a few per step.
+    /// on the undeformed perturbed lattices at [`DEFAULT_TOL_Q`], and on
+    /// every step of S2 at force 20 since [`Tetrahedra::rebuild`] keeps
+    /// the material (a rebuild by [`Tetrahedra::build`] attached 8 nodes
+    /// after step 78).
     pub fn attaching_count(&self) -> usize {
         self.attaching
     }

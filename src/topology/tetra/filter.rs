@@ -64,7 +64,12 @@
 //! ([`super::SliverMeasure`]). Without this, S2 on the force-20 ramp
 //! peeled stretched material from step 66 on (bars 1 250 → 1 102 by
 //! step 78), softened, stretched more and ran away (displacement 74.8
-//! at step 78, frozen 4.1) until Newton failed at step 79.
+//! at step 78, frozen 4.19) until Newton failed at step 79; with it all
+//! 80 steps run (the plain rule would peel up to 49 kept tetrahedra a
+//! step), the kept complex's reference volume within +1.5 % of the first.
+//! Measured on the reference positions instead, new tetrahedra born of
+//! flips in stretched material are flat in `X` and get peeled: the
+//! reference volume falls by 7.2 % by step 80 (`tests/aggregate_material.rs`).
 //!
 //! # Order
 //!
