@@ -140,6 +140,24 @@ fn s2_at_force_20_runs_80_steps_and_keeps_its_material() {
         );
         volume_range = (volume_range.0.min(dv), volume_range.1.max(dv));
     }
+    // the aggregate necks: its length along x and the narrowest width in
+    // y of its 9 layers of nodes (by reference x), at steps 1 and 80
+    let shape = |s: usize| {
+        let x = &w.positions[s];
+        let extent = |of: &dyn Fn(usize) -> bool, c: usize| {
+            let v = (0..x.len()).filter(|&i| of(i)).map(|i| x[i][c]);
+            v.clone().fold(f64::NEG_INFINITY, f64::max) - v.fold(f64::INFINITY, f64::min)
+        };
+        let narrowest = (0..9)
+            .map(|k| extent(&|i| (w.reference[i][0] - k as f64).abs() < 0.5, 1))
+            .fold(f64::INFINITY, f64::min);
+        (extent(&|_| true, 0), narrowest)
+    };
+    let ((l1, w1), (l80, w80)) = (shape(0), shape(79));
+    eprintln!(
+        "S2 at force 20 necks: length {l1:.2} → {l80:.2}, narrowest width {w1:.2} → {w80:.2}"
+    );
+    assert!(l80 > 3.0 * l1 && w80 < 0.7 * w1, "{l1} {l80} {w1} {w80}");
     let frozen = run_aggregate(
         &AggregateExtension {
             force: 20.0,

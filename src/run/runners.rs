@@ -667,7 +667,9 @@ pub(super) fn run_aggregate_scene(
 
 /// The remodelled aggregate's displacement curve against that of the same
 /// scene on a frozen topology (run here), as the source's Fig. 4.2:
-/// `frozen_dynamic.png`, the legend giving the final ratio; its files.
+/// `frozen_dynamic.png`, the legend giving the final ratio and whether the
+/// dynamic curve ends above the frozen one, as in the source's Fig. 4.2b;
+/// its files.
 fn frozen_against_dynamic(
     name: &str,
     scene: &AggregateExtension,
@@ -684,7 +686,12 @@ fn frozen_against_dynamic(
     let (dynamic, frozen) = (curve(steps), curve(&frozen.steps));
     let ratio = crate::scenes::aggregate::final_ratio(&dynamic, &frozen);
     let label = match ratio {
-        Some(r) => format!("Delaunay-updated (final: {r:.3} × frozen)"),
+        Some(r) if r > 1.0 => format!(
+            "Delaunay-updated (final: {r:.3} × frozen, above it as in the source's Fig. 4.2b)"
+        ),
+        Some(r) => format!(
+            "Delaunay-updated (final: {r:.3} × frozen, not above it as in the source's Fig. 4.2b)"
+        ),
         None => "Delaunay-updated".to_string(),
     };
     draw_pictures(out, "frozen_dynamic", formats, |path| {
