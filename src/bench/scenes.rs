@@ -390,6 +390,11 @@ pub const SOURCE_TABLE_4_2: [(&str, [f64; 4]); 3] = [
     ("nodal + vertex", [183.0, 397.0, 125.0, 343.0]),
 ];
 
+/// `k_D` of table 4.2's vertex-only cells (with `k_V = 1`): the nodal
+/// network inhibited as the source inhibits one, its stiffness scaled by
+/// 10⁻⁶ (MODEL.md §12b.8; Fig. 4.15b), not removed.
+pub const VERTEX_ONLY_NODAL_STIFFNESS: f64 = 1e-6;
+
 /// One cell of the table-4.2 replica.
 #[derive(Clone, Debug)]
 pub struct Table42Cell {
@@ -409,6 +414,8 @@ pub struct Table42Cell {
     pub remodel_seconds: f64,
     /// Most Newton iterations of one step.
     pub max_step_iterations: usize,
+    /// Nodal bars born + died over the run (0 on a fixed topology).
+    pub nodal_events: usize,
     /// Total energy at the end.
     pub final_energy: f64,
 }
@@ -419,7 +426,9 @@ pub fn table_4_2(repeats: usize) -> Vec<Result<Table42Cell, String>> {
     for (networks, source) in SOURCE_TABLE_4_2 {
         let (kd, kv) = match networks {
             "nodal only" => (1.0, 0.0),
-            "vertex only" => (0.0, 1.0),
+            // MODEL.md §12b.8: the source inhibits a network by scaling
+            // its stiffness by 10⁻⁶ (Fig. 4.15b), not by removing it
+            "vertex only" => (VERTEX_ONLY_NODAL_STIFFNESS, 1.0),
             _ => (1.0, 0.1),
         };
         for (k, (remodel, areas)) in [(true, false), (true, true), (false, false), (false, true)]
@@ -486,6 +495,7 @@ fn table_cell(
             iterations: run.steps.iter().map(|s| s.iterations).sum(),
             remodel_seconds: run.remodel_seconds,
             max_step_iterations: run.steps.iter().map(|s| s.iterations).max().unwrap_or(0),
+            nodal_events: run.steps.iter().map(|s| s.nodal_events).sum(),
             final_energy: run.steps.last().map_or(0.0, |s| s.energies.total()),
         })
 }

@@ -10,7 +10,8 @@ pub(super) fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
     );
     let _ = writeln!(
         s,
-        "{tag}\nS5 (30 % in 60 steps) with each combination of networks (nodal only: `k_D = 1`; vertex only: `k_V = 1`; both: `k_D = 1, k_V = 0.1`), area penalty (`λ_A = 5 max(k)` or off) and remodelling (Delaunay after every step, refresh + full consistent EPM, or a fixed topology). Remodelled with areas, a cell whose ring changes keeps its pressure `A − A_m0` (`AreaTransfer::KeepPressure`): keeping `A_m0` (spec §8), the barycentric ring's jump in area at a neighbour change is a large pressure jump that starts Newton far from equilibrium and crumples the tissue — the row *{}* shows it (a final energy far above the pressure-keeping run's, or a step where Newton fails — which of the two depends on round-off, see docs/STABILITY.md), outside the 12 source cells. Ours: the whole run (tissue build included), best of {}; source: MATLAB seconds (MODEL.md §10).\n",
+        "{tag}\nS5 (30 % in 60 steps) with each combination of networks (nodal only: `k_D = 1`; vertex only: `k_V = 1` with the nodal network inhibited as the source inhibits one, `k_D = {:e} k_V` (MODEL.md §12b.8), not removed; both: `k_D = 1, k_V = 0.1`), area penalty (`λ_A = 5 max(k)` or off) and remodelling (Delaunay at the events inside each step (MODEL.md §12b.9), refresh + full consistent EPM, or a fixed topology). Column *nodal events* counts the nodal bars born and died over the run: where a quad's diagonal flips back and forth inside a step (a flip cycle, docs/STABILITY.md), each step takes its 16 events. Remodelled with areas, a cell whose ring changes keeps its pressure `A − A_m0` (`AreaTransfer::KeepPressure`): keeping `A_m0` (spec §8), the barycentric ring's jump in area at a neighbour change is a large pressure jump that starts Newton far from equilibrium and crumples the tissue — the row *{}* shows it (a final energy far above the pressure-keeping run's, or a step where Newton fails — which of the two depends on round-off, see docs/STABILITY.md), outside the 12 source cells. Ours: the whole run (tissue build included), best of {}; source: MATLAB seconds (MODEL.md §10).\n",
+        scenes::VERTEX_ONLY_NODAL_STIFFNESS,
         scenes::KEPT_REFERENCE,
         plan.scene_repeats.max(2)
     );
@@ -23,12 +24,13 @@ pub(super) fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
             "ours (ms)",
             "of which remodelling (ms)",
             "Newton iterations (most in a step)",
+            "nodal events",
             "ms per iteration",
             "final energy",
             "source (s)",
             "source / ours",
         ],
-        "lllrrrrrrr",
+        "lllrrrrrrrr",
     );
     let mut ratios = Vec::new();
     let mut slow = Vec::new();
@@ -54,7 +56,7 @@ pub(super) fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
                 }
                 writeln!(
                     s,
-                    "| {} | {} | {} | {:.1} | {:.1} | {} ({}) | {:.2} | {:.3} | {:.0} | {:.0}× |",
+                    "| {} | {} | {} | {:.1} | {:.1} | {} ({}) | {} | {:.2} | {:.3} | {:.0} | {:.0}× |",
                     c.networks,
                     if c.remodel { "Delaunay + EPM" } else { "fixed" },
                     if c.areas { "> 0" } else { "0" },
@@ -62,6 +64,7 @@ pub(super) fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
                     c.remodel_seconds * 1e3,
                     c.iterations,
                     c.max_step_iterations,
+                    c.nodal_events,
                     (c.seconds - c.remodel_seconds) * 1e3 / c.iterations.max(1) as f64,
                     c.final_energy,
                     c.source,
@@ -99,7 +102,7 @@ pub(super) fn section_table_4_2(s: &mut String, plan: &Plan, tag: &str) {
     if !slow.is_empty() {
         let _ = writeln!(
             s,
-            "\nBelow 1000×: {}. Per Newton iteration these runs cost about what the others do (column *ms per iteration*); the gap is the iteration count — a soft vertex-only network, or remodelling with areas, where a changed topology starts Newton far from equilibrium — and, with remodelling, the re-triangulation and map.",
+            "\nBelow 1000×: {}. Per Newton iteration these runs cost about what the others do (column *ms per iteration*); the gap is the iteration count — a soft vertex-only network, a flip cycle (the events a step takes, each one more solve), or remodelling with areas, where a changed topology starts Newton far from equilibrium — and, with remodelling, the re-triangulation and map.",
             slow.join("; ")
         );
     }
