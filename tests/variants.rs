@@ -3,6 +3,10 @@
 //! `L_0`) at seeds other than the built-in one, whose sheet passes through
 //! mechanisms and tears under re-triangulation if let. Each run must reach
 //! its last step with every step an equilibrium, not a penalised state.
+//! And the cells of the source's table 4.2 (S5 on 81 cells, as `monolayer
+//! bench --table` runs them; issue 38): which run their 60 steps unfolded,
+//! which are refused (MODEL.md §12b.8, §12b.10), and the strictly zero
+//! nodal network as the finding §12b.8 reports.
 
 use monolayer::remodel::RestPolicy;
 use monolayer::scenes::pull::S3Material;
@@ -51,34 +55,143 @@ fn s4_keep_seeds_4_and_5_run_to_an_equilibrium() {
     }
 }
 
-/// Table 4.2's vertex-only, remodelled, `λ_A > 0` cell (MODEL.md §12b.8:
-/// the nodal network inhibited, `k_D = 10⁻⁶ k_V`; S5 re-triangulated with
-/// refresh and the full consistent map, cells keeping their pressure, 200
-/// iterations, as `monolayer bench --table` runs it). It failed at step 44
-/// (‖g‖ = 7.1e-6 after 200 iterations; with `k_D = 0`, step 28 or 37):
-/// its re-triangulations split the tissue in two pieces (nodes or patches
-/// sharing no triangle with the rest, held by nothing), and the run now
-/// keeps its topology at those 21 re-triangulations. Measured once per
-/// step (the source's update, `RemodelEvents::PerStep`): 60 steps, 239
-/// iterations, no cut, no folded step, final reaction 2.255600. With the
-/// events inside the step (the default) the tissue is folded at the end of
-/// step 31 (36 nodal triangles inverted) and refused (MODEL.md §12b.10):
-/// the nearly floppy network reaches another branch after a change inside
-/// a step (docs/STABILITY.md).
-#[test]
-fn table_4_2_vertex_only_remodelled_cell_with_areas_runs_to_the_end() {
+/// `k_D` of table 4.2's vertex-only cells, `k_V = 1` (MODEL.md §12b.8:
+/// the source inhibits a network by scaling its stiffness by 10⁻⁶).
+const INHIBITED: f64 = 1e-6;
+
+/// One cell of table 4.2 as `monolayer bench --table` runs it
+/// (`src/bench/scenes.rs`, `table_4_2`): S5 (30 % in 60 steps) with the
+/// networks (`k_D`, `k_V`), `λ_A = 5 max(k)` or 0, and remodelling
+/// (refresh, the full consistent map, cells keeping their pressure, 200
+/// iterations) or a fixed topology.
+fn table_cell(k_nodal: f64, k_vertex: f64, remodel: bool, areas: bool) -> Stretch {
     use monolayer::pipeline::Remodel;
     use monolayer::remodel::{MapNetworks, MapVariant};
-    use monolayer::scenes::stretch::run_stretch;
     use monolayer::tissue::AreaTransfer;
-    let mut scene = Stretch::s5(1e-6, 1.0, 5.0);
-    scene.newton.max_iterations = 200;
-    scene.remodel = Some(Remodel {
-        policy: RestPolicy::Refresh,
-        map: Some((MapNetworks::Full, MapVariant::Consistent)),
-        scope: Default::default(),
-    });
-    scene.spec.area_transfer = AreaTransfer::KeepPressure;
+    let lambda = if areas {
+        5.0 * k_nodal.max(k_vertex)
+    } else {
+        0.0
+    };
+    let mut scene = Stretch::s5(k_nodal, k_vertex, lambda);
+    if remodel {
+        scene.newton.max_iterations = 200;
+        scene.remodel = Some(Remodel {
+            policy: RestPolicy::Refresh,
+            map: Some((MapNetworks::Full, MapVariant::Consistent)),
+            scope: Default::default(),
+        });
+        scene.spec.area_transfer = AreaTransfer::KeepPressure;
+    }
+    scene
+}
+
+fn per_step(mut scene: Stretch) -> Stretch {
+    scene.spec.remodel_events = monolayer::tissue::RemodelEvents::PerStep;
+    scene
+}
+
+/// Steps with a nodal triangle inverted or a cell of area ≤ 0.
+fn folded_steps(run: &monolayer::scenes::stretch::StretchRun) -> usize {
+    run.steps
+        .iter()
+        .filter(|s| s.inverted_triangles != Some(0) || s.nonpositive_cells != Some(0))
+        .count()
+}
+
+/// Eleven of table 4.2's 12 cells run their 60 steps, the vertex-only
+/// ones with `k_D = 10⁻⁶ k_V` (MODEL.md §12b.8): the three networks ×
+/// fixed, λ_A = 0 and > 0; remodelled with the events inside the step,
+/// nodal only and nodal + vertex at both λ_A, and vertex only at λ_A = 0.
+/// None of the remodelled ones has a folded step. On the fixed topology
+/// the vertex-only tissue folds, reported as that topology's physics
+/// (MODEL.md §12b.10), not refused: at λ_A = 0 in 27 steps (from step 34,
+/// 12 nodal triangles at the end), at λ_A = 5 in 6 (from step 55, 3 at
+/// the end); the nodal-only and hybrid cells do not fold. The remodelled
+/// vertex-only λ_A = 0 cell runs through a flip cycle: every step takes
+/// the 16 events a step may (`MAX_EVENTS_PER_STEP`), quads at the gripped
+/// columns flipping back and forth (measured: 5237 nodal bar events and
+/// 4278 Newton iterations against 1199 and 355 once per step), so its time
+/// is 23–59× the source's, not ≥ 1000×; its final reaction 2.015602 is the
+/// once-per-step run's 2.014894 to 0.04 % (0.5 % asserted). The 12th cell
+/// (vertex only, remodelled, λ_A > 0) is refused: see the next test.
+#[test]
+fn table_4_2_eleven_cells_run_their_60_steps() {
+    use monolayer::scenes::stretch::run_stretch;
+    for (networks, kd, kv) in [
+        ("nodal only", 1.0, 0.0),
+        ("vertex only", INHIBITED, 1.0),
+        ("nodal + vertex", 1.0, 0.1),
+    ] {
+        for (remodel, areas) in [(true, false), (true, true), (false, false), (false, true)] {
+            if networks == "vertex only" && remodel && areas {
+                continue;
+            }
+            let what = format!("{networks}, remodelled {remodel}, areas {areas}");
+            let run = run_stretch(&table_cell(kd, kv, remodel, areas))
+                .unwrap_or_else(|e| panic!("{what}: {e}"));
+            assert_eq!(run.steps.len(), 60, "{what}");
+            let folded = folded_steps(&run);
+            eprintln!("{what}: {folded} folded steps of 60");
+            if networks == "vertex only" && !remodel {
+                // the fixed topology's folds are its physics, reported
+                // (MODEL.md §12b.10)
+                assert!(folded > 0, "{what}: no fold: update the doc");
+            } else {
+                assert_eq!(folded, 0, "{what}");
+            }
+            let last = run.steps.last().unwrap();
+            assert!(
+                last.reaction.is_finite() && last.reaction > 0.0,
+                "{what}: final reaction {}",
+                last.reaction
+            );
+            if networks == "vertex only" && remodel {
+                let once = run_stretch(&per_step(table_cell(kd, kv, true, false))).unwrap();
+                let events = |r: &monolayer::scenes::stretch::StretchRun| -> usize {
+                    r.steps.iter().map(|s| s.nodal_events).sum()
+                };
+                let r_once = once.steps.last().unwrap().reaction;
+                eprintln!(
+                    "{what}: final reaction {:.6} (once per step {r_once:.6}); nodal events {} ({} once per step); Newton iterations {} ({})",
+                    last.reaction,
+                    events(&run),
+                    events(&once),
+                    run.steps.iter().map(|s| s.iterations).sum::<usize>(),
+                    once.steps.iter().map(|s| s.iterations).sum::<usize>(),
+                );
+                assert!(
+                    (last.reaction / r_once - 1.0).abs() < 5e-3,
+                    "{what}: in-step {} against once per step {r_once}",
+                    last.reaction
+                );
+                // the flip cycle: far more events inside the steps than
+                // once after each
+                assert!(
+                    events(&run) > 2 * events(&once),
+                    "{what}: the flip cycle is gone: update the doc"
+                );
+            }
+        }
+    }
+}
+
+/// Table 4.2's vertex-only, remodelled, `λ_A > 0` cell (`k_D = 10⁻⁶ k_V`,
+/// λ_A = 5, as the previous test's cells). With the events inside the step
+/// (the default) it is refused (MODEL.md §12b.10): steps 2–30 each take
+/// the 16 events a step may in a flip cycle at the gripped columns, and at
+/// step 31, after its first event, the rest of the step converges onto a
+/// folded branch — 36 nodal triangles inverted in the top rows (nodes 78–
+/// 120). Not cured by a smaller step: at `tissue.dt` 0.5 it is refused at
+/// step 66 (3 triangles), at 0.25 Newton fails at step 132 (‖g‖ = 2.4e-5
+/// after 200 iterations), both at `u_x` ≈ 1.64, where Δt = 1 fails at
+/// 1.55. Once per step (the source's update, `RemodelEvents::PerStep`):
+/// 60 steps, 239 iterations, no cut, no folded step, final reaction
+/// 2.255600.
+#[test]
+fn table_4_2_vertex_only_remodelled_cell_with_areas_is_refused_in_step_and_runs_per_step() {
+    use monolayer::scenes::stretch::run_stretch;
+    let scene = table_cell(INHIBITED, 1.0, true, true);
     let refused = run_stretch(&scene).err();
     assert!(
         matches!(
@@ -87,14 +200,9 @@ fn table_4_2_vertex_only_remodelled_cell_with_areas_runs_to_the_end() {
         ),
         "{refused:?}"
     );
-    scene.spec.remodel_events = monolayer::tissue::RemodelEvents::PerStep;
-    let run = run_stretch(&scene).unwrap();
+    let run = run_stretch(&per_step(scene)).unwrap();
     assert_eq!(run.steps.len(), 60);
-    assert!(
-        run.steps
-            .iter()
-            .all(|s| s.inverted_triangles == Some(0) && s.nonpositive_cells == Some(0))
-    );
+    assert_eq!(folded_steps(&run), 0);
     let cuts: u32 = run.steps.iter().map(|s| s.cuts).sum();
     assert_eq!(cuts, 0);
     let reaction = run.steps.last().unwrap().reaction;
@@ -102,4 +210,64 @@ fn table_4_2_vertex_only_remodelled_cell_with_areas_runs_to_the_end() {
         (reaction / 2.2556 - 1.0).abs() < 1e-2,
         "final reaction {reaction}"
     );
+}
+
+/// A finding, not a table cell (MODEL.md §12b.8): the inhibited nodal
+/// network is inhibited on a fixed topology only. There its energy at the
+/// end of the vertex-only, λ_A = 0 cell is 3.0e-5 (the vertex network's
+/// 2.92); remodelled with the full map it ends with 7.57 against the
+/// vertex network's 1.20 (once per step: 7.44 against 1.15) — the map
+/// sets the mapped forces on the 10⁻⁶-stiff bars too, whose rest lengths
+/// shrink to carry them. (With the split map or none, where the nodal
+/// network stays inhibited, the remodelled cell is refused folded at steps
+/// 27–29 and 11–19: docs/STABILITY.md.)
+#[test]
+fn table_4_2_the_full_map_loads_the_inhibited_nodal_network() {
+    use monolayer::scenes::stretch::run_stretch;
+    let end = |scene: Stretch| {
+        let run = run_stretch(&scene).unwrap();
+        assert_eq!(run.steps.len(), 60);
+        run.steps.last().unwrap().energies.clone()
+    };
+    let fixed = end(table_cell(INHIBITED, 1.0, false, false));
+    let remodelled = end(per_step(table_cell(INHIBITED, 1.0, true, false)));
+    eprintln!(
+        "E_D / E_V at the end: fixed {:.3e} / {:.4}, remodelled (once per step) {:.4} / {:.4}",
+        fixed.nodal, fixed.vertex, remodelled.nodal, remodelled.vertex
+    );
+    assert!(fixed.nodal < 1e-4 && fixed.vertex > 2.5);
+    assert!(remodelled.nodal > 3.0 * remodelled.vertex);
+}
+
+/// The strictly zero nodal network (`k_D = 0`, `k_V = 1`), remodelled as
+/// table 4.2's cells are: the finding MODEL.md §12b.8 reports instead of a
+/// cell — no stable path. With the events inside the step both are refused
+/// folded (measured: λ_A = 0 at step 26, 1 nodal triangle; λ_A = 5 at
+/// step 23, 9); once per step both run 60 steps, folded at 23 and 37 of
+/// them. (`monolayer run s5-remodel` with the same keys and
+/// `tissue.nodal[0].k=0` takes another path: refused at steps 28 and 8,
+/// once per step folded at 11 and 44 steps — a mechanism's path.)
+#[test]
+fn table_4_2_a_strictly_zero_nodal_network_has_no_unfolded_path() {
+    use monolayer::scenes::stretch::run_stretch;
+    for areas in [false, true] {
+        let scene = table_cell(0.0, 1.0, true, areas);
+        let refused = run_stretch(&scene).err();
+        assert!(
+            matches!(
+                refused,
+                Some(monolayer::pipeline::SceneError::Inverted { .. })
+            ),
+            "areas {areas}: {refused:?}"
+        );
+        eprintln!("k_D = 0, areas {areas}, in the step: {refused:?}");
+        let run = run_stretch(&per_step(scene)).unwrap();
+        assert_eq!(run.steps.len(), 60, "areas {areas}");
+        let folded = folded_steps(&run);
+        eprintln!("k_D = 0, areas {areas}, once per step: {folded} folded steps of 60");
+        assert!(
+            folded > 0,
+            "areas {areas}: no folded step: update §12b.8's finding"
+        );
+    }
 }
