@@ -99,24 +99,31 @@ fn folded_steps(run: &monolayer::scenes::stretch::StretchRun) -> usize {
         .count()
 }
 
-/// Eleven of table 4.2's 12 cells run their 60 steps, the vertex-only
-/// ones with `k_D = 10⁻⁶ k_V` (MODEL.md §12b.8): the three networks ×
-/// fixed, λ_A = 0 and > 0; remodelled with the events inside the step,
-/// nodal only and nodal + vertex at both λ_A, and vertex only at λ_A = 0.
-/// None of the remodelled ones has a folded step. On the fixed topology
-/// the vertex-only tissue folds, reported as that topology's physics
-/// (MODEL.md §12b.10), not refused: at λ_A = 0 in 27 steps (from step 34,
-/// 12 nodal triangles at the end), at λ_A = 5 in 6 (from step 55, 3 at
-/// the end); the nodal-only and hybrid cells do not fold. The remodelled
-/// vertex-only λ_A = 0 cell runs through a flip cycle: every step takes
-/// the 16 events a step may (`MAX_EVENTS_PER_STEP`), quads at the gripped
-/// columns flipping back and forth (measured: 5237 nodal bar events and
-/// 4278 Newton iterations against 1199 and 355 once per step), so its time
-/// is 23–59× the source's, not ≥ 1000×; its final reaction 2.015602 is the
-/// once-per-step run's 2.014894 to 0.04 % (0.5 % asserted). The 12th cell
-/// (vertex only, remodelled, λ_A > 0) is refused: see the next test.
+/// Table 4.2's 12 cells run their 60 steps, the vertex-only ones with
+/// `k_D = 10⁻⁶ k_V` (MODEL.md §12b.8): the three networks × fixed and
+/// remodelled (the events inside the step) × λ_A = 0 and > 0. None of the
+/// remodelled ones has a folded step. On the fixed topology the
+/// vertex-only tissue folds, reported as that topology's physics (MODEL.md
+/// §12b.10), not refused: at λ_A = 0 in 27 steps (from step 34, 12 nodal
+/// triangles at the end), at λ_A = 5 in 6 (from step 55, 3 at the end);
+/// the nodal-only and hybrid cells do not fold.
+///
+/// The remodelled vertex-only cells meet flip cycles: quads at the gripped
+/// columns whose flip moves the equilibrium back across their own
+/// in-circle test. A step's event search ends at a diagonal born a second
+/// time in the step (src/pipeline/events.rs), the rest left to the remodel
+/// stage after the step; before that guard every step spent the 16 events
+/// a step may (λ_A = 0: 5237 nodal bar events and 4278 Newton iterations
+/// against 1199 and 355 once per step) and the λ_A > 0 cell was refused
+/// folded at step 31. Measured with it (printed): λ_A = 0 1679 nodal bar
+/// events (1199 once per step), 1506 iterations (355), final reaction
+/// 2.018609 (2.014894: 0.5 % asserted); λ_A = 5 1079 events (811), 811
+/// iterations (239), final reaction 1.996081, 11.5 % below once per step's
+/// 2.255600 (a finding: the two updates take different paths through the
+/// cycles; 15 % asserted). Fewer than twice the events of once per step is
+/// asserted (the cycle gave 4.4×).
 #[test]
-fn table_4_2_eleven_cells_run_their_60_steps() {
+fn table_4_2_cells_run_their_60_steps() {
     use monolayer::scenes::stretch::run_stretch;
     for (networks, kd, kv) in [
         ("nodal only", 1.0, 0.0),
@@ -124,9 +131,6 @@ fn table_4_2_eleven_cells_run_their_60_steps() {
         ("nodal + vertex", 1.0, 0.1),
     ] {
         for (remodel, areas) in [(true, false), (true, true), (false, false), (false, true)] {
-            if networks == "vertex only" && remodel && areas {
-                continue;
-            }
             let what = format!("{networks}, remodelled {remodel}, areas {areas}");
             let run = run_stretch(&table_cell(kd, kv, remodel, areas))
                 .unwrap_or_else(|e| panic!("{what}: {e}"));
@@ -147,9 +151,12 @@ fn table_4_2_eleven_cells_run_their_60_steps() {
                 last.reaction
             );
             if networks == "vertex only" && remodel {
-                let once = run_stretch(&per_step(table_cell(kd, kv, true, false))).unwrap();
+                let once = run_stretch(&per_step(table_cell(kd, kv, true, areas))).unwrap();
                 let events = |r: &monolayer::scenes::stretch::StretchRun| -> usize {
                     r.steps.iter().map(|s| s.nodal_events).sum()
+                };
+                let iterations = |r: &monolayer::scenes::stretch::StretchRun| -> usize {
+                    r.steps.iter().map(|s| s.iterations).sum()
                 };
                 let r_once = once.steps.last().unwrap().reaction;
                 eprintln!(
@@ -157,59 +164,24 @@ fn table_4_2_eleven_cells_run_their_60_steps() {
                     last.reaction,
                     events(&run),
                     events(&once),
-                    run.steps.iter().map(|s| s.iterations).sum::<usize>(),
-                    once.steps.iter().map(|s| s.iterations).sum::<usize>(),
+                    iterations(&run),
+                    iterations(&once),
                 );
+                let tolerance = if areas { 0.15 } else { 5e-3 };
                 assert!(
-                    (last.reaction / r_once - 1.0).abs() < 5e-3,
+                    (last.reaction / r_once - 1.0).abs() < tolerance,
                     "{what}: in-step {} against once per step {r_once}",
                     last.reaction
                 );
-                // the flip cycle: far more events inside the steps than
-                // once after each
                 assert!(
-                    events(&run) > 2 * events(&once),
-                    "{what}: the flip cycle is gone: update the doc"
+                    events(&run) < 2 * events(&once),
+                    "{what}: {} events against {} once per step: a flip cycle",
+                    events(&run),
+                    events(&once)
                 );
             }
         }
     }
-}
-
-/// Table 4.2's vertex-only, remodelled, `λ_A > 0` cell (`k_D = 10⁻⁶ k_V`,
-/// λ_A = 5, as the previous test's cells). With the events inside the step
-/// (the default) it is refused (MODEL.md §12b.10): steps 2–30 each take
-/// the 16 events a step may in a flip cycle at the gripped columns, and at
-/// step 31, after its first event, the rest of the step converges onto a
-/// folded branch — 36 nodal triangles inverted in the top rows (nodes 78–
-/// 120). Not cured by a smaller step: at `tissue.dt` 0.5 it is refused at
-/// step 66 (3 triangles), at 0.25 Newton fails at step 132 (‖g‖ = 2.4e-5
-/// after 200 iterations), both at `u_x` ≈ 1.64, where Δt = 1 fails at
-/// 1.55. Once per step (the source's update, `RemodelEvents::PerStep`):
-/// 60 steps, 239 iterations, no cut, no folded step, final reaction
-/// 2.255600.
-#[test]
-fn table_4_2_vertex_only_remodelled_cell_with_areas_is_refused_in_step_and_runs_per_step() {
-    use monolayer::scenes::stretch::run_stretch;
-    let scene = table_cell(INHIBITED, 1.0, true, true);
-    let refused = run_stretch(&scene).err();
-    assert!(
-        matches!(
-            refused,
-            Some(monolayer::pipeline::SceneError::Inverted { .. })
-        ),
-        "{refused:?}"
-    );
-    let run = run_stretch(&per_step(scene)).unwrap();
-    assert_eq!(run.steps.len(), 60);
-    assert_eq!(folded_steps(&run), 0);
-    let cuts: u32 = run.steps.iter().map(|s| s.cuts).sum();
-    assert_eq!(cuts, 0);
-    let reaction = run.steps.last().unwrap().reaction;
-    assert!(
-        (reaction / 2.2556 - 1.0).abs() < 1e-2,
-        "final reaction {reaction}"
-    );
 }
 
 /// A finding, not a table cell (MODEL.md §12b.8): the inhibited nodal

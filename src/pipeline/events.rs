@@ -9,8 +9,13 @@
 //! committed, remodelled and mapped there, and the rest of the step is
 //! solved on the new topology — which may again meet an event. An event in
 //! the last [`EVENT_RESOLUTION`] of the step is taken at that part's start.
-//! Once [`MAX_EVENTS_PER_STEP`] events have been taken, or when an event
-//! cannot be reached, the rest waits for the remodel stage after the step;
+//! Once [`MAX_EVENTS_PER_STEP`] events have been taken, when an event
+//! cannot be reached, or when an event gives birth to a nodal bar an
+//! earlier event of the step gave birth to (a flip cycle: with the nodal
+//! network inhibited, a quad's flip can move the equilibrium back across
+//! its own in-circle test, and its diagonal would flip back and forth until
+//! the step's events are spent — table 4.2's vertex-only cells), the rest
+//! waits for the remodel stage after the step;
 //! a step whose end was found unchanged skips that stage (its check is
 //! the one made here). A step cut in halves by a failed solve remodels
 //! after it, as before.
@@ -89,6 +94,9 @@ where
     // the part of the step done (a fraction), and the state it ended at
     let (mut done, mut from) = (0.0, start.to_vec());
     let newton = protocol.newton().clone();
+    // the nodal bars born by the step's events so far, and whether the
+    // last event gave birth to one of them again
+    let (mut born, mut cycle) = (std::collections::HashSet::new(), false);
     for _ in 0..MAX_EVENTS_PER_STEP {
         let t = Instant::now();
         let changes = sim.tissue.topology_changes_at(&sim.state)?;
@@ -152,6 +160,8 @@ where
         (done, from) = (at, sim.state.clone());
         let guess = match remodelled {
             Some(r) => {
+                // a diagonal born a second time in the step: a flip cycle
+                cycle = r.nodal_born.iter().any(|b| !born.insert(*b));
                 events.remodellings.push(r);
                 carried_over(&end, &old, sim.system.model().dofs(), &from)
             }
@@ -178,6 +188,9 @@ where
         );
         events.solve_seconds += t.elapsed().as_secs_f64();
         rest_solved.map_err(failed)?;
+        if cycle {
+            break;
+        }
     }
     Ok(events)
 }
