@@ -74,6 +74,14 @@ def make(out, work):
             f"(vertex network {100 * (end(ratio, 'updated, split EPM', 'energy_vertex') / end(ratio, 'updated, full EPM', 'energy_vertex') - 1):+.2f} %)."
         )
     failed = [o.legend() for o in runs.values() if o.failed]
+    def off(ratio):
+        return end(ratio, "updated, no map", "reaction") / end(ratio, "fixed topology", "reaction") - 1
+
+    topology = "; ".join(
+        f"at k_D = {ratio:g} k_V the updated topology with no map ends {100 * off(ratio):+.1f} % off the fixed "
+        f"topology's reaction ({'barely affected, as the source' if abs(off(ratio)) < 0.05 else 'not barely affected'})"
+        for ratio in RATIOS
+    )
     return Section(
         "4.10",
         "hybrid stretch: reaction and energies, maps and stiffness ratios",
@@ -83,7 +91,7 @@ def make(out, work):
         "give the reaction and energies of no map; on an updated one the reaction is barely affected; the split EPM "
         "drifts in energy when the vertex network is stiffer.",
         " ".join(parts) + (" Failed: " + "; ".join(failed) + "." if failed else ""),
-        "all four curves run without cell-area energies (the remodelled built-in scenes have none, so the fixed "
+        f"{topology}. All four curves run without cell-area energies (the remodelled built-in scenes have none, so the fixed "
         "topology's λ_A is set to 0 here; the built-in `s5` has λ_A = 5 max(k)). On a fixed topology a map is never "
         "applied (no topology changes), so the source's \"maps on a fixed topology\" curves are the fixed curve by "
         "construction and are not drawn separately. k_D = 0.1 k_V is k_D = 0.01 with the built-in k_V = 0.1.",

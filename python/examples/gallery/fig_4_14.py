@@ -67,8 +67,10 @@ def make(out, work):
         "fig_4_14.png",
         "S7 remodelled, maps of the tissue at the ablation, ring and final stages: the split EPM keeps the high "
         "tension of the wound ring in the vertex network, the full EPM smears it into the nodal network.",
-        f"steps {a}, {ring} and {final} (t = {a * 0.05 * MINUTES_PER_UNIT:.2f}, {ring * 0.05 * MINUTES_PER_UNIT:.2f}, "
-        f"{final * 0.05 * MINUTES_PER_UNIT:.2f} min), one colour range per quantity over all six panels "
+        f"steps {a}, {ring} and {final} (t = "
+        + ", ".join(f"{rows[0][1][k].time * MINUTES_PER_UNIT:.2f}" for k in range(3))
+        + " min), "
+        f"one colour range per quantity over all six panels "
         f"(area change ±{limits['cells'][1]:.3g}, nodal bars ±{limits['nodal_bars'][1]:.3g}, vertex bars "
         f"±{limits['vertex_bars'][1]:.3g} E/ℓ; ablated cells grey, hatched, outside the range; the ring in "
         f"magenta). {describe('Split EPM', split)}. {describe('Full EPM', full)}.",

@@ -85,13 +85,20 @@ def make(out, work):
             if len(r1):
                 k = min(len(r0), len(r1)) - 1
                 compare.append(f"{variant}, {label}: r_A {pct(r1[k])} against {pct(r0[k])} at {t1[k]:.2f} min")
+    closes = [closure_time(*curves["default", label][:2]) for label, _ in MAPS]
+    closes = [c for c in closes if c is not None]
+    open_v = [label for label, _ in MAPS if len(curves["No-vertex", label][1])
+              and closure_time(*curves["No-vertex", label][:2]) is None]
     differs = (
-        "the source's claims, at the last time both curves reach: " + "; ".join(compare) + ". "
+        (f"No-vertex: with {', '.join(open_v)} the wound never falls below 50 % in the "
+         f"{curves['No-vertex', open_v[0]][0][-1]:.2f} min simulated (last r_A "
+         f"{pct(curves['No-vertex', open_v[0]][1][-1])}): closure does not just slow, it stops. " if open_v else "")
+        + "The source's claims, at the last time both curves reach: " + "; ".join(compare) + ". "
         + ("Failed (drawn to their last converged step, never hidden): "
            + "; ".join(f"{v} {o.legend()} — {': '.join(o.cause.split(': ')[:2])}" for v, o in failed) + ". " if failed else "")
         + f"Time: 1 T = {MINUTES_PER_UNIT:g} min, the code's reading of the wound scene's unit (docs/SCENES.md; the "
-        "source gives no Δt, docs/MODEL.md §12.4), so closure takes a few minutes here where the source shows "
-        "~20 min; the source's experimental data are not overlaid (we do not have them)."
+        f"source gives no Δt, docs/MODEL.md §12.4), so r_A falls below 50 % within {max(closes):.2f} min of the "
+        "ablation here, where the source's wound closes over ~20 min; the source's experimental data are not overlaid (we do not have them)."
     )
     return Section(
         "4.15",

@@ -64,6 +64,7 @@ def make(out, work):
     early, late = power_fit(t, r, t[0], SPLIT), power_fit(t, r, SPLIT, t[-1])
     ts, rs = single_element(stretch, dt, theta, hold)
     whole = power_fit(ts, rs, ts[0], ts[-1])
+    first, last = power_fit(ts, rs, ts[0], 1.0), power_fit(ts, rs, 30.0, ts[-1])
 
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
     axes[0].plot(t, r, color="C0", label="S8 network")
@@ -93,7 +94,7 @@ def make(out, work):
         f"the network's reaction falls from {r[0]:.5f} E/ℓ at t = {t[0]:g} s to {at:.5f} at {SPLIT:g} s "
         f"({100 * (r[0] - at) / (r[0] - r[-1]):.0f} % of its whole fall) and {r[-1]:.5f} at {t[-1]:g} s. Fitted "
         f"power laws: t^{early[0]:.3f} before {SPLIT:g} s (largest misfit {100 * early[2]:.1f} %), t^{late[0]:.3f} "
-        f"after (misfit {100 * late[2]:.1f} %). The single element relaxes from {rs[0]:.5f} to {rs[-1]:.5f} E/ℓ, "
+        f"after (misfit {100 * late[2]:.2f} %). The single element relaxes from {rs[0]:.5f} to {rs[-1]:.5f} E/ℓ, "
         f"following t^{whole[0]:.3f} over the whole {ts[-1]:g} s within {100 * whole[2]:.1f} %."
     )
     flatter = abs(late[0]) < abs(early[0])
@@ -113,6 +114,12 @@ def make(out, work):
             if flatter
             else f"not biphasic as the source's: the exponent after {SPLIT:g} s ({late[0]:.3f}) is not flatter than "
             f"before ({early[0]:.3f}); "
+        )
+        + (
+            f"the single element does not follow one power law here: its log–log slope is {first[0]:.4f} up to "
+            f"1 s and {last[0]:.3f} after 30 s (misfit of one power law over the whole hold {100 * whole[2]:.1f} %); "
+            if whole[2] > 0.02
+            else ""
         )
         + "the source's experimental relaxation curve is not overlaid (we do not have it); 1 T = 1 s (docs/SCENES.md: "
         "the stress relaxation reads T as seconds). The single element is built from the public `monolayer.Network` "
