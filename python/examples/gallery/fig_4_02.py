@@ -57,7 +57,7 @@ def make(out, work):
         f"line through the origin by at most "
         f"{100 * fr3[0]:.2g} % of its end value in 3D ({100 * fr2[0]:.2g} % in 2D). Updated, the 3D aggregate has "
         f"{dy3[2]} neighbour change(s) and ends at δ = {dy3[3]:.4f} ℓ against {fr3[3]:.4f} ℓ frozen "
-        f"({100 * (dy3[3] / fr3[3] - 1):+.1f} %), the gap growing with the changes; its largest step-to-step "
+        f"({100 * (dy3[3] / fr3[3] - 1):+.1f} %); its largest step-to-step "
         f"change of slope dδ/dF is {dy3[1]:.3g}× the mean slope, against {dy2[1]:.3g}× in 2D "
         f"({dy2[2]} neighbour changes, δ {100 * (dy2[3] / fr2[3] - 1):+.1f} % over frozen)."
     )

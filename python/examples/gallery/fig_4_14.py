@@ -80,8 +80,8 @@ def make(out, work):
             else f"not as the source: over the ring phase the split EPM's ring carries {split['ring_mean']:.3f} E/ℓ "
             f"on average, less than the full EPM's {full['ring_mean']:.3f}; the full EPM does move tension into the "
             f"nodal network (largest nodal-bar tension at the end {full['at'][2][2]:.3f} against "
-            f"{split['at'][2][2]:.3f} E/ℓ with the split EPM). S7's remodelled curves are still being worked on "
-            "(docs/STABILITY.md); this figure regenerates from the run."
+            f"{split['at'][2][2]:.3f} E/ℓ with the split EPM). S7's remodelled runs are still being worked on; "
+            "this figure and its numbers regenerate from them."
         )
         + f" Time: 1 T = {MINUTES_PER_UNIT:g} min, the code's reading of the wound scene's unit (docs/SCENES.md); "
         "the source gives no Δt (docs/MODEL.md §12.4).",
