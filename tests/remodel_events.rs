@@ -184,3 +184,27 @@ fn remodelled_stretches_converge_in_dt() {
         assert!((hi - lo) / lo < 1e-5, "{scene}: {finals:?}");
     }
 }
+
+/// S7 and s7-full remodelled at Δt = 0.025 and 0.0125 (the phases kept in
+/// time: 204 and 408 steps) run to the end with no folded step, the events
+/// inside the step undoing every fold — also where a flip cycle ends a
+/// step's event search (src/pipeline/events.rs: the search goes on while
+/// the step's end is folded; without that, s7 was refused at steps 159 and
+/// 348). Final `r_A` measured: s7 4.04 / 1.43 %, s7-full 3.66 / 0.50 %
+/// (not converged in Δt: docs/STABILITY.md, "The wound-area ratio").
+#[test]
+fn remodelled_wounds_run_unfolded_at_smaller_time_steps() {
+    for scene in ["s7", "s7-full"] {
+        for (dt, steps) in [("0.025", 204), ("0.0125", 408)] {
+            let dir = scratch(&format!("{scene}-{dt}"));
+            let rows = run(scene, &[&format!("tissue.dt={dt}")], &dir);
+            assert_eq!(rows.len(), steps, "{scene} Δt {dt}");
+            assert_eq!(count(&rows, "inverted_triangles"), 0, "{scene} Δt {dt}");
+            assert_eq!(count(&rows, "nonpositive_cells"), 0, "{scene} Δt {dt}");
+            let r_a: f64 = rows.last().unwrap()["wound_ratio"].parse().unwrap();
+            eprintln!("{scene} Δt {dt}: final r_A {:.2} %", 100.0 * r_a);
+            assert!(r_a.is_finite() && r_a < 0.1, "{scene} Δt {dt}: r_A {r_a}");
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+}

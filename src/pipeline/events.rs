@@ -14,7 +14,8 @@
 //! earlier event of the step gave birth to (a flip cycle: with the nodal
 //! network inhibited, a quad's flip can move the equilibrium back across
 //! its own in-circle test, and its diagonal would flip back and forth until
-//! the step's events are spent — table 4.2's vertex-only cells), the rest
+//! the step's events are spent — table 4.2's vertex-only cells; unless the
+//! step's end is folded, when the events go on undoing the fold), the rest
 //! waits for the remodel stage after the step;
 //! a step whose end was found unchanged skips that stage (its check is
 //! the one made here). A step cut in halves by a failed solve remodels
@@ -188,7 +189,9 @@ where
         );
         events.solve_seconds += t.elapsed().as_secs_f64();
         rest_solved.map_err(failed)?;
-        if cycle {
+        // a flip cycle ends the search, unless the step's end is folded:
+        // then the events go on undoing the fold
+        if cycle && sim.tissue.inadmissible(&sim.state, true).is_none() {
             break;
         }
     }
