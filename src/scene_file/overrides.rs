@@ -9,6 +9,7 @@
 //! names the file's line, an error on an overridden key names the `--set`.
 
 use super::SceneFileError;
+use super::convert::wound::{RING, SELECTORS};
 use super::lines::{Tables, line_key};
 use std::fmt;
 
@@ -118,6 +119,40 @@ fn scan(lines: &[(String, Source)]) -> Vec<(String, Option<String>)> {
         .collect()
 }
 
+/// An override of one of the keys that exclude each other ([`SELECTORS`]
+/// of the ablated cells, [`RING`] of the ring factor) replaces the file's
+/// choice: the file's lines of the others go (`--set wound.cells=[45]` on
+/// s7 drops its `ablated_cells`). Two overrides of exclusive keys stay,
+/// and the parser names both.
+fn drop_alternatives(lines: &mut Vec<(String, Source)>, o: &Override) {
+    if o.table != "wound" {
+        return;
+    }
+    let Some(groups) = [SELECTORS, RING]
+        .into_iter()
+        .find(|gs| gs.iter().any(|g| g.contains(&o.name.as_str())))
+    else {
+        return;
+    };
+    let others: Vec<&str> = groups
+        .iter()
+        .filter(|g| !g.contains(&o.name.as_str()))
+        .flat_map(|g| g.iter().copied())
+        .collect();
+    let scanned = scan(lines);
+    let keep: Vec<bool> = scanned
+        .iter()
+        .zip(lines.iter())
+        .map(|((table, key), (_, source))| {
+            !(table == "wound"
+                && matches!(source, Source::File(_))
+                && key.as_deref().is_some_and(|k| others.contains(&k)))
+        })
+        .collect();
+    let mut keep = keep.into_iter();
+    lines.retain(|_| keep.next().unwrap_or(true));
+}
+
 /// `text` with `overrides` applied, and the source of each of its lines.
 pub(super) fn apply(
     text: &str,
@@ -129,6 +164,7 @@ pub(super) fn apply(
         .map(|(i, l)| (l.to_string(), Source::File(i + 1)))
         .collect();
     for (k, o) in overrides.iter().enumerate() {
+        drop_alternatives(&mut lines, o);
         let assignment = (format!("{} = {}", o.name, o.value), Source::Set(k));
         let scanned = scan(&lines);
         let at_key = scanned

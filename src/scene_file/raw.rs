@@ -89,12 +89,16 @@ pub(super) struct ForceRaw {
 #[serde(deny_unknown_fields)]
 pub(super) struct WoundRaw {
     pub(super) contract_steps: I,
-    pub(super) ablated_cells: I,
+    pub(super) ablated_cells: Option<I>,
     pub(super) centre_x: Option<F>,
     pub(super) centre_y: Option<F>,
+    pub(super) cells: Option<Spanned<Vec<i64>>>,
+    pub(super) polygon: Option<Spanned<Vec<[f64; 2]>>>,
+    pub(super) discs: Option<Spanned<Vec<[f64; 3]>>>,
     pub(super) interior_stiffness: F,
     pub(super) ring_delay: I,
-    pub(super) ring_factor: F,
+    pub(super) ring_factor: Option<F>,
+    pub(super) ring_schedule: Option<Spanned<Vec<[f64; 2]>>>,
     pub(super) heal_steps: I,
     pub(super) clamped_rows: Option<I>,
 }

@@ -130,6 +130,10 @@ impl TemplateWriter for Writer {
         self.line(name, format!("\"{s}\""), false);
     }
 
+    fn literal(&mut self, name: &str, value: &str) {
+        self.line(name, value.to_string(), false);
+    }
+
     /// The keys of the cell centres: a file's path, or the grid's size,
     /// lattice and perturbation.
     fn centres(

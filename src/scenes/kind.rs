@@ -345,6 +345,10 @@ pub trait TemplateWriter {
     fn bool(&mut self, key: &str, b: bool);
     /// `key = "s"`.
     fn string(&mut self, key: &str, s: &str);
+    /// `key = value`, `value` a TOML literal (an array: `[1, 2]`,
+    /// `[[0.0, 1.5], [2.0, 3.0]]`; floats as `{:?}` writes them, to read
+    /// back bit for bit).
+    fn literal(&mut self, key: &str, value: &str);
     /// The `[geometry]` keys of the cell centres: a file's path, or the
     /// grid's size (`grid_y`: `Some(None)` written commented as `grid`,
     /// `None` not written), lattice and perturbation.

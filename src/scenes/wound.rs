@@ -41,6 +41,12 @@
 //! exact (mean relative equilibrium error ≈ 0.6 → 0.4): the new topology's
 //! bars cannot carry every old nodal force with positive rest lengths.
 
+mod region;
+mod schedule;
+
+pub use region::{Disc, WoundRegion};
+pub use schedule::RingSchedule;
+
 use super::MAX_STEPS;
 use super::stretch::MAX_GRID_NODES;
 use crate::dofs::Constraints;
@@ -70,18 +76,29 @@ pub struct WoundHealing {
     pub spec: TissueSpec,
     /// Steps to reach the contractile steady state before ablation.
     pub contract_steps: usize,
-    /// How many cells nearest the centre are ablated.
+    /// How many cells nearest the centre are ablated (when `region` is
+    /// `None`).
     pub ablated_cells: usize,
     /// The wound's centre: the `ablated_cells` cells whose nodes lie
     /// nearest it are ablated (a disc of cells anywhere in the tissue);
     /// `None`, the centroid of the nodes (the source's central wound).
     pub centre: Option<[f64; 2]>,
+    /// Another choice of the ablated cells (by id, a polygon, several
+    /// discs), in place of `ablated_cells` and `centre`; `None` in every
+    /// built-in scene.
+    pub region: Option<WoundRegion>,
     /// Stiffness factor of the wound interior.
     pub interior_stiffness: f64,
     /// Steps after ablation before the ring contractility rises.
     pub ring_delay: usize,
-    /// Factor on the wound-ring vertex bars' `ε_c`.
+    /// Factor on the wound-ring vertex bars' `ε_c` from the ring phase on
+    /// (when `ring_schedule` is `None`).
     pub ring_factor: f64,
+    /// The factor as a function of time, in place of the step to
+    /// `ring_factor` after `ring_delay` ([`WoundHealing::schedule`]);
+    /// `None` in every built-in scene. `ring_delay` still marks the ring
+    /// phase of the series.
+    pub ring_schedule: Option<RingSchedule>,
     /// Steps after the ring contractility rises.
     pub heal_steps: usize,
     /// Rows of nodes clamped from the outer boundary: 1, the boundary
@@ -127,9 +144,11 @@ impl WoundHealing {
             contract_steps: 50,
             ablated_cells,
             centre: None,
+            region: None,
             interior_stiffness: 0.1,
             ring_delay: 12,
             ring_factor: 5.0,
+            ring_schedule: None,
             heal_steps: 40,
             clamped_rows: 1,
             remodel,
@@ -183,12 +202,16 @@ impl WoundHealing {
             Centres::Hexagonal => self.centres.count(self.grid, self.grid),
             Centres::File { .. } => usize::MAX,
         };
-        if self.ablated_cells == 0 || self.ablated_cells >= cells {
-            return bad(
-                "wound.ablated_cells",
-                self.ablated_cells as f64,
-                "≥ 1 and fewer than the tissue's cells",
-            );
+        match &self.region {
+            Some(region) => region.validate()?,
+            None if self.ablated_cells == 0 || self.ablated_cells >= cells => {
+                return bad(
+                    "wound.ablated_cells",
+                    self.ablated_cells as f64,
+                    "≥ 1 and fewer than the tissue's cells",
+                );
+            }
+            None => {}
         }
         if let Some(c) = self.centre
             && let Some(bad_x) = c.iter().find(|x| !x.is_finite())
@@ -209,8 +232,12 @@ impl WoundHealing {
                 "1 (the boundary nodes), 2 or 3",
             );
         }
-        if !(self.ring_factor.is_finite() && self.ring_factor > 0.0) {
-            return bad("wound.ring_factor", self.ring_factor, "finite and > 0");
+        match &self.ring_schedule {
+            Some(schedule) => schedule.validate()?,
+            None if !(self.ring_factor.is_finite() && self.ring_factor > 0.0) => {
+                return bad("wound.ring_factor", self.ring_factor, "finite and > 0");
+            }
+            None => {}
         }
         let total = self
             .contract_steps
@@ -239,6 +266,16 @@ impl WoundHealing {
             Some((name, value, why)) => bad(name, value, why),
             None => Ok(()),
         }
+    }
+
+    /// The ring factor's schedule: `ring_schedule`, or the source's step
+    /// from 1 to `ring_factor` at the ring phase (the end of step
+    /// `contract_steps + ring_delay`).
+    pub fn schedule(&self) -> RingSchedule {
+        self.ring_schedule.clone().unwrap_or_else(|| {
+            let t = crate::output::step_time(self.contract_steps + self.ring_delay, self.spec.dt);
+            RingSchedule::step(t, self.ring_factor)
+        })
     }
 
     /// Total number of steps (saturating: [`WoundHealing::validate`]
@@ -359,22 +396,14 @@ fn clamped_nodes(t: &Tissue, rows: usize) -> Vec<usize> {
     (0..clamped.len()).filter(|&i| clamped[i]).collect()
 }
 
-/// The `k` cells nearest `centre`, by default the centroid of the nodes.
-fn central_cells(t: &Tissue, k: usize, centre: Option<[f64; 2]>) -> Vec<u32> {
-    let n = t.nodes.len() as f64;
-    let c = centre.unwrap_or_else(|| {
-        t.nodes
-            .iter()
-            .fold([0.0, 0.0], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n])
-    });
-    let mut cells: Vec<u32> = t.topology.cells().iter().map(|c| c.node).collect();
-    let d = |i: u32| {
-        let p = t.nodes[i as usize];
-        (p[0] - c[0]).hypot(p[1] - c[1])
+/// `rows` as a TOML array of arrays of floats (`{:?}`: read back bit for
+/// bit).
+pub(crate) fn rows<'a>(rows: impl Iterator<Item = &'a [f64]>) -> String {
+    let row = |r: &[f64]| {
+        let xs: Vec<String> = r.iter().map(|x| format!("{x:?}")).collect();
+        format!("[{}]", xs.join(", "))
     };
-    cells.sort_by(|&a, &b| d(a).total_cmp(&d(b)));
-    cells.truncate(k);
-    cells
+    format!("[{}]", rows.map(row).collect::<Vec<_>>().join(", "))
 }
 
 /// Area of the ablated cells at `u`.
@@ -420,6 +449,8 @@ fn for_parts<'a>(
 /// The wound protocol as the pipeline runs it.
 pub struct WoundProtocol<'a> {
     scene: &'a WoundHealing,
+    /// The ring factor's schedule ([`WoundHealing::schedule`]).
+    schedule: RingSchedule,
     /// The nodes clamped: the outer rows of the initial tissue, for the
     /// whole run (a remodelled boundary does not move the clamp).
     clamped: Vec<usize>,
@@ -432,6 +463,7 @@ impl<'a> WoundProtocol<'a> {
     pub fn new(scene: &'a WoundHealing) -> Self {
         Self {
             scene,
+            schedule: scene.schedule(),
             clamped: Vec::new(),
             ablated: Vec::new(),
             area_at_ablation: f64::NAN,
@@ -450,6 +482,12 @@ impl<'a> WoundProtocol<'a> {
     fn ring_at(&self) -> usize {
         self.scene.contract_steps + self.scene.ring_delay + 1
     }
+
+    /// The ring factor of step `step`: the schedule at the step's end.
+    fn ring_factor(&self, step: usize) -> f64 {
+        self.schedule
+            .at(crate::output::step_time(step, self.scene.spec.dt))
+    }
 }
 
 impl Protocol for WoundProtocol<'_> {
@@ -466,7 +504,9 @@ impl Protocol for WoundProtocol<'_> {
             scene.spec.clone(),
         )?;
         let cells = tissue.topology.cells().len();
-        if scene.ablated_cells >= cells {
+        if let Some(region) = &scene.region {
+            self.ablated = region.cells(&tissue)?;
+        } else if scene.ablated_cells >= cells {
             return Err(SceneError::Invalid {
                 key: "wound.ablated_cells",
                 why: if cells < 2 {
@@ -484,8 +524,9 @@ impl Protocol for WoundProtocol<'_> {
                     )
                 },
             });
+        } else {
+            self.ablated = region::nearest(&tissue, scene.ablated_cells, scene.centre);
         }
-        self.ablated = central_cells(&tissue, scene.ablated_cells, scene.centre);
         self.clamped = clamped_nodes(&tissue, scene.clamped_rows);
         Ok(tissue)
     }
@@ -559,6 +600,16 @@ impl Protocol for WoundProtocol<'_> {
                 let laws = r.model[h].elements_mut().iter_mut().map(|b| &mut b.law);
                 for_parts(laws, &vertex_parts, WoundPart::Interior, &weaken);
             }
+            // the ring at the schedule's factor (1 in the source's)
+            let factor = self.ring_factor(step);
+            if factor != 1.0 {
+                r.tissue.spec.wound.ring_contractility = factor;
+                let boost = |law: &mut TissueLaw| law.scale_contractility(factor);
+                for &h in &r.tissue.sets.vertex {
+                    let laws = r.model[h].elements_mut().iter_mut().map(|b| &mut b.law);
+                    for_parts(laws, &vertex_parts, WoundPart::Ring, &boost);
+                }
+            }
             self.area_at_ablation = wound_area(&r.tissue, &r.state);
             return Ok(Some(Replacement {
                 tissue: r.tissue,
@@ -566,15 +617,21 @@ impl Protocol for WoundProtocol<'_> {
                 state: r.state,
             }));
         }
-        if step == self.ring_at() {
-            sim.tissue.spec.wound.ring_contractility = scene.ring_factor;
+        // the ring's bars follow the schedule (the source's: ×5 once, at
+        // the ring phase), new bars of a remodelling the spec's factor
+        let (was, factor) = (
+            sim.tissue.spec.wound.ring_contractility,
+            self.ring_factor(step),
+        );
+        if step > self.ablate_at() && factor != was {
+            sim.tissue.spec.wound.ring_contractility = factor;
             let t = &sim.tissue;
             let parts: Vec<WoundPart> = t
                 .topology
                 .interior_edges()
                 .map(|e| t.vertex_part(e.nodes))
                 .collect();
-            let boost = |law: &mut TissueLaw| law.scale_contractility(scene.ring_factor);
+            let boost = |law: &mut TissueLaw| law.scale_contractility(factor / was);
             for &h in &t.sets.vertex {
                 if let Some(bars) = sim.system.elements_mut(h) {
                     let laws = bars.iter_mut().map(|b| &mut b.law);
@@ -690,7 +747,16 @@ impl super::kind::SceneKind for WoundHealing {
     }
 
     fn describe(&self) -> String {
-        format!("wound healing ({} ablated cells)", self.ablated_cells)
+        match &self.region {
+            None => format!("wound healing ({} ablated cells)", self.ablated_cells),
+            Some(WoundRegion::Cells(ids)) => {
+                format!("wound healing ({} ablated cells, by id)", ids.len())
+            }
+            Some(WoundRegion::Polygon(_)) => {
+                "wound healing (the cells in a polygon ablated)".into()
+            }
+            Some(WoundRegion::Discs(d)) => format!("wound healing ({} wounds)", d.len()),
+        }
     }
 
     fn remodels(&self) -> bool {
@@ -716,14 +782,25 @@ impl super::kind::SceneKind for WoundHealing {
         w.tissue(&self.spec)?;
         w.table("wound");
         w.int("contract_steps", self.contract_steps);
-        w.int("ablated_cells", self.ablated_cells);
-        if let Some([x, y]) = self.centre {
-            w.float("centre_x", x);
-            w.float("centre_y", y);
+        match &self.region {
+            None => {
+                w.int("ablated_cells", self.ablated_cells);
+                if let Some([x, y]) = self.centre {
+                    w.float("centre_x", x);
+                    w.float("centre_y", y);
+                }
+            }
+            Some(region) => {
+                let key = region.key().trim_start_matches("wound.");
+                w.literal(key, &region.literal());
+            }
         }
         w.float("interior_stiffness", self.interior_stiffness);
         w.int("ring_delay", self.ring_delay);
-        w.float("ring_factor", self.ring_factor);
+        match &self.ring_schedule {
+            None => w.float("ring_factor", self.ring_factor),
+            Some(s) => w.literal("ring_schedule", &rows(s.points.iter().map(|p| &p[..]))),
+        }
         w.int("heal_steps", self.heal_steps);
         w.int("clamped_rows", self.clamped_rows);
         w.remodel(self.remodel.as_ref());

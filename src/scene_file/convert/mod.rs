@@ -2,6 +2,7 @@
 //! keys a law takes) and converted into the library's scene types.
 
 mod shared;
+pub(super) mod wound;
 
 use super::context::Context;
 use super::raw::{BranchRaw, File};
@@ -537,34 +538,16 @@ impl File {
                     cx.count(key, v, 0)?;
                 }
                 steps_at_most(cx, &phases)?;
+                let wound = wound::keys(cx, w)?;
                 return Ok(Scene::Wound(WoundHealing {
                     grid,
                     amplitude,
                     seed,
                     spec,
                     contract_steps: cx.count("wound.contract_steps", &w.contract_steps, 0)?,
-                    ablated_cells: cx.count("wound.ablated_cells", &w.ablated_cells, 1)?,
-                    centre: match (&w.centre_x, &w.centre_y) {
-                        (None, None) => None,
-                        (Some(x), Some(y)) => Some([
-                            cx.float("wound.centre_x", x, f64::is_finite, "finite")?,
-                            cx.float("wound.centre_y", y, f64::is_finite, "finite")?,
-                        ]),
-                        (Some(x), None) => {
-                            return Err(cx.at(
-                                "wound.centre_x",
-                                x,
-                                "wound.centre_x without wound.centre_y: give both (the wound's centre), or neither (the centroid of the nodes)",
-                            ));
-                        }
-                        (None, Some(y)) => {
-                            return Err(cx.at(
-                                "wound.centre_y",
-                                y,
-                                "wound.centre_y without wound.centre_x: give both (the wound's centre), or neither (the centroid of the nodes)",
-                            ));
-                        }
-                    },
+                    ablated_cells: wound.ablated_cells,
+                    centre: wound.centre,
+                    region: wound.region,
                     interior_stiffness: cx.float(
                         "wound.interior_stiffness",
                         &w.interior_stiffness,
@@ -572,12 +555,8 @@ impl File {
                         "≥ 0",
                     )?,
                     ring_delay: cx.count("wound.ring_delay", &w.ring_delay, 0)?,
-                    ring_factor: cx.float(
-                        "wound.ring_factor",
-                        &w.ring_factor,
-                        |x| x > 0.0,
-                        "> 0",
-                    )?,
+                    ring_factor: wound.ring_factor,
+                    ring_schedule: wound.ring_schedule,
                     heal_steps: cx.count("wound.heal_steps", &w.heal_steps, 0)?,
                     clamped_rows: match &w.clamped_rows {
                         Some(rows) => cx.count("wound.clamped_rows", rows, 1)?,
