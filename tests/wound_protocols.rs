@@ -3,10 +3,14 @@
 //! function of time — each checked on the cells it ablates and on the
 //! series it gives.
 
+use monolayer::pipeline::Hooks;
 use monolayer::run::builtin_with;
 use monolayer::scene_file::{Override, parse_with};
 use monolayer::scenes::Scene;
-use monolayer::scenes::wound::{RingSchedule, WoundHealing, WoundRegion, WoundRun, run_wound};
+use monolayer::scenes::wound::{
+    Changes, RingSchedule, WoundControl, WoundHealing, WoundRegion, WoundRun, run_wound,
+    run_wound_with_hooks,
+};
 
 fn sets(args: &[&str]) -> Vec<Override> {
     args.iter().map(|s| Override::parse(s).unwrap()).collect()
@@ -255,8 +259,8 @@ fn the_source_ring_step_as_a_schedule_is_s7_bit_for_bit() {
 
 /// A linear ramp of the ring factor from 1 at the ring phase's start to 5
 /// at the end of the run: the mean ring tension rises at every step of the
-/// ring phase (S7 fixed topology, 40 healing steps; with the source's step
-/// it jumps at the first ring step and then falls as the wound closes).
+/// ring phase (S7 fixed topology, 40 healing steps: measured 2.951 →
+/// 11.31, the wound closing to `r_A` = 0.102).
 #[test]
 fn a_linear_ring_ramp_raises_the_ring_tension_monotonically() {
     let ramp = "wound.ring_schedule=[[3.1, 1], [5.1, 5]]";
@@ -278,4 +282,104 @@ fn a_linear_ring_ramp_raises_the_ring_tension_monotonically() {
         assert!(w[1] > w[0], "ring step {k}: {} → {}", w[0], w[1]);
     }
     assert!(ring[39] > 2.0 * ring[0], "{} → {}", ring[0], ring[39]);
+}
+
+/// Hooks that steer a wound run through its [`WoundControl`]: after step
+/// `at`, `changes` for the steps after it.
+struct SteerAt {
+    control: WoundControl,
+    at: usize,
+    changes: Changes,
+    rows_seen: Vec<usize>,
+}
+
+impl Hooks for SteerAt {
+    fn after_step(
+        &mut self,
+        step: usize,
+        _: &monolayer::tissue::Tissue,
+        _: &monolayer::system::System,
+        _: &[f64],
+    ) -> std::ops::ControlFlow<()> {
+        // the protocol has left the step's row for the hook
+        self.rows_seen
+            .extend(self.control.row().map(|r| r.step).filter(|&s| s == step));
+        if step == self.at {
+            self.control.change(self.changes.clone());
+        }
+        std::ops::ControlFlow::Continue(())
+    }
+}
+
+fn steered(scene: &WoundHealing, at: usize, changes: Changes) -> (WoundRun, Vec<usize>) {
+    let control = WoundControl::new();
+    let scene = WoundHealing {
+        control: Some(control.clone()),
+        ..scene.clone()
+    };
+    let mut hooks = SteerAt {
+        control,
+        at,
+        changes,
+        rows_seen: Vec::new(),
+    };
+    let run = run_wound_with_hooks(&scene, &mut hooks, &mut ()).unwrap();
+    (run, hooks.rows_seen)
+}
+
+/// Steering through the pipeline's hooks: the ring factor 5 set after step
+/// 23 reproduces s7's own step (ring phase from step 24) bit for bit; a
+/// branch stiffness set after step 10 leaves steps 1–10 bitwise alone and
+/// changes step 11's energies (nodal k 0.1 → 0.3: E_nodal 1.272 → 3.541 at step
+/// 11, measured); the hook sees every step's row.
+#[test]
+fn a_steering_hook_changes_the_next_steps() {
+    let plain = run(&wound("s7", &SHORT));
+    let ring = Changes {
+        ring_factor: Some(5.0),
+        ..Changes::default()
+    };
+    let (same, rows) = steered(&wound("s7", &SHORT), 23, ring);
+    assert_eq!(rows, (1..=29).collect::<Vec<_>>());
+    assert_eq!(plain.steps.len(), 29);
+    for (x, y) in plain.steps.iter().zip(&same.steps) {
+        assert_eq!(format!("{x:?}"), format!("{y:?}"), "step {}", x.step);
+    }
+    let stiffer = Changes {
+        nodal_k: vec![(0, 0.3)],
+        ..Changes::default()
+    };
+    let (other, _) = steered(&wound("s7", &SHORT), 10, stiffer);
+    for (x, y) in plain.steps[..10].iter().zip(&other.steps) {
+        assert_eq!(format!("{x:?}"), format!("{y:?}"), "step {}", x.step);
+    }
+    let (a, b) = (
+        plain.steps[10].energies.nodal,
+        other.steps[10].energies.nodal,
+    );
+    eprintln!("E_nodal at step 11: {a:.4e} → {b:.4e}");
+    assert!(b > 1.5 * a, "{a} → {b}");
+    // a change the scene cannot make is an error naming the key
+    let bad = Changes {
+        vertex_k: vec![(3, 1.0)],
+        ..Changes::default()
+    };
+    let control = WoundControl::new();
+    let scene = WoundHealing {
+        control: Some(control.clone()),
+        ..wound("s7", &SHORT)
+    };
+    let mut hooks = SteerAt {
+        control,
+        at: 2,
+        changes: bad,
+        rows_seen: Vec::new(),
+    };
+    let e = run_wound_with_hooks(&scene, &mut hooks, &mut ())
+        .err()
+        .unwrap();
+    assert!(
+        e.to_string().contains("tissue.vertex") && e.to_string().contains("branch 3 of 1"),
+        "{e}"
+    );
 }

@@ -351,3 +351,6 @@ def validate(scene=None, overrides=None, seed=None, max_memory=None, frames_ever
         max_memory=_memory(max_memory),
         frames_every=None if frames_every is None else _integer("frames_every", frames_every, 0),
     )
+
+# run() with a per-step callback (on_step=): python/monolayer/_protocols.py
+from ._protocols import STEERED_KEYS, run  # noqa: E402,F811

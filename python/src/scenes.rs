@@ -14,6 +14,7 @@ use monolayer::output::{FieldKind, Frame};
 use monolayer::pipeline::Hooks;
 use monolayer::run::{self, RunError, RunOptions, StepProgress};
 use monolayer::scene_file::{Override, SceneFileError};
+use monolayer::scenes::wound::{Changes, PHASES, WoundControl, WoundStep};
 use monolayer::system::System;
 use monolayer::tissue::Tissue;
 use numpy::{PyArray1, PyArrayMethods};
@@ -255,10 +256,148 @@ impl Wanted {
     }
 }
 
-/// The hooks of a Python run: the frames asked for, kept as they pass.
+/// The hooks of a Python run: the frames asked for, kept as they pass,
+/// and the per-step callback of a steered wound run.
 struct Frames {
     wanted: Option<Wanted>,
     kept: Vec<(usize, Frame)>,
+    steer: Option<Steer>,
+}
+
+/// A wound run steered by `on_step(step, state)`: called after every
+/// converged step (the worker thread takes the GIL), its returned changes
+/// go to the scene's [`WoundControl`], which the wound protocol applies at
+/// the start of the next step (no pipeline hook may change the
+/// simulation). An exception, or a change it cannot make, stops the run
+/// after the step (as Ctrl-C does) and is raised.
+struct Steer {
+    callback: Py<PyAny>,
+    control: WoundControl,
+    /// Branches of the nodal and vertex networks (what `tissue.nodal[i].k`
+    /// may name).
+    branches: [usize; 2],
+    interrupt: Arc<AtomicBool>,
+    failed: Option<PyErr>,
+}
+
+/// The keys an `on_step` callback may change.
+const STEERED: &str = "wound.ring_factor, tissue.nodal[i].k, tissue.vertex[i].k";
+
+impl Steer {
+    fn step(&mut self, step: usize, tissue: &Tissue, state: &[f64]) {
+        if self.failed.is_some() {
+            return;
+        }
+        let done = Python::attach(|py| -> PyResult<()> {
+            let d = PyDict::new(py);
+            d.set_item("step", step)?;
+            let row = self.control.row().filter(|r| r.step == step);
+            d.set_item("time", crate::optional(py, row.as_ref().map(|r| r.time)))?;
+            d.set_item(
+                "row",
+                crate::optional(py, row.as_ref().map(|r| row_dict(py, r)).transpose()?),
+            )?;
+            let n = tissue.nodes.len();
+            let nodes: Vec<f64> = (0..n)
+                .flat_map(|i| tissue.node_position(state, i))
+                .collect();
+            d.set_item("nodes", PyArray1::from_vec(py, nodes).reshape([n, 2])?)?;
+            let cells = tissue.topology.cells();
+            let ids: Vec<i64> = cells.iter().map(|c| i64::from(c.node)).collect();
+            d.set_item("cell_id", PyArray1::from_vec(py, ids))?;
+            d.set_item(
+                "cell_area",
+                PyArray1::from_vec(py, tissue.cell_areas(state)),
+            )?;
+            let back = self.callback.call1(py, (step, d))?;
+            let back = back.bind(py);
+            if back.is_none() {
+                return Ok(());
+            }
+            let bad = |why: String| {
+                crate::error(
+                    py,
+                    "SceneError",
+                    format!("on_step at step {step}: {why}"),
+                    &[],
+                )
+            };
+            let changes = back.cast::<PyDict>().map_err(|_| {
+                bad(format!(
+                    "returned a {}: expected None or a dict {{key: value}} of {STEERED}",
+                    back.get_type().name().map_or("?".into(), |n| n.to_string())
+                ))
+            })?;
+            let mut c = Changes::default();
+            for (key, value) in changes.iter() {
+                let key: String = key
+                    .extract()
+                    .map_err(|_| bad("a key that is not a string".into()))?;
+                let value: f64 = value
+                    .extract()
+                    .ok()
+                    .filter(|v: &f64| v.is_finite() && *v > 0.0)
+                    .ok_or_else(|| bad(format!("{key} = {value}: expected a finite number > 0")))?;
+                let branch = |network: &str, n: usize| -> PyResult<usize> {
+                    key.strip_prefix(&format!("tissue.{network}["))
+                        .and_then(|r| r.strip_suffix("].k"))
+                        .and_then(|i| i.parse::<usize>().ok())
+                        .filter(|&i| i < n)
+                        .ok_or_else(|| bad(format!("{key}: the {network} network has {n} branch(es), tissue.{network}[0…{}].k", n.saturating_sub(1))))
+                };
+                if key == "wound.ring_factor" {
+                    c.ring_factor = Some(value);
+                } else if key.starts_with("tissue.nodal[") {
+                    c.nodal_k.push((branch("nodal", self.branches[0])?, value));
+                } else if key.starts_with("tissue.vertex[") {
+                    c.vertex_k
+                        .push((branch("vertex", self.branches[1])?, value));
+                } else {
+                    return Err(bad(format!(
+                        "{key} is not a parameter a callback changes (it changes {STEERED})"
+                    )));
+                }
+            }
+            self.control.change(c);
+            Ok(())
+        });
+        if let Err(e) = done {
+            self.failed = Some(e);
+            self.interrupt.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+/// A wound step's row as a dict of its `series.csv` columns (the
+/// remodelling's not yet counted; an empty cell is `None`).
+fn row_dict<'py>(py: Python<'py>, r: &WoundStep) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let e = &r.energies;
+    d.set_item("step", r.step)?;
+    d.set_item("time", r.time)?;
+    d.set_item("phase", PHASES.get(usize::from(r.phase)).copied())?;
+    d.set_item("wound_area", r.wound_area)?;
+    d.set_item(
+        "wound_ratio",
+        crate::optional(py, Some(r.wound_ratio).filter(|x| x.is_finite())),
+    )?;
+    d.set_item("ring_tension", r.ring_tension)?;
+    for (k, v) in [
+        ("energy_nodal", e.nodal),
+        ("energy_vertex", e.vertex),
+        ("energy_area", e.area),
+        ("energy_xi", e.xi),
+    ] {
+        d.set_item(k, v)?;
+    }
+    d.set_item("newton_iterations", r.iterations)?;
+    d.set_item("factorizations", r.factorizations)?;
+    d.set_item("e_nodal", r.e_nodal)?;
+    d.set_item("e_vertex", r.e_vertex)?;
+    d.set_item("inverted_triangles", r.inverted_triangles)?;
+    d.set_item("nonpositive_cells", r.nonpositive_cells)?;
+    d.set_item("min_barycentric", crate::optional(py, r.min_barycentric))?;
+    Ok(d)
 }
 
 impl Frames {
@@ -286,7 +425,21 @@ macro_rules! keep_frames {
     };
 }
 
-keep_frames!(Tissue);
+impl Hooks<Tissue> for Frames {
+    fn after_step(
+        &mut self,
+        step: usize,
+        tissue: &Tissue,
+        system: &System,
+        state: &[f64],
+    ) -> ControlFlow<()> {
+        if let Some(s) = &mut self.steer {
+            s.step(step, tissue, state);
+        }
+        self.keep(step, || tissue.frame(system.model(), state, 0.0))
+    }
+}
+
 keep_frames!(Tissue<3>);
 keep_frames!(Aggregate);
 
@@ -363,7 +516,7 @@ fn frame_dict<'py>(py: Python<'py>, step: usize, f: &Frame) -> PyResult<Bound<'p
 /// JSON text and the frames asked for (`frames`: None, "all" or a list of
 /// steps) as dicts.
 #[pyfunction]
-#[pyo3(signature = (scene, out, text=None, sets=vec![], seed=None, frames=None, progress=None, force=false, time_limit=None, max_memory=None, formats=None, frames_every=None))]
+#[pyo3(signature = (scene, out, text=None, sets=vec![], seed=None, frames=None, progress=None, force=false, time_limit=None, max_memory=None, formats=None, frames_every=None, on_step=None))]
 #[allow(clippy::too_many_arguments)]
 fn run_scene<'py>(
     py: Python<'py>,
@@ -379,8 +532,32 @@ fn run_scene<'py>(
     max_memory: Option<f64>,
     formats: Option<&str>,
     frames_every: Option<usize>,
+    on_step: Option<Bound<'py, PyAny>>,
 ) -> PyResult<(String, Bound<'py, PyList>)> {
-    let (label, loaded) = load(py, scene, text, &sets, seed)?;
+    let (label, mut loaded) = load(py, scene, text, &sets, seed)?;
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let steer = match (on_step, &mut loaded) {
+        (None, _) => None,
+        (Some(f), monolayer::scenes::Scene::Wound(w)) => {
+            let control = WoundControl::new();
+            w.control = Some(control.clone());
+            let branches = [w.spec.nodal.branches.len(), w.spec.vertex.branches.len()];
+            Some(Steer {
+                callback: f.unbind(),
+                control,
+                branches,
+                interrupt: interrupt.clone(),
+                failed: None,
+            })
+        }
+        (Some(_), other) => {
+            let why = format!(
+                "on_step: a per-step callback steers wound scenes (s7 and its variants); {} is not one",
+                other.kind().describe()
+            );
+            return Err(crate::error(py, "SceneError", why, &[]));
+        }
+    };
     let wanted = match &frames {
         None => None,
         Some(f) if f.extract::<String>().is_ok_and(|s| s == "all") => Some(Wanted::All),
@@ -403,7 +580,6 @@ fn run_scene<'py>(
     }
     let formats = monolayer::output::ImageFormats::parse(formats.unwrap_or("png"))
         .map_err(|e| crate::error(py, "SceneError", format!("formats: {e}"), &[]))?;
-    let interrupt = Arc::new(AtomicBool::new(false));
     let options = RunOptions {
         force,
         time_limit,
@@ -416,12 +592,13 @@ fn run_scene<'py>(
     let (tx, mut rx) = mpsc::channel::<StepProgress>();
     // why the caller stopped the run: Ctrl-C or the callback's exception
     let mut stopped: Option<PyErr> = None;
-    let (result, kept) = std::thread::scope(|s| {
+    let (result, kept, failed) = std::thread::scope(|s| {
         let worker = s.spawn(|| {
             let tx = tx;
             let mut hooks = Frames {
                 wanted,
                 kept: Vec::new(),
+                steer,
             };
             let result = run::run_scene_into(
                 &label,
@@ -433,7 +610,7 @@ fn run_scene<'py>(
                 },
                 &options,
             );
-            (result, hooks.kept)
+            (result, hooks.kept, hooks.steer.and_then(|s| s.failed))
         });
         loop {
             let (back, message) = py.detach(move || {
@@ -468,6 +645,10 @@ fn run_scene<'py>(
             &[],
         )
     })?;
+    // the callback's exception is why the run stopped
+    if let Some(e) = failed {
+        return Err(e);
+    }
     match (result, stopped) {
         // the run stopped after a step, its folder consistent; the
         // message says what the folder holds

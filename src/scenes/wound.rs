@@ -41,9 +41,11 @@
 //! exact (mean relative equilibrium error ≈ 0.6 → 0.4): the new topology's
 //! bars cannot carry every old nodal force with positive rest lengths.
 
+mod control;
 mod region;
 mod schedule;
 
+pub use control::{Changes, WoundControl};
 pub use region::{Disc, WoundRegion};
 pub use schedule::RingSchedule;
 
@@ -115,6 +117,9 @@ pub struct WoundHealing {
     pub centres: Centres,
     /// Newton's options.
     pub newton: NewtonOptions,
+    /// Who steers the run step by step, if anyone (a Python callback):
+    /// not a scene-file key, `None` in every scene read or built in.
+    pub control: Option<WoundControl>,
 }
 
 impl WoundHealing {
@@ -163,6 +168,7 @@ impl WoundHealing {
                 },
                 ..NewtonOptions::scenes()
             },
+            control: None,
         }
     }
 
@@ -451,6 +457,9 @@ pub struct WoundProtocol<'a> {
     scene: &'a WoundHealing,
     /// The ring factor's schedule ([`WoundHealing::schedule`]).
     schedule: RingSchedule,
+    /// The ring factor a steering set ([`Changes::ring_factor`]), in
+    /// place of the schedule from then on.
+    steered_ring: Option<f64>,
     /// The nodes clamped: the outer rows of the initial tissue, for the
     /// whole run (a remodelled boundary does not move the clamp).
     clamped: Vec<usize>,
@@ -464,6 +473,7 @@ impl<'a> WoundProtocol<'a> {
         Self {
             scene,
             schedule: scene.schedule(),
+            steered_ring: None,
             clamped: Vec::new(),
             ablated: Vec::new(),
             area_at_ablation: f64::NAN,
@@ -483,10 +493,66 @@ impl<'a> WoundProtocol<'a> {
         self.scene.contract_steps + self.scene.ring_delay + 1
     }
 
-    /// The ring factor of step `step`: the schedule at the step's end.
+    /// The ring factor of step `step`: the schedule at the step's end,
+    /// or what a steering set.
     fn ring_factor(&self, step: usize) -> f64 {
-        self.schedule
-            .at(crate::output::step_time(step, self.scene.spec.dt))
+        self.steered_ring.unwrap_or_else(|| {
+            self.schedule
+                .at(crate::output::step_time(step, self.scene.spec.dt))
+        })
+    }
+
+    /// Applies a steering's `changes` at the start of a step: the ring
+    /// factor kept for [`WoundProtocol::ring_factor`]; a branch's new `k`
+    /// in the spec (new bars of a remodelling) and, as the ratio to the
+    /// old, on every bar of the branch (the wound's weakened ones keep
+    /// their factor).
+    fn steer(&mut self, changes: Changes, sim: &mut Simulation) -> Result<(), SceneError> {
+        let invalid = |key, why: String| Err(SceneError::Invalid { key, why });
+        if let Some(f) = changes.ring_factor {
+            if !(f.is_finite() && f > 0.0) {
+                return invalid(
+                    "wound.ring_factor",
+                    format!("{f}: give a finite factor > 0"),
+                );
+            }
+            self.steered_ring = Some(f);
+        }
+        let t = &mut sim.tissue;
+        for (key, network, changes) in [
+            ("tissue.nodal", &mut t.spec.nodal, &changes.nodal_k),
+            ("tissue.vertex", &mut t.spec.vertex, &changes.vertex_k),
+        ] {
+            for &(i, k) in changes {
+                let n = network.branches.len();
+                let Some(branch) = network.branches.get_mut(i) else {
+                    return invalid(key, format!("branch {i} of {n}: the network has {n}"));
+                };
+                if !(k.is_finite() && k > 0.0 && branch.k > 0.0) {
+                    let why = format!(
+                        "[{i}].k {} → {k}: give a finite k > 0 (of a branch with k > 0)",
+                        branch.k
+                    );
+                    return invalid(key, why);
+                }
+                let factor = k / branch.k;
+                *branch = branch.stiffer(factor);
+                branch.k = k;
+                let scale = |law: &mut TissueLaw| law.scale_stiffness(factor);
+                if key == "tissue.nodal" {
+                    if let Some(&h) = t.sets.nodal.get(i)
+                        && let Some(bars) = sim.system.elements_mut(h)
+                    {
+                        bars.iter_mut().for_each(|b| scale(&mut b.law));
+                    }
+                } else if let Some(&h) = t.sets.vertex.get(i)
+                    && let Some(bars) = sim.system.elements_mut(h)
+                {
+                    bars.iter_mut().for_each(|b| scale(&mut b.law));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -555,6 +621,12 @@ impl Protocol for WoundProtocol<'_> {
         sim: &mut Simulation,
     ) -> Result<Option<Replacement>, SceneError> {
         let scene = self.scene;
+        if let Some(control) = &scene.control {
+            let changes = control.take();
+            if !changes.is_empty() {
+                self.steer(changes, sim)?;
+            }
+        }
         if step == self.ablate_at() {
             // ablate: same topology, the wound in the spec, state carried over
             let tissue = &sim.tissue;
@@ -670,7 +742,7 @@ impl Protocol for WoundProtocol<'_> {
         } else {
             0.0
         };
-        WoundStep {
+        let row = WoundStep {
             step,
             time: crate::output::step_time(step, tissue.spec.dt),
             phase: if step >= ring_at {
@@ -697,7 +769,11 @@ impl Protocol for WoundProtocol<'_> {
             min_barycentric: tissue.min_barycentric(u),
             inverted_triangles: tissue.inverted_triangles(u).unwrap_or(0),
             nonpositive_cells: tissue.nonpositive_cells(u).unwrap_or(0),
+        };
+        if let Some(control) = &self.scene.control {
+            control.publish(&row);
         }
+        row
     }
 
     fn remodelled(&self, record: &mut WoundStep, r: &Remodelling) {

@@ -565,6 +565,7 @@ impl File {
                     remodel,
                     centres,
                     newton,
+                    control: None,
                 }));
             }
             (Some(l), None) => l,
