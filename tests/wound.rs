@@ -194,13 +194,6 @@ fn bad_wound_parameters_are_errors() {
         (
             "wound.clamped_rows",
             WoundHealing {
-                clamped_rows: 0,
-                ..base.clone()
-            },
-        ),
-        (
-            "wound.clamped_rows",
-            WoundHealing {
                 clamped_rows: 4,
                 ..base.clone()
             },

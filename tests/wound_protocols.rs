@@ -383,3 +383,45 @@ fn a_steering_hook_changes_the_next_steps() {
         "{e}"
     );
 }
+
+/// A free boundary (`wound.clamped_rows = 0`): no outer node clamped, the
+/// three rigid modes held by a statically determinate support (the node of
+/// least x in x and y, that of largest x in y). The internal forces are
+/// self-equilibrated, so the support carries only round-off, and the
+/// contracting tissue's outline moves inward.
+#[test]
+fn a_free_boundary_holds_only_the_rigid_modes() {
+    let scene = wound(
+        "s7-fixed",
+        &[&SHORT[..], &["wound.clamped_rows=0"]].concat(),
+    );
+    assert_eq!(scene.clamped_rows, 0);
+    let mut reactions = Vec::new();
+    let run = run_wound(&scene, &mut |t: &monolayer::tissue::Tissue,
+                                      sys: &monolayer::system::System,
+                                      u: &[f64],
+                                      _: &_| {
+        let r: Vec<f64> = sys.reactions(u).iter().map(|(_, f)| f).collect();
+        reactions.push((
+            r.len(),
+            r.iter().fold(0.0f64, |m, f| m.max(f.abs())),
+            t.node_position(u, 120),
+        ));
+    })
+    .unwrap_or_else(|e| panic!("free boundary: {e}"));
+    assert_eq!(run.steps.len(), 29);
+    let worst = reactions.iter().map(|r| r.1).fold(0.0, f64::max);
+    eprintln!(
+        "free boundary: largest support reaction {worst:.2e}; final r_A {:.4}",
+        run.steps[28].wound_ratio
+    );
+    assert!(reactions.iter().all(|r| r.0 == 3), "3 supported DOFs");
+    assert!(worst < 1e-8, "the support carries {worst}");
+    // the corner node 120 (10, 10) moves inward as the tissue contracts
+    let start = run.tissue.nodes[120];
+    let end = reactions.last().unwrap().2;
+    assert!(
+        end[0] < start[0] - 0.05 && end[1] < start[1] - 0.05,
+        "{start:?} → {end:?}"
+    );
+}

@@ -103,8 +103,12 @@ pub struct WoundHealing {
     pub ring_schedule: Option<RingSchedule>,
     /// Steps after the ring contractility rises.
     pub heal_steps: usize,
-    /// Rows of nodes clamped from the outer boundary: 1, the boundary
-    /// nodes (the source's "outer boundary clamped"); 2, also the nodes
+    /// Rows of nodes clamped from the outer boundary: 0, none (a free
+    /// boundary: the rigid modes held by a statically determinate support,
+    /// which carries no force at equilibrium — the node of least `x` held
+    /// in `x` and `y`, the node of largest `x` in `y`; internal forces sum
+    /// to zero force and moment, so its reactions are round-off); 1, the
+    /// boundary nodes (the source's "outer boundary clamped"); 2, also the nodes
     /// next to them (the outermost cells clamped: the vertex network
     /// anchored, see the module notes on inversions). The rows are those
     /// of the initial tissue and stay clamped for the whole run: a
@@ -231,11 +235,11 @@ impl WoundHealing {
                 "finite and ≥ 0",
             );
         }
-        if !(1..=3).contains(&self.clamped_rows) {
+        if self.clamped_rows > 3 {
             return bad(
                 "wound.clamped_rows",
                 self.clamped_rows as f64,
-                "1 (the boundary nodes), 2 or 3",
+                "0 (a free boundary), 1 (the boundary nodes), 2 or 3",
             );
         }
         match &self.ring_schedule {
@@ -379,6 +383,23 @@ pub fn mean_healing_ring_tension(steps: &[WoundStep]) -> Option<f64> {
 /// nodes, then (each further row) the nodes joined to a clamped one by an
 /// edge.
 fn clamped_nodes(t: &Tissue, rows: usize) -> Vec<usize> {
+    if rows == 0 {
+        // the free boundary's support: the nodes of least and largest x
+        // (ties: the lower index)
+        let by_x = |a: &(usize, &[f64; 2]), b: &(usize, &[f64; 2])| a.1[0].total_cmp(&b.1[0]);
+        let least = t.nodes.iter().enumerate().min_by(by_x).map(|(i, _)| i);
+        let largest = t
+            .nodes
+            .iter()
+            .enumerate()
+            .rev()
+            .max_by(by_x)
+            .map(|(i, _)| i);
+        return match (least, largest) {
+            (Some(a), Some(b)) if a != b => vec![a, b],
+            _ => Vec::new(),
+        };
+    }
     let mut clamped = vec![false; t.nodes.len()];
     t.boundary_nodes()
         .into_iter()
@@ -611,6 +632,14 @@ impl Protocol for WoundProtocol<'_> {
 
     fn constraints(&self, tissue: &Tissue) -> Constraints {
         let mut c = tissue.no_constraints();
+        if self.scene.clamped_rows == 0 {
+            // a free boundary: `clamped` is the support [x and y, y]
+            if let &[a, b] = &self.clamped[..] {
+                c.fix_node(a);
+                c.fix(tissue.dofs.node_dofs(b).start + 1);
+            }
+            return c;
+        }
         self.clamped.iter().for_each(|&i| c.fix_node(i));
         c
     }

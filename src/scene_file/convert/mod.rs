@@ -559,7 +559,7 @@ impl File {
                     ring_schedule: wound.ring_schedule,
                     heal_steps: cx.count("wound.heal_steps", &w.heal_steps, 0)?,
                     clamped_rows: match &w.clamped_rows {
-                        Some(rows) => cx.count("wound.clamped_rows", rows, 1)?,
+                        Some(rows) => cx.count("wound.clamped_rows", rows, 0)?,
                         None => 1,
                     },
                     remodel,
