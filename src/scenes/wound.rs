@@ -44,6 +44,7 @@
 mod control;
 mod region;
 mod schedule;
+mod support;
 
 pub use control::{Changes, WoundControl};
 pub use region::{Disc, WoundRegion};
@@ -379,50 +380,6 @@ pub fn mean_healing_ring_tension(steps: &[WoundStep]) -> Option<f64> {
     (!ring.is_empty()).then(|| ring.iter().sum::<f64>() / ring.len() as f64)
 }
 
-/// The nodes within `rows` rows of the boundary: the boundary
-/// nodes, then (each further row) the nodes joined to a clamped one by an
-/// edge.
-fn clamped_nodes(t: &Tissue, rows: usize) -> Vec<usize> {
-    if rows == 0 {
-        // the free boundary's support: the nodes of least and largest x
-        // (ties: the lower index)
-        let by_x = |a: &(usize, &[f64; 2]), b: &(usize, &[f64; 2])| a.1[0].total_cmp(&b.1[0]);
-        let least = t.nodes.iter().enumerate().min_by(by_x).map(|(i, _)| i);
-        let largest = t
-            .nodes
-            .iter()
-            .enumerate()
-            .rev()
-            .max_by(by_x)
-            .map(|(i, _)| i);
-        return match (least, largest) {
-            (Some(a), Some(b)) if a != b => vec![a, b],
-            _ => Vec::new(),
-        };
-    }
-    let mut clamped = vec![false; t.nodes.len()];
-    t.boundary_nodes()
-        .into_iter()
-        .for_each(|i| clamped[i] = true);
-    for _ in 1..rows {
-        let next: Vec<usize> = t
-            .topology
-            .edges()
-            .iter()
-            .filter_map(|e| {
-                let [a, b] = e.nodes.map(|n| n as usize);
-                match (clamped[a], clamped[b]) {
-                    (true, false) => Some(b),
-                    (false, true) => Some(a),
-                    _ => None,
-                }
-            })
-            .collect();
-        next.into_iter().for_each(|i| clamped[i] = true);
-    }
-    (0..clamped.len()).filter(|&i| clamped[i]).collect()
-}
-
 /// `rows` as a TOML array of arrays of floats (`{:?}`: read back bit for
 /// bit).
 pub(crate) fn rows<'a>(rows: impl Iterator<Item = &'a [f64]>) -> String {
@@ -522,59 +479,6 @@ impl<'a> WoundProtocol<'a> {
                 .at(crate::output::step_time(step, self.scene.spec.dt))
         })
     }
-
-    /// Applies a steering's `changes` at the start of a step: the ring
-    /// factor kept for [`WoundProtocol::ring_factor`]; a branch's new `k`
-    /// in the spec (new bars of a remodelling) and, as the ratio to the
-    /// old, on every bar of the branch (the wound's weakened ones keep
-    /// their factor).
-    fn steer(&mut self, changes: Changes, sim: &mut Simulation) -> Result<(), SceneError> {
-        let invalid = |key, why: String| Err(SceneError::Invalid { key, why });
-        if let Some(f) = changes.ring_factor {
-            if !(f.is_finite() && f > 0.0) {
-                return invalid(
-                    "wound.ring_factor",
-                    format!("{f}: give a finite factor > 0"),
-                );
-            }
-            self.steered_ring = Some(f);
-        }
-        let t = &mut sim.tissue;
-        for (key, network, changes) in [
-            ("tissue.nodal", &mut t.spec.nodal, &changes.nodal_k),
-            ("tissue.vertex", &mut t.spec.vertex, &changes.vertex_k),
-        ] {
-            for &(i, k) in changes {
-                let n = network.branches.len();
-                let Some(branch) = network.branches.get_mut(i) else {
-                    return invalid(key, format!("branch {i} of {n}: the network has {n}"));
-                };
-                if !(k.is_finite() && k > 0.0 && branch.k > 0.0) {
-                    let why = format!(
-                        "[{i}].k {} → {k}: give a finite k > 0 (of a branch with k > 0)",
-                        branch.k
-                    );
-                    return invalid(key, why);
-                }
-                let factor = k / branch.k;
-                *branch = branch.stiffer(factor);
-                branch.k = k;
-                let scale = |law: &mut TissueLaw| law.scale_stiffness(factor);
-                if key == "tissue.nodal" {
-                    if let Some(&h) = t.sets.nodal.get(i)
-                        && let Some(bars) = sim.system.elements_mut(h)
-                    {
-                        bars.iter_mut().for_each(|b| scale(&mut b.law));
-                    }
-                } else if let Some(&h) = t.sets.vertex.get(i)
-                    && let Some(bars) = sim.system.elements_mut(h)
-                {
-                    bars.iter_mut().for_each(|b| scale(&mut b.law));
-                }
-            }
-        }
-        Ok(())
-    }
 }
 
 impl Protocol for WoundProtocol<'_> {
@@ -614,7 +518,7 @@ impl Protocol for WoundProtocol<'_> {
         } else {
             self.ablated = region::nearest(&tissue, scene.ablated_cells, scene.centre);
         }
-        self.clamped = clamped_nodes(&tissue, scene.clamped_rows);
+        self.clamped = support::clamped_nodes(&tissue, scene.clamped_rows);
         Ok(tissue)
     }
 

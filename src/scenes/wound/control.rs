@@ -11,7 +11,8 @@
 //! applies its own events. The protocol also leaves each step's row there
 //! for the hook to read.
 
-use super::WoundStep;
+use super::{Simulation, TissueLaw, WoundProtocol, WoundStep};
+use crate::pipeline::SceneError;
 use std::sync::{Arc, Mutex, PoisonError};
 
 /// Changes of a wound scene's parameters, from the next step on.
@@ -94,5 +95,64 @@ impl PartialEq for WoundControl {
 impl std::fmt::Debug for WoundControl {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("WoundControl")
+    }
+}
+
+impl WoundProtocol<'_> {
+    /// Applies a steering's `changes` at the start of a step: the ring
+    /// factor kept for [`WoundProtocol::ring_factor`]; a branch's new `k`
+    /// in the spec (new bars of a remodelling) and, as the ratio to the
+    /// old, on every bar of the branch (the wound's weakened ones keep
+    /// their factor).
+    pub(super) fn steer(
+        &mut self,
+        changes: Changes,
+        sim: &mut Simulation,
+    ) -> Result<(), SceneError> {
+        let invalid = |key, why: String| Err(SceneError::Invalid { key, why });
+        if let Some(f) = changes.ring_factor {
+            if !(f.is_finite() && f > 0.0) {
+                return invalid(
+                    "wound.ring_factor",
+                    format!("{f}: give a finite factor > 0"),
+                );
+            }
+            self.steered_ring = Some(f);
+        }
+        let t = &mut sim.tissue;
+        for (key, network, changes) in [
+            ("tissue.nodal", &mut t.spec.nodal, &changes.nodal_k),
+            ("tissue.vertex", &mut t.spec.vertex, &changes.vertex_k),
+        ] {
+            for &(i, k) in changes {
+                let n = network.branches.len();
+                let Some(branch) = network.branches.get_mut(i) else {
+                    return invalid(key, format!("branch {i} of {n}: the network has {n}"));
+                };
+                if !(k.is_finite() && k > 0.0 && branch.k > 0.0) {
+                    let why = format!(
+                        "[{i}].k {} → {k}: give a finite k > 0 (of a branch with k > 0)",
+                        branch.k
+                    );
+                    return invalid(key, why);
+                }
+                let factor = k / branch.k;
+                *branch = branch.stiffer(factor);
+                branch.k = k;
+                let scale = |law: &mut TissueLaw| law.scale_stiffness(factor);
+                if key == "tissue.nodal" {
+                    if let Some(&h) = t.sets.nodal.get(i)
+                        && let Some(bars) = sim.system.elements_mut(h)
+                    {
+                        bars.iter_mut().for_each(|b| scale(&mut b.law));
+                    }
+                } else if let Some(&h) = t.sets.vertex.get(i)
+                    && let Some(bars) = sim.system.elements_mut(h)
+                {
+                    bars.iter_mut().for_each(|b| scale(&mut b.law));
+                }
+            }
+        }
+        Ok(())
     }
 }
