@@ -57,6 +57,7 @@ __all__ = [
     "NetworkError",
     "RunError",
     "RunResult",
+    "STEERED_KEYS",
     "SceneError",
     "Solution",
     "columns",
@@ -207,6 +208,7 @@ def run(
     formats="png",
     as_frame=None,
     frames_every=None,
+    on_step=None,
 ):
     """Runs a scene, as ``monolayer run`` does, and returns a
     :class:`RunResult` (``series``, ``summary``, ``frames``, ``out``).
@@ -253,6 +255,26 @@ def run(
     as_frame
         The series as a pandas DataFrame (``True``), a dict of numpy arrays
         (``False``), or a DataFrame when pandas is installed (``None``).
+    on_step
+        ``None``, or a callable ``f(step, state)`` called after every
+        converged step of a wound scene (s7 and its variants, or a scene
+        file with ``[wound]``), before the step's remodelling. ``state`` is
+        a dict: ``step``; ``time`` (the series' time); ``row``, the step's
+        row of the series so far (a dict by ``series.csv`` column, the
+        remodelling events not yet counted; an empty cell is ``None``);
+        ``nodes``, the ``(n, 2)`` node positions; ``cell_id`` and
+        ``cell_area``, each cell's id (its node) and area. ``f`` returns
+        ``None`` (no change) or a dict of changes from the next step on:
+        ``"wound.ring_factor"`` (the factor on the wound ring's ``ε_c``;
+        it replaces the scene's schedule from then on; before the ablation
+        it applies from the ablation), ``"tissue.nodal[i].k"`` and
+        ``"tissue.vertex[i].k"`` (branch ``i``'s stiffness: every bar of the
+        branch scaled by the ratio, the wound's weakened ones keeping their
+        factor). Values are finite numbers > 0. An exception ``f`` raises,
+        or a change it cannot make (a :class:`SceneError` naming the key),
+        stops the run after that step — the folder consistent, its
+        manifest ``interrupted`` — and is raised. The callback runs with
+        the GIL on the simulation's thread: the run waits for it.
 
     The simulation runs with the GIL released. Ctrl-C stops it after the
     step in progress — the folder consistent, its manifest ``interrupted``
@@ -260,6 +282,8 @@ def run(
     (with ``key`` and ``line`` for a scene file) and :class:`RunError`
     (with ``step`` and ``out``), carrying the command line's messages.
     """
+    if on_step is not None and not callable(on_step):
+        raise SceneError(f"on_step: expected None or a callable f(step, state), not {type(on_step).__name__}")
     name, text = _scene_args(scene)
     sets = _override_strings(overrides)
     seed = _seed(seed)
@@ -286,7 +310,8 @@ def run(
         summary_text, kept = _run_native(name, folder, temporary, text=text, sets=sets, seed=seed,
                                          frames=frames, progress=progress, force=force,
                                          time_limit=time_limit, max_memory=max_memory,
-                                         formats=formats, frames_every=frames_every)
+                                         formats=formats, frames_every=frames_every,
+                                         on_step=on_step)
         summary = json.loads(summary_text)
         series = read_series(folder / "series.csv", as_frame=as_frame)
         # a scene with a load parameter instead of a time (s2: force) has no time column
@@ -352,5 +377,5 @@ def validate(scene=None, overrides=None, seed=None, max_memory=None, frames_ever
         frames_every=None if frames_every is None else _integer("frames_every", frames_every, 0),
     )
 
-# run() with a per-step callback (on_step=): python/monolayer/_protocols.py
-from ._protocols import STEERED_KEYS, run  # noqa: E402,F811
+#: The parameters an ``on_step`` callback of :func:`run` may change (``i``: a branch).
+STEERED_KEYS = ("wound.ring_factor", "tissue.nodal[i].k", "tissue.vertex[i].k")
