@@ -42,6 +42,8 @@ pub mod system;
 #[cfg(feature = "simulator")]
 pub mod aggregate;
 #[cfg(feature = "simulator")]
+pub mod fit;
+#[cfg(feature = "simulator")]
 pub mod output;
 #[cfg(feature = "simulator")]
 pub mod pipeline;

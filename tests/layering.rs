@@ -79,6 +79,10 @@ const LAYERS: &[(&[&str], &str)] = &[
         "the front end: scene files, the runner with its recorder and outputs",
     ),
     (&["sweep"], "many runs of scene files"),
+    (
+        &["fit"],
+        "fitting a scene's series to data: runs of scene files with their sensitivities",
+    ),
     (&["bench"], "the binary's benchmarks"),
     (
         &["cli"],

@@ -13,6 +13,7 @@ macro_rules! say {
 
 mod benchmarks;
 mod check;
+mod fit;
 mod run;
 mod scenes;
 mod sensitivity;
@@ -220,6 +221,35 @@ enum Command {
         /// outputs) and print the cost ratio.
         #[arg(long)]
         cost: bool,
+        #[command(flatten)]
+        keys: SceneKeys,
+    },
+    /// Fit scene parameters to a measured series (`time,value[,sigma]`) by
+    /// Levenberg–Marquardt with the exact sensitivities: the fitted values,
+    /// standard errors, correlations (identifiability), fit.csv, fit.png
+    /// and the fitted scene file (docs/SENSITIVITY.md "Fitting"). Stretch
+    /// scenes in the plane on a fixed topology; `s8-bar` is S8's single
+    /// element (parameters bar.k, bar.gamma, bar.eps_c, bar.n; column
+    /// `stress`).
+    Fit {
+        /// A built-in scene's name or a scene file, as for `run`, or `s8-bar`.
+        scene: String,
+        /// The data file: lines `time,value` or `time,value,sigma` (a
+        /// header line and `#` comments allowed).
+        #[arg(long)]
+        data: PathBuf,
+        /// The series column fitted: `reaction` or an energy (`energy_nodal`,
+        /// …); `stress` for s8-bar.
+        #[arg(long)]
+        column: String,
+        /// The parameters with bounds, comma-separated: `key=lo:hi` (started
+        /// at the scene's value; `--set` moves it) or `key=lo:hi:start`,
+        /// e.g. `tissue.nodal[0].k=0.1:10,tissue.vertex[0].k=0.01:1`.
+        #[arg(long, value_name = "KEY=LO:HI[,…]")]
+        params: String,
+        /// Output folder (default: out/fit-<scene>).
+        #[arg(long)]
+        out: Option<PathBuf>,
         #[command(flatten)]
         keys: SceneKeys,
     },
@@ -494,6 +524,14 @@ pub(crate) fn main() -> ExitCode {
             cost,
             keys,
         } => sensitivity::sensitivity(&scene, &params, out, cost, &keys),
+        Command::Fit {
+            scene,
+            data,
+            column,
+            params,
+            out,
+            keys,
+        } => fit::fit(&scene, &data, &column, &params, out, &keys),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
