@@ -44,6 +44,7 @@ from ._network import Network, Solution
 from ._open import open
 from ._results import Frame, RunResult, read_series
 from ._sweep import sweep
+from ._fit import FitResult, fit, sensitivities
 from . import plot
 
 __version__ = _native.__version__

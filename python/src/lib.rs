@@ -11,6 +11,7 @@
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+mod fit;
 mod network;
 mod scenes;
 mod series;
@@ -57,5 +58,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     series::register(m)?;
     network::register(m)?;
     sweep::register(m)?;
+    fit::register(m)?;
     Ok(())
 }
