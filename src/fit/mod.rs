@@ -361,8 +361,14 @@ pub fn fit<F: Forward>(
     }
     let mut transforms = Vec::with_capacity(n);
     let mut start = Vec::with_capacity(n);
-    for p in params {
+    for (k, p) in params.iter().enumerate() {
         p.check()?;
+        if params[..k].iter().any(|q| q.key == p.key) {
+            return Err(FitError::Bounds(format!(
+                "`{}` is given twice: fit each key once",
+                p.key
+            )));
+        }
         let s = match p.start {
             Some(s) => s,
             None => forward.value(&p.key)?,
@@ -596,5 +602,8 @@ mod tests {
         let late = Data::new(vec![1.0, 5.0, 6.0], vec![1.0; 3], None, "late").unwrap();
         let e = fit(&mut Exp, &params, &late).unwrap_err().to_string();
         assert!(e.contains("outside the run's span 0 to 4"), "{e}");
+        let twice = [params[0].clone(), params[0].clone()];
+        let e = fit(&mut Exp, &twice, &data).unwrap_err().to_string();
+        assert!(e.contains("given twice"), "{e}");
     }
 }
