@@ -51,6 +51,7 @@ __version__ = _native.__version__
 
 __all__ = [
     "ConvergenceError",
+    "FitResult",
     "DEFAULT_SCENE",
     "Frame",
     "MonolayerError",
@@ -62,6 +63,7 @@ __all__ = [
     "SceneError",
     "Solution",
     "columns",
+    "fit",
     "keys",
     "open",
     "plot",
@@ -69,6 +71,7 @@ __all__ = [
     "run",
     "scene_file",
     "scenes",
+    "sensitivities",
     "sweep",
     "template",
     "validate",
