@@ -18,8 +18,8 @@ use std::path::PathBuf;
 /// The name of S8's single element (no scene file).
 const S8_BAR: &str = "s8-bar";
 
-/// The scene `scene` names (a built-in name or a scene file's path) or the
-/// scene file `text`, `sets` (`key=literal`) and `seed` applied.
+/// The scene as `run` loads it ([`crate::scenes::load`]), validated before
+/// the fit's first run.
 fn load(
     py: Python<'_>,
     scene: &str,
@@ -27,23 +27,11 @@ fn load(
     sets: &[String],
     seed: Option<u64>,
 ) -> PyResult<(String, Scene)> {
-    let scene_error = |e: String| crate::error(py, "SceneError", e, &[]);
-    let mut all = sets
-        .iter()
-        .map(|s| monolayer::scene_file::Override::parse(s))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(scene_error)?;
-    all.extend(seed.map(monolayer::scene_file::Override::seed));
-    let loaded = match text {
-        Some(text) => monolayer::scene_file::parse_with(text, &format!("scene {scene}"), &all)
-            .map(|s| (scene.to_string(), s))
-            .map_err(|e| scene_error(e.to_string()))?,
-        None => monolayer::run::scene_of(scene, &all).map_err(|e| scene_error(e.to_string()))?,
-    };
+    let loaded = crate::scenes::load(py, scene, text, sets, seed)?;
     loaded
         .1
         .validate()
-        .map_err(|e| scene_error(e.to_string()))?;
+        .map_err(|e| crate::error(py, "SceneError", e.to_string(), &[]))?;
     Ok(loaded)
 }
 

@@ -153,7 +153,7 @@ fn scene_error(py: Python<'_>, e: Box<dyn std::error::Error + Send + Sync>) -> P
 
 /// The scene `scene` names (a built-in name or a scene file's path) or
 /// the scene file `text` (labelled `label`), overrides applied.
-fn load(
+pub(crate) fn load(
     py: Python<'_>,
     scene: &str,
     text: Option<&str>,

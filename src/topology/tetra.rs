@@ -390,7 +390,8 @@ pub enum SliverMeasure<'a> {
     Reference(&'a [[f64; 3]]),
 }
 
-/// The sorted node sets of `tets`, sorted (for [`persistent_in`]).
+/// The node sets of `tets`, each sorted, in sorted order (for
+/// [`persistent_in`], the checker and the tests).
 fn node_sets(tets: &[[u32; 4]]) -> Vec<[u32; 4]> {
     let mut sets: Vec<[u32; 4]> = tets
         .iter()

@@ -153,15 +153,7 @@ fn check_ball_dense(tets: &[[u32; 4]]) -> Result<Adjacency, String> {
         }
     }
     {
-        let mut sets: Vec<[u32; 4]> = tets
-            .iter()
-            .map(|t| {
-                let mut s = *t;
-                s.sort_unstable();
-                s
-            })
-            .collect();
-        sets.sort_unstable();
+        let sets = super::node_sets(tets);
         if let Some(w) = sets.windows(2).find(|w| w[0] == w[1]) {
             return Err(format!("tetrahedron {:?} occurs twice", w[0]));
         }

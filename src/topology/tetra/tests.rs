@@ -873,20 +873,6 @@ fn unchanged_topology_fast_path() {
     assert!(!topo.is_still_delaunay(&grid));
 }
 
-/// The sorted node sets of `tets`, sorted.
-fn node_set_list(tets: &[[u32; 4]]) -> Vec<[u32; 4]> {
-    let mut v: Vec<[u32; 4]> = tets
-        .iter()
-        .map(|t| {
-            let mut s = *t;
-            s.sort_unstable();
-            s
-        })
-        .collect();
-    v.sort_unstable();
-    v
-}
-
 #[test]
 fn rebuild_keeps_the_material_the_plain_rule_peels() {
     let mut provoked = 0;
@@ -902,18 +888,18 @@ fn rebuild_keeps_the_material_the_plain_rule_peels() {
         // squashed to 0.45 across z: tetrahedra flatten, hull ones fall
         // below the tolerance
         let squashed: Vec<[f64; 3]> = pts.iter().map(|p| [p[0], p[1], 0.45 * p[2]]).collect();
-        let plain = node_set_list(
+        let plain = super::node_sets(
             Tetrahedra::build(&squashed, DEFAULT_TOL_Q)
                 .unwrap()
                 .tetrahedra(),
         );
-        let before = node_set_list(a.tetrahedra());
+        let before = super::node_sets(a.tetrahedra());
         for m in [SliverMeasure::Current, SliverMeasure::Reference(&pts)] {
             let b = a.rebuild(&squashed, m).unwrap();
             check_ball(b.tetrahedra()).unwrap();
             assert!(b.isolated_nodes().is_empty());
-            let kept = node_set_list(b.tetrahedra());
-            let material: Vec<[u32; 4]> = node_set_list(b.unfiltered())
+            let kept = super::node_sets(b.tetrahedra());
+            let material: Vec<[u32; 4]> = super::node_sets(b.unfiltered())
                 .into_iter()
                 .filter(|t| before.binary_search(t).is_ok())
                 .collect();
