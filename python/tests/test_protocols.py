@@ -35,17 +35,19 @@ def test_a_callback_reproducing_the_ring_step_gives_s7_bit_for_bit():
 
     def source_step(step, state):
         seen.append(state)
-        # the ring's ε_c ×5 from step 24 on, as s7's own schedule
-        return {"wound.ring_factor": 5.0} if step == 23 else None
+        # the ring's ε_c ×5 from step 63 on, as s7's own schedule (the
+        # ablation at step 51, the ring 12 steps later)
+        return {"wound.ring_factor": 5.0} if step == 62 else None
 
-    plain = monolayer.run("s7", overrides=SHORT, progress=False)
-    steered = monolayer.run("s7", overrides=SHORT, progress=False, on_step=source_step)
-    assert len(plain.series) == 29
+    # the whole built-in s7, remodelled with its events inside the steps
+    plain = monolayer.run("s7", progress=False)
+    steered = monolayer.run("s7", progress=False, on_step=source_step)
+    assert len(plain.series) == 102
     assert_series_equal(plain.series, steered.series)
     # the callback saw every step, with its state and row so far
-    assert [s["step"] for s in seen] == list(range(1, 30))
+    assert [s["step"] for s in seen] == list(range(1, 103))
     last = seen[-1]
-    assert last["time"] == pytest.approx(29 * 0.05, abs=1e-12)
+    assert last["time"] == pytest.approx(102 * 0.05, abs=1e-12)
     assert last["nodes"].shape == (121, 2)
     assert len(last["cell_id"]) == len(last["cell_area"]) == 81
     assert 60 in last["cell_id"].tolist()
