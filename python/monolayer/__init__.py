@@ -366,11 +366,15 @@ def scene_file(scene=None, overrides=None, seed=None):
 
 def validate(scene=None, overrides=None, seed=None, max_memory=None, frames_every=None):
     """A dry run (``monolayer validate``): the scene read, its tissue and
-    system built, no step solved. Returns its sizes (``steps``, ``nodes``,
-    ``unknowns``, ``tangent_nnz``, ``factor_nnz``) and estimates
-    (``memory`` and ``disk`` in bytes — the outputs of a run with
-    ``frames_every`` —, ``seconds``); raises what :func:`run` would raise
-    before its first step."""
+    system built, its first steps solved in a scratch folder to time a
+    step (about half a second; no output kept). Returns its sizes
+    (``steps``, ``nodes``, ``unknowns``, ``tangent_nnz``, ``factor_nnz``)
+    and estimates: ``memory`` and ``disk`` in bytes (the outputs of a run
+    with ``frames_every``), and the wall time ``seconds`` with its pieces
+    ``setup_seconds``, ``step_seconds`` (one step, the median of the
+    ``probed_steps`` solved), ``iteration_seconds`` (one Newton
+    iteration), ``remodel_seconds`` and ``frame_seconds`` (one frame).
+    Raises what :func:`run` would raise before its first step."""
     name, text = _scene_args(scene)
     return _native.validate(
         name,

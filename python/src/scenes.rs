@@ -211,6 +211,11 @@ fn validate<'py>(
     d.set_item("disk", dry.disk)?;
     d.set_item("step_iterations", dry.step_iterations)?;
     d.set_item("iteration_seconds", dry.iteration_seconds)?;
+    d.set_item("setup_seconds", dry.setup_seconds)?;
+    d.set_item("probed_steps", dry.probed_steps)?;
+    d.set_item("step_seconds", dry.step_seconds)?;
+    d.set_item("frame_seconds", dry.frame_seconds)?;
+    d.set_item("remodel_seconds", dry.remodel_seconds)?;
     d.set_item("seconds", dry.seconds)?;
     Ok(d)
 }

@@ -266,6 +266,12 @@ def test_a_run_releases_the_gil():
 def test_validate_is_a_dry_run():
     d = monolayer.validate("s5")
     assert d["steps"] == 60 and d["nodes"] == 121 and d["unknowns"] > 0
+    # the estimate's pieces, as `monolayer validate` prints them: its first
+    # steps solved to time a step, and the whole run from them (set-up,
+    # steps, remodelling, frames, pictures)
+    assert d["probed_steps"] >= 4 and d["remodel_seconds"] == 0.0
+    pieces = d["setup_seconds"] + d["steps"] * d["step_seconds"] + d["remodel_seconds"]
+    assert 0.0 < pieces <= d["seconds"] <= pieces + d["steps"] * d["frame_seconds"] + 10.0
     with pytest.raises(monolayer.SceneError):
         monolayer.validate("s5", overrides={"loading.steps": 0})
 
