@@ -658,3 +658,57 @@ fn colour_ranges_leave_out_what_is_flagged() {
     );
     assert_eq!(shared_limits(&[]).unwrap(), FigureLimits::default());
 }
+
+/// `--format none` writes no picture: the series, summary, frames and
+/// manifest only, the summary listing no picture (for sweeps and fits
+/// that never look at one); an unknown format names the choices.
+#[test]
+fn format_none_writes_no_picture() {
+    let dir = scratch("no-pictures");
+    for scene in ["s5", "s7"] {
+        let out = dir.join(scene);
+        let run = monolayer(&[
+            "run",
+            scene,
+            "--format",
+            "none",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let m = manifest(&out);
+        assert_eq!(m.status, "complete");
+        let pictures: Vec<&String> = m
+            .files
+            .iter()
+            .filter(|f| f.ends_with(".png") || f.ends_with(".svg"))
+            .collect();
+        assert!(pictures.is_empty(), "{scene}: {pictures:?}");
+        assert!(m.files.iter().any(|f| f == "series.csv"), "{scene}");
+        assert!(
+            m.files.iter().any(|f| f.ends_with(".vtu")),
+            "{scene}: frames"
+        );
+        let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+        assert!(
+            !summary.contains(".png") && !summary.contains(".svg"),
+            "{summary}"
+        );
+    }
+    let bad = monolayer(&[
+        "run",
+        "s5",
+        "--format",
+        "gif",
+        "--out",
+        dir.join("bad").to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(stderr.contains("png, svg, png,svg or none"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -252,7 +252,7 @@ def run(
         As ``--force`` (run in a folder holding other files), ``--time-limit
         S`` (stop after the step that passes S seconds: a ``RunError``),
         ``--max-memory`` (bytes; default: what the machine has) and
-        ``--format`` (``"png"``, ``"svg"`` or ``"png,svg"``).
+        ``--format`` (``"png"``, ``"svg"``, ``"png,svg"``, or ``"none"`` for no pictures).
     frames_every
         As ``--frames-every N``: a ParaView frame after every N-th step only
         (and the last step, and the pictured ones); ``None``: every step.

@@ -106,7 +106,8 @@ enum Command {
         /// what the machine has available).
         #[arg(long, value_name = "GB")]
         max_memory: Option<f64>,
-        /// The pictures' formats: png, svg, or png,svg (default: png).
+        /// The pictures' formats: png, svg, png,svg, or none for no pictures
+        /// (default: png).
         #[arg(long, value_name = "FORMATS")]
         format: Option<String>,
         /// Write a checkpoint (checkpoint.cbor) after every N completed
@@ -141,7 +142,8 @@ enum Command {
         /// The memory (GB) the scene may be estimated to need.
         #[arg(long, value_name = "GB")]
         max_memory: Option<f64>,
-        /// The pictures' formats: png, svg, or png,svg (default: png).
+        /// The pictures' formats: png, svg, png,svg, or none for no pictures
+        /// (default: png).
         #[arg(long, value_name = "FORMATS")]
         format: Option<String>,
         /// Go on writing checkpoints after every N completed steps.

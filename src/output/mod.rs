@@ -64,19 +64,23 @@ impl Default for ImageFormats {
 }
 
 impl ImageFormats {
-    /// Reads a comma-separated list of formats: `png`, `svg`, `png,svg`.
+    /// Reads a comma-separated list of formats: `png`, `svg`, `png,svg`;
+    /// `none`: no pictures (the series, summary and frames only).
     pub fn parse(text: &str) -> Result<Self, String> {
         let mut formats = Self {
             png: false,
             svg: false,
         };
+        if text.trim().eq_ignore_ascii_case("none") {
+            return Ok(formats);
+        }
         for name in text.split(',').map(str::trim) {
             match name.to_ascii_lowercase().as_str() {
                 "png" => formats.png = true,
                 "svg" => formats.svg = true,
                 _ => {
                     return Err(format!(
-                        "unknown picture format `{name}`: expected png, svg or png,svg"
+                        "unknown picture format `{name}`: expected png, svg, png,svg or none"
                     ));
                 }
             }
