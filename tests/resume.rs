@@ -510,3 +510,38 @@ fn a_resume_over_deleted_frames_is_refused() {
     assert_eq!(files(&dir), before, "the folder is unchanged");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `resume` takes the picture flags of `run`: a step pictured at the
+/// user's request in the extended part is drawn and listed.
+#[test]
+fn resume_takes_the_picture_flags() {
+    let dir = scratch("pictures");
+    let d = dir.to_str().unwrap();
+    ok(&monolayer(&[
+        "run",
+        "s7-fixed",
+        "--checkpoint-every",
+        "51",
+        "--out",
+        d,
+    ]));
+    ok(&monolayer(&[
+        "resume",
+        d,
+        "--extend",
+        "4",
+        "--picture-steps",
+        "105",
+        "--style",
+        "paper",
+    ]));
+    assert!(dir.join("tissue_step_000105.png").exists());
+    let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert!(summary.contains("tissue_step_000105.png"), "{summary}");
+    // a bad flag is refused before the folder is touched
+    let out = monolayer(&["resume", d, "--extend", "2", "--picture-steps", "500"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--picture-steps: step 500"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

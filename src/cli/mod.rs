@@ -153,6 +153,8 @@ enum Command {
         /// step, and the pictured ones).
         #[arg(long, value_name = "N")]
         frames_every: Option<usize>,
+        #[command(flatten)]
+        pictures: PictureFlags,
     },
     /// Run a parameter sweep: a base scene and keys with lists of values
     /// (a sweep file; see `monolayer::sweep`), a folder per point, points in
@@ -434,6 +436,7 @@ pub(crate) fn main() -> ExitCode {
             format,
             checkpoint_every,
             frames_every,
+            pictures,
         } => resume(
             &dir,
             extend,
@@ -443,7 +446,7 @@ pub(crate) fn main() -> ExitCode {
                 format,
                 checkpoint_every,
                 frames_every,
-                pictures: PictureFlags::default(),
+                pictures,
             },
         ),
         Command::Template { scene } => template(&scene),
