@@ -1,6 +1,6 @@
 //! The nodal bar: a bar between two nodes (cell centres), in any dimension.
 
-use crate::ad::{Scalar, scalar_derivatives, seeded_scalar};
+use crate::ad::{Scalar, scalar_derivatives};
 use crate::element::Element;
 use crate::geometry::{length_and_direction, length_hessian};
 use crate::law::{BarLaw, Elastic};
@@ -67,6 +67,12 @@ impl<L: BarLaw, const D: usize> NodalBarN<L, D> {
     pub fn length(u: &[f64]) -> (f64, [f64; D]) {
         length_and_direction(std::array::from_fn(|k| u[k] - u[D + k]))
     }
+
+    /// The bar's current length, for any scalar.
+    #[inline]
+    fn length_of<S: Scalar>(u: &[S]) -> S {
+        SVector::<S, D>::from_fn(|k, _| u[k] - u[D + k]).norm()
+    }
 }
 
 impl<L: BarLaw, const D: usize> Element for NodalBarN<L, D> {
@@ -91,8 +97,7 @@ impl<L: BarLaw, const D: usize> Element for NodalBarN<L, D> {
 
     #[inline]
     fn energy<S: Scalar>(&self, u: &[S]) -> S {
-        let d = SVector::<S, D>::from_fn(|k, _| u[k] - u[D + k]);
-        self.law.energy(d.norm())
+        self.law.energy(Self::length_of(u))
     }
 
     #[inline]
@@ -125,8 +130,7 @@ impl<L: BarLaw, const D: usize> Element for NodalBarN<L, D> {
     }
 
     fn energy_with<S: Scalar>(&self, seed: &Seed<'_, S>, u: &[S]) -> Result<S, SensitivityError> {
-        let d = SVector::<S, D>::from_fn(|k, _| u[k] - u[D + k]);
-        self.law.energy_with(seed, d.norm())
+        self.law.energy_with(seed, Self::length_of(u))
     }
 
     fn history_len(&self) -> usize {
@@ -139,8 +143,7 @@ impl<L: BarLaw, const D: usize> Element for NodalBarN<L, D> {
         u: &[S],
         out: &mut [S],
     ) -> Result<(), SensitivityError> {
-        let d = SVector::<S, D>::from_fn(|k, _| u[k] - u[D + k]);
-        self.law.next_history_with(seed, d.norm(), out)
+        self.law.next_history_with(seed, Self::length_of(u), out)
     }
 
     /// Through the length: `ġ = (∂ψ'/∂p) ∇l`, one hyper-dual evaluation of
@@ -154,14 +157,9 @@ impl<L: BarLaw, const D: usize> Element for NodalBarN<L, D> {
     ) -> Result<f64, SensitivityError> {
         self.check_history_dot(history_dot)?;
         let (l, e) = Self::length(u);
-        let (_, dw, ddw) = seeded_scalar(
-            |x, dir| {
-                Seed::evaluate(param, dir, history_dot, self.name(), |s| {
-                    self.law.energy_with(s, x)
-                })
-            },
-            l,
-        )?;
+        let (dw, ddw) = self
+            .law
+            .seeded_derivatives(self.name(), param, history_dot, l)?;
         for k in 0..D {
             g_dot[k] = ddw * e[k];
             g_dot[D + k] = -ddw * e[k];

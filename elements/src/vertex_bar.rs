@@ -1,6 +1,6 @@
 //! The vertex bar: a piece of cell boundary between two vertices.
 
-use crate::ad::{MAX_DOFS, Scalar, compose_in_place, scalar_derivatives, seeded_scalar};
+use crate::ad::{MAX_DOFS, Scalar, compose_in_place, scalar_derivatives};
 use crate::element::Element;
 use crate::geometry::{Vertex, segment_length, segment_length_gradient};
 use crate::law::{BarLaw, Elastic};
@@ -149,14 +149,9 @@ impl<L: BarLaw, const D: usize> Element for VertexBarN<L, D> {
         let g_dot = &mut g_dot[..self.ndofs];
         g_dot.fill(0.0);
         let (l, _) = segment_length_gradient::<D>(&self.ends[0], &self.ends[1], u, g_dot);
-        let (_, dw, ddw) = seeded_scalar(
-            |x, dir| {
-                Seed::evaluate(param, dir, history_dot, self.name(), |s| {
-                    self.law.energy_with(s, x)
-                })
-            },
-            l,
-        )?;
+        let (dw, ddw) = self
+            .law
+            .seeded_derivatives(self.name(), param, history_dot, l)?;
         g_dot.iter_mut().for_each(|x| *x *= ddw);
         Ok(dw)
     }

@@ -59,8 +59,8 @@
 //! finite and positive is stored as NaN, so the next energy is NaN and the
 //! solver reports a typed non-finite error.
 
-use crate::ad::{Scalar, scalar_derivatives};
-use crate::sensitivity::{Seed, SensitivityError};
+use crate::ad::{Scalar, scalar_derivatives, seeded_scalar};
+use crate::sensitivity::{Param, Seed, SensitivityError};
 use std::fmt;
 
 mod active;
@@ -137,6 +137,29 @@ pub trait BarLaw: Send + Sync {
     ) -> Result<(), SensitivityError> {
         let _ = (seed, l, out);
         Ok(())
+    }
+
+    /// At length `l`, the seeded energy's derivative along the seed
+    /// (`∂W/∂p + ∂W/∂h · ḣ`, `p` the parameter `param`, `ḣ`
+    /// `history_dot`) and its derivative in `l` (`∂ψ'/∂p + …`): one
+    /// hyper-dual evaluation of [`BarLaw::energy_with`], the seed checked
+    /// to have been read (errors name `element`). A bar element's
+    /// residual sensitivity is the second times its length's gradient.
+    fn seeded_derivatives(
+        &self,
+        element: &'static str,
+        param: Option<Param<'_>>,
+        history_dot: &[f64],
+        l: f64,
+    ) -> Result<(f64, f64), SensitivityError>
+    where
+        Self: Sized,
+    {
+        let (_, dw, ddw) = seeded_scalar(
+            |x, dir| Seed::evaluate(param, dir, history_dot, element, |s| self.energy_with(s, x)),
+            l,
+        )?;
+        Ok((dw, ddw))
     }
 
     /// The bar force (tension) `t = dW/dl` at current length `l` — positive
